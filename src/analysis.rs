@@ -1,10 +1,10 @@
 //! Offline analysis: pure functions from recorded messages to polars DataFrames, and from
 //! DataFrames to results. Nothing here reads files or knows the solver.
 
-use crate::record::TracersMsg;
+use crate::record::TracerRecord;
 use crate::run::{is_steady, RunSummary};
 use crate::simulation::Diagnostics;
-use crate::transport::{linear_fit, moments};
+use crate::transport::linear_fit;
 use polars::prelude::*;
 use serde::Serialize;
 
@@ -28,18 +28,11 @@ pub fn diagnostics_frame(d: &[Diagnostics]) -> PolarsResult<DataFrame> {
     )
 }
 
-/// Tracer moments over time (eqs 5.2-5.5, 5.16) in the directions L = `e` and T = `e` turned
-/// by +90 degrees. Time is also given since tagging (`t_rel`).
-pub fn moments_frame(tracers: &[TracersMsg], e: [f64; 2]) -> PolarsResult<DataFrame> {
-    let t = [-e[1], e[0]];
-    let m: Vec<_> = tracers
-        .iter()
-        .map(|r| {
-            let pos: Vec<[f64; 2]> = r.x.iter().zip(&r.y).map(|(&x, &y)| [x, y]).collect();
-            let start: Vec<[f64; 2]> = r.x0.iter().zip(&r.y0).map(|(&x, &y)| [x, y]).collect();
-            moments(&pos, &start, &r.path_length, e, t)
-        })
-        .collect();
+/// Tracer moments over time (eqs 5.2-5.5, 5.16) in the directions L (along the drive) and T
+/// (L turned by +90 degrees), one row per /tracers record. Time is also given since tagging
+/// (`t_rel`).
+pub fn moments_frame(tracers: &[TracerRecord]) -> PolarsResult<DataFrame> {
+    let m: Vec<_> = tracers.iter().map(|r| &r.moments).collect();
     df!(
         "time" => tracers.iter().map(|r| r.time).collect::<Vec<f64>>(),
         "t_rel" => tracers.iter().map(|r| r.time - r.tag_time).collect::<Vec<f64>>(),

@@ -139,7 +139,7 @@ pub fn analyze(what: Analysis) -> Result<()> {
             let scene = rec.scene()?;
             let diag = analysis::diagnostics_frame(&rec.diagnostics)?;
             let in_window: Vec<_> = rec.diagnostics.iter().filter(|d| c.from.is_none_or(|f| d.time >= f) && c.to.is_none_or(|t| d.time <= t)).cloned().collect();
-            let last_snapshot = (rec.particle_snapshots() > 0).then(|| rec.particles(rec.particle_snapshots() - 1)).transpose()?;
+            let last_snapshot = rec.last_particles()?;
             // the profile error needs the particles at the record's last time
             let profile_error = match (&last_snapshot, in_window.last()) {
                 (Some(p), Some(d)) if (p.time - d.time).abs() <= 1e-12 * d.time.abs().max(1.0) => {
@@ -181,7 +181,7 @@ fn tracer_analysis(kind: TracerAnalysis, c: Common) -> Result<()> {
         bail!("{} has no /tracers records: the scene tagged no tracers (give it a [tracers] table)", c.recording.display());
     }
     let e = poresph::run::drive_direction(&scene);
-    let mom = analysis::moments_frame(&rec.tracers, e)?;
+    let mom = analysis::moments_frame(&rec.tracers)?;
     let mut w = analysis::window(&mom, c.from, c.to)?;
     write_outputs(&mut w, &c)?;
     let t = analysis::values(&w, "time")?;

@@ -49,6 +49,11 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Rewrite a recording cut short by a crash or kill into a complete file (summary, indexes).
+    Recover {
+        recording: std::path::PathBuf,
+        out: std::path::PathBuf,
+    },
     /// Compute results from a recording (reads only the file).
     Analyze {
         #[command(subcommand)]
@@ -123,6 +128,17 @@ fn dispatch(cli: Cli) -> Result<()> {
         }
         Command::Info { recording, json } => cli::info(&recording, json),
         Command::Analyze { what } => cli::analyze(what),
+        Command::Recover { recording, out } => {
+            let r = poresph::record::recover(&recording, &out)?;
+            eprintln!(
+                "{}: {} messages copied into {}{}",
+                recording.display(),
+                r.messages,
+                out.display(),
+                if r.source_complete { " (the source was already complete)" } else { " with a summary and indexes" }
+            );
+            Ok(())
+        }
         Command::Run { scene, set, threads, max_steps, json, out, no_record } => {
             let name = scene.as_deref().unwrap_or(DEFAULT_SCENE);
             let resolved = load_scene(name, &set)?;

@@ -96,6 +96,22 @@ fn a_killed_run_leaves_a_readable_recording() {
     assert!(diag["messages"].as_u64().unwrap() > 5, "{info}");
     let flow = json(&["analyze", "flow", rec.to_str().unwrap(), "--json"]);
     assert!(flow["permeability"].as_f64().unwrap() > 0.0);
+
+    // `recover` rewrites it with a summary, keeping every message that was readable
+    let fixed = tmp("killed-recovered.mcap");
+    let out = bin().args(["recover", rec.to_str().unwrap(), fixed.to_str().unwrap()]).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let info2 = json(&["info", fixed.to_str().unwrap(), "--json"]);
+    assert_eq!(info2["complete"], true);
+    assert_eq!(info2["channels"], info["channels"]);
+    assert_eq!(json(&["analyze", "flow", fixed.to_str().unwrap(), "--json"]), flow);
+    // and its summary counts every message
+    let bytes = std::fs::read(&fixed).unwrap();
+    let summary = mcap::read::Summary::read(&bytes).unwrap().expect("a summary");
+    let total: u64 = chans.iter().map(|c| c["messages"].as_u64().unwrap()).sum();
+    assert_eq!(summary.stats.expect("statistics").message_count, total);
+    let _ = std::fs::remove_file(&rec);
+    let _ = std::fs::remove_file(&fixed);
 }
 
 #[test]

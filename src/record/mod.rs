@@ -4,10 +4,13 @@
 
 mod messages;
 mod reader;
+mod recover;
+pub mod stream;
 mod writer;
 
 pub use messages::{EventMsg, ParticlesMsg, TracersMsg};
-pub use reader::{ChannelInfo, Recording};
+pub use reader::{ChannelInfo, Recording, TracerRecord};
+pub use recover::{recover, Recovered};
 pub use writer::Recorder;
 
 use thiserror::Error;

@@ -1,3 +1,4 @@
+use super::stream::{self, Item};
 use super::*;
 use crate::simulation::Diagnostics;
 use std::collections::BTreeMap;
@@ -13,17 +14,28 @@ pub struct ChannelInfo {
     pub last_time: f64,
 }
 
-/// A recording read back: metadata, and every message decoded by topic. Reads files cut
-/// short by a crash or kill up to their last complete chunk.
+/// One /tracers record reduced to its moments (eqs 5.2-5.5, 5.16) along the drive (L) and
+/// across it (T): the replay keeps these, not the tracer positions, so memory stays small.
+#[derive(Debug, Clone)]
+pub struct TracerRecord {
+    pub time: f64,
+    pub tag_time: f64,
+    pub moments: crate::transport::TracerMoments,
+}
+
+/// A recording read back: metadata, diagnostics, events, tracer moments and the last
+/// particle snapshot. Streams the file (bounded memory) and reads files cut short by a crash
+/// or kill up to their last complete chunk.
 pub struct Recording {
     pub path: String,
     pub metadata: BTreeMap<String, String>,
     pub channels: Vec<ChannelInfo>,
     pub diagnostics: Vec<Diagnostics>,
-    pub tracers: Vec<TracersMsg>,
+    pub tracers: Vec<TracerRecord>,
     pub events: Vec<EventMsg>,
-    /// Raw msgpack particle snapshots (decode with [`Recording::particles`]).
-    particle_blobs: Vec<Vec<u8>>,
+    /// The last msgpack particle snapshot (decode with [`Recording::last_particles`]).
+    last_particle_blob: Option<Vec<u8>>,
+    particle_snapshots: usize,
     /// False when the file has no summary (the run was cut short).
     pub complete: bool,
 }
@@ -31,58 +43,78 @@ pub struct Recording {
 impl Recording {
     pub fn open(path: &std::path::Path) -> Result<Self, RecordError> {
         let p = path.display().to_string();
-        let buf = std::fs::read(path).map_err(|source| RecordError::Io { action: "read", path: p.clone(), source })?;
-        if buf.len() < 8 || &buf[..8] != mcap::MAGIC {
-            return Err(RecordError::NotARecording { path: p, message: "no MCAP magic at the start".into() });
-        }
-        let summary = mcap::read::Summary::read(&buf).ok().flatten();
-        let complete = summary.is_some();
-        let metadata = read_metadata(&buf, summary.as_ref()).ok_or_else(|| RecordError::NotARecording {
-            path: p.clone(),
-            message: "no 'poresph' metadata record".into(),
-        })?;
-        let version = metadata.get("schema_version").cloned().unwrap_or_default();
-        let major = |v: &str| v.split('.').next().unwrap_or("").to_string();
-        if major(&version) != major(SCHEMA_VERSION) {
-            return Err(RecordError::UnsupportedVersion { path: p, found: version, supported: major(SCHEMA_VERSION) });
-        }
-
         let mut rec = Recording {
             path: p.clone(),
-            metadata,
+            metadata: BTreeMap::new(),
             channels: vec![],
             diagnostics: vec![],
             tracers: vec![],
             events: vec![],
-            particle_blobs: vec![],
-            complete,
+            last_particle_blob: None,
+            particle_snapshots: 0,
+            complete: false,
         };
+        let mut schemas: BTreeMap<u16, String> = BTreeMap::new();
+        // channel id -> (topic, schema name, encoding)
+        let mut topics: BTreeMap<u16, (String, String, String)> = BTreeMap::new();
         let mut chans: BTreeMap<String, ChannelInfo> = BTreeMap::new();
-        for msg in mcap::MessageStream::new(&buf).map_err(|e| RecordError::Mcap { path: p.clone(), message: e.to_string() })? {
-            // a file cut short ends in a partial record: keep what came before it
-            let Ok(msg) = msg else { break };
-            let topic = msg.channel.topic.clone();
-            let t = msg.log_time as f64 * 1e-9;
-            let info = chans.entry(topic.clone()).or_insert_with(|| ChannelInfo {
-                topic: topic.clone(),
-                schema: msg.channel.schema.as_ref().map(|s| s.name.clone()).unwrap_or_default(),
-                encoding: msg.channel.message_encoding.clone(),
-                messages: 0,
-                first_time: t,
-                last_time: t,
-            });
-            info.messages += 1;
-            info.first_time = info.first_time.min(t);
-            info.last_time = info.last_time.max(t);
-            let decode_err = |m: String| RecordError::Decode { path: p.clone(), topic: topic.clone(), message: m };
-            match topic.as_str() {
-                TOPIC_DIAGNOSTICS => rec.diagnostics.push(serde_json::from_slice(&msg.data).map_err(|e| decode_err(e.to_string()))?),
-                TOPIC_TRACERS => rec.tracers.push(rmp_serde::from_slice(&msg.data).map_err(|e| decode_err(e.to_string()))?),
-                TOPIC_EVENTS => rec.events.push(serde_json::from_slice(&msg.data).map_err(|e| decode_err(e.to_string()))?),
-                TOPIC_PARTICLES => rec.particle_blobs.push(msg.data.into_owned()),
-                _ => {}
+        // drive direction (L) and its normal (T), known once the metadata is read
+        let mut axes: Option<([f64; 2], [f64; 2])> = None;
+        let end = stream::for_each(path, |item| {
+            match item {
+                Item::Schema { id, name, .. } => {
+                    schemas.insert(id, name.to_string());
+                }
+                Item::Channel { id, schema_id, topic, encoding } => {
+                    topics.insert(id, (topic.to_string(), schemas.get(&schema_id).cloned().unwrap_or_default(), encoding.to_string()));
+                }
+                Item::Metadata(m) if m.name == "poresph" => {
+                    check_version(&p, &m.metadata)?;
+                    rec.metadata = m.metadata.clone();
+                    let scene = crate::scene::parse_scene(rec.metadata.get("scene_toml").map_or("", |s| s.as_str()), &[]).map_err(|e| {
+                        RecordError::NotARecording { path: p.clone(), message: format!("its stored scene does not resolve: {e}") }
+                    })?;
+                    let e = crate::run::drive_direction(&scene);
+                    axes = Some((e, [-e[1], e[0]]));
+                }
+                Item::Metadata(_) => {}
+                Item::Message { channel_id, log_time, data, .. } => {
+                    let Some((topic, schema, encoding)) = topics.get(&channel_id) else { return Ok(()) };
+                    let t = log_time as f64 * 1e-9;
+                    let info = chans.entry(topic.clone()).or_insert_with(|| ChannelInfo {
+                        topic: topic.clone(),
+                        schema: schema.clone(),
+                        encoding: encoding.clone(),
+                        messages: 0,
+                        first_time: t,
+                        last_time: t,
+                    });
+                    info.messages += 1;
+                    info.first_time = info.first_time.min(t);
+                    info.last_time = info.last_time.max(t);
+                    let decode_err = |m: String| RecordError::Decode { path: p.clone(), topic: topic.clone(), message: m };
+                    match topic.as_str() {
+                        TOPIC_DIAGNOSTICS => rec.diagnostics.push(serde_json::from_slice(data).map_err(|e| decode_err(e.to_string()))?),
+                        TOPIC_TRACERS => {
+                            let m: TracersMsg = rmp_serde::from_slice(data).map_err(|e| decode_err(e.to_string()))?;
+                            let (e, t) = axes.ok_or_else(|| decode_err("a /tracers message before the poresph metadata".into()))?;
+                            rec.tracers.push(TracerRecord { time: m.time, tag_time: m.tag_time, moments: m.moments(e, t) });
+                        }
+                        TOPIC_EVENTS => rec.events.push(serde_json::from_slice(data).map_err(|e| decode_err(e.to_string()))?),
+                        TOPIC_PARTICLES => {
+                            rec.particle_snapshots += 1;
+                            rec.last_particle_blob = Some(data.to_vec());
+                        }
+                        _ => {}
+                    }
+                }
             }
+            Ok(())
+        })?;
+        if rec.metadata.is_empty() {
+            return Err(RecordError::NotARecording { path: p, message: "no 'poresph' metadata record".into() });
         }
+        rec.complete = end.complete;
         rec.channels = chans.into_values().collect();
         Ok(rec)
     }
@@ -104,38 +136,26 @@ impl Recording {
     }
 
     pub fn particle_snapshots(&self) -> usize {
-        self.particle_blobs.len()
+        self.particle_snapshots
     }
 
-    /// Decodes particle snapshot `k`.
-    pub fn particles(&self, k: usize) -> Result<ParticlesMsg, RecordError> {
-        rmp_serde::from_slice(&self.particle_blobs[k]).map_err(|e| RecordError::Decode {
-            path: self.path.clone(),
-            topic: TOPIC_PARTICLES.into(),
-            message: e.to_string(),
-        })
+    /// Decodes the last particle snapshot, if any.
+    pub fn last_particles(&self) -> Result<Option<ParticlesMsg>, RecordError> {
+        self.last_particle_blob
+            .as_ref()
+            .map(|b| {
+                rmp_serde::from_slice(b).map_err(|e| RecordError::Decode { path: self.path.clone(), topic: TOPIC_PARTICLES.into(), message: e.to_string() })
+            })
+            .transpose()
     }
 }
 
-/// The 'poresph' metadata record: from the summary's index, or by scanning the data section
-/// when the summary is missing.
-fn read_metadata(buf: &[u8], summary: Option<&mcap::read::Summary>) -> Option<BTreeMap<String, String>> {
-    if let Some(s) = summary {
-        for idx in &s.metadata_indexes {
-            if idx.name == "poresph" {
-                if let Ok(m) = mcap::read::metadata(buf, idx) {
-                    return Some(m.metadata);
-                }
-            }
-        }
+/// Refuses a recording whose schema major version differs from ours.
+pub(crate) fn check_version(path: &str, metadata: &BTreeMap<String, String>) -> Result<(), RecordError> {
+    let version = metadata.get("schema_version").cloned().unwrap_or_default();
+    let major = |v: &str| v.split('.').next().unwrap_or("").to_string();
+    if major(&version) != major(SCHEMA_VERSION) {
+        return Err(RecordError::UnsupportedVersion { path: path.into(), found: version, supported: major(SCHEMA_VERSION) });
     }
-    let reader = mcap::read::LinearReader::new(buf).ok()?;
-    for rec in reader {
-        match rec {
-            Ok(mcap::records::Record::Metadata(m)) if m.name == "poresph" => return Some(m.metadata),
-            Ok(_) => continue,
-            Err(_) => break,
-        }
-    }
-    None
+    Ok(())
 }

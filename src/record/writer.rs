@@ -7,6 +7,17 @@ use std::fs::File;
 use std::io::BufWriter;
 use std::time::{Duration, Instant};
 
+/// An MCAP writer with the settings every poresph file uses: zstd chunks of at most 4 MiB,
+/// with summary and indexes.
+pub(crate) fn open_writer(file: File) -> mcap::McapResult<mcap::Writer<BufWriter<File>>> {
+    mcap::WriteOptions::new()
+        .compression(Some(mcap::Compression::Zstd))
+        .profile("poresph")
+        .library(concat!("poresph ", env!("CARGO_PKG_VERSION")))
+        .chunk_size(Some(4 << 20))
+        .create(BufWriter::new(file))
+}
+
 struct Channels {
     diagnostics: u16,
     particles: u16,
@@ -40,13 +51,7 @@ impl Recorder {
         }
         let file = File::create(path).map_err(|source| RecordError::Io { action: "create", path: p.clone(), source })?;
         let mcap_err = |e: mcap::McapError| RecordError::Mcap { path: p.clone(), message: e.to_string() };
-        let mut w = mcap::WriteOptions::new()
-            .compression(Some(mcap::Compression::Zstd))
-            .profile("poresph")
-            .library(concat!("poresph ", env!("CARGO_PKG_VERSION")))
-            .chunk_size(Some(4 << 20))
-            .create(BufWriter::new(file))
-            .map_err(mcap_err)?;
+        let mut w = open_writer(file).map_err(mcap_err)?;
         let none = BTreeMap::new();
         let chan = |w: &mut mcap::Writer<_>, topic: &str, schema: &str, name: &str, enc: &str| -> Result<u16, RecordError> {
             let sid = w.add_schema(name, "jsonschema", schema.as_bytes()).map_err(mcap_err)?;
