@@ -1,11 +1,23 @@
 //! `info` and `analyze`: subcommands that read only a recording.
 
-use anyhow::{bail, Context, Result};
+use anyhow::{Context, Result};
 use clap::{Args, Subcommand};
 use poresph::analysis;
 use poresph::record::Recording;
 use polars::prelude::*;
 use std::path::{Path, PathBuf};
+
+/// Input the command cannot work with (exit code 2): a recording that lacks what an analysis
+/// needs, a time window outside the data.
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct BadInput(pub String);
+
+/// The window given holds too little of what an analysis needs.
+fn window_error(c: &Common, what: &str) -> anyhow::Error {
+    let w = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:e} s"));
+    BadInput(format!("{}: no {what} in the time window --from {} --to {} (see `poresph info` for the time range)", c.recording.display(), w(c.from), w(c.to))).into()
+}
 
 /// Options every analysis takes.
 #[derive(Args, Debug, Clone)]
@@ -65,6 +77,25 @@ fn open(path: &Path) -> Result<Recording> {
         eprintln!("warning: {} has no summary (the run was cut short); reading what it holds", path.display());
     }
     Ok(rec)
+}
+
+/// Where `run --resume REC` picks up: the last /particles snapshot of REC, the diagnostics
+/// up to it and whether steady state had been found by then.
+pub fn resume_point(path: &Path) -> Result<crate::Start> {
+    let rec = open(path)?;
+    let scene = rec.scene().context("the scene stored in the recording does not resolve")?;
+    let Some(snapshot) = rec.last_particles()? else {
+        return Err(BadInput(format!("{} has no /particles snapshot to resume from", path.display())).into());
+    };
+    let step = snapshot.step;
+    let history: Vec<_> = rec.diagnostics.iter().filter(|d| d.step <= step).cloned().collect();
+    let steady_time = rec.events.iter().find(|e| e.kind == poresph::run::EventKind::Steady && e.step <= step).map(|e| e.time);
+    Ok(crate::Start::Resume {
+        from: path.to_path_buf(),
+        scene: Box::new(scene),
+        snapshot: Box::new(snapshot),
+        resumed: poresph::run::Resumed { history, steady_time },
+    })
 }
 
 pub fn info(path: &Path, json: bool) -> Result<()> {
@@ -151,7 +182,7 @@ pub fn analyze(what: Analysis) -> Result<()> {
                 _ => None,
             };
             let Some(result) = analysis::flow(&in_window, &scene, rec.particle_counts(), profile_error) else {
-                bail!("no /diagnostics records in the window");
+                return Err(window_error(&c, "/diagnostics records"));
             };
             let mut w = analysis::window(&diag, c.from, c.to)?;
             write_outputs(&mut w, &c)?;
@@ -178,7 +209,7 @@ fn tracer_analysis(kind: TracerAnalysis, c: Common) -> Result<()> {
     let rec = open(&c.recording)?;
     let scene = rec.scene()?;
     if rec.tracers.is_empty() {
-        bail!("{} has no /tracers records: the scene tagged no tracers (give it a [tracers] table)", c.recording.display());
+        return Err(BadInput(format!("{} has no /tracers records: the scene tagged no tracers (give it a [tracers] table)", c.recording.display())).into());
     }
     let e = poresph::run::drive_direction(&scene);
     let mom = analysis::moments_frame(&rec.tracers)?;
@@ -186,27 +217,27 @@ fn tracer_analysis(kind: TracerAnalysis, c: Common) -> Result<()> {
     write_outputs(&mut w, &c)?;
     let t = analysis::values(&w, "time")?;
     let col = |name: &str| analysis::values(&w, name);
-    const TOO_FEW: &str = "need at least two /tracers records in the window";
+    const TOO_FEW: &str = "pair of /tracers records";
     match kind {
         TracerAnalysis::Tortuosity => {
             if let Some(p) = &c.plot {
                 crate::plot::series(p, "Tortuosity (eq 5.16)", "t (s)", "T", &[("T", t, col("tortuosity")?)], false)?;
             }
-            print(&analysis::tortuosity(&w)?.context("no tracer has moved in the window")?, c.json)
+            print(&analysis::tortuosity(&w)?.ok_or_else(|| window_error(&c, "moved tracers"))?, c.json)
         }
         TracerAnalysis::Seepage => {
             if let Some(p) = &c.plot {
                 crate::plot::series(p, "First moment (eq 5.3)", "t (s)", "M1 (m)", &[("M1_L", t.clone(), col("m1_L")?), ("M1_T", t, col("m1_T")?)], false)?;
             }
             let diag = analysis::diagnostics_frame(&rec.diagnostics)?;
-            print(&analysis::seepage(&w, &diag, e)?.context(TOO_FEW)?, c.json)
+            print(&analysis::seepage(&w, &diag, e)?.ok_or_else(|| window_error(&c, TOO_FEW))?, c.json)
         }
         TracerAnalysis::Dispersion => {
             if let Some(p) = &c.plot {
                 let tr = col("t_rel")?;
                 crate::plot::series(p, "Centred second moment (eq 5.5)", "t - t_tag (s)", "M2 (m^2)", &[("M2_L", tr.clone(), col("m2_L")?), ("M2_T", tr, col("m2_T")?)], true)?;
             }
-            print(&analysis::dispersion(&w)?.context(TOO_FEW)?, c.json)
+            print(&analysis::dispersion(&w)?.ok_or_else(|| window_error(&c, TOO_FEW))?, c.json)
         }
     }
 }

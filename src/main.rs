@@ -8,7 +8,7 @@ mod cli;
 mod plot;
 
 use poresph::record::Recorder;
-use poresph::run::{run, summarise, EventKind, Observer, RunSummary};
+use poresph::run::{run_from, summarise, EventKind, Observer, RunSummary};
 use poresph::scene::{builtin_names, builtin_text, load_scene, DEFAULT_SCENE};
 use poresph::{RunError, SceneError, Simulation};
 
@@ -42,6 +42,11 @@ enum Command {
         /// Do not write a recording.
         #[arg(long, conflicts_with = "out")]
         no_record: bool,
+        /// Continue the run recorded in REC from its last /particles snapshot (same scene, same
+        /// numbers as an uninterrupted run). The new recording holds REC's messages up to that
+        /// snapshot, then the continuation.
+        #[arg(long, value_name = "REC", conflicts_with_all = ["scene", "set"])]
+        resume: Option<std::path::PathBuf>,
     },
     /// Summarise a recording: channels, message counts, time range, scene.
     Info {
@@ -89,7 +94,8 @@ enum SceneAction {
 fn main() {
     let cli = Cli::parse();
     if let Err(e) = dispatch(cli) {
-        let code = if e.downcast_ref::<SceneError>().is_some() {
+        let bad_input = e.downcast_ref::<SceneError>().is_some() || e.downcast_ref::<poresph::record::RecordError>().is_some() || e.downcast_ref::<cli::BadInput>().is_some();
+        let code = if bad_input {
             2
         } else if e.downcast_ref::<RunError>().is_some() {
             3
@@ -139,12 +145,14 @@ fn dispatch(cli: Cli) -> Result<()> {
             );
             Ok(())
         }
-        Command::Run { scene, set, threads, max_steps, json, out, no_record } => {
-            let name = scene.as_deref().unwrap_or(DEFAULT_SCENE);
-            let resolved = load_scene(name, &set)?;
+        Command::Run { scene, set, threads, max_steps, json, out, no_record, resume } => {
+            let start = match resume {
+                Some(rec) => cli::resume_point(&rec)?,
+                None => Start::Fresh(load_scene(scene.as_deref().unwrap_or(DEFAULT_SCENE), &set)?),
+            };
             let pool = pool(threads)?;
-            let out = (!no_record).then(|| out.unwrap_or_else(|| cli::default_recording_path(&resolved.name)));
-            let summary = pool.install(|| run_scene(resolved, max_steps, json, out.as_deref()))?;
+            let out = (!no_record).then(|| out.unwrap_or_else(|| cli::default_recording_path(&start.scene().name)));
+            let summary = pool.install(|| run_scene(start, max_steps, json, out.as_deref()))?;
             if json {
                 println!("{}", serde_json::to_string_pretty(&summary)?);
             } else {
@@ -198,9 +206,42 @@ impl Observer for CliObserver {
     }
 }
 
-fn run_scene(scene: poresph::Resolved, max_steps: Option<u64>, quiet: bool, out: Option<&std::path::Path>) -> Result<RunSummary> {
-    let mut sim = Simulation::new(scene);
-    let recorder = out.map(|p| Recorder::create(p, &sim)).transpose()?;
+/// How a run starts: from a scene, or from a recording's last snapshot.
+pub enum Start {
+    Fresh(poresph::Resolved),
+    Resume { from: std::path::PathBuf, scene: Box<poresph::Resolved>, snapshot: Box<poresph::record::ParticlesMsg>, resumed: poresph::run::Resumed },
+}
+
+impl Start {
+    fn scene(&self) -> &poresph::Resolved {
+        match self {
+            Start::Fresh(s) => s,
+            Start::Resume { scene, .. } => scene,
+        }
+    }
+}
+
+fn run_scene(start: Start, max_steps: Option<u64>, quiet: bool, out: Option<&std::path::Path>) -> Result<RunSummary> {
+    let (mut sim, recorder, resumed) = match start {
+        Start::Fresh(scene) => {
+            let sim = Simulation::new(scene);
+            let recorder = out.map(|p| Recorder::create(p, &sim)).transpose()?;
+            (sim, recorder, None)
+        }
+        Start::Resume { from, scene, snapshot, resumed } => {
+            let sim = Simulation::from_snapshot(*scene, &snapshot).map_err(|m| cli::BadInput(format!("cannot resume {}: {m}", from.display())))?;
+            let recorder = match out {
+                Some(p) => {
+                    let meta = [("resumed_from".to_string(), from.display().to_string()), ("resumed_at_step".to_string(), sim.step.to_string())];
+                    let mut r = Recorder::create_with_metadata(p, &sim, meta.into_iter().collect())?;
+                    r.copy_until(&from, snapshot.time)?;
+                    Some(r)
+                }
+                None => None,
+            };
+            (sim, recorder, Some(resumed))
+        }
+    };
     let s = &sim.scene;
     if !quiet {
         eprintln!(
@@ -218,7 +259,7 @@ fn run_scene(scene: poresph::Resolved, max_steps: Option<u64>, quiet: bool, out:
     let bar = ProgressBar::new_spinner();
     bar.set_style(ProgressStyle::with_template("{spinner} [{elapsed_precise}] {msg}").unwrap());
     let mut obs = CliObserver { bar, recorder };
-    let outcome = run(&mut sim, max_steps, &mut obs);
+    let outcome = run_from(&mut sim, max_steps, &mut obs, resumed);
     obs.bar.finish_and_clear();
     if let Some(mut r) = obs.recorder.take() {
         r.finish()?;

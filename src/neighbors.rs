@@ -78,6 +78,28 @@ impl NeighborList {
         })
     }
 
+    /// Positions of the particles at the last build (what [`NeighborList::stale`] compares to).
+    pub fn reference_positions(&self) -> (&[f64], &[f64]) {
+        (&self.x_ref, &self.y_ref)
+    }
+
+    /// Rebuilds the lists of a restored state exactly as its last build made them: from the
+    /// positions at that build and without reordering (the stored order is the order that
+    /// build produced). Fails if the stored order is not that build's order.
+    pub fn restore(&mut self, p: &mut Particles, domain: &Domain, radius: f64, x_ref: &[f64], y_ref: &[f64], builds: u64) -> Result<(), String> {
+        if x_ref.len() != p.len() || y_ref.len() != p.len() {
+            return Err(format!("{} reference positions for {} particles", x_ref.len(), p.len()));
+        }
+        let now = (std::mem::replace(&mut p.x, x_ref.to_vec()), std::mem::replace(&mut p.y, y_ref.to_vec()));
+        let perm = self.rebuild(p, domain, radius);
+        if perm.iter().enumerate().any(|(i, &j)| j as usize != i) {
+            return Err("the stored particle order is not the order of the last neighbour build".into());
+        }
+        (p.x, p.y) = now;
+        self.builds = builds;
+        Ok(())
+    }
+
     /// Sorts the particles into cell order (fluid first) and builds the lists. Returns the
     /// permutation applied (new index i holds old index perm[i]) so callers can reorder
     /// their own per-particle arrays.

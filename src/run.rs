@@ -67,6 +67,7 @@ pub struct RunOutcome {
 #[serde(rename_all = "snake_case")]
 pub enum EventKind {
     Started,
+    Resumed,
     Steady,
     TracersTagged,
     Warning,
@@ -85,25 +86,55 @@ pub trait Observer {
 pub struct Quiet;
 impl Observer for Quiet {}
 
+/// Where a resumed run picks up: the diagnostics recorded up to its snapshot (for the
+/// steady-state test) and when steady state was found.
+pub struct Resumed {
+    pub history: Vec<Diagnostics>,
+    pub steady_time: Option<f64>,
+}
+
 /// Runs until the end time, the step cap, or steady state (when the scene asks for it). With
 /// tracers, steady state (or `tracers.at`) tags them and the run goes on for `tracers.duration`.
 pub fn run(sim: &mut Simulation, max_steps: Option<u64>, observer: &mut dyn Observer) -> Result<RunOutcome, RunError> {
+    run_from(sim, max_steps, observer, None)
+}
+
+/// [`run`], or its continuation from a restored snapshot (`resumed`).
+pub fn run_from(sim: &mut Simulation, max_steps: Option<u64>, observer: &mut dyn Observer, resumed: Option<Resumed>) -> Result<RunOutcome, RunError> {
     let start = std::time::Instant::now();
     let every = sim.scene.diagnostics_every as u64;
     let cap = max_steps.or(sim.scene.max_steps);
     let tracers = sim.scene.file.tracers.clone();
-    let mut history = vec![sim.diagnostics()];
-    observer.event(sim, EventKind::Started, &format!("{} particles", sim.particles.len()));
-    observer.step(sim, Some(&history[0]));
-    let mut steady_time = None;
     let tag = |sim: &mut Simulation, observer: &mut dyn Observer, spec: &crate::scene::TracerSpec| {
         let n = sim.tag_tracers(spec);
         observer.event(sim, EventKind::TracersTagged, &format!("{n} tracers tagged; following them for {} s", spec.duration));
     };
-    if let Some(spec) = tracers.as_ref().filter(|t| t.when == TagWhen::Time && t.at == Some(0.0)) {
-        tag(sim, observer, spec);
+    let (mut history, mut steady_time) = match resumed {
+        Some(r) => {
+            observer.event(sim, EventKind::Resumed, &format!("resumed at step {}", sim.step));
+            (r.history, r.steady_time)
+        }
+        None => {
+            let first = sim.diagnostics();
+            observer.event(sim, EventKind::Started, &format!("{} particles", sim.particles.len()));
+            observer.step(sim, Some(&first));
+            (vec![first], None)
+        }
+    };
+    if sim.tag_time.is_none() {
+        if let Some(spec) = tracers.as_ref().filter(|t| t.when == TagWhen::Time && t.at == Some(0.0)) {
+            tag(sim, observer, spec);
+        }
+        // a snapshot taken between the steady-state test and the tagging it triggers
+        if let Some(spec) = tracers.as_ref().filter(|t| t.when == TagWhen::Steady && steady_time.is_some()) {
+            tag(sim, observer, spec);
+        }
     }
     let result = loop {
+        // a flow-only run ends at steady state (a resumed one may already be there)
+        if steady_time.is_some() && tracers.is_none() {
+            break Ok(());
+        }
         // the end: the scene's end time, or the end of the tracer phase
         let end = match (&tracers, sim.tag_time) {
             (Some(t), Some(t0)) => Some(sim.scene.end_time.map_or(t0 + t.duration, |e| e.min(t0 + t.duration))),
@@ -137,10 +168,8 @@ pub fn run(sim: &mut Simulation, max_steps: Option<u64>, observer: &mut dyn Obse
                     if is_steady(&history, sim.drive_direction(), sim.scene.steady_window, tol) {
                         steady_time = Some(sim.time);
                         observer.event(sim, EventKind::Steady, &format!("steady: Darcy velocity changed by less than {tol} over {} s", sim.scene.steady_window));
-                        match tracers.as_ref() {
-                            Some(t) if t.when == TagWhen::Steady => tag(sim, observer, t),
-                            Some(_) => {}
-                            None => break Ok(()),
+                        if let Some(t) = tracers.as_ref().filter(|t| t.when == TagWhen::Steady) {
+                            tag(sim, observer, t);
                         }
                     }
                 }

@@ -133,6 +133,67 @@ impl Simulation {
         sim
     }
 
+    /// What a bit-for-bit resume needs beyond the particle state (stored in /particles).
+    pub fn resume_state(&self) -> crate::record::ResumeState {
+        let p = &self.particles;
+        let (xr, yr) = self.neighbors.reference_positions();
+        crate::record::ResumeState {
+            tau: self.tau,
+            tag_time: self.tag_time,
+            neighbor_builds: self.neighbors.builds,
+            ax: self.rates.ax.clone(),
+            ay: self.rates.ay.clone(),
+            drho: self.rates.drho.clone(),
+            x_ref: xr.to_vec(),
+            y_ref: yr.to_vec(),
+            path: p.path.clone(),
+            x0: p.x0.clone(),
+            y0: p.y0.clone(),
+        }
+    }
+
+    /// The simulation of `scene` in the state of a recorded particle snapshot, so that
+    /// stepping on gives the same numbers as the run that recorded it, bit for bit.
+    pub fn from_snapshot(scene: Resolved, msg: &crate::record::ParticlesMsg) -> Result<Self, String> {
+        let Some(r) = msg.resume.as_ref() else {
+            return Err(format!("the snapshot (schema {}) lacks the resume state; only recordings of schema 1.1 or later resume", msg.schema_version));
+        };
+        // placement again, for what the snapshot does not hold (surfaces, the initial deviation)
+        let mut sim = Simulation::new(scene);
+        let n = msg.id.len();
+        let lens = [msg.x.len(), msg.y.len(), msg.vx.len(), msg.vy.len(), msg.rho.len(), msg.mass.len(), msg.surface.len(), msg.kind.len(), msg.cross_x.len(), msg.cross_y.len()];
+        let rlens = [r.ax.len(), r.ay.len(), r.drho.len(), r.path.len(), r.x0.len(), r.y0.len()];
+        if n != sim.particles.len() || lens.iter().chain(&rlens).any(|&l| l != n) {
+            return Err(format!("the snapshot holds {n} particles (arrays of lengths {lens:?}, {rlens:?}); the scene places {}", sim.particles.len()));
+        }
+        let p = &mut sim.particles;
+        p.id = msg.id.clone();
+        p.x = msg.x.clone();
+        p.y = msg.y.clone();
+        p.vx = msg.vx.clone();
+        p.vy = msg.vy.clone();
+        p.rho = msg.rho.clone();
+        p.mass = msg.mass.clone();
+        p.surface = msg.surface.clone();
+        p.cross_x = msg.cross_x.clone();
+        p.cross_y = msg.cross_y.clone();
+        p.tracer = msg.kind.iter().map(|&k| k == 2).collect();
+        p.path = r.path.clone();
+        p.x0 = r.x0.clone();
+        p.y0 = r.y0.clone();
+        p.n_fluid = msg.surface.iter().take_while(|&&s| s == crate::particles::FLUID).count();
+        sim.neighbors.restore(&mut sim.particles, &sim.domain, sim.search_radius, &r.x_ref, &r.y_ref, r.neighbor_builds)?;
+        sim.rates.resize(n);
+        sim.rates.ax = r.ax.clone();
+        sim.rates.ay = r.ay.clone();
+        sim.rates.drho = r.drho.clone();
+        sim.time = msg.time;
+        sim.step = msg.step;
+        sim.tau = r.tau;
+        sim.tag_time = r.tag_time;
+        Ok(sim)
+    }
+
     fn rebuild_neighbors(&mut self) {
         let perm = self.neighbors.rebuild(&mut self.particles, &self.domain, self.search_radius);
         self.rates.permute(&perm);

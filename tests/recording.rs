@@ -175,3 +175,74 @@ fn seepage_velocity_equals_darcy_velocity_over_represented_porosity() {
     assert!((d["m0"].as_f64().unwrap() - 1.0).abs() < 1e-12);
     assert!(d["D_L"].as_f64().unwrap() > 0.0);
 }
+
+/// A run's final results without what legitimately differs between two runs of it.
+fn results(mut v: serde_json::Value) -> serde_json::Value {
+    let m = v.as_object_mut().unwrap();
+    m.remove("wall_seconds");
+    m.remove("recording");
+    v
+}
+
+#[test]
+fn a_resumed_run_ends_bit_for_bit_like_an_uninterrupted_one() {
+    // convection: a flow phase, steady state, tagging, then tracers; stopped after tagging
+    let sets = ["resolution.length=throat", "resolution.across=12", "tracers.duration=2", "record.particles_every=500"];
+    let (full, part, cont) = (tmp("full.mcap"), tmp("part.mcap"), tmp("cont.mcap"));
+    let a = run_to(&full, "convection-square", &sets);
+    let mut args = vec!["run", "convection-square", "--max-steps", "1500", "--out", part.to_str().unwrap(), "--json"];
+    for s in &sets {
+        args.extend(["--set", s]);
+    }
+    let b = json(&args);
+    assert_eq!(b["steps"], 1500);
+    assert!(a["steps"].as_u64().unwrap() > 1500, "the full run must go past the cut");
+    let c = json(&["run", "--resume", part.to_str().unwrap(), "--out", cont.to_str().unwrap(), "--json"]);
+    assert_eq!(results(c), results(a), "final results after resuming");
+    // the continued recording replays like the uninterrupted one
+    for what in ["flow", "tortuosity", "seepage", "dispersion"] {
+        let x = json(&["analyze", what, full.to_str().unwrap(), "--json"]);
+        let y = json(&["analyze", what, cont.to_str().unwrap(), "--json"]);
+        assert_eq!(x, y, "analyze {what}");
+    }
+    for p in [&full, &part, &cont] {
+        let _ = std::fs::remove_file(p);
+    }
+}
+
+#[test]
+fn a_killed_run_resumes_to_the_same_numbers() {
+    let sets = ["--set", "resolution.across=30", "--set", "time.steady_tol=1e-12", "--set", "time.max_steps=6000", "--set", "record.particles_every=200"];
+    let (full, killed, cont) = (tmp("k-full.mcap"), tmp("k-killed.mcap"), tmp("k-cont.mcap"));
+    let mut args = vec!["run", "square-lattice", "--json", "--out", full.to_str().unwrap()];
+    args.extend(sets);
+    let a = json(&args);
+    let mut args = vec!["run", "square-lattice", "--out", killed.to_str().unwrap()];
+    args.extend(sets);
+    let mut child = bin().args(&args).stderr(std::process::Stdio::null()).stdout(std::process::Stdio::null()).spawn().unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(2500));
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let info = json(&["info", killed.to_str().unwrap(), "--json"]);
+    let snapshots = info["channels"].as_array().unwrap().iter().find(|c| c["topic"] == "/particles").map_or(0, |c| c["messages"].as_u64().unwrap());
+    assert!(info["complete"] == false && snapshots >= 1, "{info}");
+    let c = json(&["run", "--resume", killed.to_str().unwrap(), "--out", cont.to_str().unwrap(), "--json"]);
+    assert_eq!(results(c), results(a), "final results after resuming a killed run");
+    for p in [&full, &killed, &cont] {
+        let _ = std::fs::remove_file(p);
+    }
+}
+
+#[test]
+fn resume_refuses_a_recording_without_snapshots() {
+    let rec = tmp("nosnap.mcap");
+    run_to(&rec, "poiseuille", &["resolution.across=10", "time.end=0.001", "record.particles_every=0", "time.steady_tol=1e-12"]);
+    // the final snapshot is always written; a file cut before any snapshot has none
+    let bytes = std::fs::read(&rec).unwrap();
+    let cut = tmp("nosnap-cut.mcap");
+    std::fs::write(&cut, &bytes[..600.min(bytes.len())]).unwrap();
+    let out = bin().args(["run", "--resume", cut.to_str().unwrap(), "--no-record"]).output().unwrap();
+    assert_eq!(out.status.code(), Some(2), "{}", String::from_utf8_lossy(&out.stderr));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("no /particles snapshot") || err.contains("metadata"), "{err}");
+}

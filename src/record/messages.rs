@@ -24,6 +24,27 @@ pub struct ParticlesMsg {
     pub rho: Vec<f64>,
     pub pressure: Vec<f64>,
     pub mass: Vec<f64>,
+    /// What `run --resume` needs beyond the state above (schema 1.1; empty in 1.0 files).
+    #[serde(default)]
+    pub resume: Option<ResumeState>,
+}
+
+/// The solver state a bit-for-bit resume needs: the last midpoint rates the next predictor
+/// reuses (section 3.2.8), the positions at the last neighbour build, and the tracer
+/// trajectories, in storage order.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct ResumeState {
+    pub tau: f64,
+    pub tag_time: Option<f64>,
+    pub neighbor_builds: u64,
+    pub ax: Vec<f64>,
+    pub ay: Vec<f64>,
+    pub drho: Vec<f64>,
+    pub x_ref: Vec<f64>,
+    pub y_ref: Vec<f64>,
+    pub path: Vec<f64>,
+    pub x0: Vec<f64>,
+    pub y0: Vec<f64>,
 }
 
 impl ParticlesMsg {
@@ -50,6 +71,7 @@ impl ParticlesMsg {
             rho: p.rho.clone(),
             pressure: p.rho.iter().map(|&r| sim.pressure_of(r)).collect(),
             mass: p.mass.clone(),
+            resume: Some(sim.resume_state()),
         }
     }
 }

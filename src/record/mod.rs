@@ -8,7 +8,7 @@ mod recover;
 pub mod stream;
 mod writer;
 
-pub use messages::{EventMsg, ParticlesMsg, TracersMsg};
+pub use messages::{EventMsg, ParticlesMsg, ResumeState, TracersMsg};
 pub use reader::{ChannelInfo, Recording, TracerRecord};
 pub use recover::{recover, Recovered};
 pub use writer::Recorder;
@@ -16,7 +16,7 @@ pub use writer::Recorder;
 use thiserror::Error;
 
 /// Version of the recording layout; a reader refuses an unknown major version.
-pub const SCHEMA_VERSION: &str = "1.0";
+pub const SCHEMA_VERSION: &str = "1.1";
 
 pub const TOPIC_DIAGNOSTICS: &str = "/diagnostics";
 pub const TOPIC_PARTICLES: &str = "/particles";

@@ -44,6 +44,11 @@ pub struct Recorder {
 
 impl Recorder {
     pub fn create(path: &std::path::Path, sim: &Simulation) -> Result<Self, RecordError> {
+        Self::create_with_metadata(path, sim, BTreeMap::new())
+    }
+
+    /// [`Recorder::create`] with more entries for the 'poresph' metadata record.
+    pub fn create_with_metadata(path: &std::path::Path, sim: &Simulation, extra: BTreeMap<String, String>) -> Result<Self, RecordError> {
         let scene = &sim.scene;
         let p = path.display().to_string();
         if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
@@ -74,6 +79,7 @@ impl Recorder {
         meta.insert("scene_json".to_string(), scene_json);
         meta.insert("particles_fluid".to_string(), sim.particles.n_fluid.to_string());
         meta.insert("particles_boundary".to_string(), sim.particles.n_boundary().to_string());
+        meta.extend(extra);
         w.write_metadata(&mcap::records::Metadata { name: "poresph".into(), metadata: meta }).map_err(mcap_err)?;
         let r = &scene.file.record;
         Ok(Recorder {
@@ -91,9 +97,13 @@ impl Recorder {
     }
 
     fn put(&mut self, channel: u16, topic: &'static str, time: f64, data: &[u8]) {
+        self.put_at(channel, topic, log_time(time), data)
+    }
+
+    fn put_at(&mut self, channel: u16, topic: &'static str, ns: u64, data: &[u8]) {
         let Some(w) = self.writer.as_mut() else { return };
         self.seq += 1;
-        let header = mcap::records::MessageHeader { channel_id: channel, sequence: self.seq, log_time: log_time(time), publish_time: log_time(time) };
+        let header = mcap::records::MessageHeader { channel_id: channel, sequence: self.seq, log_time: ns, publish_time: ns };
         if let Err(e) = w.write_to_known_channel(&header, data) {
             self.error.get_or_insert(RecordError::Mcap { path: self.path.clone(), message: e.to_string() });
         }
@@ -104,6 +114,45 @@ impl Recorder {
             }
             self.last_flush = Instant::now();
         }
+    }
+
+    /// Copies into this recording the messages of `src` up to the time of the snapshot a
+    /// resumed run starts from (`until`, s), stopping early at the earlier run's 'finished'
+    /// event: what a run writes when it ends (the event, an off-interval tracer record and
+    /// snapshot) is not part of its continuation. Returns the number of messages copied.
+    pub fn copy_until(&mut self, src: &std::path::Path, until: f64) -> Result<u64, RecordError> {
+        let until = log_time(until);
+        let mut topics: BTreeMap<u16, String> = BTreeMap::new();
+        let (mut done, mut copied) = (false, 0u64);
+        super::stream::for_each(src, |item| {
+            match item {
+                super::stream::Item::Channel { id, topic, .. } => {
+                    topics.insert(id, topic.to_string());
+                }
+                super::stream::Item::Message { channel_id, log_time, data, .. } if !done && log_time <= until => {
+                    let Some(topic) = topics.get(&channel_id) else { return Ok(()) };
+                    let (ch, name) = match topic.as_str() {
+                        TOPIC_DIAGNOSTICS => (self.ch.diagnostics, TOPIC_DIAGNOSTICS),
+                        TOPIC_PARTICLES => (self.ch.particles, TOPIC_PARTICLES),
+                        TOPIC_TRACERS => (self.ch.tracers, TOPIC_TRACERS),
+                        TOPIC_VIZ => (self.ch.viz, TOPIC_VIZ),
+                        TOPIC_EVENTS => {
+                            if serde_json::from_slice::<EventMsg>(data).is_ok_and(|e| e.kind == EventKind::Finished) {
+                                done = true;
+                                return Ok(());
+                            }
+                            (self.ch.events, TOPIC_EVENTS)
+                        }
+                        _ => return Ok(()),
+                    };
+                    self.put_at(ch, name, log_time, data);
+                    copied += 1;
+                }
+                _ => {}
+            }
+            Ok(())
+        })?;
+        Ok(copied)
     }
 
     pub fn diagnostics(&mut self, d: &Diagnostics) {
