@@ -1,20 +1,46 @@
-//! The recording read by the reference Python MCAP reader (pip packages `mcap` and `msgpack`,
-//! installed by .ci/run): the same channels and counts, zstd chunks, our metadata and schemas,
-//! msgpack payloads and a foxglove.PointCloud that decodes to one point per particle.
+//! The recording read by a reader nobody here wrote: the reference Python MCAP reader (PyPI
+//! `mcap`, `msgpack`, `jsonschema`, installed into a virtualenv by .ci/run): the same channels
+//! and counts, zstd chunks, our metadata and schemas, msgpack payloads, and every
+//! /viz/particles message valid against the foxglove.PointCloud JSON Schema published in the
+//! npm package @foxglove/schemas (fetched from the npm registry by .ci/run).
 
 mod common;
 use common::json;
+use std::path::PathBuf;
 use std::process::Command;
+
+/// The Python to use: $PORESPH_PYTHON, else the virtualenv .ci/run makes, else python3.
+fn python() -> String {
+    if let Ok(p) = std::env::var("PORESPH_PYTHON") {
+        return p;
+    }
+    let venv = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("target/ci-venv/bin/python");
+    if venv.exists() {
+        return venv.display().to_string();
+    }
+    "python3".into()
+}
+
+/// The published PointCloud schema: $PORESPH_FOXGLOVE_SCHEMAS/PointCloud.json, or where
+/// .ci/run puts it.
+fn published_schema() -> Option<PathBuf> {
+    let dir = std::env::var("PORESPH_FOXGLOVE_SCHEMAS").map(PathBuf::from).unwrap_or_else(|_| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("target/foxglove-schemas"));
+    let p = dir.join("PointCloud.json");
+    p.exists().then_some(p)
+}
 
 #[test]
 fn python_mcap_reader_reads_our_recordings() {
-    let python_ok = Command::new("python3").args(["-c", "import mcap, msgpack"]).output().map(|o| o.status.success()).unwrap_or(false);
-    if !python_ok {
-        // CI installs the packages, so there a missing reader is a failure; elsewhere say so and skip.
-        assert!(std::env::var("CI").is_err(), "python3 with the mcap and msgpack packages is required in CI");
-        eprintln!("SKIPPED: python3 -m pip install mcap msgpack to run this interop test");
+    let py = python();
+    let python_ok = Command::new(&py).args(["-c", "import mcap, msgpack, jsonschema"]).output().map(|o| o.status.success()).unwrap_or(false);
+    let schema = published_schema();
+    if !python_ok || schema.is_none() {
+        // CI installs them, so there a missing piece is a failure; elsewhere say so and skip.
+        assert!(std::env::var("CI").is_err(), "CI needs {py} with mcap, msgpack and jsonschema, and the published PointCloud schema (see .ci/run)");
+        eprintln!("SKIPPED: run .ci/run once (virtualenv with mcap, msgpack, jsonschema; @foxglove/schemas) to run this interop test");
         return;
     }
+    let schema = schema.unwrap();
     let rec = std::env::temp_dir().join(format!("poresph-interop-{}.mcap", std::process::id()));
     let r = rec.to_str().unwrap();
     json(&[
@@ -22,7 +48,7 @@ fn python_mcap_reader_reads_our_recordings() {
         "--set", "record.viz_every=100", "--out", r, "--json",
     ]);
     let script = format!("{}/tests/interop/read_recording.py", env!("CARGO_MANIFEST_DIR"));
-    let out = Command::new("python3").args([&script, r]).output().unwrap();
+    let out = Command::new(&py).args([script.as_str(), r, schema.to_str().unwrap()]).output().unwrap();
     assert!(out.status.success(), "python reader failed: {}", String::from_utf8_lossy(&out.stderr));
     let py: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let info = json(&["info", r, "--json"]);
@@ -31,7 +57,12 @@ fn python_mcap_reader_reads_our_recordings() {
         assert_eq!(py["counts"][topic], c["messages"], "message count on {topic}");
     }
     assert_eq!(py["compression"], serde_json::json!(["zstd"]));
-    assert_eq!(py["schema_version"], "1.0");
+    assert_eq!(py["schema_version"], info["schema_version"]);
+    let clouds = info["channels"].as_array().unwrap().iter().find(|c| c["topic"] == "/viz/particles").unwrap()["messages"].as_u64().unwrap();
+    assert!(clouds >= 2);
+    assert_eq!(py["clouds_validated"].as_u64().unwrap(), clouds);
+    assert_eq!(py["cloud_errors"], serde_json::json!([]), "against the published foxglove.PointCloud schema");
+    assert_eq!(py["embedded_schema_is_published"], true);
     assert_eq!(py["scene_name"], "convection-square");
     let particles = info["particles"]["fluid"].as_u64().unwrap() + info["particles"]["boundary"].as_u64().unwrap();
     assert_eq!(py["particles"].as_u64().unwrap(), particles);

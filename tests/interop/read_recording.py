@@ -1,5 +1,8 @@
 """Reads a poresph recording with the reference Python MCAP reader (pip: mcap, msgpack) and
-prints what it found as JSON, so the Rust test can compare it with `poresph info`."""
+prints what it found as JSON, so the Rust test can compare it with `poresph info`. With a
+second argument, the foxglove.PointCloud JSON Schema published in npm's @foxglove/schemas
+(see fetch_foxglove_schema.py), it validates every /viz/particles message against it
+(pip: jsonschema) and compares it with the schema embedded in the recording."""
 import base64
 import json
 import sys
@@ -8,7 +11,14 @@ import msgpack
 from mcap.reader import make_reader
 
 path = sys.argv[1]
-out = {}
+published = None
+if len(sys.argv) > 2:
+    import jsonschema
+
+    with open(sys.argv[2]) as f:
+        published = json.load(f)
+    validator = jsonschema.Draft202012Validator(published)
+out = {"clouds_validated": 0, "cloud_errors": []}
 with open(path, "rb") as f:
     reader = make_reader(f)
     summary = reader.get_summary()
@@ -27,8 +37,13 @@ with open(path, "rb") as f:
             last_diag = json.loads(message.data)
         elif channel.topic == "/particles" and particles is None:
             particles = msgpack.unpackb(message.data)
-        elif channel.topic == "/viz/particles" and cloud is None:
-            cloud = json.loads(message.data)
+        elif channel.topic == "/viz/particles":
+            msg = json.loads(message.data)
+            cloud = cloud or msg
+            if published is not None:
+                out["cloud_errors"] += [e.message for e in validator.iter_errors(msg)][:3]
+                out["clouds_validated"] += 1
+                out["embedded_schema_is_published"] = json.loads(schema.data) == published
         elif channel.topic == "/tracers":
             tracers = msgpack.unpackb(message.data)
     out["last_darcy_velocity"] = last_diag["darcy_velocity"]
