@@ -3,10 +3,12 @@
 //!
 //! Layers: [`scene`] parses and validates input; [`geometry`] places particles;
 //! [`neighbors`] finds pairs; [`kernels`] and [`physics`] hold the SPH terms;
-//! [`simulation`] steps them in time; [`run`] drives a scene to its end and summarises it.
+//! [`simulation`] steps the flow in time and [`diffusion`] the concentration of fixed
+//! particles; [`run`] drives a scene to its end and summarises it.
 
 pub mod analysis;
 pub mod analytic;
+pub mod diffusion;
 pub mod error;
 pub mod geometry;
 pub mod kernels;

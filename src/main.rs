@@ -152,6 +152,13 @@ fn dispatch(cli: Cli) -> Result<()> {
             };
             let pool = pool(threads)?;
             let out = (!no_record).then(|| out.unwrap_or_else(|| cli::default_recording_path(&start.scene().name)));
+            if let Start::Fresh(scene) = &start {
+                if scene.physics == poresph::scene::Physics::Diffusion {
+                    let summary = pool.install(|| run_diffusion(scene.clone(), max_steps, json, out.as_deref()))?;
+                    println!("{}", serde_json::to_string_pretty(&summary)?);
+                    return Ok(());
+                }
+            }
             let summary = pool.install(|| run_scene(start, max_steps, json, out.as_deref()))?;
             if json {
                 println!("{}", serde_json::to_string_pretty(&summary)?);
@@ -271,6 +278,27 @@ fn run_scene(start: Start, max_steps: Option<u64>, quiet: bool, out: Option<&std
     let mut summary = summarise(&sim, &outcome);
     summary.recording = out.map(|p| p.display().to_string());
     Ok(summary)
+}
+
+fn run_diffusion(scene: poresph::Resolved, max_steps: Option<u64>, quiet: bool, out: Option<&std::path::Path>) -> Result<poresph::diffusion::DiffusionSummary> {
+    let mut sim = poresph::diffusion::DiffusionSim::new(scene);
+    if !quiet {
+        let s = &sim.scene;
+        eprintln!(
+            "{}: {} fluid + {} boundary particles ({} carry concentration), dx = {:.3e} m, h = {:.3e} m, tau = {:.3e} s (eq 4.4), kernel {}",
+            s.name,
+            sim.particles.n_fluid,
+            sim.particles.n_boundary(),
+            sim.n_active,
+            s.dx,
+            s.h,
+            sim.stable_time_step(),
+            s.kernel.name()
+        );
+    }
+    let mut obs = poresph::diffusion::QuietDiffusion;
+    let _ = out;
+    Ok(sim.run(max_steps, &mut obs))
 }
 
 fn print_summary(s: &RunSummary) {

@@ -16,7 +16,10 @@ pub fn place_particles(scene: &Resolved) -> Placement {
     let rho0 = scene.rho0;
     let dx = scene.dx;
     let layer = 3f64.sqrt() / 2.0 * dx;
-    let depth = 2.0 * scene.support();
+    // Boundary layers reach two kernel supports into the solid, or fill it for composite
+    // media, whose solid particles carry concentration (section 4.4.3).
+    let fill = scene.transport.as_ref().is_some_and(|t| t.composite());
+    let depth = if fill { f64::INFINITY } else { 2.0 * scene.support() };
     let mut p = Particles::default();
     let (lx, ly) = (scene.lx, scene.ly);
 

@@ -15,6 +15,13 @@ const BUILTIN: &[(&str, &str)] = &[
     ("convection-staggered-30", include_str!("../../scenes/convection-staggered-30.toml")),
     ("convection-hexagonal", include_str!("../../scenes/convection-hexagonal.toml")),
     ("convection-hexagonal-45", include_str!("../../scenes/convection-hexagonal-45.toml")),
+    ("diffusion-slab", include_str!("../../scenes/diffusion-slab.toml")),
+    ("diffusion-cylinder-source", include_str!("../../scenes/diffusion-cylinder-source.toml")),
+    ("diffusivity-square", include_str!("../../scenes/diffusivity-square.toml")),
+    ("diffusivity-staggered", include_str!("../../scenes/diffusivity-staggered.toml")),
+    ("diffusivity-hexagonal", include_str!("../../scenes/diffusivity-hexagonal.toml")),
+    ("diffusivity-ellipse", include_str!("../../scenes/diffusivity-ellipse.toml")),
+    ("diffusivity-composite", include_str!("../../scenes/diffusivity-composite.toml")),
 ];
 
 pub fn builtin_names() -> impl Iterator<Item = &'static str> {

@@ -7,7 +7,7 @@ mod resolve;
 
 pub use builtin::{builtin_names, builtin_text, DEFAULT_SCENE};
 pub use overrides::apply_overrides;
-pub use resolve::{Inclusion, Resolved, Shape};
+pub use resolve::{Inclusion, Resolved, Shape, Transport};
 
 use crate::error::SceneError;
 use crate::kernels::KernelKind;
@@ -20,8 +20,13 @@ pub struct SceneFile {
     pub name: String,
     #[serde(default)]
     pub description: String,
+    /// What the scene solves: "flow" (chapter 3; the default) or "diffusion" (chapter 4: a
+    /// concentration on particles that never move).
+    #[serde(default)]
+    pub physics: Physics,
     pub geometry: GeometrySpec,
-    pub fluid: FluidSpec,
+    /// Required for flow; a diffusion scene uses only rho0 (default 1000 kg/m^3).
+    pub fluid: Option<FluidSpec>,
     #[serde(default)]
     pub drive: DriveSpec,
     pub resolution: ResolutionSpec,
@@ -32,6 +37,85 @@ pub struct SceneFile {
     #[serde(default)]
     pub record: RecordSpec,
     pub tracers: Option<TracerSpec>,
+    /// Concentration transport (chapter 4): required when physics = "diffusion".
+    pub transport: Option<TransportSpec>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum Physics {
+    /// Weakly compressible SPH flow (chapter 3), tracers optional (section 5.1).
+    #[default]
+    Flow,
+    /// Diffusion of a concentration (eq 4.2) on fixed particles: no velocities, neighbour
+    /// lists and densities built once (section 4.3).
+    Diffusion,
+}
+
+/// The diffusion problem a scene solves.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum TransportProblem {
+    /// Steady state under imposed macroscopic gradients in x and in y (section 4.2, eq 4.11):
+    /// the nondimensional diffusivity tensor d*.
+    #[default]
+    Diffusivity,
+    /// C = C0 in |x - xc| <= half_width at t = 0 (eq 4.22).
+    Slab,
+    /// C = C0 in a disk of `radius` at t = 0 (eq 4.24).
+    Disk,
+}
+
+/// How a steady diffusivity problem is solved.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum SolveMethod {
+    /// Predictor-corrector time stepping (eqs 4.5-4.8) to steady state.
+    #[default]
+    Time,
+    /// Conjugate gradients on the same SPH operator (its steady state is a linear system).
+    Direct,
+}
+
+/// The pair diffusivity between particles of different d (composite media, section 4.4.3).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum InterfaceMean {
+    /// 2 d_a d_b / (d_a + d_b) (Cleary and Monaghan 1999): flux continuity at the interface.
+    #[default]
+    Harmonic,
+    /// (d_a rho_a + d_b rho_b) / (rho_a + rho_b), as eq 4.2 is written.
+    Arithmetic,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TransportSpec {
+    /// Molecular diffusion coefficient of the fluid d0, m^2/s.
+    pub d0: f64,
+    /// Solid diffusivity over d0 (composite media, section 4.4.3); 0 = impermeable solids.
+    #[serde(default)]
+    pub beta: f64,
+    #[serde(default)]
+    pub problem: TransportProblem,
+    /// Slab half width (eq 4.22), m.
+    pub half_width: Option<f64>,
+    /// Source radius (eq 4.24), m.
+    pub radius: Option<f64>,
+    #[serde(default)]
+    pub method: SolveMethod,
+    /// Coefficient of eq 4.4 (tau <= coeff h^2 / d_max); the report's limit is 0.125.
+    #[serde(default = "d_diff_coeff")]
+    pub coeff: f64,
+    #[serde(default)]
+    pub interface: InterfaceMean,
+    /// Times at which a slab or disk run is compared with its exact solution, s.
+    #[serde(default)]
+    pub compare_times: Vec<f64>,
+}
+
+fn d_diff_coeff() -> f64 {
+    0.125
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -45,6 +129,9 @@ pub enum Lattice {
     Staggered,
     /// Hexagonal array, two inclusions per L1 x sqrt(3) L1 cell (figure 3.13).
     Hexagonal,
+    /// A periodic box of `cell` x `height` without inclusions (diffusion in free solution,
+    /// section 4.4.1).
+    Free,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -59,8 +146,12 @@ pub enum ShapeKind {
 #[serde(deny_unknown_fields)]
 pub struct GeometrySpec {
     pub lattice: Lattice,
-    /// Cell side L (square, staggered), L1 (hexagonal) or plate spacing L (channel), metres.
-    pub cell: f64,
+    /// Cell side L (square, staggered), L1 (hexagonal), plate spacing L (channel) or box width
+    /// (free), metres. May be left out when `specific_surface` and `porosity` size the cell.
+    pub cell: Option<f64>,
+    /// Specific surface area S0 of the inclusions (eqs 4.25-4.28), 1/m: sizes them (R = 2/S0
+    /// for circles); with `porosity` it also sizes the cell (Tables 4.2, 4.3).
+    pub specific_surface: Option<f64>,
     #[serde(default)]
     pub shape: ShapeKind,
     /// Circle radius R, metres (or give `porosity`).
@@ -73,6 +164,8 @@ pub struct GeometrySpec {
     pub aspect: Option<f64>,
     /// Angle alpha of the major axis from +x, degrees.
     pub angle_deg: Option<f64>,
+    /// Box height for lattice = "free", metres (default: `cell`).
+    pub height: Option<f64>,
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize)]

@@ -46,12 +46,40 @@ pub struct Inclusion {
     pub shape: Shape,
 }
 
+/// The validated `[transport]` table (chapter 4).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Transport {
+    pub d0: f64,
+    pub beta: f64,
+    pub problem: TransportProblem,
+    pub half_width: f64,
+    pub radius: f64,
+    pub method: SolveMethod,
+    pub coeff: f64,
+    pub interface: InterfaceMean,
+    pub compare_times: Vec<f64>,
+}
+
+impl Transport {
+    /// Solids carry concentration (composite media, section 4.4.3).
+    pub fn composite(&self) -> bool {
+        self.beta > 0.0
+    }
+    /// The largest diffusivity present (eq 4.4).
+    pub fn d_max(&self) -> f64 {
+        self.d0 * self.beta.max(1.0)
+    }
+}
+
 /// A validated scene with all derived quantities.
 #[derive(Debug, Clone)]
 pub struct Resolved {
     /// The scene after overrides, as it would be written back to TOML.
     pub file: SceneFile,
     pub name: String,
+    pub physics: Physics,
+    /// Concentration transport, for physics = "diffusion".
+    pub transport: Option<Transport>,
     pub lattice: Lattice,
     /// Periodic cell lengths (x, y); for a channel y is the plate spacing and not periodic.
     pub lx: f64,
@@ -100,12 +128,23 @@ fn in_range(field: &str, v: f64, lo: f64, hi: f64, why: &str) -> Result<f64, Sce
 
 impl Resolved {
     pub fn from_file(file: SceneFile) -> Result<Self, SceneError> {
-        let g = &file.geometry;
-        let cell = positive("geometry.cell", g.cell, "m")?;
-        let rho0 = positive("fluid.rho0", file.fluid.rho0, "kg/m^3")?;
-        let nu = positive("fluid.nu", file.fluid.nu, "m^2/s")?;
+        let g_sized = size_by_specific_surface(&file.geometry)?;
+        let g = &g_sized;
+        let cell = positive("geometry.cell", g.cell.unwrap_or(f64::NAN), "m")?;
+        let diffusion = file.physics == Physics::Diffusion;
+        let fluid = match (&file.fluid, diffusion) {
+            (Some(f), _) => f.clone(),
+            (None, true) => FluidSpec { rho0: 1000.0, nu: 0.0, sound_speed: None, velocity_scale: None, lambda: None },
+            (None, false) => return Err(SceneError::invalid("fluid", "missing: a flow scene needs a [fluid] table with rho0 (kg/m^3) and nu (m^2/s)")),
+        };
+        let rho0 = positive("fluid.rho0", fluid.rho0, "kg/m^3")?;
+        let nu = if diffusion { fluid.nu } else { positive("fluid.nu", fluid.nu, "m^2/s")? };
+        if g.height.is_some() && g.lattice != Lattice::Free {
+            return Err(SceneError::invalid("geometry.height", "only for lattice = \"free\" (the other cells have fixed shapes)"));
+        }
 
         let (lx, ly, n_inc) = match g.lattice {
+            Lattice::Free => (cell, positive("geometry.height", g.height.unwrap_or(cell), "m")?, 0usize),
             Lattice::Channel => (cell, cell, 0usize),
             Lattice::Square => (cell, cell, 1),
             Lattice::Staggered => (cell, cell, 2),
@@ -113,15 +152,15 @@ impl Resolved {
         };
         let cell_area = lx * ly;
         let centres: Vec<[f64; 2]> = match g.lattice {
-            Lattice::Channel => vec![],
+            Lattice::Channel | Lattice::Free => vec![],
             Lattice::Square => vec![[0.5 * lx, 0.5 * ly]],
             Lattice::Staggered | Lattice::Hexagonal => vec![[0.0, 0.0], [0.5 * lx, 0.5 * ly]],
         };
 
-        let shape = if g.lattice == Lattice::Channel {
+        let shape = if matches!(g.lattice, Lattice::Channel | Lattice::Free) {
             for (k, v) in [("geometry.radius", g.radius), ("geometry.porosity", g.porosity), ("geometry.semi_major", g.semi_major)] {
                 if v.is_some() {
-                    return Err(SceneError::invalid(k, "not used by a channel (plates at y = 0 and y = cell)"));
+                    return Err(SceneError::invalid(k, "not used by a channel or a free box (no inclusions)"));
                 }
             }
             None
@@ -137,6 +176,8 @@ impl Resolved {
 
         let throat = if g.lattice == Lattice::Channel {
             cell
+        } else if g.lattice == Lattice::Free {
+            lx.min(ly)
         } else {
             let (gap, overlap) = min_gap(&inclusions, lx, ly);
             if overlap || gap <= 0.0 {
@@ -214,21 +255,25 @@ impl Resolved {
             Some(u) => u,
             None => 0.0,
         };
-        if d.force == 0.0 && wall_velocity == 0.0 {
+        if diffusion && (d.force != 0.0 || wall_velocity != 0.0) {
+            return Err(SceneError::invalid("drive", "a diffusion scene moves no particle: drop drive.force and drive.wall_velocity"));
+        }
+        if !diffusion && d.force == 0.0 && wall_velocity == 0.0 {
             return Err(SceneError::invalid("drive", "nothing drives the flow: set drive.force > 0 or drive.wall_velocity"));
         }
 
         // Sound speed: given, or eq 3.20 with lambda (eq 3.21).
-        let lambda = in_range("fluid.lambda", file.fluid.lambda.unwrap_or(0.01), 0.0, 0.1, "")?;
+        let lambda = in_range("fluid.lambda", fluid.lambda.unwrap_or(0.01), 0.0, 0.1, "")?;
         let length_scale = cell;
-        let u_scale = match file.fluid.velocity_scale {
+        let u_scale = match fluid.velocity_scale {
             Some(u) => positive("fluid.velocity_scale", u, "m/s")?,
             None => {
                 let pois = d.force * throat * throat / (8.0 * nu);
                 pois.max(wall_velocity.abs())
             }
         };
-        let (c, c_from_eq_3_20) = match file.fluid.sound_speed {
+        let (c, c_from_eq_3_20) = match fluid.sound_speed {
+            _ if diffusion => (0.0, false),
             Some(c) => (positive("fluid.sound_speed", c, "m/s")?, false),
             None => {
                 let c2 = (u_scale * u_scale / lambda)
@@ -254,6 +299,17 @@ impl Resolved {
             in_range("numerics.tait_gamma", n.tait_gamma, 0.0, 20.0, "")?;
         }
 
+        // Concentration transport (chapter 4).
+        let transport = match (&file.transport, diffusion) {
+            (None, true) => return Err(SceneError::invalid("transport", "missing: physics = \"diffusion\" needs a [transport] table (d0, problem)")),
+            (Some(_), false) => return Err(SceneError::invalid("transport", "only with physics = \"diffusion\" (a flow scene carries no concentration)")),
+            (None, false) => None,
+            (Some(tr), true) => Some(resolve_transport(tr, g.lattice, lx, ly, n.unchecked_coefficients)?),
+        };
+        if diffusion && file.tracers.is_some() {
+            return Err(SceneError::invalid("tracers", "tracers follow a flow; a diffusion scene moves no particle"));
+        }
+
         // Time control.
         let t = &file.time;
         if let Some(e) = t.end {
@@ -265,12 +321,15 @@ impl Resolved {
         if t.max_steps == Some(0) {
             return Err(SceneError::invalid("time.max_steps", "must be >= 1"));
         }
-        if t.end.is_none() && t.max_steps.is_none() && t.steady_tol.is_none() {
+        // a slab or disk run ends at its last comparison time unless told otherwise
+        let end_time = t.end.or(transport.as_ref().and_then(|tr| tr.compare_times.last().copied()));
+        if end_time.is_none() && t.max_steps.is_none() && t.steady_tol.is_none() {
             return Err(SceneError::invalid("time", "give at least one of end, max_steps or steady_tol"));
         }
-        let steady_window = match t.steady_window {
-            Some(w) => positive("time.steady_window", w, "s")?,
-            None => 0.05 * length_scale * length_scale / nu,
+        let steady_window = match (t.steady_window, &transport) {
+            (Some(w), _) => positive("time.steady_window", w, "s")?,
+            (None, Some(tr)) => 0.05 * length_scale * length_scale / tr.d_max(),
+            (None, None) => 0.05 * length_scale * length_scale / nu,
         };
         if file.record.diagnostics_every == 0 {
             return Err(SceneError::invalid("record.diagnostics_every", "must be >= 1"));
@@ -318,6 +377,8 @@ impl Resolved {
 
         Ok(Resolved {
             name: file.name.clone(),
+            physics: file.physics,
+            transport,
             lattice: g.lattice,
             lx,
             ly,
@@ -332,7 +393,7 @@ impl Resolved {
             h,
             kernel: r.kernel,
             numerics: n.clone(),
-            end_time: t.end,
+            end_time,
             max_steps: t.max_steps,
             steady_tol: t.steady_tol,
             steady_window,
@@ -361,6 +422,122 @@ impl Resolved {
     pub fn to_toml(&self) -> String {
         toml::to_string_pretty(&self.file).unwrap_or_default()
     }
+}
+
+/// Inclusions sized by their specific surface area S0 (eqs 4.25-4.28): with `cell`, the
+/// porosity follows; with `porosity`, the cell does. Returns the geometry with `cell` and the
+/// size (radius or semi_major) filled in.
+fn size_by_specific_surface(g: &GeometrySpec) -> Result<GeometrySpec, SceneError> {
+    let mut out = g.clone();
+    let Some(s0) = g.specific_surface else {
+        if g.cell.is_none() {
+            return Err(SceneError::invalid("geometry.cell", "missing: the cell size in m (or give specific_surface and porosity)"));
+        }
+        return Ok(out);
+    };
+    let s0 = positive("geometry.specific_surface", s0, "1/m")?;
+    let n_inc = match g.lattice {
+        Lattice::Square => 1.0,
+        Lattice::Staggered | Lattice::Hexagonal => 2.0,
+        Lattice::Channel | Lattice::Free => return Err(SceneError::invalid("geometry.specific_surface", "needs inclusions (square, staggered or hexagonal lattice)")),
+    };
+    for (k, v) in [("geometry.radius", g.radius), ("geometry.semi_major", g.semi_major)] {
+        if v.is_some() {
+            return Err(SceneError::invalid(k, "give either the size or specific_surface, not both"));
+        }
+    }
+    let area = match g.shape {
+        ShapeKind::Circle => {
+            let r = 2.0 / s0; // eq 4.27
+            out.radius = Some(r);
+            PI * r * r
+        }
+        ShapeKind::Ellipse => {
+            let aspect = g.aspect.ok_or_else(|| SceneError::invalid("geometry.aspect", "missing (a/b >= 1)"))?;
+            if !(aspect.is_finite() && aspect >= 1.0) {
+                return Err(SceneError::invalid("geometry.aspect", format!("must be >= 1 (a/b); got {aspect}")));
+            }
+            // eq 4.28 for a = 1: S0 scales as 1/a
+            let b = 1.0 / aspect;
+            let m = 2000;
+            let quarter: f64 = (0..m)
+                .map(|i| {
+                    let t = (i as f64 + 0.5) / m as f64 * 0.5 * PI;
+                    (t.cos().powi(2) + (b * t.sin()).powi(2)).sqrt()
+                })
+                .sum::<f64>()
+                * 0.5
+                * PI
+                / m as f64;
+            let a = 4.0 * quarter / (PI * b) / s0;
+            out.semi_major = Some(a);
+            PI * a * a / aspect
+        }
+    };
+    match (g.cell, g.porosity) {
+        (Some(_), Some(_)) => {
+            return Err(SceneError::invalid("geometry", "with specific_surface give either cell or porosity, not both"))
+        }
+        (Some(_), None) => {}
+        (None, Some(p)) => {
+            let p = in_range("geometry.porosity", p, 0.0, 1.0, "")?;
+            if p >= 1.0 {
+                return Err(SceneError::invalid("geometry.porosity", "must be < 1 (a lattice needs inclusions)"));
+            }
+            let cell_area = n_inc * area / (1.0 - p);
+            out.cell = Some(if g.lattice == Lattice::Hexagonal { (cell_area / 3f64.sqrt()).sqrt() } else { cell_area.sqrt() });
+            out.porosity = None;
+        }
+        (None, None) => return Err(SceneError::invalid("geometry", "with specific_surface give cell or porosity")),
+    }
+    Ok(out)
+}
+
+fn resolve_transport(tr: &TransportSpec, lattice: Lattice, lx: f64, ly: f64, unchecked: bool) -> Result<Transport, SceneError> {
+    let d0 = positive("transport.d0", tr.d0, "m^2/s")?;
+    if !(tr.beta.is_finite() && (0.0..=1000.0).contains(&tr.beta)) {
+        return Err(SceneError::invalid("transport.beta", format!("must lie in [0, 1000] (solid diffusivity over d0; 0 = impermeable solids); got {}", tr.beta)));
+    }
+    if tr.beta > 0.0 && matches!(lattice, Lattice::Channel | Lattice::Free) {
+        return Err(SceneError::invalid("transport.beta", "composite media (beta > 0) need inclusions: a square, staggered or hexagonal lattice"));
+    }
+    let coeff_max = if unchecked { 10.0 } else { 0.125 };
+    let why = if unchecked { "" } else { " (eq 4.4, the report's stability limit; set numerics.unchecked_coefficients = true to study beyond it)" };
+    let coeff = in_range("transport.coeff", tr.coeff, 0.0, coeff_max, why)?;
+    let free = lattice == Lattice::Free;
+    let (mut half_width, mut radius) = (0.0, 0.0);
+    match tr.problem {
+        TransportProblem::Diffusivity => {
+            if lattice == Lattice::Channel {
+                return Err(SceneError::invalid("transport.problem", "\"diffusivity\" needs a cell periodic in x and y (square, staggered, hexagonal or free)"));
+            }
+        }
+        TransportProblem::Slab => {
+            if !free {
+                return Err(SceneError::invalid("transport.problem", "\"slab\" (eq 4.22) is diffusion in free solution: use lattice = \"free\""));
+            }
+            let w = tr.half_width.ok_or_else(|| SceneError::invalid("transport.half_width", "missing: the slab's half width h of eq 4.22 (m)"))?;
+            half_width = in_range("transport.half_width", w, 0.0, 0.125 * lx, &format!(" m (at most 1/8 of the box, {:.3e} m, so the plume has room to spread)", lx))?;
+        }
+        TransportProblem::Disk => {
+            if !free {
+                return Err(SceneError::invalid("transport.problem", "\"disk\" (eq 4.24) is diffusion in free solution: use lattice = \"free\""));
+            }
+            let r = tr.radius.ok_or_else(|| SceneError::invalid("transport.radius", "missing: the source radius R of eq 4.24 (m)"))?;
+            radius = in_range("transport.radius", r, 0.0, 0.125 * lx.min(ly), &format!(" m (at most 1/8 of the box side, {:.3e} m, so the plume has room to spread)", lx.min(ly)))?;
+        }
+    }
+    let mut last = 0.0;
+    for (k, &t) in tr.compare_times.iter().enumerate() {
+        if !(t.is_finite() && t > last) {
+            return Err(SceneError::invalid(&format!("transport.compare_times[{k}]"), format!("times must be finite, > 0 s and increasing; got {t}")));
+        }
+        last = t;
+    }
+    if tr.problem != TransportProblem::Diffusivity && tr.compare_times.is_empty() {
+        return Err(SceneError::invalid("transport.compare_times", "missing: the times (s) at which to compare with the exact solution"));
+    }
+    Ok(Transport { d0, beta: tr.beta, problem: tr.problem, half_width, radius, method: tr.method, coeff, interface: tr.interface, compare_times: tr.compare_times.clone() })
 }
 
 fn resolve_shape(g: &GeometrySpec, cell_area: f64, n_inc: usize) -> Result<Shape, SceneError> {

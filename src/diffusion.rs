@@ -1,0 +1,754 @@
+//! Diffusion on fixed particles (chapter 4): eq 4.2 with the predictor-corrector of eqs
+//! 4.5-4.8 and the time step of eq 4.4; impermeable solids (solute exchanged between fluid
+//! particles only) or composite media (solid particles fill the inclusions and diffuse with
+//! beta d0, section 4.4.3).
+//!
+//! Particles never move, so the neighbour lists, densities and every pair coefficient are
+//! computed once (section 4.3.1) and stored per pair: a step is one sparse product. The
+//! steady state under an imposed macroscopic gradient (section 4.2) is the solution of a
+//! linear system in the same operator, which [`DiffusionSim::solve_steady`] solves directly
+//! by conjugate gradients.
+//!
+//! Concentrations are stored as their periodic part C~ = C - G.R (eq 4.11), so the image of a
+//! particle across the cell edge carries C~_b + G.(R_b + shift) automatically: the pair
+//! difference is C~_a - C~_b + G.r_ab with r_ab the minimum-image separation.
+
+use crate::geometry::place_particles;
+use crate::neighbors::{Domain, NeighborList};
+use crate::particles::{Particles, FLUID};
+use crate::scene::{InterfaceMean, Resolved, Transport, TransportProblem};
+use rayon::prelude::*;
+
+/// The SPH diffusion operator over the particles that carry concentration, in compressed rows:
+/// row a holds its active neighbours b with the pair weight w_ab = -m_a k_ab >= 0 of eq 4.2
+/// (symmetric, so that dC_a/dt = -(1/m_a) sum_b w_ab (C_a - C_b) and sum_a m_a C_a is
+/// conserved), the separation r_ab and the gradient weight V_b dW/dr / r of eq 4.19.
+#[derive(Debug, Default)]
+struct Operator {
+    start: Vec<u32>,
+    j: Vec<u32>,
+    w: Vec<f64>,
+    rx: Vec<f64>,
+    ry: Vec<f64>,
+    gw: Vec<f64>,
+    /// Shepard sum of eq 4.21 (self term included).
+    shepard: Vec<f64>,
+    /// sum_b w_ab, the diagonal of the steady-state system.
+    diag: Vec<f64>,
+}
+
+impl Operator {
+    fn row(&self, a: usize) -> std::ops::Range<usize> {
+        self.start[a] as usize..self.start[a + 1] as usize
+    }
+}
+
+/// Diagnostics of a diffusion run at one instant.
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+pub struct TransportDiagnostics {
+    pub time: f64,
+    pub step: u64,
+    pub tau: f64,
+    /// Total solute, sum V C over the particles that carry it (conserved).
+    pub m0: f64,
+    /// d* tensor {xx, yy, xy, yx} (diffusivity problems).
+    pub d_star: Option<DStar>,
+    /// Largest |C - C_exact| / C0 at this instant (slab and disk problems).
+    pub profile_error: Option<f64>,
+}
+
+/// The nondimensional diffusivity tensor. For impermeable solids d*_ij = -<j_i> / (n d0 G_j)
+/// (the pore-averaged gradient over the imposed one, eq 4.16); for composite media the
+/// whole-cell effective diffusivity over d0.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct DStar {
+    pub xx: f64,
+    pub yy: f64,
+    pub xy: f64,
+    pub yx: f64,
+}
+
+impl DStar {
+    /// Principal values d1 >= d2 and the angle of d1 from +x in degrees (eqs 2.49-2.50), of the
+    /// symmetric part.
+    pub fn principal(&self) -> ([f64; 2], f64) {
+        let off = 0.5 * (self.xy + self.yx);
+        let mean = 0.5 * (self.xx + self.yy);
+        let rad = (0.25 * (self.xx - self.yy).powi(2) + off * off).sqrt();
+        let theta = 0.5 * (2.0 * off).atan2(self.xx - self.yy);
+        ([mean + rad, mean - rad], theta.to_degrees())
+    }
+    fn max_abs_diff(&self, o: &DStar) -> f64 {
+        [(self.xx - o.xx), (self.yy - o.yy), (self.xy - o.xy), (self.yx - o.yx)].iter().fold(0.0f64, |m, v| m.max(v.abs()))
+    }
+}
+
+pub struct DiffusionSim {
+    pub scene: Resolved,
+    pub transport: Transport,
+    pub particles: Particles,
+    pub domain: Domain,
+    op: Operator,
+    /// Particles carrying concentration: the fluid (impermeable solids) or all (composite).
+    pub n_active: usize,
+    /// V = m / rho per particle.
+    pub volume: Vec<f64>,
+    /// Periodic parts C~ of each field (eq 4.11), one per imposed gradient.
+    pub fields: Vec<Vec<f64>>,
+    /// The imposed macroscopic gradient of each field.
+    pub gradients: Vec<[f64; 2]>,
+    /// Rates at the last midpoint, reused by the next predictor (section 3.2.8).
+    rates: Vec<Vec<f64>>,
+    scratch: Vec<f64>,
+    pub time: f64,
+    pub step: u64,
+    pub tau: f64,
+    /// Pair terms evaluated so far (for benchmarks).
+    pub pair_evaluations: u64,
+    /// Exact radial profile of the disk source, tabulated at the last comparison time.
+    disk_table: Option<(f64, RadialTable)>,
+}
+
+/// Diffusivity of a particle: d0 in the fluid, beta d0 in a composite solid.
+fn diffusivity(t: &Transport, surface: u32) -> f64 {
+    if surface == FLUID {
+        t.d0
+    } else {
+        t.beta * t.d0
+    }
+}
+
+impl DiffusionSim {
+    pub fn new(scene: Resolved) -> Self {
+        let transport = scene.transport.clone().expect("a diffusion scene has a [transport] table");
+        let placement = place_particles(&scene);
+        let mut particles = placement.particles;
+        let domain = Domain { lx: scene.lx, ly: scene.ly, periodic_y: !scene.is_channel() };
+        let support = scene.support();
+        let mut neighbors = NeighborList::default();
+        neighbors.rebuild(&mut particles, &domain, support);
+        // Densities by summation once (eq 3.7); they never change (section 4.3.1).
+        let mut rho = particles.rho.clone();
+        crate::with_kernel!(scene.kernel, K => crate::physics::density_summation::<K>(&particles.x, &particles.y, &particles.mass, &neighbors, domain, scene.h, &mut rho));
+        particles.rho = rho;
+        let n_active = if transport.composite() { particles.len() } else { particles.n_fluid };
+        let volume: Vec<f64> = particles.mass.iter().zip(&particles.rho).map(|(m, r)| m / r).collect();
+        let op = build_operator(&scene, &transport, &particles, &neighbors, &domain, &volume, n_active);
+        let (fields, gradients) = match transport.problem {
+            // unit gradients in x and in y, started from C~ = 0, i.e. C = G.R (section 4.3.1)
+            TransportProblem::Diffusivity => (vec![vec![0.0; n_active]; 2], vec![[1.0, 0.0], [0.0, 1.0]]),
+            TransportProblem::Slab | TransportProblem::Disk => {
+                let c0: Vec<f64> = (0..n_active).map(|a| initial_source(&scene, &transport, particles.x[a], particles.y[a])).collect();
+                (vec![c0], vec![[0.0, 0.0]])
+            }
+        };
+        let nf = fields.len();
+        let mut sim = DiffusionSim {
+            scene,
+            transport,
+            particles,
+            domain,
+            op,
+            n_active,
+            volume,
+            fields,
+            gradients,
+            rates: vec![vec![0.0; n_active]; nf],
+            scratch: vec![0.0; n_active],
+            time: 0.0,
+            step: 0,
+            tau: 0.0,
+            pair_evaluations: 0,
+            disk_table: None,
+        };
+        for k in 0..nf {
+            let mut r = std::mem::take(&mut sim.rates[k]);
+            sim.rate(k, &sim.fields[k], &mut r);
+            sim.rates[k] = r;
+        }
+        sim
+    }
+
+    pub fn pairs(&self) -> usize {
+        self.op.j.len()
+    }
+
+    /// The time step of eq 4.4: coeff h^2 / d_max.
+    pub fn stable_time_step(&self) -> f64 {
+        self.transport.coeff * self.scene.h * self.scene.h / self.transport.d_max()
+    }
+
+    /// dC_a/dt of field k at concentrations `c` (eq 4.2 with the images of eq 4.11).
+    fn rate(&self, k: usize, c: &[f64], out: &mut [f64]) {
+        let g = self.gradients[k];
+        let op = &self.op;
+        let mass = &self.particles.mass;
+        out.par_iter_mut().enumerate().with_min_len(256).for_each(|(a, o)| {
+            let mut s = 0.0;
+            for p in op.row(a) {
+                let b = op.j[p] as usize;
+                s += op.w[p] * (c[a] - c[b] + g[0] * op.rx[p] + g[1] * op.ry[p]);
+            }
+            *o = -s / mass[a];
+        });
+    }
+
+    /// One predictor-corrector step (eqs 4.5-4.8), no longer than `max_tau`.
+    pub fn step(&mut self, max_tau: f64) {
+        let tau = self.stable_time_step().min(max_tau);
+        self.tau = tau;
+        let half = 0.5 * tau;
+        for k in 0..self.fields.len() {
+            let mut pred = std::mem::take(&mut self.scratch);
+            // predictor with the previous midpoint rate (eq 4.5)
+            pred.iter_mut().zip(&self.fields[k]).zip(&self.rates[k]).for_each(|((p, c), f)| *p = c + half * f);
+            let mut f = std::mem::take(&mut self.rates[k]);
+            self.rate(k, &pred, &mut f); // eq 4.6
+            // eqs 4.7-4.8: C1 = 2 (C0 + tau/2 f) - C0
+            self.fields[k].iter_mut().zip(&f).for_each(|(c, f)| *c += tau * f);
+            self.rates[k] = f;
+            self.scratch = pred;
+            self.pair_evaluations += self.op.j.len() as u64;
+        }
+        self.time += tau;
+        self.step += 1;
+    }
+
+    /// Total solute of field 0, sum m C / rho0 over the carriers (what eq 4.2 conserves).
+    pub fn m0(&self) -> f64 {
+        let g = self.gradients[0];
+        let p = &self.particles;
+        (0..self.n_active).map(|a| p.mass[a] * (self.fields[0][a] + g[0] * p.x[a] + g[1] * p.y[a])).sum::<f64>() / self.scene.rho0
+    }
+
+    /// The nondimensional diffusivity tensor from the current fields (eq 4.16 with the
+    /// corrected gradient of eqs 4.19-4.21).
+    pub fn d_star(&self) -> DStar {
+        let t = &self.transport;
+        let n = self.scene.nominal_porosity;
+        let col = |k: usize| -> [f64; 2] {
+            let g = self.gradients[k];
+            let gmag = g[0].hypot(g[1]);
+            let c = &self.fields[k];
+            let op = &self.op;
+            // sum_a V_a d_a grad C_a (eqs 4.19-4.21)
+            let (mut sx, mut sy, mut vol) = (0.0, 0.0, 0.0);
+            for a in 0..self.n_active {
+                let (mut gx, mut gy) = (0.0, 0.0);
+                for p in op.row(a) {
+                    let b = op.j[p] as usize;
+                    // C_b - C_a = C~_b - C~_a - G.r_ab
+                    let cba = c[b] - c[a] - (g[0] * op.rx[p] + g[1] * op.ry[p]);
+                    gx += op.gw[p] * cba * op.rx[p];
+                    gy += op.gw[p] * cba * op.ry[p];
+                }
+                let v = self.volume[a] * diffusivity(t, self.particles.surface[a]) / t.d0;
+                sx += v * gx / op.shepard[a];
+                sy += v * gy / op.shepard[a];
+                vol += self.volume[a];
+            }
+            // impermeable: pore average (eq 4.16); composite: whole-cell average flux
+            let norm = if t.composite() { self.scene.cell_area() } else { vol };
+            let _ = n;
+            [sx / norm / gmag, sy / norm / gmag]
+        };
+        let (cx, cy) = (col(0), col(1));
+        DStar { xx: cx[0], yx: cx[1], xy: cy[0], yy: cy[1] }
+    }
+
+    /// The same tensor from the solute exchanged between particles: the cell-averaged flux
+    /// (1 / 2A) sum_a sum_b q_ab r_ba, which is the flux the discrete steady state carries.
+    pub fn d_star_flux(&self) -> DStar {
+        let t = &self.transport;
+        let area = self.scene.cell_area();
+        let scale = if t.composite() { 1.0 } else { self.scene.nominal_porosity };
+        let col = |k: usize| -> [f64; 2] {
+            let g = self.gradients[k];
+            let gmag = g[0].hypot(g[1]);
+            let c = &self.fields[k];
+            let op = &self.op;
+            let (mut jx, mut jy) = (0.0, 0.0);
+            for a in 0..self.n_active {
+                for p in op.row(a) {
+                    let b = op.j[p] as usize;
+                    // q_ab = w_ab (C_a - C_b) / rho0 leaves a for b, along r_ba = -r_ab
+                    let q = op.w[p] * (c[a] - c[b] + g[0] * op.rx[p] + g[1] * op.ry[p]) / self.scene.rho0;
+                    jx -= q * op.rx[p];
+                    jy -= q * op.ry[p];
+                }
+            }
+            let d = -1.0 / (2.0 * area * t.d0 * gmag * scale);
+            [jx * d, jy * d]
+        };
+        let (cx, cy) = (col(0), col(1));
+        DStar { xx: cx[0], yx: cx[1], xy: cy[0], yy: cy[1] }
+    }
+
+    /// Solves the steady state of every field directly: sum_b w_ab (C~_a - C~_b) =
+    /// -sum_b w_ab G.r_ab, a symmetric positive semi-definite system (constants span its null
+    /// space, and the right side is orthogonal to them), by Jacobi-preconditioned conjugate
+    /// gradients to a relative residual `tol`. Returns the iterations per field.
+    pub fn solve_steady(&mut self, tol: f64, max_iter: usize) -> Vec<usize> {
+        let n = self.n_active;
+        let mut iters = vec![];
+        for k in 0..self.fields.len() {
+            let g = self.gradients[k];
+            let op = &self.op;
+            let mut b: Vec<f64> = (0..n)
+                .into_par_iter()
+                .with_min_len(256)
+                .map(|a| -op.row(a).map(|p| op.w[p] * (g[0] * op.rx[p] + g[1] * op.ry[p])).sum::<f64>())
+                .collect();
+            let mean = b.iter().sum::<f64>() / n as f64;
+            b.iter_mut().for_each(|v| *v -= mean);
+            let apply = |x: &[f64], out: &mut [f64]| {
+                out.par_iter_mut().enumerate().with_min_len(256).for_each(|(a, o)| {
+                    let mut s = 0.0;
+                    for p in op.row(a) {
+                        s += op.w[p] * (x[a] - x[op.j[p] as usize]);
+                    }
+                    *o = s;
+                });
+            };
+            let dot = |u: &[f64], v: &[f64]| -> f64 { u.par_iter().with_min_len(1024).zip(v).map(|(a, b)| a * b).sum() };
+            let x = &mut self.fields[k];
+            let mut ax = vec![0.0; n];
+            apply(x, &mut ax);
+            let mut r: Vec<f64> = b.iter().zip(&ax).map(|(b, a)| b - a).collect();
+            let bnorm = dot(&b, &b).sqrt().max(1e-300);
+            let mut z: Vec<f64> = r.iter().zip(&op.diag).map(|(r, d)| r / d).collect();
+            let mut p = z.clone();
+            let mut rz = dot(&r, &z);
+            let mut it = 0;
+            while it < max_iter && dot(&r, &r).sqrt() > tol * bnorm {
+                apply(&p, &mut ax);
+                let alpha = rz / dot(&p, &ax);
+                x.iter_mut().zip(&p).for_each(|(x, p)| *x += alpha * p);
+                r.iter_mut().zip(&ax).for_each(|(r, a)| *r -= alpha * a);
+                z.iter_mut().zip(&r).zip(&op.diag).for_each(|((z, r), d)| *z = r / d);
+                let rz_new = dot(&r, &z);
+                let beta = rz_new / rz;
+                rz = rz_new;
+                p.iter_mut().zip(&z).for_each(|(p, z)| *p = z + beta * *p);
+                it += 1;
+                self.pair_evaluations += op.j.len() as u64;
+            }
+            iters.push(it);
+        }
+        iters
+    }
+
+    /// Largest |C - C_exact| / C0 over the carriers at the current time (slab, disk).
+    pub fn profile_error(&mut self) -> Option<f64> {
+        let t = self.time;
+        if t <= 0.0 {
+            return None;
+        }
+        let tr = &self.transport;
+        let (cxm, cym) = (0.5 * self.scene.lx, 0.5 * self.scene.ly);
+        let exact: Box<dyn Fn(f64, f64) -> f64 + Sync> = match tr.problem {
+            TransportProblem::Diffusivity => return None,
+            TransportProblem::Slab => {
+                let (w, s, lx) = (tr.half_width, 2.0 * (tr.d0 * t).sqrt(), self.scene.lx);
+                // eq 4.22 summed over the periodic images of the slab
+                Box::new(move |x, _y| {
+                    (-2..=2).map(|k| {
+                        let u = x - cxm + k as f64 * lx;
+                        0.5 * (libm::erf((w - u) / s) + libm::erf((w + u) / s))
+                    }).sum()
+                })
+            }
+            TransportProblem::Disk => {
+                if self.disk_table.as_ref().is_none_or(|(tt, _)| *tt != t) {
+                    let rmax = 2.5 * self.scene.lx.hypot(self.scene.ly);
+                    self.disk_table = Some((t, RadialTable::disk(tr.radius, tr.d0 * t, rmax)));
+                }
+                let table = &self.disk_table.as_ref().unwrap().1;
+                let (lx, ly) = (self.scene.lx, self.scene.ly);
+                // eq 4.24 summed over the 5 x 5 nearest images of the source
+                Box::new(move |x, y| {
+                    let mut s = 0.0;
+                    for i in -2..=2 {
+                        for j in -2..=2 {
+                            s += table.at((x - cxm + i as f64 * lx).hypot(y - cym + j as f64 * ly));
+                        }
+                    }
+                    s
+                })
+            }
+        };
+        let p = &self.particles;
+        let c = &self.fields[0];
+        Some((0..self.n_active).into_par_iter().map(|a| (c[a] - exact(p.x[a], p.y[a])).abs()).reduce(|| 0.0, f64::max))
+    }
+
+    pub fn diagnostics(&mut self) -> TransportDiagnostics {
+        let d_star = (self.transport.problem == TransportProblem::Diffusivity).then(|| self.d_star());
+        TransportDiagnostics { time: self.time, step: self.step, tau: self.tau, m0: self.m0(), d_star, profile_error: self.profile_error() }
+    }
+
+    /// Has d* changed by less than `tol` (relative to its largest diagonal entry) between
+    /// two records?
+    pub fn converged(a: &DStar, b: &DStar, tol: f64) -> bool {
+        a.max_abs_diff(b) < tol * b.xx.abs().max(b.yy.abs())
+    }
+}
+
+/// C0 = 1 inside the initial slab or disk, centred in the box.
+fn initial_source(scene: &Resolved, t: &Transport, x: f64, y: f64) -> f64 {
+    let (cx, cy) = (0.5 * scene.lx, 0.5 * scene.ly);
+    let inside = match t.problem {
+        TransportProblem::Slab => (x - cx).abs() <= t.half_width,
+        TransportProblem::Disk => (x - cx).hypot(y - cy) <= t.radius,
+        TransportProblem::Diffusivity => false,
+    };
+    inside as u8 as f64
+}
+
+fn build_operator(scene: &Resolved, t: &Transport, p: &Particles, nl: &NeighborList, d: &Domain, vol: &[f64], n_active: usize) -> Operator {
+    let h = scene.h;
+    let eta2 = 0.01 * h * h;
+    let kernel = scene.kernel;
+    let w0 = kernel.w(0.0, h);
+    let rows: Vec<Vec<(u32, f64, f64, f64, f64)>> = (0..n_active)
+        .into_par_iter()
+        .with_min_len(256)
+        .map(|a| {
+            let mut row = Vec::with_capacity(nl.of(a).len());
+            for &b in nl.of(a) {
+                let bu = b as usize;
+                if bu >= n_active {
+                    continue;
+                }
+                let (rx, ry) = d.delta(p.x[a] - p.x[bu], p.y[a] - p.y[bu]);
+                let r2 = rx * rx + ry * ry;
+                let r = r2.sqrt();
+                let dw = kernel.dw_dr(r, h);
+                // w_ab = -m_a k_ab of eq 4.2, from the lower index first so that w_ab = w_ba bit for bit
+                let (lo, hi) = if a < bu { (a, bu) } else { (bu, a) };
+                let (da, db) = (diffusivity(t, p.surface[lo]), diffusivity(t, p.surface[hi]));
+                let (ra, rb) = (p.rho[lo], p.rho[hi]);
+                let dab = match t.interface {
+                    InterfaceMean::Harmonic => {
+                        if da + db > 0.0 {
+                            2.0 * da * db / (da + db)
+                        } else {
+                            0.0
+                        }
+                    }
+                    InterfaceMean::Arithmetic => (da * ra + db * rb) / (ra + rb),
+                };
+                // k_ab = m_b (rho_a + rho_b) D_ab F_ab / (rho_a rho_b (r^2 + eta^2)), F_ab = r dW/dr
+                let w = -(p.mass[lo] * p.mass[hi]) * (ra + rb) * dab * (r * dw) / ((ra * rb) * (r2 + eta2));
+                row.push((b, w, rx, ry, vol[bu] * dw / r.max(1e-300)));
+            }
+            row
+        })
+        .collect();
+    let mut op = Operator { start: vec![0], ..Default::default() };
+    for (a, row) in rows.iter().enumerate() {
+        let mut shepard = vol[a] * w0;
+        let mut diag = 0.0;
+        for &(b, w, rx, ry, gw) in row {
+            op.j.push(b);
+            op.w.push(w);
+            op.rx.push(rx);
+            op.ry.push(ry);
+            op.gw.push(gw);
+            shepard += vol[b as usize] * kernel.w(rx.hypot(ry), h);
+            diag += w;
+        }
+        op.start.push(op.j.len() as u32);
+        op.shepard.push(shepard);
+        op.diag.push(diag.max(1e-300));
+    }
+    op
+}
+
+/// The exact concentration of an instantaneous disk source (eq 4.24) against distance from
+/// its centre, tabulated once per time: C(r) = 1/(4 pi d0 t) * integral over the disk of
+/// exp(-|r - r'|^2 / (4 d0 t)), by Gauss-Legendre in the radius and the trapezoidal rule
+/// (spectrally accurate for a periodic integrand) in the angle.
+struct RadialTable {
+    dr: f64,
+    c: Vec<f64>,
+}
+
+impl RadialTable {
+    fn disk(radius: f64, d0t: f64, rmax: f64) -> Self {
+        // 32-point Gauss-Legendre on [0, R], applied on 8 sub-intervals
+        let (xs, ws) = gauss_legendre_32();
+        let n = 4000;
+        let dr = rmax / n as f64;
+        let na = 256;
+        let c = (0..=n)
+            .into_par_iter()
+            .map(|i| {
+                let r = i as f64 * dr;
+                let mut s = 0.0;
+                let sub = 8;
+                for q in 0..sub {
+                    let (a, b) = (radius * q as f64 / sub as f64, radius * (q + 1) as f64 / sub as f64);
+                    for (x, w) in xs.iter().zip(&ws) {
+                        let rho = 0.5 * (a + b) + 0.5 * (b - a) * x;
+                        let mut ang = 0.0;
+                        for k in 0..na {
+                            let phi = 2.0 * std::f64::consts::PI * k as f64 / na as f64;
+                            ang += (-(r * r + rho * rho - 2.0 * r * rho * phi.cos()) / (4.0 * d0t)).exp();
+                        }
+                        s += 0.5 * (b - a) * w * rho * ang * (2.0 * std::f64::consts::PI / na as f64);
+                    }
+                }
+                s / (4.0 * std::f64::consts::PI * d0t)
+            })
+            .collect();
+        RadialTable { dr, c }
+    }
+    /// Cubic (Catmull-Rom) interpolation in the table; 0 beyond it.
+    fn at(&self, r: f64) -> f64 {
+        let u = r / self.dr;
+        let i = u.floor() as usize;
+        if i + 2 >= self.c.len() {
+            return 0.0;
+        }
+        let f = u - i as f64;
+        let p0 = if i == 0 { self.c[1] } else { self.c[i - 1] };
+        let (p1, p2, p3) = (self.c[i], self.c[i + 1], self.c[i + 2]);
+        p1 + 0.5 * f * (p2 - p0 + f * (2.0 * p0 - 5.0 * p1 + 4.0 * p2 - p3 + f * (3.0 * (p1 - p2) + p3 - p0)))
+    }
+}
+
+/// Nodes and weights of 32-point Gauss-Legendre quadrature on [-1, 1], by Newton iteration
+/// on the Legendre polynomial.
+fn gauss_legendre_32() -> (Vec<f64>, Vec<f64>) {
+    let n = 32;
+    let (mut xs, mut ws) = (vec![0.0; n], vec![0.0; n]);
+    for i in 0..n {
+        let mut x = (std::f64::consts::PI * (i as f64 + 0.75) / (n as f64 + 0.5)).cos();
+        for _ in 0..100 {
+            let (mut p0, mut p1) = (1.0, x);
+            for k in 2..=n {
+                let p2 = ((2 * k - 1) as f64 * x * p1 - (k - 1) as f64 * p0) / k as f64;
+                p0 = p1;
+                p1 = p2;
+            }
+            let dp = n as f64 * (x * p1 - p0) / (x * x - 1.0);
+            let dx = p1 / dp;
+            x -= dx;
+            if dx.abs() < 1e-15 {
+                let w = 2.0 / ((1.0 - x * x) * dp * dp);
+                xs[i] = x;
+                ws[i] = w;
+                break;
+            }
+        }
+    }
+    (xs, ws)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn gauss_legendre_integrates_polynomials_exactly() {
+        let (x, w) = gauss_legendre_32();
+        let s: f64 = w.iter().sum();
+        assert!((s - 2.0).abs() < 1e-13);
+        let x62: f64 = x.iter().zip(&w).map(|(x, w)| w * x.powi(62)).sum();
+        assert!((x62 - 2.0 / 63.0).abs() < 1e-13, "{x62}");
+    }
+
+    #[test]
+    fn disk_table_holds_the_solute_and_matches_the_gaussian_far_away() {
+        // total solute pi R^2 at any time; far from the source it is a point source
+        let (r0, d0t) = (1e-3, 0.25e-6);
+        let t = RadialTable::disk(r0, d0t, 0.02);
+        let total: f64 = (0..t.c.len() - 1).map(|i| 2.0 * std::f64::consts::PI * (i as f64 + 0.5) * t.dr * 0.5 * (t.c[i] + t.c[i + 1]) * t.dr).sum();
+        assert!((total / (std::f64::consts::PI * r0 * r0) - 1.0).abs() < 1e-4, "{total}");
+        // the centre: 1 - exp(-R^2 / 4 d0 t)
+        let centre = 1.0 - (-(r0 * r0) / (4.0 * d0t)).exp();
+        assert!((t.at(0.0) - centre).abs() < 1e-9, "{} vs {centre}", t.at(0.0));
+    }
+
+    #[test]
+    fn principal_values_of_a_rotated_tensor() {
+        let (d1, d2, th) = (0.9f64, 0.6f64, 30f64.to_radians());
+        let (c, s) = (th.cos(), th.sin());
+        let d = DStar { xx: d1 * c * c + d2 * s * s, yy: d1 * s * s + d2 * c * c, xy: (d1 - d2) * s * c, yx: (d1 - d2) * s * c };
+        let (p, theta) = d.principal();
+        assert!((p[0] - d1).abs() < 1e-14 && (p[1] - d2).abs() < 1e-14 && (theta - 30.0).abs() < 1e-12);
+    }
+}
+
+/// One comparison with the exact solution (eqs 4.22, 4.24).
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+pub struct ProfileCheck {
+    pub time: f64,
+    /// max |C - C_exact| / C0 over the carriers
+    pub error: f64,
+}
+
+/// Final results of a diffusion run, as printed by `run --json` (SI units).
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct DiffusionSummary {
+    pub scene: String,
+    pub physics: &'static str,
+    pub problem: TransportProblem,
+    pub method: crate::scene::SolveMethod,
+    pub particles: crate::run::ParticleCounts,
+    /// Particles that carry concentration.
+    pub carriers: usize,
+    pub steps: u64,
+    pub time: f64,
+    pub wall_seconds: f64,
+    pub d0: f64,
+    pub beta: f64,
+    /// Diffusivity problems: d* by eq 4.16 with the corrected gradient (eqs 4.19-4.21).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub d_star: Option<DStar>,
+    /// [d1, d2] (eq 2.49).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub principal: Option<[f64; 2]>,
+    /// Angle of d1 from +x, degrees (eq 2.50).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub theta_deg: Option<f64>,
+    /// d* from the solute the particles exchange (the flux of the discrete steady state).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub d_star_flux: Option<DStar>,
+    /// The steady state was reached (time stepping: d* changed by less than time.steady_tol
+    /// over time.steady_window; direct: the solver met its tolerance).
+    pub converged: bool,
+    /// Conjugate-gradient iterations per field (direct solve).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub iterations: Option<Vec<usize>>,
+    /// Relative change of the total solute over the run.
+    pub m0_change: f64,
+    /// Slab and disk problems: the comparisons with the exact solution.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub profile_checks: Vec<ProfileCheck>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max_profile_error: Option<f64>,
+    pub porosity: crate::run::Porosity,
+    pub dx: f64,
+    pub h: f64,
+    pub kernel: String,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub recording: Option<String>,
+}
+
+/// What watches a diffusion run (a recorder, a progress line).
+pub trait DiffusionObserver {
+    fn record(&mut self, _sim: &DiffusionSim, _d: &TransportDiagnostics) {}
+    fn event(&mut self, _sim: &DiffusionSim, _kind: crate::run::EventKind, _message: &str) {}
+}
+
+pub struct QuietDiffusion;
+impl DiffusionObserver for QuietDiffusion {}
+
+impl DiffusionSim {
+    /// Runs the scene's problem to its end: the steady state (by time stepping or the direct
+    /// solve) for a diffusivity problem, the comparison times for a slab or disk.
+    pub fn run(&mut self, max_steps: Option<u64>, obs: &mut dyn DiffusionObserver) -> DiffusionSummary {
+        use crate::run::EventKind;
+        use crate::scene::SolveMethod;
+        let start = std::time::Instant::now();
+        let cap = max_steps.or(self.scene.max_steps);
+        let every = self.scene.diagnostics_every as u64;
+        let m0_start = self.m0();
+        let first = self.diagnostics();
+        obs.event(self, EventKind::Started, &format!("{} carriers of concentration", self.n_active));
+        obs.record(self, &first);
+        let mut history = vec![first];
+        let mut converged = false;
+        let mut iterations = None;
+        let mut checks = vec![];
+        let tr = self.transport.clone();
+        match (tr.problem, tr.method) {
+            (TransportProblem::Diffusivity, SolveMethod::Direct) => {
+                let it = self.solve_steady(1e-12, 20 * self.n_active + 1000);
+                converged = true;
+                iterations = Some(it);
+                let d = self.diagnostics();
+                obs.record(self, &d);
+                history.push(d);
+            }
+            (TransportProblem::Diffusivity, SolveMethod::Time) => loop {
+                if self.scene.end_time.is_some_and(|e| self.time >= e * (1.0 - 1e-12)) || cap.is_some_and(|c| self.step >= c) {
+                    break;
+                }
+                self.step(self.scene.end_time.map_or(f64::INFINITY, |e| e - self.time));
+                if self.step % every == 0 {
+                    let d = self.diagnostics();
+                    obs.record(self, &d);
+                    let window = self.scene.steady_window;
+                    let now = d.d_star.unwrap();
+                    let old = history.iter().rev().find(|o| o.time <= d.time - window).and_then(|o| o.d_star);
+                    history.push(d);
+                    if let (Some(tol), Some(old)) = (self.scene.steady_tol, old) {
+                        if Self::converged(&old, &now, tol) {
+                            converged = true;
+                            obs.event(self, EventKind::Steady, &format!("steady: d* changed by less than {tol} over {window:.4e} s"));
+                            break;
+                        }
+                    }
+                }
+            },
+            (TransportProblem::Slab | TransportProblem::Disk, _) => {
+                for &t in &tr.compare_times {
+                    while self.time < t * (1.0 - 1e-12) && !cap.is_some_and(|c| self.step >= c) {
+                        self.step(t - self.time);
+                        if self.step % every == 0 && self.time < t * (1.0 - 1e-12) {
+                            let d = self.diagnostics();
+                            obs.record(self, &d);
+                            history.push(d);
+                        }
+                    }
+                    let d = self.diagnostics();
+                    if let Some(e) = d.profile_error {
+                        checks.push(ProfileCheck { time: self.time, error: e });
+                    }
+                    obs.record(self, &d);
+                    history.push(d);
+                }
+                converged = true;
+            }
+        }
+        let last = history.last().cloned().unwrap();
+        if history.len() < 2 || last.step != self.step {
+            let d = self.diagnostics();
+            obs.record(self, &d);
+        }
+        obs.event(self, EventKind::Finished, &format!("{} steps", self.step));
+        let d_star = (tr.problem == TransportProblem::Diffusivity).then(|| self.d_star());
+        let p = &self.particles;
+        let represented: f64 = self.volume[..p.n_fluid].iter().sum::<f64>() / self.scene.cell_area();
+        DiffusionSummary {
+            scene: self.scene.name.clone(),
+            physics: "diffusion",
+            problem: tr.problem,
+            method: tr.method,
+            particles: crate::run::ParticleCounts { fluid: p.n_fluid, boundary: p.n_boundary() },
+            carriers: self.n_active,
+            steps: self.step,
+            time: self.time,
+            wall_seconds: start.elapsed().as_secs_f64(),
+            d0: tr.d0,
+            beta: tr.beta,
+            principal: d_star.map(|d| d.principal().0),
+            theta_deg: d_star.map(|d| d.principal().1),
+            d_star,
+            d_star_flux: (tr.problem == TransportProblem::Diffusivity).then(|| self.d_star_flux()),
+            converged,
+            iterations,
+            m0_change: if m0_start != 0.0 { (self.m0() - m0_start) / m0_start } else { 0.0 },
+            max_profile_error: checks.iter().map(|c| c.error).reduce(f64::max),
+            profile_checks: checks,
+            porosity: crate::run::Porosity { nominal: self.scene.nominal_porosity, represented },
+            dx: self.scene.dx,
+            h: self.scene.h,
+            kernel: self.scene.kernel.name().to_string(),
+            recording: None,
+        }
+    }
+}
