@@ -184,3 +184,52 @@ pub fn dispersion(mom: &DataFrame) -> PolarsResult<Option<Dispersion>> {
         to: t[n - 1],
     }))
 }
+
+/// The /transport series of a diffusion run as a DataFrame (one row per record).
+pub fn transport_frame(d: &[crate::diffusion::TransportDiagnostics]) -> PolarsResult<DataFrame> {
+    let col = |f: &dyn Fn(&crate::diffusion::TransportDiagnostics) -> f64| d.iter().map(f).collect::<Vec<f64>>();
+    let ds = |f: &dyn Fn(&crate::diffusion::DStar) -> f64| col(&|x| x.d_star.as_ref().map_or(f64::NAN, f));
+    df!(
+        "time" => col(&|x| x.time),
+        "step" => d.iter().map(|x| x.step).collect::<Vec<u64>>(),
+        "tau" => col(&|x| x.tau),
+        "m0" => col(&|x| x.m0),
+        "d_xx" => ds(&|s| s.xx),
+        "d_yy" => ds(&|s| s.yy),
+        "d_xy" => ds(&|s| s.xy),
+        "d_yx" => ds(&|s| s.yx),
+        "profile_error" => col(&|x| x.profile_error.unwrap_or(f64::NAN)),
+    )
+}
+
+/// The diffusivity tensor of a recording: its last record in the window, principal values
+/// and angle (eqs 2.49-2.50), and how much d* still changed over the window's last
+/// `window` seconds.
+#[derive(Debug, Clone, Serialize)]
+pub struct Diffusivity {
+    pub d_star: crate::diffusion::DStar,
+    pub principal: [f64; 2],
+    pub theta_deg: f64,
+    pub time: f64,
+    pub step: u64,
+    /// The run reported convergence (a steady event, or a direct solve that finished).
+    pub converged: bool,
+    /// Largest change of any component over the last `window` seconds of the records,
+    /// relative to the largest diagonal entry (null with fewer than two records).
+    pub last_change: Option<f64>,
+    pub records: usize,
+}
+
+pub fn diffusivity(frame: &DataFrame, converged: bool, window: f64) -> PolarsResult<Option<Diffusivity>> {
+    let t = values(frame, "time")?;
+    let step = frame.column("step")?.u64()?;
+    let cols = [values(frame, "d_xx")?, values(frame, "d_yy")?, values(frame, "d_xy")?, values(frame, "d_yx")?];
+    let Some(last) = (0..t.len()).rev().find(|&i| cols[0][i].is_finite()) else { return Ok(None) };
+    let d = crate::diffusion::DStar { xx: cols[0][last], yy: cols[1][last], xy: cols[2][last], yx: cols[3][last] };
+    let last_change = (0..last).rev().find(|&i| t[i] <= t[last] - window && cols[0][i].is_finite()).or((last > 0).then_some(0)).map(|i| {
+        let scale = d.xx.abs().max(d.yy.abs());
+        cols.iter().map(|c| (c[last] - c[i]).abs()).fold(0.0, f64::max) / scale
+    });
+    let (principal, theta_deg) = d.principal();
+    Ok(Some(Diffusivity { d_star: d, principal, theta_deg, time: t[last], step: step.get(last).unwrap_or(0), converged, last_change, records: t.len() }))
+}

@@ -53,6 +53,9 @@ pub enum Analysis {
     Seepage(Common),
     /// Moments (eqs 5.2-5.5), D_L and D_T (eq 5.6) and the log-log slope of M2_L (eq 5.18).
     Dispersion(Common),
+    /// Diffusivity tensor d*, principal values and angle (eqs 2.49-2.50) and its convergence
+    /// history, from /transport of a diffusion run.
+    Diffusivity(Common),
 }
 
 pub fn default_recording_path(scene: &str) -> PathBuf {
@@ -188,6 +191,31 @@ pub fn analyze(what: Analysis) -> Result<()> {
             write_outputs(&mut w, &c)?;
             if let Some(p) = &c.plot {
                 crate::plot::series(p, "Darcy velocity", "t (s)", "v_x (m/s)", &[("v_x", analysis::values(&w, "time")?, analysis::values(&w, "v_x")?)], false)?;
+            }
+            print(&result, c.json)
+        }
+        Analysis::Diffusivity(c) => {
+            let rec = open(&c.recording)?;
+            let scene = rec.scene()?;
+            if rec.transport.is_empty() {
+                return Err(BadInput(format!("{} has no /transport records: it is not a diffusion run (physics = \"diffusion\")", c.recording.display())).into());
+            }
+            let frame = analysis::transport_frame(&rec.transport)?;
+            let mut w = analysis::window(&frame, c.from, c.to)?;
+            write_outputs(&mut w, &c)?;
+            let direct = scene.transport.as_ref().is_some_and(|t| t.method == poresph::scene::SolveMethod::Direct);
+            let finished = rec.events.iter().any(|e| e.kind == poresph::run::EventKind::Finished);
+            let steady = rec.events.iter().any(|e| e.kind == poresph::run::EventKind::Steady);
+            let converged = steady || (direct && finished);
+            let mut result = analysis::diffusivity(&w, converged, scene.steady_window)?.ok_or_else(|| window_error(&c, "d* records (is this a diffusivity problem?)"))?;
+            if direct {
+                result.last_change = None; // a direct solve has no history to converge over
+            }
+            if let Some(p) = &c.plot {
+                let t = analysis::values(&w, "time")?;
+                let series: Vec<(&str, Vec<f64>, Vec<f64>)> =
+                    ["d_xx", "d_yy", "d_xy", "d_yx"].iter().map(|k| Ok((*k, t.clone(), analysis::values(&w, k)?))).collect::<Result<_>>()?;
+                crate::plot::series(p, "Nondimensional diffusivity d* (eq 4.16)", "t (s)", "d*", &series, false)?;
             }
             print(&result, c.json)
         }

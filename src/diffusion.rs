@@ -51,8 +51,15 @@ pub struct TransportDiagnostics {
     pub tau: f64,
     /// Total solute, sum V C over the particles that carry it (conserved).
     pub m0: f64,
-    /// d* tensor {xx, yy, xy, yx} (diffusivity problems).
+    /// d* tensor {xx, yy, xy, yx} (diffusivity problems): `d_star_gradient` for impermeable
+    /// solids, `d_star_flux` for composite media (see [`DiffusionSim::d_star`]).
     pub d_star: Option<DStar>,
+    /// d* by eq 4.16 with the corrected gradient of eqs 4.19-4.21.
+    #[serde(default)]
+    pub d_star_gradient: Option<DStar>,
+    /// d* from the solute the particles exchange.
+    #[serde(default)]
+    pub d_star_flux: Option<DStar>,
     /// Largest |C - C_exact| / C0 at this instant (slab and disk problems).
     pub profile_error: Option<f64>,
 }
@@ -138,7 +145,7 @@ impl DiffusionSim {
             // unit gradients in x and in y, started from C~ = 0, i.e. C = G.R (section 4.3.1)
             TransportProblem::Diffusivity => (vec![vec![0.0; n_active]; 2], vec![[1.0, 0.0], [0.0, 1.0]]),
             TransportProblem::Slab | TransportProblem::Disk => {
-                let c0: Vec<f64> = (0..n_active).map(|a| initial_source(&scene, &transport, particles.x[a], particles.y[a])).collect();
+                let c0: Vec<f64> = (0..n_active).map(|a| initial_source(&scene, &transport, particles.x[a], particles.y[a], volume[a])).collect();
                 (vec![c0], vec![[0.0, 0.0]])
             }
         };
@@ -167,6 +174,13 @@ impl DiffusionSim {
             sim.rates[k] = r;
         }
         sim
+    }
+
+    /// The full concentration C = C~ + G.R of field k at the carriers.
+    pub fn concentration(&self, k: usize) -> Vec<f64> {
+        let g = self.gradients[k];
+        let p = &self.particles;
+        (0..self.n_active).map(|a| self.fields[k][a] + g[0] * p.x[a] + g[1] * p.y[a]).collect()
     }
 
     pub fn pairs(&self) -> usize {
@@ -221,9 +235,21 @@ impl DiffusionSim {
         (0..self.n_active).map(|a| p.mass[a] * (self.fields[0][a] + g[0] * p.x[a] + g[1] * p.y[a])).sum::<f64>() / self.scene.rho0
     }
 
-    /// The nondimensional diffusivity tensor from the current fields (eq 4.16 with the
-    /// corrected gradient of eqs 4.19-4.21).
+    /// The nondimensional diffusivity tensor, by the estimator that converges best for the
+    /// medium: eq 4.16 (the pore-averaged corrected gradient) for impermeable solids, the
+    /// exchanged flux for composite media, where the gradient average smears the jump of the
+    /// gradient across the interface over a kernel width and weights it with beta.
     pub fn d_star(&self) -> DStar {
+        if self.transport.composite() {
+            self.d_star_flux()
+        } else {
+            self.d_star_gradient()
+        }
+    }
+
+    /// d* by eq 4.16 with the corrected gradient of eqs 4.19-4.21 (pore average for
+    /// impermeable solids, whole-cell flux for composite media).
+    pub fn d_star_gradient(&self) -> DStar {
         let t = &self.transport;
         let n = self.scene.nominal_porosity;
         let col = |k: usize| -> [f64; 2] {
@@ -382,9 +408,14 @@ impl DiffusionSim {
         Some((0..self.n_active).into_par_iter().map(|a| (c[a] - exact(p.x[a], p.y[a])).abs()).reduce(|| 0.0, f64::max))
     }
 
-    pub fn diagnostics(&mut self) -> TransportDiagnostics {
-        let d_star = (self.transport.problem == TransportProblem::Diffusivity).then(|| self.d_star());
-        TransportDiagnostics { time: self.time, step: self.step, tau: self.tau, m0: self.m0(), d_star, profile_error: self.profile_error() }
+    /// Diagnostics now; `compare` adds the comparison with the exact solution (slab, disk).
+    pub fn diagnostics(&mut self, compare: bool) -> TransportDiagnostics {
+        let diffusivity = self.transport.problem == TransportProblem::Diffusivity;
+        let d_star_gradient = diffusivity.then(|| self.d_star_gradient());
+        let d_star_flux = diffusivity.then(|| self.d_star_flux());
+        let d_star = if self.transport.composite() { d_star_flux } else { d_star_gradient };
+        let profile_error = if compare { self.profile_error() } else { None };
+        TransportDiagnostics { time: self.time, step: self.step, tau: self.tau, m0: self.m0(), d_star, d_star_gradient, d_star_flux, profile_error }
     }
 
     /// Has d* changed by less than `tol` (relative to its largest diagonal entry) between
@@ -394,15 +425,20 @@ impl DiffusionSim {
     }
 }
 
-/// C0 = 1 inside the initial slab or disk, centred in the box.
-fn initial_source(scene: &Resolved, t: &Transport, x: f64, y: f64) -> f64 {
+/// C0 = 1 inside the initial slab or disk (centred in the box), as the fraction of the
+/// particle's square of area V inside the source: particles the edge cuts start with the
+/// share of their volume that lies inside, so the discrete source holds the exact solute.
+fn initial_source(scene: &Resolved, t: &Transport, x: f64, y: f64, volume: f64) -> f64 {
     let (cx, cy) = (0.5 * scene.lx, 0.5 * scene.ly);
-    let inside = match t.problem {
+    let inside = |x: f64, y: f64| match t.problem {
         TransportProblem::Slab => (x - cx).abs() <= t.half_width,
         TransportProblem::Disk => (x - cx).hypot(y - cy) <= t.radius,
         TransportProblem::Diffusivity => false,
     };
-    inside as u8 as f64
+    let side = volume.sqrt();
+    let n = 16;
+    let hits = (0..n * n).filter(|k| inside(x + side * ((k % n) as f64 + 0.5 - 0.5 * n as f64) / n as f64, y + side * ((k / n) as f64 + 0.5 - 0.5 * n as f64) / n as f64)).count();
+    hits as f64 / (n * n) as f64
 }
 
 fn build_operator(scene: &Resolved, t: &Transport, p: &Particles, nl: &NeighborList, d: &Domain, vol: &[f64], n_active: usize) -> Operator {
@@ -480,7 +516,7 @@ impl RadialTable {
         let (xs, ws) = gauss_legendre_32();
         let n = 4000;
         let dr = rmax / n as f64;
-        let na = 256;
+        let na = 128;
         let c = (0..=n)
             .into_par_iter()
             .map(|i| {
@@ -613,6 +649,12 @@ pub struct DiffusionSummary {
     /// Angle of d1 from +x, degrees (eq 2.50).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub theta_deg: Option<f64>,
+    /// Which estimator `d_star` is: "gradient" (eq 4.16) or "flux".
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub d_star_estimator: Option<&'static str>,
+    /// d* by eq 4.16 with the corrected gradient (eqs 4.19-4.21).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub d_star_gradient: Option<DStar>,
     /// d* from the solute the particles exchange (the flux of the discrete steady state).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub d_star_flux: Option<DStar>,
@@ -656,7 +698,7 @@ impl DiffusionSim {
         let cap = max_steps.or(self.scene.max_steps);
         let every = self.scene.diagnostics_every as u64;
         let m0_start = self.m0();
-        let first = self.diagnostics();
+        let first = self.diagnostics(false);
         obs.event(self, EventKind::Started, &format!("{} carriers of concentration", self.n_active));
         obs.record(self, &first);
         let mut history = vec![first];
@@ -669,7 +711,7 @@ impl DiffusionSim {
                 let it = self.solve_steady(1e-12, 20 * self.n_active + 1000);
                 converged = true;
                 iterations = Some(it);
-                let d = self.diagnostics();
+                let d = self.diagnostics(false);
                 obs.record(self, &d);
                 history.push(d);
             }
@@ -679,7 +721,7 @@ impl DiffusionSim {
                 }
                 self.step(self.scene.end_time.map_or(f64::INFINITY, |e| e - self.time));
                 if self.step % every == 0 {
-                    let d = self.diagnostics();
+                    let d = self.diagnostics(false);
                     obs.record(self, &d);
                     let window = self.scene.steady_window;
                     let now = d.d_star.unwrap();
@@ -699,12 +741,12 @@ impl DiffusionSim {
                     while self.time < t * (1.0 - 1e-12) && !cap.is_some_and(|c| self.step >= c) {
                         self.step(t - self.time);
                         if self.step % every == 0 && self.time < t * (1.0 - 1e-12) {
-                            let d = self.diagnostics();
+                            let d = self.diagnostics(false);
                             obs.record(self, &d);
                             history.push(d);
                         }
                     }
-                    let d = self.diagnostics();
+                    let d = self.diagnostics(true);
                     if let Some(e) = d.profile_error {
                         checks.push(ProfileCheck { time: self.time, error: e });
                     }
@@ -716,7 +758,7 @@ impl DiffusionSim {
         }
         let last = history.last().cloned().unwrap();
         if history.len() < 2 || last.step != self.step {
-            let d = self.diagnostics();
+            let d = self.diagnostics(false);
             obs.record(self, &d);
         }
         obs.event(self, EventKind::Finished, &format!("{} steps", self.step));
@@ -738,6 +780,8 @@ impl DiffusionSim {
             principal: d_star.map(|d| d.principal().0),
             theta_deg: d_star.map(|d| d.principal().1),
             d_star,
+            d_star_estimator: d_star.map(|_| if tr.composite() { "flux" } else { "gradient" }),
+            d_star_gradient: (tr.problem == TransportProblem::Diffusivity).then(|| self.d_star_gradient()),
             d_star_flux: (tr.problem == TransportProblem::Diffusivity).then(|| self.d_star_flux()),
             converged,
             iterations,

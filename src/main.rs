@@ -240,7 +240,7 @@ fn run_scene(start: Start, max_steps: Option<u64>, quiet: bool, out: Option<&std
             let recorder = match out {
                 Some(p) => {
                     let meta = [("resumed_from".to_string(), from.display().to_string()), ("resumed_at_step".to_string(), sim.step.to_string())];
-                    let mut r = Recorder::create_with_metadata(p, &sim, meta.into_iter().collect())?;
+                    let mut r = Recorder::create_with_metadata(p, &sim.scene, (sim.particles.n_fluid, sim.particles.n_boundary()), meta.into_iter().collect())?;
                     r.copy_until(&from, snapshot.time)?;
                     Some(r)
                 }
@@ -296,9 +296,65 @@ fn run_diffusion(scene: poresph::Resolved, max_steps: Option<u64>, quiet: bool, 
             s.kernel.name()
         );
     }
-    let mut obs = poresph::diffusion::QuietDiffusion;
-    let _ = out;
-    Ok(sim.run(max_steps, &mut obs))
+    let recorder = out.map(|p| Recorder::create_with_metadata(p, &sim.scene, (sim.particles.n_fluid, sim.particles.n_boundary()), Default::default())).transpose()?;
+    let r = &sim.scene.file.record;
+    let mut obs = DiffusionRecorder { recorder, particles_every: r.particles_every as u64, viz_every: r.viz_every as u64 };
+    let mut summary = sim.run(max_steps, &mut obs);
+    if let Some(mut r) = obs.recorder.take() {
+        r.finish()?;
+        summary.recording = out.map(|p| p.display().to_string());
+        if !quiet {
+            eprintln!("recording: {}", out.map(|p| p.display().to_string()).unwrap_or_default());
+        }
+    }
+    Ok(summary)
+}
+
+/// Records a diffusion run: /transport every K steps, /concentration every N steps and at the
+/// end, /viz/particles (x, y, C, kind) every `viz_every` steps, /events.
+struct DiffusionRecorder {
+    recorder: Option<Recorder>,
+    particles_every: u64,
+    viz_every: u64,
+}
+
+impl DiffusionRecorder {
+    fn snapshot(r: &mut Recorder, sim: &poresph::diffusion::DiffusionSim) {
+        r.concentration(&poresph::record::ConcentrationMsg::from_sim(sim));
+    }
+    fn viz(r: &mut Recorder, sim: &poresph::diffusion::DiffusionSim) {
+        let n = sim.n_active;
+        let p = &sim.particles;
+        let c = sim.concentration(0);
+        let cols = vec![
+            ("x", p.x[..n].iter().map(|&v| v as f32).collect()),
+            ("y", p.y[..n].iter().map(|&v| v as f32).collect()),
+            ("concentration", c.iter().map(|&v| v as f32).collect()),
+            ("kind", p.surface[..n].iter().map(|&s| (s != poresph::particles::FLUID) as u8 as f32).collect()),
+        ];
+        r.point_cloud(sim.time, &cols);
+    }
+}
+
+impl poresph::diffusion::DiffusionObserver for DiffusionRecorder {
+    fn record(&mut self, sim: &poresph::diffusion::DiffusionSim, d: &poresph::diffusion::TransportDiagnostics) {
+        let Some(r) = self.recorder.as_mut() else { return };
+        r.transport(d);
+        if self.particles_every > 0 && sim.step % self.particles_every == 0 {
+            Self::snapshot(r, sim);
+        }
+        if self.viz_every > 0 && sim.step % self.viz_every == 0 {
+            Self::viz(r, sim);
+        }
+    }
+    fn event(&mut self, sim: &poresph::diffusion::DiffusionSim, kind: EventKind, message: &str) {
+        let Some(r) = self.recorder.as_mut() else { return };
+        r.event_at(sim.time, sim.step, kind, message);
+        if kind == EventKind::Finished {
+            Self::snapshot(r, sim);
+            Self::viz(r, sim);
+        }
+    }
 }
 
 fn print_summary(s: &RunSummary) {

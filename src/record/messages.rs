@@ -129,3 +129,39 @@ pub struct EventMsg {
     pub kind: EventKind,
     pub message: String,
 }
+
+/// Concentration state of a diffusion run (schemas/concentration.schema.json): the full
+/// concentration C = C~ + G.R of each field at each carrier, in storage order.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct ConcentrationMsg {
+    pub schema_version: String,
+    pub time: f64,
+    pub step: u64,
+    pub id: Vec<u32>,
+    /// 0 fluid, 1 solid (composite media)
+    pub kind: Vec<u8>,
+    pub x: Vec<f64>,
+    pub y: Vec<f64>,
+    /// The imposed macroscopic gradient of each field (eq 4.11), 1/m.
+    pub gradients: Vec<[f64; 2]>,
+    /// One array per field.
+    pub c: Vec<Vec<f64>>,
+}
+
+impl ConcentrationMsg {
+    pub fn from_sim(sim: &crate::diffusion::DiffusionSim) -> Self {
+        let p = &sim.particles;
+        let n = sim.n_active;
+        ConcentrationMsg {
+            schema_version: super::SCHEMA_VERSION.into(),
+            time: sim.time,
+            step: sim.step,
+            id: p.id[..n].to_vec(),
+            kind: (0..n).map(|i| (p.surface[i] != FLUID) as u8).collect(),
+            x: p.x[..n].to_vec(),
+            y: p.y[..n].to_vec(),
+            gradients: sim.gradients.clone(),
+            c: (0..sim.fields.len()).map(|k| sim.concentration(k)).collect(),
+        }
+    }
+}

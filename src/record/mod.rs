@@ -8,7 +8,7 @@ mod recover;
 pub mod stream;
 mod writer;
 
-pub use messages::{EventMsg, ParticlesMsg, ResumeState, TracersMsg};
+pub use messages::{ConcentrationMsg, EventMsg, ParticlesMsg, ResumeState, TracersMsg};
 pub use reader::{ChannelInfo, Recording, TracerRecord};
 pub use recover::{recover, Recovered};
 pub use writer::Recorder;
@@ -23,11 +23,15 @@ pub const TOPIC_PARTICLES: &str = "/particles";
 pub const TOPIC_TRACERS: &str = "/tracers";
 pub const TOPIC_VIZ: &str = "/viz/particles";
 pub const TOPIC_EVENTS: &str = "/events";
+pub const TOPIC_TRANSPORT: &str = "/transport";
+pub const TOPIC_CONCENTRATION: &str = "/concentration";
 
 pub(crate) const SCHEMA_DIAGNOSTICS: &str = include_str!("../../schemas/diagnostics.schema.json");
 pub(crate) const SCHEMA_PARTICLES: &str = include_str!("../../schemas/particles.schema.json");
 pub(crate) const SCHEMA_TRACERS: &str = include_str!("../../schemas/tracers.schema.json");
 pub(crate) const SCHEMA_EVENTS: &str = include_str!("../../schemas/events.schema.json");
+pub(crate) const SCHEMA_TRANSPORT: &str = include_str!("../../schemas/transport.schema.json");
+pub(crate) const SCHEMA_CONCENTRATION: &str = include_str!("../../schemas/concentration.schema.json");
 pub(crate) const SCHEMA_POINTCLOUD: &str = include_str!("../../schemas/foxglove.PointCloud.json");
 
 #[derive(Debug, Error)]

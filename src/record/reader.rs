@@ -33,6 +33,10 @@ pub struct Recording {
     pub diagnostics: Vec<Diagnostics>,
     pub tracers: Vec<TracerRecord>,
     pub events: Vec<EventMsg>,
+    /// /transport records (diffusion runs).
+    pub transport: Vec<crate::diffusion::TransportDiagnostics>,
+    /// The last /concentration snapshot, raw msgpack.
+    last_concentration_blob: Option<Vec<u8>>,
     /// The last msgpack particle snapshot (decode with [`Recording::last_particles`]).
     last_particle_blob: Option<Vec<u8>>,
     particle_snapshots: usize,
@@ -50,6 +54,8 @@ impl Recording {
             diagnostics: vec![],
             tracers: vec![],
             events: vec![],
+            transport: vec![],
+            last_concentration_blob: None,
             last_particle_blob: None,
             particle_snapshots: 0,
             complete: false,
@@ -101,6 +107,8 @@ impl Recording {
                             rec.tracers.push(TracerRecord { time: m.time, tag_time: m.tag_time, moments: m.moments(e, t) });
                         }
                         TOPIC_EVENTS => rec.events.push(serde_json::from_slice(data).map_err(|e| decode_err(e.to_string()))?),
+                        TOPIC_TRANSPORT => rec.transport.push(serde_json::from_slice(data).map_err(|e| decode_err(e.to_string()))?),
+                        TOPIC_CONCENTRATION => rec.last_concentration_blob = Some(data.to_vec()),
                         TOPIC_PARTICLES => {
                             rec.particle_snapshots += 1;
                             rec.last_particle_blob = Some(data.to_vec());
@@ -137,6 +145,16 @@ impl Recording {
 
     pub fn particle_snapshots(&self) -> usize {
         self.particle_snapshots
+    }
+
+    /// Decodes the last concentration snapshot, if any.
+    pub fn last_concentration(&self) -> Result<Option<ConcentrationMsg>, RecordError> {
+        self.last_concentration_blob
+            .as_ref()
+            .map(|b| {
+                rmp_serde::from_slice(b).map_err(|e| RecordError::Decode { path: self.path.clone(), topic: TOPIC_CONCENTRATION.into(), message: e.to_string() })
+            })
+            .transpose()
     }
 
     /// Decodes the last particle snapshot, if any.

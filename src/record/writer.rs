@@ -18,20 +18,13 @@ pub(crate) fn open_writer(file: File) -> mcap::McapResult<mcap::Writer<BufWriter
         .create(BufWriter::new(file))
 }
 
-struct Channels {
-    diagnostics: u16,
-    particles: u16,
-    tracers: u16,
-    viz: u16,
-    events: u16,
-}
-
 /// Writes a run into an MCAP file as it goes. Chunks are closed at least once a second of wall
 /// time, so a crash or kill loses at most the last second.
 pub struct Recorder {
     writer: Option<mcap::Writer<BufWriter<File>>>,
     path: String,
-    ch: Channels,
+    /// Channel id of each topic this recording has.
+    ch: BTreeMap<&'static str, u16>,
     seq: u32,
     last_flush: Instant,
     particles_every: u64,
@@ -43,13 +36,14 @@ pub struct Recorder {
 }
 
 impl Recorder {
+    /// A recording of a flow run.
     pub fn create(path: &std::path::Path, sim: &Simulation) -> Result<Self, RecordError> {
-        Self::create_with_metadata(path, sim, BTreeMap::new())
+        Self::create_with_metadata(path, &sim.scene, (sim.particles.n_fluid, sim.particles.n_boundary()), BTreeMap::new())
     }
 
-    /// [`Recorder::create`] with more entries for the 'poresph' metadata record.
-    pub fn create_with_metadata(path: &std::path::Path, sim: &Simulation, extra: BTreeMap<String, String>) -> Result<Self, RecordError> {
-        let scene = &sim.scene;
+    /// A recording of `scene` with (fluid, boundary) particle counts and more entries for the
+    /// 'poresph' metadata record. Its channels are those of the scene's physics.
+    pub fn create_with_metadata(path: &std::path::Path, scene: &crate::Resolved, counts: (usize, usize), extra: BTreeMap<String, String>) -> Result<Self, RecordError> {
         let p = path.display().to_string();
         if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
             std::fs::create_dir_all(dir).map_err(|source| RecordError::Io { action: "create the folder of", path: p.clone(), source })?;
@@ -62,13 +56,25 @@ impl Recorder {
             let sid = w.add_schema(name, "jsonschema", schema.as_bytes()).map_err(mcap_err)?;
             w.add_channel(sid, topic, enc, &none).map_err(mcap_err)
         };
-        let ch = Channels {
-            diagnostics: chan(&mut w, TOPIC_DIAGNOSTICS, SCHEMA_DIAGNOSTICS, "poresph.Diagnostics", "json")?,
-            particles: chan(&mut w, TOPIC_PARTICLES, SCHEMA_PARTICLES, "poresph.Particles", "msgpack")?,
-            tracers: chan(&mut w, TOPIC_TRACERS, SCHEMA_TRACERS, "poresph.Tracers", "msgpack")?,
-            viz: chan(&mut w, TOPIC_VIZ, SCHEMA_POINTCLOUD, "foxglove.PointCloud", "json")?,
-            events: chan(&mut w, TOPIC_EVENTS, SCHEMA_EVENTS, "poresph.Event", "json")?,
+        let topics: &[(&'static str, &str, &str, &str)] = match scene.physics {
+            crate::scene::Physics::Flow => &[
+                (TOPIC_DIAGNOSTICS, SCHEMA_DIAGNOSTICS, "poresph.Diagnostics", "json"),
+                (TOPIC_PARTICLES, SCHEMA_PARTICLES, "poresph.Particles", "msgpack"),
+                (TOPIC_TRACERS, SCHEMA_TRACERS, "poresph.Tracers", "msgpack"),
+                (TOPIC_VIZ, SCHEMA_POINTCLOUD, "foxglove.PointCloud", "json"),
+                (TOPIC_EVENTS, SCHEMA_EVENTS, "poresph.Event", "json"),
+            ],
+            crate::scene::Physics::Diffusion => &[
+                (TOPIC_TRANSPORT, SCHEMA_TRANSPORT, "poresph.Transport", "json"),
+                (TOPIC_CONCENTRATION, SCHEMA_CONCENTRATION, "poresph.Concentration", "msgpack"),
+                (TOPIC_VIZ, SCHEMA_POINTCLOUD, "foxglove.PointCloud", "json"),
+                (TOPIC_EVENTS, SCHEMA_EVENTS, "poresph.Event", "json"),
+            ],
         };
+        let mut ch = BTreeMap::new();
+        for &(topic, schema, name, enc) in topics {
+            ch.insert(topic, chan(&mut w, topic, schema, name, enc)?);
+        }
         let scene_json = serde_json::to_string(&scene.file).unwrap_or_default();
         let mut meta = BTreeMap::new();
         meta.insert("schema_version".to_string(), SCHEMA_VERSION.to_string());
@@ -77,8 +83,8 @@ impl Recorder {
         meta.insert("scene_name".to_string(), scene.name.clone());
         meta.insert("scene_toml".to_string(), scene.to_toml());
         meta.insert("scene_json".to_string(), scene_json);
-        meta.insert("particles_fluid".to_string(), sim.particles.n_fluid.to_string());
-        meta.insert("particles_boundary".to_string(), sim.particles.n_boundary().to_string());
+        meta.insert("particles_fluid".to_string(), counts.0.to_string());
+        meta.insert("particles_boundary".to_string(), counts.1.to_string());
         meta.extend(extra);
         w.write_metadata(&mcap::records::Metadata { name: "poresph".into(), metadata: meta }).map_err(mcap_err)?;
         let r = &scene.file.record;
@@ -96,11 +102,12 @@ impl Recorder {
         })
     }
 
-    fn put(&mut self, channel: u16, topic: &'static str, time: f64, data: &[u8]) {
-        self.put_at(channel, topic, log_time(time), data)
+    fn put(&mut self, topic: &'static str, time: f64, data: &[u8]) {
+        self.put_at(topic, log_time(time), data)
     }
 
-    fn put_at(&mut self, channel: u16, topic: &'static str, ns: u64, data: &[u8]) {
+    fn put_at(&mut self, topic: &'static str, ns: u64, data: &[u8]) {
+        let Some(&channel) = self.ch.get(topic) else { return };
         let Some(w) = self.writer.as_mut() else { return };
         self.seq += 1;
         let header = mcap::records::MessageHeader { channel_id: channel, sequence: self.seq, log_time: ns, publish_time: ns };
@@ -131,21 +138,12 @@ impl Recorder {
                 }
                 super::stream::Item::Message { channel_id, log_time, data, .. } if !done && log_time <= until => {
                     let Some(topic) = topics.get(&channel_id) else { return Ok(()) };
-                    let (ch, name) = match topic.as_str() {
-                        TOPIC_DIAGNOSTICS => (self.ch.diagnostics, TOPIC_DIAGNOSTICS),
-                        TOPIC_PARTICLES => (self.ch.particles, TOPIC_PARTICLES),
-                        TOPIC_TRACERS => (self.ch.tracers, TOPIC_TRACERS),
-                        TOPIC_VIZ => (self.ch.viz, TOPIC_VIZ),
-                        TOPIC_EVENTS => {
-                            if serde_json::from_slice::<EventMsg>(data).is_ok_and(|e| e.kind == EventKind::Finished) {
-                                done = true;
-                                return Ok(());
-                            }
-                            (self.ch.events, TOPIC_EVENTS)
-                        }
-                        _ => return Ok(()),
-                    };
-                    self.put_at(ch, name, log_time, data);
+                    let Some(name) = self.ch.keys().find(|k| **k == topic.as_str()).copied() else { return Ok(()) };
+                    if name == TOPIC_EVENTS && serde_json::from_slice::<EventMsg>(data).is_ok_and(|e| e.kind == EventKind::Finished) {
+                        done = true;
+                        return Ok(());
+                    }
+                    self.put_at(name, log_time, data);
                     copied += 1;
                 }
                 _ => {}
@@ -157,50 +155,80 @@ impl Recorder {
 
     pub fn diagnostics(&mut self, d: &Diagnostics) {
         let data = serde_json::to_vec(d).unwrap_or_default();
-        self.put(self.ch.diagnostics, TOPIC_DIAGNOSTICS, d.time, &data);
+        self.put(TOPIC_DIAGNOSTICS, d.time, &data);
     }
 
     pub fn particles(&mut self, sim: &Simulation) {
         let msg = ParticlesMsg::from_sim(sim);
         let data = rmp_serde::to_vec_named(&msg).unwrap_or_default();
-        self.put(self.ch.particles, TOPIC_PARTICLES, sim.time, &data);
+        self.put(TOPIC_PARTICLES, sim.time, &data);
     }
 
     pub fn tracers(&mut self, sim: &Simulation) {
         if let Some(msg) = TracersMsg::from_sim(sim) {
             let data = rmp_serde::to_vec_named(&msg).unwrap_or_default();
-            self.put(self.ch.tracers, TOPIC_TRACERS, sim.time, &data);
+            self.put(TOPIC_TRACERS, sim.time, &data);
         }
     }
 
     /// A foxglove.PointCloud of the particles: little-endian f32 x, y, speed, pressure, kind.
     pub fn viz(&mut self, sim: &Simulation) {
         let p = &sim.particles;
-        let mut bytes = Vec::with_capacity(p.len() * 20);
-        for i in 0..p.len() {
-            let kind = if p.surface[i] != crate::particles::FLUID { 1.0f32 } else if p.tracer[i] { 2.0 } else { 0.0 };
-            for v in [p.x[i] as f32, p.y[i] as f32, p.vx[i].hypot(p.vy[i]) as f32, sim.pressure_of(p.rho[i]) as f32, kind] {
-                bytes.extend_from_slice(&v.to_le_bytes());
+        let kind = |i: usize| if p.surface[i] != crate::particles::FLUID { 1.0f32 } else if p.tracer[i] { 2.0 } else { 0.0 };
+        let cols: Vec<(&str, Vec<f32>)> = vec![
+            ("x", p.x.iter().map(|&v| v as f32).collect()),
+            ("y", p.y.iter().map(|&v| v as f32).collect()),
+            ("speed", (0..p.len()).map(|i| p.vx[i].hypot(p.vy[i]) as f32).collect()),
+            ("pressure", p.rho.iter().map(|&r| sim.pressure_of(r) as f32).collect()),
+            ("kind", (0..p.len()).map(kind).collect()),
+        ];
+        self.point_cloud(sim.time, &cols);
+    }
+
+    /// A foxglove.PointCloud (JSON, base64 data) of float32 columns, x and y first.
+    pub fn point_cloud(&mut self, time: f64, cols: &[(&str, Vec<f32>)]) {
+        let n = cols.first().map_or(0, |c| c.1.len());
+        let stride = 4 * cols.len();
+        let mut bytes = Vec::with_capacity(n * stride);
+        for i in 0..n {
+            for c in cols {
+                bytes.extend_from_slice(&c.1[i].to_le_bytes());
             }
         }
-        let ns = log_time(sim.time);
-        let field = |name: &str, offset: u32| serde_json::json!({"name": name, "offset": offset, "type": 7});
+        let ns = log_time(time);
+        let fields: Vec<_> = cols.iter().enumerate().map(|(k, c)| serde_json::json!({"name": c.0, "offset": 4 * k, "type": 7})).collect();
         let msg = serde_json::json!({
             "timestamp": {"sec": ns / 1_000_000_000, "nsec": ns % 1_000_000_000},
             "frame_id": "cell",
             "pose": {"position": {"x": 0.0, "y": 0.0, "z": 0.0}, "orientation": {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}},
-            "point_stride": 20,
-            "fields": [field("x", 0), field("y", 4), field("speed", 8), field("pressure", 12), field("kind", 16)],
+            "point_stride": stride,
+            "fields": fields,
             "data": base64::engine::general_purpose::STANDARD.encode(&bytes),
         });
         let data = serde_json::to_vec(&msg).unwrap_or_default();
-        self.put(self.ch.viz, TOPIC_VIZ, sim.time, &data);
+        self.put(TOPIC_VIZ, time, &data);
+    }
+
+    /// A /transport record (diffusion runs).
+    pub fn transport(&mut self, d: &crate::diffusion::TransportDiagnostics) {
+        let data = serde_json::to_vec(d).unwrap_or_default();
+        self.put(TOPIC_TRANSPORT, d.time, &data);
+    }
+
+    /// A /concentration snapshot (diffusion runs).
+    pub fn concentration(&mut self, msg: &ConcentrationMsg) {
+        let data = rmp_serde::to_vec_named(msg).unwrap_or_default();
+        self.put(TOPIC_CONCENTRATION, msg.time, &data);
     }
 
     pub fn event(&mut self, sim: &Simulation, kind: EventKind, message: &str) {
-        let msg = EventMsg { time: sim.time, step: sim.step, kind, message: message.to_string() };
+        self.event_at(sim.time, sim.step, kind, message);
+    }
+
+    pub fn event_at(&mut self, time: f64, step: u64, kind: EventKind, message: &str) {
+        let msg = EventMsg { time, step, kind, message: message.to_string() };
         let data = serde_json::to_vec(&msg).unwrap_or_default();
-        self.put(self.ch.events, TOPIC_EVENTS, sim.time, &data);
+        self.put(TOPIC_EVENTS, time, &data);
     }
 
     /// Messages written so far, per topic.
