@@ -1,0 +1,136 @@
+//! Diffusion (chapter 4, issue 4) at small resolution: free-solution sources against eqs 4.22
+//! and 4.24, d* of circle arrays against Rayleigh's formula with a convergence study, the
+//! staggered array equal to the square one, the direct solve equal to time stepping,
+//! symmetries of elliptical arrays, composite media against Perrins et al. (1979), replay and
+//! bad input. Full resolutions are in tests/verification.rs (ignored).
+
+mod common;
+use common::*;
+
+#[test]
+fn slab_source_matches_eq_4_22_and_the_error_falls_with_resolution() {
+    let fine = run_diffusion("diffusion-slab", &[]);
+    let coarse = run_diffusion("diffusion-slab", &["resolution.dx=4e-5", "geometry.height=8.4e-4"]);
+    let (ef, ec) = (fine.max_profile_error.unwrap(), coarse.max_profile_error.unwrap());
+    eprintln!("slab: max |C - C_exact| / C0 = {:.3}% (20 across h), {:.3}% (10 across h)", 100.0 * ef, 100.0 * ec);
+    assert_eq!(fine.profile_checks.len(), 4);
+    assert!(ef <= 0.005, "{ef}");
+    assert!(ec > ef, "error must fall with resolution: {ec} -> {ef}");
+    // eq 4.2 exchanges solute between particle pairs: it is conserved to round-off
+    assert!(fine.m0_change.abs() < 1e-12, "{}", fine.m0_change);
+}
+
+#[test]
+fn cylindrical_source_matches_eq_4_24_at_half_resolution() {
+    // 12.5 particles across R (the scene: 25, within 0.5%; see verification.rs)
+    let s = run_diffusion("diffusion-cylinder-source", &["resolution.dx=4e-5"]);
+    let e = s.max_profile_error.unwrap();
+    eprintln!("disk source at 12.5 across R: {:?}", s.profile_checks);
+    assert_eq!(s.profile_checks.len(), 3);
+    assert!(e <= 0.01, "{e}");
+    assert!(s.m0_change.abs() < 1e-12);
+}
+
+fn d_star(name: &str, sets: &[&str]) -> poresph::diffusion::DStar {
+    run_diffusion(name, sets).d_star.unwrap()
+}
+
+#[test]
+fn square_array_d_star_converges_to_rayleigh() {
+    for (n, across) in [(0.6, [20, 40]), (0.5, [20, 40])] {
+        let p = format!("geometry.porosity={n}");
+        let exact = rayleigh_square_d_star(n);
+        let a = d_star("diffusivity-square", &[&p, &format!("resolution.across={}", across[0])]).xx;
+        let b = d_star("diffusivity-square", &[&p, &format!("resolution.across={}", across[1])]).xx;
+        let r = richardson1(a, b);
+        eprintln!("square n = {n}: d* = {a:.4} / {b:.4} at {across:?} across the throat, Richardson {r:.4}, Rayleigh {exact:.4} ({:+.2}%)", 100.0 * (r / exact - 1.0));
+        assert!(a < b && b < exact, "converges from below");
+        assert!((r / exact - 1.0).abs() < 0.01, "Richardson {r} vs Rayleigh {exact}");
+    }
+}
+
+#[test]
+fn staggered_array_equals_the_square_array() {
+    // the staggered array is the square array turned by 45 degrees: equal, isotropic d*
+    let sq = d_star("diffusivity-square", &["resolution.across=20"]);
+    let st = d_star("diffusivity-staggered", &["resolution.across=20"]);
+    eprintln!("n = 0.6, 20 across: square {sq:?}, staggered {st:?}");
+    assert!((st.xx / sq.xx - 1.0).abs() < 0.005 && (st.yy / sq.yy - 1.0).abs() < 0.005);
+    for d in [sq, st] {
+        assert!((d.xx / d.yy - 1.0).abs() < 0.005 && d.xy.abs() < 0.005 && d.yx.abs() < 0.005, "isotropic: {d:?}");
+    }
+}
+
+#[test]
+fn direct_solve_agrees_with_time_stepping() {
+    let sets = ["resolution.across=12"];
+    let direct = run_diffusion("diffusivity-square", &sets);
+    let time = run_diffusion("diffusivity-square", &["resolution.across=12", "transport.method=time", "time.steady_tol=1e-7"]);
+    let (a, b) = (direct.d_star.unwrap(), time.d_star.unwrap());
+    eprintln!("direct {a:?} in {:.3} s; time stepping {b:?} in {} steps, {:.3} s", direct.wall_seconds, time.steps, time.wall_seconds);
+    assert!(time.converged && direct.converged);
+    for (x, y) in [(a.xx, b.xx), (a.yy, b.yy), (a.xy, b.xy), (a.yx, b.yx)] {
+        assert!((x - y).abs() < 1e-4, "{x} vs {y}");
+    }
+}
+
+#[test]
+fn elliptical_arrays_have_the_symmetries_of_their_cells() {
+    // alpha = 45 deg in a square cell (row sq8): d_xx = d_yy, d_xy = d_yx, theta = 45 deg
+    let s = run_diffusion("diffusivity-ellipse", &[]);
+    let d = s.d_star.unwrap();
+    eprintln!("sq8 at 20 across the throat: {d:?}, principal {:?}, theta {:.2}", s.principal, s.theta_deg.unwrap());
+    assert!((d.xx / d.yy - 1.0).abs() < 0.005, "{d:?}");
+    assert!((d.xy / d.yx - 1.0).abs() < 0.01, "{d:?}");
+    assert!((s.theta_deg.unwrap() - 45.0).abs() < 1.0);
+    // alpha = 0: the axes are principal (up to the 0.1% asymmetry of the hexagonal particle
+    // lattice, which has no mirror line in the cell)
+    let d0 = d_star("diffusivity-ellipse", &["geometry.angle_deg=0"]);
+    assert!(d0.xy.abs() < 5e-3 * d0.xx && d0.yx.abs() < 5e-3 * d0.xx, "{d0:?}");
+    assert!(d0.xx > d0.yy, "the major axis along x conducts better along x");
+}
+
+#[test]
+fn composite_medium_approaches_perrins() {
+    // Table 4.1, n = 0.6, beta = 2: Perrins et al. (1979) 1.3080
+    let a = d_star("diffusivity-composite", &["resolution.across=50"]).xx;
+    let b = d_star("diffusivity-composite", &["resolution.across=100"]).xx;
+    eprintln!("composite beta = 2: d* = {a:.4} (50 across), {b:.4} (100 across); Perrins 1.3080");
+    assert!((b / 1.3080 - 1.0).abs() < 0.01, "{b}");
+    assert!((b - 1.3080).abs() < (a - 1.3080).abs() + 1e-4, "closer at the finer resolution");
+}
+
+#[test]
+fn diffusivity_replays_from_the_recording() {
+    let rec = std::env::temp_dir().join(format!("poresph-diff-{}.mcap", std::process::id()));
+    let r = rec.to_str().unwrap();
+    let run = json(&["run", "diffusivity-square", "--set", "resolution.across=12", "--set", "transport.method=time", "--out", r, "--json"]);
+    let replay = json(&["analyze", "diffusivity", r, "--json"]);
+    assert_eq!(run["d_star"], replay["d_star"]);
+    assert_eq!(run["principal"], replay["principal"]);
+    assert_eq!(run["theta_deg"], replay["theta_deg"]);
+    assert_eq!(replay["converged"], true);
+    assert!(replay["last_change"].as_f64().unwrap() < 1e-5);
+    let info = json(&["info", r, "--json"]);
+    let topics: Vec<&str> = info["channels"].as_array().unwrap().iter().map(|c| c["topic"].as_str().unwrap()).collect();
+    assert_eq!(topics, ["/concentration", "/events", "/transport", "/viz/particles"], "a diffusion recording carries no flow channels");
+    let _ = std::fs::remove_file(&rec);
+}
+
+#[test]
+fn bad_transport_input_is_refused_with_the_field_named() {
+    let err = |args: &[&str], needles: &[&str]| {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_poresph")).args(args).output().unwrap();
+        let text = String::from_utf8_lossy(&out.stderr).to_string();
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {text}");
+        for n in needles {
+            assert!(text.contains(n), "{args:?}: no '{n}' in {text}");
+        }
+    };
+    err(&["run", "diffusivity-composite", "--set", "transport.beta=-1"], &["transport.beta", "[0, 1000]"]);
+    err(&["run", "diffusivity-square", "--set", "transport.coeff=0.2"], &["transport.coeff", "0.125", "eq 4.4"]);
+    err(&["run", "diffusion-slab", "--set", "transport.half_width=2e-3"], &["transport.half_width", "room to spread"]);
+    err(&["run", "diffusion-slab", "--set", "drive.force=1"], &["drive", "moves no particle"]);
+    err(&["run", "diffusivity-square", "--set", "transport.problem=slab"], &["transport.problem", "free"]);
+    err(&["analyze", "diffusivity", concat!(env!("CARGO_MANIFEST_DIR"), "/recordings/sample-convection-square.mcap")], &["no /transport records"]);
+}
