@@ -2,7 +2,7 @@
 //! `cargo test --release --test verification -- --ignored --nocapture --test-threads 1`.
 
 mod common;
-use common::{flow_table, json, run_scene, sangani_acrivos_drag, transport_table};
+use common::{flow_table, json, perrins_hexagonal_d_star, rayleigh_square_d_star, richardson1, run_diffusion, run_scene, sangani_acrivos_drag, transport_table};
 
 /// Richardson extrapolation from three resolutions n1 < n2 < n3 (particles across), with the
 /// observed order when the differences are monotone, else order 2. Returns (limit, order).
@@ -183,4 +183,126 @@ fn section_5_6_3_slopes_at_coarse_resolution() {
         }
         let _ = std::fs::remove_file(&rec);
     }
+}
+
+/// Reads a reference CSV of tests/data (comment lines start with '#') as rows of named fields.
+fn csv_rows(file: &str) -> Vec<std::collections::BTreeMap<String, String>> {
+    let text = std::fs::read_to_string(format!("{}/tests/data/{file}", env!("CARGO_MANIFEST_DIR"))).unwrap();
+    let mut lines = text.lines().filter(|l| !l.starts_with('#') && !l.trim().is_empty());
+    let header: Vec<String> = lines.next().unwrap().split(',').map(|s| s.trim().to_string()).collect();
+    lines.map(|l| header.iter().cloned().zip(l.split(',').map(|s| s.trim().to_string())).collect()).collect()
+}
+
+fn num(row: &std::collections::BTreeMap<String, String>, k: &str) -> f64 {
+    row[k].trim_end_matches('%').parse().unwrap()
+}
+
+/// Table 4.2 (S0 = 4000 1/m rows; d* does not depend on S0, section 4.5.1): each array at two
+/// resolutions with a first-order Richardson limit, against the exact effective conductivity
+/// (Rayleigh's formula for square and staggered arrays, Perrins et al. 1979 for hexagonal)
+/// and the table. Asserted: within 1% of Rayleigh for n >= 0.5, staggered = square within 0.5%.
+#[test]
+#[ignore]
+fn table_4_2_circular_arrays() {
+    let mut square = std::collections::BTreeMap::new();
+    for row in csv_rows("diffusion_circular.csv").iter().filter(|r| r["S0_1_m"] == "4000") {
+        let (array, n) = (row["array"].as_str(), num(row, "n"));
+        if n < 0.3 {
+            continue; // he14 (n = 0.2): throats of 12 um need 100k+ particles
+        }
+        let across = if n >= 0.5 { [20, 40] } else { [10, 20] };
+        let scene = format!("diffusivity-{array}");
+        let p = format!("geometry.porosity={n}");
+        let runs: Vec<_> = across.iter().map(|a| run_diffusion(&scene, &[&p, &format!("resolution.across={a}")])).collect();
+        let d: Vec<f64> = runs.iter().map(|r| r.d_star.unwrap().xx).collect();
+        let lim = richardson1(d[0], d[1]);
+        let exact = if array == "hexagonal" { perrins_hexagonal_d_star(n) } else { rayleigh_square_d_star(n) };
+        let table = num(row, "d_star");
+        eprintln!(
+            "{} {array} n={n}: d* = {:.4} / {:.4} at {across:?} across the throat ({} particles at the finer), Richardson {lim:.4}; exact {exact:.4} ({:+.2}%), table {table:.4} (table {:+.2}% vs exact), wall {:.1}s",
+            row["sim"],
+            d[0],
+            d[1],
+            runs[1].particles.fluid + runs[1].particles.boundary,
+            100.0 * (lim / exact - 1.0),
+            100.0 * (table / exact - 1.0),
+            runs.iter().map(|r| r.wall_seconds).sum::<f64>()
+        );
+        if n >= 0.5 && array != "hexagonal" {
+            assert!((lim / exact - 1.0).abs() < 0.01, "{} {lim} vs {exact}", row["sim"]);
+        }
+        match array {
+            "square" => {
+                square.insert(row["n"].clone(), d[1]);
+            }
+            "staggered" => {
+                let sq = square[&row["n"]];
+                eprintln!("  staggered / square at {} across: {:+.3}%", across[1], 100.0 * (d[1] / sq - 1.0));
+                assert!((d[1] / sq - 1.0).abs() < 0.005);
+            }
+            _ => {}
+        }
+    }
+}
+
+/// Table 4.1: composite media at 200 and 300 particles across the cell (46k particles, the
+/// report's finer resolution, and 104k), within 1% of Perrins et al. at the finer.
+#[test]
+#[ignore]
+fn table_4_1_composite_media() {
+    for row in csv_rows("diffusion_composite.csv").iter().filter(|r| r["N_part"] == "46000") {
+        let (n, beta, perrins) = (num(row, "n"), num(row, "beta"), num(row, "d_star_perrins_1979"));
+        let sets = [format!("geometry.porosity={n}"), format!("transport.beta={beta}")];
+        let d: Vec<_> = [200, 300]
+            .iter()
+            .map(|a| run_diffusion("diffusivity-composite", &[&sets[0], &sets[1], &format!("resolution.across={a}")]))
+            .collect();
+        let (a, b) = (d[0].d_star.unwrap().xx, d[1].d_star.unwrap().xx);
+        eprintln!(
+            "n={n} beta={beta}: d* = {a:.4} (200 across, {} particles), {b:.4} (300 across, {} particles); Perrins {perrins:.4}: {:+.2}% / {:+.2}% (report {} at 46000); eq 4.16 gradient estimate at 300: {:.4}",
+            d[0].carriers,
+            d[1].carriers,
+            100.0 * (a / perrins - 1.0),
+            100.0 * (b / perrins - 1.0),
+            row["difference"],
+            d[1].d_star_gradient.unwrap().xx
+        );
+        assert!((b / perrins - 1.0).abs() < 0.01, "n={n} beta={beta}: {b} vs {perrins}");
+    }
+}
+
+/// Table 4.3 rows sq2-sq4 and sq6-sq8 at 40 particles across the throat: principal angle
+/// within 1 degree, principal values within 6%; d_xy = d_yx within 1%; a resolution study of
+/// row sq8 (20, 40, 80 across) with its Richardson limit.
+#[test]
+#[ignore]
+fn table_4_3_elliptical_arrays() {
+    for row in csv_rows("diffusion_elliptical.csv").iter().filter(|r| ["sq2", "sq3", "sq4", "sq6", "sq7", "sq8"].contains(&r["sim"].as_str())) {
+        let sets = [format!("geometry.aspect={}", row["aspect"]), format!("geometry.angle_deg={}", row["alpha_deg"]), "resolution.across=40".to_string()];
+        let s = run_diffusion("diffusivity-ellipse", &[&sets[0], &sets[1], &sets[2]]);
+        let d = s.d_star.unwrap();
+        let (p, th) = (s.principal.unwrap(), s.theta_deg.unwrap());
+        let (d1, d2, t) = (num(row, "d1"), num(row, "d2"), num(row, "theta_deg"));
+        eprintln!(
+            "{}: d = [{:.4} {:.4}; {:.4} {:.4}], d1 {:.4} ({:+.2}% vs {d1}), d2 {:.4} ({:+.2}% vs {d2}), theta {th:.2} (table {t}), {} carriers",
+            row["sim"], d.xx, d.xy, d.yx, d.yy, p[0], 100.0 * (p[0] / d1 - 1.0), p[1], 100.0 * (p[1] / d2 - 1.0), s.carriers
+        );
+        assert!((th - t).abs() < 1.0, "{}: theta {th} vs {t}", row["sim"]);
+        assert!((p[0] / d1 - 1.0).abs() < 0.06 && (p[1] / d2 - 1.0).abs() < 0.06);
+        assert!((d.xy / d.yx - 1.0).abs() < 0.01);
+    }
+    let runs: Vec<_> = [20, 40, 80].iter().map(|a| run_diffusion("diffusivity-ellipse", &[&format!("resolution.across={a}")])).collect();
+    let p: Vec<[f64; 2]> = runs.iter().map(|r| r.principal.unwrap()).collect();
+    let r1 = richardson1(p[1][0], p[2][0]);
+    let r2 = richardson1(p[1][1], p[2][1]);
+    eprintln!("sq8 d1 = {:.4} / {:.4} / {:.4}, d2 = {:.4} / {:.4} / {:.4} at 20 / 40 / 80 across; Richardson d1 {r1:.4} (table 0.9093), d2 {r2:.4} (table 0.6677)", p[0][0], p[1][0], p[2][0], p[0][1], p[1][1], p[2][1]);
+}
+
+/// The cylindrical source of eq 4.24 at the scene's 25 particles across R: within 0.5% of C0.
+#[test]
+#[ignore]
+fn cylindrical_source_at_full_resolution() {
+    let s = run_diffusion("diffusion-cylinder-source", &[]);
+    eprintln!("disk source, 25 across R: {:?}, {:.1} s", s.profile_checks, s.wall_seconds);
+    assert!(s.max_profile_error.unwrap() <= 0.005);
 }
