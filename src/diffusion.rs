@@ -31,6 +31,9 @@ struct Operator {
     rx: Vec<f64>,
     ry: Vec<f64>,
     gw: Vec<f64>,
+    /// Cell offset (sx, sy) of the image of b that a sees (-1, 0, 1 each): in a concentration
+    /// domain of several cells, b's value is taken from that neighbouring cell (figure 5.5).
+    shift: Vec<[i8; 2]>,
     /// Shepard sum of eq 4.21 (self term included).
     shepard: Vec<f64>,
     /// sum_b w_ab, the diagonal of the steady-state system.
@@ -51,8 +54,8 @@ pub struct TransportDiagnostics {
     pub tau: f64,
     /// Total solute, sum V C over the particles that carry it (conserved).
     pub m0: f64,
-    /// d* tensor {xx, yy, xy, yx} (diffusivity problems): `d_star_gradient` for impermeable
-    /// solids, `d_star_flux` for composite media (see [`DiffusionSim::d_star`]).
+    /// d* tensor {xx, yy, xy, yx} (diffusivity problems): `d_star_flux`, or `d_star_gradient`
+    /// with the report's wall model (see [`DiffusionSim::d_star_is_flux`]).
     pub d_star: Option<DStar>,
     /// d* by eq 4.16 with the corrected gradient of eqs 4.19-4.21.
     #[serde(default)]
@@ -62,6 +65,31 @@ pub struct TransportDiagnostics {
     pub d_star_flux: Option<DStar>,
     /// Largest |C - C_exact| / C0 at this instant (slab and disk problems).
     pub profile_error: Option<f64>,
+    /// Moments of the plume over the concentration domain (eqs 5.7-5.9; slab and disk
+    /// problems): M0 (solute over the initial solute), M1 [x, y] (m), centred M2 [x, y] (m^2).
+    #[serde(default)]
+    pub moments: Option<PlumeMoments>,
+}
+
+#[derive(Debug, Clone, Copy, serde::Serialize, serde::Deserialize)]
+pub struct PlumeMoments {
+    pub m0: f64,
+    pub m1: [f64; 2],
+    pub m2: [f64; 2],
+}
+
+/// The method of moments on a diffusing plume (section 5.4): D = dM2/dt / 2 (eq 5.6) by least
+/// squares over the second half of the run, and d* = D / d0.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct MomentsFit {
+    /// D_x, D_y, m^2/s
+    pub d: [f64; 2],
+    /// d*_x, d*_y
+    pub d_star: [f64; 2],
+    /// correlation coefficient of the M2_x fit
+    pub r: f64,
+    pub from: f64,
+    pub to: f64,
 }
 
 /// The nondimensional diffusivity tensor. For impermeable solids d*_ij = -<j_i> / (n d0 G_j)
@@ -100,7 +128,11 @@ pub struct DiffusionSim {
     pub n_active: usize,
     /// V = m / rho per particle.
     pub volume: Vec<f64>,
-    /// Periodic parts C~ of each field (eq 4.11), one per imposed gradient.
+    /// The concentration domain in unit cells (I, J) (section 5.2): every carrier holds one
+    /// value per cell.
+    pub cells: [usize; 2],
+    /// Periodic parts C~ of each field (eq 4.11), one per imposed gradient; cell-major:
+    /// the value of carrier a in cell (i, j) is at (i + I j) n_active + a.
     pub fields: Vec<Vec<f64>>,
     /// The imposed macroscopic gradient of each field.
     pub gradients: Vec<[f64; 2]>,
@@ -114,6 +146,8 @@ pub struct DiffusionSim {
     pub pair_evaluations: u64,
     /// Exact radial profile of the disk source, tabulated at the last comparison time.
     disk_table: Option<(f64, RadialTable)>,
+    /// Total solute at t = 0.
+    m0_initial: f64,
 }
 
 /// Diffusivity of a particle: d0 in the fluid, beta d0 in a composite solid.
@@ -138,14 +172,25 @@ impl DiffusionSim {
         let mut rho = particles.rho.clone();
         crate::with_kernel!(scene.kernel, K => crate::physics::density_summation::<K>(&particles.x, &particles.y, &particles.mass, &neighbors, domain, scene.h, &mut rho));
         particles.rho = rho;
+        if transport.fluid_fills_pore() {
+            // the fluid lattice tiles the pore: each particle holds its lattice volume
+            particles.rho.iter_mut().for_each(|r| *r = scene.rho0);
+        }
         let n_active = if transport.composite() { particles.len() } else { particles.n_fluid };
         let volume: Vec<f64> = particles.mass.iter().zip(&particles.rho).map(|(m, r)| m / r).collect();
         let op = build_operator(&scene, &transport, &particles, &neighbors, &domain, &volume, n_active);
+        let cells = [transport.cells[0] as usize, transport.cells[1] as usize];
         let (fields, gradients) = match transport.problem {
             // unit gradients in x and in y, started from C~ = 0, i.e. C = G.R (section 4.3.1)
             TransportProblem::Diffusivity => (vec![vec![0.0; n_active]; 2], vec![[1.0, 0.0], [0.0, 1.0]]),
             TransportProblem::Slab | TransportProblem::Disk => {
-                let c0: Vec<f64> = (0..n_active).map(|a| initial_source(&scene, &transport, particles.x[a], particles.y[a], volume[a])).collect();
+                let mut c0 = vec![0.0; n_active * cells[0] * cells[1]];
+                for c in 0..cells[0] * cells[1] {
+                    let (i, j) = ((c % cells[0]) as f64, (c / cells[0]) as f64);
+                    for a in 0..n_active {
+                        c0[c * n_active + a] = initial_source(&scene, &transport, cells, particles.x[a] + i * scene.lx, particles.y[a] + j * scene.ly, volume[a]);
+                    }
+                }
                 (vec![c0], vec![[0.0, 0.0]])
             }
         };
@@ -158,16 +203,19 @@ impl DiffusionSim {
             op,
             n_active,
             volume,
-            fields,
             gradients,
-            rates: vec![vec![0.0; n_active]; nf],
-            scratch: vec![0.0; n_active],
+            rates: fields.iter().map(|f| vec![0.0; f.len()]).collect(),
+            scratch: vec![0.0; fields[0].len()],
+            cells,
+            fields,
             time: 0.0,
             step: 0,
             tau: 0.0,
             pair_evaluations: 0,
             disk_table: None,
+            m0_initial: 1.0,
         };
+        sim.m0_initial = sim.m0();
         for k in 0..nf {
             let mut r = std::mem::take(&mut sim.rates[k]);
             sim.rate(k, &sim.fields[k], &mut r);
@@ -176,11 +224,71 @@ impl DiffusionSim {
         sim
     }
 
-    /// The full concentration C = C~ + G.R of field k at the carriers.
+    /// The full concentration C = C~ + G.R of field k at the carriers (cell-major for a
+    /// domain of several cells).
     pub fn concentration(&self, k: usize) -> Vec<f64> {
         let g = self.gradients[k];
         let p = &self.particles;
-        (0..self.n_active).map(|a| self.fields[k][a] + g[0] * p.x[a] + g[1] * p.y[a]).collect()
+        let n = self.n_active;
+        (0..self.fields[k].len()).map(|q| self.fields[k][q] + g[0] * p.x[q % n] + g[1] * p.y[q % n]).collect()
+    }
+
+    /// Position of carrier a in cell c of the concentration domain.
+    fn domain_position(&self, c: usize, a: usize) -> [f64; 2] {
+        let (i, j) = ((c % self.cells[0]) as f64, (c / self.cells[0]) as f64);
+        [self.particles.x[a] + i * self.scene.lx, self.particles.y[a] + j * self.scene.ly]
+    }
+
+    /// Moments of field 0 over the whole concentration domain (eqs 5.7-5.9): M0 (solute over
+    /// the initial solute), M1 [x, y] and the centred M2 [x, y], with weights m C / rho0.
+    pub fn moments(&self, m0_initial: f64) -> (f64, [f64; 2], [f64; 2]) {
+        let n = self.n_active;
+        let p = &self.particles;
+        let c = &self.fields[0];
+        let (mut s0, mut sx, mut sy) = (0.0, 0.0, 0.0);
+        for q in 0..c.len() {
+            let w = p.mass[q % n] * c[q];
+            let r = self.domain_position(q / n, q % n);
+            s0 += w;
+            sx += w * r[0];
+            sy += w * r[1];
+        }
+        let (mx, my) = (sx / s0, sy / s0);
+        let (mut vx, mut vy) = (0.0, 0.0);
+        for q in 0..c.len() {
+            let w = p.mass[q % n] * c[q];
+            let r = self.domain_position(q / n, q % n);
+            vx += w * (r[0] - mx).powi(2);
+            vy += w * (r[1] - my).powi(2);
+        }
+        (s0 / self.scene.rho0 / m0_initial, [mx, my], [vx / s0, vy / s0])
+    }
+
+    /// Share of the solute in the outermost cells of the domain (columns i = 0 and I - 1,
+    /// rows j = 0 and J - 1 when J > 2): the plume has reached the edge when this grows.
+    pub fn edge_share(&self) -> f64 {
+        let [ni, nj] = self.cells;
+        if ni < 3 && nj < 3 {
+            return 0.0;
+        }
+        let n = self.n_active;
+        let p = &self.particles;
+        let c = &self.fields[0];
+        let (mut edge, mut all) = (0.0, 0.0);
+        for q in 0..c.len() {
+            let cell = q / n;
+            let (i, j) = (cell % ni, cell / ni);
+            let w = p.mass[q % n] * c[q].abs();
+            all += w;
+            if (ni >= 3 && (i == 0 || i == ni - 1)) || (nj >= 3 && (j == 0 || j == nj - 1)) {
+                edge += w;
+            }
+        }
+        if all > 0.0 {
+            edge / all
+        } else {
+            0.0
+        }
     }
 
     pub fn pairs(&self) -> usize {
@@ -197,11 +305,24 @@ impl DiffusionSim {
         let g = self.gradients[k];
         let op = &self.op;
         let mass = &self.particles.mass;
-        out.par_iter_mut().enumerate().with_min_len(256).for_each(|(a, o)| {
+        let n = self.n_active;
+        let [ni, nj] = self.cells;
+        out.par_iter_mut().enumerate().with_min_len(256).for_each(|(q, o)| {
+            let (cell, a) = (q / n, q % n);
+            let (i, j) = ((cell % ni) as i64, (cell / ni) as i64);
+            let ca = c[q];
             let mut s = 0.0;
             for p in op.row(a) {
                 let b = op.j[p] as usize;
-                s += op.w[p] * (c[a] - c[b] + g[0] * op.rx[p] + g[1] * op.ry[p]);
+                // b's value in the cell its image lies in (figure 5.5); the domain is periodic
+                let sh = op.shift[p];
+                let cb = if ni == 1 && nj == 1 {
+                    b
+                } else {
+                    let (ib, jb) = ((i + sh[0] as i64).rem_euclid(ni as i64), (j + sh[1] as i64).rem_euclid(nj as i64));
+                    (ib as usize + ni * jb as usize) * n + b
+                };
+                s += op.w[p] * (ca - c[cb] + g[0] * op.rx[p] + g[1] * op.ry[p]);
             }
             *o = -s / mass[a];
         });
@@ -222,7 +343,7 @@ impl DiffusionSim {
             self.fields[k].iter_mut().zip(&f).for_each(|(c, f)| *c += tau * f);
             self.rates[k] = f;
             self.scratch = pred;
-            self.pair_evaluations += self.op.j.len() as u64;
+            self.pair_evaluations += (self.op.j.len() * self.cells[0] * self.cells[1]) as u64;
         }
         self.time += tau;
         self.step += 1;
@@ -232,15 +353,21 @@ impl DiffusionSim {
     pub fn m0(&self) -> f64 {
         let g = self.gradients[0];
         let p = &self.particles;
-        (0..self.n_active).map(|a| p.mass[a] * (self.fields[0][a] + g[0] * p.x[a] + g[1] * p.y[a])).sum::<f64>() / self.scene.rho0
+        let n = self.n_active;
+        (0..self.fields[0].len()).map(|q| p.mass[q % n] * (self.fields[0][q] + g[0] * p.x[q % n] + g[1] * p.y[q % n])).sum::<f64>() / self.scene.rho0
     }
 
-    /// The nondimensional diffusivity tensor, by the estimator that converges best for the
-    /// medium: eq 4.16 (the pore-averaged corrected gradient) for impermeable solids, the
-    /// exchanged flux for composite media, where the gradient average smears the jump of the
-    /// gradient across the interface over a kernel width and weights it with beta.
+    /// Whether `d_star` is the exchanged flux (else eq 4.16): the flux is the d* the
+    /// discrete transport actually has (the method of moments on the same operator gives it to
+    /// 1e-5), and with the renormalised walls it converges to the exact value; eq 4.16 is kept
+    /// for the report's wall model, where the flux runs 8% low at 20 across a throat.
+    pub fn d_star_is_flux(&self) -> bool {
+        self.transport.composite() || self.transport.wall == crate::scene::WallModel::Renormalised
+    }
+
+    /// The nondimensional diffusivity tensor by the estimator of [`Self::d_star_is_flux`].
     pub fn d_star(&self) -> DStar {
-        if self.transport.composite() {
+        if self.d_star_is_flux() {
             self.d_star_flux()
         } else {
             self.d_star_gradient()
@@ -371,11 +498,16 @@ impl DiffusionSim {
             return None;
         }
         let tr = &self.transport;
-        let (cxm, cym) = (0.5 * self.scene.lx, 0.5 * self.scene.ly);
+        if self.scene.lattice != crate::scene::Lattice::Free {
+            return None; // the exact solutions are for free solution
+        }
+        let (cxm, cym) = source_centre(&self.scene, self.cells);
+        // periods of the concentration domain
+        let (dlx, dly) = (self.cells[0] as f64 * self.scene.lx, self.cells[1] as f64 * self.scene.ly);
         let exact: Box<dyn Fn(f64, f64) -> f64 + Sync> = match tr.problem {
             TransportProblem::Diffusivity => return None,
             TransportProblem::Slab => {
-                let (w, s, lx) = (tr.half_width, 2.0 * (tr.d0 * t).sqrt(), self.scene.lx);
+                let (w, s, lx) = (tr.half_width, 2.0 * (tr.d0 * t).sqrt(), dlx);
                 // eq 4.22 summed over the periodic images of the slab
                 Box::new(move |x, _y| {
                     (-2..=2).map(|k| {
@@ -386,11 +518,11 @@ impl DiffusionSim {
             }
             TransportProblem::Disk => {
                 if self.disk_table.as_ref().is_none_or(|(tt, _)| *tt != t) {
-                    let rmax = 2.5 * self.scene.lx.hypot(self.scene.ly);
+                    let rmax = 2.5 * dlx.hypot(dly);
                     self.disk_table = Some((t, RadialTable::disk(tr.radius, tr.d0 * t, rmax)));
                 }
                 let table = &self.disk_table.as_ref().unwrap().1;
-                let (lx, ly) = (self.scene.lx, self.scene.ly);
+                let (lx, ly) = (dlx, dly);
                 // eq 4.24 summed over the 5 x 5 nearest images of the source
                 Box::new(move |x, y| {
                     let mut s = 0.0;
@@ -403,9 +535,17 @@ impl DiffusionSim {
                 })
             }
         };
-        let p = &self.particles;
         let c = &self.fields[0];
-        Some((0..self.n_active).into_par_iter().map(|a| (c[a] - exact(p.x[a], p.y[a])).abs()).reduce(|| 0.0, f64::max))
+        let n = self.n_active;
+        Some(
+            (0..c.len())
+                .into_par_iter()
+                .map(|q| {
+                    let r = self.domain_position(q / n, q % n);
+                    (c[q] - exact(r[0], r[1])).abs()
+                })
+                .reduce(|| 0.0, f64::max),
+        )
     }
 
     /// Diagnostics now; `compare` adds the comparison with the exact solution (slab, disk).
@@ -413,9 +553,13 @@ impl DiffusionSim {
         let diffusivity = self.transport.problem == TransportProblem::Diffusivity;
         let d_star_gradient = diffusivity.then(|| self.d_star_gradient());
         let d_star_flux = diffusivity.then(|| self.d_star_flux());
-        let d_star = if self.transport.composite() { d_star_flux } else { d_star_gradient };
+        let d_star = if self.d_star_is_flux() { d_star_flux } else { d_star_gradient };
         let profile_error = if compare { self.profile_error() } else { None };
-        TransportDiagnostics { time: self.time, step: self.step, tau: self.tau, m0: self.m0(), d_star, d_star_gradient, d_star_flux, profile_error }
+        let moments = (!diffusivity).then(|| {
+            let (m0, m1, m2) = self.moments(self.m0_initial);
+            PlumeMoments { m0, m1, m2 }
+        });
+        TransportDiagnostics { time: self.time, step: self.step, tau: self.tau, m0: self.m0(), d_star, d_star_gradient, d_star_flux, profile_error, moments }
     }
 
     /// Has d* changed by less than `tol` (relative to its largest diagonal entry) between
@@ -425,11 +569,12 @@ impl DiffusionSim {
     }
 }
 
-/// C0 = 1 inside the initial slab or disk (centred in the box), as the fraction of the
-/// particle's square of area V inside the source: particles the edge cuts start with the
-/// share of their volume that lies inside, so the discrete source holds the exact solute.
-fn initial_source(scene: &Resolved, t: &Transport, x: f64, y: f64, volume: f64) -> f64 {
-    let (cx, cy) = (0.5 * scene.lx, 0.5 * scene.ly);
+/// C0 = 1 inside the initial slab or disk (centred in the middle cell of the concentration
+/// domain; x, y are domain coordinates), as the fraction of the particle's square of area V
+/// inside the source: particles the edge cuts start with the share of their volume that lies
+/// inside, so the discrete source holds the exact solute.
+fn initial_source(scene: &Resolved, t: &Transport, cells: [usize; 2], x: f64, y: f64, volume: f64) -> f64 {
+    let (cx, cy) = source_centre(scene, cells);
     let inside = |x: f64, y: f64| match t.problem {
         TransportProblem::Slab => (x - cx).abs() <= t.half_width,
         TransportProblem::Disk => (x - cx).hypot(y - cy) <= t.radius,
@@ -441,12 +586,17 @@ fn initial_source(scene: &Resolved, t: &Transport, x: f64, y: f64, volume: f64) 
     hits as f64 / (n * n) as f64
 }
 
+/// Centre of the initial source: the middle of the middle cell of the domain.
+fn source_centre(scene: &Resolved, cells: [usize; 2]) -> (f64, f64) {
+    ((cells[0] / 2) as f64 * scene.lx + 0.5 * scene.lx, (cells[1] / 2) as f64 * scene.ly + 0.5 * scene.ly)
+}
+
 fn build_operator(scene: &Resolved, t: &Transport, p: &Particles, nl: &NeighborList, d: &Domain, vol: &[f64], n_active: usize) -> Operator {
     let h = scene.h;
     let eta2 = 0.01 * h * h;
     let kernel = scene.kernel;
     let w0 = kernel.w(0.0, h);
-    let rows: Vec<Vec<(u32, f64, f64, f64, f64)>> = (0..n_active)
+    let rows: Vec<Vec<(u32, f64, f64, f64, f64, [i8; 2])>> = (0..n_active)
         .into_par_iter()
         .with_min_len(256)
         .map(|a| {
@@ -456,7 +606,10 @@ fn build_operator(scene: &Resolved, t: &Transport, p: &Particles, nl: &NeighborL
                 if bu >= n_active {
                     continue;
                 }
-                let (rx, ry) = d.delta(p.x[a] - p.x[bu], p.y[a] - p.y[bu]);
+                let (raw_x, raw_y) = (p.x[a] - p.x[bu], p.y[a] - p.y[bu]);
+                let (rx, ry) = d.delta(raw_x, raw_y);
+                // the image of b sits at x_b + k L: k = (raw - r) / L
+                let shift = [((raw_x - rx) / d.lx).round() as i8, if d.periodic_y { ((raw_y - ry) / d.ly).round() as i8 } else { 0 }];
                 let r2 = rx * rx + ry * ry;
                 let r = r2.sqrt();
                 let dw = kernel.dw_dr(r, h);
@@ -476,7 +629,7 @@ fn build_operator(scene: &Resolved, t: &Transport, p: &Particles, nl: &NeighborL
                 };
                 // k_ab = m_b (rho_a + rho_b) D_ab F_ab / (rho_a rho_b (r^2 + eta^2)), F_ab = r dW/dr
                 let w = -(p.mass[lo] * p.mass[hi]) * (ra + rb) * dab * (r * dw) / ((ra * rb) * (r2 + eta2));
-                row.push((b, w, rx, ry, vol[bu] * dw / r.max(1e-300)));
+                row.push((b, w, rx, ry, vol[bu] * dw / r.max(1e-300), shift));
             }
             row
         })
@@ -485,7 +638,8 @@ fn build_operator(scene: &Resolved, t: &Transport, p: &Particles, nl: &NeighborL
     for (a, row) in rows.iter().enumerate() {
         let mut shepard = vol[a] * w0;
         let mut diag = 0.0;
-        for &(b, w, rx, ry, gw) in row {
+        for &(b, w, rx, ry, gw, shift) in row {
+            op.shift.push(shift);
             op.j.push(b);
             op.w.push(w);
             op.rx.push(rx);
@@ -498,7 +652,45 @@ fn build_operator(scene: &Resolved, t: &Transport, p: &Particles, nl: &NeighborL
         op.shepard.push(shepard);
         op.diag.push(diag.max(1e-300));
     }
+    if t.fluid_fills_pore() {
+        renormalise_near_walls(&mut op, p, t, n_active);
+    }
     op
+}
+
+/// Near an impermeable wall a carrier's kernel is cut by the solid, and eq 4.2, which sums
+/// over fluid partners only, diffuses along the wall at a fraction lambda of d0 (the larger
+/// eigenvalue of T_a = sum_b w_ab r_ab r_ab / (2 m_a d_a), the identity in the bulk). Each
+/// pair weight is scaled by (f_a + f_b) / 2 with f = 1 / lambda, which keeps the operator
+/// symmetric and conservative.
+fn renormalise_near_walls(op: &mut Operator, p: &Particles, t: &Transport, n_active: usize) {
+    let f: Vec<f64> = (0..n_active)
+        .map(|a| {
+            let d = diffusivity(t, p.surface[a]);
+            if d <= 0.0 {
+                return 1.0;
+            }
+            let (mut txx, mut txy, mut tyy) = (0.0, 0.0, 0.0);
+            for q in op.row(a) {
+                txx += op.w[q] * op.rx[q] * op.rx[q];
+                txy += op.w[q] * op.rx[q] * op.ry[q];
+                tyy += op.w[q] * op.ry[q] * op.ry[q];
+            }
+            let s = 2.0 * p.mass[a] * d;
+            let (txx, txy, tyy) = (txx / s, txy / s, tyy / s);
+            let lmax = 0.5 * (txx + tyy) + (0.25 * (txx - tyy).powi(2) + txy * txy).sqrt();
+            (1.0 / lmax).clamp(1.0, 4.0)
+        })
+        .collect();
+    for a in 0..n_active {
+        let mut diag = 0.0;
+        for q in op.row(a) {
+            let b = op.j[q] as usize;
+            op.w[q] *= 0.5 * (f[a] + f[b]);
+            diag += op.w[q];
+        }
+        op.diag[a] = diag.max(1e-300);
+    }
 }
 
 /// The exact concentration of an instantaneous disk source (eq 4.24) against distance from
@@ -671,6 +863,9 @@ pub struct DiffusionSummary {
     pub profile_checks: Vec<ProfileCheck>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub max_profile_error: Option<f64>,
+    /// Slab and disk problems: D and d* from the growth of M2 (eq 5.6, section 5.4).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub moments: Option<MomentsFit>,
     pub porosity: crate::run::Porosity,
     pub dx: f64,
     pub h: f64,
@@ -691,7 +886,7 @@ impl DiffusionObserver for QuietDiffusion {}
 impl DiffusionSim {
     /// Runs the scene's problem to its end: the steady state (by time stepping or the direct
     /// solve) for a diffusivity problem, the comparison times for a slab or disk.
-    pub fn run(&mut self, max_steps: Option<u64>, obs: &mut dyn DiffusionObserver) -> DiffusionSummary {
+    pub fn run(&mut self, max_steps: Option<u64>, obs: &mut dyn DiffusionObserver) -> Result<DiffusionSummary, crate::RunError> {
         use crate::run::EventKind;
         use crate::scene::SolveMethod;
         let start = std::time::Instant::now();
@@ -744,6 +939,13 @@ impl DiffusionSim {
                             let d = self.diagnostics(false);
                             obs.record(self, &d);
                             history.push(d);
+                            // the domain is periodic: stop before the plume meets its own image
+                            let share = self.edge_share();
+                            if share > 1e-3 {
+                                let e = crate::RunError::PlumeAtEdge { step: self.step, time: self.time, share: 100.0 * share, cells: self.cells };
+                                obs.event(self, EventKind::Unstable, &e.to_string());
+                                return Err(e);
+                            }
                         }
                     }
                     let d = self.diagnostics(true);
@@ -763,9 +965,10 @@ impl DiffusionSim {
         }
         obs.event(self, EventKind::Finished, &format!("{} steps", self.step));
         let d_star = (tr.problem == TransportProblem::Diffusivity).then(|| self.d_star());
+        let moments_fit = self.fit_moments(&history);
         let p = &self.particles;
         let represented: f64 = self.volume[..p.n_fluid].iter().sum::<f64>() / self.scene.cell_area();
-        DiffusionSummary {
+        Ok(DiffusionSummary {
             scene: self.scene.name.clone(),
             physics: "diffusion",
             problem: tr.problem,
@@ -780,12 +983,13 @@ impl DiffusionSim {
             principal: d_star.map(|d| d.principal().0),
             theta_deg: d_star.map(|d| d.principal().1),
             d_star,
-            d_star_estimator: d_star.map(|_| if tr.composite() { "flux" } else { "gradient" }),
+            d_star_estimator: d_star.map(|_| if self.d_star_is_flux() { "flux" } else { "gradient" }),
             d_star_gradient: (tr.problem == TransportProblem::Diffusivity).then(|| self.d_star_gradient()),
             d_star_flux: (tr.problem == TransportProblem::Diffusivity).then(|| self.d_star_flux()),
             converged,
             iterations,
             m0_change: if m0_start != 0.0 { (self.m0() - m0_start) / m0_start } else { 0.0 },
+            moments: moments_fit,
             max_profile_error: checks.iter().map(|c| c.error).reduce(f64::max),
             profile_checks: checks,
             porosity: crate::run::Porosity { nominal: self.scene.nominal_porosity, represented },
@@ -793,6 +997,18 @@ impl DiffusionSim {
             h: self.scene.h,
             kernel: self.scene.kernel.name().to_string(),
             recording: None,
-        }
+        })
+    }
+
+    /// D from the slope of M2 over the second half of the records (eq 5.6).
+    fn fit_moments(&self, history: &[TransportDiagnostics]) -> Option<MomentsFit> {
+        let end = history.last()?.time;
+        let rows: Vec<_> = history.iter().filter(|d| d.time >= 0.5 * end).filter_map(|d| d.moments.map(|m| (d.time, m))).collect();
+        let t: Vec<f64> = rows.iter().map(|r| r.0).collect();
+        let fit = |k: usize| crate::transport::linear_fit(&t, &rows.iter().map(|r| r.1.m2[k]).collect::<Vec<_>>());
+        let (sx, _, r) = fit(0)?;
+        let (sy, _, _) = fit(1)?;
+        let d0 = self.transport.d0;
+        Some(MomentsFit { d: [0.5 * sx, 0.5 * sy], d_star: [0.5 * sx / d0, 0.5 * sy / d0], r, from: t[0], to: *t.last()? })
     }
 }

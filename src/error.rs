@@ -33,4 +33,6 @@ impl SceneError {
 pub enum RunError {
     #[error("run unstable at step {step} (t = {time:.6e} s): {diagnostic}; likely cause: {cause}")]
     Unstable { step: u64, time: f64, diagnostic: String, cause: String },
+    #[error("run stopped at step {step} (t = {time:.6e} s): the plume reached the edge of the concentration domain ({share:.3}% of the solute in its outermost cells of {cells:?}); enlarge transport.cells or shorten the run")]
+    PlumeAtEdge { step: u64, time: f64, share: f64, cells: [usize; 2] },
 }

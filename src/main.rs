@@ -299,13 +299,17 @@ fn run_diffusion(scene: poresph::Resolved, max_steps: Option<u64>, quiet: bool, 
     let recorder = out.map(|p| Recorder::create_with_metadata(p, &sim.scene, (sim.particles.n_fluid, sim.particles.n_boundary()), Default::default())).transpose()?;
     let r = &sim.scene.file.record;
     let mut obs = DiffusionRecorder { recorder, particles_every: r.particles_every as u64, viz_every: r.viz_every as u64 };
-    let mut summary = sim.run(max_steps, &mut obs);
+    let outcome = sim.run(max_steps, &mut obs);
+    let recorded = obs.recorder.is_some();
     if let Some(mut r) = obs.recorder.take() {
         r.finish()?;
-        summary.recording = out.map(|p| p.display().to_string());
         if !quiet {
             eprintln!("recording: {}", out.map(|p| p.display().to_string()).unwrap_or_default());
         }
+    }
+    let mut summary = outcome?;
+    if recorded {
+        summary.recording = out.map(|p| p.display().to_string());
     }
     Ok(summary)
 }

@@ -36,17 +36,40 @@ fn d_star(name: &str, sets: &[&str]) -> poresph::diffusion::DStar {
 }
 
 #[test]
-fn square_array_d_star_converges_to_rayleigh() {
-    for (n, across) in [(0.6, [20, 40]), (0.5, [20, 40])] {
+fn square_array_d_star_matches_rayleigh() {
+    for n in [0.6, 0.5] {
         let p = format!("geometry.porosity={n}");
         let exact = rayleigh_square_d_star(n);
-        let a = d_star("diffusivity-square", &[&p, &format!("resolution.across={}", across[0])]).xx;
-        let b = d_star("diffusivity-square", &[&p, &format!("resolution.across={}", across[1])]).xx;
-        let r = richardson1(a, b);
-        eprintln!("square n = {n}: d* = {a:.4} / {b:.4} at {across:?} across the throat, Richardson {r:.4}, Rayleigh {exact:.4} ({:+.2}%)", 100.0 * (r / exact - 1.0));
-        assert!(a < b && b < exact, "converges from below");
-        assert!((r / exact - 1.0).abs() < 0.01, "Richardson {r} vs Rayleigh {exact}");
+        let runs: Vec<_> = [10, 20, 40].iter().map(|a| run_diffusion("diffusivity-square", &[&p, &format!("resolution.across={a}")])).collect();
+        let d: Vec<f64> = runs.iter().map(|r| r.d_star.unwrap().xx).collect();
+        eprintln!(
+            "square n = {n}: d* = {:.4} / {:.4} / {:.4} at 10 / 20 / 40 across the throat; Rayleigh {exact:.4}: {:+.2}% / {:+.2}% / {:+.2}%; eq 4.16 at 40: {:.4}",
+            d[0],
+            d[1],
+            d[2],
+            100.0 * (d[0] / exact - 1.0),
+            100.0 * (d[1] / exact - 1.0),
+            100.0 * (d[2] / exact - 1.0),
+            runs[2].d_star_gradient.unwrap().xx
+        );
+        for v in &d[1..] {
+            assert!((v / exact - 1.0).abs() < 0.01, "{v} vs Rayleigh {exact}");
+        }
+        // the report's wall model converges from 2-4% below
+        let report = run_diffusion("diffusivity-square", &[&p, "resolution.across=20", "transport.wall=report"]).d_star.unwrap().xx;
+        assert!(report < d[1] && (report / exact - 1.0) < -0.015, "{report}");
     }
+}
+
+#[test]
+fn method_of_moments_gives_the_steady_state_d_star() {
+    // section 5.4: a slab source spreading through 25 cells of the square array (n = 0.8)
+    let m = run_diffusion("diffusion-moments-square", &["resolution.across=10"]);
+    let fit = m.moments.as_ref().unwrap();
+    let steady = run_diffusion("diffusivity-square", &["geometry.porosity=0.8", "resolution.across=10"]).d_star.unwrap().xx;
+    eprintln!("moments: d*_x = {:.5} (r {:.6}, t = {:.0} .. {:.0} s), steady state {steady:.5}; M0 change {:.1e}", fit.d_star[0], fit.r, fit.from, fit.to, m.m0_change);
+    assert!((fit.d_star[0] / steady - 1.0).abs() < 0.01);
+    assert!(m.m0_change.abs() < 1e-12);
 }
 
 #[test]

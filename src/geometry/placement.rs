@@ -19,6 +19,9 @@ pub fn place_particles(scene: &Resolved) -> Placement {
     // Boundary layers reach two kernel supports into the solid, or fill it for composite
     // media, whose solid particles carry concentration (section 4.4.3).
     let fill = scene.transport.as_ref().is_some_and(|t| t.composite());
+    // Diffusion with impermeable solids needs no boundary particles (solute moves between
+    // fluid particles only): the fluid lattice then fills the pore up to the surface.
+    let fluid_only = scene.transport.as_ref().is_some_and(|t| t.fluid_fills_pore());
     let depth = if fill { f64::INFINITY } else { 2.0 * scene.support() };
     let mut p = Particles::default();
     let (lx, ly) = (scene.lx, scene.ly);
@@ -75,14 +78,14 @@ pub fn place_particles(scene: &Resolved) -> Placement {
         for i in 0..nx {
             let pos = [(i as f64 + off) * dxx, (j as f64 + 0.5) * dy];
             // Keep half a layer clear of the first boundary layer, which sits on the surface.
-            if surfaces.signed_distance(pos) >= 0.5 * layer {
+            if surfaces.signed_distance(pos) >= if fluid_only { 0.0 } else { 0.5 * layer } {
                 p.push(pos[0], pos[1], m, rho0, FLUID);
             }
         }
     }
     p.n_fluid = p.len();
 
-    for (s, inc) in scene.inclusions.iter().enumerate() {
+    for (s, inc) in scene.inclusions.iter().enumerate().filter(|_| !fluid_only) {
         let pts = match inc.shape {
             Shape::Circle { r } => circle_layers(r, dx, layer, depth),
             shape => curve_layers(&shape, dx, layer, depth),

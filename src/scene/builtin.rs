@@ -17,6 +17,7 @@ const BUILTIN: &[(&str, &str)] = &[
     ("convection-hexagonal-45", include_str!("../../scenes/convection-hexagonal-45.toml")),
     ("diffusion-slab", include_str!("../../scenes/diffusion-slab.toml")),
     ("diffusion-cylinder-source", include_str!("../../scenes/diffusion-cylinder-source.toml")),
+    ("diffusion-moments-square", include_str!("../../scenes/diffusion-moments-square.toml")),
     ("diffusivity-square", include_str!("../../scenes/diffusivity-square.toml")),
     ("diffusivity-staggered", include_str!("../../scenes/diffusivity-staggered.toml")),
     ("diffusivity-hexagonal", include_str!("../../scenes/diffusivity-hexagonal.toml")),

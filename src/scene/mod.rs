@@ -88,6 +88,21 @@ pub enum InterfaceMean {
     Arithmetic,
 }
 
+/// Impermeable walls in diffusion (beta = 0).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum WallModel {
+    /// Fluid particles tile the pore up to the surface with their lattice volumes (no
+    /// boundary particles), and each pair weight of eq 4.2 is scaled by (f_a + f_b) / 2, f the
+    /// inverse of the share of the kernel's second moment a carrier's fluid neighbours give
+    /// along the wall: diffusion along a wall at the full rate, still conservative.
+    #[default]
+    Renormalised,
+    /// The report's set-up: the flow placement (boundary particles, fluid kept half a layer
+    /// off the surface), summation densities, eq 4.2 between fluid particles as written.
+    Report,
+}
+
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TransportSpec {
@@ -109,9 +124,20 @@ pub struct TransportSpec {
     pub coeff: f64,
     #[serde(default)]
     pub interface: InterfaceMean,
+    /// How impermeable walls are modelled (beta = 0).
+    #[serde(default)]
+    pub wall: WallModel,
     /// Times at which a slab or disk run is compared with its exact solution, s.
     #[serde(default)]
     pub compare_times: Vec<f64>,
+    /// The concentration domain in unit cells [I, J] (section 5.2): every carrier holds one
+    /// value per cell; the source starts in the middle cell. Default [1, 1].
+    #[serde(default = "d_cells")]
+    pub cells: [u32; 2],
+}
+
+fn d_cells() -> [u32; 2] {
+    [1, 1]
 }
 
 fn d_diff_coeff() -> f64 {

@@ -58,9 +58,15 @@ pub struct Transport {
     pub coeff: f64,
     pub interface: InterfaceMean,
     pub compare_times: Vec<f64>,
+    pub cells: [u32; 2],
+    pub wall: WallModel,
 }
 
 impl Transport {
+    /// Impermeable solids with the renormalised wall model: no boundary particles.
+    pub fn fluid_fills_pore(&self) -> bool {
+        !self.composite() && self.wall == WallModel::Renormalised
+    }
     /// Solids carry concentration (composite media, section 4.4.3).
     pub fn composite(&self) -> bool {
         self.beta > 0.0
@@ -505,26 +511,42 @@ fn resolve_transport(tr: &TransportSpec, lattice: Lattice, lx: f64, ly: f64, unc
     let why = if unchecked { "" } else { " (eq 4.4, the report's stability limit; set numerics.unchecked_coefficients = true to study beyond it)" };
     let coeff = in_range("transport.coeff", tr.coeff, 0.0, coeff_max, why)?;
     let free = lattice == Lattice::Free;
+    for (k, &c) in tr.cells.iter().enumerate() {
+        if !(1..=1000).contains(&c) {
+            return Err(SceneError::invalid(&format!("transport.cells[{k}]"), format!("must lie in [1, 1000] (unit cells of the concentration domain); got {c}")));
+        }
+    }
+    let multi = tr.cells != [1, 1];
+    if multi && lattice == Lattice::Channel && tr.cells[1] != 1 {
+        return Err(SceneError::invalid("transport.cells[1]", "a channel is one cell high: must be 1"));
+    }
+    // the domain the plume spreads in
+    let (dlx, dly) = (lx * tr.cells[0] as f64, ly * tr.cells[1] as f64);
     let (mut half_width, mut radius) = (0.0, 0.0);
     match tr.problem {
         TransportProblem::Diffusivity => {
             if lattice == Lattice::Channel {
                 return Err(SceneError::invalid("transport.problem", "\"diffusivity\" needs a cell periodic in x and y (square, staggered, hexagonal or free)"));
             }
+            if multi {
+                return Err(SceneError::invalid("transport.cells", "a diffusivity problem is solved in one unit cell: must be [1, 1]"));
+            }
         }
         TransportProblem::Slab => {
-            if !free {
-                return Err(SceneError::invalid("transport.problem", "\"slab\" (eq 4.22) is diffusion in free solution: use lattice = \"free\""));
+            if !free && !multi {
+                return Err(SceneError::invalid("transport.problem", "\"slab\" in a lattice needs a concentration domain of several cells (transport.cells), or use lattice = \"free\" for eq 4.22"));
             }
             let w = tr.half_width.ok_or_else(|| SceneError::invalid("transport.half_width", "missing: the slab's half width h of eq 4.22 (m)"))?;
-            half_width = in_range("transport.half_width", w, 0.0, 0.125 * lx, &format!(" m (at most 1/8 of the box, {:.3e} m, so the plume has room to spread)", lx))?;
+            let (hi, why) = if free { (0.125 * dlx, "1/8 of the domain") } else { (0.5 * lx, "half the unit cell: the source must fit in the middle cell") };
+            half_width = in_range("transport.half_width", w, 0.0, hi, &format!(" m (at most {why}, {hi:.3e} m, so the plume has room to spread)"))?;
         }
         TransportProblem::Disk => {
-            if !free {
-                return Err(SceneError::invalid("transport.problem", "\"disk\" (eq 4.24) is diffusion in free solution: use lattice = \"free\""));
+            if !free && !multi {
+                return Err(SceneError::invalid("transport.problem", "\"disk\" in a lattice needs a concentration domain of several cells (transport.cells), or use lattice = \"free\" for eq 4.24"));
             }
             let r = tr.radius.ok_or_else(|| SceneError::invalid("transport.radius", "missing: the source radius R of eq 4.24 (m)"))?;
-            radius = in_range("transport.radius", r, 0.0, 0.125 * lx.min(ly), &format!(" m (at most 1/8 of the box side, {:.3e} m, so the plume has room to spread)", lx.min(ly)))?;
+            let (hi, why) = if free { (0.125 * dlx.min(dly), "1/8 of the domain side") } else { (0.5 * lx.min(ly), "half the unit cell: the source must fit in the middle cell") };
+            radius = in_range("transport.radius", r, 0.0, hi, &format!(" m (at most {why}, {hi:.3e} m, so the plume has room to spread)"))?;
         }
     }
     let mut last = 0.0;
@@ -537,7 +559,7 @@ fn resolve_transport(tr: &TransportSpec, lattice: Lattice, lx: f64, ly: f64, unc
     if tr.problem != TransportProblem::Diffusivity && tr.compare_times.is_empty() {
         return Err(SceneError::invalid("transport.compare_times", "missing: the times (s) at which to compare with the exact solution"));
     }
-    Ok(Transport { d0, beta: tr.beta, problem: tr.problem, half_width, radius, method: tr.method, coeff, interface: tr.interface, compare_times: tr.compare_times.clone() })
+    Ok(Transport { d0, beta: tr.beta, problem: tr.problem, half_width, radius, method: tr.method, coeff, interface: tr.interface, compare_times: tr.compare_times.clone(), cells: tr.cells, wall: tr.wall })
 }
 
 fn resolve_shape(g: &GeometrySpec, cell_area: f64, n_inc: usize) -> Result<Shape, SceneError> {

@@ -110,7 +110,7 @@ pub fn run_diffusion(name: &str, overrides: &[&str]) -> poresph::diffusion::Diff
     let o: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
     let scene = load_scene(name, &o).unwrap_or_else(|e| panic!("{name} {overrides:?}: {e}"));
     let mut sim = poresph::diffusion::DiffusionSim::new(scene);
-    sim.run(None, &mut poresph::diffusion::QuietDiffusion)
+    sim.run(None, &mut poresph::diffusion::QuietDiffusion).unwrap_or_else(|e| panic!("{name} {overrides:?}: {e}"))
 }
 
 /// First-order Richardson extrapolation from spacings h and h/2.
