@@ -198,9 +198,10 @@ fn num(row: &std::collections::BTreeMap<String, String>, k: &str) -> f64 {
 }
 
 /// Table 4.2 (S0 = 4000 1/m rows; d* does not depend on S0, section 4.5.1): each array at two
-/// resolutions with a first-order Richardson limit, against the exact effective conductivity
-/// (Rayleigh's formula for square and staggered arrays, Perrins et al. 1979 for hexagonal)
-/// and the table. Asserted: within 1% of Rayleigh for n >= 0.5, staggered = square within 0.5%.
+/// resolutions (and their first-order Richardson limit), against the exact effective
+/// conductivity (Rayleigh's formula for square and staggered arrays, Perrins et al. 1979 for
+/// hexagonal) and the table. Asserted: the finer within 1% of the exact value for n >= 0.5,
+/// staggered = square within 0.5%.
 #[test]
 #[ignore]
 fn table_4_2_circular_arrays() {
@@ -228,8 +229,9 @@ fn table_4_2_circular_arrays() {
             100.0 * (table / exact - 1.0),
             runs.iter().map(|r| r.wall_seconds).sum::<f64>()
         );
-        if n >= 0.5 && array != "hexagonal" {
-            assert!((lim / exact - 1.0).abs() < 0.01, "{} {lim} vs {exact}", row["sim"]);
+        eprintln!("  finer resolution {:+.2}% vs exact", 100.0 * (d[1] / exact - 1.0));
+        if n >= 0.5 {
+            assert!((d[1] / exact - 1.0).abs() < 0.01, "{} {} vs {exact}", row["sim"], d[1]);
         }
         match array {
             "square" => {
