@@ -69,7 +69,9 @@ pub fn flow(diag: &[Diagnostics], scene: &crate::Resolved, particles: (usize, us
     let steady_time = scene.steady_tol.and_then(|tol| {
         (1..=diag.len()).find(|&n| is_steady(&diag[..n], e, scene.steady_window, tol)).map(|n| diag[n - 1].time)
     });
-    Some(crate::run::flow_summary(scene, particles, last, steady_time, profile_error))
+    let mut s = crate::run::flow_summary(scene, particles, last, steady_time, profile_error);
+    crate::run::add_plume_results(&mut s, diag, e);
+    Some(s)
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -232,4 +234,50 @@ pub fn diffusivity(frame: &DataFrame, converged: bool, window: f64) -> PolarsRes
     });
     let (principal, theta_deg) = d.principal();
     Ok(Some(Diffusivity { d_star: d, principal, theta_deg, time: t[last], step: step.get(last).unwrap_or(0), converged, last_change, records: t.len() }))
+}
+
+/// The plume moments of a dispersion run's /diagnostics (eqs 5.7-5.9) as a DataFrame with the
+/// columns of [`moments_frame`], projected on L = `e` and T (L turned by +90 degrees).
+pub fn plume_frame(diag: &[Diagnostics], e: [f64; 2]) -> PolarsResult<DataFrame> {
+    let rows: Vec<(f64, crate::simulation::Plume)> = diag.iter().filter_map(|d| d.plume.map(|p| (d.time, p))).collect();
+    let t = [-e[1], e[0]];
+    let proj = |m: &[f64; 2], u: [f64; 2]| m[0] * u[0] + m[1] * u[1];
+    // u.M2.u for the tensor [xx, yy, xy]
+    let quad = |m: &[f64; 3], u: [f64; 2]| m[0] * u[0] * u[0] + m[1] * u[1] * u[1] + 2.0 * m[2] * u[0] * u[1];
+    let m2l: Vec<f64> = rows.iter().map(|(_, p)| quad(&p.m2, e)).collect();
+    let m2t: Vec<f64> = rows.iter().map(|(_, p)| quad(&p.m2, t)).collect();
+    df!(
+        "time" => rows.iter().map(|r| r.0).collect::<Vec<f64>>(),
+        "t_rel" => rows.iter().map(|(time, p)| time - p.released_at).collect::<Vec<f64>>(),
+        "count" => rows.iter().map(|_| 0u64).collect::<Vec<u64>>(),
+        "m0" => rows.iter().map(|(_, p)| p.m0).collect::<Vec<f64>>(),
+        "m1_L" => rows.iter().map(|(_, p)| proj(&p.m1, e)).collect::<Vec<f64>>(),
+        "m1_T" => rows.iter().map(|(_, p)| proj(&p.m1, t)).collect::<Vec<f64>>(),
+        "m2_L" => m2l.clone(),
+        "m2_T" => m2t.clone(),
+        "tortuosity" => rows.iter().map(|_| f64::NAN).collect::<Vec<f64>>(),
+        "dm2_L" => m2l.iter().map(|v| v - m2l.first().copied().unwrap_or(0.0)).collect::<Vec<f64>>(),
+        "dm2_T" => m2t.iter().map(|v| v - m2t.first().copied().unwrap_or(0.0)).collect::<Vec<f64>>(),
+        "edge_share" => rows.iter().map(|(_, p)| p.edge_share).collect::<Vec<f64>>(),
+    )
+}
+
+/// The default window of a plume's moments: its second half, after the plume has had time
+/// to sample the cell (t > t_c, section 5.3).
+pub fn plume_default_from(frame: &DataFrame) -> PolarsResult<Option<f64>> {
+    let t = values(frame, "time")?;
+    let tr = values(frame, "t_rel")?;
+    Ok(t.last().zip(tr.last()).map(|(t1, r1)| t1 - 0.5 * r1))
+}
+
+/// D_L, D_T and the seepage velocity of a dispersion run from its diagnostics, over the
+/// second half of the plume phase: what `run --json` reports and `analyze dispersion` /
+/// `analyze seepage` give by default on its recording.
+pub fn plume_results(diag: &[Diagnostics], e: [f64; 2]) -> Option<(Dispersion, Seepage)> {
+    let frame = plume_frame(diag, e).ok()?;
+    let from = plume_default_from(&frame).ok()??;
+    let w = window(&frame, Some(from), None).ok()?;
+    let d = dispersion(&w).ok()??;
+    let s = seepage(&w, &diagnostics_frame(diag).ok()?, e).ok()??;
+    Some((d, s))
 }

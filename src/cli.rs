@@ -236,12 +236,23 @@ enum TracerAnalysis {
 fn tracer_analysis(kind: TracerAnalysis, c: Common) -> Result<()> {
     let rec = open(&c.recording)?;
     let scene = rec.scene()?;
-    if rec.tracers.is_empty() {
-        return Err(BadInput(format!("{} has no /tracers records: the scene tagged no tracers (give it a [tracers] table)", c.recording.display())).into());
-    }
     let e = poresph::run::drive_direction(&scene);
-    let mom = analysis::moments_frame(&rec.tracers)?;
-    let mut w = analysis::window(&mom, c.from, c.to)?;
+    let plume = rec.tracers.is_empty() && rec.diagnostics.iter().any(|d| d.plume.is_some());
+    let (mom, from) = if plume {
+        // a dispersion run: the concentration plume's moments (eqs 5.7-5.9), by default over
+        // the second half of the plume phase, as `run --json` reports them
+        if matches!(kind, TracerAnalysis::Tortuosity) {
+            return Err(BadInput(format!("{}: tortuosity needs tracer trajectories; a dispersion run carries a concentration instead", c.recording.display())).into());
+        }
+        let f = analysis::plume_frame(&rec.diagnostics, e)?;
+        let from = c.from.or(analysis::plume_default_from(&f)?);
+        (f, from)
+    } else if rec.tracers.is_empty() {
+        return Err(BadInput(format!("{} has no /tracers records: the scene tagged no tracers (give it a [tracers] table)", c.recording.display())).into());
+    } else {
+        (analysis::moments_frame(&rec.tracers)?, c.from)
+    };
+    let mut w = analysis::window(&mom, from, c.to)?;
     write_outputs(&mut w, &c)?;
     let t = analysis::values(&w, "time")?;
     let col = |name: &str| analysis::values(&w, name);

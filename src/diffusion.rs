@@ -188,7 +188,7 @@ impl DiffusionSim {
                 for c in 0..cells[0] * cells[1] {
                     let (i, j) = ((c % cells[0]) as f64, (c / cells[0]) as f64);
                     for a in 0..n_active {
-                        c0[c * n_active + a] = initial_source(&scene, &transport, cells, particles.x[a] + i * scene.lx, particles.y[a] + j * scene.ly, volume[a]);
+                        c0[c * n_active + a] = initial_source(&scene, &transport, particles.x[a] + i * scene.lx, particles.y[a] + j * scene.ly, volume[a]);
                     }
                 }
                 (vec![c0], vec![[0.0, 0.0]])
@@ -501,7 +501,7 @@ impl DiffusionSim {
         if self.scene.lattice != crate::scene::Lattice::Free {
             return None; // the exact solutions are for free solution
         }
-        let (cxm, cym) = source_centre(&self.scene, self.cells);
+        let (cxm, cym) = source_centre(&self.scene, &self.transport);
         // periods of the concentration domain
         let (dlx, dly) = (self.cells[0] as f64 * self.scene.lx, self.cells[1] as f64 * self.scene.ly);
         let exact: Box<dyn Fn(f64, f64) -> f64 + Sync> = match tr.problem {
@@ -573,8 +573,8 @@ impl DiffusionSim {
 /// domain; x, y are domain coordinates), as the fraction of the particle's square of area V
 /// inside the source: particles the edge cuts start with the share of their volume that lies
 /// inside, so the discrete source holds the exact solute.
-fn initial_source(scene: &Resolved, t: &Transport, cells: [usize; 2], x: f64, y: f64, volume: f64) -> f64 {
-    let (cx, cy) = source_centre(scene, cells);
+pub(crate) fn initial_source(scene: &Resolved, t: &Transport, x: f64, y: f64, volume: f64) -> f64 {
+    let (cx, cy) = source_centre(scene, t);
     let inside = |x: f64, y: f64| match t.problem {
         TransportProblem::Slab => (x - cx).abs() <= t.half_width,
         TransportProblem::Disk => (x - cx).hypot(y - cy) <= t.radius,
@@ -586,9 +586,9 @@ fn initial_source(scene: &Resolved, t: &Transport, cells: [usize; 2], x: f64, y:
     hits as f64 / (n * n) as f64
 }
 
-/// Centre of the initial source: the middle of the middle cell of the domain.
-fn source_centre(scene: &Resolved, cells: [usize; 2]) -> (f64, f64) {
-    ((cells[0] / 2) as f64 * scene.lx + 0.5 * scene.lx, (cells[1] / 2) as f64 * scene.ly + 0.5 * scene.ly)
+/// Centre of the initial source: the middle of its cell of the domain (`transport.source_cell`).
+fn source_centre(scene: &Resolved, t: &Transport) -> (f64, f64) {
+    ((t.source_cell[0] as f64 + 0.5) * scene.lx, (t.source_cell[1] as f64 + 0.5) * scene.ly)
 }
 
 fn build_operator(scene: &Resolved, t: &Transport, p: &Particles, nl: &NeighborList, d: &Domain, vol: &[f64], n_active: usize) -> Operator {

@@ -50,6 +50,18 @@ pub struct RunSummary {
     pub dx: f64,
     pub h: f64,
     pub kernel: String,
+    /// Dispersion runs: D along and across the drive (eq 5.6) over the second half of the
+    /// plume phase, m^2/s.
+    #[serde(rename = "D_L", skip_serializing_if = "Option::is_none")]
+    pub d_l: Option<f64>,
+    #[serde(rename = "D_T", skip_serializing_if = "Option::is_none")]
+    pub d_t: Option<f64>,
+    /// Dispersion runs: v_s from dM1/dt (eq 5.4) over the same window, m/s.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub seepage_velocity: Option<crate::analysis::Directional>,
+    /// Dispersion runs: M0 at the end (eq 5.7; 1 when solute is conserved).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub plume_m0: Option<f64>,
     /// The recording written, if any.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub recording: Option<String>,
@@ -70,6 +82,7 @@ pub enum EventKind {
     Resumed,
     Steady,
     TracersTagged,
+    SourceReleased,
     Warning,
     Finished,
     Unstable,
@@ -130,14 +143,26 @@ pub fn run_from(sim: &mut Simulation, max_steps: Option<u64>, observer: &mut dyn
             tag(sim, observer, spec);
         }
     }
+    // dispersion: the source is released at steady state or at transport.start_at
+    let dispersion = sim.scene.transport.clone().filter(|_| sim.scene.physics == crate::scene::Physics::Dispersion);
+    let release = |sim: &mut Simulation, observer: &mut dyn Observer| {
+        let m0 = sim.release_source();
+        let t = sim.scene.transport.as_ref().unwrap();
+        observer.event(sim, EventKind::SourceReleased, &format!("source released (solute {m0:.4e}); following the plume for {} s over {:?} cells", t.duration, t.cells));
+    };
+    if let Some(t) = dispersion.as_ref().filter(|t| t.start_at == Some(0.0) && sim.dispersal.is_none()) {
+        let _ = t;
+        release(sim, observer);
+    }
     let result = loop {
         // a flow-only run ends at steady state (a resumed one may already be there)
-        if steady_time.is_some() && tracers.is_none() {
+        if steady_time.is_some() && tracers.is_none() && dispersion.is_none() {
             break Ok(());
         }
-        // the end: the scene's end time, or the end of the tracer phase
-        let end = match (&tracers, sim.tag_time) {
-            (Some(t), Some(t0)) => Some(sim.scene.end_time.map_or(t0 + t.duration, |e| e.min(t0 + t.duration))),
+        // the end: the scene's end time, or the end of the tracer or plume phase
+        let end = match (&tracers, sim.tag_time, &dispersion, sim.dispersal.as_ref()) {
+            (Some(t), Some(t0), _, _) => Some(sim.scene.end_time.map_or(t0 + t.duration, |e| e.min(t0 + t.duration))),
+            (_, _, Some(t), Some(d)) => Some(sim.scene.end_time.map_or(d.released_at + t.duration, |e| e.min(d.released_at + t.duration))),
             _ => sim.scene.end_time,
         };
         if end.is_some_and(|e| sim.time >= e * (1.0 - 1e-12)) || cap.is_some_and(|c| sim.step >= c) {
@@ -146,6 +171,9 @@ pub fn run_from(sim: &mut Simulation, max_steps: Option<u64>, observer: &mut dyn
         let mut remaining = end.map(|e| e - sim.time).unwrap_or(f64::INFINITY);
         if let Some(t) = tracers.as_ref().filter(|t| t.when == TagWhen::Time && sim.tag_time.is_none()) {
             remaining = remaining.min(t.at.unwrap_or(0.0) - sim.time);
+        }
+        if let Some(at) = dispersion.as_ref().and_then(|t| t.start_at).filter(|_| sim.dispersal.is_none()) {
+            remaining = remaining.min(at - sim.time);
         }
         // The last step also records, and computes the drag for its record.
         let last = cap == Some(sim.step + 1) || remaining <= sim.stable_time_step();
@@ -161,6 +189,20 @@ pub fn run_from(sim: &mut Simulation, max_steps: Option<u64>, observer: &mut dyn
                 tag(sim, observer, t);
             }
         }
+        if let Some(at) = dispersion.as_ref().and_then(|t| t.start_at).filter(|_| sim.dispersal.is_none()) {
+            if sim.time >= at * (1.0 - 1e-12) {
+                release(sim, observer);
+            }
+        }
+        if let Some(plume) = d.as_ref().and_then(|d| d.plume) {
+            // the domain is periodic: stop before the plume meets its own image
+            if plume.edge_share > 1e-3 {
+                let t = dispersion.as_ref().unwrap();
+                let e = RunError::PlumeAtEdge { step: sim.step, time: sim.time, share: 100.0 * plume.edge_share, cells: [t.cells[0] as usize, t.cells[1] as usize] };
+                observer.event(sim, EventKind::Unstable, &e.to_string());
+                break Err(e);
+            }
+        }
         if let Some(d) = d {
             history.push(d);
             if steady_time.is_none() {
@@ -170,6 +212,9 @@ pub fn run_from(sim: &mut Simulation, max_steps: Option<u64>, observer: &mut dyn
                         observer.event(sim, EventKind::Steady, &format!("steady: Darcy velocity changed by less than {tol} over {} s", sim.scene.steady_window));
                         if let Some(t) = tracers.as_ref().filter(|t| t.when == TagWhen::Steady) {
                             tag(sim, observer, t);
+                        }
+                        if dispersion.as_ref().is_some_and(|t| t.start_at.is_none()) && sim.dispersal.is_none() {
+                            release(sim, observer);
                         }
                     }
                 }
@@ -209,8 +254,19 @@ pub fn drive_direction(s: &crate::Resolved) -> [f64; 2] {
 pub fn summarise(sim: &Simulation, outcome: &RunOutcome) -> RunSummary {
     let d = outcome.history.last().cloned().unwrap_or_else(|| sim.diagnostics());
     let mut s = flow_summary(&sim.scene, (sim.particles.n_fluid, sim.particles.n_boundary()), &d, outcome.steady_time, sim.profile_error());
+    add_plume_results(&mut s, &outcome.history, drive_direction(&sim.scene));
     s.wall_seconds = outcome.wall_seconds;
     s
+}
+
+/// D_L, D_T, v_s and M0 of a dispersion run (same function for the run and the replay).
+pub fn add_plume_results(s: &mut RunSummary, history: &[Diagnostics], e: [f64; 2]) {
+    if let Some((d, v)) = crate::analysis::plume_results(history, e) {
+        s.d_l = Some(d.d_l);
+        s.d_t = Some(d.d_t);
+        s.seepage_velocity = Some(v.seepage_velocity);
+        s.plume_m0 = Some(d.m0);
+    }
 }
 
 /// The final flow results from the last diagnostics record: shared by `run` and by the replay
@@ -251,6 +307,10 @@ pub fn flow_summary(s: &crate::Resolved, particles: (usize, usize), d: &Diagnost
         dx: s.dx,
         h: s.h,
         kernel: s.kernel.name().to_string(),
+        d_l: None,
+        d_t: None,
+        seepage_velocity: None,
+        plume_m0: None,
         recording: None,
     }
 }

@@ -45,6 +45,34 @@ pub struct Diagnostics {
     pub porosity_represented: f64,
     /// Tracer moments once tracers exist.
     pub tracers: Option<TracerMoments>,
+    /// Moments of the concentration plume over its domain (eqs 5.7-5.9), dispersion runs
+    /// once the source is released.
+    #[serde(default)]
+    pub plume: Option<Plume>,
+}
+
+/// Moments of a concentration plume (eqs 5.7-5.9): M0 (solute over the released solute),
+/// M1 [x, y] (m), the centred second moment [xx, yy, xy] (m^2), and the share of the solute in
+/// the outermost cells of the domain.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, serde::Deserialize)]
+pub struct Plume {
+    /// When the source was released, s.
+    pub released_at: f64,
+    pub m0: f64,
+    pub m1: [f64; 2],
+    pub m2: [f64; 3],
+    pub edge_share: f64,
+}
+
+/// The concentration a dispersion run carries once its source is released (section 5.2).
+pub struct Dispersal {
+    pub values: crate::physics::CellValues,
+    /// dC/dt at the last midpoint, reused by the next predictor (eqs 4.5-4.8).
+    rates: Vec<f64>,
+    pred: crate::physics::CellValues,
+    pub released_at: f64,
+    /// Solute at release, sum m C / rho0.
+    pub m0_initial: f64,
 }
 
 /// Brings a coordinate that left [0, l) by less than one period back, counting the crossing.
@@ -82,6 +110,8 @@ pub struct Simulation {
     pub tag_time: Option<f64>,
     /// max |rho - rho0| / rho0 of the fluid right after placement.
     initial_density_deviation: f64,
+    /// Concentration over the domain of cells (dispersion), once released.
+    pub dispersal: Option<Dispersal>,
 }
 
 impl Simulation {
@@ -122,6 +152,7 @@ impl Simulation {
             pair_evaluations: 0,
             tag_time: None,
             initial_density_deviation: 0.0,
+            dispersal: None,
             scene,
         };
         sim.rates.resize(n);
@@ -197,6 +228,86 @@ impl Simulation {
     fn rebuild_neighbors(&mut self) {
         let perm = self.neighbors.rebuild(&mut self.particles, &self.domain, self.search_radius);
         self.rates.permute(&perm);
+        if let Some(d) = self.dispersal.as_mut() {
+            let nf = self.particles.n_fluid;
+            d.values.permute(&perm, nf);
+            let mut r = crate::physics::CellValues { cells: d.values.cells, values: std::mem::take(&mut d.rates) };
+            r.permute(&perm, nf);
+            d.rates = r.values;
+        }
+    }
+
+    /// Releases the concentration source of a dispersion scene (section 5.2): C0 = 1 in the
+    /// slab or disk of `[transport]` in its cell of the domain, 0 elsewhere.
+    pub fn release_source(&mut self) -> f64 {
+        let t = self.scene.transport.clone().expect("a dispersion scene has a [transport] table");
+        let cells = [t.cells[0] as usize, t.cells[1] as usize];
+        let nc = cells[0] * cells[1];
+        let p = &self.particles;
+        let nf = p.n_fluid;
+        let mut values = vec![0.0; nf * nc];
+        for a in 0..nf {
+            let vol = p.mass[a] / p.rho[a];
+            for c in 0..nc {
+                let (i, j) = ((c % cells[0]) as f64, (c / cells[0]) as f64);
+                values[a * nc + c] = crate::diffusion::initial_source(&self.scene, &t, p.x[a] + i * self.scene.lx, p.y[a] + j * self.scene.ly, vol);
+            }
+        }
+        let values = crate::physics::CellValues { cells, values };
+        let m0: f64 = (0..nf * nc).map(|q| p.mass[q / nc] * values.values[q]).sum::<f64>() / self.scene.rho0;
+        let pred = values.clone();
+        let mut d = Dispersal { rates: vec![0.0; nf * nc], values, pred, released_at: self.time, m0_initial: m0 };
+        let mut r = std::mem::take(&mut d.rates);
+        self.concentration_rates(&d.values, &mut r);
+        d.rates = r;
+        self.dispersal = Some(d);
+        m0
+    }
+
+    fn concentration_rates(&self, c: &crate::physics::CellValues, out: &mut [f64]) {
+        let p = &self.particles;
+        let t = self.scene.transport.as_ref();
+        let d0 = t.map_or(0.0, |t| t.d0);
+        let renormalise = t.is_some_and(|t| t.wall == crate::scene::WallModel::Renormalised);
+        with_kernel!(self.scene.kernel, K => crate::physics::concentration_rates::<K>(&p.x, &p.y, &p.mass, &p.rho, p.n_fluid, &self.neighbors, self.domain, self.scene.h, d0, renormalise, c, out));
+    }
+
+    /// Moments of the plume over the concentration domain (eqs 5.7-5.9).
+    pub fn plume(&self) -> Option<Plume> {
+        let d = self.dispersal.as_ref()?;
+        let p = &self.particles;
+        let [ni, nj] = d.values.cells;
+        let nc = ni * nj;
+        let (lx, ly) = (self.domain.lx, self.domain.ly);
+        let pos = |q: usize| {
+            let (a, c) = (q / nc, q % nc);
+            [p.x[a] + (c % ni) as f64 * lx, p.y[a] + (c / ni) as f64 * ly]
+        };
+        let w = |q: usize| p.mass[q / nc] / p.rho[q / nc] * d.values.values[q];
+        let n = d.values.values.len();
+        let (mut s0, mut sx, mut sy, mut edge) = (0.0, 0.0, 0.0, 0.0);
+        for q in 0..n {
+            let (wq, r) = (w(q), pos(q));
+            s0 += wq;
+            sx += wq * r[0];
+            sy += wq * r[1];
+            let c = q % nc;
+            let (i, j) = (c % ni, c / ni);
+            if (ni >= 3 && (i == 0 || i == ni - 1)) || (nj >= 3 && (j == 0 || j == nj - 1)) {
+                edge += wq.abs();
+            }
+        }
+        let (mx, my) = (sx / s0, sy / s0);
+        let (mut vxx, mut vyy, mut vxy) = (0.0, 0.0, 0.0);
+        for q in 0..n {
+            let (wq, r) = (w(q), pos(q));
+            vxx += wq * (r[0] - mx).powi(2);
+            vyy += wq * (r[1] - my).powi(2);
+            vxy += wq * (r[0] - mx) * (r[1] - my);
+        }
+        let released: f64 = d.m0_initial * self.scene.rho0;
+        let m0: f64 = (0..n).map(|q| p.mass[q / nc] * d.values.values[q]).sum::<f64>() / released;
+        Some(Plume { released_at: d.released_at, m0, m1: [mx, my], m2: [vxx / s0, vyy / s0, vxy / s0], edge_share: edge / s0.abs().max(1e-300) })
     }
 
     pub fn neighbor_builds(&self) -> u64 {
@@ -259,7 +370,12 @@ impl Simulation {
         if fmax > 0.0 {
             tau = tau.min(n.force_coeff * (s.h / fmax).sqrt());
         }
-        tau.min(n.viscous_coeff * s.h * s.h / s.nu)
+        tau = tau.min(n.viscous_coeff * s.h * s.h / s.nu);
+        // eq 4.4 once a concentration is carried
+        if let Some(t) = s.transport.as_ref().filter(|_| s.physics == crate::scene::Physics::Dispersion) {
+            tau = tau.min(t.coeff * s.h * s.h / t.d0);
+        }
+        tau
     }
 
     /// One predictor-corrector step (eqs 3.48-3.58), no longer than `max_tau`.
@@ -290,8 +406,17 @@ impl Simulation {
                 p.vy[i] += half * r.ay[i];
             }
         }
-        // Midpoint rates (eqs 3.51-3.52).
+        // Midpoint rates (eqs 3.51-3.52), and of the concentration (eqs 4.5-4.6).
         self.evaluate(want_drag);
+        if let Some(mut d) = self.dispersal.take() {
+            d.pred.values.iter_mut().zip(&d.values.values).zip(&d.rates).for_each(|((p, c), f)| *p = c + half * f);
+            let mut f = std::mem::take(&mut d.rates);
+            self.concentration_rates(&d.pred, &mut f);
+            // eqs 4.7-4.8
+            d.values.values.iter_mut().zip(&f).for_each(|(c, f)| *c += tau * f);
+            d.rates = f;
+            self.dispersal = Some(d);
+        }
         {
             let p = &mut self.particles;
             let [x0, y0, vx0, vy0, r0] = &self.scratch;
@@ -313,12 +438,23 @@ impl Simulation {
             for i in 0..p.len() {
                 p.rho[i] = r0[i] + tau * r.drho[i];
             }
-            // Wrap particles that left the cell (figure 3.6), counting the crossings.
+            // Wrap particles that left the cell (figure 3.6), counting the crossings; a
+            // wrapped carrier's concentrations move one cell along (figure 5.5).
             let (lx, ly) = (self.domain.lx, self.domain.ly);
             for i in 0..p.len() {
+                let (cx0, cy0) = (p.cross_x[i], p.cross_y[i]);
                 wrap_axis(&mut p.x[i], lx, &mut p.cross_x[i]);
                 if self.domain.periodic_y {
                     wrap_axis(&mut p.y[i], ly, &mut p.cross_y[i]);
+                }
+                if let Some(d) = self.dispersal.as_mut().filter(|_| i < nf) {
+                    let (sx, sy) = (p.cross_x[i] - cx0, p.cross_y[i] - cy0);
+                    if sx != 0 || sy != 0 {
+                        d.values.shift_row(i, sx, sy);
+                        let mut r = crate::physics::CellValues { cells: d.values.cells, values: std::mem::take(&mut d.rates) };
+                        r.shift_row(i, sx, sy);
+                        d.rates = r.values;
+                    }
                 }
             }
         }
@@ -469,6 +605,7 @@ impl Simulation {
             mass,
             porosity_represented: vol / s.cell_area(),
             tracers: self.tracer_moments(),
+            plume: self.plume(),
         }
     }
 

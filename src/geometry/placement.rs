@@ -38,16 +38,20 @@ pub fn place_particles(scene: &Resolved) -> Placement {
                 p.push((i as f64 + off) * dxx, y, m, rho0, surface);
             }
         };
-        for j in 1..nr {
-            row(&mut p, j, j as f64 * dy, FLUID);
+        // Fluid rows at (j + 1/2) dy tile the channel [0, L] exactly, and the boundary rows
+        // continue the lattice behind each wall at -(k + 1/2) dy and L + (k + 1/2) dy: the
+        // walls are the planes y = 0 and y = L of eqs 3.40-3.41, and the fluid particles
+        // represent the whole gap (a carried concentration sees the channel's true width).
+        for j in 0..nr {
+            row(&mut p, j, (j as f64 + 0.5) * dy, FLUID);
         }
         p.n_fluid = p.len();
         let k_max = (depth / dy).ceil() as i64;
         for k in 0..=k_max {
-            row(&mut p, -k, -(k as f64) * dy, 0);
+            row(&mut p, -1 - k, -(k as f64 + 0.5) * dy, 0);
         }
         for k in 0..=k_max {
-            row(&mut p, nr + k, ly + k as f64 * dy, 1);
+            row(&mut p, nr + k, ly + (k as f64 + 0.5) * dy, 1);
         }
         let surfaces = Surfaces {
             list: vec![

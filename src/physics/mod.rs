@@ -4,8 +4,10 @@
 //! The continuity (eq 3.23) and momentum (eq 3.35) terms share one pair loop: both read
 //! the same pair geometry, and fusing them halves the passes over the neighbour lists.
 
+pub mod concentration;
 mod eos;
 mod rates;
 
+pub use concentration::{concentration_rates, CellValues};
 pub use eos::Eos;
 pub use rates::{compute_rates, density_summation, RateInputs, Rates};

@@ -57,6 +57,13 @@ impl Recorder {
             w.add_channel(sid, topic, enc, &none).map_err(mcap_err)
         };
         let topics: &[(&'static str, &str, &str, &str)] = match scene.physics {
+            crate::scene::Physics::Dispersion => &[
+                (TOPIC_DIAGNOSTICS, SCHEMA_DIAGNOSTICS, "poresph.Diagnostics", "json"),
+                (TOPIC_PARTICLES, SCHEMA_PARTICLES, "poresph.Particles", "msgpack"),
+                (TOPIC_CONCENTRATION, SCHEMA_CONCENTRATION, "poresph.Concentration", "msgpack"),
+                (TOPIC_VIZ, SCHEMA_POINTCLOUD, "foxglove.PointCloud", "json"),
+                (TOPIC_EVENTS, SCHEMA_EVENTS, "poresph.Event", "json"),
+            ],
             crate::scene::Physics::Flow => &[
                 (TOPIC_DIAGNOSTICS, SCHEMA_DIAGNOSTICS, "poresph.Diagnostics", "json"),
                 (TOPIC_PARTICLES, SCHEMA_PARTICLES, "poresph.Particles", "msgpack"),

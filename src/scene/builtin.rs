@@ -23,6 +23,7 @@ const BUILTIN: &[(&str, &str)] = &[
     ("diffusivity-hexagonal", include_str!("../../scenes/diffusivity-hexagonal.toml")),
     ("diffusivity-ellipse", include_str!("../../scenes/diffusivity-ellipse.toml")),
     ("diffusivity-composite", include_str!("../../scenes/diffusivity-composite.toml")),
+    ("taylor", include_str!("../../scenes/taylor.toml")),
 ];
 
 pub fn builtin_names() -> impl Iterator<Item = &'static str> {

@@ -50,6 +50,9 @@ pub enum Physics {
     /// Diffusion of a concentration (eq 4.2) on fixed particles: no velocities, neighbour
     /// lists and densities built once (section 4.3).
     Diffusion,
+    /// Hydrodynamic dispersion (section 5.2): the flow of chapter 3 in one cell carrying a
+    /// concentration over a domain of `transport.cells`, released at steady state.
+    Dispersion,
 }
 
 /// The diffusion problem a scene solves.
@@ -134,6 +137,12 @@ pub struct TransportSpec {
     /// value per cell; the source starts in the middle cell. Default [1, 1].
     #[serde(default = "d_cells")]
     pub cells: [u32; 2],
+    /// Cell [i, j] of the domain the source starts in (default: the middle cell).
+    pub source_cell: Option<[u32; 2]>,
+    /// Dispersion: release the source at this time, s (default: at steady state).
+    pub start_at: Option<f64>,
+    /// Dispersion: how long to follow the plume after its release, s.
+    pub duration: Option<f64>,
 }
 
 fn d_cells() -> [u32; 2] {

@@ -60,6 +60,9 @@ pub struct Transport {
     pub compare_times: Vec<f64>,
     pub cells: [u32; 2],
     pub wall: WallModel,
+    pub source_cell: [u32; 2],
+    pub start_at: Option<f64>,
+    pub duration: f64,
 }
 
 impl Transport {
@@ -138,6 +141,7 @@ impl Resolved {
         let g = &g_sized;
         let cell = positive("geometry.cell", g.cell.unwrap_or(f64::NAN), "m")?;
         let diffusion = file.physics == Physics::Diffusion;
+        let dispersion = file.physics == Physics::Dispersion;
         let fluid = match (&file.fluid, diffusion) {
             (Some(f), _) => f.clone(),
             (None, true) => FluidSpec { rho0: 1000.0, nu: 0.0, sound_speed: None, velocity_scale: None, lambda: None },
@@ -306,14 +310,19 @@ impl Resolved {
         }
 
         // Concentration transport (chapter 4).
-        let transport = match (&file.transport, diffusion) {
-            (None, true) => return Err(SceneError::invalid("transport", "missing: physics = \"diffusion\" needs a [transport] table (d0, problem)")),
-            (Some(_), false) => return Err(SceneError::invalid("transport", "only with physics = \"diffusion\" (a flow scene carries no concentration)")),
+        let transport = match (&file.transport, diffusion || dispersion) {
+            (None, true) => return Err(SceneError::invalid("transport", "missing: physics = \"diffusion\" or \"dispersion\" needs a [transport] table (d0, problem)")),
+            (Some(_), false) => return Err(SceneError::invalid("transport", "only with physics = \"diffusion\" or \"dispersion\" (a flow scene carries no concentration)")),
             (None, false) => None,
-            (Some(tr), true) => Some(resolve_transport(tr, g.lattice, lx, ly, n.unchecked_coefficients)?),
+            (Some(tr), true) => Some(resolve_transport(tr, g.lattice, lx, ly, n.unchecked_coefficients, dispersion)?),
         };
-        if diffusion && file.tracers.is_some() {
-            return Err(SceneError::invalid("tracers", "tracers follow a flow; a diffusion scene moves no particle"));
+        if (diffusion || dispersion) && file.tracers.is_some() {
+            return Err(SceneError::invalid("tracers", "tracers are for flow scenes (a diffusion scene moves no particle; a dispersion scene carries a concentration instead)"));
+        }
+        if let Some(tr) = transport.as_ref().filter(|_| dispersion) {
+            if tr.start_at.is_none() && t_steady_missing(&file.time) {
+                return Err(SceneError::invalid("transport.start_at", "missing: give the release time, or time.steady_tol to release at steady state"));
+            }
         }
 
         // Time control.
@@ -334,8 +343,9 @@ impl Resolved {
         }
         let steady_window = match (t.steady_window, &transport) {
             (Some(w), _) => positive("time.steady_window", w, "s")?,
-            (None, Some(tr)) => 0.05 * length_scale * length_scale / tr.d_max(),
-            (None, None) => 0.05 * length_scale * length_scale / nu,
+            (None, Some(tr)) if diffusion => 0.05 * length_scale * length_scale / tr.d_max(),
+            (None, _) if diffusion => unreachable!("a diffusion scene has a transport table"),
+            (None, _) => 0.05 * length_scale * length_scale / nu,
         };
         if file.record.diagnostics_every == 0 {
             return Err(SceneError::invalid("record.diagnostics_every", "must be >= 1"));
@@ -499,7 +509,11 @@ fn size_by_specific_surface(g: &GeometrySpec) -> Result<GeometrySpec, SceneError
     Ok(out)
 }
 
-fn resolve_transport(tr: &TransportSpec, lattice: Lattice, lx: f64, ly: f64, unchecked: bool) -> Result<Transport, SceneError> {
+fn t_steady_missing(t: &TimeSpec) -> bool {
+    t.steady_tol.is_none()
+}
+
+fn resolve_transport(tr: &TransportSpec, lattice: Lattice, lx: f64, ly: f64, unchecked: bool, dispersion: bool) -> Result<Transport, SceneError> {
     let d0 = positive("transport.d0", tr.d0, "m^2/s")?;
     if !(tr.beta.is_finite() && (0.0..=1000.0).contains(&tr.beta)) {
         return Err(SceneError::invalid("transport.beta", format!("must lie in [0, 1000] (solid diffusivity over d0; 0 = impermeable solids); got {}", tr.beta)));
@@ -517,6 +531,34 @@ fn resolve_transport(tr: &TransportSpec, lattice: Lattice, lx: f64, ly: f64, unc
         }
     }
     let multi = tr.cells != [1, 1];
+    let source_cell = tr.source_cell.unwrap_or([tr.cells[0] / 2, tr.cells[1] / 2]);
+    for k in 0..2 {
+        if source_cell[k] >= tr.cells[k] {
+            return Err(SceneError::invalid(&format!("transport.source_cell[{k}]"), format!("must lie in [0, {}) (a cell of the domain); got {}", tr.cells[k], source_cell[k])));
+        }
+    }
+    let (mut start_at, mut duration) = (None, 0.0);
+    if dispersion {
+        if tr.beta != 0.0 {
+            return Err(SceneError::invalid("transport.beta", "dispersion runs with impermeable solids: must be 0"));
+        }
+        if tr.problem == TransportProblem::Diffusivity {
+            return Err(SceneError::invalid("transport.problem", "dispersion releases a \"slab\" or \"disk\" source"));
+        }
+        duration = positive("transport.duration", tr.duration.unwrap_or(f64::NAN), "s (how long to follow the plume)")?;
+        if let Some(t) = tr.start_at {
+            if !(t.is_finite() && t >= 0.0) {
+                return Err(SceneError::invalid("transport.start_at", format!("must be >= 0 s; got {t}")));
+            }
+            start_at = Some(t);
+        }
+    } else {
+        for (k, v) in [("transport.duration", tr.duration), ("transport.start_at", tr.start_at)] {
+            if v.is_some() {
+                return Err(SceneError::invalid(k, "only for physics = \"dispersion\""));
+            }
+        }
+    }
     if multi && lattice == Lattice::Channel && tr.cells[1] != 1 {
         return Err(SceneError::invalid("transport.cells[1]", "a channel is one cell high: must be 1"));
     }
@@ -533,7 +575,7 @@ fn resolve_transport(tr: &TransportSpec, lattice: Lattice, lx: f64, ly: f64, unc
             }
         }
         TransportProblem::Slab => {
-            if !free && !multi {
+            if !free && !multi && !dispersion {
                 return Err(SceneError::invalid("transport.problem", "\"slab\" in a lattice needs a concentration domain of several cells (transport.cells), or use lattice = \"free\" for eq 4.22"));
             }
             let w = tr.half_width.ok_or_else(|| SceneError::invalid("transport.half_width", "missing: the slab's half width h of eq 4.22 (m)"))?;
@@ -541,7 +583,10 @@ fn resolve_transport(tr: &TransportSpec, lattice: Lattice, lx: f64, ly: f64, unc
             half_width = in_range("transport.half_width", w, 0.0, hi, &format!(" m (at most {why}, {hi:.3e} m, so the plume has room to spread)"))?;
         }
         TransportProblem::Disk => {
-            if !free && !multi {
+            if lattice == Lattice::Channel {
+                return Err(SceneError::invalid("transport.problem", "a channel takes a \"slab\" source"));
+            }
+            if !free && !multi && !dispersion {
                 return Err(SceneError::invalid("transport.problem", "\"disk\" in a lattice needs a concentration domain of several cells (transport.cells), or use lattice = \"free\" for eq 4.24"));
             }
             let r = tr.radius.ok_or_else(|| SceneError::invalid("transport.radius", "missing: the source radius R of eq 4.24 (m)"))?;
@@ -556,10 +601,10 @@ fn resolve_transport(tr: &TransportSpec, lattice: Lattice, lx: f64, ly: f64, unc
         }
         last = t;
     }
-    if tr.problem != TransportProblem::Diffusivity && tr.compare_times.is_empty() {
+    if tr.problem != TransportProblem::Diffusivity && tr.compare_times.is_empty() && !dispersion {
         return Err(SceneError::invalid("transport.compare_times", "missing: the times (s) at which to compare with the exact solution"));
     }
-    Ok(Transport { d0, beta: tr.beta, problem: tr.problem, half_width, radius, method: tr.method, coeff, interface: tr.interface, compare_times: tr.compare_times.clone(), cells: tr.cells, wall: tr.wall })
+    Ok(Transport { d0, beta: tr.beta, problem: tr.problem, half_width, radius, method: tr.method, coeff, interface: tr.interface, compare_times: tr.compare_times.clone(), cells: tr.cells, wall: tr.wall, source_cell, start_at, duration })
 }
 
 fn resolve_shape(g: &GeometrySpec, cell_area: f64, n_inc: usize) -> Result<Shape, SceneError> {
