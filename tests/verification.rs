@@ -308,3 +308,28 @@ fn cylindrical_source_at_full_resolution() {
     eprintln!("disk source, 25 across R: {:?}, {:.1} s", s.profile_checks, s.wall_seconds);
     assert!(s.max_profile_error.unwrap() <= 0.005);
 }
+
+/// Table 5.1: Taylor dispersion between plates at 50 particles across L, the three forces:
+/// v_s within 0.5% of eq 5.11 and D/d0 within 1.5% of eq 5.14; M0 conserved to 1e-6.
+#[test]
+#[ignore]
+fn table_5_1_taylor_dispersion() {
+    for row in csv_rows("taylor_dispersion.csv") {
+        let f = num(&row, "F_m_s2");
+        let run = json(&["run", "taylor", "--set", &format!("drive.force={f}"), "--no-record", "--json"]);
+        let (vs, taylor) = (num(&row, "v_s_analytic"), num(&row, "D_over_d0_analytic"));
+        let (v, d) = (run["seepage_velocity"]["L"].as_f64().unwrap(), run["D_L"].as_f64().unwrap() / 1e-6);
+        eprintln!(
+            "F = {f}: v_s = {v:.5e} ({:+.2}% vs eq 5.11 {vs}; report {}), D/d0 = {d:.4} ({:+.2}% vs eq 5.14 {taylor}; report {}), M0 = {}, {} steps, {:.0} s",
+            100.0 * (v / vs - 1.0),
+            row["v_s_sph"],
+            100.0 * (d / taylor - 1.0),
+            row["D_over_d0_sph"],
+            run["plume_m0"],
+            run["steps"],
+            run["wall_seconds"].as_f64().unwrap()
+        );
+        assert!((v / vs - 1.0).abs() < 0.005 && (d / taylor - 1.0).abs() < 0.015);
+        assert!((run["plume_m0"].as_f64().unwrap() - 1.0).abs() < 1e-6);
+    }
+}

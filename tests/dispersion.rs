@@ -1,0 +1,64 @@
+//! Hydrodynamic dispersion (section 5.2, issue 4) at small resolution: Taylor dispersion
+//! between plates against eqs 5.11 and 5.14, solute conservation, the stop when the plume
+//! reaches the edge of its domain, and replay of the plume's moments. Table 5.1 at the
+//! report's resolution is in tests/verification.rs (ignored).
+
+mod common;
+use common::json;
+
+const COARSE: [&str; 8] = ["--set", "resolution.across=20", "--set", "transport.cells=[24,1]", "--set", "transport.source_cell=[4,0]", "--set", "drive.force=0.05"];
+
+#[test]
+fn taylor_dispersion_at_coarse_resolution() {
+    let rec = std::env::temp_dir().join(format!("poresph-taylor-{}.mcap", std::process::id()));
+    let r = rec.to_str().unwrap();
+    let mut args = vec!["run", "taylor", "--out", r, "--json"];
+    args.extend(COARSE);
+    let run = json(&args);
+    // eqs 5.11, 5.13, 5.14 with L = 1 mm, nu = d0 = 1e-6 m^2/s, F = 0.05 m/s^2
+    let (l, nu, d0, f) = (1e-3, 1e-6, 1e-6, 0.05);
+    let vs = f * l * l / (12.0 * nu);
+    let pe = l * vs / d0;
+    let taylor = 1.0 + pe * pe / 210.0;
+    let (d, v, m0) = (run["D_L"].as_f64().unwrap() / d0, run["seepage_velocity"]["L"].as_f64().unwrap(), run["plume_m0"].as_f64().unwrap());
+    eprintln!("taylor at 20 across: D/d0 = {d:.4} (eq 5.14: {taylor:.4}, {:+.2}%), v_s = {v:.5e} (eq 5.11: {vs:.5e}, {:+.2}%), M0 = {m0}", 100.0 * (d / taylor - 1.0), 100.0 * (v / vs - 1.0));
+    assert!((d / taylor - 1.0).abs() < 0.015, "{d} vs {taylor}");
+    // at 20 across the flow itself is 1-2% fast (Poiseuille, tests/channel_flows.rs); the plume
+    // moves with it: v_s equals the Darcy velocity of the channel
+    let darcy = run["darcy_velocity"][0].as_f64().unwrap();
+    assert!((v / darcy - 1.0).abs() < 0.005, "v_s {v} vs mean velocity {darcy}");
+    assert!((v / vs - 1.0).abs() < 0.03);
+    assert!((m0 - 1.0).abs() < 1e-6, "{m0}");
+    // the replay gives the same numbers from the recording
+    let disp = json(&["analyze", "dispersion", r, "--json"]);
+    assert_eq!(disp["D_L"], run["D_L"]);
+    let seep = json(&["analyze", "seepage", r, "--json"]);
+    let vr = seep["seepage_velocity"]["L"].as_f64().unwrap();
+    assert!((vr / v - 1.0).abs() < 1e-12, "{vr} vs {v}");
+    assert_eq!(json(&["analyze", "flow", r, "--json"])["D_L"], run["D_L"]);
+    let _ = std::fs::remove_file(&rec);
+}
+
+#[test]
+fn a_plume_reaching_the_edge_of_its_domain_stops_the_run() {
+    let mut args = vec!["run", "taylor", "--no-record"];
+    args.extend(["--set", "resolution.across=20", "--set", "transport.cells=[5,1]", "--set", "transport.source_cell=[2,0]", "--set", "transport.duration=4"]);
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_poresph")).args(&args).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(3), "{err}");
+    assert!(err.contains("plume reached the edge") && err.contains("transport.cells"), "{err}");
+}
+
+#[test]
+fn dispersion_scenes_refuse_what_they_cannot_do() {
+    let err = |args: &[&str], needle: &str| {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_poresph")).args(args).output().unwrap();
+        let text = String::from_utf8_lossy(&out.stderr).to_string();
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {text}");
+        assert!(text.contains(needle), "{args:?}: no '{needle}' in {text}");
+    };
+    err(&["run", "taylor", "--set", "transport.source_cell=[64,0]"], "transport.source_cell[0]");
+    err(&["run", "taylor", "--set", "transport.half_width=1e-3"], "transport.half_width");
+    err(&["run", "taylor", "--set", "transport.beta=1"], "transport.beta");
+    err(&["run", "taylor", "--set", "transport.problem=disk"], "slab");
+}
