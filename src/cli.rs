@@ -87,6 +87,14 @@ fn open(path: &Path) -> Result<Recording> {
 pub fn resume_point(path: &Path) -> Result<crate::Start> {
     let rec = open(path)?;
     let scene = rec.scene().context("the scene stored in the recording does not resolve")?;
+    if scene.physics != poresph::scene::Physics::Flow {
+        return Err(BadInput(format!(
+            "{}: resume continues flow runs (physics = \"flow\"); this is a {:?} run, whose snapshots do not hold the concentration state",
+            path.display(),
+            scene.physics
+        ))
+        .into());
+    }
     let Some(snapshot) = rec.last_particles()? else {
         return Err(BadInput(format!("{} has no /particles snapshot to resume from", path.display())).into());
     };

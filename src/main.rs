@@ -386,8 +386,48 @@ fn print_summary(s: &RunSummary) {
     }
 }
 
+/// Diffusion scenes: pair terms and concentration updates (carriers x cells) per second of
+/// the time stepping, and for diffusivity problems the wall time of the direct solve.
+fn bench_diffusion(scene: &poresph::Resolved, steps: u64, threads: usize) -> Result<()> {
+    let t_build = std::time::Instant::now();
+    let mut sim = poresph::diffusion::DiffusionSim::new(scene.clone());
+    let build = t_build.elapsed().as_secs_f64();
+    let t0 = std::time::Instant::now();
+    for _ in 0..steps {
+        sim.step(f64::INFINITY);
+    }
+    let secs = t0.elapsed().as_secs_f64();
+    let values = sim.fields.iter().map(|f| f.len()).sum::<usize>() as f64;
+    print!(
+        "{} threads={} carriers={} cells={:?} steps={} setup={:.3}s wall={:.3}s  pair-terms/s={:.3e}  concentration-updates/s={:.3e}",
+        scene.name,
+        threads,
+        sim.n_active,
+        sim.cells,
+        steps,
+        build,
+        secs,
+        sim.pair_evaluations as f64 / secs,
+        values * steps as f64 / secs
+    );
+    if scene.transport.as_ref().is_some_and(|t| t.problem == poresph::scene::TransportProblem::Diffusivity) {
+        let mut direct = poresph::diffusion::DiffusionSim::new(scene.clone());
+        let t1 = std::time::Instant::now();
+        let it = direct.solve_steady(1e-12, 1_000_000);
+        print!("  direct-solve={:.3}s ({:?} CG iterations)", t1.elapsed().as_secs_f64(), it);
+    }
+    println!();
+    Ok(())
+}
+
 fn bench(scene: &poresph::Resolved, steps: u64, threads: usize) -> Result<()> {
+    if scene.physics == poresph::scene::Physics::Diffusion {
+        return bench_diffusion(scene, steps, threads);
+    }
     let mut sim = Simulation::new(scene.clone());
+    if scene.physics == poresph::scene::Physics::Dispersion {
+        sim.release_source();
+    }
     // warm up: let the neighbour lists settle
     for _ in 0..20 {
         sim.step(f64::INFINITY, false)?;
@@ -414,5 +454,8 @@ fn bench(scene: &poresph::Resolved, steps: u64, threads: usize) -> Result<()> {
         nf * steps as f64 / secs,
         sim.neighbor_builds()
     );
+    if let Some(d) = sim.dispersal.as_ref() {
+        println!("  concentration-updates/s={:.3e} ({} values: fluid particles x {:?} cells)", d.values.values.len() as f64 * steps as f64 / secs, d.values.values.len(), d.values.cells);
+    }
     Ok(())
 }
