@@ -677,9 +677,7 @@ fn renormalise_near_walls(op: &mut Operator, p: &Particles, t: &Transport, n_act
                 tyy += op.w[q] * op.ry[q] * op.ry[q];
             }
             let s = 2.0 * p.mass[a] * d;
-            let (txx, txy, tyy) = (txx / s, txy / s, tyy / s);
-            let lmax = 0.5 * (txx + tyy) + (0.25 * (txx - tyy).powi(2) + txy * txy).sqrt();
-            (1.0 / lmax).clamp(1.0, 4.0)
+            crate::physics::concentration::wall_factor(txx / s, txy / s, tyy / s)
         })
         .collect();
     for a in 0..n_active {

@@ -46,6 +46,14 @@ impl CellValues {
     }
 }
 
+/// The renormalisation factor of a carrier near a wall: 1 / (the larger eigenvalue of its
+/// second-moment tensor T = [[txx, txy], [txy, tyy]], the identity in the bulk), kept in
+/// [1, 4].
+pub fn wall_factor(txx: f64, txy: f64, tyy: f64) -> f64 {
+    let lmax = 0.5 * (txx + tyy) + (0.25 * (txx - tyy).powi(2) + txy * txy).sqrt();
+    (1.0 / lmax).clamp(1.0, 4.0)
+}
+
 /// dC/dt of every fluid particle in every cell at concentrations `c` (eq 4.2; fluid pairs
 /// only, so solids are impermeable), into `out` (same layout).
 #[allow(clippy::too_many_arguments)]
@@ -96,9 +104,7 @@ pub fn concentration_rates<K: Kernel>(
                         tyy -= k * dy * dy;
                     }
                 }
-                let (txx, txy, tyy) = (txx / (2.0 * d0), txy / (2.0 * d0), tyy / (2.0 * d0));
-                let lmax = 0.5 * (txx + tyy) + (0.25 * (txx - tyy).powi(2) + txy * txy).sqrt();
-                (1.0 / lmax).clamp(1.0, 4.0)
+                wall_factor(txx / (2.0 * d0), txy / (2.0 * d0), tyy / (2.0 * d0))
             })
             .collect()
     } else {
