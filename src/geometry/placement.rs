@@ -21,7 +21,7 @@ pub fn place_particles(scene: &Resolved) -> Placement {
     let fill = scene.transport.as_ref().is_some_and(|t| t.composite());
     // Diffusion with impermeable solids needs no boundary particles (solute moves between
     // fluid particles only): the fluid lattice then fills the pore up to the surface.
-    let fluid_only = scene.transport.as_ref().is_some_and(|t| t.fluid_fills_pore());
+    let fluid_only = scene.physics == crate::scene::Physics::Diffusion && scene.transport.as_ref().is_some_and(|t| t.fluid_fills_pore());
     let depth = if fill { f64::INFINITY } else { 2.0 * scene.support() };
     let mut p = Particles::default();
     let (lx, ly) = (scene.lx, scene.ly);

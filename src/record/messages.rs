@@ -144,11 +144,42 @@ pub struct ConcentrationMsg {
     pub y: Vec<f64>,
     /// The imposed macroscopic gradient of each field (eq 4.11), 1/m.
     pub gradients: Vec<[f64; 2]>,
+    /// The concentration domain in unit cells [I, J]; each field holds I J values per particle.
+    #[serde(default = "one_cell")]
+    pub cells: [u32; 2],
     /// One array per field.
     pub c: Vec<Vec<f64>>,
 }
 
 impl ConcentrationMsg {
+    /// The concentration a dispersion run carries, one field: every fluid particle's values
+    /// for each cell of the domain, cell-major (cell (i, j) of particle a at
+    /// (i + I j) n_fluid + a), with the particle positions in the unit cell.
+    pub fn from_dispersal(sim: &Simulation) -> Option<Self> {
+        let d = sim.dispersal.as_ref()?;
+        let p = &sim.particles;
+        let n = p.n_fluid;
+        let nc = d.values.per_particle();
+        let mut c = vec![0.0; n * nc];
+        for a in 0..n {
+            for q in 0..nc {
+                c[q * n + a] = d.values.values[a * nc + q];
+            }
+        }
+        Some(ConcentrationMsg {
+            schema_version: super::SCHEMA_VERSION.into(),
+            time: sim.time,
+            step: sim.step,
+            id: p.id[..n].to_vec(),
+            kind: vec![0; n],
+            x: p.x[..n].to_vec(),
+            y: p.y[..n].to_vec(),
+            gradients: vec![[0.0, 0.0]],
+            cells: [d.values.cells[0] as u32, d.values.cells[1] as u32],
+            c: vec![c],
+        })
+    }
+
     pub fn from_sim(sim: &crate::diffusion::DiffusionSim) -> Self {
         let p = &sim.particles;
         let n = sim.n_active;
@@ -161,7 +192,12 @@ impl ConcentrationMsg {
             x: p.x[..n].to_vec(),
             y: p.y[..n].to_vec(),
             gradients: sim.gradients.clone(),
+            cells: [sim.cells[0] as u32, sim.cells[1] as u32],
             c: (0..sim.fields.len()).map(|k| sim.concentration(k)).collect(),
         }
     }
+}
+
+fn one_cell() -> [u32; 2] {
+    [1, 1]
 }

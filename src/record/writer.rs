@@ -262,6 +262,9 @@ impl Observer for Recorder {
         }
         if self.particles_every > 0 && sim.step % self.particles_every == 0 {
             self.particles(sim);
+            if let Some(m) = ConcentrationMsg::from_dispersal(sim) {
+                self.concentration(&m);
+            }
         }
         if sim.tag_time.is_some() && sim.step % self.tracers_every == 0 {
             self.tracers(sim);
@@ -285,6 +288,9 @@ impl Observer for Recorder {
                 }
                 if self.particles_every == 0 || sim.step % self.particles_every != 0 {
                     self.particles(sim);
+                    if let Some(m) = ConcentrationMsg::from_dispersal(sim) {
+                        self.concentration(&m);
+                    }
                 }
             }
             _ => {}

@@ -24,6 +24,7 @@ const BUILTIN: &[(&str, &str)] = &[
     ("diffusivity-ellipse", include_str!("../../scenes/diffusivity-ellipse.toml")),
     ("diffusivity-composite", include_str!("../../scenes/diffusivity-composite.toml")),
     ("taylor", include_str!("../../scenes/taylor.toml")),
+    ("dispersion-square", include_str!("../../scenes/dispersion-square.toml")),
 ];
 
 pub fn builtin_names() -> impl Iterator<Item = &'static str> {
