@@ -333,3 +333,32 @@ fn table_5_1_taylor_dispersion() {
         assert!((run["plume_m0"].as_f64().unwrap() - 1.0).abs() < 1e-6);
     }
 }
+
+/// Section 5.7: dispersion through the square array (n = 0.8, R = 0.5 mm, F = 0.001 m/s^2) at
+/// d0 = 1e-8 m^2/s (Pe = 4.65), at 15 particles across the throat: D_L over 10 s windows grows
+/// towards a plateau and stays on it after t_c = R^2 / d0 = 25 s; M0 stays 1.
+#[test]
+#[ignore]
+fn section_5_7_dispersion_reaches_a_plateau() {
+    let rec = std::env::temp_dir().join("poresph-verify-dispersion-square.mcap");
+    let r = rec.to_str().unwrap();
+    let run = json(&["run", "dispersion-square", "--set", "resolution.length=throat", "--set", "resolution.across=15", "--out", r, "--json"]);
+    let info = json(&["info", r, "--json"]);
+    let released = info["events"].as_array().unwrap().iter().find(|e| e["kind"] == "source_released").unwrap()["time"].as_f64().unwrap();
+    let window = |a: f64, b: f64| json(&["analyze", "dispersion", r, "--from", &format!("{}", released + a), "--to", &format!("{}", released + b), "--json"])["D_L"].as_f64().unwrap();
+    let early = window(5.0, 15.0);
+    let late: Vec<f64> = (3..10).map(|k| window(10.0 * k as f64 + 5.0, 10.0 * k as f64 + 15.0)).collect();
+    let mean = late.iter().sum::<f64>() / late.len() as f64;
+    eprintln!(
+        "dispersion-square, d0 = 1e-8: D_L = {early:.3e} (5-15 s after release), {late:.3e?} (35-45 ... 95-105 s), plateau {mean:.3e} = {:.2} d0; run: D_L {:.3e}, v_s {:.4e}, M0 {}, {:.0} s",
+        mean / 1e-8,
+        run["D_L"].as_f64().unwrap(),
+        run["seepage_velocity"]["L"].as_f64().unwrap(),
+        run["plume_m0"],
+        run["wall_seconds"].as_f64().unwrap()
+    );
+    assert!(late.iter().all(|d| (d / mean - 1.0).abs() < 0.03), "no plateau: {late:?}");
+    assert!(early < 0.8 * mean, "D_L should grow towards the plateau: {early} vs {mean}");
+    assert!((run["plume_m0"].as_f64().unwrap() - 1.0).abs() < 1e-6);
+    let _ = std::fs::remove_file(&rec);
+}
