@@ -350,7 +350,7 @@ fn section_5_7_dispersion_reaches_a_plateau() {
     let late: Vec<f64> = (3..10).map(|k| window(10.0 * k as f64 + 5.0, 10.0 * k as f64 + 15.0)).collect();
     let mean = late.iter().sum::<f64>() / late.len() as f64;
     eprintln!(
-        "dispersion-square, d0 = 1e-8: D_L = {early:.3e} (5-15 s after release), {late:.3e?} (35-45 ... 95-105 s), plateau {mean:.3e} = {:.2} d0; run: D_L {:.3e}, v_s {:.4e}, M0 {}, {:.0} s",
+        "dispersion-square, d0 = 1e-8: D_L = {early:.3e} (5-15 s after release), {late:?} (35-45 ... 95-105 s), plateau {mean:.3e} = {:.2} d0; run: D_L {:.3e}, v_s {:.4e}, M0 {}, {:.0} s",
         mean / 1e-8,
         run["D_L"].as_f64().unwrap(),
         run["seepage_velocity"]["L"].as_f64().unwrap(),
