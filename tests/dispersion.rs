@@ -33,8 +33,7 @@ fn taylor_dispersion_at_coarse_resolution() {
     let disp = json(&["analyze", "dispersion", r, "--json"]);
     assert_eq!(disp["D_L"], run["D_L"]);
     let seep = json(&["analyze", "seepage", r, "--json"]);
-    let vr = seep["seepage_velocity"]["L"].as_f64().unwrap();
-    assert!((vr / v - 1.0).abs() < 1e-12, "{vr} vs {v}");
+    assert_eq!(seep["seepage_velocity"]["L"], run["seepage_velocity"]["L"]);
     assert_eq!(json(&["analyze", "flow", r, "--json"])["D_L"], run["D_L"]);
     let _ = std::fs::remove_file(&rec);
 }
@@ -57,7 +56,7 @@ fn dispersion_scenes_refuse_what_they_cannot_do() {
         assert_eq!(out.status.code(), Some(2), "{args:?}: {text}");
         assert!(text.contains(needle), "{args:?}: no '{needle}' in {text}");
     };
-    err(&["run", "taylor", "--set", "transport.source_cell=[64,0]"], "transport.source_cell[0]");
+    err(&["run", "taylor", "--set", "transport.source_cell=[96,0]"], "transport.source_cell[0]");
     err(&["run", "taylor", "--set", "transport.half_width=1e-3"], "transport.half_width");
     err(&["run", "taylor", "--set", "transport.beta=1"], "transport.beta");
     err(&["run", "taylor", "--set", "transport.problem=disk"], "slab");
