@@ -378,7 +378,6 @@ impl DiffusionSim {
     /// impermeable solids, whole-cell flux for composite media).
     pub fn d_star_gradient(&self) -> DStar {
         let t = &self.transport;
-        let n = self.scene.nominal_porosity;
         let col = |k: usize| -> [f64; 2] {
             let g = self.gradients[k];
             let gmag = g[0].hypot(g[1]);
@@ -402,7 +401,6 @@ impl DiffusionSim {
             }
             // impermeable: pore average (eq 4.16); composite: whole-cell average flux
             let norm = if t.composite() { self.scene.cell_area() } else { vol };
-            let _ = n;
             [sx / norm / gmag, sy / norm / gmag]
         };
         let (cx, cy) = (col(0), col(1));
@@ -956,8 +954,7 @@ impl DiffusionSim {
                 converged = true;
             }
         }
-        let last = history.last().cloned().unwrap();
-        if history.len() < 2 || last.step != self.step {
+        if history.len() < 2 || history.last().is_some_and(|d| d.step != self.step) {
             let d = self.diagnostics(false);
             obs.record(self, &d);
         }

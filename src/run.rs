@@ -150,8 +150,7 @@ pub fn run_from(sim: &mut Simulation, max_steps: Option<u64>, observer: &mut dyn
         let t = sim.scene.transport.as_ref().unwrap();
         observer.event(sim, EventKind::SourceReleased, &format!("source released (solute {m0:.4e}); following the plume for {} s over {:?} cells", t.duration, t.cells));
     };
-    if let Some(t) = dispersion.as_ref().filter(|t| t.start_at == Some(0.0) && sim.dispersal.is_none()) {
-        let _ = t;
+    if dispersion.as_ref().is_some_and(|t| t.start_at == Some(0.0)) && sim.dispersal.is_none() {
         release(sim, observer);
     }
     let result = loop {

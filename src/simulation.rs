@@ -67,8 +67,8 @@ pub struct Plume {
 /// The concentration a dispersion run carries once its source is released (section 5.2).
 pub struct Dispersal {
     pub values: crate::physics::CellValues,
-    /// dC/dt at the last midpoint, reused by the next predictor (eqs 4.5-4.8).
-    rates: Vec<f64>,
+    /// dC/dt at the last midpoint, reused by the next predictor (eqs 4.5-4.8); same layout.
+    rates: crate::physics::CellValues,
     pred: crate::physics::CellValues,
     pub released_at: f64,
     /// Solute at release, sum m C / rho0.
@@ -231,9 +231,7 @@ impl Simulation {
         if let Some(d) = self.dispersal.as_mut() {
             let nf = self.particles.n_fluid;
             d.values.permute(&perm, nf);
-            let mut r = crate::physics::CellValues { cells: d.values.cells, values: std::mem::take(&mut d.rates) };
-            r.permute(&perm, nf);
-            d.rates = r.values;
+            d.rates.permute(&perm, nf);
         }
     }
 
@@ -256,10 +254,9 @@ impl Simulation {
         let values = crate::physics::CellValues { cells, values };
         let m0: f64 = (0..nf * nc).map(|q| p.mass[q / nc] * values.values[q]).sum::<f64>() / self.scene.rho0;
         let pred = values.clone();
-        let mut d = Dispersal { rates: vec![0.0; nf * nc], values, pred, released_at: self.time, m0_initial: m0 };
-        let mut r = std::mem::take(&mut d.rates);
-        self.concentration_rates(&d.values, &mut r);
-        d.rates = r;
+        let mut rates = pred.clone();
+        self.concentration_rates(&values, &mut rates.values);
+        let d = Dispersal { rates, values, pred, released_at: self.time, m0_initial: m0 };
         self.dispersal = Some(d);
         m0
     }
@@ -409,12 +406,10 @@ impl Simulation {
         // Midpoint rates (eqs 3.51-3.52), and of the concentration (eqs 4.5-4.6).
         self.evaluate(want_drag);
         if let Some(mut d) = self.dispersal.take() {
-            d.pred.values.iter_mut().zip(&d.values.values).zip(&d.rates).for_each(|((p, c), f)| *p = c + half * f);
-            let mut f = std::mem::take(&mut d.rates);
-            self.concentration_rates(&d.pred, &mut f);
+            d.pred.values.iter_mut().zip(&d.values.values).zip(&d.rates.values).for_each(|((p, c), f)| *p = c + half * f);
+            self.concentration_rates(&d.pred, &mut d.rates.values);
             // eqs 4.7-4.8
-            d.values.values.iter_mut().zip(&f).for_each(|(c, f)| *c += tau * f);
-            d.rates = f;
+            d.values.values.iter_mut().zip(&d.rates.values).for_each(|(c, f)| *c += tau * f);
             self.dispersal = Some(d);
         }
         {
@@ -451,9 +446,7 @@ impl Simulation {
                     let (sx, sy) = (p.cross_x[i] - cx0, p.cross_y[i] - cy0);
                     if sx != 0 || sy != 0 {
                         d.values.shift_row(i, sx, sy);
-                        let mut r = crate::physics::CellValues { cells: d.values.cells, values: std::mem::take(&mut d.rates) };
-                        r.shift_row(i, sx, sy);
-                        d.rates = r.values;
+                        d.rates.shift_row(i, sx, sy);
                     }
                 }
             }

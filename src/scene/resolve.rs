@@ -320,7 +320,7 @@ impl Resolved {
             return Err(SceneError::invalid("tracers", "tracers are for flow scenes (a diffusion scene moves no particle; a dispersion scene carries a concentration instead)"));
         }
         if let Some(tr) = transport.as_ref().filter(|_| dispersion) {
-            if tr.start_at.is_none() && t_steady_missing(&file.time) {
+            if tr.start_at.is_none() && file.time.steady_tol.is_none() {
                 return Err(SceneError::invalid("transport.start_at", "missing: give the release time, or time.steady_tol to release at steady state"));
             }
         }
@@ -507,10 +507,6 @@ fn size_by_specific_surface(g: &GeometrySpec) -> Result<GeometrySpec, SceneError
         (None, None) => return Err(SceneError::invalid("geometry", "with specific_surface give cell or porosity")),
     }
     Ok(out)
-}
-
-fn t_steady_missing(t: &TimeSpec) -> bool {
-    t.steady_tol.is_none()
 }
 
 fn resolve_transport(tr: &TransportSpec, lattice: Lattice, lx: f64, ly: f64, unchecked: bool, dispersion: bool) -> Result<Transport, SceneError> {
