@@ -295,9 +295,9 @@ impl DiffusionSim {
         self.op.j.len()
     }
 
-    /// The time step of eq 4.4: coeff h^2 / d_max.
+    /// The time step of eq 4.4: coeff h^2 / d_max (h: [`crate::Resolved::step_length`]).
     pub fn stable_time_step(&self) -> f64 {
-        self.transport.coeff * self.scene.h * self.scene.h / self.transport.d_max()
+        self.transport.coeff * self.scene.step_length().powi(2) / self.transport.d_max()
     }
 
     /// dC_a/dt of field k at concentrations `c` (eq 4.2 with the images of eq 4.11).

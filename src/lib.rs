@@ -10,6 +10,7 @@ pub mod analysis;
 pub mod analytic;
 pub mod diffusion;
 pub mod error;
+pub mod frozen;
 pub mod geometry;
 pub mod kernels;
 pub mod neighbors;
@@ -19,6 +20,7 @@ pub mod record;
 pub mod run;
 pub mod scene;
 pub mod simulation;
+pub mod study;
 pub mod transport;
 
 pub use error::{RunError, SceneError};

@@ -38,6 +38,10 @@ pub struct RunSummary {
     pub reynolds: f64,
     pub mach: f64,
     pub max_density_deviation: f64,
+    /// Particle velocity noise over u_max at the end (see `physics::Health`).
+    pub velocity_noise: f64,
+    /// Smallest fluid-fluid separation over dx at the end.
+    pub min_separation: f64,
     pub porosity: Porosity,
     /// (n_s k Fbar_d - A_cell) / A_cell (eq 3.70).
     pub darcy_check_error: Option<f64>,
@@ -83,6 +87,8 @@ pub enum EventKind {
     Steady,
     TracersTagged,
     SourceReleased,
+    /// The flow was frozen for the transport (`numerics.transport_flow = "frozen"`).
+    FlowFrozen,
     Warning,
     Finished,
     Unstable,
@@ -118,7 +124,15 @@ pub fn run_from(sim: &mut Simulation, max_steps: Option<u64>, observer: &mut dyn
     let every = sim.scene.diagnostics_every as u64;
     let cap = max_steps.or(sim.scene.max_steps);
     let tracers = sim.scene.file.tracers.clone();
+    let freeze = |sim: &mut Simulation, observer: &mut dyn Observer| {
+        if sim.scene.numerics.transport_flow == crate::scene::TransportFlow::Frozen && sim.frozen.is_none() {
+            sim.freeze();
+            let u = sim.frozen.as_ref().map_or(0.0, |f| f.u_max);
+            observer.event(sim, EventKind::FlowFrozen, &format!("flow frozen at t = {:.6e} s (u_max = {u:.4e} m/s); carriers move through it with tau <= {} h / u_max", sim.time, sim.scene.numerics.advection_coeff));
+        }
+    };
     let tag = |sim: &mut Simulation, observer: &mut dyn Observer, spec: &crate::scene::TracerSpec| {
+        freeze(sim, observer);
         let n = sim.tag_tracers(spec);
         observer.event(sim, EventKind::TracersTagged, &format!("{n} tracers tagged; following them for {} s", spec.duration));
     };
@@ -146,6 +160,7 @@ pub fn run_from(sim: &mut Simulation, max_steps: Option<u64>, observer: &mut dyn
     // dispersion: the source is released at steady state or at transport.start_at
     let dispersion = sim.scene.transport.clone().filter(|_| sim.scene.physics == crate::scene::Physics::Dispersion);
     let release = |sim: &mut Simulation, observer: &mut dyn Observer| {
+        freeze(sim, observer);
         let m0 = sim.release_source();
         let t = sim.scene.transport.as_ref().unwrap();
         observer.event(sim, EventKind::SourceReleased, &format!("source released (solute {m0:.4e}); following the plume for {} s over {:?} cells", t.duration, t.cells));
@@ -297,6 +312,8 @@ pub fn flow_summary(s: &crate::Resolved, particles: (usize, usize), d: &Diagnost
         reynolds: d.reynolds,
         mach: d.mach,
         max_density_deviation: d.max_density_deviation,
+        velocity_noise: d.velocity_noise,
+        min_separation: d.min_separation,
         porosity: Porosity { nominal: s.nominal_porosity, represented: d.porosity_represented },
         darcy_check_error,
         steady: steady_time.is_some(),

@@ -43,6 +43,12 @@ pub struct Diagnostics {
     /// Porosity represented by the fluid particles, sum m/rho over the cell area.
     #[serde(deserialize_with = "crate::record::f64_or_nan")]
     pub porosity_represented: f64,
+    /// rms particle velocity noise over u_max (see [`crate::physics::Health`]).
+    #[serde(default, deserialize_with = "crate::record::f64_or_nan")]
+    pub velocity_noise: f64,
+    /// Smallest fluid-fluid separation over dx.
+    #[serde(default, deserialize_with = "crate::record::f64_or_nan")]
+    pub min_separation: f64,
     /// Tracer moments once tracers exist.
     pub tracers: Option<TracerMoments>,
     /// Moments of the concentration plume over its domain (eqs 5.7-5.9), dispersion runs
@@ -112,6 +118,8 @@ pub struct Simulation {
     initial_density_deviation: f64,
     /// Concentration over the domain of cells (dispersion), once released.
     pub dispersal: Option<Dispersal>,
+    /// The steady flow, once frozen (`numerics.transport_flow = "frozen"`).
+    pub frozen: Option<crate::frozen::FrozenField>,
 }
 
 impl Simulation {
@@ -153,6 +161,7 @@ impl Simulation {
             tag_time: None,
             initial_density_deviation: 0.0,
             dispersal: None,
+            frozen: None,
             scene,
         };
         sim.rates.resize(n);
@@ -189,6 +198,9 @@ impl Simulation {
         let Some(r) = msg.resume.as_ref() else {
             return Err(format!("the snapshot (schema {}) lacks the resume state; only recordings of schema 1.1 or later resume", msg.schema_version));
         };
+        if scene.numerics.transport_flow == crate::scene::TransportFlow::Frozen && r.tag_time.is_some() {
+            return Err("the snapshot is in the frozen-flow phase, which does not resume (the frozen field is not recorded); rerun the scene, or resume from a snapshot before the tagging".into());
+        }
         // placement again, for what the snapshot does not hold (surfaces, the initial deviation)
         let mut sim = Simulation::new(scene);
         let n = msg.id.len();
@@ -355,28 +367,34 @@ impl Simulation {
         }
     }
 
-    /// The time step: the minimum of eqs 3.45, 3.46 and 3.47.
+    /// The time step: the minimum of eqs 3.45, 3.46 and 3.47 (and eq 4.4 with a
+    /// concentration), h being [`Resolved::step_length`]; in frozen flow, the advection limit
+    /// and eq 4.4.
     pub fn stable_time_step(&self) -> f64 {
         let s = &self.scene;
         let n = &s.numerics;
+        let h = s.step_length();
+        let diffusion_limit = s.transport.as_ref().filter(|_| s.physics == crate::scene::Physics::Dispersion).map_or(f64::INFINITY, |t| t.coeff * h * h / t.d0);
+        if let Some(f) = self.frozen.as_ref() {
+            let advection = if f.u_max > 0.0 { n.advection_coeff * h / f.u_max } else { f64::INFINITY };
+            return advection.min(if self.dispersal.is_some() { diffusion_limit } else { f64::INFINITY });
+        }
         let nf = self.particles.n_fluid;
         let fmax = (0..nf)
             .map(|i| self.rates.ax[i].hypot(self.rates.ay[i]))
             .fold(0.0f64, f64::max);
-        let mut tau = n.cfl * s.h / s.c;
+        let mut tau = n.cfl * h / s.c;
         if fmax > 0.0 {
-            tau = tau.min(n.force_coeff * (s.h / fmax).sqrt());
+            tau = tau.min(n.force_coeff * (h / fmax).sqrt());
         }
-        tau = tau.min(n.viscous_coeff * s.h * s.h / s.nu);
-        // eq 4.4 once a concentration is carried
-        if let Some(t) = s.transport.as_ref().filter(|_| s.physics == crate::scene::Physics::Dispersion) {
-            tau = tau.min(t.coeff * s.h * s.h / t.d0);
-        }
-        tau
+        tau.min(n.viscous_coeff * h * h / s.nu).min(diffusion_limit)
     }
 
     /// One predictor-corrector step (eqs 3.48-3.58), no longer than `max_tau`.
     pub fn step(&mut self, max_tau: f64, want_drag: bool) -> Result<(), RunError> {
+        if self.frozen.is_some() {
+            return self.frozen_step(max_tau);
+        }
         if self.neighbors.stale(&self.particles, &self.domain, self.skin) {
             self.rebuild_neighbors();
         }
@@ -403,15 +421,9 @@ impl Simulation {
                 p.vy[i] += half * r.ay[i];
             }
         }
-        // Midpoint rates (eqs 3.51-3.52), and of the concentration (eqs 4.5-4.6).
+        // Midpoint rates (eqs 3.51-3.52), and of the concentration (eqs 4.5-4.8).
         self.evaluate(want_drag);
-        if let Some(mut d) = self.dispersal.take() {
-            d.pred.values.iter_mut().zip(&d.values.values).zip(&d.rates.values).for_each(|((p, c), f)| *p = c + half * f);
-            self.concentration_rates(&d.pred, &mut d.rates.values);
-            // eqs 4.7-4.8
-            d.values.values.iter_mut().zip(&d.rates.values).for_each(|(c, f)| *c += tau * f);
-            self.dispersal = Some(d);
-        }
+        self.advance_concentration(tau);
         {
             let p = &mut self.particles;
             let [x0, y0, vx0, vy0, r0] = &self.scratch;
@@ -433,24 +445,8 @@ impl Simulation {
             for i in 0..p.len() {
                 p.rho[i] = r0[i] + tau * r.drho[i];
             }
-            // Wrap particles that left the cell (figure 3.6), counting the crossings; a
-            // wrapped carrier's concentrations move one cell along (figure 5.5).
-            let (lx, ly) = (self.domain.lx, self.domain.ly);
-            for i in 0..p.len() {
-                let (cx0, cy0) = (p.cross_x[i], p.cross_y[i]);
-                wrap_axis(&mut p.x[i], lx, &mut p.cross_x[i]);
-                if self.domain.periodic_y {
-                    wrap_axis(&mut p.y[i], ly, &mut p.cross_y[i]);
-                }
-                if let Some(d) = self.dispersal.as_mut().filter(|_| i < nf) {
-                    let (sx, sy) = (p.cross_x[i] - cx0, p.cross_y[i] - cy0);
-                    if sx != 0 || sy != 0 {
-                        d.values.shift_row(i, sx, sy);
-                        d.rates.shift_row(i, sx, sy);
-                    }
-                }
-            }
         }
+        self.wrap_particles();
         self.time += tau;
         self.step += 1;
         let every = self.scene.numerics.density_reset_every as u64;
@@ -460,6 +456,100 @@ impl Simulation {
             }
             self.density_reset();
         }
+        self.check_stability()
+    }
+
+    /// The concentration over one step (eqs 4.5-4.8): predictor with the last midpoint rates,
+    /// rates at the midpoint positions the particles hold now, then the full step.
+    fn advance_concentration(&mut self, tau: f64) {
+        if let Some(mut d) = self.dispersal.take() {
+            let half = 0.5 * tau;
+            d.pred.values.iter_mut().zip(&d.values.values).zip(&d.rates.values).for_each(|((p, c), f)| *p = c + half * f);
+            self.concentration_rates(&d.pred, &mut d.rates.values);
+            d.values.values.iter_mut().zip(&d.rates.values).for_each(|(c, f)| *c += tau * f);
+            self.dispersal = Some(d);
+        }
+    }
+
+    /// Wraps particles that left the cell (figure 3.6), counting the crossings; a wrapped
+    /// carrier's concentrations move one cell along (figure 5.5).
+    fn wrap_particles(&mut self) {
+        let p = &mut self.particles;
+        let nf = p.n_fluid;
+        let (lx, ly) = (self.domain.lx, self.domain.ly);
+        for i in 0..p.len() {
+            let (cx0, cy0) = (p.cross_x[i], p.cross_y[i]);
+            wrap_axis(&mut p.x[i], lx, &mut p.cross_x[i]);
+            if self.domain.periodic_y {
+                wrap_axis(&mut p.y[i], ly, &mut p.cross_y[i]);
+            }
+            if let Some(d) = self.dispersal.as_mut().filter(|_| i < nf) {
+                let (sx, sy) = (p.cross_x[i] - cx0, p.cross_y[i] - cy0);
+                if sx != 0 || sy != 0 {
+                    d.values.shift_row(i, sx, sy);
+                    d.rates.shift_row(i, sx, sy);
+                }
+            }
+        }
+    }
+
+    /// Freezes the flow as it is now: from here on fluid particles are carriers moving
+    /// through this velocity field (see [`crate::frozen`]); no pressure, viscosity or density
+    /// is evolved, and the drag and densities stay as they are.
+    pub fn freeze(&mut self) {
+        let p = &self.particles;
+        self.frozen = Some(crate::frozen::FrozenField::new(&p.x, &p.y, &p.vx, &p.vy, p.n_fluid, self.domain, self.scene.dx));
+    }
+
+    /// One step through the frozen field: midpoint rule for the carriers (the same
+    /// predictor-corrector shape as eqs 3.48-3.58), the concentration at the midpoint.
+    fn frozen_step(&mut self, max_tau: f64) -> Result<(), RunError> {
+        let carries = self.dispersal.is_some();
+        if carries && self.neighbors.stale(&self.particles, &self.domain, self.skin) {
+            self.rebuild_neighbors();
+        }
+        let tau = self.stable_time_step().min(max_tau);
+        self.tau = tau;
+        let half = 0.5 * tau;
+        let field = self.frozen.take().expect("frozen_step needs a frozen field");
+        let nf = self.particles.n_fluid;
+        let [x0, y0, ..] = &mut self.scratch;
+        {
+            let p = &mut self.particles;
+            x0.clear();
+            x0.extend_from_slice(&p.x[..nf]);
+            y0.clear();
+            y0.extend_from_slice(&p.y[..nf]);
+            // p.vx, p.vy hold the field at the start of the step
+            // (not wrapped, as in the live predictor: a carrier's values move cells only when
+            // the full step wraps it)
+            for i in 0..nf {
+                p.x[i] = x0[i] + half * p.vx[i];
+                p.y[i] = y0[i] + half * p.vy[i];
+            }
+        }
+        // the carriers sit at the midpoint: concentration rates there
+        self.advance_concentration(tau);
+        {
+            let p = &mut self.particles;
+            let [x0, y0, ..] = &self.scratch;
+            let mids: Vec<[f64; 2]> = (0..nf).map(|i| field.velocity(p.x[i], p.y[i])).collect();
+            for (i, u) in mids.iter().enumerate() {
+                p.path[i] += tau * u[0].hypot(u[1]);
+                p.x[i] = x0[i] + tau * u[0];
+                p.y[i] = y0[i] + tau * u[1];
+            }
+        }
+        self.wrap_particles();
+        let p = &mut self.particles;
+        for i in 0..nf {
+            let u = field.velocity(p.x[i], p.y[i]);
+            p.vx[i] = u[0];
+            p.vy[i] = u[1];
+        }
+        self.frozen = Some(field);
+        self.time += tau;
+        self.step += 1;
         self.check_stability()
     }
 
@@ -578,6 +668,8 @@ impl Simulation {
         } else {
             (vec![], None)
         };
+        // (the carriers of frozen flow have no up-to-date neighbour lists without a concentration)
+        let health = if self.frozen.is_some() { crate::physics::Health { velocity_noise: f64::NAN, min_separation: f64::NAN } } else { self.health() };
         let (reynolds, mach) = if s.is_channel() {
             (umax * s.reynolds_length / s.nu, umax / s.c)
         } else {
@@ -597,9 +689,17 @@ impl Simulation {
             kinetic_energy: ke,
             mass,
             porosity_represented: vol / s.cell_area(),
+            velocity_noise: health.velocity_noise,
+            min_separation: health.min_separation,
             tracers: self.tracer_moments(),
             plume: self.plume(),
         }
+    }
+
+    /// Velocity noise and clumping of the fluid (the neighbour lists of the last step).
+    pub fn health(&self) -> crate::physics::Health {
+        let p = &self.particles;
+        with_kernel!(self.scene.kernel, K => crate::physics::health::<K>(&p.x, &p.y, &p.vx, &p.vy, p.n_fluid, &self.neighbors, self.domain, self.scene.h, self.scene.dx))
     }
 
     /// Position of particle i in the infinite periodic medium (figure 5.1).

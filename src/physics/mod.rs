@@ -5,9 +5,11 @@
 //! the same pair geometry, and fusing them halves the passes over the neighbour lists.
 
 pub mod concentration;
+mod health;
 mod eos;
 mod rates;
 
 pub use concentration::{concentration_rates, CellValues};
 pub use eos::Eos;
+pub use health::{health, Health};
 pub use rates::{compute_rates, density_summation, RateInputs, Rates};

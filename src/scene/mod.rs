@@ -307,6 +307,28 @@ pub struct NumericsSpec {
     /// Neighbour-list skin as a fraction of the kernel support.
     #[serde(default = "d_skin")]
     pub skin: f64,
+    /// How tracers or concentration are carried once they exist: `live` (the full SPH flow
+    /// goes on) or `frozen` (the flow is frozen at tagging or release, and carriers move
+    /// through that steady velocity field with a time step set by the transport).
+    #[serde(default)]
+    pub transport_flow: TransportFlow,
+    /// Frozen flow: tau <= advection_coeff h / u_max (a carrier moves at most this share of
+    /// h per step).
+    #[serde(default = "d_advection")]
+    pub advection_coeff: f64,
+}
+
+/// What carries tracers and concentration (see [`NumericsSpec::transport_flow`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum TransportFlow {
+    #[default]
+    Live,
+    Frozen,
+}
+
+fn d_advection() -> f64 {
+    0.25
 }
 
 fn d_gamma() -> f64 {
@@ -347,6 +369,8 @@ impl Default for NumericsSpec {
             unchecked_coefficients: false,
             max_density_deviation: d_maxdev(),
             skin: d_skin(),
+            transport_flow: TransportFlow::Live,
+            advection_coeff: d_advection(),
         }
     }
 }

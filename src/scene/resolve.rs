@@ -308,6 +308,10 @@ impl Resolved {
         if n.eos == EosKind::Tait {
             in_range("numerics.tait_gamma", n.tait_gamma, 0.0, 20.0, "")?;
         }
+        in_range("numerics.advection_coeff", n.advection_coeff, 0.0, 1.0, " (share of h a carrier moves per step in frozen flow)")?;
+        if n.transport_flow == crate::scene::TransportFlow::Frozen && !(dispersion || file.tracers.is_some()) {
+            return Err(SceneError::invalid("numerics.transport_flow", "\"frozen\" needs something to carry: a [tracers] table or physics = \"dispersion\""));
+        }
 
         // Concentration transport (chapter 4).
         let transport = match (&file.transport, diffusion || dispersion) {
@@ -423,6 +427,14 @@ impl Resolved {
 
     pub fn support(&self) -> f64 {
         self.kernel.support() * self.h
+    }
+    /// The length the time-step limits (eqs 3.45-3.47, 4.4) are written in. The report's
+    /// coefficients hold for the quintic spline, support 3h; a kernel of support 2h (cubic,
+    /// Wendland C2) is as wide as a quintic of h' = 2h/3, and with h itself its viscous step
+    /// goes unstable (Poiseuille at 20 across: unstable at 0.125 h^2/nu, stable at 0.08), so
+    /// the limits use h' = support / 3.
+    pub fn step_length(&self) -> f64 {
+        self.support() / 3.0
     }
     pub fn cell_area(&self) -> f64 {
         self.lx * self.ly

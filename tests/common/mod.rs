@@ -88,22 +88,7 @@ pub fn transport_table() -> Vec<Case> {
 }
 
 
-/// Rayleigh's formula for the effective conductivity of a square array of impermeable
-/// cylinders at solid fraction phi, sigma/sigma0, and d* = (sigma/sigma0) / n (issue 4).
-pub fn rayleigh_square_d_star(n: f64) -> f64 {
-    let phi = 1.0 - n;
-    let s = 1.0 - 2.0 * phi / (1.0 + phi - 0.305827 * phi.powi(4) / (1.0 - 1.402958 * phi.powi(8)) - 0.013362 * phi.powi(8));
-    s / n
-}
-
-/// Perrins, McKenzie and McPhedran (1979) for the hexagonal array of impermeable cylinders:
-/// sigma/sigma0 = 1 - 2 phi / (1 + phi - 0.075422 phi^6 / (1 - 1.060283 phi^12) - 0.000076 phi^12),
-/// and d* = (sigma/sigma0) / n.
-pub fn perrins_hexagonal_d_star(n: f64) -> f64 {
-    let phi = 1.0 - n;
-    let s = 1.0 - 2.0 * phi / (1.0 + phi - 0.075422 * phi.powi(6) / (1.0 - 1.060283 * phi.powi(12)) - 0.000076 * phi.powi(12));
-    s / n
-}
+pub use poresph::analytic::{perrins_hexagonal_d_star, rayleigh_square_d_star};
 
 /// Runs a diffusion scene through the library and returns its summary.
 pub fn run_diffusion(name: &str, overrides: &[&str]) -> poresph::diffusion::DiffusionSummary {

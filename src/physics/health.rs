@@ -1,0 +1,56 @@
+//! Cheap health measures of a particle field, evaluated with the diagnostics: the detectors
+//! of `poresph study stability` that also run in every `run`.
+
+use crate::kernels::Kernel;
+use crate::neighbors::{Domain, NeighborList};
+
+/// Velocity noise and particle clumping of the fluid.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Health {
+    /// rms over fluid particles of |u_a - q_a(x_a)| / u_max, q_a the kernel-weighted
+    /// least-squares quadratic through a's fluid neighbours: a smooth field (a parabola, a
+    /// flow near a wall) leaves O((h / L)^3); particle noise (section 3.2.6) is what remains.
+    pub velocity_noise: f64,
+    /// Smallest fluid-fluid separation over dx. Tensile instability and kernel pairing pull
+    /// particles together (section 3.2.1); a lattice starts at 1.
+    pub min_separation: f64,
+}
+
+pub fn health<K: Kernel>(x: &[f64], y: &[f64], vx: &[f64], vy: &[f64], n_fluid: usize, neighbors: &NeighborList, domain: Domain, h: f64, dx: f64) -> Health {
+    use nalgebra::{Matrix6, Vector6};
+    let support = K::SUPPORT * h;
+    let (mut sum2, mut umax2, mut dmin2) = (0.0f64, 0.0f64, f64::INFINITY);
+    for a in 0..n_fluid {
+        // weighted least-squares quadratic through the fluid neighbours (and a itself)
+        let mut m = Matrix6::<f64>::zeros();
+        let (mut bx, mut by) = (Vector6::<f64>::zeros(), Vector6::<f64>::zeros());
+        let mut add = |rx: f64, ry: f64, w: f64, u: f64, v: f64| {
+            let (sx, sy) = (rx / h, ry / h);
+            let p = Vector6::new(1.0, sx, sy, sx * sx, sx * sy, sy * sy);
+            m += w * p * p.transpose();
+            bx += (w * u) * p;
+            by += (w * v) * p;
+        };
+        add(0.0, 0.0, K::w(0.0, h), vx[a], vy[a]);
+        for &b in neighbors.fluid_of(a, n_fluid) {
+            let b = b as usize;
+            let (rx, ry) = domain.delta(x[b] - x[a], y[b] - y[a]);
+            let r2 = rx * rx + ry * ry;
+            dmin2 = dmin2.min(r2);
+            if r2 < support * support {
+                add(rx, ry, K::w(r2.sqrt(), h), vx[b], vy[b]);
+            }
+        }
+        umax2 = umax2.max(vx[a] * vx[a] + vy[a] * vy[a]);
+        // too few neighbours to fit (an isolated particle): no estimate
+        let Some(c) = m.cholesky() else { continue };
+        let (fx, fy) = (c.solve(&bx)[0], c.solve(&by)[0]);
+        let (ex, ey) = (vx[a] - fx, vy[a] - fy);
+        sum2 += ex * ex + ey * ey;
+    }
+    let rms = (sum2 / n_fluid.max(1) as f64).sqrt();
+    Health {
+        velocity_noise: if umax2 > 0.0 { rms / umax2.sqrt() } else { 0.0 },
+        min_separation: if dmin2.is_finite() { dmin2.sqrt() / dx } else { f64::INFINITY },
+    }
+}

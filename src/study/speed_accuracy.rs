@@ -1,0 +1,282 @@
+//! `poresph study speed-accuracy`: sweeps of resolution and of the choices that trade cost
+//! for accuracy (kernel, h/dx, sound speed, density resets, time-step coefficients, time
+//! stepping against the direct solve), each run timed and scored against a reference.
+
+use crate::error::SceneError;
+use serde::Serialize;
+
+/// What a sweep measures.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum Case {
+    /// Poiseuille flow at t = 0.5 s against the series solution (eq 3.66): the largest error
+    /// over the particles as a share of the peak velocity.
+    Poiseuille,
+    /// Square-lattice permeability (n = 0.5, Table 3.1 simulation 2) against a converged
+    /// self-reference Richardson-extrapolated from the baseline's finest runs.
+    SquarePermeability,
+    /// Square-array d* (n = 0.6, S0 = 4000 1/m) against Rayleigh's formula.
+    SquareDiffusivity,
+}
+
+impl Case {
+    pub fn name(self) -> &'static str {
+        match self {
+            Case::Poiseuille => "poiseuille",
+            Case::SquarePermeability => "square-permeability",
+            Case::SquareDiffusivity => "square-diffusivity",
+        }
+    }
+    fn scene(self) -> &'static str {
+        match self {
+            Case::Poiseuille => "poiseuille",
+            Case::SquarePermeability => "square-lattice",
+            Case::SquareDiffusivity => "diffusivity-square",
+        }
+    }
+    fn base(self) -> Vec<String> {
+        match self {
+            Case::Poiseuille => vec!["time.end=0.5".into()],
+            Case::SquarePermeability | Case::SquareDiffusivity => vec![],
+        }
+    }
+}
+
+/// One choice swept over resolutions: scene overrides on top of the case's baseline.
+#[derive(Debug, Clone, Serialize)]
+pub struct Series {
+    pub name: String,
+    pub overrides: Vec<String>,
+    pub resolutions: Vec<u32>,
+}
+
+fn series(name: &str, overrides: &[&str], resolutions: &[u32]) -> Series {
+    Series { name: name.to_string(), overrides: overrides.iter().map(|s| s.to_string()).collect(), resolutions: resolutions.to_vec() }
+}
+
+/// The built-in sweep of a case. The first series is the baseline (the built-in scene's
+/// settings); `quick` keeps two coarse resolutions and three series (for the test suite).
+pub fn plan(case: Case, quick: bool) -> Vec<Series> {
+    let mut s = match case {
+        Case::Poiseuille => {
+            let r: &[u32] = &[10, 20, 40];
+            vec![
+                series("quintic, h = 2 dx (built-in)", &[], &[10, 20, 40, 80]),
+                series("cubic spline", &["resolution.kernel=cubic"], r),
+                series("Wendland C2", &["resolution.kernel=wendland"], r),
+                series("quintic, h = 1.5 dx", &["resolution.h_over_dx=1.5"], r),
+                series("c from eq 3.20 with lambda = 4% (c / 2)", &["fluid.lambda=0.04"], r),
+                series("c from eq 3.20 with lambda = 0.25% (2 c)", &["fluid.lambda=0.0025"], r),
+                series("no density reset", &["numerics.density_reset_every=0"], r),
+                series("tau / 2 (all of eqs 3.45-3.47)", &["numerics.cfl=0.125", "numerics.force_coeff=0.125", "numerics.viscous_coeff=0.0625"], r),
+            ]
+        }
+        Case::SquarePermeability => {
+            let r: &[u32] = &[21, 42];
+            vec![
+                series("quintic, h = 2 dx (built-in)", &[], &[21, 42, 84]),
+                series("cubic spline", &["resolution.kernel=cubic"], r),
+                series("Wendland C2", &["resolution.kernel=wendland"], r),
+                series("quintic, h = 1.5 dx", &["resolution.h_over_dx=1.5"], r),
+                series("c = 0.0225 m/s (c / 2)", &["fluid.sound_speed=0.0225"], r),
+                series("c = 0.09 m/s (2 c)", &["fluid.sound_speed=0.09"], r),
+                series("no density reset", &["numerics.density_reset_every=0"], r),
+                series("tau / 2 (all of eqs 3.45-3.47)", &["numerics.cfl=0.125", "numerics.force_coeff=0.125", "numerics.viscous_coeff=0.0625"], r),
+            ]
+        }
+        Case::SquareDiffusivity => {
+            let r: &[u32] = &[5, 10, 20];
+            vec![
+                series("direct solve, quintic (built-in)", &[], &[5, 10, 20, 40]),
+                series("time stepping (eqs 4.5-4.8)", &["transport.method=time"], r),
+                series("direct, cubic spline", &["resolution.kernel=cubic"], r),
+                series("direct, Wendland C2", &["resolution.kernel=wendland"], r),
+                series("direct, quintic, h = 1.5 dx", &["resolution.h_over_dx=1.5"], r),
+                series("direct, the report's wall set-up", &["transport.wall=report"], r),
+            ]
+        }
+    };
+    if quick {
+        s.truncate(3);
+        for x in &mut s {
+            x.resolutions.truncate(2);
+        }
+    }
+    s
+}
+
+/// One run of a sweep.
+#[derive(Debug, Clone, Serialize)]
+pub struct Row {
+    pub case: &'static str,
+    pub series: String,
+    pub across: u32,
+    pub particles: usize,
+    pub steps: u64,
+    pub particle_steps: f64,
+    pub wall_seconds: f64,
+    /// What the run gives: the profile error (poiseuille), k in m^2, or d*.
+    pub value: f64,
+    /// What it is scored against (NaN for Poiseuille: the value is already the error).
+    pub reference: f64,
+    /// |value / reference - 1| (the profile error for Poiseuille).
+    pub error: f64,
+    /// On the Pareto front of the case: no other run is both faster and more accurate.
+    pub pareto: bool,
+    /// Why a run gave no result, if it did not.
+    pub failure: String,
+}
+
+/// A sweep's rows and its reference.
+#[derive(Debug, Clone, Serialize)]
+pub struct Sweep {
+    pub case: &'static str,
+    pub reference: f64,
+    /// Uncertainty of a self-reference (the gap between the extrapolation and the finest run).
+    pub reference_uncertainty: f64,
+    pub reference_kind: String,
+    pub rows: Vec<Row>,
+}
+
+/// One run: (value, particles, steps, wall seconds) or why it failed.
+fn run_one(case: Case, s: &Series, across: u32) -> Result<(f64, usize, u64, f64), String> {
+    let mut o = case.base();
+    o.extend(s.overrides.iter().cloned());
+    o.push(format!("resolution.across={across}"));
+    let scene = crate::scene::load_scene(case.scene(), &o).map_err(|e: SceneError| e.to_string())?;
+    match case {
+        Case::SquareDiffusivity => {
+            let mut sim = crate::diffusion::DiffusionSim::new(scene);
+            let n = sim.particles.len();
+            let r = sim.run(None, &mut crate::diffusion::QuietDiffusion).map_err(|e| e.to_string())?;
+            let d = r.d_star.ok_or("no d* computed")?;
+            Ok((d.xx, n, r.steps, r.wall_seconds))
+        }
+        Case::Poiseuille | Case::SquarePermeability => {
+            let mut sim = crate::Simulation::new(scene);
+            let n = sim.particles.len();
+            let out = crate::run::run(&mut sim, None, &mut crate::run::Quiet).map_err(|e| e.to_string())?;
+            let summary = crate::run::summarise(&sim, &out);
+            let v = match case {
+                Case::Poiseuille => summary.profile_error.ok_or("no profile error")?,
+                _ => {
+                    if !summary.steady {
+                        return Err(format!("not steady by t = {:.3} s", summary.time));
+                    }
+                    summary.permeability.ok_or("no permeability")?
+                }
+            };
+            Ok((v, n, sim.step, out.wall_seconds))
+        }
+    }
+}
+
+/// Richardson extrapolation of the finest runs (spacings halving): with three, the observed
+/// order when the differences shrink monotonically, else first order from the two finest.
+/// Returns (extrapolated value, |extrapolated - finest|, description).
+pub fn self_reference(values: &[f64]) -> Option<(f64, f64, String)> {
+    let n = values.len();
+    if n < 2 {
+        return None;
+    }
+    let (f2, f3) = (values[n - 2], values[n - 1]);
+    if n >= 3 {
+        let f1 = values[n - 3];
+        let (d1, d2) = (f2 - f1, f3 - f2);
+        if d1 != 0.0 && d2 != 0.0 && d1.signum() == d2.signum() && d2.abs() < d1.abs() {
+            let p = (d1 / d2).log2();
+            let ext = f3 + d2 / (2f64.powf(p) - 1.0);
+            return Some((ext, (ext - f3).abs(), format!("Richardson from the three finest baseline runs, observed order {p:.2}")));
+        }
+    }
+    let ext = 2.0 * f3 - f2;
+    Some((ext, (ext - f3).abs(), "first-order Richardson from the two finest baseline runs".into()))
+}
+
+/// Marks the runs no other run beats in both wall time and error.
+pub fn mark_pareto(rows: &mut [Row]) {
+    let pts: Vec<(f64, f64)> = rows.iter().map(|r| (r.wall_seconds, r.error)).collect();
+    for (i, r) in rows.iter_mut().enumerate() {
+        let (t, e) = pts[i];
+        r.pareto = t.is_finite() && e.is_finite() && !pts.iter().enumerate().any(|(j, &(tj, ej))| j != i && tj <= t && ej <= e && (tj < t || ej < e));
+    }
+}
+
+/// Runs the sweep, `jobs` runs at a time (each on one thread, so timings compare).
+pub fn run(case: Case, series: &[Series], jobs: usize, progress: &(dyn Fn(&str) + Sync)) -> Sweep {
+    use rayon::prelude::*;
+    let work: Vec<(usize, u32)> = series.iter().enumerate().flat_map(|(k, s)| s.resolutions.iter().map(move |&r| (k, r))).collect();
+    let outer = rayon::ThreadPoolBuilder::new().num_threads(jobs.max(1)).build().expect("thread pool");
+    let results: Vec<Result<(f64, usize, u64, f64), String>> = outer.install(|| {
+        work.par_iter()
+            .map(|&(k, r)| {
+                let single = rayon::ThreadPoolBuilder::new().num_threads(1).build().expect("thread pool");
+                let res = single.install(|| run_one(case, &series[k], r));
+                let what = match &res {
+                    Ok((v, n, steps, w)) => format!("{v:.6e} ({n} particles, {steps} steps, {w:.1} s)"),
+                    Err(e) => format!("failed: {e}"),
+                };
+                progress(&format!("{}: {} at {r} across: {what}", case.name(), series[k].name));
+                res
+            })
+            .collect()
+    });
+    // the reference
+    let (reference, uncertainty, kind) = match case {
+        Case::Poiseuille => (f64::NAN, 0.0, "eq 3.66 (series solution) at t = 0.5 s; error = max |u - u_exact| / u_peak".to_string()),
+        Case::SquareDiffusivity => {
+            let n = crate::scene::load_scene(case.scene(), &[]).map(|s| s.nominal_porosity).unwrap_or(0.6);
+            (crate::analytic::rayleigh_square_d_star(n), 0.0, format!("Rayleigh's formula at n = {n}"))
+        }
+        Case::SquarePermeability => {
+            let base: Vec<f64> = work.iter().zip(&results).filter(|((k, _), _)| *k == 0).filter_map(|(_, r)| r.as_ref().ok().map(|x| x.0)).collect();
+            match self_reference(&base) {
+                Some((v, u, d)) => (v, u, d),
+                None => (f64::NAN, f64::NAN, "no self-reference: the baseline needs two finished runs".into()),
+            }
+        }
+    };
+    let mut rows: Vec<Row> = work
+        .iter()
+        .zip(results)
+        .map(|(&(k, across), r)| {
+            let (value, particles, steps, wall, failure) = match r {
+                Ok((v, n, s, w)) => (v, n, s, w, String::new()),
+                Err(e) => (f64::NAN, 0, 0, f64::NAN, e),
+            };
+            let error = if case == Case::Poiseuille { value } else { (value / reference - 1.0).abs() };
+            Row { case: case.name(), series: series[k].name.clone(), across, particles, steps, particle_steps: particles as f64 * steps as f64, wall_seconds: wall, value, reference, error, pareto: false, failure }
+        })
+        .collect();
+    mark_pareto(&mut rows);
+    Sweep { case: case.name(), reference, reference_uncertainty: uncertainty, reference_kind: kind, rows }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn row(t: f64, e: f64) -> Row {
+        Row { case: "x", series: String::new(), across: 0, particles: 0, steps: 0, particle_steps: 0.0, wall_seconds: t, value: 0.0, reference: 0.0, error: e, pareto: false, failure: String::new() }
+    }
+
+    #[test]
+    fn pareto_front_keeps_only_undominated_runs() {
+        let mut rows = vec![row(1.0, 0.1), row(2.0, 0.05), row(2.5, 0.08), row(4.0, 0.01), row(5.0, 0.01), row(f64::NAN, f64::NAN)];
+        mark_pareto(&mut rows);
+        let front: Vec<bool> = rows.iter().map(|r| r.pareto).collect();
+        assert_eq!(front, vec![true, true, false, true, false, false]);
+    }
+
+    #[test]
+    fn richardson_recovers_a_second_order_limit() {
+        // f(h) = 1 + 0.3 h^2 at h = 1, 1/2, 1/4
+        let v = [1.3, 1.075, 1.01875];
+        let (ext, unc, kind) = self_reference(&v).unwrap();
+        assert!((ext - 1.0).abs() < 1e-12, "{ext}");
+        assert!((unc - 0.01875).abs() < 1e-12 && kind.contains("2.00"), "{unc} {kind}");
+        // non-monotone differences fall back to first order
+        let (ext, _, kind) = self_reference(&[1.0, 1.2, 1.1]).unwrap();
+        assert!((ext - 1.0).abs() < 1e-12 && kind.contains("first-order"));
+    }
+}
