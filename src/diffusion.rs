@@ -134,6 +134,8 @@ pub struct DiffusionSim {
     /// Periodic parts C~ of each field (eq 4.11), one per imposed gradient; cell-major:
     /// the value of carrier a in cell (i, j) is at (i + I j) n_active + a.
     pub fields: Vec<Vec<f64>>,
+    /// What [`DiffusionSim::check`] allows.
+    bound: f64,
     /// The imposed macroscopic gradient of each field.
     pub gradients: Vec<[f64; 2]>,
     /// Rates at the last midpoint, reused by the next predictor (section 3.2.8).
@@ -214,8 +216,14 @@ impl DiffusionSim {
             pair_evaluations: 0,
             disk_table: None,
             m0_initial: 1.0,
+            bound: 0.0,
         };
         sim.m0_initial = sim.m0();
+        // the largest stored value a stable run can reach: the initial values, or the
+        // imposed gradient across the cell (C~ = C - G.R)
+        let extent = sim.fields.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
+        let g = sim.gradients.iter().fold(0.0f64, |m, g| m.max(g[0].hypot(g[1])));
+        sim.bound = 1.5 * extent.max(g * (sim.scene.lx + sim.scene.ly));
         for k in 0..nf {
             let mut r = std::mem::take(&mut sim.rates[k]);
             sim.rate(k, &sim.fields[k], &mut r);
@@ -347,6 +355,27 @@ impl DiffusionSim {
         }
         self.time += tau;
         self.step += 1;
+    }
+
+    /// Stops a run whose concentration left what a stable scheme allows: non-finite, or beyond
+    /// 1.5 times the initial values (eq 4.2 keeps values within their initial range).
+    pub fn check(&self) -> Result<(), crate::RunError> {
+        let extent = self.fields.iter().flatten().fold(0.0f64, |m, v| if v.is_finite() { m.max(v.abs()) } else { f64::INFINITY });
+        if extent > self.bound {
+            let h = self.scene.step_length();
+            return Err(crate::RunError::Unstable {
+                step: self.step,
+                time: self.time,
+                diagnostic: format!("max |C| = {extent:.3e} exceeds 1.5 times the initial range ({:.3e}): the concentration oscillates and grows", self.bound / 1.5),
+                cause: format!(
+                    "time step beyond eq 4.4: tau = {:.3e} s is {:.3} h^2 / d_max (stable up to 0.125, transport.coeff = {})",
+                    self.tau,
+                    self.tau * self.transport.d_max() / (h * h),
+                    self.transport.coeff
+                ),
+            });
+        }
+        Ok(())
     }
 
     /// Total solute of field 0, sum m C / rho0 over the carriers (what eq 4.2 conserves).
@@ -912,6 +941,10 @@ impl DiffusionSim {
                 }
                 self.step(self.scene.end_time.map_or(f64::INFINITY, |e| e - self.time));
                 if self.step % every == 0 {
+                    if let Err(e) = self.check() {
+                        obs.event(self, EventKind::Unstable, &e.to_string());
+                        return Err(e);
+                    }
                     let d = self.diagnostics(false);
                     obs.record(self, &d);
                     let window = self.scene.steady_window;
@@ -931,6 +964,12 @@ impl DiffusionSim {
                 for &t in &tr.compare_times {
                     while self.time < t * (1.0 - 1e-12) && !cap.is_some_and(|c| self.step >= c) {
                         self.step(t - self.time);
+                        if self.step % every == 0 {
+                            if let Err(e) = self.check() {
+                                obs.event(self, EventKind::Unstable, &e.to_string());
+                                return Err(e);
+                            }
+                        }
                         if self.step % every == 0 && self.time < t * (1.0 - 1e-12) {
                             let d = self.diagnostics(false);
                             obs.record(self, &d);

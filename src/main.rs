@@ -207,7 +207,9 @@ impl Observer for CliObserver {
         if let Some(r) = self.recorder.as_mut() {
             Observer::event(r, sim, kind, message);
         }
-        if matches!(kind, EventKind::Steady | EventKind::TracersTagged) {
+        if kind == EventKind::Warning {
+            self.bar.println(format!("warning: {message}"));
+        } else if matches!(kind, EventKind::Steady | EventKind::TracersTagged | EventKind::FlowFrozen | EventKind::SourceReleased) {
             self.bar.println(format!("t = {:.4e} s: {message}", sim.time));
         }
     }

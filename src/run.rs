@@ -144,6 +144,9 @@ pub fn run_from(sim: &mut Simulation, max_steps: Option<u64>, observer: &mut dyn
         None => {
             let first = sim.diagnostics();
             observer.event(sim, EventKind::Started, &format!("{} particles", sim.particles.len()));
+            if let Some(w) = resolution_warning(&sim.scene) {
+                observer.event(sim, EventKind::Warning, &w);
+            }
             observer.step(sim, Some(&first));
             (vec![first], None)
         }
@@ -236,8 +239,46 @@ pub fn run_from(sim: &mut Simulation, max_steps: Option<u64>, observer: &mut dyn
         }
     };
     result?;
+    if let Some(last) = history.last() {
+        for w in quality_warnings(&sim.scene, last) {
+            observer.event(sim, EventKind::Warning, &w);
+        }
+    }
     observer.event(sim, EventKind::Finished, &format!("{} steps", sim.step));
     Ok(RunOutcome { history, steady_time, wall_seconds: start.elapsed().as_secs_f64() })
+}
+
+/// Fewer particles across the narrowest throat than a few-percent permeability needs.
+pub fn resolution_warning(s: &crate::Resolved) -> Option<String> {
+    let across = s.throat / s.dx;
+    (!s.is_channel() && across < 10.0).then(|| {
+        format!("under-resolved pore throat: {across:.1} particles across the narrowest gap ({:.3e} m); below ~10 the permeability errs by several percent and more (the report recommends 15-20): raise resolution.across", s.throat)
+    })
+}
+
+/// What makes a finished flow run noisy rather than clean, from its last record: density
+/// variation above the lambda of eq 3.21 (pressure errors, section 3.2.1) and particle
+/// velocity noise (section 3.2.6). `study stability` classifies with the same tests.
+pub fn quality_warnings(s: &crate::Resolved, d: &Diagnostics) -> Vec<String> {
+    let mut w = vec![];
+    if d.max_density_deviation > s.lambda {
+        w.push(format!(
+            "density varies by {:.2}%, more than the lambda = {:.1}% the sound speed was chosen for (eq 3.21): pressures carry errors of that order; likely cause: sound speed c = {:.3e} m/s below eq 3.20, or numerics.eos = {:?} (eq 3.18 keeps density and pressure errors proportional)",
+            100.0 * d.max_density_deviation,
+            100.0 * s.lambda,
+            s.c,
+            s.numerics.eos
+        ));
+    }
+    if d.velocity_noise > s.numerics.max_velocity_noise {
+        w.push(format!(
+            "particle velocity noise {:.1}% of u_max exceeds numerics.max_velocity_noise = {:.1}%; likely cause: kernel {} (low-order splines are noisy at low Re, section 3.2.6: use the quintic)",
+            100.0 * d.velocity_noise,
+            100.0 * s.numerics.max_velocity_noise,
+            s.kernel.name()
+        ));
+    }
+    w
 }
 
 /// Relative change of the Darcy velocity along `e` over the trailing window below `tol`.

@@ -136,6 +136,10 @@ impl Simulation {
             p_zero_density: (1.0 - scene.numerics.background_pressure) * scene.rho0,
         };
         let mut particles = placement.particles;
+        if let Some(r) = scene.file.fluid.as_ref().and_then(|f| f.initial_density) {
+            let scale = r / scene.rho0;
+            particles.mass.iter_mut().for_each(|m| *m *= scale);
+        }
         // Boundary particles move with their wall.
         for i in particles.n_fluid..particles.len() {
             let u = placement.surfaces.velocity(particles.surface[i] as usize);
@@ -581,6 +585,23 @@ impl Simulation {
                 ),
             });
         }
+        let umax = (0..nf).map(|i| p.vx[i].hypot(p.vy[i])).fold(0.0f64, f64::max);
+        if umax > self.scene.numerics.max_mach * self.scene.c {
+            return Err(RunError::Unstable {
+                step: self.step,
+                time: self.time,
+                diagnostic: format!("u_max = {umax:.3e} m/s is Ma = {:.2} (numerics.max_mach = {})", umax / self.scene.c, self.scene.numerics.max_mach),
+                cause: format!(
+                    "time step beyond the stable limit of kernel {} (tau = {:.3e} s; coefficients cfl = {}, force = {}, viscous = {} of eqs 3.45-3.47), or sound speed c = {:.3e} m/s too low for the flow (eq 3.20)",
+                    self.scene.kernel.name(),
+                    self.tau,
+                    self.scene.numerics.cfl,
+                    self.scene.numerics.force_coeff,
+                    self.scene.numerics.viscous_coeff,
+                    self.scene.c
+                ),
+            });
+        }
         // Placement leaves a few fluid particles close to boundary particles, with summation
         // densities up to ~9% high at t = 0; they relax over tens to hundreds of steps. So the
         // bound applies from step 50 on, and is never tighter than the starting deviation:
@@ -597,14 +618,28 @@ impl Simulation {
                     100.0 * self.scene.numerics.max_density_deviation,
                     100.0 * self.initial_density_deviation
                 ),
-                cause: format!(
-                    "sound speed c = {:.3e} m/s too low for this drive (eq 3.20 with lambda = 1% asks c^2 >= F L / lambda = {:.3e} m^2/s^2), or too large a time step",
-                    self.scene.c,
-                    self.scene.force_magnitude() * self.scene.lx / 0.01
-                ),
+                cause: self.density_cause(),
             });
         }
         Ok(())
+    }
+
+    /// Why the density strays: attraction under negative pressure, or too low a sound speed.
+    fn density_cause(&self) -> String {
+        let p = &self.particles;
+        let pmin = p.rho[..p.n_fluid].iter().map(|&r| self.eos.pressure(r)).fold(f64::INFINITY, f64::min);
+        if pmin < 0.0 {
+            format!(
+                "tensile instability: the equation of state ({:?}) gives negative pressure (down to {pmin:.3e} Pa), which pulls particles together (section 3.2.1); use eq 3.18, numerics.eos = \"linear\" with background_pressure = 1",
+                self.scene.numerics.eos
+            )
+        } else {
+            format!(
+                "sound speed c = {:.3e} m/s too low for this drive (eq 3.20 with lambda = 1% asks c^2 >= F L / lambda = {:.3e} m^2/s^2), or too large a time step",
+                self.scene.c,
+                self.scene.force_magnitude() * self.scene.lx / 0.01
+            )
+        }
     }
 
     /// Pressure from the scene's equation of state.

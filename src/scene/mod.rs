@@ -216,6 +216,10 @@ pub struct FluidSpec {
     pub velocity_scale: Option<f64>,
     /// Density variation lambda of eq 3.21 (default 0.01).
     pub lambda: Option<f64>,
+    /// Start the particles at this density instead of rho0, kg/m^3 (masses scaled): below
+    /// rho0 with `numerics.eos = "offset"` it puts the whole fluid under sustained negative
+    /// pressure (section 3.2.1; for stability studies).
+    pub initial_density: Option<f64>,
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize, Default)]
@@ -304,6 +308,14 @@ pub struct NumericsSpec {
     /// A run stops when max |rho - rho0| / rho0 over the fluid passes this.
     #[serde(default = "d_maxdev")]
     pub max_density_deviation: f64,
+    /// A run stops when the largest fluid speed passes this share of the sound speed (the
+    /// weakly compressible model asks Ma ~ 0.1, eq 3.19; a run past 0.3 has gone unstable).
+    #[serde(default = "d_max_mach")]
+    pub max_mach: f64,
+    /// A run warns (and `study stability` calls it noisy) when the rms particle velocity
+    /// noise passes this share of u_max (see `physics::Health`).
+    #[serde(default = "d_max_noise")]
+    pub max_velocity_noise: f64,
     /// Neighbour-list skin as a fraction of the kernel support.
     #[serde(default = "d_skin")]
     pub skin: f64,
@@ -327,6 +339,12 @@ pub enum TransportFlow {
     Frozen,
 }
 
+fn d_max_mach() -> f64 {
+    0.3
+}
+fn d_max_noise() -> f64 {
+    0.05
+}
 fn d_advection() -> f64 {
     0.25
 }
@@ -368,6 +386,8 @@ impl Default for NumericsSpec {
             viscous_coeff: d_visc(),
             unchecked_coefficients: false,
             max_density_deviation: d_maxdev(),
+            max_mach: d_max_mach(),
+            max_velocity_noise: d_max_noise(),
             skin: d_skin(),
             transport_flow: TransportFlow::Live,
             advection_coeff: d_advection(),

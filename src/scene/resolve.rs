@@ -99,6 +99,8 @@ pub struct Resolved {
     /// Sound speed and whether it came from eq 3.20.
     pub c: f64,
     pub c_from_eq_3_20: bool,
+    /// Density variation lambda of eq 3.21 the sound speed aims at (fluid.lambda, default 1%).
+    pub lambda: f64,
     /// Body force vector, m/s^2.
     pub force: [f64; 2],
     /// Upper-plate velocity (channel).
@@ -144,7 +146,7 @@ impl Resolved {
         let dispersion = file.physics == Physics::Dispersion;
         let fluid = match (&file.fluid, diffusion) {
             (Some(f), _) => f.clone(),
-            (None, true) => FluidSpec { rho0: 1000.0, nu: 0.0, sound_speed: None, velocity_scale: None, lambda: None },
+            (None, true) => FluidSpec { rho0: 1000.0, nu: 0.0, sound_speed: None, velocity_scale: None, lambda: None, initial_density: None },
             (None, false) => return Err(SceneError::invalid("fluid", "missing: a flow scene needs a [fluid] table with rho0 (kg/m^3) and nu (m^2/s)")),
         };
         let rho0 = positive("fluid.rho0", fluid.rho0, "kg/m^3")?;
@@ -274,6 +276,9 @@ impl Resolved {
 
         // Sound speed: given, or eq 3.20 with lambda (eq 3.21).
         let lambda = in_range("fluid.lambda", fluid.lambda.unwrap_or(0.01), 0.0, 0.1, "")?;
+        if let Some(r) = fluid.initial_density {
+            in_range("fluid.initial_density", r, 0.5 * fluid.rho0, 1.5 * fluid.rho0, " kg/m^3 (half to 1.5 times rho0)")?;
+        }
         let length_scale = cell;
         let u_scale = match fluid.velocity_scale {
             Some(u) => positive("fluid.velocity_scale", u, "m/s")?,
@@ -308,6 +313,8 @@ impl Resolved {
         if n.eos == EosKind::Tait {
             in_range("numerics.tait_gamma", n.tait_gamma, 0.0, 20.0, "")?;
         }
+        in_range("numerics.max_mach", n.max_mach, 0.0, 10.0, "")?;
+        in_range("numerics.max_velocity_noise", n.max_velocity_noise, 0.0, 100.0, "")?;
         in_range("numerics.advection_coeff", n.advection_coeff, 0.0, 1.0, " (share of h a carrier moves per step in frozen flow)")?;
         if n.transport_flow == crate::scene::TransportFlow::Frozen && !(dispersion || file.tracers.is_some()) {
             return Err(SceneError::invalid("numerics.transport_flow", "\"frozen\" needs something to carry: a [tracers] table or physics = \"dispersion\""));
@@ -407,6 +414,7 @@ impl Resolved {
             nu,
             c,
             c_from_eq_3_20,
+            lambda,
             force,
             wall_velocity,
             dx,
