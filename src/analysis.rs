@@ -25,6 +25,41 @@ pub fn diagnostics_frame(d: &[Diagnostics]) -> PolarsResult<DataFrame> {
         "kinetic_energy" => col(&|x| x.kinetic_energy),
         "mass" => col(&|x| x.mass),
         "porosity_represented" => col(&|x| x.porosity_represented),
+        "velocity_noise" => col(&|x| x.velocity_noise),
+        "min_separation" => col(&|x| x.min_separation),
+    )
+}
+
+/// The runs of a speed-accuracy sweep, one row each.
+pub fn speed_accuracy_frame(rows: &[crate::study::speed_accuracy::Row]) -> PolarsResult<DataFrame> {
+    let f = |g: &dyn Fn(&crate::study::speed_accuracy::Row) -> f64| rows.iter().map(g).collect::<Vec<f64>>();
+    df!(
+        "case" => rows.iter().map(|r| r.case).collect::<Vec<&str>>(),
+        "series" => rows.iter().map(|r| r.series.as_str()).collect::<Vec<&str>>(),
+        "across" => rows.iter().map(|r| r.across).collect::<Vec<u32>>(),
+        "particles" => rows.iter().map(|r| r.particles as u64).collect::<Vec<u64>>(),
+        "steps" => rows.iter().map(|r| r.steps).collect::<Vec<u64>>(),
+        "particle_steps" => f(&|r| r.particle_steps),
+        "wall_seconds" => f(&|r| r.wall_seconds),
+        "value" => f(&|r| r.value),
+        "reference" => f(&|r| r.reference),
+        "error" => f(&|r| r.error),
+        "pareto" => rows.iter().map(|r| r.pareto).collect::<Vec<bool>>(),
+        "failure" => rows.iter().map(|r| r.failure.as_str()).collect::<Vec<&str>>(),
+    )
+}
+
+/// The cases of a stability study, one row each.
+pub fn stability_frame(rows: &[crate::study::stability::CaseResult]) -> PolarsResult<DataFrame> {
+    df!(
+        "mode" => rows.iter().map(|r| r.mode).collect::<Vec<&str>>(),
+        "scene" => rows.iter().map(|r| r.scene).collect::<Vec<&str>>(),
+        "overrides" => rows.iter().map(|r| r.overrides.as_str()).collect::<Vec<&str>>(),
+        "expected" => rows.iter().map(|r| r.expected.name()).collect::<Vec<&str>>(),
+        "outcome" => rows.iter().map(|r| r.outcome.name()).collect::<Vec<&str>>(),
+        "step" => rows.iter().map(|r| r.step).collect::<Vec<u64>>(),
+        "diagnostic" => rows.iter().map(|r| r.diagnostic.as_str()).collect::<Vec<&str>>(),
+        "wall_seconds" => rows.iter().map(|r| r.wall_seconds).collect::<Vec<f64>>(),
     )
 }
 

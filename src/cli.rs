@@ -288,3 +288,119 @@ fn tracer_analysis(kind: TracerAnalysis, c: Common) -> Result<()> {
         }
     }
 }
+
+/// `poresph study ...`: sweeps over many runs, each on one thread, `--jobs` at a time.
+#[derive(Subcommand, Debug)]
+pub enum Study {
+    /// Error against wall time over resolution and the choices that trade cost for accuracy;
+    /// writes speed-accuracy-CASE.csv, .png and .svg (error against wall time, log-log, the
+    /// Pareto front circled).
+    SpeedAccuracy {
+        /// Which case; all three by default.
+        #[arg(long, value_enum)]
+        case: Option<poresph::study::speed_accuracy::Case>,
+        #[command(flatten)]
+        opts: StudyOpts,
+    },
+    /// The known failure modes for a bounded number of steps, classified stable, noisy or
+    /// unstable; writes stability.csv, stability-grid.csv and stability-grid.png/.svg (eq 3.47
+    /// coefficient against kernel, coloured by outcome).
+    Stability {
+        /// Skip the coefficient-against-kernel grid.
+        #[arg(long)]
+        no_grid: bool,
+        #[command(flatten)]
+        opts: StudyOpts,
+    },
+}
+
+#[derive(Args, Debug)]
+pub struct StudyOpts {
+    /// Runs at a time (default: the core count).
+    #[arg(long)]
+    jobs: Option<usize>,
+    /// Directory for the CSV files and charts.
+    #[arg(long, default_value = "study")]
+    out: PathBuf,
+    /// A small version (three series, two coarse resolutions) for a quick look.
+    #[arg(long)]
+    quick: bool,
+}
+
+impl StudyOpts {
+    fn jobs(&self) -> usize {
+        self.jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
+    }
+    fn csv(&self, name: &str, df: &mut DataFrame) -> Result<PathBuf> {
+        std::fs::create_dir_all(&self.out).with_context(|| format!("cannot create {}", self.out.display()))?;
+        let p = self.out.join(name);
+        let mut f = std::fs::File::create(&p).with_context(|| format!("cannot create {}", p.display()))?;
+        CsvWriter::new(&mut f).finish(df)?;
+        Ok(p)
+    }
+}
+
+pub fn study(s: Study) -> Result<()> {
+    use poresph::study::{speed_accuracy as sa, stability as st};
+    match s {
+        Study::SpeedAccuracy { case, opts } => {
+            let cases = case.map_or_else(|| vec![sa::Case::Poiseuille, sa::Case::SquareDiffusivity, sa::Case::SquarePermeability], |c| vec![c]);
+            for c in cases {
+                let plan = sa::plan(c, opts.quick);
+                let sweep = sa::run(c, &plan, opts.jobs(), &|m| eprintln!("{m}"));
+                let csv = opts.csv(&format!("speed-accuracy-{}.csv", c.name()), &mut analysis::speed_accuracy_frame(&sweep.rows)?)?;
+                let stem = opts.out.join(format!("speed-accuracy-{}", c.name()));
+                let title = format!("{}: error against wall time", c.name());
+                crate::plot::speed_accuracy(&stem, &title, &sweep.rows)?;
+                println!("## {} (reference {:.6e} +- {:.1e}: {})", c.name(), sweep.reference, sweep.reference_uncertainty, sweep.reference_kind);
+                println!("| series | across | particles | steps | wall s | value | error | Pareto |");
+                println!("| --- | --- | --- | --- | --- | --- | --- | --- |");
+                for r in &sweep.rows {
+                    if r.failure.is_empty() {
+                        println!("| {} | {} | {} | {} | {:.2} | {:.5e} | {:.3}% | {} |", r.series, r.across, r.particles, r.steps, r.wall_seconds, r.value, 100.0 * r.error, if r.pareto { "yes" } else { "" });
+                    } else {
+                        println!("| {} | {} | | | | failed: {} | | |", r.series, r.across, r.failure);
+                    }
+                }
+                println!("wrote {}, {}.png, {}.svg\n", csv.display(), stem.display(), stem.display());
+            }
+            Ok(())
+        }
+        Study::Stability { no_grid, opts } => {
+            let modes = st::failure_modes();
+            let results = st::run(&modes, opts.jobs(), &|r| eprintln!("{}: {} at step {}", r.mode, r.outcome.name(), r.step));
+            let csv = opts.csv("stability.csv", &mut analysis::stability_frame(&results)?)?;
+            println!("| failure mode | expected | outcome | step | detector |");
+            println!("| --- | --- | --- | --- | --- |");
+            for r in &results {
+                println!("| {} | {} | {} | {} | {} |", r.mode, r.expected.name(), r.outcome.name(), r.step, r.diagnostic.replace('|', "/"));
+            }
+            println!("wrote {}", csv.display());
+            if !no_grid {
+                let grid = st::coefficient_grid();
+                let gr = st::run(&grid, opts.jobs(), &|r| eprintln!("{}: {} at step {}", r.overrides, r.outcome.name(), r.step));
+                let csv = opts.csv("stability-grid.csv", &mut analysis::stability_frame(&gr)?)?;
+                let kernels = ["quintic", "cubic", "wendland"];
+                let cells: Vec<(f64, usize, st::Outcome)> = grid
+                    .iter()
+                    .zip(&gr)
+                    .map(|(c, r)| {
+                        let get = |key: &str| c.overrides.iter().find_map(|o| o.strip_prefix(key)).unwrap_or_default().to_string();
+                        let coeff: f64 = get("numerics.viscous_coeff=").parse().unwrap_or(f64::NAN);
+                        let k = kernels.iter().position(|k| *k == get("resolution.kernel=")).unwrap_or(0);
+                        (coeff, k, r.outcome)
+                    })
+                    .collect();
+                let stem = opts.out.join("stability-grid");
+                crate::plot::outcome_grid(&stem, "Poiseuille, 20 across, 0.5 s: eq 3.47 coefficient against kernel", &cells, &kernels)?;
+                println!("\n| kernel | viscous_coeff | outcome | step | detector |");
+                println!("| --- | --- | --- | --- | --- |");
+                for (c, r) in cells.iter().zip(&gr) {
+                    println!("| {} | {} | {} | {} | {} |", kernels[c.1], c.0, r.outcome.name(), r.step, r.diagnostic.chars().take(90).collect::<String>());
+                }
+                println!("wrote {}, {}.png, {}.svg", csv.display(), stem.display(), stem.display());
+            }
+            Ok(())
+        }
+    }
+}

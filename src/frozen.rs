@@ -3,6 +3,10 @@
 //! transport (eq 4.4 and an advection limit), not by the viscosity or the sound speed
 //! (eqs 3.45-3.47), which is what makes liquids (Sc = nu / d0 ~ 1000) affordable.
 //!
+//! Uniform translation costs no accuracy, so the advection limit is set by the velocity
+//! gradient, tau <= advection_coeff / max |grad u|: in one step neighbours separate by at
+//! most that share of their distance and streamlines turn by at most that many radians.
+//!
 //! The field is the SPH velocity at the moment of freezing, held on its particles (nodes).
 //! At a point, the velocity is that of the nearest node, extended linearly with the node's
 //! weighted least-squares gradient: exact at every node (a carrier that starts on a node
@@ -28,8 +32,11 @@ pub struct FrozenField {
     cell: [f64; 2],
     start: Vec<u32>,
     items: Vec<u32>,
-    /// Largest node speed, for the advection limit of the time step.
+    /// Largest node speed.
     pub u_max: f64,
+    /// Largest velocity-gradient norm |grad u| over the nodes, 1/s: the advection limit of
+    /// the time step (how fast neighbours separate, how fast streamlines turn).
+    pub grad_max: f64,
 }
 
 impl FrozenField {
@@ -73,10 +80,12 @@ impl FrozenField {
             start,
             items,
             u_max: (0..n_fluid).map(|i| vx[i].hypot(vy[i])).fold(0.0, f64::max),
+            grad_max: 0.0,
         };
         let radius = 2.0 * spacing;
         let grads: Vec<[f64; 4]> = (0..n_fluid).map(|a| field.least_squares_gradient(a, n_fluid, radius)).collect();
         field.grad[..n_fluid].copy_from_slice(&grads);
+        field.grad_max = grads.iter().map(|g| g.iter().map(|v| v * v).sum::<f64>().sqrt()).fold(0.0, f64::max);
         field
     }
 

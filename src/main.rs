@@ -71,6 +71,11 @@ enum Command {
         #[command(subcommand)]
         action: SceneAction,
     },
+    /// Studies over many runs: speed against accuracy, stability where methods fail.
+    Study {
+        #[command(subcommand)]
+        what: cli::Study,
+    },
     /// Measure pair interactions and particle-steps per second.
     Bench {
         scene: Option<String>,
@@ -134,6 +139,7 @@ fn dispatch(cli: Cli) -> Result<()> {
         }
         Command::Info { recording, json } => cli::info(&recording, json),
         Command::Analyze { what } => cli::analyze(what),
+        Command::Study { what } => cli::study(what),
         Command::Recover { recording, out } => {
             let r = poresph::record::recover(&recording, &out)?;
             eprintln!(

@@ -127,8 +127,8 @@ pub fn run_from(sim: &mut Simulation, max_steps: Option<u64>, observer: &mut dyn
     let freeze = |sim: &mut Simulation, observer: &mut dyn Observer| {
         if sim.scene.numerics.transport_flow == crate::scene::TransportFlow::Frozen && sim.frozen.is_none() {
             sim.freeze();
-            let u = sim.frozen.as_ref().map_or(0.0, |f| f.u_max);
-            observer.event(sim, EventKind::FlowFrozen, &format!("flow frozen at t = {:.6e} s (u_max = {u:.4e} m/s); carriers move through it with tau <= {} h / u_max", sim.time, sim.scene.numerics.advection_coeff));
+            let (u, g) = sim.frozen.as_ref().map_or((0.0, 0.0), |f| (f.u_max, f.grad_max));
+            observer.event(sim, EventKind::FlowFrozen, &format!("flow frozen at t = {:.6e} s (u_max = {u:.4e} m/s, max |grad u| = {g:.4e} 1/s); carriers move through it with tau <= {} / max |grad u|", sim.time, sim.scene.numerics.advection_coeff));
         }
     };
     let tag = |sim: &mut Simulation, observer: &mut dyn Observer, spec: &crate::scene::TracerSpec| {
@@ -251,8 +251,8 @@ pub fn run_from(sim: &mut Simulation, max_steps: Option<u64>, observer: &mut dyn
 /// Fewer particles across the narrowest throat than a few-percent permeability needs.
 pub fn resolution_warning(s: &crate::Resolved) -> Option<String> {
     let across = s.throat / s.dx;
-    (!s.is_channel() && across < 10.0).then(|| {
-        format!("under-resolved pore throat: {across:.1} particles across the narrowest gap ({:.3e} m); below ~10 the permeability errs by several percent and more (the report recommends 15-20): raise resolution.across", s.throat)
+    (!s.is_channel() && across < 8.0).then(|| {
+        format!("under-resolved pore throat: {across:.1} particles across the narrowest gap ({:.3e} m); below ~8 the permeability errs by several percent and more (the report recommends 15-20): raise resolution.across", s.throat)
     })
 }
 
@@ -270,7 +270,16 @@ pub fn quality_warnings(s: &crate::Resolved, d: &Diagnostics) -> Vec<String> {
             s.numerics.eos
         ));
     }
-    if d.velocity_noise > s.numerics.max_velocity_noise {
+    if d.min_separation < 0.1 {
+        w.push(format!(
+            "particles pairing: two fluid particles are {:.3} dx apart; likely cause: kernel {} (pairing instability of low-order splines, section 3.2.6) or negative pressure (section 3.2.1)",
+            d.min_separation,
+            s.kernel.name()
+        ));
+    }
+    // (noise is judged once the start-up sound waves have had a viscous time of the pore
+    // to decay)
+    if d.velocity_noise > s.numerics.max_velocity_noise && d.time >= s.throat * s.throat / s.nu {
         w.push(format!(
             "particle velocity noise {:.1}% of u_max exceeds numerics.max_velocity_noise = {:.1}%; likely cause: kernel {} (low-order splines are noisy at low Re, section 3.2.6: use the quintic)",
             100.0 * d.velocity_noise,

@@ -380,7 +380,7 @@ impl Simulation {
         let h = s.step_length();
         let diffusion_limit = s.transport.as_ref().filter(|_| s.physics == crate::scene::Physics::Dispersion).map_or(f64::INFINITY, |t| t.coeff * h * h / t.d0);
         if let Some(f) = self.frozen.as_ref() {
-            let advection = if f.u_max > 0.0 { n.advection_coeff * h / f.u_max } else { f64::INFINITY };
+            let advection = if f.grad_max > 0.0 { n.advection_coeff / f.grad_max } else { f64::INFINITY };
             return advection.min(if self.dispersal.is_some() { diffusion_limit } else { f64::INFINITY });
         }
         let nf = self.particles.n_fluid;
@@ -628,7 +628,13 @@ impl Simulation {
     fn density_cause(&self) -> String {
         let p = &self.particles;
         let pmin = p.rho[..p.n_fluid].iter().map(|&r| self.eos.pressure(r)).fold(f64::INFINITY, f64::min);
-        if pmin < 0.0 {
+        let n = &self.scene.numerics;
+        if n.cfl > 0.25 || n.force_coeff > 0.25 || n.viscous_coeff > 0.125 {
+            format!(
+                "time step beyond the report's limits (numerics.cfl = {} > 0.25 of eq 3.45, force_coeff = {} of eq 3.46, viscous_coeff = {} of eq 3.47; tau = {:.3e} s)",
+                n.cfl, n.force_coeff, n.viscous_coeff, self.tau
+            )
+        } else if pmin < 0.0 {
             format!(
                 "tensile instability: the equation of state ({:?}) gives negative pressure (down to {pmin:.3e} Pa), which pulls particles together (section 3.2.1); use eq 3.18, numerics.eos = \"linear\" with background_pressure = 1",
                 self.scene.numerics.eos

@@ -61,3 +61,57 @@ fn dispersion_scenes_refuse_what_they_cannot_do() {
     err(&["run", "taylor", "--set", "transport.beta=1"], "transport.beta");
     err(&["run", "taylor", "--set", "transport.problem=disk"], "slab");
 }
+
+/// Frozen flow (issue 5): the plume carried through the frozen steady field gives the D of
+/// full SPH and of eq 5.14, and at Sc = 1000 it needs a small share of the steps (the time
+/// step is set by the transport, not by the sound speed and viscosity).
+#[test]
+fn frozen_flow_agrees_with_full_sph_and_takes_far_fewer_steps_at_sc_1000() {
+    let run = |flow: &str, extra: &[&str]| {
+        let mut args = vec!["run", "taylor", "--no-record", "--json", "--set"];
+        let f = format!("numerics.transport_flow={flow}");
+        args.push(&f);
+        args.extend(COARSE);
+        args.extend(extra);
+        json(&args)
+    };
+    let (live, frozen) = (run("live", &[]), run("frozen", &[]));
+    let (l, nu, d0, f) = (1e-3, 1e-6, 1e-6, 0.05);
+    let pe = l * (f * l * l / (12.0 * nu)) / d0;
+    let taylor = 1.0 + pe * pe / 210.0;
+    let (dl, dfz) = (live["D_L"].as_f64().unwrap() / d0, frozen["D_L"].as_f64().unwrap() / d0);
+    eprintln!("taylor at 20 across: D/d0 live {dl:.4} ({:+.2}%), frozen {dfz:.4} ({:+.2}%) vs eq 5.14 {taylor:.4}", 100.0 * (dl / taylor - 1.0), 100.0 * (dfz / taylor - 1.0));
+    assert!((dfz / taylor - 1.0).abs() < 0.015 && (dfz / dl - 1.0).abs() < 0.01, "frozen {dfz}, live {dl}, eq 5.14 {taylor}");
+    assert!((frozen["plume_m0"].as_f64().unwrap() - 1.0).abs() < 1e-9);
+    // Sc = 1000: steps per second of plume, from runs 1 s apart
+    let per_second = |flow: &str| {
+        let steps = |dur: &str| run(flow, &["--set", "transport.d0=1e-9", "--set", &format!("transport.duration={dur}")])["steps"].as_u64().unwrap();
+        steps("2") - steps("1")
+    };
+    let (sl, sf) = (per_second("live"), per_second("frozen"));
+    eprintln!("Sc = 1000 at 20 across: {sl} steps per second of plume live, {sf} frozen ({:.0}x)", sl as f64 / sf as f64);
+    assert!(sl >= 40 * sf, "live {sl} vs frozen {sf} steps per second");
+}
+
+/// A frozen-flow tracer run: tracers keep the steady flow's seepage velocity (v_s = v / n_p,
+/// n_p the porosity the particles represent) and the frozen field reproduces each particle's
+/// own velocity where it starts.
+#[test]
+fn tracers_in_frozen_flow_move_at_the_seepage_velocity() {
+    let args = ["run", "convection-square", "--no-record", "--json", "--set", "resolution.length=throat", "--set", "resolution.across=10", "--set", "tracers.duration=4", "--set", "numerics.transport_flow=frozen"];
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_poresph")).args(args).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let run: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let v = run["darcy_velocity"][0].as_f64().unwrap();
+    let n = run["porosity"]["represented"].as_f64().unwrap();
+    let rec = std::env::temp_dir().join(format!("poresph-frozen-tracers-{}.mcap", std::process::id()));
+    let r = rec.to_str().unwrap();
+    let mut with_rec: Vec<&str> = args.iter().copied().filter(|a| *a != "--no-record").collect();
+    with_rec.extend(["--out", r]);
+    json(&with_rec);
+    let seep = json(&["analyze", "seepage", r, "--json"]);
+    let vs = seep["seepage_velocity"]["L"].as_f64().unwrap();
+    eprintln!("frozen tracers: v_s = {vs:.5e}, v / n_p = {:.5e} ({:+.2}%), {} steps", v / n, 100.0 * (vs / (v / n) - 1.0), run["steps"]);
+    assert!((vs / (v / n) - 1.0).abs() < 0.01, "v_s {vs} vs v/n {}", v / n);
+    let _ = std::fs::remove_file(&rec);
+}

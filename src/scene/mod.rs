@@ -324,8 +324,8 @@ pub struct NumericsSpec {
     /// through that steady velocity field with a time step set by the transport).
     #[serde(default)]
     pub transport_flow: TransportFlow,
-    /// Frozen flow: tau <= advection_coeff h / u_max (a carrier moves at most this share of
-    /// h per step).
+    /// Frozen flow: tau <= advection_coeff / max |grad u| (neighbours separate by at most
+    /// this share of their distance per step; uniform translation is exact at any step).
     #[serde(default = "d_advection")]
     pub advection_coeff: f64,
 }
@@ -346,7 +346,7 @@ fn d_max_noise() -> f64 {
     0.05
 }
 fn d_advection() -> f64 {
-    0.25
+    0.5
 }
 
 fn d_gamma() -> f64 {

@@ -315,7 +315,7 @@ impl Resolved {
         }
         in_range("numerics.max_mach", n.max_mach, 0.0, 10.0, "")?;
         in_range("numerics.max_velocity_noise", n.max_velocity_noise, 0.0, 100.0, "")?;
-        in_range("numerics.advection_coeff", n.advection_coeff, 0.0, 1.0, " (share of h a carrier moves per step in frozen flow)")?;
+        in_range("numerics.advection_coeff", n.advection_coeff, 0.0, 1.0, " (tau <= advection_coeff / max |grad u| in frozen flow)")?;
         if n.transport_flow == crate::scene::TransportFlow::Frozen && !(dispersion || file.tracers.is_some()) {
             return Err(SceneError::invalid("numerics.transport_flow", "\"frozen\" needs something to carry: a [tracers] table or physics = \"dispersion\""));
         }

@@ -45,6 +45,7 @@ impl Case {
 /// One choice swept over resolutions: scene overrides on top of the case's baseline.
 #[derive(Debug, Clone, Serialize)]
 pub struct Series {
+    /// A label without commas (it is a CSV field and a legend entry).
     pub name: String,
     pub overrides: Vec<String>,
     pub resolutions: Vec<u32>,
@@ -61,10 +62,10 @@ pub fn plan(case: Case, quick: bool) -> Vec<Series> {
         Case::Poiseuille => {
             let r: &[u32] = &[10, 20, 40];
             vec![
-                series("quintic, h = 2 dx (built-in)", &[], &[10, 20, 40, 80]),
+                series("quintic h = 2 dx (built-in)", &[], &[10, 20, 40, 80]),
                 series("cubic spline", &["resolution.kernel=cubic"], r),
                 series("Wendland C2", &["resolution.kernel=wendland"], r),
-                series("quintic, h = 1.5 dx", &["resolution.h_over_dx=1.5"], r),
+                series("quintic h = 1.5 dx", &["resolution.h_over_dx=1.5"], r),
                 series("c from eq 3.20 with lambda = 4% (c / 2)", &["fluid.lambda=0.04"], r),
                 series("c from eq 3.20 with lambda = 0.25% (2 c)", &["fluid.lambda=0.0025"], r),
                 series("no density reset", &["numerics.density_reset_every=0"], r),
@@ -74,10 +75,10 @@ pub fn plan(case: Case, quick: bool) -> Vec<Series> {
         Case::SquarePermeability => {
             let r: &[u32] = &[21, 42];
             vec![
-                series("quintic, h = 2 dx (built-in)", &[], &[21, 42, 84]),
+                series("quintic h = 2 dx (built-in)", &[], &[21, 42, 84]),
                 series("cubic spline", &["resolution.kernel=cubic"], r),
                 series("Wendland C2", &["resolution.kernel=wendland"], r),
-                series("quintic, h = 1.5 dx", &["resolution.h_over_dx=1.5"], r),
+                series("quintic h = 1.5 dx", &["resolution.h_over_dx=1.5"], r),
                 series("c = 0.0225 m/s (c / 2)", &["fluid.sound_speed=0.0225"], r),
                 series("c = 0.09 m/s (2 c)", &["fluid.sound_speed=0.09"], r),
                 series("no density reset", &["numerics.density_reset_every=0"], r),
@@ -87,12 +88,12 @@ pub fn plan(case: Case, quick: bool) -> Vec<Series> {
         Case::SquareDiffusivity => {
             let r: &[u32] = &[5, 10, 20];
             vec![
-                series("direct solve, quintic (built-in)", &[], &[5, 10, 20, 40]),
+                series("direct solve quintic (built-in)", &[], &[5, 10, 20, 40]),
                 series("time stepping (eqs 4.5-4.8)", &["transport.method=time"], r),
-                series("direct, cubic spline", &["resolution.kernel=cubic"], r),
-                series("direct, Wendland C2", &["resolution.kernel=wendland"], r),
-                series("direct, quintic, h = 1.5 dx", &["resolution.h_over_dx=1.5"], r),
-                series("direct, the report's wall set-up", &["transport.wall=report"], r),
+                series("direct cubic spline", &["resolution.kernel=cubic"], r),
+                series("direct Wendland C2", &["resolution.kernel=wendland"], r),
+                series("direct quintic h = 1.5 dx", &["resolution.h_over_dx=1.5"], r),
+                series("direct with the report's wall set-up", &["transport.wall=report"], r),
             ]
         }
     };

@@ -88,6 +88,7 @@ pub fn transport_table() -> Vec<Case> {
 }
 
 
+#[allow(unused_imports)]
 pub use poresph::analytic::{perrins_hexagonal_d_star, rayleigh_square_d_star};
 
 /// Runs a diffusion scene through the library and returns its summary.
