@@ -87,6 +87,10 @@ enum Command {
         /// Thread counts to measure, comma separated.
         #[arg(long, value_delimiter = ',', default_value = "1,2")]
         threads: Vec<usize>,
+        /// Dispersion scenes: run the flow this many simulated seconds first, then time the
+        /// plume in the live flow and in the frozen flow (numerics.transport_flow) from there.
+        #[arg(long, default_value_t = 0.0)]
+        settle: f64,
     },
 }
 
@@ -173,12 +177,12 @@ fn dispatch(cli: Cli) -> Result<()> {
             }
             Ok(())
         }
-        Command::Bench { scene, set, steps, threads } => {
+        Command::Bench { scene, set, steps, threads, settle } => {
             let name = scene.as_deref().unwrap_or(DEFAULT_SCENE);
             let resolved = load_scene(name, &set)?;
             for &t in &threads {
                 let pool = pool(Some(t))?;
-                pool.install(|| bench(&resolved, steps, t))?;
+                pool.install(|| bench(&resolved, steps, t, settle))?;
             }
             Ok(())
         }
@@ -428,9 +432,40 @@ fn bench_diffusion(scene: &poresph::Resolved, steps: u64, threads: usize) -> Res
     Ok(())
 }
 
-fn bench(scene: &poresph::Resolved, steps: u64, threads: usize) -> Result<()> {
+/// The plume in the live flow and in the frozen flow from the same settled state: simulated
+/// seconds per wall second of each.
+fn bench_frozen(scene: &poresph::Resolved, steps: u64, threads: usize, settle: f64) -> Result<()> {
+    let mut sim = Simulation::new(scene.clone());
+    sim.advance_to(settle)?;
+    let rate = |sim: &mut Simulation| -> Result<(f64, f64)> {
+        sim.release_source();
+        let (t0, w0) = (sim.time, std::time::Instant::now());
+        for _ in 0..steps {
+            sim.step(f64::INFINITY, false)?;
+        }
+        let wall = w0.elapsed().as_secs_f64();
+        Ok(((sim.time - t0) / wall, (sim.time - t0) / steps as f64))
+    };
+    let (live, tau_live) = rate(&mut sim)?;
+    sim.freeze();
+    let (frozen, tau_frozen) = rate(&mut sim)?;
+    let cells = sim.dispersal.as_ref().map_or([0, 0], |d| d.values.cells);
+    println!(
+        "{} threads={} d0={:.1e} cells={cells:?} settled {settle} s  live: tau={tau_live:.3e}s {live:.3e} simulated-s/wall-s  frozen: tau={tau_frozen:.3e}s {frozen:.3e} simulated-s/wall-s  frozen speed-up={:.0}x",
+        scene.name,
+        threads,
+        scene.transport.as_ref().map_or(0.0, |t| t.d0),
+        frozen / live
+    );
+    Ok(())
+}
+
+fn bench(scene: &poresph::Resolved, steps: u64, threads: usize, settle: f64) -> Result<()> {
     if scene.physics == poresph::scene::Physics::Diffusion {
         return bench_diffusion(scene, steps, threads);
+    }
+    if scene.physics == poresph::scene::Physics::Dispersion && settle > 0.0 {
+        return bench_frozen(scene, steps, threads, settle);
     }
     let mut sim = Simulation::new(scene.clone());
     if scene.physics == poresph::scene::Physics::Dispersion {

@@ -25,6 +25,7 @@ const BUILTIN: &[(&str, &str)] = &[
     ("diffusivity-composite", include_str!("../../scenes/diffusivity-composite.toml")),
     ("taylor", include_str!("../../scenes/taylor.toml")),
     ("dispersion-square", include_str!("../../scenes/dispersion-square.toml")),
+    ("dispersion-square-sc1000", include_str!("../../scenes/dispersion-square-sc1000.toml")),
 ];
 
 pub fn builtin_names() -> impl Iterator<Item = &'static str> {
