@@ -110,6 +110,9 @@ pub fn concentration_rates<K: Kernel>(
     } else {
         vec![1.0; n_fluid]
     };
+    // Only the cells the plume has reached, and their neighbours, have rates worth computing:
+    // the pair loops run over that window of cells (the others get 0).
+    let [(i0, i1), (j0, j1)] = reached_window(c);
     out.par_chunks_mut(nc).enumerate().with_min_len(64).for_each(|(a, row)| {
         row.iter_mut().for_each(|v| *v = 0.0);
         let ca = &vals[a * nc..(a + 1) * nc];
@@ -122,13 +125,15 @@ pub fn concentration_rates<K: Kernel>(
             let sy = if domain.periodic_y { ((raw_y - dy) / domain.ly).round() as i64 } else { 0 };
             let cb = &vals[b * nc..(b + 1) * nc];
             if sx == 0 && sy == 0 {
-                for q in 0..nc {
-                    row[q] += k * (ca[q] - cb[q]);
+                for j in j0..j1 {
+                    for q in ni * j + i0..ni * j + i1 {
+                        row[q] += k * (ca[q] - cb[q]);
+                    }
                 }
             } else {
-                for j in 0..nj {
+                for j in j0..j1 {
                     let jb = (j as i64 + sy).rem_euclid(nj as i64) as usize;
-                    for i in 0..ni {
+                    for i in i0..i1 {
                         let ib = (i as i64 + sx).rem_euclid(ni as i64) as usize;
                         row[i + ni * j] += k * (ca[i + ni * j] - cb[ib + ni * jb]);
                     }
@@ -136,6 +141,35 @@ pub fn concentration_rates<K: Kernel>(
             }
         }
     });
+}
+
+/// The cells [i0, i1) x [j0, j1) holding solute (see the floor below), widened by one cell each way (an
+/// image pair reaches one cell over); the whole axis when that covers it or the plume wraps.
+pub fn reached_window(c: &CellValues) -> [(usize, usize); 2] {
+    let [ni, nj] = c.cells;
+    let nc = ni * nj;
+    // SPH diffusion spreads a compact support per step, so far-off cells hold values that
+    // are tiny but not zero: a cell counts as reached above 1e-15 of the largest value (what
+    // the cells left out could exchange is below that share of the solute)
+    let vmax = c.values.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let floor = 1e-15 * vmax;
+    let mut occupied = vec![false; nc];
+    for row in c.values.chunks(nc) {
+        for (o, v) in occupied.iter_mut().zip(row) {
+            *o |= v.abs() > floor;
+        }
+    }
+    let axis = |n: usize, hit: &dyn Fn(usize) -> bool| -> (usize, usize) {
+        let idx: Vec<usize> = (0..n).filter(|&k| hit(k)).collect();
+        match (idx.first(), idx.last()) {
+            (Some(&lo), Some(&hi)) if lo >= 1 && hi + 2 <= n => (lo - 1, hi + 2),
+            (None, _) => (0, 0),
+            _ => (0, n),
+        }
+    };
+    let i = axis(ni, &|i| (0..nj).any(|j| occupied[i + ni * j]));
+    let j = axis(nj, &|j| (0..ni).any(|i| occupied[i + ni * j]));
+    [i, j]
 }
 
 #[cfg(test)]
@@ -149,5 +183,19 @@ mod tests {
         assert_eq!(c.values, [4.0, 1.0, 2.0, 3.0]);
         c.shift_row(0, -1, 0);
         assert_eq!(c.values, [1.0, 2.0, 3.0, 4.0]);
+    }
+
+    #[test]
+    fn the_reached_window_covers_the_plume_and_one_cell_around_it() {
+        // two carriers, 8 x 1 cells, solute in cells 3 and 4
+        let mut v = vec![0.0; 16];
+        v[3] = 1.0;
+        v[8 + 4] = 0.5;
+        let c = CellValues { cells: [8, 1], values: v };
+        assert_eq!(reached_window(&c), [(2, 6), (0, 1)]);
+        // a plume touching the first cell takes the whole axis
+        let mut v = vec![0.0; 16];
+        v[0] = 1.0;
+        assert_eq!(reached_window(&CellValues { cells: [8, 1], values: v }), [(0, 8), (0, 1)]);
     }
 }

@@ -73,9 +73,9 @@ pub fn plan(case: Case, quick: bool) -> Vec<Series> {
             ]
         }
         Case::SquarePermeability => {
-            let r: &[u32] = &[21, 42];
+            let r: &[u32] = &[30, 60];
             vec![
-                series("quintic h = 2 dx (built-in)", &[], &[21, 42, 84]),
+                series("quintic h = 2 dx (built-in)", &[], &[30, 60, 120]),
                 series("cubic spline", &["resolution.kernel=cubic"], r),
                 series("Wendland C2", &["resolution.kernel=wendland"], r),
                 series("quintic h = 1.5 dx", &["resolution.h_over_dx=1.5"], r),
@@ -86,9 +86,9 @@ pub fn plan(case: Case, quick: bool) -> Vec<Series> {
             ]
         }
         Case::SquareDiffusivity => {
-            let r: &[u32] = &[5, 10, 20];
+            let r: &[u32] = &[10, 20];
             vec![
-                series("direct solve quintic (built-in)", &[], &[5, 10, 20, 40]),
+                series("direct solve quintic (built-in)", &[], &[10, 20, 40]),
                 series("time stepping (eqs 4.5-4.8)", &["transport.method=time"], r),
                 series("direct cubic spline", &["resolution.kernel=cubic"], r),
                 series("direct Wendland C2", &["resolution.kernel=wendland"], r),
