@@ -138,7 +138,8 @@ pub fn outcome_grid(stem: &Path, title: &str, cells: &[(f64, usize, poresph::stu
     use poresph::study::stability::Outcome;
     register_font()?;
     let xs: Vec<f64> = cells.iter().map(|c| c.0).collect();
-    let (x0, x1) = (xs.iter().cloned().fold(f64::INFINITY, f64::min) / 1.4, xs.iter().cloned().fold(0.0, f64::max) * 1.4);
+    // room on the right for the legend
+    let (x0, x1) = (xs.iter().cloned().fold(f64::INFINITY, f64::min) / 1.4, xs.iter().cloned().fold(0.0, f64::max) * 3.0);
     let kernels: Vec<String> = kernels.iter().map(|s| s.to_string()).collect();
     let colour = |o: Outcome| match o {
         Outcome::Stable => RGBColor(44, 160, 44),
@@ -159,6 +160,7 @@ pub fn outcome_grid(stem: &Path, title: &str, cells: &[(f64, usize, poresph::stu
             chart
                 .configure_mesh()
                 .x_desc("viscous_coeff of eq 3.47 (tau = coeff h'^2 / nu)")
+                .x_label_formatter(&|x: &f64| format!("{:.4}", x).trim_end_matches('0').trim_end_matches('.').to_string())
                 .y_labels(kernels.len())
                 .y_label_formatter(&move |y: &f64| {
                     let k = y.round();
@@ -170,7 +172,7 @@ pub fn outcome_grid(stem: &Path, title: &str, cells: &[(f64, usize, poresph::stu
                 let pts: Vec<(f64, f64)> = cells.iter().filter(|x| x.2 == o).map(|x| (x.0, x.1 as f64)).collect();
                 chart.draw_series(pts.iter().map(|&p| Rectangle::new([(p.0 / 1.12, p.1 - 0.3), (p.0 * 1.12, p.1 + 0.3)], c.filled())))?.label(o.name()).legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 14, y + 5)], c.filled()));
             }
-            chart.configure_series_labels().position(SeriesLabelPosition::UpperLeft).background_style(WHITE.mix(0.85)).border_style(BLACK).draw()?;
+            chart.configure_series_labels().position(SeriesLabelPosition::UpperRight).background_style(WHITE.mix(0.85)).border_style(BLACK).draw()?;
             root.present()?;
         }};
     }
