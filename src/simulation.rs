@@ -591,15 +591,7 @@ impl Simulation {
                 step: self.step,
                 time: self.time,
                 diagnostic: format!("u_max = {umax:.3e} m/s is Ma = {:.2} (numerics.max_mach = {})", umax / self.scene.c, self.scene.numerics.max_mach),
-                cause: format!(
-                    "time step beyond the stable limit of kernel {} (tau = {:.3e} s; coefficients cfl = {}, force = {}, viscous = {} of eqs 3.45-3.47), or sound speed c = {:.3e} m/s too low for the flow (eq 3.20)",
-                    self.scene.kernel.name(),
-                    self.tau,
-                    self.scene.numerics.cfl,
-                    self.scene.numerics.force_coeff,
-                    self.scene.numerics.viscous_coeff,
-                    self.scene.c
-                ),
+                cause: self.mach_cause(),
             });
         }
         // Placement leaves a few fluid particles close to boundary particles, with summation
@@ -622,6 +614,28 @@ impl Simulation {
             });
         }
         Ok(())
+    }
+
+    /// Why the velocities approach the sound speed: a time step beyond the report's limits,
+    /// or (within them) too low a sound speed or a step beyond what this kernel tolerates.
+    fn mach_cause(&self) -> String {
+        let n = &self.scene.numerics;
+        let step = format!(
+            "time step beyond the stable limit of kernel {} (tau = {:.3e} s; coefficients cfl = {}, force = {}, viscous = {} of eqs 3.45-3.47)",
+            self.scene.kernel.name(),
+            self.tau,
+            n.cfl,
+            n.force_coeff,
+            n.viscous_coeff
+        );
+        if n.cfl > 0.25 || n.force_coeff > 0.25 || n.viscous_coeff > 0.125 {
+            step
+        } else {
+            format!(
+                "sound speed c = {:.3e} m/s too low for the flow (eq 3.20 asks Ma ~ 0.1, so that the density varies by ~1%), or a {step}",
+                self.scene.c
+            )
+        }
     }
 
     /// Why the density strays: attraction under negative pressure, or too low a sound speed.
