@@ -91,6 +91,10 @@ enum Command {
         /// plume in the live flow and in the frozen flow (numerics.transport_flow) from there.
         #[arg(long, default_value_t = 0.0)]
         settle: f64,
+        /// With --settle: simulated seconds of plume to time in each (the same for both, so
+        /// that both spread over the same cells).
+        #[arg(long, default_value_t = 0.4)]
+        plume: f64,
     },
 }
 
@@ -177,12 +181,12 @@ fn dispatch(cli: Cli) -> Result<()> {
             }
             Ok(())
         }
-        Command::Bench { scene, set, steps, threads, settle } => {
+        Command::Bench { scene, set, steps, threads, settle, plume } => {
             let name = scene.as_deref().unwrap_or(DEFAULT_SCENE);
             let resolved = load_scene(name, &set)?;
             for &t in &threads {
                 let pool = pool(Some(t))?;
-                pool.install(|| bench(&resolved, steps, t, settle))?;
+                pool.install(|| bench(&resolved, steps, t, settle, plume))?;
             }
             Ok(())
         }
@@ -432,40 +436,39 @@ fn bench_diffusion(scene: &poresph::Resolved, steps: u64, threads: usize) -> Res
     Ok(())
 }
 
-/// The plume in the live flow and in the frozen flow from the same settled state: simulated
-/// seconds per wall second of each.
-fn bench_frozen(scene: &poresph::Resolved, steps: u64, threads: usize, settle: f64) -> Result<()> {
+/// The plume in the live flow and in the frozen flow from the same settled state, each for
+/// `plume` simulated seconds: steps, mean tau and simulated seconds per wall second.
+fn bench_frozen(scene: &poresph::Resolved, threads: usize, settle: f64, plume: f64) -> Result<()> {
     let mut sim = Simulation::new(scene.clone());
     sim.advance_to(settle)?;
-    let rate = |sim: &mut Simulation| -> Result<(f64, f64)> {
+    let rate = |sim: &mut Simulation| -> Result<(f64, u64, f64)> {
         sim.release_source();
-        let (t0, w0) = (sim.time, std::time::Instant::now());
-        for _ in 0..steps {
-            sim.step(f64::INFINITY, false)?;
-        }
+        let (t0, s0, w0) = (sim.time, sim.step, std::time::Instant::now());
+        sim.advance_to(t0 + plume)?;
         let wall = w0.elapsed().as_secs_f64();
-        Ok(((sim.time - t0) / wall, (sim.time - t0) / steps as f64))
+        Ok((plume / wall, sim.step - s0, plume / (sim.step - s0) as f64))
     };
-    let (live, tau_live) = rate(&mut sim)?;
+    let (live, n_live, tau_live) = rate(&mut sim)?;
     sim.freeze();
-    let (frozen, tau_frozen) = rate(&mut sim)?;
+    let (frozen, n_frozen, tau_frozen) = rate(&mut sim)?;
     let cells = sim.dispersal.as_ref().map_or([0, 0], |d| d.values.cells);
     println!(
-        "{} threads={} d0={:.1e} cells={cells:?} settled {settle} s  live: tau={tau_live:.3e}s {live:.3e} simulated-s/wall-s  frozen: tau={tau_frozen:.3e}s {frozen:.3e} simulated-s/wall-s  frozen speed-up={:.0}x",
+        "{} threads={} d0={:.1e} cells={cells:?} settled {settle} s, {plume} s of plume each  live: {n_live} steps (tau {tau_live:.3e} s) {live:.3e} simulated-s/wall-s  frozen: {n_frozen} steps (tau {tau_frozen:.3e} s) {frozen:.3e} simulated-s/wall-s  frozen speed-up={:.0}x ({:.0}x fewer steps)",
         scene.name,
         threads,
         scene.transport.as_ref().map_or(0.0, |t| t.d0),
-        frozen / live
+        frozen / live,
+        n_live as f64 / n_frozen as f64
     );
     Ok(())
 }
 
-fn bench(scene: &poresph::Resolved, steps: u64, threads: usize, settle: f64) -> Result<()> {
+fn bench(scene: &poresph::Resolved, steps: u64, threads: usize, settle: f64, plume: f64) -> Result<()> {
     if scene.physics == poresph::scene::Physics::Diffusion {
         return bench_diffusion(scene, steps, threads);
     }
     if scene.physics == poresph::scene::Physics::Dispersion && settle > 0.0 {
-        return bench_frozen(scene, steps, threads, settle);
+        return bench_frozen(scene, threads, settle, plume);
     }
     let mut sim = Simulation::new(scene.clone());
     if scene.physics == poresph::scene::Physics::Dispersion {
