@@ -104,6 +104,13 @@ impl NeighborList {
     /// permutation applied (new index i holds old index perm[i]) so callers can reorder
     /// their own per-particle arrays.
     pub fn rebuild(&mut self, p: &mut Particles, domain: &Domain, radius: f64) -> Vec<u32> {
+        self.rebuild_with(p, domain, radius, false)
+    }
+
+    /// [`NeighborList::rebuild`], or with `fluid_only` the fluid-fluid pairs alone (boundary
+    /// particles get empty lists): what carriers in a frozen flow need, at a fraction of the
+    /// cost. The fluid lists are the same as the fluid prefixes of the full ones.
+    pub fn rebuild_with(&mut self, p: &mut Particles, domain: &Domain, radius: f64, fluid_only: bool) -> Vec<u32> {
         let grid = Grid::new(p, domain, radius);
         let cells: Vec<u32> = (0..p.len()).map(|i| grid.cell_of(p.x[i], p.y[i])).collect();
         let n_fluid = p.n_fluid;
@@ -114,16 +121,17 @@ impl NeighborList {
 
         // Counting sort of the (already ordered) particles into cells.
         let nc = grid.ncx * grid.ncy;
+        let listed = if fluid_only { n_fluid } else { p.len() };
         let mut cell_start = vec![0u32; nc + 1];
-        for &c in &cells {
+        for &c in &cells[..listed] {
             cell_start[c as usize + 1] += 1;
         }
         for c in 0..nc {
             cell_start[c + 1] += cell_start[c];
         }
         let mut fill = cell_start.clone();
-        let mut members = vec![0u32; p.len()];
-        for (i, &c) in cells.iter().enumerate() {
+        let mut members = vec![0u32; listed];
+        for (i, &c) in cells[..listed].iter().enumerate() {
             members[fill[c as usize] as usize] = i as u32;
             fill[c as usize] += 1;
         }
@@ -134,6 +142,9 @@ impl NeighborList {
             .into_par_iter()
             .with_min_len(256)
             .map(|i| {
+                if i >= listed {
+                    return vec![];
+                }
                 let c = cells[i] as usize;
                 let (cx, cy) = ((c % grid.ncx) as i64, (c / grid.ncx) as i64);
                 let mut out = Vec::with_capacity(160);

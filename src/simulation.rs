@@ -242,7 +242,8 @@ impl Simulation {
     }
 
     fn rebuild_neighbors(&mut self) {
-        let perm = self.neighbors.rebuild(&mut self.particles, &self.domain, self.search_radius);
+        // frozen carriers exchange with fluid particles only
+        let perm = self.neighbors.rebuild_with(&mut self.particles, &self.domain, self.search_radius, self.frozen.is_some());
         self.rates.permute(&perm);
         if let Some(d) = self.dispersal.as_mut() {
             let nf = self.particles.n_fluid;
