@@ -378,19 +378,11 @@ pub fn study(s: Study) -> Result<()> {
             println!("wrote {}", csv.display());
             if !no_grid {
                 let grid = st::coefficient_grid();
-                let gr = st::run(&grid, opts.jobs(), &|r| eprintln!("{}: {} at step {}", r.overrides, r.outcome.name(), r.step));
+                let cases: Vec<st::Case> = grid.iter().map(|g| g.case.clone()).collect();
+                let gr = st::run(&cases, opts.jobs(), &|r| eprintln!("{}: {} at step {}", r.overrides, r.outcome.name(), r.step));
                 let csv = opts.csv("stability-grid.csv", &mut analysis::stability_frame(&gr)?)?;
-                let kernels = ["quintic", "cubic", "wendland"];
-                let cells: Vec<(f64, usize, st::Outcome)> = grid
-                    .iter()
-                    .zip(&gr)
-                    .map(|(c, r)| {
-                        let get = |key: &str| c.overrides.iter().find_map(|o| o.strip_prefix(key)).unwrap_or_default().to_string();
-                        let coeff: f64 = get("numerics.viscous_coeff=").parse().unwrap_or(f64::NAN);
-                        let k = kernels.iter().position(|k| *k == get("resolution.kernel=")).unwrap_or(0);
-                        (coeff, k, r.outcome)
-                    })
-                    .collect();
+                let kernels = st::GRID_KERNELS;
+                let cells: Vec<(f64, usize, st::Outcome)> = grid.iter().zip(&gr).map(|(g, r)| (g.coeff, g.kernel, r.outcome)).collect();
                 let stem = opts.out.join("stability-grid");
                 crate::plot::outcome_grid(&stem, "Poiseuille, 20 across, 0.5 s: eq 3.47 coefficient against kernel", &cells, &kernels)?;
                 println!("\n| kernel | viscous_coeff | outcome | step | detector |");

@@ -33,10 +33,11 @@ fn every_failure_mode_ends_as_the_report_predicts() {
 #[test]
 fn the_viscous_step_limit_holds_for_every_kernel() {
     let grid = st::coefficient_grid();
-    let results = st::run(&grid, 2, &|_| {});
-    for (c, r) in grid.iter().zip(&results) {
+    let cases: Vec<st::Case> = grid.iter().map(|g| g.case.clone()).collect();
+    let results = st::run(&cases, 2, &|_| {});
+    for (g, r) in grid.iter().zip(&results) {
         eprintln!("{:<70} {:<8} step {}", r.overrides, r.outcome.name(), r.step);
-        let coeff: f64 = c.overrides.iter().find_map(|o| o.strip_prefix("numerics.viscous_coeff=")).unwrap().parse().unwrap();
+        let coeff = g.coeff;
         if coeff <= 0.125 {
             assert_eq!(r.outcome, st::Outcome::Stable, "{}: {}", r.overrides, r.diagnostic);
         }

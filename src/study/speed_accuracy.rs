@@ -55,36 +55,37 @@ fn series(name: &str, overrides: &[&str], resolutions: &[u32]) -> Series {
     Series { name: name.to_string(), overrides: overrides.iter().map(|s| s.to_string()).collect(), resolutions: resolutions.to_vec() }
 }
 
+/// The flow cases' series: the baseline at `baseline` resolutions, then kernel, h/dx, the two
+/// sound speeds (`half_and_double_c`: label and override each), density resets and tau / 2 at
+/// `r`.
+fn flow_series(baseline: &[u32], r: &[u32], half_and_double_c: [(&str, &str); 2]) -> Vec<Series> {
+    let [(half, half_set), (double, double_set)] = half_and_double_c;
+    vec![
+        series("quintic h = 2 dx (built-in)", &[], baseline),
+        series("cubic spline", &["resolution.kernel=cubic"], r),
+        series("Wendland C2", &["resolution.kernel=wendland"], r),
+        series("quintic h = 1.5 dx", &["resolution.h_over_dx=1.5"], r),
+        series(half, &[half_set], r),
+        series(double, &[double_set], r),
+        series("no density reset", &["numerics.density_reset_every=0"], r),
+        series("tau / 2 (all of eqs 3.45-3.47)", &["numerics.cfl=0.125", "numerics.force_coeff=0.125", "numerics.viscous_coeff=0.0625"], r),
+    ]
+}
+
 /// The built-in sweep of a case. The first series is the baseline (the built-in scene's
 /// settings); `quick` keeps two coarse resolutions and three series (for the test suite).
 pub fn plan(case: Case, quick: bool) -> Vec<Series> {
     let mut s = match case {
-        Case::Poiseuille => {
-            let r: &[u32] = &[10, 20, 40];
-            vec![
-                series("quintic h = 2 dx (built-in)", &[], &[10, 20, 40, 80]),
-                series("cubic spline", &["resolution.kernel=cubic"], r),
-                series("Wendland C2", &["resolution.kernel=wendland"], r),
-                series("quintic h = 1.5 dx", &["resolution.h_over_dx=1.5"], r),
-                series("c from eq 3.20 with lambda = 4% (c / 2)", &["fluid.lambda=0.04"], r),
-                series("c from eq 3.20 with lambda = 0.25% (2 c)", &["fluid.lambda=0.0025"], r),
-                series("no density reset", &["numerics.density_reset_every=0"], r),
-                series("tau / 2 (all of eqs 3.45-3.47)", &["numerics.cfl=0.125", "numerics.force_coeff=0.125", "numerics.viscous_coeff=0.0625"], r),
-            ]
-        }
-        Case::SquarePermeability => {
-            let r: &[u32] = &[30, 60];
-            vec![
-                series("quintic h = 2 dx (built-in)", &[], &[30, 60, 120]),
-                series("cubic spline", &["resolution.kernel=cubic"], r),
-                series("Wendland C2", &["resolution.kernel=wendland"], r),
-                series("quintic h = 1.5 dx", &["resolution.h_over_dx=1.5"], r),
-                series("c = 0.0225 m/s (c / 2)", &["fluid.sound_speed=0.0225"], r),
-                series("c = 0.09 m/s (2 c)", &["fluid.sound_speed=0.09"], r),
-                series("no density reset", &["numerics.density_reset_every=0"], r),
-                series("tau / 2 (all of eqs 3.45-3.47)", &["numerics.cfl=0.125", "numerics.force_coeff=0.125", "numerics.viscous_coeff=0.0625"], r),
-            ]
-        }
+        Case::Poiseuille => flow_series(
+            &[10, 20, 40, 80],
+            &[10, 20, 40],
+            [("c from eq 3.20 with lambda = 4% (c / 2)", "fluid.lambda=0.04"), ("c from eq 3.20 with lambda = 0.25% (2 c)", "fluid.lambda=0.0025")],
+        ),
+        Case::SquarePermeability => flow_series(
+            &[30, 60, 120],
+            &[30, 60],
+            [("c = 0.0225 m/s (c / 2)", "fluid.sound_speed=0.0225"), ("c = 0.09 m/s (2 c)", "fluid.sound_speed=0.09")],
+        ),
         Case::SquareDiffusivity => {
             let r: &[u32] = &[10, 20];
             vec![

@@ -79,14 +79,27 @@ pub fn failure_modes() -> Vec<Case> {
     ]
 }
 
+/// The kernels of the coefficient grid, in chart order.
+pub const GRID_KERNELS: [&str; 3] = ["quintic", "cubic", "wendland"];
+
+/// One point of the coefficient grid: its kernel (index into [`GRID_KERNELS`]), its eq 3.47
+/// coefficient, and the run.
+#[derive(Debug, Clone)]
+pub struct GridCase {
+    pub kernel: usize,
+    pub coeff: f64,
+    pub case: Case,
+}
+
 /// Time-step coefficient of eq 3.47 against kernel on Poiseuille flow at 20 across (0.5 s).
-pub fn coefficient_grid() -> Vec<Case> {
+pub fn coefficient_grid() -> Vec<GridCase> {
     let mut v = vec![];
-    for kernel in ["quintic", "cubic", "wendland"] {
-        for coeff in ["0.0625", "0.125", "0.1875", "0.25", "0.5"] {
-            let o = vec![format!("resolution.kernel={kernel}"), format!("numerics.viscous_coeff={coeff}"), "numerics.unchecked_coefficients=true".into(), "resolution.across=20".into(), "time.end=0.5".into()];
-            let expected = if coeff.parse::<f64>().unwrap() <= 0.125 { Outcome::Stable } else { Outcome::Unstable };
-            v.push(Case { mode: "eq 3.47 coefficient against kernel (Poiseuille, 20 across)", scene: "poiseuille", overrides: o, max_steps: 5000, expected });
+    for (kernel, name) in GRID_KERNELS.iter().enumerate() {
+        for coeff in [0.0625, 0.125, 0.1875, 0.25, 0.5] {
+            let o = vec![format!("resolution.kernel={name}"), format!("numerics.viscous_coeff={coeff}"), "numerics.unchecked_coefficients=true".into(), "resolution.across=20".into(), "time.end=0.5".into()];
+            let expected = if coeff <= 0.125 { Outcome::Stable } else { Outcome::Unstable };
+            let case = Case { mode: "eq 3.47 coefficient against kernel (Poiseuille, 20 across)", scene: "poiseuille", overrides: o, max_steps: 5000, expected };
+            v.push(GridCase { kernel, coeff, case });
         }
     }
     v
