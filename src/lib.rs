@@ -16,6 +16,7 @@ pub mod kernels;
 pub mod neighbors;
 pub mod particles;
 pub mod physics;
+pub mod prerun;
 pub mod record;
 pub mod run;
 pub mod scene;

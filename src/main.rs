@@ -244,15 +244,23 @@ impl Start {
     }
 }
 
+/// The scene with its sound speed refined by a pre-run when it asks for one (eq 3.22).
+fn refined(scene: poresph::Resolved, quiet: bool) -> Result<poresph::Resolved> {
+    if scene.file.fluid.as_ref().and_then(|f| f.prerun_across).is_some() && !quiet {
+        eprintln!("{}: pre-run for the sound speed (eq 3.22)", scene.name);
+    }
+    Ok(poresph::prerun::refine_sound_speed(scene)?)
+}
+
 fn run_scene(start: Start, max_steps: Option<u64>, quiet: bool, out: Option<&std::path::Path>) -> Result<RunSummary> {
     let (mut sim, recorder, resumed) = match start {
         Start::Fresh(scene) => {
-            let sim = Simulation::new(scene);
+            let sim = Simulation::new(refined(scene, quiet)?);
             let recorder = out.map(|p| Recorder::create(p, &sim)).transpose()?;
             (sim, recorder, None)
         }
         Start::Resume { from, scene, snapshot, resumed } => {
-            let sim = Simulation::from_snapshot(*scene, &snapshot).map_err(|m| cli::BadInput(format!("cannot resume {}: {m}", from.display())))?;
+            let sim = Simulation::from_snapshot(refined(*scene, quiet)?, &snapshot).map_err(|m| cli::BadInput(format!("cannot resume {}: {m}", from.display())))?;
             let recorder = match out {
                 Some(p) => {
                     let meta = [("resumed_from".to_string(), from.display().to_string()), ("resumed_at_step".to_string(), sim.step.to_string())];
@@ -275,7 +283,7 @@ fn run_scene(start: Start, max_steps: Option<u64>, quiet: bool, out: Option<&std
             s.dx,
             s.h,
             s.c,
-            if s.c_from_eq_3_20 { " (eq 3.20)" } else { "" },
+            s.sound_speed_source.describe(),
             s.kernel.name()
         );
     }

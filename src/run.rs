@@ -51,6 +51,8 @@ pub struct RunSummary {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub profile_error: Option<f64>,
     pub sound_speed: f64,
+    /// Where c came from: given, eq 3.20, or eq 3.22 with what the pre-run measured.
+    pub sound_speed_source: crate::scene::SoundSpeedSource,
     pub dx: f64,
     pub h: f64,
     pub kernel: String,
@@ -370,6 +372,7 @@ pub fn flow_summary(s: &crate::Resolved, particles: (usize, usize), d: &Diagnost
         steady_time,
         profile_error,
         sound_speed: s.c,
+        sound_speed_source: s.sound_speed_source,
         dx: s.dx,
         h: s.h,
         kernel: s.kernel.name().to_string(),

@@ -338,9 +338,9 @@ impl Simulation {
         with_kernel!(self.scene.kernel, K => density_summation::<K>(&p.x, &p.y, &p.mass, &self.neighbors, self.domain, h, &mut p.rho));
     }
 
-    fn evaluate(&mut self, want_drag: bool) {
+    fn rate_inputs(&self) -> RateInputs<'_> {
         let p = &self.particles;
-        let inp = RateInputs {
+        RateInputs {
             x: &p.x,
             y: &p.y,
             vx: &p.vx,
@@ -357,10 +357,18 @@ impl Simulation {
             eos: self.eos,
             force: self.scene.force,
             da_min: 3f64.sqrt() / 4.0 * self.scene.dx,
+            dx: self.scene.dx,
             walls_move: self.scene.wall_velocity != 0.0,
-        };
-        with_kernel!(self.scene.kernel, K => compute_rates::<K>(&inp, &mut self.rates, want_drag));
+        }
+    }
+
+    fn evaluate(&mut self, want_drag: bool) {
+        let mut rates = std::mem::take(&mut self.rates);
+        let inp = self.rate_inputs();
+        with_kernel!(self.scene.kernel, K => compute_rates::<K>(&inp, &mut rates, want_drag, self.scene.numerics.shifting > 0.0));
+        self.rates = rates;
         self.pair_evaluations += self.neighbors.pairs() as u64;
+        let p = &self.particles;
         if want_drag {
             let mut d = vec![[0.0; 2]; self.surfaces.list.len()];
             for i in p.n_fluid..p.len() {
@@ -451,6 +459,7 @@ impl Simulation {
                 p.rho[i] = r0[i] + tau * r.drho[i];
             }
         }
+        self.shift_particles(tau);
         self.wrap_particles();
         self.time += tau;
         self.step += 1;
@@ -462,6 +471,25 @@ impl Simulation {
             self.density_reset();
         }
         self.check_stability()
+    }
+
+    /// Particle shifting at the end of a step (`numerics.shifting`, see `physics::shifting`),
+    /// from the sums of the midpoint evaluation.
+    fn shift_particles(&mut self, tau: f64) {
+        let coeff = self.scene.numerics.shifting;
+        if coeff == 0.0 {
+            return;
+        }
+        let (h, dx) = (self.scene.h, self.scene.dx);
+        let p = &mut self.particles;
+        for (i, sums) in self.rates.shift.iter().enumerate() {
+            let s = sums.shift([p.vx[i], p.vy[i]], h, dx, coeff, tau);
+            p.x[i] += s.dx;
+            p.y[i] += s.dy;
+            p.vx[i] += s.dvx;
+            p.vy[i] += s.dvy;
+            p.rho[i] += s.drho;
+        }
     }
 
     /// The concentration over one step (eqs 4.5-4.8): predictor with the last midpoint rates,

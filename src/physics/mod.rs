@@ -8,8 +8,10 @@ pub mod concentration;
 mod health;
 mod eos;
 mod rates;
+mod shifting;
 
 pub use concentration::{concentration_rates, CellValues};
 pub use eos::Eos;
 pub use health::{health, Health};
 pub use rates::{compute_rates, density_summation, RateInputs, Rates};
+pub use shifting::{Shift, ShiftSums};

@@ -23,6 +23,8 @@ pub struct RateInputs<'a> {
     pub force: [f64; 2],
     /// Lower bound on d_a (eq 3.41): sqrt(3)/4 dx.
     pub da_min: f64,
+    /// Particle spacing (the anti-clumping term of particle shifting).
+    pub dx: f64,
     /// Whether any wall moves (else boundary-boundary pairs are skipped outright).
     pub walls_move: bool,
 }
@@ -37,8 +39,11 @@ pub struct Rates {
     pub drho: Vec<f64>,
     pub fbx: Vec<f64>,
     pub fby: Vec<f64>,
+    /// With particle shifting, the sums it needs for each fluid particle (see
+    /// [`super::shifting::ShiftSums`]), at the same midpoint as the rates.
+    pub shift: Vec<super::shifting::ShiftSums>,
     /// What the pair loop reads of each neighbour, packed into one cache line:
-    /// x, y, vx, vy, mass, 1/rho, p.
+    /// x, y, vx, vy, mass, 1/rho, p, rho.
     pack: Vec<[f64; 8]>,
 }
 
@@ -71,16 +76,29 @@ fn extrapolated_velocity(inp: &RateInputs, s: usize, da: f64, db: f64, ua: [f64;
     [uw[0] - ratio * (ua[0] - uw[0]), uw[1] - ratio * (ua[1] - uw[1])]
 }
 
-/// Evaluates eqs 3.23 and 3.35 for every particle. Each particle sums its own
-/// interactions in neighbour-list order, so the result does not depend on the thread count.
-pub fn compute_rates<K: Kernel>(inp: &RateInputs, out: &mut Rates, want_drag: bool) {
+/// Evaluates eqs 3.23 and 3.35 for every particle, and with `shifting` the sums particle
+/// shifting needs (same pairs, same midpoint). Each particle sums its own interactions in
+/// neighbour-list order, so the result does not depend on the thread count.
+pub fn compute_rates<K: Kernel>(inp: &RateInputs, out: &mut Rates, want_drag: bool, shifting: bool) {
+    if shifting {
+        compute_rates_with::<K, true>(inp, out, want_drag)
+    } else {
+        compute_rates_with::<K, false>(inp, out, want_drag)
+    }
+}
+
+fn compute_rates_with<K: Kernel, const SHIFT: bool>(inp: &RateInputs, out: &mut Rates, want_drag: bool) {
+    use super::shifting::ShiftSums;
     let n = inp.x.len();
     out.resize(n);
     let eos = inp.eos;
     out.pack.resize(n, [0.0; 8]);
     out.pack.par_iter_mut().enumerate().with_min_len(1024).for_each(|(i, q)| {
-        *q = [inp.x[i], inp.y[i], inp.vx[i], inp.vy[i], inp.mass[i], 1.0 / inp.rho[i], eos.pressure(inp.rho[i]), 0.0];
+        *q = [inp.x[i], inp.y[i], inp.vx[i], inp.vy[i], inp.mass[i], 1.0 / inp.rho[i], eos.pressure(inp.rho[i]), inp.rho[i]];
     });
+    // (sized also without shifting, so that one zipped loop serves both; left untouched then)
+    out.shift.resize(inp.n_fluid, ShiftSums::default());
+    let clump = super::shifting::AntiClumping::new::<K>(inp.h, inp.dx);
     let pack = &out.pack;
     let inv_h = 1.0 / inp.h;
     // dW/dr / r = sigma / h^3 f'(r / h) / r
@@ -96,9 +114,12 @@ pub fn compute_rates<K: Kernel>(inp: &RateInputs, out: &mut Rates, want_drag: bo
     ax_f.par_iter_mut()
         .zip(ay_f.par_iter_mut())
         .zip(drho_f.par_iter_mut())
+        .zip(out.shift.par_iter_mut())
         .enumerate()
         .with_min_len(128)
-        .for_each(|(a, ((axo, ayo), dro))| {
+        .for_each(|(a, (((axo, ayo), dro), sho))| {
+            let mut sh = ShiftSums::default();
+            let ra = pack[a][7];
             let (xa, ya) = (inp.x[a], inp.y[a]);
             let ua = [inp.vx[a], inp.vy[a]];
             let (inv_ra, pa) = (pack[a][5], pack[a][6]);
@@ -139,10 +160,16 @@ pub fn compute_rates<K: Kernel>(inp: &RateInputs, out: &mut Rates, want_drag: bo
                 let vc = mb * inp.nu * (inv_ra + inv_rb) * fab;
                 acx += pc * dx + vc * (ua[0] - vb[0]);
                 acy += pc * dy + vc * (ua[1] - vb[1]);
+                if SHIFT {
+                    sh.add(&clump, K::w(r, h), mb * inv_rb * fab, dx, dy, [vb[0] - ua[0], vb[1] - ua[1]], q[7] - ra);
+                }
             }
             *axo = acx + inp.force[0];
             *ayo = acy + inp.force[1];
             *dro = dr;
+            if SHIFT {
+                *sho = sh;
+            }
         });
 
     // Boundary particles: density rate from their actual velocity; optionally the force
@@ -281,6 +308,7 @@ mod tests {
             eos: Eos { kind: EosKind::Linear, c2: 1.0, rho0: 1.0, gamma: 7.0, p_zero_density: 0.0 },
             force: [0.0, 0.0],
             da_min: 0.1 * dx,
+            dx,
             walls_move: false,
         };
         let mut r = Rates::default();

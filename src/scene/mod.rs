@@ -7,7 +7,7 @@ mod resolve;
 
 pub use builtin::{builtin_names, builtin_text, DEFAULT_SCENE};
 pub use overrides::apply_overrides;
-pub use resolve::{Inclusion, Resolved, Shape, Transport};
+pub use resolve::{prerun_scene, Inclusion, Resolved, Shape, SoundSpeedSource, Transport};
 
 use crate::error::SceneError;
 use crate::kernels::KernelKind;
@@ -216,6 +216,9 @@ pub struct FluidSpec {
     pub velocity_scale: Option<f64>,
     /// Density variation lambda of eq 3.21 (default 0.01).
     pub lambda: Option<f64>,
+    /// Refine the sound speed by eq 3.22 from a pre-run of the scene at this many particles
+    /// across (only without `sound_speed`; see `prerun`).
+    pub prerun_across: Option<u32>,
     /// Start the particles at this density instead of rho0, kg/m^3 (masses scaled): below
     /// rho0 with `numerics.eos = "offset"` it puts the whole fluid under sustained negative
     /// pressure (section 3.2.1; for stability studies).
@@ -328,6 +331,11 @@ pub struct NumericsSpec {
     /// this share of their distance per step; uniform translation is exact at any step).
     #[serde(default = "d_advection")]
     pub advection_coeff: f64,
+    /// Particle shifting coefficient A (not in the report; see `physics::shifting`): each
+    /// fluid particle moves by -A h |u| tau grad C per step to keep the particles evenly
+    /// spread. 0 turns it off.
+    #[serde(default)]
+    pub shifting: f64,
 }
 
 /// What carries tracers and concentration (see [`NumericsSpec::transport_flow`]).
@@ -391,6 +399,7 @@ impl Default for NumericsSpec {
             skin: d_skin(),
             transport_flow: TransportFlow::Live,
             advection_coeff: d_advection(),
+            shifting: 0.0,
         }
     }
 }

@@ -96,9 +96,11 @@ pub struct Resolved {
     pub inclusions: Vec<Inclusion>,
     pub rho0: f64,
     pub nu: f64,
-    /// Sound speed and whether it came from eq 3.20.
+    /// Sound speed and where it came from.
     pub c: f64,
-    pub c_from_eq_3_20: bool,
+    pub sound_speed_source: SoundSpeedSource,
+    /// Length scale L of eq 3.20 (the cell length, or the plate spacing).
+    pub length_scale: f64,
     /// Density variation lambda of eq 3.21 the sound speed aims at (fluid.lambda, default 1%).
     pub lambda: f64,
     /// Body force vector, m/s^2.
@@ -119,6 +121,45 @@ pub struct Resolved {
     pub throat: f64,
     /// Length in the Reynolds number: 2R (eq 3.68), a for ellipses, L for channels (eq 3.65).
     pub reynolds_length: f64,
+}
+
+/// The low-resolution flow scene of a pre-run for eq 3.22: `across` particles across, no
+/// tracers or concentration, the sound speed of eq 3.20.
+pub fn prerun_scene(file: &SceneFile, across: u32) -> Result<Resolved, SceneError> {
+    let mut file = file.clone();
+    file.resolution.across = Some(across);
+    file.resolution.dx = None;
+    file.tracers = None;
+    file.physics = crate::scene::Physics::Flow;
+    file.transport = None;
+    if let Some(f) = file.fluid.as_mut() {
+        f.prerun_across = None;
+    }
+    Resolved::from_file(file)
+}
+
+/// Where a scene's sound speed came from.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[serde(rename_all = "snake_case", tag = "from")]
+pub enum SoundSpeedSource {
+    /// `fluid.sound_speed`.
+    Given,
+    /// Eq 3.20 with guessed scales (no `fluid.sound_speed`).
+    Eq3_20,
+    /// Eq 3.22 from a pre-run (`fluid.prerun_across`; see `prerun`).
+    Eq3_22 { across: u32, u_max: f64, delta_l: f64, c_eq_3_20: f64 },
+}
+
+impl SoundSpeedSource {
+    pub fn describe(&self) -> String {
+        match self {
+            SoundSpeedSource::Given => String::new(),
+            SoundSpeedSource::Eq3_20 => " (eq 3.20)".into(),
+            SoundSpeedSource::Eq3_22 { across, u_max, delta_l, c_eq_3_20 } => {
+                format!(" (eq 3.22 from a pre-run at {across} across: U = {u_max:.3e} m/s, Delta L = {delta_l:.3e} m; eq 3.20 gave {c_eq_3_20:.3e})")
+            }
+        }
+    }
 }
 
 fn positive(field: &str, v: f64, unit: &str) -> Result<f64, SceneError> {
@@ -146,7 +187,7 @@ impl Resolved {
         let dispersion = file.physics == Physics::Dispersion;
         let fluid = match (&file.fluid, diffusion) {
             (Some(f), _) => f.clone(),
-            (None, true) => FluidSpec { rho0: 1000.0, nu: 0.0, sound_speed: None, velocity_scale: None, lambda: None, initial_density: None },
+            (None, true) => FluidSpec { rho0: 1000.0, nu: 0.0, sound_speed: None, velocity_scale: None, lambda: None, initial_density: None, prerun_across: None },
             (None, false) => return Err(SceneError::invalid("fluid", "missing: a flow scene needs a [fluid] table with rho0 (kg/m^3) and nu (m^2/s)")),
         };
         let rho0 = positive("fluid.rho0", fluid.rho0, "kg/m^3")?;
@@ -287,16 +328,29 @@ impl Resolved {
                 pois.max(wall_velocity.abs())
             }
         };
-        let (c, c_from_eq_3_20) = match fluid.sound_speed {
-            _ if diffusion => (0.0, false),
-            Some(c) => (positive("fluid.sound_speed", c, "m/s")?, false),
+        let (c, sound_speed_source) = match fluid.sound_speed {
+            _ if diffusion => (0.0, SoundSpeedSource::Given),
+            Some(c) => {
+                if fluid.prerun_across.is_some() {
+                    return Err(SceneError::invalid("fluid.prerun_across", "refines a sound speed that is not given: drop fluid.sound_speed or fluid.prerun_across"));
+                }
+                (positive("fluid.sound_speed", c, "m/s")?, SoundSpeedSource::Given)
+            }
             None => {
                 let c2 = (u_scale * u_scale / lambda)
                     .max(nu * u_scale / (length_scale * lambda))
                     .max(d.force * length_scale / lambda);
-                (c2.sqrt(), true)
+                (c2.sqrt(), SoundSpeedSource::Eq3_20)
             }
         };
+        if let Some(n) = fluid.prerun_across {
+            if !(8..=400).contains(&n) {
+                return Err(SceneError::invalid("fluid.prerun_across", format!("must lie in [8, 400] particles across; got {n}")));
+            }
+            if let Err(e) = prerun_scene(&file, n) {
+                return Err(SceneError::invalid("fluid.prerun_across", format!("the pre-run at {n} across is not a valid scene: {e}")));
+            }
+        }
 
         // Numerics.
         let n = &file.numerics;
@@ -316,6 +370,9 @@ impl Resolved {
         in_range("numerics.max_mach", n.max_mach, 0.0, 10.0, "")?;
         in_range("numerics.max_velocity_noise", n.max_velocity_noise, 0.0, 100.0, "")?;
         in_range("numerics.advection_coeff", n.advection_coeff, 0.0, 1.0, " (tau <= advection_coeff / max |grad u| in frozen flow)")?;
+        if !(n.shifting.is_finite() && (0.0..=10.0).contains(&n.shifting)) {
+            return Err(SceneError::invalid("numerics.shifting", format!("must lie in [0, 10] (0: off; 1-6 are usual); got {}", n.shifting)));
+        }
         if n.transport_flow == crate::scene::TransportFlow::Frozen && !(dispersion || file.tracers.is_some()) {
             return Err(SceneError::invalid("numerics.transport_flow", "\"frozen\" needs something to carry: a [tracers] table or physics = \"dispersion\""));
         }
@@ -413,7 +470,8 @@ impl Resolved {
             rho0,
             nu,
             c,
-            c_from_eq_3_20,
+            sound_speed_source,
+            length_scale,
             lambda,
             force,
             wall_velocity,

@@ -1,0 +1,96 @@
+//! Particle shifting: an optional numerical regulariser that the report does not use.
+//!
+//! In a steady flow the particles of chapter 3 keep their lattice for a while and then, as
+//! they shear past the inclusions, disorder and pair up (section 3.4.2.4). On a disordered
+//! and clumped field the kernel sums lose their accuracy and the Darcy velocity of the
+//! square lattice falls several per cent below its ordered steady value. Shifting moves each
+//! fluid particle a little down the gradient of the particle concentration, so that the
+//! particles stay evenly spread without a lattice (Lind et al. 2012, J. Comput. Phys. 231,
+//! with the advective scaling of Skillen et al. 2013, Comput. Methods Appl. Mech. Eng. 265):
+//!
+//!   dr_a = -A h |u_a| tau grad C_a,
+//!   grad C_a = sum_b V_b (1 + R (W_ab / W(dx))^4) grad_a W_ab,   R = 0.2,
+//!
+//! so a particle moves by at most a small share of the distance it is carried, and a
+//! particle at rest never moves. Velocity and density are carried to the new position by a
+//! first-order Taylor step, u_a += (grad u)_a dr_a, with the SPH gradients over the same
+//! neighbours (boundary particles with the extrapolated velocities of eq 3.40).
+
+use crate::kernels::Kernel;
+
+/// Lind et al.'s anti-clumping weight R (with exponent 4).
+const ANTI_CLUMPING: f64 = 0.2;
+/// No particle shifts by more than this share of dx in one step.
+const MAX_SHIFT: f64 = 0.05;
+
+/// 1 / W(dx), for the anti-clumping weight.
+#[derive(Debug, Clone, Copy)]
+pub struct AntiClumping {
+    inv_w_dx: f64,
+}
+
+impl AntiClumping {
+    pub fn new<K: Kernel>(h: f64, dx: f64) -> Self {
+        AntiClumping { inv_w_dx: 1.0 / K::w(dx, h) }
+    }
+}
+
+/// The neighbour sums of one fluid particle that shifting needs: grad C (with the
+/// anti-clumping weight), grad u as [du/dx, du/dy, dv/dx, dv/dy], and grad rho.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct ShiftSums {
+    grad_c: [f64; 2],
+    grad_u: [f64; 4],
+    grad_rho: [f64; 2],
+}
+
+impl ShiftSums {
+    /// One neighbour b of a: `w` = W_ab, `vol_f` = V_b (dW/dr) / r, (`rx`, `ry`) = r_a - r_b,
+    /// `du` = u_b - u_a (the extrapolated velocity for a boundary particle), `drho` = rho_b - rho_a.
+    #[inline(always)]
+    pub fn add(&mut self, clump: &AntiClumping, w: f64, vol_f: f64, rx: f64, ry: f64, du: [f64; 2], drho: f64) {
+        let (gx, gy) = (vol_f * rx, vol_f * ry);
+        let q = w * clump.inv_w_dx;
+        let q2 = q * q;
+        let c = 1.0 + ANTI_CLUMPING * q2 * q2;
+        self.grad_c[0] += c * gx;
+        self.grad_c[1] += c * gy;
+        self.grad_u[0] += du[0] * gx;
+        self.grad_u[1] += du[0] * gy;
+        self.grad_u[2] += du[1] * gx;
+        self.grad_u[3] += du[1] * gy;
+        self.grad_rho[0] += drho * gx;
+        self.grad_rho[1] += drho * gy;
+    }
+
+    /// The shift of a particle moving at `u` over a step `tau` with coefficient `coeff` (A).
+    pub fn shift(&self, u: [f64; 2], h: f64, dx: f64, coeff: f64, tau: f64) -> Shift {
+        let d = coeff * h * u[0].hypot(u[1]) * tau;
+        let (mut sx, mut sy) = (-d * self.grad_c[0], -d * self.grad_c[1]);
+        let len = sx.hypot(sy);
+        if len > MAX_SHIFT * dx {
+            let s = MAX_SHIFT * dx / len;
+            sx *= s;
+            sy *= s;
+        }
+        let g = &self.grad_u;
+        Shift {
+            dx: sx,
+            dy: sy,
+            dvx: g[0] * sx + g[1] * sy,
+            dvy: g[2] * sx + g[3] * sy,
+            drho: self.grad_rho[0] * sx + self.grad_rho[1] * sy,
+        }
+    }
+}
+
+/// What shifting does to one fluid particle in one step: the shift and the Taylor
+/// corrections of velocity and density that go with it.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Shift {
+    pub dx: f64,
+    pub dy: f64,
+    pub dvx: f64,
+    pub dvy: f64,
+    pub drho: f64,
+}
