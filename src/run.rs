@@ -300,11 +300,12 @@ pub fn is_steady(history: &[Diagnostics], e: [f64; 2], window: f64, tol: f64) ->
     if t < window || v == 0.0 {
         return false;
     }
-    // the latest record at least one window older
-    match history.iter().rev().find(|d| d.time <= t - window) {
-        Some(old) => ((v - along(old)) / v).abs() < tol,
-        None => false,
-    }
+    // every record of the trailing window (back to the latest one at least a window older)
+    // within tol of the last: comparing the two ends alone passes an oscillating transient
+    // where it crosses its own earlier value (the square lattice at 60 across stopped on an
+    // undershoot 1% below its plateau that way)
+    let Some(start) = history.iter().rposition(|d| d.time <= t - window) else { return false };
+    history[start..].iter().all(|d| ((v - along(d)) / v).abs() < tol)
 }
 
 /// Unit vector of the drive: along F, or +x for a plate-driven channel.
@@ -381,5 +382,31 @@ pub fn flow_summary(s: &crate::Resolved, particles: (usize, usize), d: &Diagnost
         seepage_velocity: None,
         plume_m0: None,
         recording: None,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::is_steady;
+    use crate::simulation::Diagnostics;
+
+    fn series(v: &[f64]) -> Vec<Diagnostics> {
+        v.iter()
+            .enumerate()
+            .map(|(i, &v)| {
+                let mut d: Diagnostics = serde_json::from_str(&format!("{{\"time\":{},\"step\":{i},\"tau\":0,\"darcy_velocity\":[{v},0],\"u_max\":0,\"drag\":[],\"drag_dimensionless\":null,\"reynolds\":0,\"mach\":0,\"max_density_deviation\":0,\"kinetic_energy\":0,\"mass\":0,\"porosity_represented\":0,\"velocity_noise\":0,\"min_separation\":0,\"tracers\":null,\"plume\":null}}", i as f64 * 0.01)).unwrap();
+                d.step = i as u64;
+                d
+            })
+            .collect()
+    }
+
+    #[test]
+    fn an_oscillation_crossing_its_earlier_value_is_not_steady() {
+        // the two ends of the 0.02 s window agree, the middle does not
+        let osc = series(&[1.0, 1.3, 1.36, 1.33, 1.36]);
+        assert!(!is_steady(&osc, [1.0, 0.0], 0.02, 1e-3));
+        let flat = series(&[1.0, 1.3, 1.36, 1.3600, 1.3601]);
+        assert!(is_steady(&flat, [1.0, 0.0], 0.02, 1e-3));
     }
 }

@@ -30,6 +30,11 @@ fn bad_values_name_the_field_and_the_range() {
     expect_input_error(&["run", "--set", "numerics.viscous_coeff=0.2"], &["numerics.viscous_coeff", "0.125"]);
     expect_input_error(&["run", "--set", "geometry.colour=1"], &["unknown field", "colour"]);
     expect_input_error(&["run", "no-such-scene"], &["unknown scene"]);
+    expect_input_error(&["run", "--set", "numerics.shifting=200"], &["numerics.shifting", "[0, 100]"]);
+    // eq 3.22 refines a sound speed that is not given; the pre-run must itself be a valid scene
+    expect_input_error(&["run", "--set", "fluid.prerun_across=30"], &["fluid.prerun_across", "fluid.sound_speed"]);
+    expect_input_error(&["run", "poiseuille", "--set", "fluid.prerun_across=4"], &["fluid.prerun_across", "[8, 400]"]);
+    expect_input_error(&["run", "convection-square", "--set", "fluid.prerun_across=8"], &["fluid.prerun_across", "not a valid scene", "throat"]);
 }
 
 #[test]

@@ -12,7 +12,7 @@ fn rel(a: f64, b: f64) -> f64 {
 fn square_lattice_permeability_within_6_percent_of_table_3_1() {
     let table = flow_table("flow_square_lattice.csv");
     let row = &table[1]; // simulation 2: n = 0.5, F = 0.049
-    let s = run_scene("square-lattice", &["resolution.across=60"]);
+    let s = run_scene("square-lattice", &["resolution.across=84"]);
     let k = s.permeability.unwrap();
     eprintln!("square n=0.5: k = {k:.4e} (table {:.3e}, {:+.2}%), Fbar_d = {:?} (table {})", row.k, 100.0 * rel(k, row.k), s.drag_dimensionless, row.fbar_d);
     assert!(s.steady);
@@ -32,7 +32,7 @@ fn square_lattice_permeability_within_6_percent_of_table_3_1() {
 fn hexagonal_lattice_permeability_within_6_percent_of_table_3_2() {
     let table = flow_table("flow_hexagonal_lattice.csv");
     let row = &table[1];
-    let s = run_scene("hexagonal-lattice", &["resolution.across=50"]);
+    let s = run_scene("hexagonal-lattice", &["resolution.across=84"]);
     let k = s.permeability.unwrap();
     eprintln!("hexagonal n=0.5: k = {k:.4e} (table {:.3e}, {:+.2}%), Fbar_d = {:?} (table {})", row.k, 100.0 * rel(k, row.k), s.drag_dimensionless, row.fbar_d);
     assert!(s.steady);
@@ -105,4 +105,50 @@ fn cylinder_re1_reaches_steady_state_near_the_dilute_stokes_drag() {
     assert!(s.steady && s.steps < 3000);
     assert!((re_r - 1.0).abs() < 0.1);
     assert!(rel(fd, sa).abs() < 0.06);
+}
+
+/// Largest |v(t) / v_steady - 1| of the Darcy velocity over t >= `from`, for a run of
+/// `steps` steps of square-lattice at 42 across.
+fn drift_after_lattice_breaks(extra: &[&str], steps: u64, from: f64) -> (f64, f64) {
+    let mut o: Vec<String> = ["resolution.across=42", "time.steady_tol=1e-12", "time.end=100", "record.diagnostics_every=50"].iter().map(|s| s.to_string()).collect();
+    o.extend(extra.iter().map(|s| s.to_string()));
+    let mut first: Vec<&str> = vec!["resolution.across=42"];
+    first.extend_from_slice(extra);
+    let steady = run_scene("square-lattice", &first).darcy_velocity[0];
+    let mut sim = poresph::Simulation::new(poresph::load_scene("square-lattice", &o).unwrap());
+    let out = poresph::run::run(&mut sim, Some(steps), &mut poresph::run::Quiet).unwrap();
+    let worst = out.history.iter().filter(|d| d.time >= from).map(|d| (d.darcy_velocity[0] / steady - 1.0).abs()).fold(0.0, f64::max);
+    (worst, sim.health().min_separation)
+}
+
+#[test]
+fn shifting_holds_the_darcy_velocity_as_the_particles_disorder() {
+    // Section 3.4.2.4 at 42 across: the lattice breaks up at t = 0.3-0.8 s (5,000 steps reach
+    // t = 2 s). With the report's scheme the Darcy velocity then falls 1.5-4.5% below its
+    // steady value and particles pair up; particle shifting with chi = 0.02 (the built-in
+    // numerics) keeps it within 1% and the particles apart.
+    let (shifted, sep) = drift_after_lattice_breaks(&[], 5000, 0.3);
+    let (report, sep_report) = drift_after_lattice_breaks(&["numerics.shifting=0", "numerics.background_pressure=1"], 5000, 0.3);
+    eprintln!("largest drift after t = 0.3 s: {:.2}% shifted (min separation {sep:.3} dx), {:.2}% with the report's scheme ({sep_report:.3} dx)", 100.0 * shifted, 100.0 * report);
+    assert!(shifted < 0.01, "{shifted}");
+    assert!(report > 0.015, "the report's scheme drifted only {report}: the test no longer shows what shifting fixes");
+    assert!(sep > 0.15, "{sep}");
+}
+
+#[test]
+fn sound_speed_from_a_prerun_holds_the_density_variation_near_lambda() {
+    // Eq 3.22: a pre-run at 30 across measures Delta L between the densest and lightest
+    // particles; c^2 = F Delta L / lambda then gives a density variation of about lambda = 1%.
+    let text = poresph::scene::builtin_text("square-lattice").unwrap().replace("sound_speed = 0.045", "prerun_across = 30");
+    let scene = poresph::scene::parse_scene(&text, &["resolution.across=42".to_string()]).unwrap();
+    let c_eq_3_20 = scene.c;
+    let scene = poresph::prerun::refine_sound_speed(scene).unwrap();
+    assert!(matches!(scene.sound_speed_source, poresph::scene::SoundSpeedSource::Eq3_22 { across: 30, .. }));
+    let c = scene.c;
+    let mut sim = poresph::Simulation::new(scene);
+    let out = poresph::run::run(&mut sim, None, &mut poresph::run::Quiet).unwrap();
+    let s = poresph::run::summarise(&sim, &out);
+    eprintln!("eq 3.20: c = {c_eq_3_20:.4e} m/s; eq 3.22: c = {c:.4e} m/s (the report chose 0.045); max density deviation {:.3}%", 100.0 * s.max_density_deviation);
+    assert!(c < c_eq_3_20, "eq 3.22 should lower the guess of eq 3.20 here ({c} vs {c_eq_3_20})");
+    assert!(s.max_density_deviation > 0.004 && s.max_density_deviation <= 0.01, "{}", s.max_density_deviation);
 }

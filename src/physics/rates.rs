@@ -312,7 +312,7 @@ mod tests {
             walls_move: false,
         };
         let mut r = Rates::default();
-        compute_rates::<QuinticSpline>(&inp, &mut r, false);
+        compute_rates::<QuinticSpline>(&inp, &mut r, false, true);
         let (mut sx, mut sy, mut scale) = (0.0, 0.0, 0.0);
         for i in 0..p.len() {
             sx += p.mass[i] * r.ax[i];

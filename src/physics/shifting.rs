@@ -1,20 +1,23 @@
-//! Particle shifting: an optional numerical regulariser that the report does not use.
+//! Particle shifting: a numerical regulariser that the report does not use.
 //!
 //! In a steady flow the particles of chapter 3 keep their lattice for a while and then, as
-//! they shear past the inclusions, disorder and pair up (section 3.4.2.4). On a disordered
-//! and clumped field the kernel sums lose their accuracy and the Darcy velocity of the
-//! square lattice falls several per cent below its ordered steady value. Shifting moves each
-//! fluid particle a little down the gradient of the particle concentration, so that the
-//! particles stay evenly spread without a lattice (Lind et al. 2012, J. Comput. Phys. 231,
-//! with the advective scaling of Skillen et al. 2013, Comput. Methods Appl. Mech. Eng. 265):
+//! they shear past the inclusions, disorder and pair up (section 3.4.2.4). On a disordered,
+//! clumped field the kernel sums lose accuracy: with the report's settings the Darcy
+//! velocity of `square-lattice` falls 3-8% below its ordered steady value once the lattice
+//! breaks (t = 0.3-0.8 s) and stays about 3% low. Shifting moves each fluid particle a little
+//! down the gradient of the particle concentration, so that the particles stay evenly spread
+//! without a lattice (Lind et al. 2012, J. Comput. Phys. 231, 1499; with the advective
+//! scaling of Skillen et al. 2013, Comput. Methods Appl. Mech. Eng. 265, 163):
 //!
 //!   dr_a = -A h |u_a| tau grad C_a,
 //!   grad C_a = sum_b V_b (1 + R (W_ab / W(dx))^4) grad_a W_ab,   R = 0.2,
 //!
-//! so a particle moves by at most a small share of the distance it is carried, and a
-//! particle at rest never moves. Velocity and density are carried to the new position by a
-//! first-order Taylor step, u_a += (grad u)_a dr_a, with the SPH gradients over the same
-//! neighbours (boundary particles with the extrapolated velocities of eq 3.40).
+//! so a particle moves by a small share of the distance it is carried (at most 0.05 dx per
+//! step), and a particle at rest never moves. Velocity and density are carried to the new
+//! position by a first-order Taylor step, u_a += (grad u)_a . dr_a, with SPH gradients over
+//! the same neighbours (boundary particles with the extrapolated velocities of eq 3.40). The
+//! sums are taken in the midpoint pass of the step (the pairs are there already) and the
+//! shift is applied after the corrector.
 
 use crate::kernels::Kernel;
 

@@ -288,9 +288,11 @@ pub struct NumericsSpec {
     #[serde(default = "d_gamma")]
     pub tait_gamma: f64,
     /// For `eos = "linear"`: the fraction chi of c^2 rho0 kept as background pressure,
-    /// p = c^2 (rho - rho0) + chi c^2 rho0. chi = 1 is eq 3.18 (p = c^2 rho); a constant offset
-    /// leaves the continuum model unchanged but scales the SPH error of the pressure term on a
-    /// disordered particle field (see README).
+    /// p = c^2 (rho - rho0) + chi c^2 rho0. chi = 1 is eq 3.18 (p = c^2 rho, the report's); a
+    /// constant offset leaves the continuum model unchanged but scales the SPH error of the
+    /// pressure term on a disordered particle field. Default 0.02, with particle shifting
+    /// keeping the particles spread (see README, Long runs); with chi = 0.02 the pressure stays
+    /// positive while the density varies by less than 2%.
     #[serde(default = "d_background")]
     pub background_pressure: f64,
     /// Steps between density resets by summation (eq 3.7); 0 turns resets off.
@@ -333,8 +335,8 @@ pub struct NumericsSpec {
     pub advection_coeff: f64,
     /// Particle shifting coefficient A (not in the report; see `physics::shifting`): each
     /// fluid particle moves by -A h |u| tau grad C per step to keep the particles evenly
-    /// spread. 0 turns it off.
-    #[serde(default)]
+    /// spread. Default 8; 0 turns it off (with `background_pressure = 1`: the report's scheme).
+    #[serde(default = "d_shifting")]
     pub shifting: f64,
 }
 
@@ -361,7 +363,10 @@ fn d_gamma() -> f64 {
     7.0
 }
 fn d_background() -> f64 {
-    1.0
+    0.02
+}
+fn d_shifting() -> f64 {
+    8.0
 }
 fn d_reset() -> u32 {
     50
@@ -399,7 +404,7 @@ impl Default for NumericsSpec {
             skin: d_skin(),
             transport_flow: TransportFlow::Live,
             advection_coeff: d_advection(),
-            shifting: 0.0,
+            shifting: d_shifting(),
         }
     }
 }

@@ -370,8 +370,8 @@ impl Resolved {
         in_range("numerics.max_mach", n.max_mach, 0.0, 10.0, "")?;
         in_range("numerics.max_velocity_noise", n.max_velocity_noise, 0.0, 100.0, "")?;
         in_range("numerics.advection_coeff", n.advection_coeff, 0.0, 1.0, " (tau <= advection_coeff / max |grad u| in frozen flow)")?;
-        if !(n.shifting.is_finite() && (0.0..=10.0).contains(&n.shifting)) {
-            return Err(SceneError::invalid("numerics.shifting", format!("must lie in [0, 10] (0: off; 1-6 are usual); got {}", n.shifting)));
+        if !(n.shifting.is_finite() && (0.0..=100.0).contains(&n.shifting)) {
+            return Err(SceneError::invalid("numerics.shifting", format!("must lie in [0, 100] (0: off); got {}", n.shifting)));
         }
         if n.transport_flow == crate::scene::TransportFlow::Frozen && !(dispersion || file.tracers.is_some()) {
             return Err(SceneError::invalid("numerics.transport_flow", "\"frozen\" needs something to carry: a [tracers] table or physics = \"dispersion\""));

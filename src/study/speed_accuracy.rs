@@ -62,6 +62,7 @@ fn flow_series(baseline: &[u32], r: &[u32], half_and_double_c: [(&str, &str); 2]
     let [(half, half_set), (double, double_set)] = half_and_double_c;
     vec![
         series("quintic h = 2 dx (built-in)", &[], baseline),
+        series("the report's scheme (eq 3.18, no shifting)", &crate::study::stability::REPORT_SCHEME, r),
         series("cubic spline", &["resolution.kernel=cubic"], r),
         series("Wendland C2", &["resolution.kernel=wendland"], r),
         series("quintic h = 1.5 dx", &["resolution.h_over_dx=1.5"], r),

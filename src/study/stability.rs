@@ -50,8 +50,13 @@ pub struct CaseResult {
     pub wall_seconds: f64,
 }
 
+/// The failure modes are those of the report's scheme: its flow cases run with eq 3.18 and
+/// without particle shifting (the built-in numerics differ; see README, Long runs).
+pub const REPORT_SCHEME: [&str; 2] = ["numerics.background_pressure=1", "numerics.shifting=0"];
+
 fn case(mode: &'static str, scene: &'static str, overrides: &[&str], max_steps: u64, expected: Outcome) -> Case {
-    Case { mode, scene, overrides: overrides.iter().map(|s| s.to_string()).collect(), max_steps, expected }
+    let report = if scene.starts_with("diffusion") { &[][..] } else { &REPORT_SCHEME[..] };
+    Case { mode, scene, overrides: report.iter().chain(overrides).map(|s| s.to_string()).collect(), max_steps, expected }
 }
 
 /// The failure modes of sections 3.2.1, 3.2.6, 3.3 and 4.2, each with a control that differs
@@ -62,7 +67,7 @@ pub fn failure_modes() -> Vec<Case> {
     let sq: &[&str] = &["resolution.across=42", "time.steady_window=100"];
     let with = |extra: &[&'static str]| -> Vec<&'static str> { sq.iter().copied().chain(extra.iter().copied()).collect() };
     vec![
-        case("control: quintic spline, eq 3.18 (the built-in square lattice)", "square-lattice", &with(&[]), 1500, Stable),
+        case("control: quintic spline, eq 3.18 (the square lattice of Table 3.1)", "square-lattice", &with(&[]), 1500, Stable),
         case("cubic spline at low Re (section 3.2.6)", "square-lattice", &with(&["resolution.kernel=cubic"]), 1500, Noisy),
         case("Tait, gamma = 7, at low Re (eq 3.17, section 3.2.1)", "square-lattice", &with(&["numerics.eos=tait"]), 1500, Noisy),
         case("control: eq 3.18 started 5% below rho0", "square-lattice", &["resolution.across=30", "time.steady_window=100", "fluid.initial_density=950"], 1500, Noisy),
@@ -96,7 +101,7 @@ pub fn coefficient_grid() -> Vec<GridCase> {
     let mut v = vec![];
     for (kernel, name) in GRID_KERNELS.iter().enumerate() {
         for coeff in [0.0625, 0.125, 0.1875, 0.25, 0.5] {
-            let o = vec![format!("resolution.kernel={name}"), format!("numerics.viscous_coeff={coeff}"), "numerics.unchecked_coefficients=true".into(), "resolution.across=20".into(), "time.end=0.5".into()];
+            let o = vec![REPORT_SCHEME[0].into(), REPORT_SCHEME[1].into(), format!("resolution.kernel={name}"), format!("numerics.viscous_coeff={coeff}"), "numerics.unchecked_coefficients=true".into(), "resolution.across=20".into(), "time.end=0.5".into()];
             let expected = if coeff <= 0.125 { Outcome::Stable } else { Outcome::Unstable };
             let case = Case { mode: "eq 3.47 coefficient against kernel (Poiseuille, 20 across)", scene: "poiseuille", overrides: o, max_steps: 5000, expected };
             v.push(GridCase { kernel, coeff, case });
