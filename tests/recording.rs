@@ -190,13 +190,14 @@ fn a_resumed_run_ends_bit_for_bit_like_an_uninterrupted_one() {
     let sets = ["resolution.length=throat", "resolution.across=12", "tracers.duration=2", "record.particles_every=500"];
     let (full, part, cont) = (tmp("full.mcap"), tmp("part.mcap"), tmp("cont.mcap"));
     let a = run_to(&full, "convection-square", &sets);
-    let mut args = vec!["run", "convection-square", "--max-steps", "1500", "--out", part.to_str().unwrap(), "--json"];
+    // (steady and tagged at about step 550 of 1,239)
+    let mut args = vec!["run", "convection-square", "--max-steps", "1000", "--out", part.to_str().unwrap(), "--json"];
     for s in &sets {
         args.extend(["--set", s]);
     }
     let b = json(&args);
-    assert_eq!(b["steps"], 1500);
-    assert!(a["steps"].as_u64().unwrap() > 1500, "the full run must go past the cut");
+    assert_eq!(b["steps"], 1000);
+    assert!(a["steps"].as_u64().unwrap() > 1000, "the full run must go past the cut");
     let c = json(&["run", "--resume", part.to_str().unwrap(), "--out", cont.to_str().unwrap(), "--json"]);
     assert_eq!(results(c), results(a), "final results after resuming");
     // the continued recording replays like the uninterrupted one
