@@ -111,12 +111,28 @@ fn ellipse_lattice_against_fem() {
 #[test]
 #[ignore]
 fn square_lattice_long_run_stays_near_its_steady_darcy_velocity() {
-    // Section 3.4.2.4: 40,000 steps; the Darcy velocity should stay within 1% of its steady value.
+    // Section 3.4.2.4: 40,000 steps; the Darcy velocity should stay within 1% of its steady
+    // value at every diagnostic after steady state, not only at the end.
     let steady = run_scene("square-lattice", &[]);
-    let long = run_scene("square-lattice", &["time.steady_tol=1e-12", "time.end=100", "time.max_steps=40000", "record.diagnostics_every=1000"]);
-    let drift = long.darcy_velocity[0] / steady.darcy_velocity[0] - 1.0;
-    eprintln!("long run: steady v = {:.4e} at step {}, v after {} steps = {:.4e} ({:+.2}%)", steady.darcy_velocity[0], steady.steps, long.steps, long.darcy_velocity[0], 100.0 * drift);
-    assert!(drift.abs() < 0.01);
+    let o: Vec<String> = ["time.steady_tol=1e-12", "time.end=100", "time.max_steps=40000", "record.diagnostics_every=100"].iter().map(|s| s.to_string()).collect();
+    let mut sim = poresph::Simulation::new(poresph::load_scene("square-lattice", &o).unwrap());
+    let out = poresph::run::run(&mut sim, None, &mut poresph::run::Quiet).unwrap();
+    let v0 = steady.darcy_velocity[0];
+    let drift = |d: &poresph::simulation::Diagnostics| d.darcy_velocity[0] / v0 - 1.0;
+    let after: Vec<&poresph::simulation::Diagnostics> = out.history.iter().filter(|d| d.step >= steady.steps).collect();
+    let worst = after.iter().copied().max_by(|a, b| drift(a).abs().total_cmp(&drift(b).abs())).unwrap();
+    let last = out.history.last().unwrap();
+    eprintln!(
+        "long run: steady v = {v0:.4e} at step {}, v after {} steps = {:.4e} ({:+.2}%), largest deviation {:+.2}% at step {}",
+        steady.steps,
+        last.step,
+        last.darcy_velocity[0],
+        100.0 * drift(last),
+        100.0 * drift(worst),
+        worst.step
+    );
+    assert_eq!(last.step, 40000);
+    assert!(drift(worst).abs() < 0.01);
 }
 
 /// Table 5.3 with the built-in scenes and 200 s of tracer travel (about 10-20 minutes each);

@@ -82,9 +82,11 @@ pub fn plan(case: Case, quick: bool) -> Vec<Series> {
             &[10, 20, 40],
             [("c from eq 3.20 with lambda = 4% (c / 2)", "fluid.lambda=0.04"), ("c from eq 3.20 with lambda = 0.25% (2 c)", "fluid.lambda=0.0025")],
         ),
+        // (from 42 across: at 30 the step-to-step jitter of the Darcy velocity, 0.2-0.6%, keeps
+        // the whole-window steady test from passing)
         Case::SquarePermeability => flow_series(
-            &[30, 60, 120],
-            &[30, 60],
+            &[42, 84, 168],
+            &[42, 84],
             [("c = 0.0225 m/s (c / 2)", "fluid.sound_speed=0.0225"), ("c = 0.09 m/s (2 c)", "fluid.sound_speed=0.09")],
         ),
         Case::SquareDiffusivity => {
