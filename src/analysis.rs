@@ -316,3 +316,75 @@ pub fn plume_results(diag: &[Diagnostics], e: [f64; 2]) -> Option<(Dispersion, S
     let s = seepage(&w, &diagnostics_frame(diag).ok()?, e).ok()??;
     Some((d, s))
 }
+
+/// A limit estimated by Richardson extrapolation from runs at rising resolution.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Extrapolation {
+    pub limit: f64,
+    /// The order of convergence used: observed from three runs, or assumed.
+    pub order: f64,
+    pub observed: bool,
+}
+
+/// The limit of f(N) = f_inf + C N^-p from runs at two resolutions (particles across,
+/// `n_coarse` < `n_fine`) at an assumed order p.
+pub fn richardson_at_order(n_coarse: f64, f_coarse: f64, n_fine: f64, f_fine: f64, order: f64) -> f64 {
+    f_fine + (f_fine - f_coarse) / ((n_fine / n_coarse).powf(order) - 1.0)
+}
+
+/// Richardson extrapolation of f(N) = f_inf + C N^-p from three runs at rising resolutions
+/// `n` (particles across; the ratios need not be equal). The order p is the one the three
+/// values imply when their differences keep one sign and shrink (solved by bisection in
+/// [0.5, 6]); otherwise `assumed` is used with the two finest runs.
+pub fn richardson(n: [f64; 3], f: [f64; 3], assumed: f64) -> Extrapolation {
+    let (d1, d2) = (f[1] - f[0], f[2] - f[1]);
+    // d1/d2 = (N0^-p - N1^-p) / (N1^-p - N2^-p), which rises with p
+    let ratio = |p: f64| (n[0].powf(-p) - n[1].powf(-p)) / (n[1].powf(-p) - n[2].powf(-p));
+    let target = d1 / d2;
+    let (mut lo, mut hi) = (0.5, 6.0);
+    let observed = d1 != 0.0 && d2 != 0.0 && target > 0.0 && target.is_finite() && ratio(lo) < target && target < ratio(hi);
+    let order = if observed {
+        for _ in 0..100 {
+            let mid = 0.5 * (lo + hi);
+            if ratio(mid) < target {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        0.5 * (lo + hi)
+    } else {
+        assumed
+    };
+    Extrapolation { limit: richardson_at_order(n[1], f[1], n[2], f[2], order), order, observed }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn richardson_recovers_the_limit_and_order_at_unequal_ratios() {
+        // f = 1 + 0.3 N^-2 at N = 10, 14, 20 (ratios 1.4 and 1.43)
+        let n = [10.0, 14.0, 20.0];
+        let f = n.map(|x: f64| 1.0 + 0.3 * x.powi(-2));
+        let e = richardson(n, f, 1.0);
+        assert!(e.observed && (e.order - 2.0).abs() < 1e-9, "{e:?}");
+        assert!((e.limit - 1.0).abs() < 1e-12, "{e:?}");
+        // and at order 1.3 with equal ratios
+        let n = [10.0, 20.0, 40.0];
+        let f = n.map(|x: f64| 2.0 - 0.7 * x.powf(-1.3));
+        let e = richardson(n, f, 2.0);
+        assert!(e.observed && (e.order - 1.3).abs() < 1e-9 && (e.limit - 2.0).abs() < 1e-12, "{e:?}");
+    }
+
+    #[test]
+    fn richardson_falls_back_to_the_assumed_order_when_differences_do_not_shrink() {
+        // non-monotone: the two finest at order 2
+        let e = richardson([10.0, 20.0, 40.0], [1.0, 1.2, 1.1], 2.0);
+        assert!(!e.observed && e.order == 2.0);
+        assert!((e.limit - (1.1 - 0.1 / 3.0)).abs() < 1e-12, "{e:?}");
+        // growing differences
+        assert!(!richardson([10.0, 20.0, 40.0], [1.0, 1.1, 1.4], 2.0).observed);
+    }
+}

@@ -4,20 +4,6 @@
 mod common;
 use common::{flow_table, json, perrins_hexagonal_d_star, rayleigh_square_d_star, richardson1, run_diffusion, run_scene, sangani_acrivos_drag, transport_table};
 
-/// Richardson extrapolation from three resolutions n1 < n2 < n3 (particles across), with the
-/// observed order when the differences are monotone, else order 2. Returns (limit, order).
-fn richardson(n: [f64; 3], k: [f64; 3]) -> (f64, f64) {
-    let (d1, d2) = (k[1] - k[0], k[2] - k[1]);
-    let order = if d1 * d2 > 0.0 && n[1] / n[0] == n[2] / n[1] {
-        (d1 / d2).ln() / (n[1] / n[0]).ln()
-    } else {
-        2.0
-    };
-    let order = order.clamp(0.5, 4.0);
-    let r = n[2] / n[1];
-    (k[2] + (k[2] - k[1]) / (r.powf(order) - 1.0), order)
-}
-
 fn study(scene: &str, table_file: &str, row: usize, extra: &[&str], across: [u32; 3]) {
     let table = flow_table(table_file);
     let t = &table[row];
@@ -44,9 +30,10 @@ fn study(scene: &str, table_file: &str, row: usize, extra: &[&str], across: [u32
         );
         assert!(s.darcy_check_error.unwrap().abs() < 0.02);
     }
-    let n = across.map(|a| a as f64);
-    let (lim, order) = richardson(n, ks);
-    eprintln!("{scene} n={}: Richardson limit k = {lim:.4e} (order {order:.2}), {:+.2}% vs table {:.3e}", t.n, 100.0 * (lim / t.k - 1.0), t.k);
+    let e = poresph::analysis::richardson(across.map(|a| a as f64), ks, 2.0);
+    let (lim, order) = (e.limit, e.order);
+    let how = if e.observed { "observed" } else { "assumed" };
+    eprintln!("{scene} n={}: Richardson limit k = {lim:.4e} (order {order:.2}, {how}), {:+.2}% vs table {:.3e}", t.n, 100.0 * (lim / t.k - 1.0), t.k);
     assert!((ks[2] / t.k - 1.0).abs() < 0.06, "finest run outside 6% of the table");
     if scene == "square-lattice" {
         let exact = 1.2e-3f64.powi(2) / sangani_acrivos_drag(1.0 - t.n);

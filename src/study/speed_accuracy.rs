@@ -180,21 +180,19 @@ fn run_one(case: Case, s: &Series, across: u32) -> Result<(f64, usize, u64, f64)
 /// order when the differences shrink monotonically, else first order from the two finest.
 /// Returns (extrapolated value, |extrapolated - finest|, description).
 pub fn self_reference(values: &[f64]) -> Option<(f64, f64, String)> {
+    use crate::analysis::{richardson, richardson_at_order};
     let n = values.len();
     if n < 2 {
         return None;
     }
     let (f2, f3) = (values[n - 2], values[n - 1]);
     if n >= 3 {
-        let f1 = values[n - 3];
-        let (d1, d2) = (f2 - f1, f3 - f2);
-        if d1 != 0.0 && d2 != 0.0 && d1.signum() == d2.signum() && d2.abs() < d1.abs() {
-            let p = (d1 / d2).log2();
-            let ext = f3 + d2 / (2f64.powf(p) - 1.0);
-            return Some((ext, (ext - f3).abs(), format!("Richardson from the three finest baseline runs, observed order {p:.2}")));
+        let e = richardson([1.0, 2.0, 4.0], [values[n - 3], f2, f3], 1.0);
+        if e.observed {
+            return Some((e.limit, (e.limit - f3).abs(), format!("Richardson from the three finest baseline runs, observed order {:.2}", e.order)));
         }
     }
-    let ext = 2.0 * f3 - f2;
+    let ext = richardson_at_order(1.0, f2, 2.0, f3, 1.0);
     Some((ext, (ext - f3).abs(), "first-order Richardson from the two finest baseline runs".into()))
 }
 
