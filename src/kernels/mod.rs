@@ -23,6 +23,11 @@ pub trait Kernel: Copy + Send + Sync + 'static {
     fn f(q: f64) -> f64;
     /// Derivative df/dq.
     fn df(q: f64) -> f64;
+    /// f(q) and df/dq together (a kernel can share the work of the two).
+    #[inline(always)]
+    fn f_df(q: f64) -> (f64, f64) {
+        (Self::f(q), Self::df(q))
+    }
 
     /// W(r, h).
     #[inline(always)]
@@ -181,5 +186,19 @@ mod tests {
             assert_eq!(kind.w(kind.support() * h * 1.01, h), 0.0);
             assert_eq!(kind.dw_dr(kind.support() * h * 1.01, h), 0.0);
         }
+    }
+
+    #[test]
+    fn joint_evaluation_matches_the_separate_ones() {
+        fn check<K: Kernel>() {
+            for k in 0..=130 {
+                let q = k as f64 * K::SUPPORT / 120.0;
+                let (f, df) = K::f_df(q);
+                assert!((f - K::f(q)).abs() <= 1e-12 * K::f(0.0) && (df - K::df(q)).abs() <= 1e-12 * K::f(0.0), "q = {q}");
+            }
+        }
+        check::<QuinticSpline>();
+        check::<CubicSpline>();
+        check::<WendlandC2>();
     }
 }

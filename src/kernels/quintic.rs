@@ -10,18 +10,17 @@ impl Kernel for QuinticSpline {
 
     #[inline(always)]
     fn f(q: f64) -> f64 {
-        let a = (3.0 - q).max(0.0);
-        let b = (2.0 - q).max(0.0);
-        let c = (1.0 - q).max(0.0);
-        let p5 = |x: f64| {
-            let x2 = x * x;
-            x2 * x2 * x
-        };
-        p5(a) - 6.0 * p5(b) + 15.0 * p5(c)
+        Self::f_df(q).0
     }
 
     #[inline(always)]
     fn df(q: f64) -> f64 {
+        Self::f_df(q).1
+    }
+
+    /// Both from the same fourth powers (the unused half is dropped by the compiler).
+    #[inline(always)]
+    fn f_df(q: f64) -> (f64, f64) {
         let a = (3.0 - q).max(0.0);
         let b = (2.0 - q).max(0.0);
         let c = (1.0 - q).max(0.0);
@@ -29,6 +28,7 @@ impl Kernel for QuinticSpline {
             let x2 = x * x;
             x2 * x2
         };
-        -5.0 * (p4(a) - 6.0 * p4(b) + 15.0 * p4(c))
+        let (a4, b4, c4) = (p4(a), p4(b), p4(c));
+        (a4 * a - 6.0 * b4 * b + 15.0 * c4 * c, -5.0 * (a4 - 6.0 * b4 + 15.0 * c4))
     }
 }

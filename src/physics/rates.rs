@@ -103,6 +103,8 @@ fn compute_rates_with<K: Kernel, const SHIFT: bool>(inp: &RateInputs, out: &mut 
     let inv_h = 1.0 / inp.h;
     // dW/dr / r = sigma / h^3 f'(r / h) / r
     let c3 = K::SIGMA * inv_h * inv_h * inv_h;
+    // W = sigma / h^2 f(q)
+    let w_norm = K::SIGMA * inv_h * inv_h;
     let support2 = (K::SUPPORT * inp.h).powi(2);
     let h = inp.h;
     let nf = inp.n_fluid;
@@ -136,7 +138,9 @@ fn compute_rates_with<K: Kernel, const SHIFT: bool>(inp: &RateInputs, out: &mut 
                     continue;
                 }
                 let r = r2.sqrt().max(1e-12 * h);
-                let fab = c3 * K::df(r * inv_h) / r;
+                // f(q) serves only shifting's anti-clumping weight (dropped without shifting)
+                let (fq, dfq) = K::f_df(r * inv_h);
+                let fab = c3 * dfq / r;
                 let (ubx, uby, mb, inv_rb, pb) = (q[2], q[3], q[4], q[5], q[6]);
                 dr += mb * ((ua[0] - ubx) * dx + (ua[1] - uby) * dy) * fab;
                 let pc = -mb * (pa + pb) * inv_ra * inv_rb * fab;
@@ -161,7 +165,7 @@ fn compute_rates_with<K: Kernel, const SHIFT: bool>(inp: &RateInputs, out: &mut 
                 acx += pc * dx + vc * (ua[0] - vb[0]);
                 acy += pc * dy + vc * (ua[1] - vb[1]);
                 if SHIFT {
-                    sh.add(&clump, K::w(r, h), mb * inv_rb * fab, dx, dy, [vb[0] - ua[0], vb[1] - ua[1]], q[7] - ra);
+                    sh.add(&clump, w_norm * fq, mb * inv_rb * fab, dx, dy, [vb[0] - ua[0], vb[1] - ua[1]], q[7] - ra);
                 }
             }
             *axo = acx + inp.force[0];
