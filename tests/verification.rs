@@ -4,7 +4,9 @@
 mod common;
 use common::{flow_table, json, perrins_hexagonal_d_star, rayleigh_square_d_star, richardson1, run_diffusion, run_scene, sangani_acrivos_drag, transport_table};
 
-fn study(scene: &str, table_file: &str, row: usize, extra: &[&str], across: [u32; 3]) {
+/// Runs a three-resolution convergence study of one table row; returns the finest k over the
+/// table's.
+fn study(scene: &str, table_file: &str, row: usize, extra: &[&str], across: [u32; 3]) -> f64 {
     let table = flow_table(table_file);
     let t = &table[row];
     let mut ks = [0.0; 3];
@@ -34,9 +36,18 @@ fn study(scene: &str, table_file: &str, row: usize, extra: &[&str], across: [u32
     let (lim, order) = (e.limit, e.order);
     let how = if e.observed { "observed" } else { "assumed" };
     eprintln!("{scene} n={}: Richardson limit k = {lim:.4e} (order {order:.2}, {how}), {:+.2}% vs table {:.3e}", t.n, 100.0 * (lim / t.k - 1.0), t.k);
-    assert!((ks[2] / t.k - 1.0).abs() < 0.06, "finest run outside 6% of the table");
-    if scene == "square-lattice" {
-        let exact = 1.2e-3f64.powi(2) / sangani_acrivos_drag(1.0 - t.n);
+    assert!(e.observed, "k does not converge monotonically: {ks:?}");
+    // The converged estimate lands within 6% of the table (the report's values lie 1-5% below
+    // the converged solutions, so an accurate solver lands above them).
+    assert!((lim / t.k - 1.0).abs() < 0.06, "Richardson limit outside 6% of the table");
+    let exact = (scene == "square-lattice").then(|| 1.2e-3f64.powi(2) / sangani_acrivos_drag(1.0 - t.n));
+    // So does the finest run, except where the table itself lies more than 5% below the exact
+    // solution (square n = 0.3: 5.2%): 6% then leaves under 1% above the exact value, and the
+    // finest run is held to 1% of the exact value instead (below).
+    if exact.map_or(true, |e| t.k / e > 0.95) {
+        assert!((ks[2] / t.k - 1.0).abs() < 0.06, "finest run outside 6% of the table");
+    }
+    if let Some(exact) = exact {
         eprintln!(
             "{scene} n={}: Sangani-Acrivos k = {exact:.4e}; finest run {:+.2}%, Richardson {:+.2}%, report {:+.2}%",
             t.n,
@@ -46,6 +57,7 @@ fn study(scene: &str, table_file: &str, row: usize, extra: &[&str], across: [u32
         );
         assert!((ks[2] / exact - 1.0).abs() < 0.01, "finest run outside 1% of Sangani-Acrivos");
     }
+    ks[2] / t.k
 }
 
 #[test]
@@ -67,6 +79,15 @@ fn square_lattice_other_porosities() {
     study("square-lattice", "flow_square_lattice.csv", 0, &["resolution.length=\"throat\""], [14, 20, 28]);
     study("square-lattice", "flow_square_lattice.csv", 6, &["resolution.length=\"throat\""], [14, 20, 28]);
     study("square-lattice", "flow_square_lattice.csv", 7, &["resolution.length=\"throat\""], [10, 14, 20]);
+}
+
+#[test]
+#[ignore]
+fn square_lattice_n_0_3_at_h_1_5_dx() {
+    // The 68 um throat of n = 0.3 at h = 1.5 dx: the wall model's error is about a third of
+    // that at h = 2 dx for the same particles, so the finest run meets the table's 6% as well.
+    let ratio = study("square-lattice", "flow_square_lattice.csv", 7, &["resolution.length=\"throat\"", "resolution.h_over_dx=1.5"], [10, 14, 20]);
+    assert!((ratio - 1.0).abs() < 0.06, "finest run {:+.2}% vs the table", 100.0 * (ratio - 1.0));
 }
 
 #[test]
