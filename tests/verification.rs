@@ -2,7 +2,8 @@
 //! `cargo test --release --test verification -- --ignored --nocapture --test-threads 1`.
 
 mod common;
-use common::{flow_table, json, perrins_hexagonal_d_star, rayleigh_square_d_star, richardson1, run_diffusion, run_scene, sangani_acrivos_drag, transport_table};
+use poresph::analysis::richardson_at_order;
+use common::{flow_table, json, perrins_hexagonal_d_star, rayleigh_square_d_star, run_diffusion, run_scene, sangani_acrivos_drag, transport_table};
 
 /// Runs a three-resolution convergence study of one table row; returns the finest k over the
 /// table's.
@@ -240,7 +241,7 @@ fn table_4_2_circular_arrays() {
         let p = format!("geometry.porosity={n}");
         let runs: Vec<_> = across.iter().map(|a| run_diffusion(&scene, &[&p, &format!("resolution.across={a}")])).collect();
         let d: Vec<f64> = runs.iter().map(|r| r.d_star.unwrap().xx).collect();
-        let lim = richardson1(d[0], d[1]);
+        let lim = richardson_at_order(1.0, d[0], 2.0, d[1], 1.0);
         let exact = if array == "hexagonal" { perrins_hexagonal_d_star(n) } else { rayleigh_square_d_star(n) };
         let table = num(row, "d_star");
         eprintln!(
@@ -319,8 +320,8 @@ fn table_4_3_elliptical_arrays() {
     }
     let runs: Vec<_> = [20, 40, 80].iter().map(|a| run_diffusion("diffusivity-ellipse", &[&format!("resolution.across={a}")])).collect();
     let p: Vec<[f64; 2]> = runs.iter().map(|r| r.principal.unwrap()).collect();
-    let r1 = richardson1(p[1][0], p[2][0]);
-    let r2 = richardson1(p[1][1], p[2][1]);
+    let r1 = richardson_at_order(1.0, p[1][0], 2.0, p[2][0], 1.0);
+    let r2 = richardson_at_order(1.0, p[1][1], 2.0, p[2][1], 1.0);
     eprintln!("sq8 d1 = {:.4} / {:.4} / {:.4}, d2 = {:.4} / {:.4} / {:.4} at 20 / 40 / 80 across; Richardson d1 {r1:.4} (table 0.9093), d2 {r2:.4} (table 0.6677)", p[0][0], p[1][0], p[2][0], p[0][1], p[1][1], p[2][1]);
 }
 

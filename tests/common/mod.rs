@@ -99,7 +99,3 @@ pub fn run_diffusion(name: &str, overrides: &[&str]) -> poresph::diffusion::Diff
     sim.run(None, &mut poresph::diffusion::QuietDiffusion).unwrap_or_else(|e| panic!("{name} {overrides:?}: {e}"))
 }
 
-/// First-order Richardson extrapolation from spacings h and h/2.
-pub fn richardson1(coarse: f64, fine: f64) -> f64 {
-    2.0 * fine - coarse
-}
