@@ -152,6 +152,8 @@ pub fn flow_summary(s: &FlowSetup, particles: (usize, usize), d: &Diagnostics, s
         seepage_velocity: None,
         plume_m0: None,
         plume_scales: None,
+        dispersion_tensor: None,
+        cell_problem: None,
         notes: Vec::new(),
         recording: None,
     }

@@ -35,4 +35,6 @@ pub enum RunError {
     Unstable { step: u64, time: f64, diagnostic: String, cause: String },
     #[error("run stopped at step {step} (t = {time:.6e} s): the plume reached the edge of the concentration domain ({share:.3}% of the solute in its outermost cells of {cells:?}); enlarge transport.cells or shorten the run")]
     PlumeAtEdge { step: u64, time: f64, share: f64, cells: [usize; 2] },
+    #[error("the cell problem could not be solved at step {step} (t = {time:.6e} s): {message}")]
+    CellProblem { step: u64, time: f64, message: String },
 }

@@ -62,6 +62,30 @@ pub struct TracersMsg {
     pub path_length: Vec<f64>,
 }
 
+/// The solved cell problem of a dispersion scene (schemas/cell_problem.schema.json, JSON on
+/// /cell_problem): the tensor and the closure fields b_x, b_y at the fixed carriers.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct CellProblemMsg {
+    pub schema_version: String,
+    pub time: f64,
+    pub step: u64,
+    pub lx: f64,
+    pub ly: f64,
+    pub d0: f64,
+    pub advection: super::AdvectionScheme,
+    pub dispersion_tensor: super::DStar,
+    pub mean_velocity: [f64; 2],
+    pub solvability: f64,
+    pub grid_peclet: f64,
+    pub x: Vec<f64>,
+    pub y: Vec<f64>,
+    pub vx: Vec<f64>,
+    pub vy: Vec<f64>,
+    pub volume: Vec<f64>,
+    pub b_x: Vec<f64>,
+    pub b_y: Vec<f64>,
+}
+
 /// A run event (schemas/events.schema.json).
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct EventMsg {
@@ -107,6 +131,8 @@ pub enum EventKind {
     SourceReleased,
     /// The flow was frozen for the transport (`numerics.transport_flow = "frozen"`).
     FlowFrozen,
+    /// The cell problem of a dispersion scene was solved (`transport.problem = "cell"`).
+    CellSolved,
     Warning,
     Finished,
     Unstable,
@@ -122,6 +148,7 @@ impl EventKind {
             EventKind::TracersTagged => "tracers tagged",
             EventKind::SourceReleased => "source released",
             EventKind::FlowFrozen => "flow frozen",
+            EventKind::CellSolved => "cell problem solved",
             EventKind::Warning => "warning",
             EventKind::Finished => "finished",
             EventKind::Unstable => "unstable",

@@ -66,6 +66,12 @@ pub struct RunSummary {
     /// Dispersion runs: Pe, D_L/d0, D_T/d0 and the dispersivity alpha_L = D_L / v_s.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub plume_scales: Option<PlumeScales>,
+    /// Cell-problem runs: the tensor D*_ij, m^2/s (also under `cell_problem`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub dispersion_tensor: Option<super::DStar>,
+    /// Cell-problem runs: the long-time dispersion of the cell.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub cell_problem: Option<CellDispersion>,
     /// Why a printed result cannot be taken at face value (a negative D, D_T of a slab).
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub notes: Vec<String>,
@@ -175,6 +181,67 @@ pub enum TransportProblem {
     Slab,
     /// C = C0 in a disk of `radius` at t = 0 (eq 4.24).
     Disk,
+    /// Dispersion only: the long-time dispersion tensor of the unit cell in the steady flow,
+    /// from the closure (cell) problem of Brenner (1980) solved on the SPH particles; no plume.
+    Cell,
+}
+
+/// How the advection term u . grad b of the cell problem is discretised on the particles.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, schemars::JsonSchema)]
+#[serde(rename_all = "lowercase")]
+pub enum AdvectionScheme {
+    /// u_a . (grad C)_a with the kernel gradient corrected to be exact for linear fields:
+    /// second order on the particle lattice, no added diffusion (docs/numerics.md, Cell problem).
+    #[default]
+    Central,
+    /// The same, plus the least symmetric pair diffusion that makes every neighbour's
+    /// coefficient non-negative (discrete upwinding): monotone at any grid Peclet number, first
+    /// order where it acts.
+    Positive,
+}
+
+impl AdvectionScheme {
+    pub fn name(&self) -> &'static str {
+        match self {
+            AdvectionScheme::Central => "central",
+            AdvectionScheme::Positive => "positive",
+        }
+    }
+}
+
+/// The long-time dispersion of a unit cell from its cell problem (`transport.problem =
+/// "cell"`), as `run --json` prints it under `cell_problem`.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct CellDispersion {
+    /// Molecular diffusivity, m^2/s.
+    pub d0: f64,
+    /// D*_ij, m^2/s: flux along i per unit mean gradient along j.
+    pub dispersion_tensor: super::DStar,
+    /// Along and across the mean pore velocity, m^2/s.
+    #[serde(rename = "D_L")]
+    pub d_l: f64,
+    #[serde(rename = "D_T")]
+    pub d_t: f64,
+    #[serde(rename = "D_L_over_d0")]
+    pub d_l_over_d0: f64,
+    #[serde(rename = "D_T_over_d0")]
+    pub d_t_over_d0: f64,
+    /// Intrinsic mean of the velocity over the pore, m/s (the seepage velocity v_s).
+    pub mean_velocity: [f64; 2],
+    /// Pe = v_s l / d0 with l the inclusion radius (semi-major axis; plate spacing of a channel).
+    pub peclet: f64,
+    pub peclet_length: f64,
+    /// v_s L / d0 with L the cell length along x (the plate spacing of a channel).
+    pub peclet_cell: f64,
+    /// max |u| dx / d0: above ~2 the concentration boundary layers are thinner than the
+    /// particle spacing and the result is resolution-limited.
+    pub grid_peclet: f64,
+    pub advection: AdvectionScheme,
+    /// The discrete system's departure from solvability (the velocity on the particles is not
+    /// exactly divergence-free), relative to the imposed source; small is good.
+    pub solvability: f64,
+    /// Seconds to assemble and solve (both directions).
+    pub solve_seconds: f64,
 }
 
 /// How a steady diffusivity problem is solved.

@@ -23,6 +23,7 @@ pub const TOPIC_VIZ: &str = "/viz/particles";
 pub const TOPIC_EVENTS: &str = "/events";
 pub const TOPIC_TRANSPORT: &str = "/transport";
 pub const TOPIC_CONCENTRATION: &str = "/concentration";
+pub const TOPIC_CELL_PROBLEM: &str = "/cell_problem";
 
 pub(crate) const SCHEMA_DIAGNOSTICS: &str = include_str!("../../schemas/diagnostics.schema.json");
 pub(crate) const SCHEMA_PARTICLES: &str = include_str!("../../schemas/particles.schema.json");
@@ -30,6 +31,7 @@ pub(crate) const SCHEMA_TRACERS: &str = include_str!("../../schemas/tracers.sche
 pub(crate) const SCHEMA_EVENTS: &str = include_str!("../../schemas/events.schema.json");
 pub(crate) const SCHEMA_TRANSPORT: &str = include_str!("../../schemas/transport.schema.json");
 pub(crate) const SCHEMA_CONCENTRATION: &str = include_str!("../../schemas/concentration.schema.json");
+pub(crate) const SCHEMA_CELL_PROBLEM: &str = include_str!("../../schemas/cell_problem.schema.json");
 pub(crate) const SCHEMA_POINTCLOUD: &str = include_str!("../../schemas/foxglove.PointCloud.json");
 
 #[derive(Debug, Error)]

@@ -27,6 +27,8 @@ pub struct Recording {
     pub events: Vec<EventMsg>,
     /// /transport records (diffusion runs).
     pub transport: Vec<crate::data::DiffusionDiagnostics>,
+    /// The solved cell problem (/cell_problem), if the run solved one.
+    pub cell_problem: Option<crate::data::CellProblemMsg>,
     /// The last /concentration snapshot, raw msgpack.
     last_concentration_blob: Option<Vec<u8>>,
     /// The last msgpack particle snapshot (decode with [`Recording::last_particles`]).
@@ -48,6 +50,7 @@ impl Recording {
             tracers: vec![],
             events: vec![],
             transport: vec![],
+            cell_problem: None,
             last_concentration_blob: None,
             last_particle_blob: None,
             particle_snapshots: 0,
@@ -102,6 +105,7 @@ impl Recording {
                         TOPIC_EVENTS => rec.events.push(serde_json::from_slice(data).map_err(|e| decode_err(e.to_string()))?),
                         TOPIC_TRANSPORT => rec.transport.push(serde_json::from_slice(data).map_err(|e| decode_err(e.to_string()))?),
                         TOPIC_CONCENTRATION => rec.last_concentration_blob = Some(data.to_vec()),
+                        TOPIC_CELL_PROBLEM => rec.cell_problem = Some(serde_json::from_slice(data).map_err(|e| decode_err(e.to_string()))?),
                         TOPIC_PARTICLES => {
                             rec.particle_snapshots += 1;
                             rec.last_particle_blob = Some(data.to_vec());

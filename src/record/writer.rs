@@ -69,8 +69,12 @@ impl Recorder {
                 (TOPIC_EVENTS, SCHEMA_EVENTS, "poresph.Event", "json"),
             ],
         };
+        let mut topics = topics.to_vec();
+        if scene.transport.as_ref().is_some_and(|t| t.problem == crate::data::TransportProblem::Cell) {
+            topics.insert(topics.len() - 2, (TOPIC_CELL_PROBLEM, SCHEMA_CELL_PROBLEM, "poresph.CellProblem", "json"));
+        }
         let mut ch = BTreeMap::new();
-        for &(topic, schema, name, enc) in topics {
+        for &(topic, schema, name, enc) in &topics {
             ch.insert(topic, chan(&mut w, topic, schema, name, enc)?);
         }
         let scene_json = serde_json::to_string(&scene.file).unwrap_or_default();
@@ -196,6 +200,12 @@ impl Recorder {
     pub fn concentration(&mut self, msg: &ConcentrationMsg) {
         let data = rmp_serde::to_vec_named(msg).unwrap_or_default();
         self.put(TOPIC_CONCENTRATION, msg.time, &data);
+    }
+
+    /// The solved cell problem (dispersion scenes with transport.problem = "cell").
+    pub fn cell_problem(&mut self, msg: &crate::data::CellProblemMsg) {
+        let data = serde_json::to_vec(msg).unwrap_or_default();
+        self.put(TOPIC_CELL_PROBLEM, msg.time, &data);
     }
 
     pub fn event_at(&mut self, time: f64, step: u64, kind: EventKind, message: &str) {

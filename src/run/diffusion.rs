@@ -149,7 +149,8 @@ impl Schedule<DiffusionSim> for DiffusionSchedule {
     ) -> Result<Option<f64>, RunError> {
         let capped = cap.is_some_and(|c| sim.step >= c);
         match (self.problem, self.method) {
-            (TransportProblem::Diffusivity, SolveMethod::Direct) => {
+            // (a cell problem is a dispersion scene's; the scene layer refuses it here)
+            (TransportProblem::Diffusivity | TransportProblem::Cell, SolveMethod::Direct) => {
                 if self.iterations.is_none() {
                     // the steady state in one solve, recorded as one step of the run
                     self.iterations = Some(sim.solve_steady(1e-12, 20 * sim.n_active + 1000));
@@ -160,7 +161,7 @@ impl Schedule<DiffusionSim> for DiffusionSchedule {
                 }
                 Ok(None)
             }
-            (TransportProblem::Diffusivity, SolveMethod::Time) => {
+            (TransportProblem::Diffusivity | TransportProblem::Cell, SolveMethod::Time) => {
                 let end = sim.scene.end_time;
                 if self.converged || end.is_some_and(|e| sim.time >= e * (1.0 - 1e-12)) || capped {
                     return Ok(None);

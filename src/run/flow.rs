@@ -6,6 +6,7 @@
 use super::engine::{drive, Observer, Schedule, Solver};
 use crate::data::{Diagnostics, EventKind};
 use crate::error::RunError;
+use crate::data::TransportProblem;
 use crate::scene::{Physics, TagWhen, TracerSpec, Solute, CarrierFlow};
 use crate::solver::Simulation;
 
@@ -112,7 +113,10 @@ impl FlowSchedule {
         );
     }
 
-    fn release(sim: &mut Simulation, obs: &mut dyn Observer<Simulation>) {
+    fn release(sim: &mut Simulation, obs: &mut dyn Observer<Simulation>) -> Result<(), RunError> {
+        if sim.scene.transport.as_ref().is_some_and(|t| t.problem == TransportProblem::Cell) {
+            return Self::solve_cell(sim, obs);
+        }
         Self::freeze(sim, obs);
         let m0 = sim.release_source();
         let t = sim.scene.transport.as_ref().unwrap();
@@ -124,6 +128,36 @@ impl FlowSchedule {
                 crate::data::short_number(t.duration), t.cells[0], t.cells[1]
             ),
         );
+        Ok(())
+    }
+
+    /// The cell problem in the steady flow, in place of a plume.
+    fn solve_cell(sim: &mut Simulation, obs: &mut dyn Observer<Simulation>) -> Result<(), RunError> {
+        let out = match sim.solve_cell_problem() {
+            Ok(out) => out,
+            Err(e) => {
+                obs.event(sim, EventKind::Unstable, &e.to_string());
+                return Err(e);
+            }
+        };
+        let s = &out.solution;
+        let u = out.problem.mean_velocity;
+        let e = crate::data::drive_direction(u);
+        let (l, t) = crate::solver::cell::along_and_across(&s.tensor, e);
+        let message = format!(
+            "D_L = {l:.4e}, D_T = {t:.4e} m^2/s ({:.4} and {:.4} d0) on {} carriers, {} advection, {:.2} s",
+            l / s.d0,
+            t / s.d0,
+            out.problem.len(),
+            s.scheme.name(),
+            s.seconds
+        );
+        let grid = s.grid_peclet;
+        obs.event(sim, EventKind::CellSolved, &message);
+        if let Some(w) = super::grid_peclet_warning(grid) {
+            obs.event(sim, EventKind::Warning, &w);
+        }
+        Ok(())
     }
 
     /// Tracers still to be tagged at a given time.
@@ -229,7 +263,7 @@ impl Schedule<Simulation> for FlowSchedule {
             .is_some_and(|t| t.start_at == Some(0.0))
             && sim.dispersal.is_none()
         {
-            Self::release(sim, obs);
+            Self::release(sim, obs)?;
         }
         Ok(())
     }
@@ -242,6 +276,10 @@ impl Schedule<Simulation> for FlowSchedule {
     ) -> Result<Option<f64>, RunError> {
         // a flow-only run ends at steady state (a resumed one may already be there)
         if self.steady_time.is_some() && self.tracers.is_none() && self.dispersion.is_none() {
+            return Ok(None);
+        }
+        // a cell problem ends the run once solved
+        if sim.cell.is_some() {
             return Ok(None);
         }
         if cap.is_some_and(|c| sim.step >= c) {
@@ -273,7 +311,7 @@ impl Schedule<Simulation> for FlowSchedule {
         }
         if let Some(at) = self.release_at(sim) {
             if sim.time >= at * (1.0 - 1e-12) {
-                Self::release(sim, obs);
+                Self::release(sim, obs)?;
             }
         }
         if let Some(plume) = d.as_ref().and_then(|d| d.plume) {
@@ -319,7 +357,7 @@ impl Schedule<Simulation> for FlowSchedule {
                             .is_some_and(|t| t.start_at.is_none())
                             && sim.dispersal.is_none()
                         {
-                            Self::release(sim, obs);
+                            Self::release(sim, obs)?;
                         }
                     }
                 }

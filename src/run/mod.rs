@@ -24,6 +24,13 @@ pub fn resolution_warning(s: &crate::Resolved) -> Option<String> {
     })
 }
 
+/// A cell problem whose concentration boundary layers are thinner than the particle spacing.
+pub fn grid_peclet_warning(grid_peclet: f64) -> Option<String> {
+    (grid_peclet > 2.0).then(|| {
+        format!("grid Peclet number max |u| dx / d0 = {grid_peclet:.1} > 2: the concentration boundary layers are thinner than a few particle spacings and the dispersion coefficients are resolution-limited; raise resolution.across (check with a second resolution)")
+    })
+}
+
 /// What makes a finished flow run noisy rather than clean, from its last record: density
 /// variation above the lambda of eq 3.21 (pressure errors, section 3.2.1) and particle
 /// velocity noise (section 3.2.6). `study stability` classifies with the same tests.
@@ -66,6 +73,52 @@ pub fn summarise(sim: &Simulation, outcome: &RunOutcome) -> RunSummary {
         (s.steps, s.time) = (last.step, last.time);
     }
     crate::analysis::add_plume_results(&mut s, &outcome.history, &sim.scene.flow_setup());
+    if let Some(c) = cell_dispersion(sim) {
+        s.d_l = Some(c.d_l);
+        s.d_t = Some(c.d_t);
+        s.dispersion_tensor = Some(c.dispersion_tensor);
+        if let Some(w) = grid_peclet_warning(c.grid_peclet) {
+            s.notes.push(w);
+        }
+        if sim.scene.is_channel() {
+            s.notes.push("a channel: D_T is the coefficient along the plates normal to the flow, d0 (Taylor-Aris; nothing varies along it); across the gap the plates bound the spread, and the tensor's yy, 0, says so".into());
+        }
+        s.cell_problem = Some(c);
+    }
     s.wall_seconds = outcome.wall_seconds;
     s
+}
+
+/// The long-time dispersion of a run that solved its cell problem.
+pub fn cell_dispersion(sim: &Simulation) -> Option<crate::data::CellDispersion> {
+    let out = sim.cell.as_deref()?;
+    let setup = sim.scene.flow_setup();
+    let l = setup.plume.map_or(sim.scene.lx, |p| p.peclet_length);
+    Some(cell_dispersion_of(&out.solution, out.problem.mean_velocity, l, sim.scene.lx, sim.scene.is_channel()))
+}
+
+/// D_L, D_T, their ratios and the Peclet numbers of one cell solution.
+pub fn cell_dispersion_of(s: &crate::solver::cell::CellSolution, mean_velocity: [f64; 2], peclet_length: f64, lx: f64, channel: bool) -> crate::data::CellDispersion {
+    let e = crate::data::drive_direction(mean_velocity);
+    let (d_l, mut d_t) = crate::solver::cell::along_and_across(&s.tensor, e);
+    if channel {
+        d_t = s.d0;
+    }
+    let v = mean_velocity[0].hypot(mean_velocity[1]);
+    crate::data::CellDispersion {
+        d0: s.d0,
+        dispersion_tensor: s.tensor,
+        d_l,
+        d_t,
+        d_l_over_d0: d_l / s.d0,
+        d_t_over_d0: d_t / s.d0,
+        mean_velocity,
+        peclet: v * peclet_length / s.d0,
+        peclet_length,
+        peclet_cell: v * if channel { peclet_length } else { lx } / s.d0,
+        grid_peclet: s.grid_peclet,
+        advection: s.scheme,
+        solvability: s.solvability,
+        solve_seconds: s.seconds,
+    }
 }

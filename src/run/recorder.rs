@@ -71,6 +71,12 @@ impl Observer<Simulation> for FlowRecorder {
                 self.tracers(sim);
                 self.recorder.particles(&ParticlesMsg::from_sim(sim));
             }
+            EventKind::CellSolved => {
+                if let Some(m) = crate::data::CellProblemMsg::from_sim(sim) {
+                    self.recorder.cell_problem(&m);
+                    self.recorder.point_cloud(m.time, &m.point_cloud());
+                }
+            }
             EventKind::Finished => {
                 if sim.tag_time.is_some() && sim.step % self.tracers_every != 0 {
                     self.tracers(sim);

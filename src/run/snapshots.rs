@@ -1,6 +1,6 @@
 //! Messages built from solver state: the snapshots a recording holds.
 
-use crate::data::{ConcentrationMsg, ParticlesMsg, TracersMsg};
+use crate::data::{CellProblemMsg, ConcentrationMsg, ParticlesMsg, TracersMsg};
 use crate::record::SCHEMA_VERSION;
 use crate::solver::{DiffusionSim, Simulation};
 
@@ -98,5 +98,47 @@ impl ConcentrationMsg {
             cells: [sim.cells[0] as u32, sim.cells[1] as u32],
             c: (0..sim.fields.len()).map(|k| sim.concentration(k)).collect(),
         }
+    }
+}
+
+impl CellProblemMsg {
+    /// The solved cell problem of a flow run, if it has one.
+    pub fn from_sim(sim: &Simulation) -> Option<Self> {
+        let out = sim.cell.as_deref()?;
+        let (pr, sol) = (&out.problem, &out.solution);
+        let n = pr.len();
+        let p = &pr.nodes.particles;
+        Some(CellProblemMsg {
+            schema_version: SCHEMA_VERSION.into(),
+            time: out.time,
+            step: out.step,
+            lx: sim.domain.lx,
+            ly: sim.domain.ly,
+            d0: sol.d0,
+            advection: sol.scheme,
+            dispersion_tensor: sol.tensor,
+            mean_velocity: pr.mean_velocity,
+            solvability: sol.solvability,
+            grid_peclet: sol.grid_peclet,
+            x: p.x[..n].to_vec(),
+            y: p.y[..n].to_vec(),
+            vx: pr.velocity.iter().map(|u| u[0]).collect(),
+            vy: pr.velocity.iter().map(|u| u[1]).collect(),
+            volume: pr.nodes.volume[..n].to_vec(),
+            b_x: sol.b[0].clone(),
+            b_y: sol.b[1].clone(),
+        })
+    }
+
+    /// A foxglove.PointCloud of the carriers: x, y, speed, b_x, b_y.
+    pub fn point_cloud(&self) -> Vec<(&'static str, Vec<f32>)> {
+        let f = |v: &[f64]| v.iter().map(|&x| x as f32).collect::<Vec<f32>>();
+        vec![
+            ("x", f(&self.x)),
+            ("y", f(&self.y)),
+            ("speed", self.vx.iter().zip(&self.vy).map(|(u, v)| u.hypot(*v) as f32).collect()),
+            ("b_x", f(&self.b_x)),
+            ("b_y", f(&self.b_y)),
+        ]
     }
 }

@@ -26,6 +26,7 @@ const BUILTIN: &[(&str, &str)] = &[
     ("taylor", include_str!("../../scenes/taylor.toml")),
     ("dispersion-square", include_str!("../../scenes/dispersion-square.toml")),
     ("dispersion-square-sc1000", include_str!("../../scenes/dispersion-square-sc1000.toml")),
+    ("dispersion-tensor-square", include_str!("../../scenes/dispersion-tensor-square.toml")),
 ];
 
 pub fn builtin_names() -> impl Iterator<Item = &'static str> {

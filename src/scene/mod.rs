@@ -370,6 +370,9 @@ pub struct NumericsSpec {
     /// background_pressure = 1: the report's scheme).
     #[serde(default = "d_shifting")]
     pub shifting: f64,
+    /// How the cell problem (transport.problem = "cell") discretises u . grad b.
+    #[serde(default)]
+    pub cell_advection: crate::data::AdvectionScheme,
 }
 
 /// What carries tracers and concentration (see [`NumericsSpec::transport_flow`]).
@@ -440,6 +443,7 @@ impl Default for NumericsSpec {
             transport_flow: CarrierFlow::Live,
             advection_coeff: d_advection(),
             shifting: d_shifting(),
+            cell_advection: Default::default(),
         }
     }
 }

@@ -750,9 +750,15 @@ fn resolve_transport(tr: &SoluteSpec, lattice: Lattice, lx: f64, ly: f64, unchec
             return Err(SceneError::invalid("transport.beta", "dispersion runs with impermeable solids: must be 0"));
         }
         if tr.problem == TransportProblem::Diffusivity {
-            return Err(SceneError::invalid("transport.problem", "dispersion releases a \"slab\" or \"disk\" source"));
+            return Err(SceneError::invalid("transport.problem", "dispersion releases a \"slab\" or \"disk\" source, or solves the \"cell\" problem (the long-time dispersion tensor)"));
         }
-        duration = positive("transport.duration", tr.duration.unwrap_or(f64::NAN), "s (how long to follow the plume)")?;
+        if tr.problem == TransportProblem::Cell {
+            if tr.duration.is_some() {
+                return Err(SceneError::invalid("transport.duration", "not for problem = \"cell\": the cell problem is solved once the flow is steady, with no plume to follow"));
+            }
+        } else {
+            duration = positive("transport.duration", tr.duration.unwrap_or(f64::NAN), "s (how long to follow the plume)")?;
+        }
         if let Some(t) = tr.start_at {
             if !(t.is_finite() && t >= 0.0) {
                 return Err(SceneError::invalid("transport.start_at", format!("must be >= 0 s; got {t}")));
@@ -773,6 +779,17 @@ fn resolve_transport(tr: &SoluteSpec, lattice: Lattice, lx: f64, ly: f64, unchec
     let (dlx, dly) = (lx * tr.cells[0] as f64, ly * tr.cells[1] as f64);
     let (mut half_width, mut radius) = (0.0, 0.0);
     match tr.problem {
+        TransportProblem::Cell => {
+            if !dispersion {
+                return Err(SceneError::invalid("transport.problem", "\"cell\" is the dispersion tensor of a flow: it needs physics = \"dispersion\" (use \"diffusivity\" for d* without flow)"));
+            }
+            if lattice == Lattice::Free {
+                return Err(SceneError::invalid("geometry.lattice", "the cell problem needs a flow through a lattice or a channel"));
+            }
+            if multi {
+                return Err(SceneError::invalid("transport.cells", "the cell problem is solved in one unit cell: must be [1, 1]"));
+            }
+        }
         TransportProblem::Diffusivity => {
             if lattice == Lattice::Channel {
                 return Err(SceneError::invalid("transport.problem", "\"diffusivity\" needs a cell periodic in x and y (square, staggered, hexagonal or free)"));

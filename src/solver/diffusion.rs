@@ -25,13 +25,13 @@ use rayon::prelude::*;
 /// (symmetric, so that dC_a/dt = -(1/m_a) sum_b w_ab (C_a - C_b) and sum_a m_a C_a is
 /// conserved), the separation r_ab and the gradient weight V_b dW/dr / r of eq 4.19.
 #[derive(Debug, Default)]
-struct Operator {
-    start: Vec<u32>,
-    j: Vec<u32>,
-    w: Vec<f64>,
-    rx: Vec<f64>,
-    ry: Vec<f64>,
-    gw: Vec<f64>,
+pub(super) struct Operator {
+    pub(super) start: Vec<u32>,
+    pub(super) j: Vec<u32>,
+    pub(super) w: Vec<f64>,
+    pub(super) rx: Vec<f64>,
+    pub(super) ry: Vec<f64>,
+    pub(super) gw: Vec<f64>,
     /// Cell offset (sx, sy) of the image of b that a sees (-1, 0, 1 each): in a concentration
     /// domain of several cells, b's value is taken from that neighbouring cell (figure 5.5).
     shift: Vec<[i8; 2]>,
@@ -42,7 +42,7 @@ struct Operator {
 }
 
 impl Operator {
-    fn row(&self, a: usize) -> std::ops::Range<usize> {
+    pub(super) fn row(&self, a: usize) -> std::ops::Range<usize> {
         self.start[a] as usize..self.start[a + 1] as usize
     }
 }
@@ -113,7 +113,7 @@ impl DiffusionSim {
         let cells = [transport.cells[0] as usize, transport.cells[1] as usize];
         let (fields, gradients) = match transport.problem {
             // unit gradients in x and in y, started from C~ = 0, i.e. C = G.R (section 4.3.1)
-            TransportProblem::Diffusivity => (vec![vec![0.0; n_active]; 2], vec![[1.0, 0.0], [0.0, 1.0]]),
+            TransportProblem::Diffusivity | TransportProblem::Cell => (vec![vec![0.0; n_active]; 2], vec![[1.0, 0.0], [0.0, 1.0]]),
             TransportProblem::Slab | TransportProblem::Disk => {
                 let mut c0 = vec![0.0; n_active * cells[0] * cells[1]];
                 for c in 0..cells[0] * cells[1] {
@@ -203,6 +203,11 @@ impl DiffusionSim {
 
     pub fn pairs(&self) -> usize {
         self.op.j.len()
+    }
+
+    /// The pair operator of eq 4.2 (for the cell problem, which adds advection to it).
+    pub(super) fn operator(&self) -> &Operator {
+        &self.op
     }
 
     /// The time step of eq 4.4: coeff h^2 / d_max (h: [`crate::Resolved::step_length`]).
@@ -439,7 +444,7 @@ impl DiffusionSim {
         // periods of the concentration domain
         let (dlx, dly) = (self.cells[0] as f64 * self.scene.lx, self.cells[1] as f64 * self.scene.ly);
         let exact: Box<dyn Fn(f64, f64) -> f64 + Sync> = match tr.problem {
-            TransportProblem::Diffusivity => return None,
+            TransportProblem::Diffusivity | TransportProblem::Cell => return None,
             TransportProblem::Slab => {
                 let (w, s, lx) = (tr.half_width, 2.0 * (tr.d0 * t).sqrt(), dlx);
                 // eq 4.22 summed over the periodic images of the slab
@@ -512,7 +517,7 @@ pub(crate) fn initial_source(scene: &Resolved, t: &Solute, x: f64, y: f64, volum
     let inside = |x: f64, y: f64| match t.problem {
         TransportProblem::Slab => (x - cx).abs() <= t.half_width,
         TransportProblem::Disk => (x - cx).hypot(y - cy) <= t.radius,
-        TransportProblem::Diffusivity => false,
+        TransportProblem::Diffusivity | TransportProblem::Cell => false,
     };
     let side = volume.sqrt();
     let n = 16;

@@ -62,6 +62,8 @@ pub struct Simulation {
     pub dispersal: Option<Dispersal>,
     /// The steady flow, once frozen (`numerics.transport_flow = "frozen"`).
     pub frozen: Option<crate::solver::frozen::FrozenField>,
+    /// The cell problem of a dispersion scene, once solved (`transport.problem = "cell"`).
+    pub cell: Option<Box<crate::solver::cell::CellOutcome>>,
 }
 
 impl Simulation {
@@ -108,6 +110,7 @@ impl Simulation {
             initial_density_deviation: 0.0,
             dispersal: None,
             frozen: None,
+            cell: None,
             scene,
         };
         sim.rates.resize(n);
@@ -456,6 +459,19 @@ impl Simulation {
     pub fn freeze(&mut self) {
         let p = &self.particles;
         self.frozen = Some(crate::solver::frozen::FrozenField::new(&p.x, &p.y, &p.vx, &p.vy, p.n_fluid, self.domain, self.scene.dx));
+    }
+
+    /// Solves the cell problem in the flow as it is now (steady): the field is frozen on the
+    /// particles and carried onto the fixed carriers of [`crate::solver::cell`].
+    pub fn solve_cell_problem(&mut self) -> Result<&crate::solver::cell::CellOutcome, RunError> {
+        if self.frozen.is_none() {
+            self.freeze();
+        }
+        let t = self.scene.transport.as_ref().expect("a dispersion scene has a [transport] table");
+        let problem = crate::solver::cell::CellProblem::new(&self.scene, self.frozen.as_ref().unwrap());
+        let solution = problem.solve(t.d0, self.scene.numerics.cell_advection).map_err(|e| RunError::CellProblem { step: self.step, time: self.time, message: e.to_string() })?;
+        self.cell = Some(Box::new(crate::solver::cell::CellOutcome { problem, solution, time: self.time, step: self.step }));
+        Ok(self.cell.as_deref().unwrap())
     }
 
     /// One step through the frozen field: midpoint rule for the carriers (the same

@@ -3,6 +3,7 @@
 //! SPH, with tracers and a carried concentration), [`frozen`] the steady velocity field a
 //! frozen-flow transport moves through, [`diffusion`] chapter 4 on fixed particles.
 
+pub mod cell;
 pub mod diffusion;
 pub mod flow;
 pub mod frozen;

@@ -134,7 +134,7 @@ fn classify(c: &Case) -> (Outcome, u64, String) {
     };
     let unstable = |e: crate::RunError| {
         let step = match &e {
-            crate::RunError::Unstable { step, .. } | crate::RunError::PlumeAtEdge { step, .. } => *step,
+            crate::RunError::Unstable { step, .. } | crate::RunError::PlumeAtEdge { step, .. } | crate::RunError::CellProblem { step, .. } => *step,
         };
         (Outcome::Unstable, step, e.to_string())
     };
