@@ -421,6 +421,47 @@ pub enum Study {
         #[command(flatten)]
         opts: StudyOpts,
     },
+    /// The long-time dispersion coefficients D_L/d0 and D_T/d0 of one cell against the Peclet
+    /// number v_s l / d0 (l: the inclusion radius, or the plate spacing): one flow solve, then
+    /// one cell problem per Pe; writes dispersion-pe-SCENE.csv, .png and .svg (log-log, with
+    /// the pure-diffusion limit d* and the Taylor Pe^2 scaling drawn in).
+    DispersionPe {
+        /// A flow or dispersion scene, built-in or a file (the cell problem is added to it).
+        #[arg(default_value = "dispersion-tensor-square")]
+        scene: String,
+        /// Peclet numbers, LO..HI, log-spaced.
+        #[arg(long, default_value = "0.1..1000", value_parser = parse_pe_range)]
+        pe: (f64, f64),
+        /// Points of the curve, in [2, 200].
+        #[arg(long, default_value_t = 20, value_parser = clap::value_parser!(u32).range(2..=200))]
+        points: u32,
+        /// Override a scene key (repeatable), as for `run`.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        sets: Vec<String>,
+        /// Advection scheme of the cell problem (default: the scene's numerics.cell_advection).
+        #[arg(long, value_enum)]
+        advection: Option<AdvectionArg>,
+        #[command(flatten)]
+        opts: StudyOpts,
+    },
+}
+
+/// `--advection` of `study dispersion-pe`.
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+pub enum AdvectionArg {
+    Central,
+    Positive,
+}
+
+/// `--pe LO..HI`: a range of Peclet numbers.
+fn parse_pe_range(s: &str) -> std::result::Result<(f64, f64), String> {
+    let (a, b) = s.split_once("..").ok_or_else(|| format!("expected LO..HI (e.g. 0.1..1000); got {s}"))?;
+    let lo: f64 = a.trim().parse().map_err(|_| format!("LO of --pe is not a number: {a}"))?;
+    let hi: f64 = b.trim().parse().map_err(|_| format!("HI of --pe is not a number: {b}"))?;
+    if !(lo.is_finite() && hi.is_finite() && lo > 0.0 && hi > lo && hi <= 1e6) {
+        return Err(format!("--pe must satisfy 0 < LO < HI <= 1e6; got {lo}..{hi}"));
+    }
+    Ok((lo, hi))
 }
 
 #[derive(Args, Debug)]
@@ -487,6 +528,7 @@ pub fn study(s: Study) -> Result<()> {
             }
             Ok(())
         }
+        Study::DispersionPe { scene, pe, points, sets, advection, opts } => dispersion_pe(&scene, pe, points as usize, &sets, advection, &opts),
         Study::Stability { no_grid, opts } => {
             let modes = st::failure_modes();
             let results = st::run(&modes, opts.jobs(), &|r| eprintln!("{}: {} at step {}", r.mode, r.outcome.name(), r.step));
@@ -515,5 +557,62 @@ pub fn study(s: Study) -> Result<()> {
             }
             Ok(())
         }
+    }
+}
+
+fn dispersion_pe(scene: &str, pe: (f64, f64), points: usize, sets: &[String], advection: Option<AdvectionArg>, opts: &StudyOpts) -> Result<()> {
+    use poresph::study::dispersion_pe as dp;
+    let resolved = dp::cell_scene(scene, sets)?;
+    let scheme = match advection {
+        Some(AdvectionArg::Central) => poresph::data::AdvectionScheme::Central,
+        Some(AdvectionArg::Positive) => poresph::data::AdvectionScheme::Positive,
+        None => resolved.numerics.cell_advection,
+    };
+    let name = resolved.name.clone();
+    let pes = dp::log_range(pe.0, pe.1, points);
+    let sweep = dp::run(resolved, &pes, scheme, &|m| eprintln!("{m}"))?;
+    let csv = opts.csv(&format!("dispersion-pe-{name}.csv"), &mut dp::frame(&sweep)?)?;
+    let stem = opts.out.join(format!("dispersion-pe-{name}"));
+    let style = opts.style()?;
+    for ext in ["png", "svg"] {
+        crate::plot::figure(&stem.with_extension(ext), &style, &[dispersion_pe_panel(&sweep)])?;
+    }
+    println!("{name}: v_s = {:.4e} m/s, l = {:.4e} m, {} carriers, {} advection; flow {:.1} s, cell problems {:.1} s", sweep.seepage_velocity, sweep.peclet_length, sweep.carriers, scheme.name(), sweep.flow_seconds, sweep.rows.iter().map(|r| r.solve_seconds).sum::<f64>());
+    println!("pure diffusion (Pe -> 0): d*_L = {:.5}, d*_T = {:.5}", sweep.d_star_l, sweep.d_star_t);
+    println!("| Pe | D_L/d0 | D_T/d0 | grid Pe |");
+    println!("| --- | --- | --- | --- |");
+    for r in &sweep.rows {
+        println!("| {} | {:.5} | {:.5} | {:.3} |", poresph::data::short_number(r.peclet), r.d_l_over_d0, r.d_t_over_d0, r.grid_peclet);
+    }
+    if let Some(r) = sweep.rows.iter().find(|r| r.grid_peclet > 2.0) {
+        println!("note: from Pe = {} on the grid Peclet number max |u| dx / d0 exceeds 2: those points are resolution-limited (raise resolution.across and compare)", poresph::data::short_number(r.peclet));
+    }
+    println!("wrote {}, {}.png, {}.svg", csv.display(), stem.display(), stem.display());
+    Ok(())
+}
+
+/// D_L/d0 and D_T/d0 against Pe with the pure-diffusion limit and the Taylor scaling.
+fn dispersion_pe_panel(s: &poresph::study::dispersion_pe::PeSweep) -> crate::plot::Panel {
+    use crate::plot::Line;
+    let pe: Vec<f64> = s.rows.iter().map(|r| r.peclet).collect();
+    let l: Vec<f64> = s.rows.iter().map(|r| r.d_l_over_d0).collect();
+    let t: Vec<f64> = s.rows.iter().map(|r| r.d_t_over_d0.max(1e-6)).collect();
+    let (lo, hi) = (pe[0], *pe.last().unwrap());
+    let top = l.iter().cloned().fold(0.0, f64::max);
+    let mut lines = vec![Line::data("D_L / d0 (along the flow)", &pe, &l), Line::data("D_T / d0 (across)", &pe, &t)];
+    lines.push(Line::guide(&format!("pure diffusion d*_L = {:.3}", s.d_star_l), vec![(lo, s.d_star_l), (hi, s.d_star_l)]));
+    // the Taylor (Pe^2) growth of the low-Pe end, from its first point
+    let a = (l[0] - s.d_star_l) / (pe[0] * pe[0]);
+    if a > 0.0 {
+        let taylor: Vec<(f64, f64)> = poresph::study::dispersion_pe::log_range(lo, hi, 60).into_iter().map(|p| (p, s.d_star_l + a * p * p)).filter(|&(_, y)| y <= 3.0 * top).collect();
+        lines.push(Line::guide("Taylor scaling d*_L + a Pe^2", taylor));
+    }
+    crate::plot::Panel {
+        title: format!("{}: long-time dispersion against the Peclet number", s.scene),
+        subtitle: format!("cell problem, {} advection, Pe = v_s l / d0 with l = {:.3e} m", s.advection.name(), s.peclet_length),
+        x_label: "Pe = v_s l / d0".into(),
+        y_label: "D / d0".into(),
+        loglog: true,
+        lines,
     }
 }

@@ -132,7 +132,12 @@ fn porosity_in_range(p: f64) -> Result<f64, SceneError> {
 }
 
 impl Resolved {
-    pub fn from_file(file: SceneFile) -> Result<Self, SceneError> {
+    pub fn from_file(mut file: SceneFile) -> Result<Self, SceneError> {
+        // a flow scene given a cell problem (`--set transport.problem=cell`) becomes a
+        // dispersion scene: the cell problem is solved in its steady flow
+        if file.physics == Physics::Flow && file.transport.as_ref().is_some_and(|t| t.problem == TransportProblem::Cell) {
+            file.physics = Physics::Dispersion;
+        }
         let g_sized = size_by_specific_surface(&file.geometry)?;
         let g = &g_sized;
         let cell = positive("geometry.cell", g.cell.unwrap_or(f64::NAN), "m")?;
@@ -752,11 +757,9 @@ fn resolve_transport(tr: &SoluteSpec, lattice: Lattice, lx: f64, ly: f64, unchec
         if tr.problem == TransportProblem::Diffusivity {
             return Err(SceneError::invalid("transport.problem", "dispersion releases a \"slab\" or \"disk\" source, or solves the \"cell\" problem (the long-time dispersion tensor)"));
         }
-        if tr.problem == TransportProblem::Cell {
-            if tr.duration.is_some() {
-                return Err(SceneError::invalid("transport.duration", "not for problem = \"cell\": the cell problem is solved once the flow is steady, with no plume to follow"));
-            }
-        } else {
+        // the cell problem follows no plume: a plume scene's duration, source and domain
+        // (transport.duration, half_width, radius, cells, source_*) are left unused
+        if tr.problem != TransportProblem::Cell {
             duration = positive("transport.duration", tr.duration.unwrap_or(f64::NAN), "s (how long to follow the plume)")?;
         }
         if let Some(t) = tr.start_at {
@@ -785,9 +788,6 @@ fn resolve_transport(tr: &SoluteSpec, lattice: Lattice, lx: f64, ly: f64, unchec
             }
             if lattice == Lattice::Free {
                 return Err(SceneError::invalid("geometry.lattice", "the cell problem needs a flow through a lattice or a channel"));
-            }
-            if multi {
-                return Err(SceneError::invalid("transport.cells", "the cell problem is solved in one unit cell: must be [1, 1]"));
             }
         }
         TransportProblem::Diffusivity => {
@@ -828,7 +828,8 @@ fn resolve_transport(tr: &SoluteSpec, lattice: Lattice, lx: f64, ly: f64, unchec
     if tr.problem != TransportProblem::Diffusivity && tr.compare_times.is_empty() && !dispersion {
         return Err(SceneError::invalid("transport.compare_times", "missing: the times (s) at which to compare with the exact solution"));
     }
-    Ok(Solute { d0, beta: tr.beta, problem: tr.problem, half_width, radius, method: tr.method, coeff, interface: tr.interface, compare_times: tr.compare_times.clone(), cells: tr.cells, wall: tr.wall, source_cell, source_offset, start_at, duration })
+    let cells = if tr.problem == TransportProblem::Cell { [1, 1] } else { tr.cells };
+    Ok(Solute { d0, beta: tr.beta, problem: tr.problem, half_width, radius, method: tr.method, coeff, interface: tr.interface, compare_times: tr.compare_times.clone(), cells, wall: tr.wall, source_cell, source_offset, start_at, duration })
 }
 
 fn resolve_shape(g: &GeometrySpec, cell_area: f64, n_inc: usize) -> Result<Shape, SceneError> {

@@ -1,4 +1,6 @@
-//! Studies over many runs: speed against accuracy, and stability where methods fail.
+//! Studies over many runs: speed against accuracy, stability where methods fail, and the
+//! dispersion coefficients of a cell against the Peclet number.
 
+pub mod dispersion_pe;
 pub mod speed_accuracy;
 pub mod stability;

@@ -1,0 +1,98 @@
+//! The cell problem of dispersion (issue 14): at zero flow it is the steady diffusivity problem
+//! of chapter 4 (same carriers, same operator, same numbers), between plates it is Taylor's
+//! eq 5.14, in the square array its tensor is symmetric and follows the array's mirror
+//! symmetries when the flow turns, and its D_L converges with resolution. Plume runs against
+//! it are in tests/verification.rs (ignored: long).
+
+mod common;
+use common::*;
+use poresph::data::AdvectionScheme;
+use poresph::solver::cell::{along_and_across, CellProblem};
+
+/// Pe -> 0: with no flow the cell problem's D* / d0 equals d* of the direct solve (the
+/// chapter 4 flux estimator on the same operator), for the three arrays at n = 0.5-0.9.
+#[test]
+fn without_flow_the_cell_problem_is_the_diffusivity_problem() {
+    for (scene, lattice) in [("diffusivity-square", "square"), ("diffusivity-staggered", "staggered"), ("diffusivity-hexagonal", "hexagonal")] {
+        for n in [0.5, 0.7, 0.9] {
+            let sets = [format!("geometry.porosity={n}"), format!("geometry.lattice=\"{lattice}\"")];
+            let s = poresph::load_scene(scene, &sets).unwrap();
+            let d0 = s.transport.as_ref().unwrap().d0;
+            let mut direct = poresph::solver::DiffusionSim::new(s.clone());
+            direct.solve_steady(1e-13, 100_000);
+            let d_star = direct.d_star_flux();
+            let cell = CellProblem::with_velocity(&s, |_, _| [0.0, 0.0]);
+            let sol = cell.solve(d0, AdvectionScheme::Central).unwrap();
+            let t = sol.tensor;
+            let diff = [(t.xx / d0 - d_star.xx), (t.yy / d0 - d_star.yy), (t.xy / d0 - d_star.xy), (t.yx / d0 - d_star.yx)].iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            eprintln!("{lattice} n = {n}: d* = {:.8} / {:.8}, cell D/d0 = {:.8} / {:.8}, max diff {diff:.2e}", d_star.xx, d_star.yy, t.xx / d0, t.yy / d0);
+            assert!(diff < 1e-6, "{lattice} n = {n}: {diff}");
+            assert!(sol.solvability < 1e-9, "{}", sol.solvability);
+        }
+    }
+}
+
+/// Taylor dispersion between plates, Table 5.1's forces at 50 across: D_L within 0.5% of
+/// eq 5.14 (with the Pe of the exact mean velocity), D_T = d0.
+#[test]
+fn between_plates_the_cell_problem_gives_taylor_dispersion() {
+    for f in [0.05, 0.10, 0.15] {
+        let s = run_scene("taylor", &["transport.problem=\"cell\"", &format!("drive.force={f}")]);
+        let c = s.cell_problem.as_ref().unwrap();
+        let (l, nu, d0) = (1e-3, 1e-6, 1e-6);
+        let vs = poresph::exact::plates_mean_velocity(f, l, nu);
+        let taylor = poresph::exact::taylor_dispersion(l * vs / d0);
+        // the SPH flow's own mean velocity, to separate the flow's error from the transport's
+        let own = poresph::exact::taylor_dispersion(c.peclet);
+        eprintln!("F = {f}: D_L/d0 = {:.5}, eq 5.14 {taylor:.5} ({:+.3}%), with the SPH mean velocity {own:.5} ({:+.3}%), D_T/d0 = {}", c.d_l_over_d0, 100.0 * (c.d_l_over_d0 / taylor - 1.0), 100.0 * (c.d_l_over_d0 / own - 1.0), c.d_t_over_d0);
+        assert!((c.d_l_over_d0 / taylor - 1.0).abs() < 0.005, "F = {f}: {} vs {taylor}", c.d_l_over_d0);
+        assert!((c.d_t_over_d0 - 1.0).abs() < 1e-12);
+        // nothing crosses the plates at long times
+        assert!(c.dispersion_tensor.yy.abs() < 1e-4 * d0, "{}", c.dispersion_tensor.yy);
+    }
+}
+
+/// The square array's tensor when the flow turns (30 particles across the cell): symmetric to
+/// 1% at 30 and 45 degrees, its principal axis on the diagonal at 45 degrees, and the mirror
+/// images D(60) = M D(30) M (M swapping x and y) and D(90) = M D(0) M.
+#[test]
+fn the_square_array_tensor_is_symmetric_and_turns_with_the_flow() {
+    let tensor = |angle: f64| {
+        let s = run_scene("dispersion-tensor-square", &["resolution.across=30", &format!("drive.angle_deg={angle}")]);
+        s.cell_problem.unwrap()
+    };
+    let (d0, d30, d45, d60, d90) = (tensor(0.0), tensor(30.0), tensor(45.0), tensor(60.0), tensor(90.0));
+    for (angle, c) in [(30, &d30), (45, &d45)] {
+        let t = c.dispersion_tensor;
+        let asym = (t.xy - t.yx).abs() / c.d_l;
+        eprintln!("{angle} deg: D = [{:.4e} {:.4e}; {:.4e} {:.4e}], |D_xy - D_yx| / D_L = {asym:.2e}", t.xx, t.xy, t.yx, t.yy);
+        assert!(asym < 0.01, "{angle}: {asym}");
+    }
+    let (p, theta) = d45.dispersion_tensor.principal();
+    eprintln!("45 deg: principal {p:?} at {theta:.3} deg");
+    assert!((theta - 45.0).abs() < 1.0, "{theta}");
+    let mirror = |a: &poresph::data::CellDispersion, b: &poresph::data::CellDispersion| {
+        let (s, t) = (a.dispersion_tensor, b.dispersion_tensor);
+        let scale = a.d_l;
+        [(s.xx - t.yy), (s.yy - t.xx), (s.xy - t.yx), (s.yx - t.xy)].iter().fold(0.0f64, |m, v| m.max(v.abs())) / scale
+    };
+    let (m30, m0) = (mirror(&d30, &d60), mirror(&d0, &d90));
+    eprintln!("mirror errors: 30/60 {m30:.2e}, 0/90 {m0:.2e}; D_L at 0/30/45 deg = {:.4} / {:.4} / {:.4} d0", d0.d_l_over_d0, d30.d_l_over_d0, d45.d_l_over_d0);
+    assert!(m30 < 0.01 && m0 < 0.01, "{m30} {m0}");
+    // D_L along the flow from the tensor, as printed
+    let e = [30f64.to_radians().cos(), 30f64.to_radians().sin()];
+    let (l, _) = along_and_across(&d30.dispersion_tensor, e);
+    assert!((l / d30.d_l - 1.0).abs() < 1e-3, "{l} vs {}", d30.d_l);
+}
+
+/// D_L of the section 5.7 cell converges with resolution: the changes between 30, 40 and 54
+/// across shrink (observed order above 1).
+#[test]
+fn the_cell_problem_converges_with_resolution() {
+    let d = |across: u32| run_scene("dispersion-tensor-square", &[&format!("resolution.across={across}")]).cell_problem.unwrap().d_l_over_d0;
+    let (a, b, c) = (d(30), d(40), d(54));
+    eprintln!("D_L/d0 at 30 / 40 / 54 across: {a:.5} / {b:.5} / {c:.5}");
+    assert!((b - c).abs() < (a - b).abs(), "{a} {b} {c}");
+    // Pe = 4.8: D_L is about 3.9 d0 (the plume's asymptote, issue 14)
+    assert!((3.8..4.05).contains(&c), "{c}");
+}
