@@ -391,6 +391,127 @@ pub fn dispersion(mom: &DataFrame) -> PolarsResult<Option<Dispersion>> {
     }))
 }
 
+/// D_L and D_T over one window of time since release or tagging (eq 5.6 on that window).
+#[derive(Debug, Clone, Serialize)]
+pub struct RunningWindow {
+    /// s since release (or tagging)
+    pub from: f64,
+    pub to: f64,
+    #[serde(rename = "D_L")]
+    pub d_l: f64,
+    #[serde(rename = "D_T")]
+    pub d_t: f64,
+}
+
+/// The running coefficient: eq 5.6 over `n` consecutive equal windows of the time since
+/// release (or tagging), each with at least three records.
+pub fn running_dispersion(mom: &DataFrame, n: usize) -> PolarsResult<Vec<RunningWindow>> {
+    let (t, tr) = (values(mom, "time")?, values(mom, "t_rel")?);
+    let (ml, mt) = (values(mom, "m2_L")?, values(mom, "m2_T")?);
+    let Some(&end) = tr.last() else { return Ok(vec![]) };
+    let n = n.max(1);
+    let mut out = vec![];
+    for k in 0..n {
+        let (a, b) = (end * k as f64 / n as f64, end * (k + 1) as f64 / n as f64);
+        let idx: Vec<usize> = (0..t.len()).filter(|&i| tr[i] >= a && tr[i] <= b).collect();
+        if idx.len() < 3 {
+            continue;
+        }
+        let pick = |v: &[f64]| idx.iter().map(|&i| v[i]).collect::<Vec<f64>>();
+        let tt = pick(&t);
+        if let (Some((d_l, _)), Some((d_t, _))) = (d_from_m2(&tt, &pick(&ml)), d_from_m2(&tt, &pick(&mt))) {
+            out.push(RunningWindow { from: a, to: b, d_l, d_t });
+        }
+    }
+    Ok(out)
+}
+
+/// How the running D_L approaches its long-time value.
+#[derive(Debug, Clone, Serialize)]
+pub struct Approach {
+    /// (max - min) / mean of D_L over the last three windows
+    pub last_change: f64,
+    /// `last_change` below the tolerance, with no windows left out
+    pub levelled_off: bool,
+    /// The cell problem's long-time D_L, m^2/s, when the recording carries it
+    #[serde(rename = "D_L_cell", skip_serializing_if = "Option::is_none")]
+    pub d_l_cell: Option<f64>,
+    /// The last window's D_L over the cell problem's
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub last_over_cell: Option<f64>,
+}
+
+/// Whether the running coefficient has levelled off (its last three windows within `tol` of
+/// one another), and where its last window stands against the cell problem's value.
+pub fn approach(running: &[RunningWindow], d_l_cell: Option<f64>, tol: f64) -> Option<Approach> {
+    let last = running.last()?;
+    let tail = &running[running.len().saturating_sub(3)..];
+    let (lo, hi) = tail.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), w| (a.min(w.d_l), b.max(w.d_l)));
+    let mean = tail.iter().map(|w| w.d_l).sum::<f64>() / tail.len() as f64;
+    let last_change = (hi - lo) / mean.abs().max(1e-300);
+    Some(Approach { last_change, levelled_off: tail.len() == 3 && last_change < tol, d_l_cell, last_over_cell: d_l_cell.map(|c| last.d_l / c) })
+}
+
+/// What the approach says in words, for the notes.
+pub fn approach_note(a: &Approach, tol: f64) -> String {
+    let cell = a.last_over_cell.map_or(String::new(), |r| format!("; its last window is {:+.2}% from the cell problem's long-time value", 100.0 * (r - 1.0)));
+    if a.levelled_off {
+        format!("the running D_L has levelled off: its last three windows agree within {:.2}% (tolerance {:.0}%){cell}", 100.0 * a.last_change, 100.0 * tol)
+    } else {
+        format!("the running D_L has NOT levelled off: its last three windows differ by {:.2}% (tolerance {:.0}%), so D_L is not yet the long-time coefficient: run the plume longer{cell}", 100.0 * a.last_change, 100.0 * tol)
+    }
+}
+
+/// How evenly the fluid particles (carriers) of a snapshot are spread: the nearest-neighbour
+/// distance of each over the lattice spacing, and the share of carriers standing still (in
+/// the wall layer of a frozen flow, where the velocity is zero).
+#[derive(Debug, Clone, Serialize)]
+pub struct CarrierSpacing {
+    pub time: f64,
+    pub step: u64,
+    pub carriers: usize,
+    /// mean, 1st and 5th percentile of the nearest-neighbour distance over dx
+    pub mean: f64,
+    pub p01: f64,
+    pub p05: f64,
+    /// share of carriers closer than dx / 2 to another
+    pub below_half: f64,
+    /// share of carriers with |u| below 1e-6 of the largest speed
+    pub still: f64,
+}
+
+pub fn carrier_spacing(p: &ParticlesMsg, dx: f64) -> CarrierSpacing {
+    use rayon::prelude::*;
+    let fluid: Vec<usize> = (0..p.x.len()).filter(|&i| p.kind[i] != crate::data::ParticleKind::Boundary.code()).collect();
+    let (lx, ly) = (p.lx, p.ly);
+    let mut nn: Vec<f64> = fluid
+        .par_iter()
+        .map(|&a| {
+            fluid.iter().filter(|&&b| b != a).fold(f64::INFINITY, |m, &b| {
+                let (mut dx_, mut dy_) = (p.x[a] - p.x[b], p.y[a] - p.y[b]);
+                dx_ -= lx * (dx_ / lx).round();
+                dy_ -= ly * (dy_ / ly).round();
+                m.min(dx_.hypot(dy_))
+            }) / dx
+        })
+        .collect();
+    nn.sort_by(f64::total_cmp);
+    let n = nn.len().max(1);
+    let q = |f: f64| nn.get(((f * n as f64) as usize).min(n - 1)).copied().unwrap_or(f64::NAN);
+    let speed: Vec<f64> = fluid.iter().map(|&i| p.vx[i].hypot(p.vy[i])).collect();
+    let top = speed.iter().cloned().fold(0.0, f64::max);
+    CarrierSpacing {
+        time: p.time,
+        step: p.step,
+        carriers: fluid.len(),
+        mean: nn.iter().sum::<f64>() / n as f64,
+        p01: q(0.01),
+        p05: q(0.05),
+        below_half: nn.iter().filter(|&&d| d < 0.5).count() as f64 / n as f64,
+        still: speed.iter().filter(|&&s| s <= 1e-6 * top).count() as f64 / n as f64,
+    }
+}
+
 /// The /transport series of a diffusion run as a DataFrame (one row per record).
 pub fn transport_frame(d: &[crate::data::DiffusionDiagnostics]) -> PolarsResult<DataFrame> {
     let col = |f: &dyn Fn(&crate::data::DiffusionDiagnostics) -> f64| d.iter().map(f).collect::<Vec<f64>>();
@@ -551,6 +672,26 @@ pub fn linear_fit(x: &[f64], y: &[f64]) -> Option<(f64, f64, f64)> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// M2 growing as 2 D(t) t with D rising to a plateau: the windows see the rise, the
+    /// approach calls the plateau levelled and compares its last window with a given value.
+    #[test]
+    fn the_running_coefficient_finds_its_plateau() {
+        let t: Vec<f64> = (0..=400).map(|k| k as f64).collect();
+        // dM2/dt = 2 D(t), D(t) = 1 - exp(-t / 20): M2 = 2 (t - 20 (1 - exp(-t / 20)))
+        let m2: Vec<f64> = t.iter().map(|&t| 2.0 * (t - 20.0 * (1.0 - (-t / 20.0f64).exp()))).collect();
+        let mom = df!("time" => t.clone(), "t_rel" => t.clone(), "m2_L" => m2.clone(), "m2_T" => m2).unwrap();
+        let w = running_dispersion(&mom, 8).unwrap();
+        assert_eq!(w.len(), 8);
+        assert!(w[0].d_l < 0.7 && (w[7].d_l - 1.0).abs() < 1e-6, "{w:?}");
+        let a = approach(&w, Some(1.02), 0.02).unwrap();
+        assert!(a.levelled_off && (a.last_over_cell.unwrap() - 1.0 / 1.02).abs() < 1e-6, "{a:?}");
+        // cut short while still rising: not levelled
+        let early = running_dispersion(&window(&mom, None, Some(60.0)).unwrap(), 6).unwrap();
+        let b = approach(&early, None, 0.02).unwrap();
+        assert!(!b.levelled_off && b.last_change > 0.02, "{b:?}");
+        assert!(approach_note(&b, 0.02).contains("NOT levelled off"));
+    }
 
     fn series(v: &[f64]) -> Vec<Diagnostics> {
         v.iter()

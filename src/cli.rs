@@ -49,6 +49,9 @@ pub struct Common {
     /// Scale every font of the figure (2 for a slide).
     #[arg(long, default_value_t = 1.0)]
     pub font_scale: f64,
+    /// Dispersion: windows of the running coefficient D_L(t) over the plume phase, in [3, 1000].
+    #[arg(long, default_value_t = 10, value_parser = clap::value_parser!(u32).range(3..=1000))]
+    pub windows: u32,
 }
 
 fn parse_size(s: &str) -> std::result::Result<(u32, u32), String> {
@@ -83,6 +86,9 @@ pub enum Analysis {
     /// Diffusivity tensor d*, principal values and angle (eqs 2.49-2.50) and its convergence
     /// history, from /transport of a diffusion run.
     Diffusivity(Common),
+    /// How evenly the carriers are spread in each /particles snapshot: nearest-neighbour
+    /// distance over dx (mean, 1st and 5th percentile), close pairs, carriers standing still.
+    Carriers(Common),
 }
 
 /// recordings/SCENE-YYYYMMDD-HHMMSS.mcap, the time in UTC.
@@ -240,6 +246,27 @@ pub fn analyze(what: Analysis) -> Result<()> {
         Analysis::Tortuosity(c) => tracer_analysis(TracerAnalysis::Tortuosity, c),
         Analysis::Seepage(c) => tracer_analysis(TracerAnalysis::Seepage, c),
         Analysis::Dispersion(c) => tracer_analysis(TracerAnalysis::Dispersion, c),
+        Analysis::Carriers(c) => {
+            let rec = open(&c.recording)?;
+            let dx = rec.scene()?.dx;
+            let mut rows = vec![];
+            poresph::record::for_each_snapshot(&c.recording, c.from, c.to, |s| {
+                if let poresph::record::Snapshot::Particles(p) = s {
+                    rows.push(analysis::carrier_spacing(&p, dx));
+                }
+                Ok(())
+            })?;
+            if c.json {
+                println!("{}", serde_json::to_string_pretty(&rows)?);
+            } else {
+                println!("| t (s) | step | carriers | mean NN / dx | 1% | 5% | < dx/2 | still |");
+                println!("| --- | --- | --- | --- | --- | --- | --- | --- |");
+                for r in &rows {
+                    println!("| {} | {} | {} | {:.3} | {:.3} | {:.3} | {:.2}% | {:.2}% |", crate::report::sci(r.time), r.step, r.carriers, r.mean, r.p01, r.p05, 100.0 * r.below_half, 100.0 * r.still);
+                }
+            }
+            Ok(())
+        }
     }
 }
 
@@ -319,8 +346,17 @@ fn tracer_analysis(kind: TracerAnalysis, c: Common) -> Result<()> {
             let source = setup.plume.filter(|_| plume);
             d.notes = analysis::dispersion_notes(&d, source.as_ref());
             let d_t = analysis::measured_d_t(&d, source.as_ref());
+            // the running coefficient over the whole phase (to --to), against the cell problem
+            let running = analysis::running_dispersion(&analysis::window(&mom, None, c.to)?, c.windows as usize)?;
+            let cell = rec.cell_problem.as_ref().map(|m| m.dispersion_tensor.along_and_across(e));
+            let approach = analysis::approach(&running, cell.map(|c| c.0), LEVELLED);
+            if let Some(a) = &approach {
+                d.notes.push(analysis::approach_note(a, LEVELLED));
+            }
             if let Some(p) = &c.plot {
-                crate::plot::figure(p, &c.style()?, &dispersion_panels(&w, &d, d_t, plume)?)?;
+                let mut panels = dispersion_panels(&w, &d, d_t, plume)?;
+                panels.push(running_panel(&running, cell.map(|c| c.0)));
+                crate::plot::figure(p, &c.style()?, &panels)?;
             }
             // a plume's Pe, D/d0 and dispersivity, with v_s over the same window
             let diag = analysis::diagnostics_frame(&rec.diagnostics)?;
@@ -334,9 +370,34 @@ fn tracer_analysis(kind: TracerAnalysis, c: Common) -> Result<()> {
                 dispersion: &'a analysis::Dispersion,
                 #[serde(skip_serializing_if = "Option::is_none")]
                 plume_scales: Option<poresph::data::PlumeScales>,
+                running: &'a [analysis::RunningWindow],
+                #[serde(skip_serializing_if = "Option::is_none")]
+                approach: Option<analysis::Approach>,
             }
-            print(&WithScales { dispersion: &d, plume_scales: scales }, c.json, |x| crate::report::dispersion(x.dispersion, x.plume_scales.as_ref(), d_t))
+            let out = WithScales { dispersion: &d, plume_scales: scales, running: &running, approach };
+            print(&out, c.json, |x| crate::report::dispersion(x.dispersion, x.plume_scales.as_ref(), d_t, x.running, x.approach.as_ref()))
         }
+    }
+}
+
+/// The running D_L is levelled off when its last three windows agree within this share.
+const LEVELLED: f64 = 0.02;
+
+/// The running D_L(t) over windows, with the cell problem's long-time value.
+fn running_panel(running: &[analysis::RunningWindow], cell: Option<f64>) -> Panel {
+    let mid: Vec<f64> = running.iter().map(|w| 0.5 * (w.from + w.to)).collect();
+    let d: Vec<f64> = running.iter().map(|w| w.d_l).collect();
+    let mut lines = vec![Line::data("D_L over each window", &mid, &d)];
+    if let (Some(c), Some(a), Some(b)) = (cell, running.first(), running.last()) {
+        lines.push(Line::guide(&format!("cell problem: {} m^2/s", crate::report::sci(c)), vec![(a.from, c), (b.to, c)]));
+    }
+    Panel {
+        title: "Running dispersion coefficient".into(),
+        subtitle: "eq 5.6 over consecutive windows; levelled off when the last three agree within 2%".into(),
+        x_label: "time since release t - t0 (s)".into(),
+        y_label: "D_L (m^2/s)".into(),
+        loglog: false,
+        lines,
     }
 }
 

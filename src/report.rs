@@ -115,7 +115,17 @@ pub fn flow(s: &RunSummary) -> Report {
     if let Some(e) = s.profile_error {
         r.row_with("profile error", format!("{:.3}%", 100.0 * e), "of the peak velocity, against the series of eqs 3.64 / 3.66");
     }
-    if let Some(d_l) = s.d_l {
+    let cell_only = s.dispersion_tensor.is_some();
+    if let (Some(c), true) = (&s.cell_problem, cell_only) {
+        let t = &c.dispersion_tensor;
+        r.row_with("dispersion D_L", qty(c.d_l, "m^2/s"), "long-time, along the mean pore velocity: the cell problem (Brenner 1980)");
+        r.row_with("dispersion D_T", qty(c.d_t, "m^2/s"), "long-time, across it");
+        r.row_with("D_L / d0, D_T / d0", format!("{:.5}, {:.5}", c.d_l_over_d0, c.d_t_over_d0), &format!("d0 = {} m^2/s", sci(c.d0)));
+        r.row_with("tensor D*", format!("[[{}, {}], [{}, {}]] m^2/s", sci(t.xx), sci(t.xy), sci(t.yx), sci(t.yy)), "flux along i per unit mean gradient along j");
+        r.row_with("Peclet number Pe", format!("{:.4}", c.peclet), &format!("v_s l / d0, l = {} m; v_s L / d0 = {:.4}", sci(c.peclet_length), c.peclet_cell));
+        r.row_with("grid Peclet number", format!("{:.3}", c.grid_peclet), "max |u| dx / d0: above 2 the result is resolution-limited");
+        r.row_with("cell problem", format!("{} advection, solved in {:.2} s", c.advection.name(), c.solve_seconds), &format!("solvability {:.1e}", c.solvability));
+    } else if let Some(d_l) = s.d_l {
         r.row_with("dispersion D_L", qty(d_l, "m^2/s"), "along the drive, eq 5.6 over the second half of the plume phase");
         match s.d_t {
             Some(d_t) => r.row_with("dispersion D_T", qty(d_t, "m^2/s"), "across the drive"),
@@ -130,6 +140,9 @@ pub fn flow(s: &RunSummary) -> Report {
     }
     if let Some(m0) = s.plume_m0 {
         r.row_with("solute M0", format!("{m0:.6}"), "of the released solute at the end: 1 when conserved");
+    }
+    if let (Some(c), false) = (&s.cell_problem, cell_only) {
+        r.row_with("long-time D_L", qty(c.d_l, "m^2/s"), &format!("the cell problem's, what the plume's running D_L tends to ({:.4} d0)", c.d_l_over_d0));
     }
     if let Some(path) = &s.recording {
         r.row("recording", path.as_str());
@@ -167,7 +180,7 @@ pub fn seepage(s: &Seepage) -> Report {
     r
 }
 
-pub fn dispersion(d: &Dispersion, scales_of_plume: Option<&PlumeScales>, d_t: Option<f64>) -> Report {
+pub fn dispersion(d: &Dispersion, scales_of_plume: Option<&PlumeScales>, d_t: Option<f64>, running: &[poresph::analysis::RunningWindow], approach: Option<&poresph::analysis::Approach>) -> Report {
     let mut r = Report::default();
     r.row_with("D_L", qty(d.d_l, "m^2/s"), "along the drive: half the least-squares slope of M2_L, eq 5.6");
     match d_t {
@@ -183,6 +196,17 @@ pub fn dispersion(d: &Dispersion, scales_of_plume: Option<&PlumeScales>, d_t: Op
     r.row_with("exponent of M2_L itself", slope(d.slope_m2, d.r_m2), "includes the spread at tagging");
     r.row_with("M0", format!("{:.6}", d.m0), "the zeroth moment at the end: 1 when all solute or tracers are counted");
     window(&mut r, d.from, d.to);
+    for (k, w) in running.iter().enumerate() {
+        let name = format!("D_L over {}-{} s", crate::report::short(w.from), crate::report::short(w.to));
+        if k == 0 {
+            r.row_with(&name, qty(w.d_l, "m^2/s"), "the running coefficient: eq 5.6 over windows of the time since release");
+        } else {
+            r.row(&name, qty(w.d_l, "m^2/s"));
+        }
+    }
+    if let Some(c) = approach.and_then(|a| a.d_l_cell) {
+        r.row_with("cell problem D_L", qty(c, "m^2/s"), "the long-time coefficient of the same cell (recorded at release)");
+    }
     for n in &d.notes {
         r.note(n.as_str());
     }
@@ -294,4 +318,9 @@ pub fn keys_markdown(keys: &[poresph::scene::KeyDoc]) -> String {
         out.push_str(&format!("| {key} | {} | {} |\n", key_summary(k).replace('|', "\\|"), meaning.replace('|', "\\|")));
     }
     out
+}
+
+/// A number as a person writes it (at most six significant digits).
+pub fn short(x: f64) -> String {
+    poresph::data::short_number(x)
 }

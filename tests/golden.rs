@@ -33,7 +33,7 @@ fn poresph(args: &[&str]) -> String {
 fn strip(v: &mut serde_json::Value) {
     match v {
         serde_json::Value::Object(m) => {
-            for k in ["wall_seconds", "recording", "path"] {
+            for k in ["wall_seconds", "solve_seconds", "recording", "path"] {
                 m.remove(k);
             }
             m.values_mut().for_each(strip);

@@ -69,6 +69,13 @@ impl DStar {
         let theta = 0.5 * (2.0 * off).atan2(self.xx - self.yy);
         ([mean + rad, mean - rad], theta.to_degrees())
     }
+    /// The tensor along a unit direction e and across it: e.D.e and t.D.t, t normal to e
+    /// (D_L and D_T of a dispersion tensor along the mean flow).
+    pub fn along_and_across(&self, e: [f64; 2]) -> (f64, f64) {
+        let t = [-e[1], e[0]];
+        let q = |v: [f64; 2]| v[0] * (self.xx * v[0] + self.xy * v[1]) + v[1] * (self.yx * v[0] + self.yy * v[1]);
+        (q(e), q(t))
+    }
     /// Largest absolute difference of the four entries.
     pub fn max_abs_diff(&self, o: &DStar) -> f64 {
         [(self.xx - o.xx), (self.yy - o.yy), (self.xy - o.xy), (self.yx - o.yx)].iter().fold(0.0f64, |m, v| m.max(v.abs()))

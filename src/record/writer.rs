@@ -70,7 +70,7 @@ impl Recorder {
             ],
         };
         let mut topics = topics.to_vec();
-        if scene.transport.as_ref().is_some_and(|t| t.problem == crate::data::TransportProblem::Cell) {
+        if scene.transport.as_ref().is_some_and(|t| t.cell_problem) {
             topics.insert(topics.len() - 2, (TOPIC_CELL_PROBLEM, SCHEMA_CELL_PROBLEM, "poresph.CellProblem", "json"));
         }
         let mut ch = BTreeMap::new();

@@ -115,7 +115,11 @@ impl FlowSchedule {
 
     fn release(sim: &mut Simulation, obs: &mut dyn Observer<Simulation>) -> Result<(), RunError> {
         if sim.scene.transport.as_ref().is_some_and(|t| t.problem == TransportProblem::Cell) {
-            return Self::solve_cell(sim, obs);
+            return Self::solve_cell(sim, obs, true);
+        }
+        // the plume's asymptote, in the flow it is released into
+        if sim.scene.transport.as_ref().is_some_and(|t| t.cell_problem) {
+            Self::solve_cell(sim, obs, false)?;
         }
         Self::freeze(sim, obs);
         let m0 = sim.release_source();
@@ -131,13 +135,18 @@ impl FlowSchedule {
         Ok(())
     }
 
-    /// The cell problem in the steady flow, in place of a plume.
-    fn solve_cell(sim: &mut Simulation, obs: &mut dyn Observer<Simulation>) -> Result<(), RunError> {
+    /// The cell problem in the steady flow: the whole job (`fatal`: a failure ends the run) or
+    /// a plume's asymptote (a failure is a warning).
+    fn solve_cell(sim: &mut Simulation, obs: &mut dyn Observer<Simulation>, fatal: bool) -> Result<(), RunError> {
         let out = match sim.solve_cell_problem() {
             Ok(out) => out,
-            Err(e) => {
+            Err(e) if fatal => {
                 obs.event(sim, EventKind::Unstable, &e.to_string());
                 return Err(e);
+            }
+            Err(e) => {
+                obs.event(sim, EventKind::Warning, &format!("{e}; the plume goes on without its asymptote"));
+                return Ok(());
             }
         };
         let s = &out.solution;
@@ -279,7 +288,7 @@ impl Schedule<Simulation> for FlowSchedule {
             return Ok(None);
         }
         // a cell problem ends the run once solved
-        if sim.cell.is_some() {
+        if sim.cell.is_some() && sim.dispersal.is_none() && self.dispersion.as_ref().is_some_and(|t| t.problem == TransportProblem::Cell) {
             return Ok(None);
         }
         if cap.is_some_and(|c| sim.step >= c) {

@@ -74,14 +74,24 @@ pub fn summarise(sim: &Simulation, outcome: &RunOutcome) -> RunSummary {
     }
     crate::analysis::add_plume_results(&mut s, &outcome.history, &sim.scene.flow_setup());
     if let Some(c) = cell_dispersion(sim) {
-        s.d_l = Some(c.d_l);
-        s.d_t = Some(c.d_t);
-        s.dispersion_tensor = Some(c.dispersion_tensor);
+        let only = sim.scene.transport.as_ref().is_some_and(|t| t.problem == crate::data::TransportProblem::Cell);
+        if only {
+            s.d_l = Some(c.d_l);
+            s.d_t = Some(c.d_t);
+            s.dispersion_tensor = Some(c.dispersion_tensor);
+            if sim.scene.is_channel() {
+                s.notes.push("a channel: D_T is the coefficient along the plates normal to the flow, d0 (Taylor-Aris; nothing varies along it); across the gap the plates bound the spread, and the tensor's yy, 0, says so".into());
+            }
+        } else if let Some(d_l) = s.d_l {
+            s.notes.push(format!(
+                "the plume's D_L over its last half is {:+.2}% from the cell problem's long-time value {:.4e} m^2/s ({:.4} d0); `analyze dispersion` shows the running coefficient's approach",
+                100.0 * (d_l / c.d_l - 1.0),
+                c.d_l,
+                c.d_l_over_d0
+            ));
+        }
         if let Some(w) = grid_peclet_warning(c.grid_peclet) {
             s.notes.push(w);
-        }
-        if sim.scene.is_channel() {
-            s.notes.push("a channel: D_T is the coefficient along the plates normal to the flow, d0 (Taylor-Aris; nothing varies along it); across the gap the plates bound the spread, and the tensor's yy, 0, says so".into());
         }
         s.cell_problem = Some(c);
     }

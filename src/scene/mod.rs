@@ -146,8 +146,22 @@ pub struct SoluteSpec {
     /// Dispersion: release the source at this time, s, >= 0 (default: at steady state, which needs
     /// time.steady_tol).
     pub start_at: Option<f64>,
-    /// Dispersion: how long to follow the plume after its release, s, > 0. Required for dispersion.
+    /// Dispersion: how long to follow the plume after its release, s, > 0. Required for a plume
+    /// (slab or disk).
     pub duration: Option<f64>,
+    /// Dispersion plumes: also solve the cell problem at release, the long-time D the plume's
+    /// running coefficient tends to (recorded on /cell_problem; `analyze dispersion` compares).
+    #[serde(default = "d_true")]
+    pub asymptote: bool,
+    /// Dispersion plumes: read the periodic concentration domain as a window that follows the
+    /// plume (moments about its centre), so that a plume travels any distance in
+    /// `transport.cells` as long as it fits in them; the run stops when it no longer fits.
+    #[serde(default)]
+    pub follow: bool,
+}
+
+fn d_true() -> bool {
+    true
 }
 
 fn d_cells() -> [u32; 2] {
@@ -373,6 +387,10 @@ pub struct NumericsSpec {
     /// How the cell problem (transport.problem = "cell") discretises u . grad b.
     #[serde(default)]
     pub cell_advection: crate::data::AdvectionScheme,
+    /// Frozen flow with a carried concentration: seconds between remaps of the concentration
+    /// onto the field's nodes (the carriers cluster otherwise), >= 0; 0 never. Default: one
+    /// transit of the cell at the mean speed in a lattice, never in a channel.
+    pub remap_every: Option<f64>,
 }
 
 /// What carries tracers and concentration (see [`NumericsSpec::transport_flow`]).
@@ -444,6 +462,7 @@ impl Default for NumericsSpec {
             advection_coeff: d_advection(),
             shifting: d_shifting(),
             cell_advection: Default::default(),
+            remap_every: None,
         }
     }
 }

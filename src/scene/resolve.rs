@@ -23,6 +23,10 @@ pub struct Solute {
     pub source_offset: [f64; 2],
     pub start_at: Option<f64>,
     pub duration: f64,
+    /// Solve the cell problem (the plume's asymptote, or the whole job for problem = "cell").
+    pub cell_problem: bool,
+    /// The concentration domain follows the plume (`transport.follow`).
+    pub follow: bool,
 }
 
 impl Solute {
@@ -517,6 +521,11 @@ fn check_numerics(file: &SceneFile, dispersion: bool) -> Result<(), SceneError> 
         return Err(SceneError::invalid("numerics.skin", format!("must lie in [0, 1]; got {}", n.skin)));
     }
     in_range("numerics.background_pressure", n.background_pressure, 0.0, 1.0, " (fraction of c^2 rho0)")?;
+    if let Some(t) = n.remap_every {
+        if !(t.is_finite() && t >= 0.0) {
+            return Err(SceneError::invalid("numerics.remap_every", format!("must be >= 0 s (0: never remap); got {t}")));
+        }
+    }
     if n.eos == EosKind::Tait {
         in_range("numerics.tait_gamma", n.tait_gamma, 0.0, 20.0, "")?;
     }
@@ -829,7 +838,9 @@ fn resolve_transport(tr: &SoluteSpec, lattice: Lattice, lx: f64, ly: f64, unchec
         return Err(SceneError::invalid("transport.compare_times", "missing: the times (s) at which to compare with the exact solution"));
     }
     let cells = if tr.problem == TransportProblem::Cell { [1, 1] } else { tr.cells };
-    Ok(Solute { d0, beta: tr.beta, problem: tr.problem, half_width, radius, method: tr.method, coeff, interface: tr.interface, compare_times: tr.compare_times.clone(), cells, wall: tr.wall, source_cell, source_offset, start_at, duration })
+    // a plume's asymptote needs a flow through a lattice or between plates
+    let cell_problem = dispersion && (tr.problem == TransportProblem::Cell || (tr.asymptote && lattice != Lattice::Free));
+    Ok(Solute { d0, beta: tr.beta, problem: tr.problem, half_width, radius, method: tr.method, coeff, interface: tr.interface, compare_times: tr.compare_times.clone(), cells, wall: tr.wall, source_cell, source_offset, start_at, duration, cell_problem, follow: tr.follow && dispersion })
 }
 
 fn resolve_shape(g: &GeometrySpec, cell_area: f64, n_inc: usize) -> Result<Shape, SceneError> {

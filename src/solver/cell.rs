@@ -261,7 +261,5 @@ impl CellProblem {
 
 /// D along and across a direction e (unit): e.D.e and t.D.t with t normal to e.
 pub fn along_and_across(d: &DStar, e: [f64; 2]) -> (f64, f64) {
-    let t = [-e[1], e[0]];
-    let q = |v: [f64; 2]| v[0] * (d.xx * v[0] + d.xy * v[1]) + v[1] * (d.yx * v[0] + d.yy * v[1]);
-    (q(e), q(t))
+    d.along_and_across(e)
 }

@@ -21,6 +21,23 @@ pub struct Dispersal {
     pub released_at: f64,
     /// Solute at release, sum m C / rho0.
     pub m0_initial: f64,
+    /// `transport.follow`: the unwrapped cell (i, j) of the plume's centre at the last moments,
+    /// about which the periodic domain is read (a window that follows the plume).
+    centre: Option<[std::sync::atomic::AtomicI64; 2]>,
+}
+
+impl Dispersal {
+    /// The unwrapped cell index of domain cell `c` (of `n`) along one axis: `c` itself, or for
+    /// a window that follows the plume, the image of `c` within half a domain of the centre.
+    fn unwrapped(&self, axis: usize, c: usize, n: usize) -> i64 {
+        match &self.centre {
+            None => c as i64,
+            Some(centre) => {
+                let low = centre[axis].load(std::sync::atomic::Ordering::Relaxed) - (n as i64) / 2;
+                low + (c as i64 - low).rem_euclid(n as i64)
+            }
+        }
+    }
 }
 
 /// Brings a coordinate that left [0, l) by less than one period back, counting the crossing.
@@ -64,6 +81,12 @@ pub struct Simulation {
     pub frozen: Option<crate::solver::frozen::FrozenField>,
     /// The cell problem of a dispersion scene, once solved (`transport.problem = "cell"`).
     pub cell: Option<Box<crate::solver::cell::CellOutcome>>,
+    /// Frozen flow: where the carriers were at freezing (the field's nodes), the targets of
+    /// a remap, and the time of the last remap.
+    remap_targets: Option<crate::solver::remap::Targets>,
+    last_remap: f64,
+    /// Remaps of the carried concentration so far.
+    pub remaps: u64,
 }
 
 impl Simulation {
@@ -111,6 +134,9 @@ impl Simulation {
             dispersal: None,
             frozen: None,
             cell: None,
+            remap_targets: None,
+            last_remap: 0.0,
+            remaps: 0,
             scene,
         };
         sim.rates.resize(n);
@@ -218,7 +244,8 @@ impl Simulation {
         let pred = values.clone();
         let mut rates = pred.clone();
         self.concentration_rates(&values, &mut rates.values);
-        let d = Dispersal { rates, values, pred, released_at: self.time, m0_initial: m0 };
+        let centre = t.follow.then(|| t.source_cell.map(|c| std::sync::atomic::AtomicI64::new(c as i64)));
+        let d = Dispersal { rates, values, pred, released_at: self.time, m0_initial: m0, centre };
         self.dispersal = Some(d);
         m0
     }
@@ -238,14 +265,22 @@ impl Simulation {
         let [ni, nj] = d.values.cells;
         let nc = ni * nj;
         let (lx, ly) = (self.domain.lx, self.domain.ly);
+        // cells in the window's order: the domain's own, or about the plume's centre
+        let (ui, uj): (Vec<i64>, Vec<i64>) = ((0..ni).map(|i| d.unwrapped(0, i, ni)).collect(), (0..nj).map(|j| d.unwrapped(1, j, nj)).collect());
+        let (lo_i, lo_j) = (ui.iter().min().copied().unwrap_or(0), uj.iter().min().copied().unwrap_or(0));
         let pos = |q: usize| {
             let (a, c) = (q / nc, q % nc);
-            [p.x[a] + (c % ni) as f64 * lx, p.y[a] + (c / ni) as f64 * ly]
+            [p.x[a] + ui[c % ni] as f64 * lx, p.y[a] + uj[c / ni] as f64 * ly]
         };
         let w = |q: usize| p.mass[q / nc] / p.rho[q / nc] * d.values.values[q];
         let n = d.values.values.len();
-        let edge = |q: usize| crate::data::is_edge_cell((q % nc) % ni, (q % nc) / ni, [ni, nj]);
+        let edge = |q: usize| crate::data::is_edge_cell((ui[(q % nc) % ni] - lo_i) as usize, (uj[(q % nc) / ni] - lo_j) as usize, [ni, nj]);
         let m = crate::data::concentration_moments(n, w, pos, edge);
+        if let Some(centre) = &d.centre {
+            // recentre the window on the plume for the next moments
+            centre[0].store((m.m1[0] / lx).floor() as i64, std::sync::atomic::Ordering::Relaxed);
+            centre[1].store((m.m1[1] / ly).floor() as i64, std::sync::atomic::Ordering::Relaxed);
+        }
         let released: f64 = d.m0_initial * self.scene.rho0;
         let m0: f64 = (0..n).map(|q| p.mass[q / nc] * d.values.values[q]).sum::<f64>() / released;
         Some(Plume { released_at: d.released_at, m0, m1: m.m1, m2: m.m2, edge_share: m.edge_share })
@@ -459,16 +494,70 @@ impl Simulation {
     pub fn freeze(&mut self) {
         let p = &self.particles;
         self.frozen = Some(crate::solver::frozen::FrozenField::new(&p.x, &p.y, &p.vx, &p.vy, p.n_fluid, self.domain, self.scene.dx));
+        let nf = p.n_fluid;
+        self.remap_targets = Some(crate::solver::remap::Targets { x: p.x[..nf].to_vec(), y: p.y[..nf].to_vec(), rho: p.rho[..nf].to_vec(), vx: p.vx[..nf].to_vec(), vy: p.vy[..nf].to_vec() });
+        self.last_remap = self.time;
+    }
+
+    /// Seconds between remaps of a frozen flow's carried concentration: `numerics.remap_every`,
+    /// by default one transit of the cell at the mean speed in a lattice, never in a channel
+    /// (whose carriers move along their rows and stay evenly spread).
+    pub fn remap_interval(&self) -> Option<f64> {
+        match self.scene.numerics.remap_every {
+            Some(t) if t > 0.0 => Some(t),
+            Some(_) => None,
+            None if self.scene.is_channel() => None,
+            None => {
+                let t = self.remap_targets.as_ref()?;
+                let n = t.vx.len().max(1) as f64;
+                let (u, v) = (t.vx.iter().sum::<f64>() / n, t.vy.iter().sum::<f64>() / n);
+                let speed = u.hypot(v);
+                (speed > 0.0).then(|| self.scene.lx.max(self.scene.ly) / speed)
+            }
+        }
+    }
+
+    /// Puts the carriers back on the field's nodes and remaps the concentration onto them
+    /// (see [`crate::solver::remap`]): total solute is kept exactly.
+    fn remap_carriers(&mut self) {
+        let (Some(targets), Some(mut d)) = (self.remap_targets.clone(), self.dispersal.take()) else { return };
+        let nf = self.particles.n_fluid;
+        let p = &mut self.particles;
+        let masses = p.mass[..nf].to_vec();
+        let values = crate::solver::remap::remap(self.scene.kernel, self.scene.dx, &self.domain, &p.x[..nf], &p.y[..nf], &masses, &d.values.values, d.values.cells, &targets, &masses);
+        p.x[..nf].copy_from_slice(&targets.x);
+        p.y[..nf].copy_from_slice(&targets.y);
+        p.rho[..nf].copy_from_slice(&targets.rho);
+        p.vx[..nf].copy_from_slice(&targets.vx);
+        p.vy[..nf].copy_from_slice(&targets.vy);
+        p.cross_x[..nf].iter_mut().for_each(|c| *c = 0);
+        p.cross_y[..nf].iter_mut().for_each(|c| *c = 0);
+        d.values.values = values;
+        self.dispersal = Some(d);
+        self.rebuild_neighbors();
+        if let Some(mut d) = self.dispersal.take() {
+            self.concentration_rates(&d.values, &mut d.rates.values);
+            self.dispersal = Some(d);
+        }
+        self.last_remap = self.time;
+        self.remaps += 1;
     }
 
     /// Solves the cell problem in the flow as it is now (steady): the field is frozen on the
-    /// particles and carried onto the fixed carriers of [`crate::solver::cell`].
+    /// particles (for this solve only: a live flow goes on) and carried onto the fixed
+    /// carriers of [`crate::solver::cell`].
     pub fn solve_cell_problem(&mut self) -> Result<&crate::solver::cell::CellOutcome, RunError> {
-        if self.frozen.is_none() {
-            self.freeze();
-        }
         let t = self.scene.transport.as_ref().expect("a dispersion scene has a [transport] table");
-        let problem = crate::solver::cell::CellProblem::new(&self.scene, self.frozen.as_ref().unwrap());
+        let p = &self.particles;
+        let held;
+        let field = match self.frozen.as_ref() {
+            Some(f) => f,
+            None => {
+                held = crate::solver::frozen::FrozenField::new(&p.x, &p.y, &p.vx, &p.vy, p.n_fluid, self.domain, self.scene.dx);
+                &held
+            }
+        };
+        let problem = crate::solver::cell::CellProblem::new(&self.scene, field);
         let solution = problem.solve(t.d0, self.scene.numerics.cell_advection).map_err(|e| RunError::CellProblem { step: self.step, time: self.time, message: e.to_string() })?;
         self.cell = Some(Box::new(crate::solver::cell::CellOutcome { problem, solution, time: self.time, step: self.step }));
         Ok(self.cell.as_deref().unwrap())
@@ -523,6 +612,9 @@ impl Simulation {
         self.frozen = Some(field);
         self.time += tau;
         self.step += 1;
+        if self.dispersal.is_some() && self.remap_interval().is_some_and(|t| self.time - self.last_remap >= t * (1.0 - 1e-12)) {
+            self.remap_carriers();
+        }
         self.check_stability()
     }
 

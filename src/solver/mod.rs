@@ -7,6 +7,7 @@ pub mod cell;
 pub mod diffusion;
 pub mod flow;
 pub mod frozen;
+pub mod remap;
 
 pub use diffusion::DiffusionSim;
 pub use flow::Simulation;
