@@ -431,8 +431,10 @@ pub fn running_dispersion(mom: &DataFrame, n: usize) -> PolarsResult<Vec<Running
 pub struct Approach {
     /// (max - min) / mean of D_L over the last three windows
     pub last_change: f64,
-    /// `last_change` below the tolerance, with no windows left out
+    /// `last_change` below the tolerance over three windows at least
     pub levelled_off: bool,
+    /// windows with enough records
+    pub windows: usize,
     /// The cell problem's long-time D_L, m^2/s, when the recording carries it
     #[serde(rename = "D_L_cell", skip_serializing_if = "Option::is_none")]
     pub d_l_cell: Option<f64>,
@@ -449,13 +451,15 @@ pub fn approach(running: &[RunningWindow], d_l_cell: Option<f64>, tol: f64) -> O
     let (lo, hi) = tail.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), w| (a.min(w.d_l), b.max(w.d_l)));
     let mean = tail.iter().map(|w| w.d_l).sum::<f64>() / tail.len() as f64;
     let last_change = (hi - lo) / mean.abs().max(1e-300);
-    Some(Approach { last_change, levelled_off: tail.len() == 3 && last_change < tol, d_l_cell, last_over_cell: d_l_cell.map(|c| last.d_l / c) })
+    Some(Approach { last_change, levelled_off: tail.len() == 3 && last_change < tol, windows: running.len(), d_l_cell, last_over_cell: d_l_cell.map(|c| last.d_l / c) })
 }
 
 /// What the approach says in words, for the notes.
 pub fn approach_note(a: &Approach, tol: f64) -> String {
     let cell = a.last_over_cell.map_or(String::new(), |r| format!("; its last window is {:+.2}% from the cell problem's long-time value", 100.0 * (r - 1.0)));
-    if a.levelled_off {
+    if a.windows < 3 {
+        format!("the running D_L cannot be judged: {} window(s) hold three records or more (need 3; record more often, or lower --windows){cell}", a.windows)
+    } else if a.levelled_off {
         format!("the running D_L has levelled off: its last three windows agree within {:.2}% (tolerance {:.0}%){cell}", 100.0 * a.last_change, 100.0 * tol)
     } else {
         format!("the running D_L has NOT levelled off: its last three windows differ by {:.2}% (tolerance {:.0}%), so D_L is not yet the long-time coefficient: run the plume longer{cell}", 100.0 * a.last_change, 100.0 * tol)

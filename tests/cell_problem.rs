@@ -53,7 +53,7 @@ fn between_plates_the_cell_problem_gives_taylor_dispersion() {
 }
 
 /// The square array's tensor when the flow turns (30 particles across the cell): symmetric to
-/// 1% at 30 and 45 degrees, its principal axis on the diagonal at 45 degrees, and the mirror
+/// 1% at 30 and 45 degrees, its principal axes on the diagonals at 45 degrees, and the mirror
 /// images D(60) = M D(30) M (M swapping x and y) and D(90) = M D(0) M.
 #[test]
 fn the_square_array_tensor_is_symmetric_and_turns_with_the_flow() {
@@ -70,7 +70,8 @@ fn the_square_array_tensor_is_symmetric_and_turns_with_the_flow() {
     }
     let (p, theta) = d45.dispersion_tensor.principal();
     eprintln!("45 deg: principal {p:?} at {theta:.3} deg");
-    assert!((theta - 45.0).abs() < 1.0, "{theta}");
+    // the principal axes lie on the diagonals (the mirror lines of the array and the flow)
+    assert!((theta.abs() - 45.0).abs() < 1.0, "{theta}");
     let mirror = |a: &poresph::data::CellDispersion, b: &poresph::data::CellDispersion| {
         let (s, t) = (a.dispersion_tensor, b.dispersion_tensor);
         let scale = a.d_l;

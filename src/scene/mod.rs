@@ -388,8 +388,8 @@ pub struct NumericsSpec {
     #[serde(default)]
     pub cell_advection: crate::data::AdvectionScheme,
     /// Frozen flow with a carried concentration: seconds between remaps of the concentration
-    /// onto the field's nodes (the carriers cluster otherwise), >= 0; 0 never. Default: one
-    /// transit of the cell at the mean speed in a lattice, never in a channel.
+    /// onto the field's nodes (the carriers cluster otherwise), >= 0; 0 never. Default: five
+    /// transits of the cell at the mean speed in a lattice, never in a channel.
     pub remap_every: Option<f64>,
 }
 

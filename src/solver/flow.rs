@@ -40,6 +40,9 @@ impl Dispersal {
     }
 }
 
+/// Cell transits between remaps of frozen carriers by default (`numerics.remap_every`).
+pub const REMAP_TRANSITS: f64 = 5.0;
+
 /// Brings a coordinate that left [0, l) by less than one period back, counting the crossing.
 #[inline]
 fn wrap_axis(v: &mut f64, l: f64, crossings: &mut i32) {
@@ -500,8 +503,9 @@ impl Simulation {
     }
 
     /// Seconds between remaps of a frozen flow's carried concentration: `numerics.remap_every`,
-    /// by default one transit of the cell at the mean speed in a lattice, never in a channel
-    /// (whose carriers move along their rows and stay evenly spread).
+    /// by default five transits of the cell at the mean speed in a lattice (each remap smooths
+    /// by about dx^2: docs/numerics.md, Remapping), never in a channel (whose carriers move
+    /// along their rows and stay evenly spread).
     pub fn remap_interval(&self) -> Option<f64> {
         match self.scene.numerics.remap_every {
             Some(t) if t > 0.0 => Some(t),
@@ -512,7 +516,7 @@ impl Simulation {
                 let n = t.vx.len().max(1) as f64;
                 let (u, v) = (t.vx.iter().sum::<f64>() / n, t.vy.iter().sum::<f64>() / n);
                 let speed = u.hypot(v);
-                (speed > 0.0).then(|| self.scene.lx.max(self.scene.ly) / speed)
+                (speed > 0.0).then(|| REMAP_TRANSITS * self.scene.lx.max(self.scene.ly) / speed)
             }
         }
     }
