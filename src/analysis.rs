@@ -516,6 +516,45 @@ pub fn carrier_spacing(p: &ParticlesMsg, dx: f64) -> CarrierSpacing {
     }
 }
 
+/// The closure fields of a recorded cell problem, one row per carrier: x, y (m), vx, vy
+/// (m/s), volume (m^2), b_x, b_y (m).
+pub fn cell_problem_frame(m: &crate::data::CellProblemMsg) -> PolarsResult<DataFrame> {
+    df!(
+        "x" => m.x.clone(),
+        "y" => m.y.clone(),
+        "vx" => m.vx.clone(),
+        "vy" => m.vy.clone(),
+        "volume" => m.volume.clone(),
+        "b_x" => m.b_x.clone(),
+        "b_y" => m.b_y.clone(),
+    )
+}
+
+/// D_L and D_T of a recorded cell problem along its mean velocity, and the pore variance of
+/// b along it: what `analyze cell` prints.
+#[derive(Debug, Clone, Serialize)]
+pub struct CellSummary {
+    pub d0: f64,
+    pub dispersion_tensor: crate::data::DStar,
+    #[serde(rename = "D_L")]
+    pub d_l: f64,
+    #[serde(rename = "D_T")]
+    pub d_t: f64,
+    pub mean_velocity: [f64; 2],
+    pub grid_peclet: f64,
+    pub carriers: usize,
+    /// rms of b_x and b_y over the pore (volume-weighted), m
+    pub b_rms: [f64; 2],
+}
+
+pub fn cell_summary(m: &crate::data::CellProblemMsg) -> CellSummary {
+    let e = crate::data::drive_direction(m.mean_velocity);
+    let (d_l, d_t) = m.dispersion_tensor.along_and_across(e);
+    let vol: f64 = m.volume.iter().sum();
+    let rms = |b: &[f64]| (b.iter().zip(&m.volume).map(|(b, v)| v * b * b).sum::<f64>() / vol).sqrt();
+    CellSummary { d0: m.d0, dispersion_tensor: m.dispersion_tensor, d_l, d_t, mean_velocity: m.mean_velocity, grid_peclet: m.grid_peclet, carriers: m.x.len(), b_rms: [rms(&m.b_x), rms(&m.b_y)] }
+}
+
 /// The /transport series of a diffusion run as a DataFrame (one row per record).
 pub fn transport_frame(d: &[crate::data::DiffusionDiagnostics]) -> PolarsResult<DataFrame> {
     let col = |f: &dyn Fn(&crate::data::DiffusionDiagnostics) -> f64| d.iter().map(f).collect::<Vec<f64>>();

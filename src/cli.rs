@@ -89,6 +89,9 @@ pub enum Analysis {
     /// How evenly the carriers are spread in each /particles snapshot: nearest-neighbour
     /// distance over dx (mean, 1st and 5th percentile), close pairs, carriers standing still.
     Carriers(Common),
+    /// The recorded cell problem (/cell_problem): the long-time dispersion tensor, D_L, D_T,
+    /// and with --csv/--parquet the closure fields b_x, b_y at every carrier.
+    Cell(Common),
 }
 
 /// recordings/SCENE-YYYYMMDD-HHMMSS.mcap, the time in UTC.
@@ -246,6 +249,12 @@ pub fn analyze(what: Analysis) -> Result<()> {
         Analysis::Tortuosity(c) => tracer_analysis(TracerAnalysis::Tortuosity, c),
         Analysis::Seepage(c) => tracer_analysis(TracerAnalysis::Seepage, c),
         Analysis::Dispersion(c) => tracer_analysis(TracerAnalysis::Dispersion, c),
+        Analysis::Cell(c) => {
+            let rec = open(&c.recording)?;
+            let m = rec.cell_problem.as_ref().ok_or_else(|| BadInput(format!("{} has no /cell_problem record: run a scene with transport.problem = \"cell\", or a plume with transport.asymptote = true", c.recording.display())))?;
+            write_outputs(&mut analysis::cell_problem_frame(m)?, &c)?;
+            print(&analysis::cell_summary(m), c.json, crate::report::cell)
+        }
         Analysis::Carriers(c) => {
             let rec = open(&c.recording)?;
             let dx = rec.scene()?.dx;
@@ -635,30 +644,39 @@ fn dispersion_pe(scene: &str, pe: (f64, f64), points: usize, sets: &[String], ad
     let csv = opts.csv(&format!("dispersion-pe-{name}.csv"), &mut dp::frame(&sweep)?)?;
     let stem = opts.out.join(format!("dispersion-pe-{name}"));
     let style = opts.style()?;
-    for ext in ["png", "svg"] {
-        crate::plot::figure(&stem.with_extension(ext), &style, &[dispersion_pe_panel(&sweep)])?;
+    let drawn = sweep.rows.iter().any(|r| r.reliable);
+    if drawn {
+        for ext in ["png", "svg"] {
+            crate::plot::figure(&stem.with_extension(ext), &style, &[dispersion_pe_panel(&sweep)])?;
+        }
     }
     println!("{name}: v_s = {:.4e} m/s, l = {:.4e} m, {} carriers, {} advection; flow {:.1} s, cell problems {:.1} s", sweep.seepage_velocity, sweep.peclet_length, sweep.carriers, scheme.name(), sweep.flow_seconds, sweep.rows.iter().map(|r| r.solve_seconds).sum::<f64>());
     println!("pure diffusion (Pe -> 0): d*_L = {:.5}, d*_T = {:.5}", sweep.d_star_l, sweep.d_star_t);
-    println!("| Pe | D_L/d0 | D_T/d0 | grid Pe |");
-    println!("| --- | --- | --- | --- |");
+    println!("| Pe | D_L/d0 | D_T/d0 | grid Pe | |");
+    println!("| --- | --- | --- | --- | --- |");
     for r in &sweep.rows {
-        println!("| {} | {:.5} | {:.5} | {:.3} |", poresph::data::short_number(r.peclet), r.d_l_over_d0, r.d_t_over_d0, r.grid_peclet);
+        let flag = if !r.reliable { "unreliable: not drawn" } else if r.grid_peclet > poresph::run::GRID_PECLET_LIMITED { "resolution-limited" } else { "" };
+        println!("| {} | {:.5} | {:.5} | {:.3} | {flag} |", poresph::data::short_number(r.peclet), r.d_l_over_d0, r.d_t_over_d0, r.grid_peclet);
     }
-    if let Some(r) = sweep.rows.iter().find(|r| r.grid_peclet > 2.0) {
-        println!("note: from Pe = {} on the grid Peclet number max |u| dx / d0 exceeds 2: those points are resolution-limited (raise resolution.across and compare)", poresph::data::short_number(r.peclet));
+    if let Some(r) = sweep.rows.iter().find(|r| r.grid_peclet > poresph::run::GRID_PECLET_LIMITED) {
+        println!("note: from Pe = {} on the grid Peclet number max |u| dx / d0 exceeds {}: those points are resolution-limited (several percent), and beyond {} not to be trusted (raise resolution.across and compare)", poresph::data::short_number(r.peclet), poresph::run::GRID_PECLET_LIMITED, poresph::run::GRID_PECLET_UNRELIABLE);
     }
-    println!("wrote {}, {}.png, {}.svg", csv.display(), stem.display(), stem.display());
+    if drawn {
+        println!("wrote {}, {}.png, {}.svg", csv.display(), stem.display(), stem.display());
+    } else {
+        println!("wrote {}; no chart: no point is reliable (grid Peclet number above {} everywhere: raise resolution.across)", csv.display(), poresph::run::GRID_PECLET_UNRELIABLE);
+    }
     Ok(())
 }
 
 /// D_L/d0 and D_T/d0 against Pe with the pure-diffusion limit and the Taylor scaling.
 fn dispersion_pe_panel(s: &poresph::study::dispersion_pe::PeSweep) -> crate::plot::Panel {
     use crate::plot::Line;
-    let pe: Vec<f64> = s.rows.iter().map(|r| r.peclet).collect();
-    let l: Vec<f64> = s.rows.iter().map(|r| r.d_l_over_d0).collect();
-    let t: Vec<f64> = s.rows.iter().map(|r| r.d_t_over_d0.max(1e-6)).collect();
-    let (lo, hi) = (pe[0], *pe.last().unwrap());
+    let ok: Vec<&poresph::study::dispersion_pe::PeRow> = s.rows.iter().filter(|r| r.reliable).collect();
+    let pe: Vec<f64> = ok.iter().map(|r| r.peclet).collect();
+    let l: Vec<f64> = ok.iter().map(|r| r.d_l_over_d0).collect();
+    let t: Vec<f64> = ok.iter().map(|r| r.d_t_over_d0).collect();
+    let (lo, hi) = (s.rows[0].peclet, s.rows.last().map_or(1.0, |r| r.peclet));
     let top = l.iter().cloned().fold(0.0, f64::max);
     let mut lines = vec![Line::data("D_L / d0 (along the flow)", &pe, &l), Line::data("D_T / d0 (across)", &pe, &t)];
     lines.push(Line::guide(&format!("pure diffusion d*_L = {:.3}", s.d_star_l), vec![(lo, s.d_star_l), (hi, s.d_star_l)]));
@@ -670,7 +688,7 @@ fn dispersion_pe_panel(s: &poresph::study::dispersion_pe::PeSweep) -> crate::plo
     }
     crate::plot::Panel {
         title: format!("{}: long-time dispersion against the Peclet number", s.scene),
-        subtitle: format!("cell problem, {} advection, Pe = v_s l / d0 with l = {:.3e} m", s.advection.name(), s.peclet_length),
+        subtitle: format!("cell problem, {} advection, Pe = v_s l / d0 with l = {:.3e} m; points with grid Peclet > {} left out", s.advection.name(), s.peclet_length, poresph::run::GRID_PECLET_UNRELIABLE),
         x_label: "Pe = v_s l / d0".into(),
         y_label: "D / d0".into(),
         loglog: true,

@@ -123,7 +123,7 @@ pub fn flow(s: &RunSummary) -> Report {
         r.row_with("D_L / d0, D_T / d0", format!("{:.5}, {:.5}", c.d_l_over_d0, c.d_t_over_d0), &format!("d0 = {} m^2/s", sci(c.d0)));
         r.row_with("tensor D*", format!("[[{}, {}], [{}, {}]] m^2/s", sci(t.xx), sci(t.xy), sci(t.yx), sci(t.yy)), "flux along i per unit mean gradient along j");
         r.row_with("Peclet number Pe", format!("{:.4}", c.peclet), &format!("v_s l / d0, l = {} m; v_s L / d0 = {:.4}", sci(c.peclet_length), c.peclet_cell));
-        r.row_with("grid Peclet number", format!("{:.3}", c.grid_peclet), "max |u| dx / d0: above 2 the result is resolution-limited");
+        r.row_with("grid Peclet number", format!("{:.3}", c.grid_peclet), "max |u| dx / d0: above 20 resolution-limited, above 100 unreliable");
         r.row_with("cell problem", format!("{} advection, solved in {:.2} s", c.advection.name(), c.solve_seconds), &format!("solvability {:.1e}", c.solvability));
     } else if let Some(d_l) = s.d_l {
         r.row_with("dispersion D_L", qty(d_l, "m^2/s"), "along the drive, eq 5.6 over the second half of the plume phase");
@@ -323,4 +323,18 @@ pub fn keys_markdown(keys: &[poresph::scene::KeyDoc]) -> String {
 /// A number as a person writes it (at most six significant digits).
 pub fn short(x: f64) -> String {
     poresph::data::short_number(x)
+}
+
+/// `analyze cell`.
+pub fn cell(c: &poresph::analysis::CellSummary) -> Report {
+    let mut r = Report::default();
+    let t = &c.dispersion_tensor;
+    r.row_with("dispersion D_L", qty(c.d_l, "m^2/s"), "long-time, along the mean pore velocity (cell problem)");
+    r.row_with("dispersion D_T", qty(c.d_t, "m^2/s"), "long-time, across it");
+    r.row_with("D_L / d0, D_T / d0", format!("{:.5}, {:.5}", c.d_l / c.d0, c.d_t / c.d0), &format!("d0 = {} m^2/s", sci(c.d0)));
+    r.row_with("tensor D*", format!("[[{}, {}], [{}, {}]] m^2/s", sci(t.xx), sci(t.xy), sci(t.yx), sci(t.yy)), "flux along i per unit mean gradient along j");
+    r.row_with("mean pore velocity", format!("[{}, {}] m/s", sci(c.mean_velocity[0]), sci(c.mean_velocity[1])), "v_s, over the carriers");
+    r.row_with("grid Peclet number", format!("{:.3}", c.grid_peclet), "max |u| dx / d0: above 20 resolution-limited, above 100 unreliable");
+    r.row_with("rms of b_x, b_y", format!("{}, {} m", sci(c.b_rms[0]), sci(c.b_rms[1])), &format!("over {} carriers; --csv FILE writes the fields", c.carriers));
+    r
 }

@@ -97,3 +97,32 @@ fn the_cell_problem_converges_with_resolution() {
     // Pe = 4.8: D_L is about 3.9 d0 (the plume's asymptote, issue 14)
     assert!((3.8..4.05).contains(&c), "{c}");
 }
+
+/// The recording carries the cell problem: `analyze cell` gives the run's D_L and D_T to the
+/// digit and writes the closure fields, whose pore mean is zero; a flow scene given
+/// `transport.problem = "cell"` solves it too.
+#[test]
+fn the_recorded_cell_problem_is_replayed() {
+    let dir = std::env::temp_dir().join(format!("poresph-cell-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let (rec, csv) = (dir.join("cell.mcap"), dir.join("b.csv"));
+    let run = json(&["run", "dispersion-tensor-square", "--set", "resolution.across=30", "--out", rec.to_str().unwrap(), "--json"]);
+    let a = json(&["analyze", "cell", rec.to_str().unwrap(), "--csv", csv.to_str().unwrap(), "--json"]);
+    assert_eq!(a["D_L"], run["D_L"]);
+    assert_eq!(a["D_T"], run["D_T"]);
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let (cb, cv) = (header.iter().position(|h| *h == "b_x").unwrap(), header.iter().position(|h| *h == "volume").unwrap());
+    let rows: Vec<Vec<f64>> = lines.map(|l| l.split(',').map(|v| v.parse().unwrap()).collect()).collect();
+    assert_eq!(rows.len() as u64, a["carriers"].as_u64().unwrap());
+    let (vb, v): (f64, f64) = rows.iter().fold((0.0, 0.0), |(s, t), r| (s + r[cb] * r[cv], t + r[cv]));
+    let rms = a["b_rms"][0].as_f64().unwrap();
+    assert!(rms > 0.0 && (vb / v).abs() < 1e-9 * rms, "pore mean of b_x {} vs rms {rms}", vb / v);
+    let flow = json(&["run", "hexagonal-lattice", "--set", "resolution.across=30", "--set", "transport.problem=\"cell\"", "--set", "transport.d0=1e-9", "--no-record", "--json"]);
+    assert!(flow["cell_problem"]["D_L_over_d0"].as_f64().unwrap() > 1.0, "{}", flow["cell_problem"]);
+    // a flow that never turns steady says that it solved nothing
+    let cut = json(&["run", "dispersion-tensor-square", "--set", "resolution.across=24", "--max-steps", "50", "--no-record", "--json"]);
+    assert!(cut.get("cell_problem").is_none() && cut["notes"][0].as_str().unwrap().contains("no cell problem was solved"), "{}", cut["notes"]);
+    let _ = std::fs::remove_dir_all(&dir);
+}

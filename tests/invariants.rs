@@ -60,6 +60,9 @@ fn same_numbers_at_one_and_two_threads(args: &[&str]) {
         assert!(out.status.success(), "{args:?}: {}", String::from_utf8_lossy(&out.stderr));
         let mut v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
         v.as_object_mut().unwrap().remove("wall_seconds");
+        if let Some(c) = v.get_mut("cell_problem").and_then(|c| c.as_object_mut()) {
+            c.remove("solve_seconds");
+        }
         v
     };
     let (a, b) = (run("1"), run("2"));
@@ -77,9 +80,10 @@ fn diffusion_is_deterministic_across_thread_counts() {
 
 #[test]
 fn dispersion_and_frozen_flow_are_deterministic_across_thread_counts() {
-    // a plume carried by the live flow, a plume carried through the frozen flow, and tracers
-    // through the frozen flow
+    // a plume carried by the live flow, a plume carried through the frozen flow, tracers
+    // through the frozen flow, and a cell problem in a steady flow
     same_numbers_at_one_and_two_threads(&["run", "dispersion-square", "--set", "transport.start_at=0", "--set", "resolution.across=30", "--max-steps", "120"]);
+    same_numbers_at_one_and_two_threads(&["run", "dispersion-tensor-square", "--set", "resolution.across=24"]);
     same_numbers_at_one_and_two_threads(&["run", "taylor", "--set", "resolution.across=20", "--set", "transport.start_at=2e-3", "--max-steps", "150"]);
     same_numbers_at_one_and_two_threads(&[
         "run",

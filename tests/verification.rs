@@ -381,23 +381,40 @@ fn section_5_7_dispersion_reaches_a_plateau() {
 }
 
 /// Section 5.7 at d0 = 1e-9 m^2/s (Sc = 1000) past t_c = 250 s, which the report could not
-/// reach, through the frozen flow (`dispersion-square-sc1000`, 1000 s of plume, a few
-/// minutes): D_L over 50 s windows rises steeply before t_c and slowly after it; M0 stays 1.
+/// reach (`dispersion-square-sc1000` as shipped: frozen flow remapped every five transits, a
+/// 160-cell window that follows the plume, 2000 s of plume, about 10 minutes on one core): the
+/// running D_L levels off and lies within 5% of the cell problem at the same resolution
+/// (measured -3.5%, issue 14); M0 stays 1.
 #[test]
 #[ignore]
-fn section_5_7_sc_1000_past_t_c_in_frozen_flow() {
+fn section_5_7_sc_1000_levels_off_at_the_cell_problem() {
     let rec = std::env::temp_dir().join("poresph-verify-sc1000.mcap");
     let r = rec.to_str().unwrap();
     let run = json(&["run", "dispersion-square-sc1000", "--out", r, "--json"]);
-    let info = json(&["info", r, "--json"]);
-    let released = info["events"].as_array().unwrap().iter().find(|e| e["kind"] == "source_released").unwrap()["time"].as_f64().unwrap();
-    let window = |a: f64| json(&["analyze", "dispersion", r, "--from", &format!("{}", released + a), "--to", &format!("{}", released + a + 50.0), "--json"])["D_L"].as_f64().unwrap();
-    let d: Vec<(f64, f64)> = [50.0, 250.0, 450.0, 700.0, 950.0].iter().map(|&a| (a, window(a))).collect();
-    eprintln!("Sc = 1000: D_L over [t, t + 50 s] after release: {d:?} (d0 = 1e-9); run D_L {:.4e}, v_s {:.4e}, M0 {}, {:.0} s wall", run["D_L"].as_f64().unwrap(), run["seepage_velocity"]["L"].as_f64().unwrap(), run["plume_m0"], run["wall_seconds"].as_f64().unwrap());
-    let early = d[1].1 - d[0].1;
-    let late = d[4].1 - d[3].1;
-    assert!(early > 0.0 && late < early / 3.0, "D_L should level off after t_c: {d:?}");
-    assert!(d[4].1 > 5.0 * 3.67e-8, "mechanical dispersion should dominate at Pe = 46.5: {d:?}");
+    let a = json(&["analyze", "dispersion", r, "--windows", "8", "--json"]);
+    let running: Vec<f64> = a["running"].as_array().unwrap().iter().map(|w| w["D_L"].as_f64().unwrap()).collect();
+    let cell = a["approach"]["D_L_cell"].as_f64().unwrap();
+    eprintln!("Sc = 1000: running D_L over 250 s windows {running:?}, cell problem {cell:.4e}, last window {:+.2}%; run D_L {:.4e}, M0 {}, {:.0} s wall", 100.0 * (running.last().unwrap() / cell - 1.0), run["D_L"].as_f64().unwrap(), run["plume_m0"], run["wall_seconds"].as_f64().unwrap());
+    assert_eq!(a["approach"]["levelled_off"], true, "{}", a["approach"]);
+    assert!((running.last().unwrap() / cell - 1.0).abs() < 0.05, "{running:?} vs {cell}");
     assert!((run["plume_m0"].as_f64().unwrap() - 1.0).abs() < 1e-6);
+    let _ = std::fs::remove_file(&rec);
+}
+
+/// Section 5.7 at d0 = 1e-8 through the frozen flow (100 s of plume, about a minute): the
+/// running D_L levels off within 2% of the cell problem at the same resolution (measured
+/// -0.2%, issue 14).
+#[test]
+#[ignore]
+fn section_5_7_frozen_plume_levels_off_at_the_cell_problem() {
+    let rec = std::env::temp_dir().join("poresph-verify-dispersion-frozen.mcap");
+    let r = rec.to_str().unwrap();
+    json(&["run", "dispersion-square", "--set", "numerics.transport_flow=\"frozen\"", "--out", r, "--json"]);
+    let a = json(&["analyze", "dispersion", r, "--json"]);
+    let cell = a["approach"]["D_L_cell"].as_f64().unwrap();
+    let d = a["D_L"].as_f64().unwrap();
+    eprintln!("d0 = 1e-8, frozen: D_L over the second half {d:.4e}, cell problem {cell:.4e} ({:+.2}%), approach {}", 100.0 * (d / cell - 1.0), a["approach"]);
+    assert_eq!(a["approach"]["levelled_off"], true);
+    assert!((d / cell - 1.0).abs() < 0.02);
     let _ = std::fs::remove_file(&rec);
 }

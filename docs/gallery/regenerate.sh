@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Redraws every chart of docs/gallery from the sample recordings and two short runs (about 20 s):
+# Redraws every chart of docs/gallery from the sample recordings, two short runs and a cell-problem
+# Pe sweep (about 30 s):
 #   bash docs/gallery/regenerate.sh
 set -euo pipefail
 cd "$(dirname "$0")/../.."
@@ -20,5 +21,8 @@ $p run dispersion-square --set resolution.across=20 --set drive.angle_deg=30 --s
   --set 'transport.source_offset=[9.9e-4,9.9e-4]' --set transport.duration=6 --out $tmp/angled.mcap --json > /dev/null
 $p analyze flow $tmp/angled.mcap --plot $g/flow-at-30-degrees.svg > /dev/null
 $p analyze flow $tmp/angled.mcap --plot $g/flow-at-30-degrees-slide.png --size 1600x900 --font-scale 1.6 > /dev/null
+# the long-time dispersion of the section 5.7 cell against Pe (cell problem, 30 across)
+$p study dispersion-pe --set resolution.across=30 --points 12 --out $tmp/pe > /dev/null
+cp $tmp/pe/dispersion-pe-dispersion-tensor-square.svg $g/dispersion-pe.svg
 rm -rf "$tmp"
 echo "charts written to $g"

@@ -376,6 +376,9 @@ impl Schedule<Simulation> for FlowSchedule {
     }
 
     fn end(&mut self, sim: &mut Simulation, obs: &mut dyn Observer<Simulation>) {
+        if self.dispersion.as_ref().is_some_and(|t| t.problem == TransportProblem::Cell) && sim.cell.is_none() {
+            obs.event(sim, EventKind::Warning, super::NO_CELL_PROBLEM);
+        }
         if let Some(last) = self.history.last() {
             for w in super::quality_warnings(&sim.scene, last) {
                 obs.event(sim, EventKind::Warning, &w);

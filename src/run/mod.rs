@@ -24,11 +24,25 @@ pub fn resolution_warning(s: &crate::Resolved) -> Option<String> {
     })
 }
 
+/// A cell-problem run that ended before its flow was steady.
+pub const NO_CELL_PROBLEM: &str = "no cell problem was solved: the flow did not pass the steady-state test (time.steady_tol over time.steady_window) before the run ended; raise time.end or time.max_steps, or loosen time.steady_tol";
+
+/// Grid Peclet number max |u| dx / d0 above which a cell problem's coefficients are
+/// resolution-limited (the section 5.7 cell at 30 and 54 across agree within 1% up to 24 and
+/// 5% at 56, docs/numerics.md) and above which the central scheme is not to be trusted (at 130
+/// they differ by 50%; at 300 D_L comes out negative).
+pub const GRID_PECLET_LIMITED: f64 = 20.0;
+pub const GRID_PECLET_UNRELIABLE: f64 = 100.0;
+
 /// A cell problem whose concentration boundary layers are thinner than the particle spacing.
 pub fn grid_peclet_warning(grid_peclet: f64) -> Option<String> {
-    (grid_peclet > 2.0).then(|| {
-        format!("grid Peclet number max |u| dx / d0 = {grid_peclet:.1} > 2: the concentration boundary layers are thinner than a few particle spacings and the dispersion coefficients are resolution-limited; raise resolution.across (check with a second resolution)")
-    })
+    if grid_peclet > GRID_PECLET_UNRELIABLE {
+        Some(format!("UNRELIABLE: grid Peclet number max |u| dx / d0 = {grid_peclet:.1} > {GRID_PECLET_UNRELIABLE}: the concentration boundary layers are far thinner than the particle spacing and the dispersion coefficients can be wrong by tens of percent or of the wrong sign; raise resolution.across (or d0), or use numerics.cell_advection = \"positive\" for a bounded but over-diffusive value"))
+    } else if grid_peclet > GRID_PECLET_LIMITED {
+        Some(format!("grid Peclet number max |u| dx / d0 = {grid_peclet:.1} > {GRID_PECLET_LIMITED}: the concentration boundary layers are a few particle spacings thin and the dispersion coefficients are resolution-limited (several percent); check with a second resolution.across"))
+    } else {
+        None
+    }
 }
 
 /// What makes a finished flow run noisy rather than clean, from its last record: density
@@ -73,6 +87,9 @@ pub fn summarise(sim: &Simulation, outcome: &RunOutcome) -> RunSummary {
         (s.steps, s.time) = (last.step, last.time);
     }
     crate::analysis::add_plume_results(&mut s, &outcome.history, &sim.scene.flow_setup());
+    if sim.scene.transport.as_ref().is_some_and(|t| t.problem == crate::data::TransportProblem::Cell) && sim.cell.is_none() {
+        s.notes.push(NO_CELL_PROBLEM.into());
+    }
     if let Some(c) = cell_dispersion(sim) {
         let only = sim.scene.transport.as_ref().is_some_and(|t| t.problem == crate::data::TransportProblem::Cell);
         if only {
@@ -92,6 +109,9 @@ pub fn summarise(sim: &Simulation, outcome: &RunOutcome) -> RunSummary {
         }
         if let Some(w) = grid_peclet_warning(c.grid_peclet) {
             s.notes.push(w);
+        }
+        if c.d_l <= 0.0 || c.d_t <= 0.0 {
+            s.notes.push(format!("not physical: the cell problem gives D_L = {:.4e}, D_T = {:.4e} m^2/s (a long-time coefficient is positive); the discretisation failed at this grid Peclet number ({:.1})", c.d_l, c.d_t, c.grid_peclet));
         }
         s.cell_problem = Some(c);
     }

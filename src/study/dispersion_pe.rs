@@ -20,6 +20,9 @@ pub struct PeRow {
     pub tensor: DStar,
     pub grid_peclet: f64,
     pub solve_seconds: f64,
+    /// Grid Peclet number at most [`crate::run::GRID_PECLET_UNRELIABLE`] and both
+    /// coefficients positive: the chart draws only these points.
+    pub reliable: bool,
 }
 
 /// The whole sweep.
@@ -99,7 +102,8 @@ pub fn run(scene: crate::Resolved, pes: &[f64], scheme: AdvectionScheme, progres
         let s = problem.solve(d0, scheme)?;
         let (l, t) = crate::solver::cell::along_and_across(&s.tensor, e);
         progress(&format!("Pe = {pe:.4}: D_L = {:.4} d0, D_T = {:.4} d0 ({:.2} s)", l / d0, t / d0, s.seconds));
-        rows.push(PeRow { peclet: pe, d0, d_l_over_d0: l / d0, d_t_over_d0: t / d0, tensor: s.tensor, grid_peclet: s.grid_peclet, solve_seconds: s.seconds });
+        let reliable = s.grid_peclet <= crate::run::GRID_PECLET_UNRELIABLE && l > 0.0 && t > 0.0;
+        rows.push(PeRow { peclet: pe, d0, d_l_over_d0: l / d0, d_t_over_d0: t / d0, tensor: s.tensor, grid_peclet: s.grid_peclet, solve_seconds: s.seconds, reliable });
     }
     Ok(PeSweep { scene: name, advection: scheme, peclet_length, seepage_velocity: v, d_star_l, d_star_t, carriers: problem.len(), flow_seconds, rows })
 }
@@ -120,5 +124,6 @@ pub fn frame(s: &PeSweep) -> polars::prelude::PolarsResult<polars::prelude::Data
         "D_yy_m2_s" => col(&|r| r.tensor.yy),
         "grid_peclet" => col(&|r| r.grid_peclet),
         "solve_seconds" => col(&|r| r.solve_seconds),
+        "reliable" => r.iter().map(|r| r.reliable).collect::<Vec<bool>>(),
     )
 }
