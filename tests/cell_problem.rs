@@ -7,7 +7,7 @@
 mod common;
 use common::*;
 use poresph::data::AdvectionScheme;
-use poresph::solver::cell::{along_and_across, CellProblem};
+use poresph::solver::cell::CellProblem;
 
 /// Pe -> 0: with no flow the cell problem's D* / d0 equals d* of the direct solve (the
 /// chapter 4 flux estimator on the same operator), for the three arrays at n = 0.5-0.9.
@@ -82,7 +82,7 @@ fn the_square_array_tensor_is_symmetric_and_turns_with_the_flow() {
     assert!(m30 < 0.01 && m0 < 0.01, "{m30} {m0}");
     // D_L along the flow from the tensor, as printed
     let e = [30f64.to_radians().cos(), 30f64.to_radians().sin()];
-    let (l, _) = along_and_across(&d30.dispersion_tensor, e);
+    let (l, _) = d30.dispersion_tensor.along_and_across(e);
     assert!((l / d30.d_l - 1.0).abs() < 1e-3, "{l} vs {}", d30.d_l);
 }
 

@@ -149,21 +149,20 @@ impl FlowSchedule {
                 return Ok(());
             }
         };
-        let s = &out.solution;
-        let u = out.problem.mean_velocity;
-        let e = crate::data::drive_direction(u);
-        let (l, t) = crate::solver::cell::along_and_across(&s.tensor, e);
+        let (carriers, scheme) = (out.problem.len(), out.solution.scheme);
+        // the numbers the run's summary prints (a channel's D_T included)
+        let Some(c) = super::cell_dispersion(sim) else { return Ok(()) };
         let message = format!(
-            "D_L = {l:.4e}, D_T = {t:.4e} m^2/s ({:.4} and {:.4} d0) on {} carriers, {} advection, {:.2} s",
-            l / s.d0,
-            t / s.d0,
-            out.problem.len(),
-            s.scheme.name(),
-            s.seconds
+            "D_L = {:.4e}, D_T = {:.4e} m^2/s ({:.4} and {:.4} d0) on {carriers} carriers, {} advection, {:.2} s",
+            c.d_l,
+            c.d_t,
+            c.d_l_over_d0,
+            c.d_t_over_d0,
+            scheme.name(),
+            c.solve_seconds
         );
-        let grid = s.grid_peclet;
         obs.event(sim, EventKind::CellSolved, &message);
-        if let Some(w) = super::grid_peclet_warning(grid) {
+        if let Some(w) = super::grid_peclet_warning(c.grid_peclet) {
             obs.event(sim, EventKind::Warning, &w);
         }
         Ok(())

@@ -130,7 +130,7 @@ pub fn cell_dispersion(sim: &Simulation) -> Option<crate::data::CellDispersion> 
 /// D_L, D_T, their ratios and the Peclet numbers of one cell solution.
 pub fn cell_dispersion_of(s: &crate::solver::cell::CellSolution, mean_velocity: [f64; 2], peclet_length: f64, lx: f64, channel: bool) -> crate::data::CellDispersion {
     let e = crate::data::drive_direction(mean_velocity);
-    let (d_l, mut d_t) = crate::solver::cell::along_and_across(&s.tensor, e);
+    let (d_l, mut d_t) = s.tensor.along_and_across(e);
     if channel {
         d_t = s.d0;
     }

@@ -258,8 +258,3 @@ impl CellProblem {
         DStar { xx: t[0][0], xy: t[0][1], yx: t[1][0], yy: t[1][1] }
     }
 }
-
-/// D along and across a direction e (unit): e.D.e and t.D.t with t normal to e.
-pub fn along_and_across(d: &DStar, e: [f64; 2]) -> (f64, f64) {
-    d.along_and_across(e)
-}

@@ -95,12 +95,12 @@ pub fn run(scene: crate::Resolved, pes: &[f64], scheme: AdvectionScheme, progres
     let e = crate::data::drive_direction(u);
     let peclet_length = sim.scene.flow_setup().plume.map_or(sim.scene.lx, |p| p.peclet_length);
     let still = CellProblem::with_velocity(&sim.scene, |_, _| [0.0, 0.0]).solve(1.0, scheme)?;
-    let (d_star_l, d_star_t) = crate::solver::cell::along_and_across(&still.tensor, e);
+    let (d_star_l, d_star_t) = still.tensor.along_and_across(e);
     let mut rows = vec![];
     for &pe in pes {
         let d0 = v * peclet_length / pe;
         let s = problem.solve(d0, scheme)?;
-        let (l, t) = crate::solver::cell::along_and_across(&s.tensor, e);
+        let (l, t) = s.tensor.along_and_across(e);
         progress(&format!("Pe = {pe:.4}: D_L = {:.4} d0, D_T = {:.4} d0 ({:.2} s)", l / d0, t / d0, s.seconds));
         let reliable = s.grid_peclet <= crate::run::GRID_PECLET_UNRELIABLE && l > 0.0 && t > 0.0;
         rows.push(PeRow { peclet: pe, d0, d_l_over_d0: l / d0, d_t_over_d0: t / d0, tensor: s.tensor, grid_peclet: s.grid_peclet, solve_seconds: s.seconds, reliable });
