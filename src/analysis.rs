@@ -154,6 +154,8 @@ pub fn flow_summary(s: &FlowSetup, particles: (usize, usize), d: &Diagnostics, s
         plume_scales: None,
         dispersion_tensor: None,
         cell_problem: None,
+        permeability_tensor: None,
+        medium: s.medium.clone(),
         notes: Vec::new(),
         recording: None,
     }

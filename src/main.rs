@@ -5,6 +5,7 @@ use anyhow::Result;
 use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 mod cli;
+mod image_cli;
 mod plot;
 mod report;
 
@@ -75,6 +76,11 @@ enum Command {
     Export {
         #[command(subcommand)]
         format: ExportFormat,
+    },
+    /// Pictures of media: check one before a run, or make a sample.
+    Image {
+        #[command(subcommand)]
+        action: image_cli::ImageAction,
     },
     /// List the built-in scenes.
     Scenes,
@@ -233,6 +239,7 @@ fn dispatch(cli: Cli) -> Result<()> {
             Ok(())
         }
         Command::Info { recording, json } => cli::info(&recording, json),
+        Command::Image { action } => image_cli::image(action),
         Command::Analyze { what } => cli::analyze(what),
         Command::Study { what } => cli::study(what),
         Command::Recover { recording, out } => {

@@ -73,6 +73,12 @@ pub struct RunSummary {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub cell_problem: Option<CellDispersion>,
     /// Why a printed result cannot be taken at face value (a negative D, D_T of a slab).
+    /// The permeability tensor from two loads (drive.tensor), m^2.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub permeability_tensor: Option<PermeabilityTensor>,
+    /// The picture of a pixel medium as checked (lattice = "image").
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub medium: Option<MediumReport>,
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub notes: Vec<String>,
     /// The recording written, if any.
@@ -104,6 +110,10 @@ pub struct DiffusionSummary {
     /// Angle of d1 from +x, degrees (eq 2.50).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub theta_deg: Option<f64>,
+    /// Formation factor F = d0 / D_eff = 1 / (n d*) along each principal direction (impermeable
+    /// solids, n the connected porosity): the figure digital-rock work compares.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub formation_factor: Option<[f64; 2]>,
     /// Which estimator `d_star` is: "gradient" (eq 4.16) or "flux".
     #[serde(skip_serializing_if = "Option::is_none")]
     pub d_star_estimator: Option<&'static str>,
@@ -133,6 +143,9 @@ pub struct DiffusionSummary {
     pub dx: f64,
     pub h: f64,
     pub kernel: String,
+    /// The picture of a pixel medium as checked (lattice = "image").
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub medium: Option<MediumReport>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub recording: Option<String>,
 }
@@ -296,6 +309,8 @@ pub struct PlumeSetup {
 /// (`Resolved::flow_setup`), the analyses read it, so that they need no scene parser.
 #[derive(Debug, Clone)]
 pub struct FlowSetup {
+    /// The checked picture of a pixel medium.
+    pub medium: Option<MediumReport>,
     pub name: String,
     pub nu: f64,
     /// Body force, m/s^2.
@@ -318,5 +333,60 @@ pub struct FlowSetup {
 impl FlowSetup {
     pub fn drive_direction(&self) -> [f64; 2] {
         drive_direction(self.force)
+    }
+}
+
+/// What the checks found in a medium, in SI units.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct MediumReport {
+    pub width_px: usize,
+    pub height_px: usize,
+    pub pixel_size: f64,
+    pub mirrored: bool,
+    /// The pore share of the picture as read (after mirroring).
+    pub nominal_porosity: f64,
+    /// The pore share connected across the cell (isolated pores and tiny islands accounted).
+    pub effective_porosity: f64,
+    /// Does connected pore space span the cell along x, along y?
+    pub spans: [bool; 2],
+    pub isolated_pores: usize,
+    pub isolated_pore_area: f64,
+    pub islands_dropped: usize,
+    pub islands_area: f64,
+    /// Critical throat along x and y (the widest opening the best path across must pass), m.
+    pub throat: [Option<f64>; 2],
+    /// Area of the smallest solid part left, m^2.
+    pub smallest_solid: f64,
+}
+
+
+/// The permeability tensor of a periodic medium from two body-force directions at right angles:
+/// K = (nu / F) (U1 e1^T + U2 e2^T), U_j the Darcy velocity under the load along e_j.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct PermeabilityTensor {
+    pub xx: f64,
+    pub xy: f64,
+    pub yx: f64,
+    pub yy: f64,
+    /// Principal values k1 >= k2 of the symmetric part, m^2.
+    pub principal: [f64; 2],
+    /// Angle of k1's axis from +x, degrees.
+    pub theta_deg: f64,
+    /// |k_xy - k_yx| / k1: the reciprocity check (a converged answer is symmetric).
+    pub asymmetry: f64,
+    /// The second load's recording.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub second_load: Option<String>,
+}
+
+impl PermeabilityTensor {
+    /// From the Darcy velocities `u1`, `u2` under loads of magnitude `force` along the unit
+    /// vectors `e1`, `e2` (at right angles).
+    pub fn from_loads(nu: f64, force: f64, (e1, u1): ([f64; 2], [f64; 2]), (e2, u2): ([f64; 2], [f64; 2])) -> Self {
+        let s = nu / force;
+        let k = |i: usize, j: usize| s * (u1[i] * e1[j] + u2[i] * e2[j]);
+        let t = crate::data::DStar { xx: k(0, 0), xy: k(0, 1), yx: k(1, 0), yy: k(1, 1) };
+        let (principal, theta_deg) = t.principal();
+        PermeabilityTensor { xx: t.xx, xy: t.xy, yx: t.yx, yy: t.yy, principal, theta_deg, asymmetry: (t.xy - t.yx).abs() / principal[0].abs(), second_load: None }
     }
 }

@@ -3,9 +3,12 @@
 //! placement (section 3.3.1).
 
 mod placement;
+pub mod raster;
 mod shapes;
 
 pub use placement::{place_particles, Placement, PlacementSpec};
+pub use raster::{DistanceField, Raster};
+use std::sync::Arc;
 pub use shapes::{Inclusion, Shape};
 
 /// Is `p` (relative to the centre) strictly inside the shape?
@@ -87,6 +90,8 @@ pub enum Surface {
     Inclusion(Inclusion),
     /// A plate y = `y`; `up` is true when the fluid lies above it; moving at `u` in +x.
     Wall { y: f64, up: bool, u: f64 },
+    /// All the solid of a pixel medium, its surface the zero level of [`Surfaces::field`].
+    Raster,
 }
 
 /// The solids of a cell with the periodic lengths needed to pick the right image.
@@ -96,6 +101,8 @@ pub struct Surfaces {
     pub lx: f64,
     pub ly: f64,
     pub periodic_y: bool,
+    /// The signed distance of a pixel medium (for [`Surface::Raster`]).
+    pub field: Option<Arc<DistanceField>>,
 }
 
 impl Surfaces {
@@ -104,7 +111,7 @@ impl Surfaces {
     pub fn velocity(&self, s: usize) -> [f64; 2] {
         match self.list[s] {
             Surface::Wall { u, .. } => [u, 0.0],
-            Surface::Inclusion(_) => [0.0, 0.0],
+            Surface::Inclusion(_) | Surface::Raster => [0.0, 0.0],
         }
     }
 
@@ -113,7 +120,7 @@ impl Surfaces {
     #[inline]
     pub fn image_of(&self, s: usize, pb: [f64; 2]) -> [i32; 2] {
         match self.list[s] {
-            Surface::Wall { .. } => [0, 0],
+            Surface::Wall { .. } | Surface::Raster => [0, 0],
             Surface::Inclusion(inc) => {
                 let ix = ((pb[0] - inc.centre[0]) / self.lx).round() as i32;
                 let iy = if self.periodic_y { ((pb[1] - inc.centre[1]) / self.ly).round() as i32 } else { 0 };
@@ -138,6 +145,31 @@ impl Surfaces {
                 let da = (rel[0] - q[0]) * n[0] + (rel[1] - q[1]) * n[1];
                 TangentFrame { foot: [c[0] + q[0], c[1] + q[1]], n, da }
             }
+            Surface::Raster => {
+                let (da, n) = self.raster_field().sample(pa);
+                TangentFrame { foot: [pa[0] - da * n[0], pa[1] - da * n[1]], n, da }
+            }
+        }
+    }
+
+    fn raster_field(&self) -> &DistanceField {
+        self.field.as_deref().expect("a pixel medium's surfaces carry its distance field")
+    }
+
+    /// (d_a, d_B) of eq 3.40 for the boundary particle at `pb` of surface `s`, given the fluid
+    /// particle's own frame `f`. The solid of a pixel medium is one surface with many sides: a
+    /// boundary particle farther in front of the fluid particle's tangent line than the fluid
+    /// particle itself lies behind another wall (the far side of a throat), and the tangent line
+    /// through the foot of its own normal serves instead.
+    #[inline(always)]
+    pub fn pair_distances(&self, s: usize, f: &TangentFrame, pa: [f64; 2], pb: [f64; 2], da_min: f64) -> (f64, f64) {
+        let db = f.depth(pb);
+        if matches!(self.list[s], Surface::Raster) && db < -f.da.max(da_min) {
+            let (phi_b, n) = self.raster_field().sample(pb);
+            let foot = [pb[0] - phi_b * n[0], pb[1] - phi_b * n[1]];
+            ((pa[0] - foot[0]) * n[0] + (pa[1] - foot[1]) * n[1], -phi_b)
+        } else {
+            (f.da, db)
         }
     }
 
@@ -146,9 +178,9 @@ impl Surfaces {
     /// frame, i.e. minimum-imaged), (d_a, d_B): the normal distance of the fluid particle to the
     /// surface, and of the boundary particle to the tangent line at the foot of that normal.
     #[inline]
-    pub fn tangent_distances(&self, s: usize, pa: [f64; 2], pb: [f64; 2]) -> (f64, f64) {
+    pub fn tangent_distances(&self, s: usize, pa: [f64; 2], pb: [f64; 2], da_min: f64) -> (f64, f64) {
         let f = self.tangent_frame(s, self.image_of(s, pb), pa);
-        (f.da, f.depth(pb))
+        self.pair_distances(s, &f, pa, pb, da_min)
     }
 
     /// The artificial velocity of a boundary particle at `pb` of surface `s` seen by a fluid
@@ -156,7 +188,7 @@ impl Surfaces {
     /// walls), with d_a bounded below by `da_min` (eq 3.41: sqrt(3)/4 dx).
     #[inline(always)]
     pub fn boundary_velocity(&self, s: usize, pa: [f64; 2], pb: [f64; 2], ua: [f64; 2], da_min: f64) -> [f64; 2] {
-        let (da, db) = self.tangent_distances(s, pa, pb);
+        let (da, db) = self.tangent_distances(s, pa, pb, da_min);
         self.extrapolated_velocity(s, da, db, ua, da_min)
     }
 
@@ -194,6 +226,7 @@ impl Surfaces {
                         dist
                     }
                 }
+                Surface::Raster => self.raster_field().distance(p),
             };
             best = best.min(d);
         }
@@ -226,15 +259,15 @@ mod tests {
     #[test]
     fn tangent_distances_for_circle_and_wall() {
         let inc = Inclusion { centre: [0.5, 0.5], shape: Shape::Circle { r: 0.2 } };
-        let s = Surfaces { list: vec![Surface::Inclusion(inc), Surface::Wall { y: 0.0, up: true, u: 0.0 }], lx: 1.0, ly: 1.0, periodic_y: true };
+        let s = Surfaces { list: vec![Surface::Inclusion(inc), Surface::Wall { y: 0.0, up: true, u: 0.0 }], lx: 1.0, ly: 1.0, periodic_y: true, field: None };
         // fluid particle right of the circle, boundary particle 0.05 inside on the axis
-        let (da, db) = s.tangent_distances(0, [0.8, 0.5], [0.65, 0.5]);
+        let (da, db) = s.tangent_distances(0, [0.8, 0.5], [0.65, 0.5], 0.0);
         assert!((da - 0.1).abs() < 1e-12 && (db - 0.05).abs() < 1e-12);
         // through the periodic image: fluid at x = 0.05 sees the image centred at x = -0.5 ... not within reach;
         // a boundary particle given at x = 1.35 belongs to the image at x = 1.5
-        let (da, db) = s.tangent_distances(0, [1.2, 0.5], [1.35, 0.5]);
+        let (da, db) = s.tangent_distances(0, [1.2, 0.5], [1.35, 0.5], 0.0);
         assert!((da - 0.1).abs() < 1e-12 && (db - 0.05).abs() < 1e-12);
-        let (da, db) = s.tangent_distances(1, [0.3, 0.02], [0.3, -0.01]);
+        let (da, db) = s.tangent_distances(1, [0.3, 0.02], [0.3, -0.01], 0.0);
         assert!((da - 0.02).abs() < 1e-12 && (db - 0.01).abs() < 1e-12);
         assert!((s.signed_distance([0.5, 0.9]) - 0.2).abs() < 1e-12);
     }

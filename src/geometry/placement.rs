@@ -2,7 +2,8 @@
 //! deleted inside solids; boundary particles in layers from each surface inwards to two
 //! kernel supports; masses from contributing volumes.
 
-use super::{shape_inside, Inclusion, Shape, Surface, Surfaces};
+use super::{shape_inside, DistanceField, Inclusion, Shape, Surface, Surfaces};
+use std::sync::Arc;
 use crate::particles::{Particles, FLUID};
 use std::f64::consts::PI;
 
@@ -24,6 +25,8 @@ pub struct PlacementSpec<'a> {
     /// Velocity of the upper plate (channel).
     pub wall_velocity: f64,
     pub inclusions: &'a [Inclusion],
+    /// A pixel medium instead of inclusions: its signed distance field.
+    pub raster: Option<Arc<DistanceField>>,
     /// How deep boundary layers reach into the solid: two kernel supports, or infinity to
     /// fill it (composite media, whose solid particles carry concentration, section 4.4.3).
     pub boundary_depth: f64,
@@ -78,16 +81,27 @@ pub fn place_particles(scene: &PlacementSpec) -> Placement {
             lx,
             ly,
             periodic_y: false,
+            field: None,
         };
         return Placement { particles: p, surfaces };
     }
 
     let surfaces = Surfaces {
-        list: scene.inclusions.iter().map(|&i| Surface::Inclusion(i)).collect(),
+        list: match scene.raster {
+            Some(_) => vec![Surface::Raster],
+            None => scene.inclusions.iter().map(|&i| Surface::Inclusion(i)).collect(),
+        },
         lx,
         ly,
         periodic_y: true,
+        field: scene.raster.clone(),
     };
+    // A pixel medium's boundary particles continue the fluid lattice into the solid, as deep as
+    // the layers of an inclusion reach; solids that carry concentration split the lattice at
+    // the surface itself, so that both phases tile the cell.
+    let raster = scene.raster.is_some();
+    let composite = depth.is_infinite();
+    let mut solid_nodes = Vec::new();
     // Fluid: a hexagonal lattice made to tile the cell exactly.
     let nx = (lx / dx).round().max(1.0) as usize;
     let dxx = lx / nx as f64;
@@ -99,14 +113,20 @@ pub fn place_particles(scene: &PlacementSpec) -> Placement {
         for i in 0..nx {
             let pos = [(i as f64 + off) * dxx, (j as f64 + 0.5) * dy];
             // Keep half a layer clear of the first boundary layer, which sits on the surface.
-            if surfaces.signed_distance(pos) >= if fluid_only { 0.0 } else { 0.5 * layer } {
+            let phi = surfaces.signed_distance(pos);
+            if phi >= if fluid_only || (raster && composite) { 0.0 } else { 0.5 * layer } {
                 p.push(pos[0], pos[1], m, rho0, FLUID);
+            } else if raster && !fluid_only && phi >= -depth {
+                solid_nodes.push(pos);
             }
         }
     }
     p.n_fluid = p.len();
+    for pos in solid_nodes {
+        p.push(pos[0], pos[1], m, rho0, 0);
+    }
 
-    for (s, inc) in scene.inclusions.iter().enumerate().filter(|_| !fluid_only) {
+    for (s, inc) in scene.inclusions.iter().enumerate().filter(|_| !fluid_only && !raster) {
         let pts = match inc.shape {
             Shape::Circle { r } => circle_layers(r, dx, layer, depth),
             shape => curve_layers(&shape, dx, layer, depth),

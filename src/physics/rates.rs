@@ -146,7 +146,8 @@ fn compute_rates_with<K: Kernel, const SHIFT: bool>(inp: &RateInputs, out: &mut 
                             f
                         }
                     };
-                    inp.surfaces.extrapolated_velocity(s as usize, f.da, f.depth(pb), ua, inp.da_min)
+                    let (da, db) = inp.surfaces.pair_distances(s as usize, &f, [xa, ya], pb, inp.da_min);
+                    inp.surfaces.extrapolated_velocity(s as usize, da, db, ua, inp.da_min)
                 };
                 // (mu_a + mu_b) / (rho_a rho_b) with mu = rho nu
                 let vc = mb * inp.nu * (inv_ra + inv_rb) * fab;
@@ -282,7 +283,7 @@ mod tests {
         let h = 2.0 * dx;
         let mut nl = NeighborList::default();
         nl.rebuild(&mut p, &domain, 3.0 * h * 1.1);
-        let surfaces = Surfaces { list: vec![], lx: 1.0, ly: 1.0, periodic_y: true };
+        let surfaces = Surfaces { list: vec![], lx: 1.0, ly: 1.0, periodic_y: true, field: None };
         let inp = RateInputs {
             x: &p.x,
             y: &p.y,

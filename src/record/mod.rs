@@ -24,6 +24,8 @@ pub const TOPIC_EVENTS: &str = "/events";
 pub const TOPIC_TRANSPORT: &str = "/transport";
 pub const TOPIC_CONCENTRATION: &str = "/concentration";
 pub const TOPIC_CELL_PROBLEM: &str = "/cell_problem";
+/// Name of the metadata record that carries a pixel medium's picture.
+pub const MEDIA_METADATA: &str = "poresph-media";
 
 pub(crate) const SCHEMA_DIAGNOSTICS: &str = include_str!("../../schemas/diagnostics.schema.json");
 pub(crate) const SCHEMA_PARTICLES: &str = include_str!("../../schemas/particles.schema.json");

@@ -79,6 +79,13 @@ impl Recording {
                     let e = scene.drive_direction();
                     axes = Some((e, [-e[1], e[0]]));
                 }
+                Item::Metadata(m) if m.name == super::MEDIA_METADATA => {
+                    use base64::Engine as _;
+                    if let (Some(name), Some(b)) = (m.metadata.get("name"), m.metadata.get("bytes_base64")) {
+                        let bytes = base64::engine::general_purpose::STANDARD.decode(b).map_err(|e| RecordError::NotARecording { path: p.clone(), message: format!("its picture of the medium does not decode: {e}") })?;
+                        crate::scene::media::register_picture(name, bytes);
+                    }
+                }
                 Item::Metadata(_) => {}
                 Item::Message { channel_id, log_time, data, .. } => {
                     let Some((topic, schema, encoding)) = topics.get(&channel_id) else { return Ok(()) };

@@ -73,6 +73,11 @@ pub fn run_diffusion(
         beta: tr.beta,
         principal: d_star.map(|d| d.principal().0),
         theta_deg: d_star.map(|d| d.principal().1),
+        formation_factor: d_star.filter(|_| !tr.composite()).map(|d| {
+            let n = sim.scene.nominal_porosity;
+            let [d1, d2] = d.principal().0;
+            [1.0 / (n * d1), 1.0 / (n * d2)]
+        }),
         d_star,
         d_star_estimator: d_star.map(|_| {
             if sim.d_star_is_flux() {
@@ -101,6 +106,7 @@ pub fn run_diffusion(
         dx: sim.scene.dx,
         h: sim.scene.h,
         kernel: sim.scene.kernel.name().to_string(),
+        medium: sim.scene.medium.as_ref().map(|m| m.report.clone()),
         recording: None,
     })
 }

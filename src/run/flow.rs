@@ -244,6 +244,9 @@ impl Schedule<Simulation> for FlowSchedule {
                 if let Some(w) = super::resolution_warning(&sim.scene) {
                     obs.event(sim, EventKind::Warning, &w);
                 }
+                for note in super::medium_notes(&sim.scene) {
+                    obs.event(sim, EventKind::Warning, &note);
+                }
                 obs.step(sim, Some(&first));
                 self.history = vec![first];
             }

@@ -24,6 +24,39 @@ pub fn resolution_warning(s: &crate::Resolved) -> Option<String> {
     })
 }
 
+/// Particles across a pixel medium's critical throat below which `run` warns (as the report
+/// recommends for the arrays; fewer than 5 are refused when the scene resolves).
+pub const THROAT_ACROSS_WARN: f64 = 15.0;
+
+/// What a run says of its pixel medium: the cell mirrored, closed pores filled, islands dropped,
+/// a critical throat spanned by fewer than 15 particles.
+pub fn medium_notes(s: &crate::Resolved) -> Vec<String> {
+    let Some(m) = s.medium.as_ref() else { return vec![] };
+    let r = &m.report;
+    let mut notes = vec![];
+    if r.mirrored {
+        notes.push(format!("the cell is the picture mirrored in x and y ({} x {} pixels): results are the mirrored medium's, whose axes are its principal ones by symmetry", r.width_px, r.height_px));
+    }
+    if r.isolated_pores > 0 {
+        notes.push(format!(
+            "{} closed pores ({:.3e} m^2, {:.2}% of the cell) reach no other cell: filled with solid, they count in the nominal porosity {:.4} but not in the connected {:.4}",
+            r.isolated_pores,
+            r.isolated_pore_area,
+            100.0 * r.isolated_pore_area / s.cell_area(),
+            r.nominal_porosity,
+            r.effective_porosity
+        ));
+    }
+    if r.islands_dropped > 0 {
+        notes.push(format!("{} solid islands smaller than a particle ({:.3e} m^2 in all) were dropped (made pore)", r.islands_dropped, r.islands_area));
+    }
+    let across = s.throat / s.dx;
+    if across < THROAT_ACROSS_WARN {
+        notes.push(format!("the critical throat ({:.3e} m) is spanned by {across:.1} particles, fewer than the {THROAT_ACROSS_WARN} a 1-2% permeability needs: raise resolution.across (with resolution.length = \"throat\")", s.throat));
+    }
+    notes
+}
+
 /// A cell-problem run that ended before its flow was steady.
 pub const NO_CELL_PROBLEM: &str = "no cell problem was solved: the flow did not pass the steady-state test (time.steady_tol over time.steady_window) before the run ended; raise time.end or time.max_steps, or loosen time.steady_tol";
 
@@ -87,6 +120,7 @@ pub fn summarise(sim: &Simulation, outcome: &RunOutcome) -> RunSummary {
         (s.steps, s.time) = (last.step, last.time);
     }
     crate::analysis::add_plume_results(&mut s, &outcome.history, &sim.scene.flow_setup());
+    s.notes.extend(medium_notes(&sim.scene));
     if sim.scene.transport.as_ref().is_some_and(|t| t.problem == crate::data::TransportProblem::Cell) && sim.cell.is_none() {
         s.notes.push(NO_CELL_PROBLEM.into());
     }

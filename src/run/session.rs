@@ -126,6 +126,7 @@ tee_observer!(Simulation, FlowRecorder);
 tee_observer!(DiffusionSim, DiffusionRecorder);
 
 fn execute_flow(start: Start, max_steps: Option<u64>, out: Option<&Path>, progress: &mut dyn Progress) -> Result<RunSummary, SessionError> {
+    let resuming = matches!(start, Start::Resume { .. });
     let (mut sim, recorder, resumed) = match start {
         Start::Fresh(scene) => {
             let sim = Simulation::new(refined(scene, progress)?);
@@ -148,16 +149,20 @@ fn execute_flow(start: Start, max_steps: Option<u64>, out: Option<&Path>, progre
     };
     let s = &sim.scene;
     progress.line(&format!(
-        "{}: {} fluid + {} boundary particles, dx = {:.3e} m, h = {:.3e} m, c = {:.3e} m/s{}, kernel {}",
+        "{}: {} fluid + {} boundary particles, dx = {:.3e} m ({}), h = {:.3e} m, c = {:.3e} m/s{}, kernel {}",
         s.name,
         sim.particles.n_fluid,
         sim.particles.n_boundary(),
         s.dx,
+        s.resolution_source(),
         s.h,
         s.c,
         s.sound_speed_source.describe(),
         s.kernel.name()
     ));
+    if let Some(m) = s.medium.as_ref() {
+        progress.line(&medium_line(m));
+    }
     let mut tee = Tee { recorder, progress };
     let outcome = run_from(&mut sim, max_steps, &mut tee, resumed);
     if let Some(mut r) = tee.recorder.take() {
@@ -167,19 +172,68 @@ fn execute_flow(start: Start, max_steps: Option<u64>, out: Option<&Path>, progre
     let outcome = outcome?;
     let mut summary = summarise(&sim, &outcome);
     summary.recording = out.map(|p| p.display().to_string());
+    if sim.scene.tensor && !resuming {
+        summary.permeability_tensor = second_load(&sim, &summary, max_steps, out, tee.progress)?;
+    }
     Ok(summary)
+}
+
+/// One line on a pixel medium: the picture, its cell, porosities and throats.
+fn medium_line(m: &crate::scene::media::PixelMedium) -> String {
+    let r = &m.report;
+    let t = |v: Option<f64>| v.map_or("none".to_string(), |t| format!("{t:.3e} m"));
+    format!(
+        "medium: {} ({} x {} pixels of {:.3e} m{}; x along the columns, y up the rows), porosity {:.4} nominal, {:.4} connected; critical throat x {}, y {}",
+        m.name,
+        r.width_px,
+        r.height_px,
+        r.pixel_size,
+        if r.mirrored { ", mirrored" } else { "" },
+        r.nominal_porosity,
+        r.effective_porosity,
+        t(r.throat[0]),
+        t(r.throat[1])
+    )
+}
+
+/// The tensor's second load: the same set-up driven at right angles, recorded next to the first
+/// (`NAME-load2.mcap`). None, with a line saying why, when the pore space does not span the cell
+/// that way (no flow crosses it: the tensor is then the first load's column alone).
+fn second_load(first: &Simulation, summary: &RunSummary, max_steps: Option<u64>, out: Option<&Path>, progress: &mut dyn Progress) -> Result<Option<crate::data::PermeabilityTensor>, SessionError> {
+    let scene = match first.scene.second_load() {
+        Ok(s) => s,
+        Err(e) => {
+            progress.line(&format!("{}: no second load for the tensor: {e}", first.scene.name));
+            return Ok(None);
+        }
+    };
+    let out2 = out.map(|p| p.with_file_name(format!("{}-load2.mcap", p.file_stem().map(|s| s.to_string_lossy()).unwrap_or_default())));
+    progress.line(&format!("{}: second load at {} deg from +x for the permeability tensor", first.scene.name, scene.file.drive.angle_deg));
+    let s2 = execute_flow(Start::Fresh(scene), max_steps, out2.as_deref(), progress)?;
+    let f = first.scene.force_magnitude();
+    let (e1, e2) = (first.scene.drive_direction(), crate::data::drive_direction([-first.scene.force[1], first.scene.force[0]]));
+    let mut k = crate::data::PermeabilityTensor::from_loads(first.scene.nu, f, (e1, summary.darcy_velocity), (e2, s2.darcy_velocity));
+    k.second_load = s2.recording;
+    Ok(Some(k))
 }
 
 fn execute_diffusion(scene: Resolved, max_steps: Option<u64>, out: Option<&Path>, progress: &mut dyn Progress) -> Result<DiffusionSummary, SessionError> {
     let mut sim = DiffusionSim::new(scene);
     let s = &sim.scene;
+    if let Some(m) = s.medium.as_ref() {
+        progress.line(&medium_line(m));
+        for note in super::medium_notes(s) {
+            progress.line(&format!("warning: {note}"));
+        }
+    }
     progress.line(&format!(
-        "{}: {} fluid + {} boundary particles ({} carry concentration), dx = {:.3e} m, h = {:.3e} m, tau = {:.3e} s (eq 4.4), kernel {}",
+        "{}: {} fluid + {} boundary particles ({} carry concentration), dx = {:.3e} m ({}), h = {:.3e} m, tau = {:.3e} s (eq 4.4), kernel {}",
         s.name,
         sim.particles.n_fluid,
         sim.particles.n_boundary(),
         sim.n_active,
         s.dx,
+        s.resolution_source(),
         s.h,
         sim.stable_time_step(),
         s.kernel.name()

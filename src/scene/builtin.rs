@@ -27,6 +27,8 @@ const BUILTIN: &[(&str, &str)] = &[
     ("dispersion-square", include_str!("../../scenes/dispersion-square.toml")),
     ("dispersion-square-sc1000", include_str!("../../scenes/dispersion-square-sc1000.toml")),
     ("dispersion-tensor-square", include_str!("../../scenes/dispersion-tensor-square.toml")),
+    ("image", include_str!("../../scenes/image.toml")),
+    ("image-diffusivity", include_str!("../../scenes/image-diffusivity.toml")),
 ];
 
 pub fn builtin_names() -> impl Iterator<Item = &'static str> {

@@ -3,6 +3,7 @@
 
 mod builtin;
 mod keys;
+pub mod media;
 mod overrides;
 mod resolve;
 
@@ -186,6 +187,9 @@ pub enum Lattice {
     /// A periodic box of `cell` x `height` without inclusions (diffusion in free solution,
     /// section 4.4.1).
     Free,
+    /// A picture of one periodic cell (geometry.image, geometry.pixel_size): x along its
+    /// columns, y up its rows.
+    Image,
 }
 
 impl std::fmt::Display for Lattice {
@@ -197,6 +201,7 @@ impl std::fmt::Display for Lattice {
             Lattice::Staggered => "staggered",
             Lattice::Hexagonal => "hexagonal",
             Lattice::Free => "free",
+            Lattice::Image => "image",
         })
     }
 }
@@ -239,6 +244,20 @@ pub struct GeometrySpec {
     pub angle_deg: Option<f64>,
     /// Box height for lattice = "free", m, > 0 (default: cell).
     pub height: Option<f64>,
+    /// The picture of the cell for lattice = "image": a PNG or TIFF path (1, 8 or 16-bit grey),
+    /// relative to the scene file; x runs along its columns and y up its rows (row 0 is the top).
+    pub image: Option<String>,
+    /// Side of one pixel, m, > 0 (lattice = "image").
+    pub pixel_size: Option<f64>,
+    /// Which pixels are solid: "black" (default: grey below geometry.threshold), "white", or a
+    /// list of grey values (labels), e.g. [0, 3].
+    pub solid: Option<media::SolidRule>,
+    /// Grey value that splits black from white, in (0, the format's maximum] (default: half the
+    /// range).
+    pub threshold: Option<f64>,
+    /// "as-is" (default: the picture is one periodic cell) or "mirror" (reflect a cut sample in
+    /// x and y, doubling the cell, to make it periodic).
+    pub periodic: Option<media::Periodic>,
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
@@ -276,6 +295,9 @@ pub struct DriveSpec {
     pub angle_deg: f64,
     /// Velocity of the upper plate in +x, m/s (channel only: Couette flow).
     pub wall_velocity: Option<f64>,
+    /// Run a second load at angle_deg + 90 after the first and report the permeability tensor
+    /// (flow scenes of arrays and pictures; default: true for lattice = "image").
+    pub tensor: Option<bool>,
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
@@ -585,8 +607,20 @@ pub fn load_text(name_or_path: &str) -> Result<String, SceneError> {
 
 /// Parses scene text, applies `key=value` overrides and validates the result.
 pub fn parse_scene(text: &str, overrides: &[String]) -> Result<Resolved, SceneError> {
+    parse_scene_in(text, overrides, None)
+}
+
+/// As [`parse_scene`], for a scene file in `base`: its picture path (geometry.image) is read
+/// relative to the file, one given by an override relative to the working directory; both are
+/// stored absolute, so that the resolved scene (and a recording's copy) finds the picture from
+/// anywhere. Compiled-in sample media keep their names.
+pub fn parse_scene_in(text: &str, overrides: &[String], base: Option<&std::path::Path>) -> Result<Resolved, SceneError> {
     let mut value: toml::Table = text.parse().map_err(|e: toml::de::Error| SceneError::Parse(e.to_string()))?;
+    if let Some(base) = base {
+        absolute_image_path(&mut value, base);
+    }
     apply_overrides(&mut value, overrides)?;
+    absolute_image_path(&mut value, std::path::Path::new("."));
     check_keys(&value)?;
     let file: SceneFile = toml::Value::Table(value)
         .try_into()
@@ -596,6 +630,19 @@ pub fn parse_scene(text: &str, overrides: &[String]) -> Result<Resolved, SceneEr
 
 /// Loads a built-in scene or file and resolves it with overrides.
 pub fn load_scene(name_or_path: &str, overrides: &[String]) -> Result<Resolved, SceneError> {
-    parse_scene(&load_text(name_or_path)?, overrides)
+    let base = builtin_text(name_or_path).is_none().then(|| std::path::Path::new(name_or_path).parent()).flatten();
+    parse_scene_in(&load_text(name_or_path)?, overrides, base)
+}
+
+/// geometry.image made absolute against `base` when it names a file there (and is neither
+/// absolute already nor a compiled-in sample).
+fn absolute_image_path(value: &mut toml::Table, base: &std::path::Path) {
+    let Some(toml::Value::String(path)) = value.get_mut("geometry").and_then(|g| g.as_table_mut()).and_then(|g| g.get_mut("image")) else { return };
+    if std::path::Path::new(path.as_str()).is_absolute() || media::is_registered(path) {
+        return;
+    }
+    if let Ok(abs) = std::fs::canonicalize(base.join(path.as_str())) {
+        *path = abs.display().to_string();
+    }
 }
 

@@ -1,6 +1,7 @@
 //! Validation of a [`SceneFile`] into a [`Resolved`] scene: every derived number, every
 //! range checked, each error naming the field and the allowed range.
 
+use super::media::MediumSpec;
 use super::*;
 use std::f64::consts::PI;
 
@@ -80,9 +81,16 @@ pub struct Resolved {
     pub steady_tol: Option<f64>,
     pub steady_window: f64,
     pub diagnostics_every: u32,
+    /// The pore share the particles fill (for a pixel medium the connected pore: isolated pores
+    /// are filled with solid, see `medium`).
     pub nominal_porosity: f64,
-    /// Narrowest gap between solids (the plate spacing for a channel), metres.
+    /// Narrowest gap between solids (the plate spacing for a channel; a pixel medium's critical
+    /// throat along the drive), metres.
     pub throat: f64,
+    /// The checked picture of a lattice = "image" scene.
+    pub medium: Option<std::sync::Arc<media::PixelMedium>>,
+    /// Run the second load for the permeability tensor (drive.tensor).
+    pub tensor: bool,
     /// Length in the Reynolds number: 2R (eq 3.68), a for ellipses, L for channels (eq 3.65).
     pub reynolds_length: f64,
 }
@@ -142,11 +150,15 @@ impl Resolved {
         if file.physics == Physics::Flow && file.transport.as_ref().is_some_and(|t| t.problem == TransportProblem::Cell) {
             file.physics = Physics::Dispersion;
         }
-        let g_sized = size_by_specific_surface(&file.geometry)?;
-        let g = &g_sized;
-        let cell = positive("geometry.cell", g.cell.unwrap_or(f64::NAN), "m")?;
         let diffusion = file.physics == Physics::Diffusion;
         let dispersion = file.physics == Physics::Dispersion;
+        let image = image_cell(&file)?;
+        let g_sized = match &image {
+            Some(m) => GeometrySpec { cell: Some(m.raster.nx as f64 * m.raster.pixel), ..file.geometry.clone() },
+            None => size_by_specific_surface(&file.geometry)?,
+        };
+        let g = &g_sized;
+        let cell = positive("geometry.cell", g.cell.unwrap_or(f64::NAN), "m")?;
         let fluid = match (&file.fluid, diffusion) {
             (Some(f), _) => f.clone(),
             (None, true) => FluidSpec { rho0: 1000.0, nu: 0.0, sound_speed: None, velocity_scale: None, lambda: None, initial_density: None, prerun_across: None },
@@ -157,9 +169,28 @@ impl Resolved {
         if g.height.is_some() && g.lattice != Lattice::Free {
             return Err(SceneError::invalid("geometry.height", "only for lattice = \"free\" (the other cells have fixed shapes)"));
         }
-        let CellGeometry { lx, ly, shape, inclusions, nominal_porosity, throat } = resolve_cell(g, cell)?;
+        let (CellGeometry { lx, ly, shape, inclusions, nominal_porosity, throat }, medium) = match image {
+            Some(m) => image_geometry(&file, m)?,
+            None => (resolve_cell(g, cell)?, None),
+        };
         let Spacing { lx, dx, h } = resolve_spacing(&file, g.lattice, cell, throat, lx, ly)?;
+        // solid islands smaller than a particle are dropped now that the particle is known
+        let (nominal_porosity, throat, medium) = match medium {
+            Some(m) if m.report.smallest_solid < dx * dx => {
+                let spec = MediumSpec { min_island: dx * dx, ..medium_spec(&file)? };
+                let (c, m) = image_geometry(&file, media::load_medium_cached(&spec)?)?;
+                (c.nominal_porosity, c.throat, m)
+            }
+            m => (nominal_porosity, throat, m),
+        };
         let (force, wall_velocity) = resolve_drive(&file.drive, g.lattice, diffusion)?;
+        let tensor = match file.drive.tensor {
+            Some(true) if g.lattice == Lattice::Channel || g.lattice == Lattice::Free || file.physics != Physics::Flow || wall_velocity != 0.0 => {
+                return Err(SceneError::invalid("drive.tensor", "only for flow scenes of arrays and pictures driven by a body force (a dispersion tensor comes from transport.problem = \"cell\")"))
+            }
+            Some(t) => t,
+            None => g.lattice == Lattice::Image && file.physics == Physics::Flow,
+        };
         let length_scale = cell;
         let (c, sound_speed_source, lambda) = resolve_sound_speed(&file, &fluid, diffusion, nu, throat, wall_velocity, length_scale)?;
         check_numerics(&file, dispersion)?;
@@ -190,6 +221,7 @@ impl Resolved {
         let r = &file.resolution;
 
         let reynolds_length = match shape {
+            None if medium.is_some() => throat,
             None => cell,
             Some(Shape::Circle { r }) => 2.0 * r,
             Some(Shape::Ellipse { a, .. }) => a,
@@ -223,6 +255,8 @@ impl Resolved {
             nominal_porosity,
             throat,
             reynolds_length,
+            medium,
+            tensor,
             file,
         })
     }
@@ -242,6 +276,7 @@ impl Resolved {
             channel: self.is_channel(),
             wall_velocity: self.wall_velocity,
             inclusions: &self.inclusions,
+            raster: self.medium.as_ref().map(|m| m.field.clone()),
             boundary_depth: if fill { f64::INFINITY } else { 2.0 * self.support() },
             fluid_only: self.physics == Physics::Diffusion && self.transport.as_ref().is_some_and(|t| t.fluid_fills_pore()),
         }
@@ -250,11 +285,12 @@ impl Resolved {
     /// What the flow results need of this scene.
     pub fn flow_setup(&self) -> crate::data::FlowSetup {
         crate::data::FlowSetup {
+            medium: self.medium.as_ref().map(|m| m.report.clone()),
             name: self.name.clone(),
             nu: self.nu,
             force: self.force,
             cell_area: self.cell_area(),
-            inclusions: self.inclusions.len(),
+            inclusions: self.solid_parts(),
             nominal_porosity: self.nominal_porosity,
             sound_speed: self.c,
             sound_speed_source: self.sound_speed_source,
@@ -270,6 +306,8 @@ impl Resolved {
                 peclet_length: match self.inclusions.first().map(|i| i.shape) {
                     Some(Shape::Circle { r }) => r,
                     Some(Shape::Ellipse { a, .. }) => a,
+                    // half the critical throat, as R is half a cylinder's width
+                    None if self.medium.is_some() => 0.5 * self.throat,
                     None => self.ly,
                 },
             }),
@@ -300,12 +338,42 @@ impl Resolved {
     pub fn cell_area(&self) -> f64 {
         self.lx * self.ly
     }
+    /// Which length set the particle spacing, for the start line.
+    pub fn resolution_source(&self) -> String {
+        let r = &self.file.resolution;
+        match (r.across, r.length) {
+            (Some(n), AcrossLength::Throat) if self.medium.is_some() => format!("{n} across the critical throat"),
+            (Some(n), AcrossLength::Throat) => format!("{n} across the narrowest throat"),
+            (Some(n), AcrossLength::Cell) => format!("{n} across the cell"),
+            (None, _) => "resolution.dx".to_string(),
+        }
+    }
+    /// The solids the drag is shared among: the inclusions, or a pixel medium's solid as one.
+    pub fn solid_parts(&self) -> usize {
+        if self.medium.is_some() {
+            1
+        } else {
+            self.inclusions.len()
+        }
+    }
     pub fn is_channel(&self) -> bool {
         self.lattice == Lattice::Channel
     }
     /// Magnitude of the body force.
     pub fn force_magnitude(&self) -> f64 {
         self.force[0].hypot(self.force[1])
+    }
+    /// The same scene driven at right angles to this one (the tensor's second load).
+    pub fn second_load(&self) -> Result<Resolved, SceneError> {
+        let mut file = self.file.clone();
+        file.drive.angle_deg += 90.0;
+        file.drive.tensor = Some(false);
+        file.name = format!("{}-load2", self.name);
+        let mut s = Resolved::from_file(file)?;
+        // the first load's sound speed (a pre-run refines it once for both)
+        s.c = self.c;
+        s.sound_speed_source = self.sound_speed_source;
+        Ok(s)
     }
     /// The scene after overrides as TOML.
     pub fn to_toml(&self) -> String {
@@ -328,6 +396,76 @@ struct CellGeometry {
 }
 
 /// `[geometry]`: the cell, its inclusions, porosity and narrowest throat.
+/// How a lattice = "image" scene's picture is read; errors for image keys on other lattices.
+fn medium_spec(file: &SceneFile) -> Result<MediumSpec, SceneError> {
+    let g = &file.geometry;
+    let name = g.image.clone().ok_or_else(|| SceneError::invalid("geometry.image", "missing: lattice = \"image\" needs the picture's path (PNG or TIFF)"))?;
+    let pixel_size = positive("geometry.pixel_size", g.pixel_size.unwrap_or(f64::NAN), "m (the side of one pixel)")?;
+    let composite = file.transport.as_ref().is_some_and(|t| t.beta > 0.0);
+    Ok(MediumSpec {
+        name,
+        pixel_size,
+        solid: g.solid.clone().unwrap_or_default(),
+        threshold: g.threshold,
+        periodic: g.periodic.unwrap_or_default(),
+        fill_isolated: !composite,
+        min_island: 0.0,
+    })
+}
+
+/// The picture of a lattice = "image" scene, read and checked (None for the other lattices,
+/// which must not use the image keys).
+fn image_cell(file: &SceneFile) -> Result<Option<std::sync::Arc<media::PixelMedium>>, SceneError> {
+    let g = &file.geometry;
+    if g.lattice != Lattice::Image {
+        for (k, given) in [("geometry.image", g.image.is_some()), ("geometry.pixel_size", g.pixel_size.is_some()), ("geometry.solid", g.solid.is_some()), ("geometry.threshold", g.threshold.is_some()), ("geometry.periodic", g.periodic.is_some())] {
+            if given {
+                return Err(SceneError::invalid(k, "only for lattice = \"image\""));
+            }
+        }
+        return Ok(None);
+    }
+    for (k, given) in [("geometry.cell", g.cell.is_some()), ("geometry.radius", g.radius.is_some()), ("geometry.porosity", g.porosity.is_some()), ("geometry.specific_surface", g.specific_surface.is_some()), ("geometry.semi_major", g.semi_major.is_some()), ("geometry.aspect", g.aspect.is_some()), ("geometry.angle_deg", g.angle_deg.is_some()), ("geometry.height", g.height.is_some())] {
+        if given {
+            return Err(SceneError::invalid(k, "not used by lattice = \"image\" (the picture and geometry.pixel_size give the cell)"));
+        }
+    }
+    media::load_medium_cached(&medium_spec(file)?).map(Some)
+}
+
+/// A pixel medium's cell: its size, the connected pore and the critical throat along the drive
+/// (for diffusion the narrower of the directions the pore spans).
+fn image_geometry(file: &SceneFile, m: std::sync::Arc<media::PixelMedium>) -> Result<(CellGeometry, Option<std::sync::Arc<media::PixelMedium>>), SceneError> {
+    let r = &m.report;
+    let (lx, ly) = (m.raster.nx as f64 * m.raster.pixel, m.raster.ny as f64 * m.raster.pixel);
+    let throat = if file.physics == Physics::Diffusion {
+        r.throat.iter().flatten().copied().fold(f64::INFINITY, f64::min)
+    } else {
+        let gamma = file.drive.angle_deg.to_radians();
+        let axis = if gamma.cos().abs() >= gamma.sin().abs() { 0 } else { 1 };
+        match r.throat[axis] {
+            Some(t) => t,
+            None => {
+                return Err(SceneError::invalid(
+                    "geometry.image",
+                    format!(
+                        "{}: the pore space does not percolate along {} (the drive's direction, drive.angle_deg = {}): no flow can cross the cell that way{}",
+                        m.name,
+                        ["x", "y"][axis],
+                        file.drive.angle_deg,
+                        if r.spans[1 - axis] { format!("; it does along {}", ["x", "y"][1 - axis]) } else { String::new() }
+                    ),
+                ))
+            }
+        }
+    };
+    if !throat.is_finite() {
+        return Err(SceneError::invalid("geometry.image", format!("{}: the pore space spans the cell in neither x nor y", m.name)));
+    }
+    let nominal_porosity = r.effective_porosity;
+    Ok((CellGeometry { lx, ly, shape: None, inclusions: vec![], nominal_porosity, throat }, Some(m)))
+}
+
 fn resolve_cell(g: &GeometrySpec, cell: f64) -> Result<CellGeometry, SceneError> {
     let (lx, ly, n_inc) = match g.lattice {
         Lattice::Free => (cell, positive("geometry.height", g.height.unwrap_or(cell), "m")?, 0usize),
@@ -335,12 +473,14 @@ fn resolve_cell(g: &GeometrySpec, cell: f64) -> Result<CellGeometry, SceneError>
         Lattice::Square => (cell, cell, 1),
         Lattice::Staggered => (cell, cell, 2),
         Lattice::Hexagonal => (cell, 3f64.sqrt() * cell, 2),
+        Lattice::Image => unreachable!("pixel media are resolved by image_geometry"),
     };
     let cell_area = lx * ly;
     let centres: Vec<[f64; 2]> = match g.lattice {
         Lattice::Channel | Lattice::Free => vec![],
         Lattice::Square => vec![[0.5 * lx, 0.5 * ly]],
         Lattice::Staggered | Lattice::Hexagonal => vec![[0.0, 0.0], [0.5 * lx, 0.5 * ly]],
+        Lattice::Image => vec![],
     };
 
     let shape = if matches!(g.lattice, Lattice::Channel | Lattice::Free) {
@@ -626,7 +766,7 @@ fn size_by_specific_surface(g: &GeometrySpec) -> Result<GeometrySpec, SceneError
     let n_inc = match g.lattice {
         Lattice::Square => 1.0,
         Lattice::Staggered | Lattice::Hexagonal => 2.0,
-        Lattice::Channel | Lattice::Free => return Err(SceneError::invalid("geometry.specific_surface", "needs inclusions (square, staggered or hexagonal lattice)")),
+        Lattice::Channel | Lattice::Free | Lattice::Image => return Err(SceneError::invalid("geometry.specific_surface", "needs inclusions (square, staggered or hexagonal lattice)")),
     };
     for (k, v) in [("geometry.radius", g.radius), ("geometry.semi_major", g.semi_major)] {
         if v.is_some() {

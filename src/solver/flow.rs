@@ -773,7 +773,7 @@ impl Simulation {
             mass += p.mass[i];
             vol += p.mass[i] / p.rho[i];
         }
-        let n_s = s.inclusions.len();
+        let n_s = s.solid_parts();
         let (drag, drag_dimensionless) = if n_s > 0 && !self.drag_pairs.is_empty() {
             // The imposed mean pressure gradient -rho F acts on the solid the particles leave
             // to the inclusions, shared equally.

@@ -1,0 +1,506 @@
+//! Media given as pixels: one periodic unit cell of solid and pore, its connected parts, the
+//! signed distance to the solid surface (exact Euclidean distance transform with periodic
+//! wrap, Felzenszwalb & Huttenlocher 2012), and the critical throat of the percolating pore
+//! space. Pixel (i, j) covers [i, i+1) x [j, j+1) pixels with j counted from the bottom: y up.
+
+use std::collections::VecDeque;
+use std::sync::Arc;
+
+/// A binary periodic medium.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Raster {
+    pub nx: usize,
+    pub ny: usize,
+    /// `solid[j * nx + i]`, row j = 0 at y = 0 (the bottom row of the picture).
+    pub solid: Vec<bool>,
+    /// Side of a pixel, m.
+    pub pixel: f64,
+}
+
+/// Connected parts of one phase, with periodic wrap.
+#[derive(Debug, Clone)]
+pub struct Components {
+    /// Part of each pixel, or `u32::MAX` for pixels of the other phase.
+    pub label: Vec<u32>,
+    /// Pixels in each part.
+    pub size: Vec<usize>,
+    /// Whether each part connects to its own periodic image along x and along y (it spans the
+    /// medium in that direction: percolates).
+    pub wraps: Vec<[bool; 2]>,
+}
+
+impl Raster {
+    /// From a picture's rows, row 0 at the top, as images store them.
+    pub fn from_top_rows(nx: usize, ny: usize, pixel: f64, solid_at: impl Fn(usize, usize) -> bool) -> Self {
+        let mut solid = vec![false; nx * ny];
+        for j in 0..ny {
+            for i in 0..nx {
+                solid[j * nx + i] = solid_at(i, ny - 1 - j);
+            }
+        }
+        Raster { nx, ny, solid, pixel }
+    }
+
+    /// Rows top first (for writing a picture).
+    pub fn top_row(&self, row: usize) -> &[bool] {
+        let j = self.ny - 1 - row;
+        &self.solid[j * self.nx..(j + 1) * self.nx]
+    }
+
+    pub fn porosity(&self) -> f64 {
+        self.solid.iter().filter(|s| !**s).count() as f64 / self.solid.len().max(1) as f64
+    }
+
+    /// The sample reflected in x and in y: twice as wide and high, periodic whatever the sample's
+    /// edges were.
+    pub fn mirrored(&self) -> Raster {
+        let (nx, ny) = (2 * self.nx, 2 * self.ny);
+        let mut solid = vec![false; nx * ny];
+        for j in 0..ny {
+            let sj = if j < self.ny { j } else { ny - 1 - j };
+            for i in 0..nx {
+                let si = if i < self.nx { i } else { nx - 1 - i };
+                solid[j * nx + i] = self.solid[sj * self.nx + si];
+            }
+        }
+        Raster { nx, ny, solid, pixel: self.pixel }
+    }
+
+    /// Connected parts of the solid (`solid = true`, 8-connected) or of the pore (4-connected:
+    /// two pore pixels touching at a corner between two solid pixels are not open to each other).
+    pub fn components(&self, solid: bool) -> Components {
+        self.components_of(|k| self.solid[k] == solid, solid)
+    }
+
+    fn components_of(&self, member: impl Fn(usize) -> bool, eight: bool) -> Components {
+        let (nx, ny) = (self.nx as i64, self.ny as i64);
+        let n = self.solid.len();
+        let mut label = vec![u32::MAX; n];
+        let mut offset = vec![(0i32, 0i32); n];
+        let (mut size, mut wraps) = (Vec::new(), Vec::new());
+        let steps: &[(i64, i64)] = if eight {
+            &[(1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (1, -1), (-1, 1), (-1, -1)]
+        } else {
+            &[(1, 0), (-1, 0), (0, 1), (0, -1)]
+        };
+        let mut queue = VecDeque::new();
+        for start in 0..n {
+            if label[start] != u32::MAX || !member(start) {
+                continue;
+            }
+            let id = size.len() as u32;
+            let (mut count, mut wrap) = (0usize, [false; 2]);
+            label[start] = id;
+            queue.push_back(start);
+            while let Some(k) = queue.pop_front() {
+                count += 1;
+                let (i, j) = ((k as i64) % nx, (k as i64) / nx);
+                let (oi, oj) = offset[k];
+                for &(di, dj) in steps {
+                    let (mut ni, mut nj, mut noi, mut noj) = (i + di, j + dj, oi, oj);
+                    if ni < 0 {
+                        ni += nx;
+                        noi -= 1;
+                    } else if ni >= nx {
+                        ni -= nx;
+                        noi += 1;
+                    }
+                    if nj < 0 {
+                        nj += ny;
+                        noj -= 1;
+                    } else if nj >= ny {
+                        nj -= ny;
+                        noj += 1;
+                    }
+                    let m = (nj * nx + ni) as usize;
+                    if !member(m) {
+                        continue;
+                    }
+                    if label[m] == u32::MAX {
+                        label[m] = id;
+                        offset[m] = (noi, noj);
+                        queue.push_back(m);
+                    } else {
+                        // met again through another image of the cell: the part spans it
+                        wrap[0] |= offset[m].0 != noi;
+                        wrap[1] |= offset[m].1 != noj;
+                    }
+                }
+            }
+            size.push(count);
+            wraps.push(wrap);
+        }
+        Components { label, size, wraps }
+    }
+
+    /// Signed distance to the solid surface at every pixel centre, m (positive in the pore).
+    /// The surface runs along pixel edges: the distance to the nearest pixel of the other phase,
+    /// less half a pixel, which is exact for a surface along the grid and within a few tenths of
+    /// a pixel elsewhere.
+    pub fn signed_distance(&self) -> DistanceField {
+        let to_solid = squared_distance_to(self, true);
+        let to_pore = squared_distance_to(self, false);
+        let phi: Vec<f64> = (0..self.solid.len())
+            .map(|k| {
+                let d = if self.solid[k] { -(to_pore[k].sqrt() - 0.5) } else { to_solid[k].sqrt() - 0.5 };
+                d * self.pixel
+            })
+            .collect();
+        DistanceField::new(self.nx, self.ny, self.pixel, phi)
+    }
+
+    /// The critical throat width of the pore space along `axis` (0 = x, 1 = y): the widest
+    /// opening the best path across the medium must pass (twice the largest t for which the pore
+    /// at distance >= t from the solid still spans the cell), m; None when the pore space does
+    /// not span the cell along that axis at all.
+    pub fn critical_throat(&self, field: &DistanceField, axis: usize) -> Option<f64> {
+        let spans = |t: f64| {
+            let c = self.components_of(|k| !self.solid[k] && field.phi[k] >= t, false);
+            c.wraps.iter().any(|w| w[axis])
+        };
+        if !spans(f64::NEG_INFINITY) {
+            return None;
+        }
+        let mut values: Vec<f64> = field.phi.iter().copied().filter(|v| *v > 0.0).collect();
+        values.sort_by(f64::total_cmp);
+        values.dedup();
+        // largest level that still spans, by bisection over the distinct pixel values
+        let (mut lo, mut hi) = (0usize, values.len());
+        while hi - lo > 1 {
+            let mid = (lo + hi) / 2;
+            if spans(values[mid]) {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        let t = values.get(lo).copied().unwrap_or(0.5 * self.pixel);
+        // a pixel centre is half a pixel in from the pore's edge at the narrowest
+        Some(2.0 * t.max(0.5 * self.pixel))
+    }
+}
+
+/// Squared distance (in pixels^2) from every pixel centre to the nearest pixel centre whose
+/// phase is `solid`, periodic in both directions; infinity if the phase is absent.
+fn squared_distance_to(r: &Raster, solid: bool) -> Vec<f64> {
+    let (nx, ny) = (r.nx, r.ny);
+    let mut g = vec![f64::INFINITY; nx * ny];
+    let mut line = vec![0.0; ny.max(nx)];
+    let mut out = vec![0.0; ny.max(nx)];
+    for i in 0..nx {
+        for j in 0..ny {
+            line[j] = if r.solid[j * nx + i] == solid { 0.0 } else { f64::INFINITY };
+        }
+        periodic_dt(&line[..ny], &mut out[..ny]);
+        for j in 0..ny {
+            g[j * nx + i] = out[j];
+        }
+    }
+    for j in 0..ny {
+        line[..nx].copy_from_slice(&g[j * nx..(j + 1) * nx]);
+        periodic_dt(&line[..nx], &mut out[..nx]);
+        g[j * nx..(j + 1) * nx].copy_from_slice(&out[..nx]);
+    }
+    g
+}
+
+/// 1D squared distance transform, d(p) = min_q (p - q)^2 + f(q), on a periodic line: the
+/// lower envelope of parabolas over three periods, read off the middle one.
+fn periodic_dt(f: &[f64], d: &mut [f64]) {
+    let n = f.len();
+    let sites: Vec<(f64, f64)> = (0..3 * n)
+        .filter(|&q| f[q % n].is_finite())
+        .map(|q| (q as f64, f[q % n]))
+        .collect();
+    if sites.is_empty() {
+        d.fill(f64::INFINITY);
+        return;
+    }
+    // lower envelope: parabola vertices v and the boundaries z between them
+    let mut v: Vec<(f64, f64)> = Vec::with_capacity(sites.len());
+    let mut z: Vec<f64> = Vec::with_capacity(sites.len() + 1);
+    for &(q, fq) in &sites {
+        loop {
+            let Some(&(p, fp)) = v.last() else {
+                v.push((q, fq));
+                z.push(f64::NEG_INFINITY);
+                break;
+            };
+            let s = ((fq + q * q) - (fp + p * p)) / (2.0 * (q - p));
+            if s <= *z.last().unwrap() {
+                v.pop();
+                z.pop();
+                continue;
+            }
+            v.push((q, fq));
+            z.push(s);
+            break;
+        }
+    }
+    let mut k = 0;
+    for (i, out) in d.iter_mut().enumerate() {
+        let p = (i + n) as f64;
+        while k + 1 < v.len() && z[k + 1] < p {
+            k += 1;
+        }
+        let (q, fq) = v[k];
+        *out = (p - q) * (p - q) + fq;
+    }
+}
+
+/// A signed distance sampled at pixel centres, with its gradient, interpolated bilinearly with
+/// periodic wrap: sub-pixel values for particles finer or coarser than the pixels.
+#[derive(Debug, Clone)]
+pub struct DistanceField {
+    pub nx: usize,
+    pub ny: usize,
+    pub pixel: f64,
+    /// Signed distance at pixel centres, m, positive in the pore; `phi[j * nx + i]`.
+    pub phi: Vec<f64>,
+    grad: Vec<[f64; 2]>,
+}
+
+impl DistanceField {
+    pub fn new(nx: usize, ny: usize, pixel: f64, phi: Vec<f64>) -> Self {
+        let at = |i: usize, j: usize| phi[(j % ny) * nx + (i % nx)];
+        let grad = (0..nx * ny)
+            .map(|k| {
+                let (i, j) = (k % nx, k / nx);
+                let gx = (at(i + 1, j) - at(i + nx - 1, j)) / (2.0 * pixel);
+                let gy = (at(i, j + 1) - at(i, j + ny - 1)) / (2.0 * pixel);
+                [gx, gy]
+            })
+            .collect();
+        DistanceField { nx, ny, pixel, phi, grad }
+    }
+
+    pub fn shared(self) -> Arc<Self> {
+        Arc::new(self)
+    }
+
+    /// The four pixel centres around `p` with their bilinear weights.
+    #[inline]
+    fn corners(&self, p: [f64; 2]) -> ([usize; 4], [f64; 4]) {
+        let u = p[0] / self.pixel - 0.5;
+        let v = p[1] / self.pixel - 0.5;
+        let (fu, fv) = (u.floor(), v.floor());
+        let (tx, ty) = (u - fu, v - fv);
+        let i0 = (fu as i64).rem_euclid(self.nx as i64) as usize;
+        let j0 = (fv as i64).rem_euclid(self.ny as i64) as usize;
+        let i1 = (i0 + 1) % self.nx;
+        let j1 = (j0 + 1) % self.ny;
+        (
+            [j0 * self.nx + i0, j0 * self.nx + i1, j1 * self.nx + i0, j1 * self.nx + i1],
+            [(1.0 - tx) * (1.0 - ty), tx * (1.0 - ty), (1.0 - tx) * ty, tx * ty],
+        )
+    }
+
+    /// Signed distance at `p` (any periodic image), m.
+    #[inline]
+    pub fn distance(&self, p: [f64; 2]) -> f64 {
+        let (k, w) = self.corners(p);
+        (0..4).map(|c| w[c] * self.phi[k[c]]).sum()
+    }
+
+    /// Signed distance and the unit normal (towards the pore) at `p`.
+    #[inline]
+    pub fn sample(&self, p: [f64; 2]) -> (f64, [f64; 2]) {
+        let (k, w) = self.corners(p);
+        let (mut d, mut g) = (0.0, [0.0; 2]);
+        for c in 0..4 {
+            d += w[c] * self.phi[k[c]];
+            g[0] += w[c] * self.grad[k[c]][0];
+            g[1] += w[c] * self.grad[k[c]][1];
+        }
+        let gn = g[0].hypot(g[1]);
+        let n = if gn > 0.0 { [g[0] / gn, g[1] / gn] } else { [1.0, 0.0] };
+        (d, n)
+    }
+}
+
+/// Periodic disks dropped at random (uniform centres, equal radii) until the pore share falls to
+/// `porosity`: overlapping grains, the usual model of a consolidated medium. Deterministic in
+/// `seed` (a small PCG generator, so the pictures do not change with a crate's version).
+pub fn random_disks(size: usize, porosity: f64, radius_px: f64, seed: u64) -> Raster {
+    let mut rng = Pcg::new(seed);
+    let n = size * size;
+    let mut solid = vec![false; n];
+    let mut pore = n;
+    let target = (porosity * n as f64).round() as usize;
+    let r2 = radius_px * radius_px;
+    let reach = radius_px.ceil() as i64 + 1;
+    let mut guard = 0;
+    while pore > target && guard < 1_000_000 {
+        guard += 1;
+        let (cx, cy) = (rng.next_f64() * size as f64, rng.next_f64() * size as f64);
+        for dj in -reach..=reach {
+            for di in -reach..=reach {
+                let (px, py) = ((cx.floor() as i64 + di), (cy.floor() as i64 + dj));
+                let (x, y) = (px as f64 + 0.5 - cx, py as f64 + 0.5 - cy);
+                if x * x + y * y >= r2 {
+                    continue;
+                }
+                let k = (py.rem_euclid(size as i64) as usize) * size + px.rem_euclid(size as i64) as usize;
+                if !solid[k] {
+                    solid[k] = true;
+                    pore -= 1;
+                    if pore <= target {
+                        break;
+                    }
+                }
+            }
+        }
+    }
+    Raster { nx: size, ny: size, solid, pixel: 1.0 }
+}
+
+/// The report's arrays of circles rasterised (a pixel is solid when its centre is inside):
+/// one circle per cell (square) or two (staggered, the second at the cell's middle), sized for
+/// `porosity` of the continuous geometry. For checks of the pixel path against the exact one.
+pub fn circle_array(size: usize, porosity: f64, staggered: bool) -> Raster {
+    let n = size as f64;
+    let per_cell = if staggered { 2.0 } else { 1.0 };
+    let r = ((1.0 - porosity) * n * n / (per_cell * std::f64::consts::PI)).sqrt();
+    let centres: &[[f64; 2]] = if staggered { &[[0.0, 0.0], [0.5, 0.5]] } else { &[[0.5, 0.5]] };
+    let mut solid = vec![false; size * size];
+    for j in 0..size {
+        for i in 0..size {
+            let (x, y) = (i as f64 + 0.5, j as f64 + 0.5);
+            solid[j * size + i] = centres.iter().any(|c| {
+                let (mut dx, mut dy) = (x - c[0] * n, y - c[1] * n);
+                dx -= (dx / n).round() * n;
+                dy -= (dy / n).round() * n;
+                dx * dx + dy * dy < r * r
+            });
+        }
+    }
+    Raster { nx: size, ny: size, solid, pixel: 1.0 }
+}
+
+/// PCG-XSH-RR 64/32 (O'Neill 2014).
+struct Pcg(u64);
+
+impl Pcg {
+    fn new(seed: u64) -> Self {
+        let mut p = Pcg(seed.wrapping_add(0x853c_49e6_748f_ea9b));
+        p.next_u32();
+        p
+    }
+    fn next_u32(&mut self) -> u32 {
+        let old = self.0;
+        self.0 = old.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
+        let xorshifted = (((old >> 18) ^ old) >> 27) as u32;
+        xorshifted.rotate_right((old >> 59) as u32)
+    }
+    fn next_f64(&mut self) -> f64 {
+        let hi = (self.next_u32() as u64) << 21;
+        let lo = (self.next_u32() >> 11) as u64;
+        ((hi | lo) as f64) / (1u64 << 53) as f64
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A disk of radius r (pixels) centred in an n x n cell.
+    fn disk(n: usize, r: f64) -> Raster {
+        let c = n as f64 / 2.0;
+        Raster::from_top_rows(n, n, 1.0 / n as f64, |i, j| {
+            let (x, y) = (i as f64 + 0.5 - c, j as f64 + 0.5 - c);
+            x * x + y * y < r * r
+        })
+    }
+
+    #[test]
+    fn distance_transform_equals_brute_force_with_wrap() {
+        let r = random_disks(37, 0.6, 4.0, 3);
+        let d = squared_distance_to(&r, true);
+        for k in 0..r.solid.len() {
+            let (i, j) = ((k % 37) as i64, (k / 37) as i64);
+            let mut best = f64::INFINITY;
+            for m in 0..r.solid.len() {
+                if r.solid[m] {
+                    let (a, b) = ((m % 37) as i64, (m / 37) as i64);
+                    let dx = (i - a).rem_euclid(37).min((a - i).rem_euclid(37));
+                    let dy = (j - b).rem_euclid(37).min((b - j).rem_euclid(37));
+                    best = best.min((dx * dx + dy * dy) as f64);
+                }
+            }
+            assert_eq!(d[k], best, "pixel {k}");
+        }
+    }
+
+    #[test]
+    fn signed_distance_of_a_rasterised_disk_is_within_half_a_pixel() {
+        let (n, r) = (128, 40.0);
+        let f = disk(n, r).signed_distance();
+        let c = n as f64 / 2.0;
+        let mut worst: f64 = 0.0;
+        for k in 0..n * n {
+            let (x, y) = ((k % n) as f64 + 0.5 - c, (k / n) as f64 + 0.5 - c);
+            let exact = x.hypot(y) - r;
+            // near the surface (where the wall model reads it)
+            if exact.abs() < 10.0 {
+                worst = worst.max((f.phi[k] * n as f64 - exact).abs());
+            }
+        }
+        assert!(worst < 0.5, "worst error {worst} pixels");
+        // between pixel centres too: the normal points away from the centre
+        let (d, nrm) = f.sample([0.5 + 45.3 / n as f64, 0.5 + 3.7 / n as f64]);
+        let exact = 45.3f64.hypot(3.7) - r;
+        assert!((d * n as f64 - exact).abs() < 0.5, "{d}");
+        let ang = nrm[1].atan2(nrm[0]) - 3.7f64.atan2(45.3);
+        assert!(ang.abs() < 0.02, "normal off by {ang} rad");
+    }
+
+    #[test]
+    fn components_wrap_and_isolated_pores() {
+        // a solid wall across y (a row of solid) stops the pore spanning y, not x
+        let wall = Raster::from_top_rows(20, 20, 1.0, |_, j| j == 5);
+        let c = wall.components(false);
+        assert_eq!(c.size.len(), 1);
+        assert_eq!(c.wraps[0], [true, false]);
+        // a closed box of pore inside solid: a part that spans nothing
+        let boxed = Raster::from_top_rows(20, 20, 1.0, |i, j| !(3..8).contains(&i) || !(3..8).contains(&j) || (i + j) % 50 == 0);
+        let c = boxed.components(false);
+        assert_eq!(c.size, vec![25]);
+        assert_eq!(c.wraps[0], [false, false]);
+        // the solid around it spans both ways
+        let s = boxed.components(true);
+        assert_eq!(s.size.len(), 1);
+        assert_eq!(s.wraps[0], [true, true]);
+    }
+
+    #[test]
+    fn critical_throat_of_a_square_array_is_the_gap() {
+        // disk radius 40 in a 128 cell: gap 48 pixels
+        let r = disk(128, 40.0);
+        let f = r.signed_distance();
+        let t = r.critical_throat(&f, 0).unwrap() * 128.0;
+        assert!((t - 48.0).abs() <= 1.0, "throat {t} pixels");
+        // a wall across y: spans x only
+        let wall = Raster::from_top_rows(20, 20, 1.0, |_, j| j < 4);
+        let f = wall.signed_distance();
+        assert!((wall.critical_throat(&f, 0).unwrap() - 16.0).abs() <= 1.0);
+        assert!(wall.critical_throat(&f, 1).is_none());
+    }
+
+    #[test]
+    fn mirroring_makes_a_cut_sample_periodic() {
+        let r = Raster::from_top_rows(4, 3, 1.0, |i, j| i == 0 && j == 0);
+        let m = r.mirrored();
+        assert_eq!((m.nx, m.ny), (8, 6));
+        // the top-left solid pixel reflects into all four corners
+        let solid: Vec<(usize, usize)> = (0..48).filter(|&k| m.solid[k]).map(|k| (k % 8, k / 8)).collect();
+        assert_eq!(solid, vec![(0, 0), (7, 0), (0, 5), (7, 5)]);
+    }
+
+    #[test]
+    fn random_disks_reach_their_porosity_and_repeat_with_the_seed() {
+        let a = random_disks(200, 0.6, 12.0, 7);
+        assert!((a.porosity() - 0.6).abs() < 1e-3);
+        assert_eq!(a, random_disks(200, 0.6, 12.0, 7));
+        assert_ne!(a, random_disks(200, 0.6, 12.0, 8));
+    }
+}

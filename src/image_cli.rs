@@ -1,0 +1,205 @@
+//! `poresph image check` and `poresph image make`: a picture of a medium looked at before any
+//! run, and sample media for tests and for users without a picture of their own.
+
+use crate::cli::BadInput;
+use anyhow::Result;
+use clap::Subcommand;
+use poresph::geometry::raster;
+use poresph::scene::media::{self, MediumSpec, Periodic, SolidRule, Tone};
+use std::path::PathBuf;
+
+/// Particles across the critical throat that `image check` sizes a run for (the report
+/// recommends 15-20; fewer than 5 are refused).
+const THROAT_ACROSS: f64 = 15.0;
+/// Particle-steps per second of a flow run on this machine's two cores (BENCHMARKS.md).
+const PARTICLE_STEPS_PER_SECOND: f64 = 1.0e6;
+
+#[derive(Subcommand, Debug)]
+pub enum ImageAction {
+    /// Check a picture of one periodic cell: size, porosity, percolation in x and y, isolated
+    /// pores, critical throat, and the resolution (with particles and cost) that puts 15
+    /// particles across the throat. x runs along the picture's columns, y up its rows (row 0 is
+    /// the top).
+    Check {
+        /// The picture (PNG or TIFF, 1, 8 or 16-bit grey).
+        image: PathBuf,
+        /// Side of one pixel, m.
+        #[arg(long)]
+        pixel_size: f64,
+        /// Which pixels are solid: black, white, or grey values (labels) separated by commas.
+        #[arg(long, default_value = "black")]
+        solid: String,
+        /// Grey value that splits black from white (default: half the format's range).
+        #[arg(long)]
+        threshold: Option<f64>,
+        /// Reflect a cut sample in x and y to make it periodic.
+        #[arg(long)]
+        mirror: bool,
+        /// Print one JSON object (SI units).
+        #[arg(long)]
+        json: bool,
+    },
+    /// Make a sample medium as a PNG (solid black, pore white).
+    Make {
+        #[command(subcommand)]
+        kind: MakeKind,
+    },
+}
+
+#[derive(Subcommand, Debug)]
+pub enum MakeKind {
+    /// Overlapping disks of one radius at random centres until the porosity is reached.
+    RandomDisks {
+        #[arg(long)]
+        porosity: f64,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Picture side, pixels.
+        #[arg(long, default_value_t = 256)]
+        size: usize,
+        /// Disk radius, pixels (default: size / 12).
+        #[arg(long)]
+        radius: Option<f64>,
+        #[arg(long, default_value = "random-disks.png")]
+        out: PathBuf,
+    },
+    /// The square array of circles (one per cell) rasterised.
+    SquareArray {
+        #[arg(long)]
+        porosity: f64,
+        #[arg(long, default_value_t = 256)]
+        size: usize,
+        #[arg(long, default_value = "square-array.png")]
+        out: PathBuf,
+    },
+    /// The staggered array (a circle at the corners and one in the middle) rasterised.
+    StaggeredArray {
+        #[arg(long)]
+        porosity: f64,
+        #[arg(long, default_value_t = 256)]
+        size: usize,
+        #[arg(long, default_value = "staggered-array.png")]
+        out: PathBuf,
+    },
+}
+
+pub fn parse_solid(s: &str) -> Result<SolidRule> {
+    match s {
+        "black" => Ok(SolidRule::Tone(Tone::Black)),
+        "white" => Ok(SolidRule::Tone(Tone::White)),
+        labels => labels
+            .split(',')
+            .map(|v| v.trim().parse::<u32>())
+            .collect::<std::result::Result<Vec<_>, _>>()
+            .map(SolidRule::Labels)
+            .map_err(|_| BadInput(format!("--solid must be black, white or grey values separated by commas (e.g. 0,3); got {s:?}")).into()),
+    }
+}
+
+pub fn image(action: ImageAction) -> Result<()> {
+    match action {
+        ImageAction::Check { image, pixel_size, solid, threshold, mirror, json } => check(&image, pixel_size, parse_solid(&solid)?, threshold, mirror, json),
+        ImageAction::Make { kind } => {
+            let (r, out) = match kind {
+                MakeKind::RandomDisks { porosity, seed, size, radius, out } => {
+                    check_make(porosity, size)?;
+                    let radius = radius.unwrap_or(size as f64 / 12.0);
+                    if !(radius.is_finite() && radius >= 1.0 && radius < size as f64 / 2.0) {
+                        return Err(BadInput(format!("--radius must lie in [1, size/2) pixels; got {radius}")).into());
+                    }
+                    (raster::random_disks(size, porosity, radius, seed), out)
+                }
+                MakeKind::SquareArray { porosity, size, out } => {
+                    check_make(porosity, size)?;
+                    if porosity <= 1.0 - std::f64::consts::PI / 4.0 {
+                        return Err(BadInput(format!("--porosity must exceed 0.2146 (touching circles) for a square array; got {porosity}")).into());
+                    }
+                    (raster::circle_array(size, porosity, false), out)
+                }
+                MakeKind::StaggeredArray { porosity, size, out } => {
+                    check_make(porosity, size)?;
+                    if porosity <= 1.0 - std::f64::consts::PI / 4.0 {
+                        return Err(BadInput(format!("--porosity must exceed 0.2146 (touching circles) for a staggered array; got {porosity}")).into());
+                    }
+                    (raster::circle_array(size, porosity, true), out)
+                }
+            };
+            std::fs::write(&out, media::encode_png(&r))?;
+            eprintln!("{}: {} x {} pixels, porosity {:.4} (solid black, pore white)", out.display(), r.nx, r.ny, r.porosity());
+            Ok(())
+        }
+    }
+}
+
+fn check_make(porosity: f64, size: usize) -> Result<()> {
+    if !(porosity.is_finite() && porosity > 0.0 && porosity < 1.0) {
+        return Err(BadInput(format!("--porosity must lie in (0, 1); got {porosity}")).into());
+    }
+    if !(16..=8192).contains(&size) {
+        return Err(BadInput(format!("--size must lie in [16, 8192] pixels; got {size}")).into());
+    }
+    Ok(())
+}
+
+fn check(path: &std::path::Path, pixel_size: f64, solid: SolidRule, threshold: Option<f64>, mirror: bool, json: bool) -> Result<()> {
+    if !(pixel_size.is_finite() && pixel_size > 0.0) {
+        return Err(BadInput(format!("--pixel-size must be a finite number > 0 m; got {pixel_size}")).into());
+    }
+    let name = path.display().to_string();
+    let spec = MediumSpec {
+        name: name.clone(),
+        pixel_size,
+        solid: solid.clone(),
+        threshold,
+        periodic: if mirror { Periodic::Mirror } else { Periodic::AsIs },
+        fill_isolated: true,
+        min_island: 0.0,
+    };
+    let m = media::load_medium(&spec)?;
+    let r = &m.report;
+    let throat = r.throat.iter().flatten().copied().fold(f64::INFINITY, f64::min);
+    // what a flow run at 15 particles across the narrower critical throat takes
+    let dx = throat / THROAT_ACROSS;
+    let layer = 3f64.sqrt() / 2.0 * dx;
+    let cell_area = m.raster.nx as f64 * m.raster.ny as f64 * pixel_size * pixel_size;
+    let fluid = (cell_area * r.effective_porosity / (dx * layer)).round();
+    // boundary particles: two kernel supports (12 dx) into the solid behind the surface
+    let solid_near = m.field.phi.iter().filter(|&&p| p < 0.0 && p > -12.0 * dx).count() as f64 * pixel_size * pixel_size;
+    let boundary = (solid_near / (dx * layer)).round();
+    // steps to steady state: the widest pore's slowest viscous mode (width w, e-folding
+    // w^2 / (pi^2 nu)) decays by 1e-4, at the viscous step 0.125 h^2 / nu with h = 2 dx
+    let w = 2.0 * m.field.phi.iter().copied().fold(0.0, f64::max);
+    let steps = (1e4f64.ln() * w * w / (std::f64::consts::PI.powi(2) * 0.5 * dx * dx)).ceil();
+    let minutes = steps * (fluid + boundary) / PARTICLE_STEPS_PER_SECOND / 60.0;
+    let v = serde_json::json!({
+        "image": name,
+        "axes": "x along the columns, y up the rows (row 0 is the top)",
+        "solid": solid,
+        "medium": r,
+        "throat_px": r.throat.map(|t| t.map(|t| t / pixel_size)),
+        "resolution": {"length": "throat", "across": THROAT_ACROSS, "dx": dx,
+                        "set": format!("--set resolution.length=throat --set resolution.across={}", THROAT_ACROSS)},
+        "particles": {"fluid": fluid, "boundary": boundary},
+        "estimate": {"steps": steps, "minutes_per_load": minutes, "particle_steps_per_second": PARTICLE_STEPS_PER_SECOND},
+    });
+    if json {
+        println!("{}", serde_json::to_string_pretty(&v)?);
+        return Ok(());
+    }
+    let yes = |b: bool| if b { "yes" } else { "NO" };
+    println!("image        {name}: {} x {} pixels{} (x along the columns, y up the rows; row 0 is the top)", r.width_px, r.height_px, if r.mirrored { ", mirrored in x and y" } else { "" });
+    println!("cell         {:.4e} x {:.4e} m at {:.4e} m per pixel", r.width_px as f64 * pixel_size, r.height_px as f64 * pixel_size, pixel_size);
+    println!("porosity     {:.4} nominal, {:.4} connected across the cell", r.nominal_porosity, r.effective_porosity);
+    println!("percolates   x: {}, y: {}", yes(r.spans[0]), yes(r.spans[1]));
+    println!("isolated     {} closed pores, {:.4e} m^2 (filled for flow: they count in the nominal porosity only)", r.isolated_pores, r.isolated_pore_area);
+    for (axis, t) in ["x", "y"].iter().zip(r.throat) {
+        match t {
+            Some(t) => println!("throat {axis}     {:.4e} m = {:.1} pixels (critical: the widest opening a path across must pass)", t, t / pixel_size),
+            None => println!("throat {axis}     none: the pore does not span the cell along {axis}"),
+        }
+    }
+    println!("resolution   {THROAT_ACROSS} particles across the throat: dx = {dx:.4e} m ({:.2} pixels); --set resolution.length=throat --set resolution.across={THROAT_ACROSS}", dx / pixel_size);
+    println!("particles    about {fluid:.0} fluid + {boundary:.0} boundary");
+    println!("cost         about {steps:.0} steps to steady state, {minutes:.1} min per load on 2 cores at {PARTICLE_STEPS_PER_SECOND:.0e} particle-steps/s (two loads for the tensor)");
+    Ok(())
+}

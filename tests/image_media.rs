@@ -1,0 +1,216 @@
+//! Pixel media (issue 15): a picture of one periodic cell through the whole pipeline. The
+//! report's arrays rasterised give the exact arrays' permeability and diffusivity; a cut sample
+//! mirrored is the periodic cell; pictures that cannot make a medium are refused with a named
+//! reason; a recording carries its picture.
+
+mod common;
+use common::*;
+use poresph::geometry::raster::{circle_array, Raster};
+use poresph::scene::media::encode_png;
+use std::path::PathBuf;
+use std::process::Command;
+
+/// A scratch directory of this test binary's own.
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("poresph-image-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn write_png(dir: &std::path::Path, name: &str, r: &Raster) -> String {
+    let p = dir.join(name);
+    std::fs::write(&p, encode_png(r)).unwrap();
+    p.display().to_string()
+}
+
+fn poresph(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_poresph")).args(args).output().unwrap();
+    (out.status.code().unwrap_or(-1), String::from_utf8_lossy(&out.stdout).into(), String::from_utf8_lossy(&out.stderr).into())
+}
+
+/// The square-lattice scene's cell (L = 1.2 mm, F, c) on a picture of `px` pixels across.
+fn square_picture_sets(path: &str, px: usize, across: u32) -> Vec<String> {
+    vec![
+        format!("geometry.image=\"{path}\""),
+        format!("geometry.pixel_size={}", 1.2e-3 / px as f64),
+        "resolution.length=\"cell\"".into(),
+        format!("resolution.across={across}"),
+        "fluid.sound_speed=0.045".into(),
+        "drive.force=0.049".into(),
+        "drive.tensor=false".into(),
+        "time.end=2.0".into(),
+    ]
+}
+
+/// The square array (n = 0.5) rasterised at 256 and 1024 pixels, run at the square-lattice
+/// scene's 84 particles across: k within 1.5% and 1% of the converged finite-element value
+/// (measured -0.60% and -0.16%; the exact-geometry run at this spacing is +1.08%).
+#[test]
+fn rasterised_square_array_has_the_exact_permeability() {
+    let dir = scratch("square");
+    let exact = poresph::exact::fem_cylinder_array_permeability("square", 0.5).unwrap() * 1.2e-3 * 1.2e-3;
+    for (px, tol) in [(256, 0.015), (1024, 0.01)] {
+        let path = write_png(&dir, &format!("sq-{px}.png"), &circle_array(px, 0.5, false));
+        let sets = square_picture_sets(&path, px, 84);
+        let sets: Vec<&str> = sets.iter().map(String::as_str).collect();
+        let s = run_scene("image", &sets);
+        assert!(s.steady, "{px}: not steady");
+        let k = s.permeability.unwrap();
+        let err = k / exact - 1.0;
+        eprintln!("square n = 0.5 as {px} x {px} pixels, 84 across: k = {k:.5e}, {:+.3}% vs FEM", 100.0 * err);
+        assert!(err.abs() < tol, "{px}: {err}");
+    }
+}
+
+/// d* of the square array (n = 0.6) as a 512-pixel picture against the exact-geometry run at
+/// the same spacing and against Rayleigh's formula: within 1.5% of both.
+#[test]
+fn rasterised_square_array_has_the_exact_diffusivity() {
+    let dir = scratch("dstar");
+    let exact_run = run_diffusion("diffusivity-square", &["geometry.porosity=0.6", "resolution.length=\"cell\"", "resolution.across=70"]);
+    // the built-in scene's cell: R = 2 / S0 = 0.5 mm, L = R sqrt(pi / (1 - n))
+    let l = 0.5e-3 * (std::f64::consts::PI / 0.4f64).sqrt();
+    let px = 512;
+    let path = write_png(&dir, "sq-06.png", &circle_array(px, 0.6, false));
+    let (image_set, pixel_set) = (format!("geometry.image=\"{path}\""), format!("geometry.pixel_size={}", l / px as f64));
+    let img = run_diffusion("image-diffusivity", &[&image_set, &pixel_set, "resolution.length=\"cell\"", "resolution.across=70"]);
+    assert!((img.dx / exact_run.dx - 1.0).abs() < 1e-12);
+    let (a, b) = (exact_run.d_star.unwrap(), img.d_star.unwrap());
+    let rayleigh = rayleigh_square_d_star(0.6);
+    eprintln!("d* square n = 0.6: exact geometry {:.5} / {:.5}, picture {:.5} / {:.5}, Rayleigh {rayleigh:.5}", a.xx, a.yy, b.xx, b.yy);
+    for (v, w) in [(b.xx, a.xx), (b.yy, a.yy)] {
+        assert!((v / w - 1.0).abs() < 0.015, "{v} vs {w}");
+        assert!((v / rayleigh - 1.0).abs() < 0.015, "{v} vs Rayleigh {rayleigh}");
+    }
+    // the formation factor is 1 / (n d*) along each principal direction
+    let f = img.formation_factor.unwrap();
+    let n = img.porosity.nominal;
+    assert!((f[0] * n * img.principal.unwrap()[0] - 1.0).abs() < 1e-12);
+    assert!((f[1] * n * img.principal.unwrap()[1] - 1.0).abs() < 1e-12);
+}
+
+/// A cut sample mirrored in x and y is the periodic cell: the quadrant of the square array's
+/// picture mirrored gives the full picture pixel for pixel.
+#[test]
+fn mirrored_quadrant_is_the_square_array() {
+    let full = circle_array(256, 0.5, false);
+    let quadrant = Raster::from_top_rows(128, 128, 1.0, |i, j| full.top_row(j)[i]);
+    // the mirrored picture starts (y = 0) at the quadrant's bottom edge, the circle's middle: it
+    // is the full picture moved by half a cell in y, the same periodic medium
+    let rolled = Raster::from_top_rows(256, 256, 1.0, |i, j| full.top_row((j + 128) % 256)[i]);
+    assert!(quadrant.mirrored() == rolled, "the mirrored quadrant differs from the array's picture");
+    // and through a scene: the same cell, porosity and throat as the full picture
+    let dir = scratch("mirror");
+    let q = write_png(&dir, "quadrant.png", &quadrant);
+    let f = write_png(&dir, "full.png", &full);
+    let a = poresph::load_scene("image", &[format!("geometry.image=\"{q}\""), "geometry.periodic=\"mirror\"".into()]).unwrap();
+    let b = poresph::load_scene("image", &[format!("geometry.image=\"{f}\"")]).unwrap();
+    assert_eq!((a.lx, a.ly, a.nominal_porosity, a.throat), (b.lx, b.ly, b.nominal_porosity, b.throat));
+    assert!(a.medium.as_ref().unwrap().report.mirrored);
+}
+
+/// Pictures that make no medium are refused before any step, exit 2, naming the reason.
+#[test]
+fn pictures_that_make_no_medium_are_refused_with_a_reason() {
+    let dir = scratch("bad");
+    let run = |path: &str, extra: &[&str]| {
+        let mut args = vec!["run".to_string(), "image".into(), "--no-record".into(), "--max-steps".into(), "2".into(), "--set".into(), format!("geometry.image=\"{path}\"")];
+        for e in extra {
+            args.push("--set".into());
+            args.push(e.to_string());
+        }
+        let a: Vec<&str> = args.iter().map(String::as_str).collect();
+        poresph(&a)
+    };
+    // a closed box of pore inside solid: nothing spans the cell
+    let boxed = write_png(&dir, "box.png", &Raster::from_top_rows(64, 64, 1.0, |i, j| !((20..44).contains(&i) && (20..44).contains(&j))));
+    let (code, _, err) = run(&boxed, &[]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("geometry.image") && err.contains("no pore space connects"), "{err}");
+    // a solid wall across y: flow along x passes, along y it does not, and the error says so
+    let wall = write_png(&dir, "wall.png", &Raster::from_top_rows(64, 64, 1.0, |_, j| (28..36).contains(&j)));
+    let (code, _, err) = run(&wall, &["drive.angle_deg=90", "drive.tensor=false"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("does not percolate along y") && err.contains("it does along x"), "{err}");
+    // one-pixel solid islands are dropped with a warning naming their area
+    let islands = write_png(&dir, "islands.png", &Raster::from_top_rows(128, 128, 1.0, |i, j| {
+        let (x, y) = (i as f64 - 64.0, j as f64 - 64.0);
+        x * x + y * y < 900.0 || (i % 32 == 5 && j % 32 == 5)
+    }));
+    let s = poresph::load_scene("image", &[format!("geometry.image=\"{islands}\""), "geometry.pixel_size=1e-5".into()]).unwrap();
+    let r = &s.medium.as_ref().unwrap().report;
+    // 16 one-pixel islands on a 32-pixel grid, 3 of them inside the disk of radius 30
+    assert_eq!(r.islands_dropped, 13, "{r:?}");
+    assert!((r.islands_area - 13.0 * 1e-10).abs() < 1e-15);
+    assert!(poresph::run::medium_notes(&s).iter().any(|n| n.contains("13 solid islands")));
+    // a text file named .png, a colour picture, an all-solid and an all-pore picture
+    let text = dir.join("text.png");
+    std::fs::write(&text, "not a picture\n").unwrap();
+    let (code, _, err) = run(&text.display().to_string(), &[]);
+    assert!(code == 2 && err.contains("geometry.image") && err.contains("not a PNG or TIFF"), "{code} {err}");
+    let colour = dir.join("colour.png");
+    let mut rgb = image::RgbImage::new(8, 8);
+    rgb.put_pixel(3, 2, image::Rgb([200, 10, 10]));
+    rgb.save(&colour).unwrap();
+    let (code, _, err) = run(&colour.display().to_string(), &[]);
+    assert!(code == 2 && err.contains("a colour picture"), "{code} {err}");
+    let solid = write_png(&dir, "solid.png", &Raster::from_top_rows(16, 16, 1.0, |_, _| true));
+    let (code, _, err) = run(&solid, &[]);
+    assert!(code == 2 && err.contains("every pixel is solid"), "{code} {err}");
+    let empty = write_png(&dir, "empty.png", &Raster::from_top_rows(16, 16, 1.0, |_, _| false));
+    let (code, _, err) = run(&empty, &[]);
+    assert!(code == 2 && err.contains("no pixel is solid"), "{code} {err}");
+    // a picture whose header says 0 x 0 pixels
+    let zero = dir.join("zero.png");
+    std::fs::write(&zero, zero_size_png()).unwrap();
+    let (code, _, err) = run(&zero.display().to_string(), &[]);
+    assert!(code == 2 && err.contains("geometry.image"), "{code} {err}");
+    // a missing or non-finite pixel size
+    let (code, _, err) = run(&wall, &["geometry.pixel_size=nan"]);
+    assert!(code == 2 && err.contains("geometry.pixel_size"), "{code} {err}");
+    let (code, _, err) = run("/nonexistent/medium.png", &[]);
+    assert!(code == 2 && err.contains("/nonexistent/medium.png"), "{code} {err}");
+}
+
+/// A PNG signature and an IHDR chunk that declares 0 x 0 pixels.
+fn zero_size_png() -> Vec<u8> {
+    let mut v = b"\x89PNG\r\n\x1a\n".to_vec();
+    let ihdr = [0u8, 0, 0, 0, 0, 0, 0, 0, 8, 0, 0, 0, 0];
+    v.extend_from_slice(&(ihdr.len() as u32).to_be_bytes());
+    v.extend_from_slice(b"IHDR");
+    v.extend_from_slice(&ihdr);
+    v.extend_from_slice(&[0, 0, 0, 0]);
+    v
+}
+
+/// `image check` on the square array's picture: the throat is the gap between the circles,
+/// 256 px (1 - 2 R/L) within a pixel, the porosity the picture's, percolating both ways.
+#[test]
+fn image_check_reports_the_throat_and_the_porosity() {
+    let dir = scratch("check");
+    let r = circle_array(256, 0.5, false);
+    let path = write_png(&dir, "sq.png", &r);
+    let (code, out, err) = poresph(&["image", "check", &path, "--pixel-size", "1e-6", "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let gap = 256.0 * (1.0 - 2.0 * (0.5f64 / std::f64::consts::PI).sqrt());
+    let t = v["throat_px"][0].as_f64().unwrap();
+    assert!((t - gap).abs() <= 1.0, "throat {t} px vs gap {gap}");
+    assert_eq!(v["medium"]["spans"], serde_json::json!([true, true]));
+    assert!((v["medium"]["nominal_porosity"].as_f64().unwrap() - r.porosity()).abs() < 1e-12);
+    assert!((v["resolution"]["dx"].as_f64().unwrap() - t * 1e-6 / 15.0).abs() < 1e-12);
+}
+
+/// A recording carries its picture: with the file gone, the recording still reads and its
+/// flow analysis equals the run's own summary.
+#[test]
+fn a_recording_carries_its_picture() {
+    let dir = scratch("rec");
+    let path = write_png(&dir, "medium.png", &circle_array(128, 0.6, false));
+    let rec = dir.join("run.mcap").display().to_string();
+    let run = json(&["run", "image", "--set", &format!("geometry.image=\"{path}\""), "--set", "drive.tensor=false", "--max-steps", "40", "--json", "--out", &rec]);
+    std::fs::remove_file(&path).unwrap();
+    let replay = json(&["analyze", "flow", &rec, "--json"]);
+    assert_eq!(run["darcy_velocity"], replay["darcy_velocity"]);
+    assert_eq!(replay["medium"]["width_px"], 128);
+}
