@@ -222,8 +222,9 @@ pub fn load_medium(spec: &MediumSpec) -> Result<PixelMedium, SceneError> {
         }
     }
     let smallest_solid = raster.components(true).size.iter().min().map_or(0.0, |&s| s as f64 * area_px);
+    let raw = raster.pixel_distance();
+    let throat = [raster.critical_throat(&raw, 0), raster.critical_throat(&raw, 1)];
     let field = raster.signed_distance();
-    let throat = [raster.critical_throat(&field, 0), raster.critical_throat(&field, 1)];
     let effective = raster.porosity() - if spec.fill_isolated { 0.0 } else { isolated_px as f64 / raster.solid.len() as f64 };
     let report = MediumReport {
         width_px: raster.nx,
