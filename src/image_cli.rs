@@ -72,6 +72,21 @@ pub enum MakeKind {
         #[arg(long, default_value = "square-array.png")]
         out: PathBuf,
     },
+    /// One ellipse per square cell (section 3.4.2.3) rasterised.
+    EllipseArray {
+        #[arg(long)]
+        porosity: f64,
+        /// Semi-axis ratio a / b, >= 1.
+        #[arg(long, default_value_t = 2.0)]
+        aspect: f64,
+        /// Angle of the major axis from +x, degrees.
+        #[arg(long, default_value_t = 45.0)]
+        angle_deg: f64,
+        #[arg(long, default_value_t = 256)]
+        size: usize,
+        #[arg(long, default_value = "ellipse-array.png")]
+        out: PathBuf,
+    },
     /// The staggered array (a circle at the corners and one in the middle) rasterised.
     StaggeredArray {
         #[arg(long)]
@@ -115,6 +130,17 @@ pub fn image(action: ImageAction) -> Result<()> {
                         return Err(BadInput(format!("--porosity must exceed 0.2146 (touching circles) for a square array; got {porosity}")).into());
                     }
                     (raster::circle_array(size, porosity, false), out)
+                }
+                MakeKind::EllipseArray { porosity, aspect, angle_deg, size, out } => {
+                    check_make(porosity, size)?;
+                    if !(aspect.is_finite() && (1.0..=20.0).contains(&aspect)) || !angle_deg.is_finite() {
+                        return Err(BadInput(format!("--aspect must lie in [1, 20] and --angle-deg be finite; got {aspect}, {angle_deg}")).into());
+                    }
+                    let r = raster::ellipse_array(size, porosity, aspect, angle_deg.to_radians());
+                    if r.components(false).wraps.iter().all(|w| !w[0] && !w[1]) {
+                        return Err(BadInput(format!("--porosity {porosity} is too low for an ellipse of aspect {aspect}: it touches its images and closes the pore")).into());
+                    }
+                    (r, out)
                 }
                 MakeKind::StaggeredArray { porosity, size, out } => {
                     check_make(porosity, size)?;

@@ -82,6 +82,34 @@ enum Command {
         #[command(subcommand)]
         action: image_cli::ImageAction,
     },
+    /// Results to a requested accuracy: a ladder of resolutions (factors of sqrt 2 from the
+    /// cheapest that shows convergence), Richardson extrapolation with the observed order and
+    /// an error estimate for k (or its tensor), d* and the dispersion results.
+    Converge {
+        /// A built-in scene name or a path to a .toml file (default: square-lattice).
+        scene: Option<String>,
+        /// Override a scene value by its dotted path, e.g. --set geometry.porosity=0.4
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// Relative error to reach, e.g. 1% or 0.01.
+        #[arg(long, value_parser = parse_fraction)]
+        target_error: f64,
+        /// Most rungs to run, in [3, 8].
+        #[arg(long, default_value_t = 5)]
+        max_rungs: usize,
+        /// Directory for the rungs' recordings (default: recordings/converge-SCENE-TIME).
+        #[arg(long)]
+        out_dir: Option<std::path::PathBuf>,
+        /// Do not record the rungs.
+        #[arg(long, conflicts_with = "out_dir")]
+        no_record: bool,
+        /// Worker threads (default: all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Print one JSON object on stdout.
+        #[arg(long)]
+        json: bool,
+    },
     /// List the built-in scenes.
     Scenes,
     /// Scene files.
@@ -202,6 +230,15 @@ fn pool(threads: Option<usize>) -> Result<rayon::ThreadPool> {
     Ok(b.build()?)
 }
 
+/// "1%" or "0.01".
+fn parse_fraction(s: &str) -> std::result::Result<f64, String> {
+    let (v, scale) = match s.strip_suffix('%') {
+        Some(p) => (p, 0.01),
+        None => (s, 1.0),
+    };
+    v.trim().parse::<f64>().map(|x| x * scale).map_err(|_| format!("expected a fraction (0.01) or a percentage (1%); got {s:?}"))
+}
+
 fn dispatch(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Export { format: ExportFormat::Vtk { recording, from, to, out } } => {
@@ -239,6 +276,23 @@ fn dispatch(cli: Cli) -> Result<()> {
             Ok(())
         }
         Command::Info { recording, json } => cli::info(&recording, json),
+        Command::Converge { scene, set, target_error, max_rungs, out_dir, no_record, threads, json } => {
+            let name = scene.as_deref().unwrap_or(DEFAULT_SCENE);
+            let out_dir = (!no_record).then(|| out_dir.unwrap_or_else(|| cli::default_recording_path(&format!("converge-{}", load_scene(name, &set).map(|s| s.name).unwrap_or_default())).with_extension("")));
+            let pool = pool(threads)?;
+            let bar = ProgressBar::new_spinner();
+            bar.set_style(ProgressStyle::with_template("{spinner} [{elapsed_precise}] {msg}").unwrap());
+            let mut progress = CliProgress { bar, quiet: json };
+            let ladder = pool.install(|| poresph::study::converge::converge(name, &set, target_error, max_rungs, out_dir.as_deref(), &mut progress));
+            progress.bar.finish_and_clear();
+            let ladder = ladder?;
+            if json {
+                println!("{}", serde_json::to_string_pretty(&ladder)?);
+            } else {
+                report::ladder(&ladder).print();
+            }
+            Ok(())
+        }
         Command::Image { action } => image_cli::image(action),
         Command::Analyze { what } => cli::analyze(what),
         Command::Study { what } => cli::study(what),

@@ -102,8 +102,16 @@ pub fn flow(s: &RunSummary) -> Report {
             r.row_with("permeability k", "none", "no body force drives this flow (a plate-driven channel)");
         }
     };
+    if let Some(k) = &s.permeability_tensor {
+        r.row_with("permeability tensor", format!("[[{}, {}], [{}, {}]] m^2", sci(k.xx), sci(k.xy), sci(k.yx), sci(k.yy)), "two loads at right angles: K = (nu / F) (U1 e1 + U2 e2)");
+        r.row_with("principal k1, k2", format!("{}, {} m^2 at {:.2} deg", sci(k.principal[0]), sci(k.principal[1]), k.theta_deg), "of the symmetric part; the angle of k1 from +x");
+        r.row_with("asymmetry", format!("{:.2e}", k.asymmetry), "|k_xy - k_yx| / k1: reciprocity, zero when converged");
+    }
+    if let Some(m) = &s.medium {
+        medium(&mut r, m);
+    }
     if let Some(fd) = s.drag_dimensionless {
-        r.row_with("drag per cylinder", format!("{fd:.2}"), "F_d / mu v, dimensionless, eq 3.67");
+        r.row_with(if s.medium.is_some() { "drag of the solid" } else { "drag per cylinder" }, format!("{fd:.2}"), "F_d / mu v, dimensionless, eq 3.67");
     }
     if let Some(e) = s.darcy_check_error {
         r.row_with("Darcy check", percent(e), "n_s k Fbar_d against the cell area, eq 3.70: a consistency check, not an accuracy");
@@ -213,6 +221,36 @@ pub fn dispersion(d: &Dispersion, scales_of_plume: Option<&PlumeScales>, d_t: Op
     r
 }
 
+/// Rows on a pixel medium.
+fn medium(r: &mut Report, m: &poresph::data::MediumReport) {
+    let t = |v: Option<f64>| v.map_or("none".to_string(), |t| qty(t, "m"));
+    r.row_with("medium", format!("{} x {} pixels of {}{}", m.width_px, m.height_px, qty(m.pixel_size, "m"), if m.mirrored { ", mirrored" } else { "" }), "x along the columns, y up the rows (row 0 is the top)");
+    r.row_with("porosity of the picture", format!("{:.4} nominal, {:.4} connected", m.nominal_porosity, m.effective_porosity), &format!("{} closed pores filled", m.isolated_pores));
+    r.row_with("critical throat x, y", format!("{}, {}", t(m.throat[0]), t(m.throat[1])), "the widest opening a path across must pass");
+}
+
+/// `converge`: the rungs and the extrapolated results with their error estimates.
+pub fn ladder(l: &poresph::study::converge::Ladder) -> Report {
+    let mut r = Report::default();
+    r.row("scene", l.scene.as_str());
+    for (k, rung) in l.rungs.iter().enumerate() {
+        let values: Vec<String> = rung.values.iter().map(|(n, v)| format!("{n} {}", sci(*v))).collect();
+        r.row(&format!("rung {} ({} across the {})", k + 1, rung.across, l.length), format!("{} particles, {:.1} s: {}", rung.particles, rung.wall_seconds, values.join(", ")));
+    }
+    for (name, e) in &l.result.estimates {
+        r.row_with(
+            name,
+            format!("{} +- {} ({:.2}%)", sci(e.limit), sci(e.error), 100.0 * e.relative_error),
+            &format!("order {:.2}{}, finest {}", e.order, if e.observed { " observed" } else { " assumed" }, sci(e.finest)),
+        );
+    }
+    r.row_with("target", format!("{:.2}%: {}", 100.0 * l.result.target, if l.result.met { "met" } else { "NOT met" }), "estimated error of every result relative to its scale");
+    for n in &l.result.notes {
+        r.note(n.clone());
+    }
+    r
+}
+
 pub fn diffusivity(d: &Diffusivity) -> Report {
     let mut r = Report::default();
     let s = &d.d_star;
@@ -249,7 +287,13 @@ pub fn diffusion(s: &DiffusionSummary) -> Report {
     }
     if let (Some(p), Some(t)) = (s.principal, s.theta_deg) {
         r.row_with("principal values d1, d2", format!("{:.5}, {:.5}", p[0], p[1]), &format!("d1 at {t:.2} deg from +x, eqs 2.49-2.50"));
+    }    if let Some(f) = s.formation_factor {
+        r.row_with("formation factor F1, F2", format!("{:.4}, {:.4}", f[0], f[1]), "1 / (n d*) along d1 and d2: d0 over the effective diffusivity");
     }
+    if let Some(m) = &s.medium {
+        medium(&mut r, m);
+    }
+
     if let Some(e) = s.d_star_estimator {
         r.row("estimator", e);
     }

@@ -214,3 +214,43 @@ fn a_recording_carries_its_picture() {
     assert_eq!(run["darcy_velocity"], replay["darcy_velocity"]);
     assert_eq!(replay["medium"]["width_px"], 128);
 }
+
+/// The permeability tensor of the ellipse lattice of section 3.4.2.3 (aspect 2, major axis at
+/// 45 deg, n = 0.6) as a 256-pixel picture from two loads: symmetric within 1% (reciprocity),
+/// positive definite, the larger principal permeability along the major axis within 1 deg, and
+/// its xx entry the first load's permeability along x.
+#[test]
+fn ellipse_picture_has_a_symmetric_tensor_along_its_axes() {
+    let dir = scratch("tensor");
+    let png = dir.join("ellipse.png").display().to_string();
+    let (code, _, err) = poresph(&["image", "make", "ellipse-array", "--porosity", "0.6", "--aspect", "2", "--angle-deg", "45", "--size", "256", "--out", &png]);
+    assert_eq!(code, 0, "{err}");
+    let v = json(&["run", "image", "--set", &format!("geometry.image=\"{png}\""), "--set", "resolution.length=\"cell\"", "--set", "resolution.across=50", "--no-record", "--json"]);
+    let k = &v["permeability_tensor"];
+    let (xx, xy, yx, yy) = (k["xx"].as_f64().unwrap(), k["xy"].as_f64().unwrap(), k["yx"].as_f64().unwrap(), k["yy"].as_f64().unwrap());
+    let theta = k["theta_deg"].as_f64().unwrap();
+    eprintln!("k = [[{xx:.5e}, {xy:.5e}], [{yx:.5e}, {yy:.5e}]], asymmetry {}, k1 at {theta:.3} deg", k["asymmetry"]);
+    assert!(k["asymmetry"].as_f64().unwrap() < 0.01);
+    assert!(xx > 0.0 && yy > 0.0 && xx * yy > xy * yx);
+    assert!((theta - 45.0).abs() < 1.0, "principal axis at {theta} deg");
+    assert!((v["permeability"].as_f64().unwrap() / xx - 1.0).abs() < 1e-12);
+}
+
+/// `converge` on the sample picture's diffusivity (three rungs, 8 to 16 across the critical
+/// throat): a run at twice the finest rung's resolution lies within the ladder's error estimate
+/// of its extrapolated d*, whether or not the ladder met its 1% target.
+#[test]
+fn converge_meets_its_own_error_estimate() {
+    let v = json(&["converge", "image-diffusivity", "--target-error", "1%", "--max-rungs", "3", "--no-record", "--json"]);
+    let rungs = v["rungs"].as_array().unwrap();
+    assert_eq!(rungs.len(), 3);
+    let finest = rungs.last().unwrap()["across"].as_f64().unwrap();
+    let check = run_diffusion("image-diffusivity", &[&format!("resolution.across={}", 2.0 * finest)]);
+    let d = check.d_star.unwrap();
+    for (name, fine) in [("d_star.xx", d.xx), ("d_star.yy", d.yy)] {
+        let e = &v["estimates"][name];
+        let (limit, err) = (e["limit"].as_f64().unwrap(), e["error"].as_f64().unwrap());
+        eprintln!("{name}: ladder {limit:.5} +- {err:.2e} (met: {}), run at {} across {fine:.5}", v["met"], 2.0 * finest);
+        assert!((fine - limit).abs() <= err, "{name}: {fine} outside {limit} +- {err}");
+    }
+}

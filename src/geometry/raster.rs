@@ -413,6 +413,26 @@ pub fn circle_array(size: usize, porosity: f64, staggered: bool) -> Raster {
     Raster { nx: size, ny: size, solid, pixel: 1.0 }
 }
 
+/// One ellipse per square cell (section 3.4.2.3) rasterised: semi-axes a = aspect b, major
+/// axis at `angle` radians from +x, sized for `porosity` of the continuous geometry.
+pub fn ellipse_array(size: usize, porosity: f64, aspect: f64, angle: f64) -> Raster {
+    let n = size as f64;
+    let b = ((1.0 - porosity) * n * n / (std::f64::consts::PI * aspect)).sqrt();
+    let a = aspect * b;
+    let (sn, cs) = angle.sin_cos();
+    let mut solid = vec![false; size * size];
+    for j in 0..size {
+        for i in 0..size {
+            let (mut dx, mut dy) = (i as f64 + 0.5 - 0.5 * n, j as f64 + 0.5 - 0.5 * n);
+            dx -= (dx / n).round() * n;
+            dy -= (dy / n).round() * n;
+            let (u, v) = (cs * dx + sn * dy, -sn * dx + cs * dy);
+            solid[j * size + i] = (u / a).powi(2) + (v / b).powi(2) < 1.0;
+        }
+    }
+    Raster { nx: size, ny: size, solid, pixel: 1.0 }
+}
+
 /// PCG-XSH-RR 64/32 (O'Neill 2014).
 struct Pcg(u64);
 

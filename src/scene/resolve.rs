@@ -368,6 +368,9 @@ impl Resolved {
         let mut file = self.file.clone();
         file.drive.angle_deg += 90.0;
         file.drive.tensor = Some(false);
+        // the same particles: the spacing of the first load, whatever length set it
+        file.resolution.across = None;
+        file.resolution.dx = Some(self.dx);
         file.name = format!("{}-load2", self.name);
         let mut s = Resolved::from_file(file)?;
         // the first load's sound speed (a pre-run refines it once for both)
@@ -438,12 +441,16 @@ fn image_cell(file: &SceneFile) -> Result<Option<std::sync::Arc<media::PixelMedi
 fn image_geometry(file: &SceneFile, m: std::sync::Arc<media::PixelMedium>) -> Result<(CellGeometry, Option<std::sync::Arc<media::PixelMedium>>), SceneError> {
     let r = &m.report;
     let (lx, ly) = (m.raster.nx as f64 * m.raster.pixel, m.raster.ny as f64 * m.raster.pixel);
+    let tensor = file.physics == Physics::Flow && file.drive.tensor.unwrap_or(true);
     let throat = if file.physics == Physics::Diffusion {
         r.throat.iter().flatten().copied().fold(f64::INFINITY, f64::min)
     } else {
         let gamma = file.drive.angle_deg.to_radians();
         let axis = if gamma.cos().abs() >= gamma.sin().abs() { 0 } else { 1 };
         match r.throat[axis] {
+            // both loads of a tensor run on the first one's particles: resolved for the
+            // narrower of the two directions' throats
+            Some(t) if tensor => r.throat.iter().flatten().copied().fold(t, f64::min),
             Some(t) => t,
             None => {
                 return Err(SceneError::invalid(

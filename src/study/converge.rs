@@ -1,0 +1,112 @@
+//! Results to a requested accuracy (`poresph converge`): a ladder of resolutions, from the
+//! cheapest that can show convergence upwards by factors of sqrt 2, each rung a full run (and
+//! recording); Richardson extrapolation over the three finest rungs with the observed order and
+//! an error estimate, until every result's estimated error is below the target or the ladder's
+//! top is reached.
+
+use crate::analysis::{extrapolate_ladder, LadderResult, LadderRung};
+use crate::error::SceneError;
+use crate::run::session::{execute, Progress, SessionError, Start, Summary};
+use crate::scene::AcrossLength;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// Fewest particles across the narrowest throat on any rung: below about 8 the error is not yet
+/// a power of the spacing (the square array at 5-8 across the throat, docs/verification.md).
+pub const MIN_THROAT_ACROSS: f64 = 8.0;
+
+/// Resolution ratio between rungs.
+pub const RUNG_RATIO: f64 = std::f64::consts::SQRT_2;
+
+/// A ladder and its extrapolation.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct Ladder {
+    pub scene: String,
+    /// What `across` counts particles across: "cell" or "throat".
+    pub length: &'static str,
+    pub rungs: Vec<LadderRung>,
+    #[serde(flatten)]
+    pub result: LadderResult,
+}
+
+/// The results of a run that a ladder extrapolates, named as `run --json` names them.
+pub fn ladder_values(s: &Summary) -> BTreeMap<String, f64> {
+    let mut v = BTreeMap::new();
+    match s {
+        Summary::Flow(f) => {
+            if let Some(k) = &f.permeability_tensor {
+                for (name, x) in [("xx", k.xx), ("xy", k.xy), ("yx", k.yx), ("yy", k.yy)] {
+                    v.insert(format!("permeability_tensor.{name}"), x);
+                }
+            } else if let Some(k) = f.permeability {
+                v.insert("permeability".into(), k);
+            }
+            for (name, x) in [("D_L", f.d_l), ("D_T", f.d_t), ("seepage_velocity.L", f.seepage_velocity.as_ref().map(|s| s.l))] {
+                if let Some(x) = x {
+                    v.insert(name.into(), x);
+                }
+            }
+        }
+        Summary::Diffusion(d) => {
+            if let Some(t) = d.d_star {
+                for (name, x) in [("xx", t.xx), ("xy", t.xy), ("yx", t.yx), ("yy", t.yy)] {
+                    v.insert(format!("d_star.{name}"), x);
+                }
+            }
+        }
+    }
+    v
+}
+
+/// Runs the ladder for `scene_name` with `sets`: rungs from the coarsest the throat allows (8
+/// particles across it, and at least half the scene's own resolution) up by sqrt 2, stopping
+/// once three rungs or more put every result's estimated error within `target` (relative), or
+/// after `max_rungs`. Each rung is recorded in `out_dir` when given.
+pub fn converge(scene_name: &str, sets: &[String], target: f64, max_rungs: usize, out_dir: Option<&Path>, progress: &mut dyn Progress) -> Result<Ladder, SessionError> {
+    if !(target.is_finite() && target > 0.0 && target < 1.0) {
+        return Err(SceneError::invalid("--target-error", format!("must lie in (0, 100%); got {}%", 100.0 * target)).into());
+    }
+    if !(3..=8).contains(&max_rungs) {
+        return Err(SceneError::invalid("--max-rungs", format!("must lie in [3, 8]; got {max_rungs}")).into());
+    }
+    let base = crate::load_scene(scene_name, sets)?;
+    let r = &base.file.resolution;
+    let across = r.across.ok_or_else(|| SceneError::invalid("resolution.across", "a ladder steps resolution.across: give it instead of resolution.dx"))? as f64;
+    let length = match r.length {
+        AcrossLength::Cell => base.dx * across,
+        AcrossLength::Throat => base.throat,
+    };
+    let lowest = (MIN_THROAT_ACROSS * length / base.throat).max(0.5 * across).ceil();
+    let ns: Vec<u32> = (0..max_rungs).map(|k| (lowest * RUNG_RATIO.powi(k as i32)).round() as u32).collect();
+    if let Some(dir) = out_dir {
+        std::fs::create_dir_all(dir).map_err(|source| SceneError::Io { path: dir.display().to_string(), source })?;
+    }
+    let mut rungs = Vec::new();
+    let mut result = extrapolate_ladder(&rungs, target);
+    for (k, &n) in ns.iter().enumerate() {
+        let mut s = sets.to_vec();
+        s.push(format!("resolution.across={n}"));
+        let scene = crate::load_scene(scene_name, &s)?;
+        progress.line(&format!("{}: rung {} of at most {max_rungs}, {n} particles across the {}", scene.name, k + 1, length_word(r.length)));
+        let out: Option<PathBuf> = out_dir.map(|d| d.join(format!("rung-{}-{n}.mcap", k + 1)));
+        let start = std::time::Instant::now();
+        let summary = execute(Start::Fresh(scene.clone()), None, out.as_deref(), progress)?;
+        let particles = match &summary {
+            Summary::Flow(f) => f.particles.fluid + f.particles.boundary,
+            Summary::Diffusion(d) => d.particles.fluid + d.particles.boundary,
+        };
+        rungs.push(LadderRung { across: n as f64, dx: scene.dx, particles, wall_seconds: start.elapsed().as_secs_f64(), values: ladder_values(&summary), recording: out.map(|p| p.display().to_string()) });
+        result = extrapolate_ladder(&rungs, target);
+        if rungs.len() >= 3 && result.met {
+            break;
+        }
+    }
+    Ok(Ladder { scene: base.name.clone(), length: length_word(r.length), rungs, result })
+}
+
+fn length_word(l: AcrossLength) -> &'static str {
+    match l {
+        AcrossLength::Cell => "cell",
+        AcrossLength::Throat => "throat",
+    }
+}
