@@ -92,6 +92,69 @@ pub enum Analysis {
     /// The recorded cell problem (/cell_problem): the long-time dispersion tensor, D_L, D_T,
     /// and with --csv/--parquet the closure fields b_x, b_y at every carrier.
     Cell(Common),
+    /// The extrapolation of a resolution ladder redone from its recordings (`converge`'s rungs,
+    /// or any runs of one scene at several resolutions): k (with each recording's -load2
+    /// sibling, the tensor) or d*, Richardson over the three finest, error estimates.
+    Ladder {
+        /// The rungs' recordings, in any order.
+        #[arg(required = true, num_args = 1..)]
+        recordings: Vec<PathBuf>,
+        /// Relative error to judge the estimates against, e.g. 1% or 0.01.
+        #[arg(long, default_value = "1%", value_parser = crate::parse_fraction)]
+        target_error: f64,
+        /// Print one JSON object (SI units) instead of text.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+/// One rung of a ladder read back: across, dx, particles and the results of its recording.
+fn ladder_rung(path: &Path) -> Result<analysis::LadderRung> {
+    let rec = open(path)?;
+    let scene = rec.scene()?;
+    let r = &scene.file.resolution;
+    let across = match (r.across, r.length) {
+        (Some(n), _) => n as f64,
+        (None, poresph::scene::AcrossLength::Throat) => scene.throat / scene.dx,
+        (None, poresph::scene::AcrossLength::Cell) => scene.lx / scene.dx,
+    };
+    let counts = rec.particle_counts();
+    let mut values = std::collections::BTreeMap::new();
+    if !rec.transport.is_empty() {
+        let frame = analysis::transport_frame(&rec.transport)?;
+        let d = analysis::diffusivity(&frame, true, scene.steady_window)?.ok_or_else(|| BadInput(format!("{}: no d* records", path.display())))?;
+        for (n, v) in [("xx", d.d_star.xx), ("xy", d.d_star.xy), ("yx", d.d_star.yx), ("yy", d.d_star.yy)] {
+            values.insert(format!("d_star.{n}"), v);
+        }
+    } else {
+        let s = analysis::flow(&rec.diagnostics, &scene.flow_setup(), counts, None).ok_or_else(|| BadInput(format!("{}: no /diagnostics records", path.display())))?;
+        let second = path.with_file_name(format!("{}-load2.mcap", path.file_stem().map(|s| s.to_string_lossy()).unwrap_or_default()));
+        if second.exists() {
+            let rec2 = open(&second)?;
+            let scene2 = rec2.scene()?;
+            let s2 = analysis::flow(&rec2.diagnostics, &scene2.flow_setup(), rec2.particle_counts(), None).ok_or_else(|| BadInput(format!("{}: no /diagnostics records", second.display())))?;
+            let k = poresph::data::PermeabilityTensor::from_loads(scene.nu, scene.force_magnitude(), (scene.drive_direction(), s.darcy_velocity), (scene2.drive_direction(), s2.darcy_velocity));
+            for (n, v) in [("xx", k.xx), ("xy", k.xy), ("yx", k.yx), ("yy", k.yy)] {
+                values.insert(format!("permeability_tensor.{n}"), v);
+            }
+        } else if let Some(k) = s.permeability {
+            values.insert("permeability".into(), k);
+        }
+    }
+    Ok(analysis::LadderRung { across, dx: scene.dx, particles: counts.0 + counts.1, wall_seconds: f64::NAN, values, recording: Some(path.display().to_string()) })
+}
+
+fn ladder(recordings: &[PathBuf], target: f64, json: bool) -> Result<()> {
+    let mut rungs = recordings.iter().map(|p| ladder_rung(p)).collect::<Result<Vec<_>>>()?;
+    rungs.sort_by(|a, b| a.across.total_cmp(&b.across));
+    let scene = open(&recordings[0])?.scene()?;
+    let length = match scene.file.resolution.length {
+        poresph::scene::AcrossLength::Throat => "throat",
+        poresph::scene::AcrossLength::Cell => "cell",
+    };
+    let result = analysis::extrapolate_ladder(&rungs, target);
+    let l = poresph::study::converge::Ladder { scene: scene.name.clone(), length, rungs, result };
+    print(&l, json, crate::report::ladder)
 }
 
 /// recordings/SCENE-YYYYMMDD-HHMMSS.mcap, the time in UTC.
@@ -246,6 +309,7 @@ pub fn analyze(what: Analysis) -> Result<()> {
             }
             print(&result, c.json, crate::report::diffusivity)
         }
+        Analysis::Ladder { recordings, target_error, json } => ladder(&recordings, target_error, json),
         Analysis::Tortuosity(c) => tracer_analysis(TracerAnalysis::Tortuosity, c),
         Analysis::Seepage(c) => tracer_analysis(TracerAnalysis::Seepage, c),
         Analysis::Dispersion(c) => tracer_analysis(TracerAnalysis::Dispersion, c),

@@ -50,8 +50,10 @@ pub enum ImageAction {
 pub enum MakeKind {
     /// Overlapping disks of one radius at random centres until the porosity is reached.
     RandomDisks {
+        /// Pore share to reach, in (0, 1).
         #[arg(long)]
         porosity: f64,
+        /// Seed of the generator (the same seed gives the same picture).
         #[arg(long, default_value_t = 1)]
         seed: u64,
         /// Picture side, pixels.
@@ -60,20 +62,25 @@ pub enum MakeKind {
         /// Disk radius, pixels (default: size / 12).
         #[arg(long)]
         radius: Option<f64>,
+        /// The PNG to write.
         #[arg(long, default_value = "random-disks.png")]
         out: PathBuf,
     },
     /// The square array of circles (one per cell) rasterised.
     SquareArray {
+        /// Porosity of the continuous geometry, above 0.2146.
         #[arg(long)]
         porosity: f64,
+        /// Picture side, pixels.
         #[arg(long, default_value_t = 256)]
         size: usize,
+        /// The PNG to write.
         #[arg(long, default_value = "square-array.png")]
         out: PathBuf,
     },
     /// One ellipse per square cell (section 3.4.2.3) rasterised.
     EllipseArray {
+        /// Porosity of the continuous geometry.
         #[arg(long)]
         porosity: f64,
         /// Semi-axis ratio a / b, >= 1.
@@ -82,17 +89,22 @@ pub enum MakeKind {
         /// Angle of the major axis from +x, degrees.
         #[arg(long, default_value_t = 45.0)]
         angle_deg: f64,
+        /// Picture side, pixels.
         #[arg(long, default_value_t = 256)]
         size: usize,
+        /// The PNG to write.
         #[arg(long, default_value = "ellipse-array.png")]
         out: PathBuf,
     },
     /// The staggered array (a circle at the corners and one in the middle) rasterised.
     StaggeredArray {
+        /// Porosity of the continuous geometry, above 0.2146.
         #[arg(long)]
         porosity: f64,
+        /// Picture side, pixels.
         #[arg(long, default_value_t = 256)]
         size: usize,
+        /// The PNG to write.
         #[arg(long, default_value = "staggered-array.png")]
         out: PathBuf,
     },

@@ -231,7 +231,7 @@ fn pool(threads: Option<usize>) -> Result<rayon::ThreadPool> {
 }
 
 /// "1%" or "0.01".
-fn parse_fraction(s: &str) -> std::result::Result<f64, String> {
+pub(crate) fn parse_fraction(s: &str) -> std::result::Result<f64, String> {
     let (v, scale) = match s.strip_suffix('%') {
         Some(p) => (p, 0.01),
         None => (s, 1.0),

@@ -241,9 +241,17 @@ fn ellipse_picture_has_a_symmetric_tensor_along_its_axes() {
 /// of its extrapolated d*, whether or not the ladder met its 1% target.
 #[test]
 fn converge_meets_its_own_error_estimate() {
-    let v = json(&["converge", "image-diffusivity", "--target-error", "1%", "--max-rungs", "3", "--no-record", "--json"]);
+    let dir = scratch("ladder");
+    let out = dir.join("rungs").display().to_string();
+    let v = json(&["converge", "image-diffusivity", "--target-error", "1%", "--max-rungs", "3", "--out-dir", &out, "--json"]);
     let rungs = v["rungs"].as_array().unwrap();
     assert_eq!(rungs.len(), 3);
+    // the replay redoes the extrapolation from the recordings alone, to the same numbers
+    let recs: Vec<String> = rungs.iter().map(|r| r["recording"].as_str().unwrap().to_string()).collect();
+    let mut args = vec!["analyze", "ladder", "--json", "--target-error", "1%"];
+    args.extend(recs.iter().rev().map(String::as_str));
+    let replay = json(&args);
+    assert_eq!(replay["estimates"], v["estimates"]);
     let finest = rungs.last().unwrap()["across"].as_f64().unwrap();
     let check = run_diffusion("image-diffusivity", &[&format!("resolution.across={}", 2.0 * finest)]);
     let d = check.d_star.unwrap();
