@@ -262,3 +262,34 @@ fn converge_meets_its_own_error_estimate() {
         assert!((fine - limit).abs() <= err, "{name}: {fine} outside {limit} +- {err}");
     }
 }
+
+/// d* of Table 4.3's sq8 ellipse (n = 0.8, a/b = 2, 45 deg) and of the staggered array
+/// (n = 0.6) as 512-pixel pictures against the exact-geometry runs at the same spacing:
+/// principal values within 1.5%, the ellipse's principal angle within 1 deg.
+#[test]
+fn rasterised_ellipse_and_staggered_arrays_have_the_exact_diffusivity() {
+    use poresph::geometry::raster::ellipse_array;
+    let dir = scratch("dstar-ellipse");
+    let px = 512;
+    for (scene, raster, across) in [
+        ("diffusivity-ellipse", ellipse_array(px, 0.8, 2.0, 45f64.to_radians()), 60),
+        ("diffusivity-staggered", circle_array(px, 0.6, true), 70),
+    ] {
+        let extra: &[&str] = if scene == "diffusivity-staggered" { &["geometry.porosity=0.6"] } else { &[] };
+        let across_set = format!("resolution.across={across}");
+        let mut sets = vec!["resolution.length=\"cell\"", across_set.as_str()];
+        sets.extend_from_slice(extra);
+        let exact_run = run_diffusion(scene, &sets);
+        let l = poresph::load_scene(scene, &sets.iter().map(|s| s.to_string()).collect::<Vec<_>>()).unwrap().lx;
+        let path = write_png(&dir, &format!("{scene}.png"), &raster);
+        let (image_set, pixel_set) = (format!("geometry.image=\"{path}\""), format!("geometry.pixel_size={}", l / px as f64));
+        let img = run_diffusion("image-diffusivity", &[&image_set, &pixel_set, "resolution.length=\"cell\"", &across_set]);
+        let (a, b) = (exact_run.principal.unwrap(), img.principal.unwrap());
+        let (ta, tb) = (exact_run.theta_deg.unwrap(), img.theta_deg.unwrap());
+        eprintln!("{scene}: exact geometry d1, d2 = {:.5}, {:.5} at {ta:.2} deg; picture {:.5}, {:.5} at {tb:.2} deg", a[0], a[1], b[0], b[1]);
+        assert!((b[0] / a[0] - 1.0).abs() < 0.015 && (b[1] / a[1] - 1.0).abs() < 0.015, "{scene}: {b:?} vs {a:?}");
+        if scene == "diffusivity-ellipse" {
+            assert!((tb - ta).abs() < 1.0, "angle {tb} vs {ta}");
+        }
+    }
+}
