@@ -25,7 +25,9 @@ pub enum SolidRule {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "lowercase")]
 pub enum Tone {
+    /// Grey values below geometry.threshold are solid (dark grains, light pore).
     Black,
+    /// Grey values at or above geometry.threshold are solid.
     White,
 }
 
