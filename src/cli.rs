@@ -113,10 +113,9 @@ fn ladder_rung(path: &Path) -> Result<analysis::LadderRung> {
     let rec = open(path)?;
     let scene = rec.scene()?;
     let r = &scene.file.resolution;
-    let across = match (r.across, r.length) {
-        (Some(n), _) => n as f64,
-        (None, poresph::scene::AcrossLength::Throat) => scene.throat / scene.dx,
-        (None, poresph::scene::AcrossLength::Cell) => scene.lx / scene.dx,
+    let across = match r.across {
+        Some(n) => n as f64,
+        None => scene.across_length() / scene.dx,
     };
     let counts = rec.particle_counts();
     let mut values = std::collections::BTreeMap::new();
@@ -148,10 +147,7 @@ fn ladder(recordings: &[PathBuf], target: f64, json: bool) -> Result<()> {
     let mut rungs = recordings.iter().map(|p| ladder_rung(p)).collect::<Result<Vec<_>>>()?;
     rungs.sort_by(|a, b| a.across.total_cmp(&b.across));
     let scene = open(&recordings[0])?.scene()?;
-    let length = match scene.file.resolution.length {
-        poresph::scene::AcrossLength::Throat => "throat",
-        poresph::scene::AcrossLength::Cell => "cell",
-    };
+    let length = scene.file.resolution.length.name();
     let result = analysis::extrapolate_ladder(&rungs, target);
     let l = poresph::study::converge::Ladder { scene: scene.name.clone(), length, rungs, result };
     print(&l, json, crate::report::ladder)

@@ -15,7 +15,7 @@ use poresph::solver::cell::CellProblem;
 fn without_flow_the_cell_problem_is_the_diffusivity_problem() {
     for (scene, lattice) in [("diffusivity-square", "square"), ("diffusivity-staggered", "staggered"), ("diffusivity-hexagonal", "hexagonal")] {
         for n in [0.5, 0.7, 0.9] {
-            let sets = [format!("geometry.porosity={n}"), format!("geometry.lattice=\"{lattice}\"")];
+            let sets = [format!("geometry.porosity={n}"), format!("geometry.lattice=\"{lattice}\""), "resolution.length=\"throat\"".to_string(), "resolution.across=20".to_string()];
             let s = poresph::load_scene(scene, &sets).unwrap();
             let d0 = s.transport.as_ref().unwrap().d0;
             let mut direct = poresph::solver::DiffusionSim::new(s.clone());

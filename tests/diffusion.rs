@@ -40,7 +40,7 @@ fn square_array_d_star_matches_rayleigh() {
     for n in [0.6, 0.5] {
         let p = format!("geometry.porosity={n}");
         let exact = rayleigh_square_d_star(n);
-        let runs: Vec<_> = [10, 20, 40].iter().map(|a| run_diffusion("diffusivity-square", &[&p, &format!("resolution.across={a}")])).collect();
+        let runs: Vec<_> = [10, 20, 40].iter().map(|a| run_diffusion("diffusivity-square", &[&p, &format!("resolution.across={a}"), "resolution.length=\"throat\""])).collect();
         let d: Vec<f64> = runs.iter().map(|r| r.d_star.unwrap().xx).collect();
         eprintln!(
             "square n = {n}: d* = {:.4} / {:.4} / {:.4} at 10 / 20 / 40 across the throat; Rayleigh {exact:.4}: {:+.2}% / {:+.2}% / {:+.2}%; eq 4.16 at 40: {:.4}",
@@ -57,7 +57,7 @@ fn square_array_d_star_matches_rayleigh() {
             assert!((v / exact - 1.0).abs() < tol, "{v} vs Rayleigh {exact} (tolerance {tol})");
         }
         // the report's wall model converges from 2-4% below
-        let report = run_diffusion("diffusivity-square", &[&p, "resolution.across=20", "transport.wall=report"]).d_star.unwrap().xx;
+        let report = run_diffusion("diffusivity-square", &[&p, "resolution.across=20", "resolution.length=\"throat\"", "transport.wall=report"]).d_star.unwrap().xx;
         assert!(report < d[1] && (report / exact - 1.0) < -0.015, "{report}");
     }
 }
@@ -67,7 +67,7 @@ fn method_of_moments_gives_the_steady_state_d_star() {
     // section 5.4: a slab source spreading through 25 cells of the square array (n = 0.8)
     let m = run_diffusion("diffusion-moments-square", &["resolution.across=10"]);
     let fit = m.moments.as_ref().unwrap();
-    let steady = run_diffusion("diffusivity-square", &["geometry.porosity=0.8", "resolution.across=10"]).d_star.unwrap().xx;
+    let steady = run_diffusion("diffusivity-square", &["geometry.porosity=0.8", "resolution.across=10", "resolution.length=\"throat\""]).d_star.unwrap().xx;
     eprintln!("moments: d*_x = {:.7} (r {:.6}, t = {:.0} .. {:.0} s), steady state {steady:.7}: {:+.1e}; M0 change {:.1e}", fit.d_star[0], fit.r, fit.from, fit.to, fit.d_star[0] / steady - 1.0, m.m0_change);
     // docs/verification.md: the same d* to 1e-5
     assert!((fit.d_star[0] / steady - 1.0).abs() < 1e-5);
@@ -77,8 +77,8 @@ fn method_of_moments_gives_the_steady_state_d_star() {
 #[test]
 fn staggered_array_equals_the_square_array() {
     // the staggered array is the square array turned by 45 degrees: equal, isotropic d*
-    let sq = d_star("diffusivity-square", &["resolution.across=20"]);
-    let st = d_star("diffusivity-staggered", &["resolution.across=20"]);
+    let sq = d_star("diffusivity-square", &["resolution.across=20", "resolution.length=\"throat\""]);
+    let st = d_star("diffusivity-staggered", &["resolution.across=20", "resolution.length=\"throat\""]);
     eprintln!("n = 0.6, 20 across: square {sq:?}, staggered {st:?}");
     assert!((st.xx / sq.xx - 1.0).abs() < 0.005 && (st.yy / sq.yy - 1.0).abs() < 0.005);
     for d in [sq, st] {
@@ -90,7 +90,7 @@ fn staggered_array_equals_the_square_array() {
 fn direct_solve_agrees_with_time_stepping() {
     let sets = ["resolution.across=12"];
     let direct = run_diffusion("diffusivity-square", &sets);
-    let time = run_diffusion("diffusivity-square", &["resolution.across=12", "transport.method=time", "time.steady_tol=1e-7"]);
+    let time = run_diffusion("diffusivity-square", &["resolution.across=12", "resolution.length=\"throat\"", "transport.method=time", "time.steady_tol=1e-7"]);
     let (a, b) = (direct.d_star.unwrap(), time.d_star.unwrap());
     eprintln!("direct {a:?} in {:.3} s; time stepping {b:?} in {} steps, {:.3} s", direct.wall_seconds, time.steps, time.wall_seconds);
     assert!(time.converged && direct.converged);
@@ -103,7 +103,7 @@ fn direct_solve_agrees_with_time_stepping() {
 #[test]
 fn elliptical_arrays_have_the_symmetries_of_their_cells() {
     // alpha = 45 deg in a square cell (row sq8): d_xx = d_yy, d_xy = d_yx, theta = 45 deg
-    let s = run_diffusion("diffusivity-ellipse", &[]);
+    let s = run_diffusion("diffusivity-ellipse", &["resolution.across=20", "resolution.length=\"throat\""]);
     let d = s.d_star.unwrap();
     eprintln!("sq8 at 20 across the throat: {d:?}, principal {:?}, theta {:.2}", s.principal, s.theta_deg.unwrap());
     assert!((d.xx / d.yy - 1.0).abs() < 0.005, "{d:?}");
@@ -118,7 +118,7 @@ fn elliptical_arrays_have_the_symmetries_of_their_cells() {
     }
     // alpha = 0: the axes are principal (up to the 0.1% asymmetry of the hexagonal particle
     // lattice, which has no mirror line in the cell)
-    let d0 = d_star("diffusivity-ellipse", &["geometry.angle_deg=0"]);
+    let d0 = d_star("diffusivity-ellipse", &["geometry.angle_deg=0", "resolution.across=20", "resolution.length=\"throat\""]);
     assert!(d0.xy.abs() < 5e-3 * d0.xx && d0.yx.abs() < 5e-3 * d0.xx, "{d0:?}");
     assert!(d0.xx > d0.yy, "the major axis along x conducts better along x");
 }
@@ -137,7 +137,7 @@ fn composite_medium_approaches_perrins() {
 fn diffusivity_replays_from_the_recording() {
     let rec = std::env::temp_dir().join(format!("poresph-diff-{}.mcap", std::process::id()));
     let r = rec.to_str().unwrap();
-    let run = json(&["run", "diffusivity-square", "--set", "resolution.across=12", "--set", "transport.method=time", "--out", r, "--json"]);
+    let run = json(&["run", "diffusivity-square", "--set", "resolution.across=12", "--set", "resolution.length=\"throat\"", "--set", "transport.method=time", "--out", r, "--json"]);
     let replay = json(&["analyze", "diffusivity", r, "--json"]);
     assert_eq!(run["d_star"], replay["d_star"]);
     assert_eq!(run["principal"], replay["principal"]);
@@ -173,7 +173,7 @@ fn hexagonal_array_d_star_approaches_perrins() {
     // Table 4.2's hexagonal rows at reduced resolution (the full rows are in
     // tests/verification.rs): n = 0.6, 12 and 20 particles across the throat, direct solve
     let exact = perrins_hexagonal_d_star(0.6);
-    let d: Vec<_> = [12, 20].iter().map(|a| d_star("diffusivity-hexagonal", &[&format!("resolution.across={a}")])).collect();
+    let d: Vec<_> = [12, 20].iter().map(|a| d_star("diffusivity-hexagonal", &[&format!("resolution.across={a}"), "resolution.length=\"throat\""])).collect();
     let e: Vec<f64> = d.iter().map(|d| d.xx / exact - 1.0).collect();
     eprintln!("hexagonal n = 0.6: d*_xx = {:.4} / {:.4} at 12 / 20 across ({:+.2} / {:+.2}% vs Perrins {exact:.4}), yy {:.4} / {:.4}", d[0].xx, d[1].xx, 100.0 * e[0], 100.0 * e[1], d[0].yy, d[1].yy);
     // measured -2.3 / -0.73%
@@ -181,4 +181,34 @@ fn hexagonal_array_d_star_approaches_perrins() {
     assert!(e[1].abs() < e[0].abs(), "the error must fall with resolution: {e:?}");
     // the hexagonal array is isotropic
     assert!((d[1].yy / d[1].xx - 1.0).abs() < 0.001 && d[1].xy.abs() < 1e-3, "{:?}", d[1]);
+}
+
+/// The built-in diffusivity scenes at their default resolution (30 particles across the
+/// smallest feature: the narrower of the throat and the inclusion's radius of curvature) land
+/// within 0.5% of the exact d* wherever the porosity is moved (issue 15 item 7; at the report's
+/// 20 across the throat alone n = 0.8 was -1.4% and n = 0.95 -1.5%). Every component is held:
+/// measured within 0.49% (hexagonal n = 0.5, yy).
+#[test]
+fn default_diffusivity_resolution_holds_at_any_porosity() {
+    for (scene, exact) in [("diffusivity-square", rayleigh_square_d_star as fn(f64) -> f64), ("diffusivity-staggered", rayleigh_square_d_star), ("diffusivity-hexagonal", perrins_hexagonal_d_star)] {
+        for n in [0.4, 0.5, 0.6, 0.8, 0.9] {
+            let p = format!("geometry.porosity={n}");
+            let d = run_diffusion(scene, &[&p]).d_star.unwrap();
+            let e = exact(n);
+            eprintln!("{scene} n = {n}: d* {:.5} / {:.5} ({:+.3} / {:+.3}%)", d.xx, d.yy, 100.0 * (d.xx / e - 1.0), 100.0 * (d.yy / e - 1.0));
+            assert!((d.xx / e - 1.0).abs() < 0.005 && (d.yy / e - 1.0).abs() < 0.005, "{scene} n = {n}: {d:?} vs {e}");
+        }
+    }
+}
+
+/// Table 4.3's sq8 ellipse at its default resolution against the limit of its resolution study
+/// (Richardson from 20 / 40 / 80 across the throat: d1 0.9188, d2 0.6932, docs/verification.md):
+/// within 0.5% (measured -0.09 / -0.48%), the principal axis within 1 deg of 45.
+#[test]
+fn default_ellipse_resolution_is_within_half_a_percent_of_its_limit() {
+    let s = run_diffusion("diffusivity-ellipse", &[]);
+    let p = s.principal.unwrap();
+    eprintln!("sq8 default: d1 {:.5} ({:+.3}%), d2 {:.5} ({:+.3}%), theta {:.3}", p[0], 100.0 * (p[0] / 0.9188 - 1.0), p[1], 100.0 * (p[1] / 0.6932 - 1.0), s.theta_deg.unwrap());
+    assert!((p[0] / 0.9188 - 1.0).abs() < 0.005 && (p[1] / 0.6932 - 1.0).abs() < 0.005, "{p:?}");
+    assert!((s.theta_deg.unwrap() - 45.0).abs() < 1.0);
 }

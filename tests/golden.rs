@@ -93,7 +93,14 @@ fn run_outputs_of_every_built_in_scene() {
         if scene.contains("physics = \"diffusion\"") {
             if scene.contains("problem = \"diffusivity\"") {
                 // to convergence (direct solve), at a reduced resolution
-                set(&mut args, if scene.contains("length = \"throat\"") { "resolution.across=12" } else { "resolution.across=40" });
+                // (12 across the throat for a scene that counts across the throat or the smallest
+                // feature: the goldens predate the feature rule of the diffusivity scenes)
+                if scene.contains("length = \"throat\"") || scene.contains("length = \"feature\"") {
+                    set(&mut args, "resolution.across=12");
+                    set(&mut args, "resolution.length=\"throat\"");
+                } else {
+                    set(&mut args, "resolution.across=40");
+                }
             } else {
                 args.extend(["--max-steps".into(), "300".into()]);
             }
@@ -196,7 +203,7 @@ fn diffusion_by_time_stepping_and_a_fresh_diffusion_recording() {
     std::fs::create_dir_all(&dir).unwrap();
     let mut failures = vec![json_case(
         "run-diffusivity-square-time-stepping",
-        &["run", "diffusivity-square", "--threads", "1", "--no-record", "--json", "--set", "resolution.across=8", "--set", "transport.method=time", "--set", "time.steady_tol=1e-6"],
+        &["run", "diffusivity-square", "--threads", "1", "--no-record", "--json", "--set", "resolution.across=8", "--set", "resolution.length=\"throat\"", "--set", "transport.method=time", "--set", "time.steady_tol=1e-6"],
     )];
     let slab = dir.join("slab.mcap");
     let s = slab.to_str().unwrap();
@@ -205,7 +212,7 @@ fn diffusion_by_time_stepping_and_a_fresh_diffusion_recording() {
     failures.push(check("payloads-diffusion-slab-recorded.txt", &payload_listing(&slab)));
     let d = dir.join("diffusivity.mcap");
     let dp = d.to_str().unwrap();
-    let args = ["run", "diffusivity-square", "--threads", "1", "--json", "--set", "resolution.across=8", "--set", "transport.method=time", "--set", "time.steady_tol=1e-6", "--set", "record.diagnostics_every=200", "--out", dp];
+    let args = ["run", "diffusivity-square", "--threads", "1", "--json", "--set", "resolution.across=8", "--set", "resolution.length=\"throat\"", "--set", "transport.method=time", "--set", "time.steady_tol=1e-6", "--set", "record.diagnostics_every=200", "--out", dp];
     failures.push(json_case("run-diffusivity-square-recorded", &args));
     failures.push(json_case("analyze-diffusivity-recorded", &["analyze", "diffusivity", dp, "--json"]));
     failures.push(check("payloads-diffusivity-square-recorded.txt", &payload_listing(&d)));

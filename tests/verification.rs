@@ -297,8 +297,8 @@ fn table_4_1_composite_media() {
 #[ignore]
 fn table_4_3_elliptical_arrays() {
     for row in csv_rows("diffusion_elliptical.csv").iter().filter(|r| ["sq2", "sq3", "sq4", "sq6", "sq7", "sq8"].contains(&r["sim"].as_str())) {
-        let sets = [format!("geometry.aspect={}", row["aspect"]), format!("geometry.angle_deg={}", row["alpha_deg"]), "resolution.across=40".to_string()];
-        let s = run_diffusion("diffusivity-ellipse", &[&sets[0], &sets[1], &sets[2]]);
+        let sets = [format!("geometry.aspect={}", row["aspect"]), format!("geometry.angle_deg={}", row["alpha_deg"]), "resolution.across=40".to_string(), "resolution.length=\"throat\"".to_string()];
+        let s = run_diffusion("diffusivity-ellipse", &[&sets[0], &sets[1], &sets[2], &sets[3]]);
         let d = s.d_star.unwrap();
         let (p, th) = (s.principal.unwrap(), s.theta_deg.unwrap());
         let (d1, d2, t) = (num(row, "d1"), num(row, "d2"), num(row, "theta_deg"));
@@ -310,7 +310,7 @@ fn table_4_3_elliptical_arrays() {
         assert!((p[0] / d1 - 1.0).abs() < 0.06 && (p[1] / d2 - 1.0).abs() < 0.06);
         assert!((d.xy / d.yx - 1.0).abs() < 0.01);
     }
-    let runs: Vec<_> = [20, 40, 80].iter().map(|a| run_diffusion("diffusivity-ellipse", &[&format!("resolution.across={a}")])).collect();
+    let runs: Vec<_> = [20, 40, 80].iter().map(|a| run_diffusion("diffusivity-ellipse", &[&format!("resolution.across={a}"), "resolution.length=\"throat\""])).collect();
     let p: Vec<[f64; 2]> = runs.iter().map(|r| r.principal.unwrap()).collect();
     let r1 = richardson_at_order(1.0, p[1][0], 2.0, p[2][0], 1.0);
     let r2 = richardson_at_order(1.0, p[1][1], 2.0, p[2][1], 1.0);

@@ -332,6 +332,21 @@ pub enum AcrossLength {
     Cell,
     /// The narrowest pore throat.
     Throat,
+    /// The smallest feature: the narrower of the narrowest throat and the smallest radius of
+    /// curvature of a solid (R of a circle, b^2/a of an ellipse), so that a small inclusion at
+    /// high porosity is resolved as well as a narrow throat at low porosity.
+    Feature,
+}
+
+impl AcrossLength {
+    /// The scene file's own word for it.
+    pub fn name(self) -> &'static str {
+        match self {
+            AcrossLength::Cell => "cell",
+            AcrossLength::Throat => "throat",
+            AcrossLength::Feature => "feature",
+        }
+    }
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default, schemars::JsonSchema)]

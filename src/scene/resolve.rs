@@ -87,6 +87,9 @@ pub struct Resolved {
     /// Narrowest gap between solids (the plate spacing for a channel; a pixel medium's critical
     /// throat along the drive), metres.
     pub throat: f64,
+    /// The smallest feature (`resolution.length = "feature"`): the narrower of the throat and
+    /// the smallest radius of curvature of a solid, m.
+    pub feature: f64,
     /// The checked picture of a lattice = "image" scene.
     pub medium: Option<std::sync::Arc<media::PixelMedium>>,
     /// Run the second load for the permeability tensor (drive.tensor).
@@ -173,7 +176,12 @@ impl Resolved {
             Some(m) => image_geometry(&file, m)?,
             None => (resolve_cell(g, cell)?, None),
         };
-        let Spacing { lx, dx, h } = resolve_spacing(&file, g.lattice, cell, throat, lx, ly)?;
+        let feature = match shape {
+            Some(Shape::Circle { r }) => throat.min(r),
+            Some(Shape::Ellipse { a, b, .. }) => throat.min(b * b / a),
+            None => throat,
+        };
+        let Spacing { lx, dx, h } = resolve_spacing(&file, g.lattice, cell, throat, feature, lx, ly)?;
         // solid islands smaller than a particle are dropped now that the particle is known
         let (nominal_porosity, throat, medium) = match medium {
             Some(m) if m.report.smallest_solid < dx * dx => {
@@ -257,6 +265,7 @@ impl Resolved {
             reynolds_length,
             medium,
             tensor,
+            feature,
             file,
         })
     }
@@ -344,8 +353,19 @@ impl Resolved {
         match (r.across, r.length) {
             (Some(n), AcrossLength::Throat) if self.medium.is_some() => format!("{n} across the critical throat"),
             (Some(n), AcrossLength::Throat) => format!("{n} across the narrowest throat"),
+            (Some(n), AcrossLength::Feature) if self.feature < self.throat => format!("{n} across the smallest feature: the inclusions' radius of curvature, {:.3e} m (the throat is {:.3e} m)", self.feature, self.throat),
+            (Some(n), AcrossLength::Feature) => format!("{n} across the smallest feature: the narrowest throat, {:.3e} m", self.throat),
             (Some(n), AcrossLength::Cell) => format!("{n} across the cell"),
             (None, _) => "resolution.dx".to_string(),
+        }
+    }
+
+    /// The length `resolution.across` counts particles across, m.
+    pub fn across_length(&self) -> f64 {
+        match self.file.resolution.length {
+            AcrossLength::Cell => self.length_scale,
+            AcrossLength::Throat => self.throat,
+            AcrossLength::Feature => self.feature,
         }
     }
     /// The solids the drag is shared among: the inclusions, or a pixel medium's solid as one.
@@ -541,7 +561,7 @@ struct Spacing {
 
 /// `[resolution]`: particle spacing and smoothing length, checked against the throat and the
 /// cell.
-fn resolve_spacing(file: &SceneFile, lattice: Lattice, cell: f64, throat: f64, lx: f64, ly: f64) -> Result<Spacing, SceneError> {
+fn resolve_spacing(file: &SceneFile, lattice: Lattice, cell: f64, throat: f64, feature: f64, lx: f64, ly: f64) -> Result<Spacing, SceneError> {
     let g_lattice = lattice;
     // Resolution.
     let r = &file.resolution;
@@ -555,6 +575,7 @@ fn resolve_spacing(file: &SceneFile, lattice: Lattice, cell: f64, throat: f64, l
             let len = match r.length {
                 AcrossLength::Cell => cell,
                 AcrossLength::Throat => throat,
+                AcrossLength::Feature => feature,
             };
             len / n as f64
         }

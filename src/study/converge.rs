@@ -72,10 +72,7 @@ pub fn converge(scene_name: &str, sets: &[String], target: f64, max_rungs: usize
     let base = crate::load_scene(scene_name, sets)?;
     let r = &base.file.resolution;
     let across = r.across.ok_or_else(|| SceneError::invalid("resolution.across", "a ladder steps resolution.across: give it instead of resolution.dx"))? as f64;
-    let length = match r.length {
-        AcrossLength::Cell => base.dx * across,
-        AcrossLength::Throat => base.throat,
-    };
+    let length = base.across_length();
     let lowest = (MIN_THROAT_ACROSS * length / base.throat).max(0.5 * across).ceil();
     let ns: Vec<u32> = (0..max_rungs).map(|k| (lowest * RUNG_RATIO.powi(k as i32)).round() as u32).collect();
     if let Some(dir) = out_dir {
@@ -105,8 +102,5 @@ pub fn converge(scene_name: &str, sets: &[String], target: f64, max_rungs: usize
 }
 
 fn length_word(l: AcrossLength) -> &'static str {
-    match l {
-        AcrossLength::Cell => "cell",
-        AcrossLength::Throat => "throat",
-    }
+    l.name()
 }
