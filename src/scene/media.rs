@@ -275,3 +275,45 @@ pub fn encode_png(r: &Raster) -> Vec<u8> {
     buf.write_to(&mut out, image::ImageFormat::Png).expect("PNG encoding into memory");
     out.into_inner()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A 16-bit grey TIFF and an 8-bit PNG of the same medium read to the same raster, under
+    /// each rule; label lists pick exact grey values.
+    #[test]
+    fn tiff_and_png_pictures_read_alike_under_every_rule() {
+        let (w, h) = (6u32, 4u32);
+        let value = |x: u32, y: u32| if (x + y) % 3 == 0 { 0u16 } else if x == 5 { 7 } else { 200 };
+        let mut t = image::ImageBuffer::<image::Luma<u16>, Vec<u16>>::new(w, h);
+        let mut p = image::GrayImage::new(w, h);
+        for y in 0..h {
+            for x in 0..w {
+                t.put_pixel(x, y, image::Luma([value(x, y) * 256]));
+                p.put_pixel(x, y, image::Luma([value(x, y) as u8]));
+            }
+        }
+        let encode = |img: image::DynamicImage, f: image::ImageFormat| {
+            let mut out = std::io::Cursor::new(Vec::new());
+            img.write_to(&mut out, f).unwrap();
+            out.into_inner()
+        };
+        let tiff = decode("t.tif", &encode(image::DynamicImage::ImageLuma16(t), image::ImageFormat::Tiff)).unwrap();
+        let png = decode("p.png", &encode(image::DynamicImage::ImageLuma8(p), image::ImageFormat::Png)).unwrap();
+        assert_eq!((tiff.width, tiff.height, tiff.max, png.max), (6, 4, 65535, 255));
+        for rule in [SolidRule::Tone(Tone::Black), SolidRule::Tone(Tone::White)] {
+            let a = to_raster(&tiff, &rule, None, 1.0).unwrap();
+            let b = to_raster(&png, &rule, None, 1.0).unwrap();
+            assert_eq!(a, b, "{rule:?}");
+        }
+        // black: grey 0 and 7 below half the range are solid; row 0 of the file is the top (j = 3)
+        let black = to_raster(&png, &SolidRule::Tone(Tone::Black), None, 1.0).unwrap();
+        assert!(black.top_row(0)[0] && black.solid[3 * 6]);
+        let labels = to_raster(&png, &SolidRule::Labels(vec![7]), None, 1.0).unwrap();
+        assert_eq!(labels.solid.iter().filter(|s| **s).count(), (0..4).filter(|&y| (5 + y) % 3 != 0).count());
+        // a threshold outside the format's range names the key
+        let e = to_raster(&png, &SolidRule::Tone(Tone::Black), Some(300.0), 1.0).unwrap_err();
+        assert!(e.to_string().contains("geometry.threshold"), "{e}");
+    }
+}
