@@ -87,7 +87,7 @@ pub fn picture_bytes(name: &str) -> Result<Arc<Vec<u8>>, SceneError> {
     if let Some(b) = registry().lock().unwrap_or_else(|e| e.into_inner()).get(name) {
         return Ok(b.clone());
     }
-    std::fs::read(name).map(Arc::new).map_err(|source| SceneError::Io { path: name.to_string(), source })
+    std::fs::read(name).map(Arc::new).map_err(|e| SceneError::invalid("geometry.image", format!("cannot read the picture {name}: {e}")))
 }
 
 /// Is `name` one of the compiled-in samples (or otherwise registered)?
