@@ -127,7 +127,7 @@ fn ladder_rung(path: &Path) -> Result<analysis::LadderRung> {
         }
     } else {
         let s = analysis::flow(&rec.diagnostics, &scene.flow_setup(), counts, None).ok_or_else(|| BadInput(format!("{}: no /diagnostics records", path.display())))?;
-        let second = path.with_file_name(format!("{}-load2.mcap", path.file_stem().map(|s| s.to_string_lossy()).unwrap_or_default()));
+        let second = poresph::run::session::second_load_path(path);
         if second.exists() {
             let rec2 = open(&second)?;
             let scene2 = rec2.scene()?;

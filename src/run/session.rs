@@ -178,6 +178,12 @@ fn execute_flow(start: Start, max_steps: Option<u64>, out: Option<&Path>, progre
     Ok(summary)
 }
 
+/// Where the tensor's second load of the run recorded at `first` is recorded: NAME-load2.mcap
+/// beside it.
+pub fn second_load_path(first: &Path) -> PathBuf {
+    first.with_file_name(format!("{}-load2.mcap", first.file_stem().map(|s| s.to_string_lossy()).unwrap_or_default()))
+}
+
 /// One line on a pixel medium: the picture, its cell, porosities and throats.
 fn medium_line(m: &crate::scene::media::PixelMedium) -> String {
     let r = &m.report;
@@ -207,7 +213,7 @@ fn second_load(first: &Simulation, summary: &RunSummary, max_steps: Option<u64>,
             return Ok(None);
         }
     };
-    let out2 = out.map(|p| p.with_file_name(format!("{}-load2.mcap", p.file_stem().map(|s| s.to_string_lossy()).unwrap_or_default())));
+    let out2 = out.map(second_load_path);
     progress.line(&format!("{}: second load at {} deg from +x for the permeability tensor", first.scene.name, scene.file.drive.angle_deg));
     let s2 = execute_flow(Start::Fresh(scene), max_steps, out2.as_deref(), progress)?;
     let f = first.scene.force_magnitude();

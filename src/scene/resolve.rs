@@ -196,8 +196,7 @@ impl Resolved {
             Some(true) if g.lattice == Lattice::Channel || g.lattice == Lattice::Free || file.physics != Physics::Flow || wall_velocity != 0.0 => {
                 return Err(SceneError::invalid("drive.tensor", "only for flow scenes of arrays and pictures driven by a body force (a dispersion tensor comes from transport.problem = \"cell\")"))
             }
-            Some(t) => t,
-            None => g.lattice == Lattice::Image && file.physics == Physics::Flow,
+            _ => tensor_requested(&file),
         };
         let length_scale = cell;
         let (c, sound_speed_source, lambda) = resolve_sound_speed(&file, &fluid, diffusion, nu, throat, wall_velocity, length_scale)?;
@@ -418,7 +417,6 @@ struct CellGeometry {
     throat: f64,
 }
 
-/// `[geometry]`: the cell, its inclusions, porosity and narrowest throat.
 /// How a lattice = "image" scene's picture is read; errors for image keys on other lattices.
 fn medium_spec(file: &SceneFile) -> Result<MediumSpec, SceneError> {
     let g = &file.geometry;
@@ -461,7 +459,7 @@ fn image_cell(file: &SceneFile) -> Result<Option<std::sync::Arc<media::PixelMedi
 fn image_geometry(file: &SceneFile, m: std::sync::Arc<media::PixelMedium>) -> Result<(CellGeometry, Option<std::sync::Arc<media::PixelMedium>>), SceneError> {
     let r = &m.report;
     let (lx, ly) = (m.raster.nx as f64 * m.raster.pixel, m.raster.ny as f64 * m.raster.pixel);
-    let tensor = file.physics == Physics::Flow && file.drive.tensor.unwrap_or(true);
+    let tensor = tensor_requested(file);
     let throat = if file.physics == Physics::Diffusion {
         r.throat.iter().flatten().copied().fold(f64::INFINITY, f64::min)
     } else {
@@ -493,6 +491,13 @@ fn image_geometry(file: &SceneFile, m: std::sync::Arc<media::PixelMedium>) -> Re
     Ok((CellGeometry { lx, ly, shape: None, inclusions: vec![], nominal_porosity, throat }, Some(m)))
 }
 
+/// Whether a scene runs the tensor's second load: drive.tensor, by default for the flow scenes
+/// of pictures.
+fn tensor_requested(file: &SceneFile) -> bool {
+    file.physics == Physics::Flow && file.drive.tensor.unwrap_or(file.geometry.lattice == Lattice::Image)
+}
+
+/// `[geometry]`: the cell, its inclusions, porosity and narrowest throat.
 fn resolve_cell(g: &GeometrySpec, cell: f64) -> Result<CellGeometry, SceneError> {
     let (lx, ly, n_inc) = match g.lattice {
         Lattice::Free => (cell, positive("geometry.height", g.height.unwrap_or(cell), "m")?, 0usize),
