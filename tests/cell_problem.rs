@@ -119,7 +119,7 @@ fn the_recorded_cell_problem_is_replayed() {
     let (vb, v): (f64, f64) = rows.iter().fold((0.0, 0.0), |(s, t), r| (s + r[cb] * r[cv], t + r[cv]));
     let rms = a["b_rms"][0].as_f64().unwrap();
     assert!(rms > 0.0 && (vb / v).abs() < 1e-9 * rms, "pore mean of b_x {} vs rms {rms}", vb / v);
-    let flow = json(&["run", "hexagonal-lattice", "--set", "resolution.across=30", "--set", "transport.problem=\"cell\"", "--set", "transport.d0=1e-9", "--no-record", "--json"]);
+    let flow = json(&["run", "hexagonal-lattice", "--set", "resolution.length=\"cell\"", "--set", "resolution.across=30", "--set", "transport.problem=\"cell\"", "--set", "transport.d0=1e-9", "--no-record", "--json"]);
     assert!(flow["cell_problem"]["D_L_over_d0"].as_f64().unwrap() > 1.0, "{}", flow["cell_problem"]);
     // a flow that never turns steady says that it solved nothing
     let cut = json(&["run", "dispersion-tensor-square", "--set", "resolution.across=24", "--max-steps", "50", "--no-record", "--json"]);

@@ -25,7 +25,7 @@ fn bad_values_name_the_field_and_the_range() {
     expect_input_error(&["run", "--set", "geometry.cell=-1e-3"], &["geometry.cell", "> 0"]);
     expect_input_error(&["run", "--set", "geometry.porosity=0.1"], &["geometry.porosity", "overlap", "0.2146"]);
     expect_input_error(&["run", "hexagonal-lattice", "--set", "geometry.porosity=0.05"], &["geometry.porosity", "0.0931"]);
-    expect_input_error(&["run", "--set", "geometry.porosity=0.3", "--set", "resolution.across=40"], &["throat", "at least 5"]);
+    expect_input_error(&["run", "--set", "geometry.porosity=0.3", "--set", "resolution.length=\"cell\"", "--set", "resolution.across=40"], &["throat", "at least 5"]);
     expect_input_error(&["run", "--set", "numerics.cfl=0.4"], &["numerics.cfl", "0.25", "eq 3.45"]);
     expect_input_error(&["run", "--set", "numerics.viscous_coeff=0.2"], &["numerics.viscous_coeff", "0.125"]);
     expect_input_error(&["run", "--set", "geometry.colour=1"], &["unknown key", "geometry.colour"]);
@@ -51,7 +51,7 @@ fn malformed_and_incomplete_scene_files_are_rejected() {
 
 #[test]
 fn a_run_with_too_low_a_sound_speed_stops_and_names_the_cause() {
-    let (code, text) = poresph(&["run", "--no-record", "--set", "resolution.across=30", "--set", "fluid.sound_speed=0.004"]);
+    let (code, text) = poresph(&["run", "--no-record", "--set", "resolution.length=\"cell\"", "--set", "resolution.across=30", "--set", "fluid.sound_speed=0.004"]);
     assert_eq!(code, 3, "{text}");
     assert!(text.contains("sound speed") && text.contains("density"), "{text}");
 }
@@ -84,8 +84,8 @@ fn max_steps_on_the_command_line_is_a_stop_condition() {
     let path = std::env::temp_dir().join(format!("poresph-nostop-{}.toml", std::process::id()));
     std::fs::write(&path, text).unwrap();
     let p = path.to_str().unwrap();
-    expect_input_error(&["run", p, "--no-record", "--set", "resolution.across=30"], &["time.end", "time.max_steps", "--max-steps"]);
-    let (code, text) = poresph(&["run", p, "--no-record", "--set", "resolution.across=30", "--max-steps", "7", "--json"]);
+    expect_input_error(&["run", p, "--no-record", "--set", "resolution.length=\"cell\"", "--set", "resolution.across=30"], &["time.end", "time.max_steps", "--max-steps"]);
+    let (code, text) = poresph(&["run", p, "--no-record", "--set", "resolution.length=\"cell\"", "--set", "resolution.across=30", "--max-steps", "7", "--json"]);
     assert_eq!(code, 0, "{text}");
     assert!(text.contains("\"steps\": 7"), "{text}");
     std::fs::remove_file(&path).ok();

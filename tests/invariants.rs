@@ -3,7 +3,7 @@
 use poresph::{load_scene, Simulation};
 
 fn small_square() -> Simulation {
-    Simulation::new(load_scene("square-lattice", &["resolution.across=30".into()]).unwrap())
+    Simulation::new(load_scene("square-lattice", &["resolution.length=\"cell\"".into(), "resolution.across=30".into()]).unwrap())
 }
 
 #[test]

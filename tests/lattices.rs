@@ -12,7 +12,7 @@ fn rel(a: f64, b: f64) -> f64 {
 fn square_lattice_permeability_within_6_percent_of_table_3_1() {
     let table = flow_table("flow_square_lattice.csv");
     let row = &table[1]; // simulation 2: n = 0.5, F = 0.049
-    let s = run_scene("square-lattice", &["resolution.across=84"]);
+    let s = run_scene("square-lattice", &["resolution.length=\"cell\"", "resolution.across=84"]);
     let k = s.permeability.unwrap();
     eprintln!("square n=0.5: k = {k:.4e} (table {:.3e}, {:+.2}%), Fbar_d = {:?} (table {})", row.k, 100.0 * rel(k, row.k), s.drag_dimensionless, row.fbar_d);
     assert!(s.steady);
@@ -32,7 +32,7 @@ fn square_lattice_permeability_within_6_percent_of_table_3_1() {
 fn hexagonal_lattice_permeability_within_1_percent_of_converged_fem() {
     let table = flow_table("flow_hexagonal_lattice.csv");
     let row = &table[1];
-    let s = run_scene("hexagonal-lattice", &["resolution.across=84"]);
+    let s = run_scene("hexagonal-lattice", &["resolution.length=\"cell\"", "resolution.across=84"]);
     let k = s.permeability.unwrap();
     // converged Taylor-Hood finite elements (tools/fem/stokes_cells.py), the same method that
     // reproduces Sangani-Acrivos's square table to its digits
@@ -62,7 +62,7 @@ fn darcy_velocity_is_linear_in_the_force() {
         .map(|row| {
             let f = format!("drive.force={}", row.force);
             let c = format!("fluid.sound_speed={}", row.c);
-            let s = run_scene("square-lattice", &["resolution.across=40", &f, &c]);
+            let s = run_scene("square-lattice", &["resolution.length=\"cell\"", "resolution.across=40", &f, &c]);
             (row.force, s.darcy_velocity[0])
         })
         .collect();
@@ -88,10 +88,10 @@ fn staggered_array_matches_the_square_array_turned_by_45_degrees() {
     let r_st = l * ((1.0 - n) / (2.0 * std::f64::consts::PI)).sqrt();
     let across_sq = 40.0;
     let across_st = (across_sq * r_sq / r_st).round();
-    let sq = run_scene("square-lattice", &["resolution.across=40"]);
+    let sq = run_scene("square-lattice", &["resolution.length=\"cell\"", "resolution.across=40"]);
     for angle in [0.0, 45.0] {
         let a = format!("drive.angle_deg={angle}");
-        let st = run_scene("staggered-lattice", &[&format!("resolution.across={across_st}"), &a]);
+        let st = run_scene("staggered-lattice", &["resolution.length=\"cell\"", &format!("resolution.across={across_st}"), &a]);
         let d = rel(k_over_r2(&st, r_st), k_over_r2(&sq, r_sq));
         eprintln!("staggered at {angle} deg: k/R^2 = {:.5}, square: {:.5}, difference {:+.2}%", k_over_r2(&st, r_st), k_over_r2(&sq, r_sq), 100.0 * d);
         // docs/verification.md: -0.13 / -0.10%
@@ -124,9 +124,9 @@ fn cylinder_re1_reaches_steady_state_near_the_dilute_stokes_drag() {
 /// Largest |v(t) / v_steady - 1| of the Darcy velocity over t >= `from`, for a run of
 /// `steps` steps of square-lattice at 42 across.
 fn drift_after_lattice_breaks(extra: &[&str], steps: u64, from: f64) -> (f64, f64) {
-    let mut o: Vec<String> = ["resolution.across=42", "time.steady_tol=1e-12", "time.end=100", "record.diagnostics_every=50"].iter().map(|s| s.to_string()).collect();
+    let mut o: Vec<String> = ["resolution.length=\"cell\"", "resolution.across=42", "time.steady_tol=1e-12", "time.end=100", "record.diagnostics_every=50"].iter().map(|s| s.to_string()).collect();
     o.extend(extra.iter().map(|s| s.to_string()));
-    let mut first: Vec<&str> = vec!["resolution.across=42"];
+    let mut first: Vec<&str> = vec!["resolution.length=\"cell\"", "resolution.across=42"];
     first.extend_from_slice(extra);
     let steady = run_scene("square-lattice", &first).darcy_velocity[0];
     let mut sim = poresph::Simulation::new(poresph::load_scene("square-lattice", &o).unwrap());
@@ -154,7 +154,7 @@ fn sound_speed_from_a_prerun_holds_the_density_variation_near_lambda() {
     // Eq 3.22: a pre-run at 30 across measures Delta L between the densest and lightest
     // particles; c^2 = F Delta L / lambda then gives a density variation of about lambda = 1%.
     let text = poresph::scene::builtin_text("square-lattice").unwrap().replace("sound_speed = 0.045", "prerun_across = 30");
-    let scene = poresph::scene::parse_scene(&text, &["resolution.across=42".to_string()]).unwrap();
+    let scene = poresph::scene::parse_scene(&text, &["resolution.length=\"cell\"".to_string(), "resolution.across=42".to_string()]).unwrap();
     let c_eq_3_20 = scene.c;
     let scene = poresph::run::prerun::refine_sound_speed(scene).unwrap();
     assert!(matches!(scene.sound_speed_source, poresph::data::SoundSpeedSource::Eq3_22 { across: 30, .. }));
@@ -171,7 +171,7 @@ fn sound_speed_from_a_prerun_holds_the_density_variation_near_lambda() {
 fn ellipse_lattice_near_the_finite_element_velocity_at_reduced_resolution() {
     // section 3.4.2.3 at 50 across (the scene: 200; tests/verification.rs runs 100): the
     // report's FEM v_x = 8.29e-5 m/s; measured -1.3% here (-1.9% at 100 across)
-    let s = run_scene("ellipse-lattice", &["resolution.across=50"]);
+    let s = run_scene("ellipse-lattice", &["resolution.length=\"cell\"", "resolution.across=50"]);
     let fem = 8.29e-5;
     let [vx, vy] = s.darcy_velocity;
     eprintln!("ellipse-lattice at 50 across: v = ({vx:.4e}, {vy:.4e}) m/s, {:+.2}% vs FEM", 100.0 * (vx / fem - 1.0));
@@ -190,7 +190,7 @@ fn square_lattice_drag_from_the_stress_field_matches_sangani_acrivos() {
     use poresph::geometry::Shape;
     let mut errors = Vec::new();
     for across in [40u32, 60] {
-        let o = vec![format!("resolution.across={across}")];
+        let o = vec!["resolution.length=\"cell\"".to_string(), format!("resolution.across={across}")];
         let mut sim = poresph::Simulation::new(poresph::load_scene("square-lattice", &o).unwrap());
         let out = poresph::run::run(&mut sim, None, &mut poresph::run::Quiet).unwrap();
         let s = poresph::run::summarise(&sim, &out);
@@ -228,4 +228,42 @@ fn square_lattice_drag_from_the_stress_field_matches_sangani_acrivos() {
     }
     // and against the multipole solution, converging (measured -3.9% / -2.0%)
     assert!(errors[1].abs() < 0.025 && errors[1].abs() < errors[0].abs(), "{errors:?}");
+}
+
+/// k of a lattice at its default resolution (20 particles across the smallest feature: the
+/// throat, or the radius at high porosity) against the converged reference, at porosity `n`.
+fn default_resolution_error(scene: &str, lattice: &str, n: f64) -> f64 {
+    let s = run_scene(scene, &[&format!("geometry.porosity={n}")]);
+    let exact = match poresph::exact::fem_cylinder_array_permeability(lattice, n) {
+        Some(k) => k * 1.2e-3f64.powi(2),
+        None => 1.2e-3f64.powi(2) / sangani_acrivos_drag(1.0 - n),
+    };
+    let e = rel(s.permeability.unwrap(), exact);
+    eprintln!("{scene} n = {n} at its default resolution: dx = {:.3e} m, {} fluid particles, {} steps, k {:+.2}% vs converged ({:.1} s)", s.dx, s.particles.fluid, s.steps, 100.0 * e, s.wall_seconds);
+    e
+}
+
+/// Item 7 of issue 15: the built-in flow scenes, moved only in porosity, stay within 1% of
+/// the converged permeability (FEM, Sangani-Acrivos). Measured +0.69 / +0.76% (square n = 0.6
+/// / 0.5), +0.75 / +0.78% (hexagonal); n = 0.4 in the full check below.
+#[test]
+fn default_flow_resolution_holds_at_any_porosity() {
+    for (scene, lattice, n) in [("square-lattice", "square", 0.6), ("square-lattice", "square", 0.5), ("hexagonal-lattice", "hexagonal", 0.6)] {
+        let e = default_resolution_error(scene, lattice, n);
+        // the error is positive and second order in dx: a sign change would mean another regime
+        assert!(e > 0.0 && e < 0.01, "{scene} n = {n}: {:+.2}% at the default resolution", 100.0 * e);
+    }
+}
+
+/// The same over the whole range the FEM and Sangani-Acrivos tables cover, n = 0.4 to 0.9
+/// (about 4 minutes): `cargo test --release --test lattices -- --ignored default_flow`.
+#[test]
+#[ignore]
+fn default_flow_resolution_holds_at_any_porosity_full() {
+    let mut cases = vec![("hexagonal-lattice", "hexagonal", 0.5), ("hexagonal-lattice", "hexagonal", 0.4), ("square-lattice", "square", 0.4)];
+    cases.extend([0.8, 0.9].map(|n| ("square-lattice", "square", n)));
+    for (scene, lattice, n) in cases {
+        let e = default_resolution_error(scene, lattice, n);
+        assert!(e.abs() < 0.01, "{scene} n = {n}: {:+.2}% at the default resolution", 100.0 * e);
+    }
 }

@@ -34,7 +34,7 @@ fn run_to(path: &Path, scene: &str, sets: &[&str]) -> serde_json::Value {
 #[test]
 fn run_and_replay_agree_on_every_flow_number() {
     let rec = tmp("square.mcap");
-    let live = run_to(&rec, "square-lattice", &["resolution.across=30"]);
+    let live = run_to(&rec, "square-lattice", &["resolution.length=\"cell\"", "resolution.across=30"]);
     let replay = json(&["analyze", "flow", rec.to_str().unwrap(), "--json"]);
     let live = live.as_object().unwrap();
     for (k, v) in live {
@@ -81,7 +81,7 @@ fn channel_replay_reproduces_the_profile_error() {
 fn a_killed_run_leaves_a_readable_recording() {
     let rec = tmp("killed.mcap");
     let mut child = bin()
-        .args(["run", "square-lattice", "--set", "resolution.across=30", "--set", "time.steady_tol=1e-12", "--set", "time.end=100", "--out", rec.to_str().unwrap()])
+        .args(["run", "square-lattice", "--set", "resolution.length=\"cell\"", "--set", "resolution.across=30", "--set", "time.steady_tol=1e-12", "--set", "time.end=100", "--out", rec.to_str().unwrap()])
         .stderr(std::process::Stdio::null())
         .spawn()
         .unwrap();
@@ -214,7 +214,7 @@ fn a_resumed_run_ends_bit_for_bit_like_an_uninterrupted_one() {
 
 #[test]
 fn a_killed_run_resumes_to_the_same_numbers() {
-    let sets = ["--set", "resolution.across=30", "--set", "time.steady_tol=1e-12", "--set", "time.max_steps=6000", "--set", "record.particles_every=200"];
+    let sets = ["--set", "resolution.length=\"cell\"", "--set", "resolution.across=30", "--set", "time.steady_tol=1e-12", "--set", "time.max_steps=6000", "--set", "record.particles_every=200"];
     let (full, killed, cont) = (tmp("k-full.mcap"), tmp("k-killed.mcap"), tmp("k-cont.mcap"));
     let mut args = vec!["run", "square-lattice", "--json", "--out", full.to_str().unwrap()];
     args.extend(sets);

@@ -12,7 +12,7 @@ fn study(scene: &str, table_file: &str, row: usize, extra: &[&str], across: [u32
     let t = &table[row];
     let mut ks = [0.0; 3];
     for (i, a) in across.iter().enumerate() {
-        let mut o: Vec<String> = vec![format!("resolution.across={a}"), format!("geometry.porosity={}", t.n), format!("fluid.sound_speed={}", t.c)];
+        let mut o: Vec<String> = vec!["resolution.length=\"cell\"".to_string(), format!("resolution.across={a}"), format!("geometry.porosity={}", t.n), format!("fluid.sound_speed={}", t.c)];
         o.extend(extra.iter().map(|s| s.to_string()));
         let refs: Vec<&str> = o.iter().map(|s| s.as_str()).collect();
         let s = run_scene(scene, &refs);
@@ -108,7 +108,7 @@ fn hexagonal_lattice_other_porosities() {
 fn ellipse_lattice_against_fem() {
     // 100 across (dx = 21.6 um, 11k particles, about 5,000 steps); the scene's own 200 across
     // (the report's dx) takes four times the steps on four times the particles.
-    let s = run_scene("ellipse-lattice", &["resolution.across=100"]);
+    let s = run_scene("ellipse-lattice", &["resolution.length=\"cell\"", "resolution.across=100"]);
     let fem = 8.29e-5;
     eprintln!(
         "ellipse-lattice: v = ({:.4e}, {:.4e}) m/s, {:+.2}% vs FEM 8.29e-5 (report SPH 8.10e-5), steps {}, wall {:.1}s",
@@ -126,8 +126,8 @@ fn ellipse_lattice_against_fem() {
 fn square_lattice_long_run_stays_near_its_steady_darcy_velocity() {
     // Section 3.4.2.4: 40,000 steps; the Darcy velocity should stay within 1% of its steady
     // value at every diagnostic after steady state, not only at the end.
-    let steady = run_scene("square-lattice", &[]);
-    let o: Vec<String> = ["time.steady_tol=1e-12", "time.end=100", "time.max_steps=40000", "record.diagnostics_every=100"].iter().map(|s| s.to_string()).collect();
+    let steady = run_scene("square-lattice", &["resolution.length=\"cell\"", "resolution.across=84"]);
+    let o: Vec<String> = ["resolution.length=\"cell\"", "resolution.across=84", "time.steady_tol=1e-12", "time.end=100", "time.max_steps=40000", "record.diagnostics_every=100"].iter().map(|s| s.to_string()).collect();
     let mut sim = poresph::Simulation::new(poresph::load_scene("square-lattice", &o).unwrap());
     let out = poresph::run::run(&mut sim, None, &mut poresph::run::Quiet).unwrap();
     let v0 = steady.darcy_velocity[0];

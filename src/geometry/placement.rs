@@ -244,7 +244,7 @@ mod tests {
 
     #[test]
     fn square_lattice_particles_represent_the_cell() {
-        let scene = load_scene("square-lattice", &["resolution.across=40".into()]).unwrap();
+        let scene = load_scene("square-lattice", &["resolution.length=\"cell\"".into(), "resolution.across=40".into()]).unwrap();
         let pl = place_particles(&scene.placement());
         let p = &pl.particles;
         assert!(p.n_fluid > 0 && p.n_boundary() > 0);

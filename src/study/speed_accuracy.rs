@@ -37,7 +37,9 @@ impl Case {
     fn base(self) -> Vec<String> {
         match self {
             Case::Poiseuille => vec!["time.end=0.5".into()],
-            Case::SquarePermeability | Case::SquareDiffusivity => vec![],
+            // its resolutions count across the cell, as the report's Table 3.1 does
+            Case::SquarePermeability => vec!["resolution.length=\"cell\"".into()],
+            Case::SquareDiffusivity => vec![],
         }
     }
 }

@@ -64,18 +64,18 @@ fn case(mode: &'static str, scene: &'static str, overrides: &[&str], max_steps: 
 pub fn failure_modes() -> Vec<Case> {
     use Outcome::*;
     // the square lattice of Table 3.1 (n = 0.5, Re ~ 0.1) at 42 across, past any steady test
-    let sq: &[&str] = &["resolution.across=42", "time.steady_window=100"];
+    let sq: &[&str] = &["resolution.length=\"cell\"", "resolution.across=42", "time.steady_window=100"];
     let with = |extra: &[&'static str]| -> Vec<&'static str> { sq.iter().copied().chain(extra.iter().copied()).collect() };
     vec![
         case("control: quintic spline, eq 3.18 (the square lattice of Table 3.1)", "square-lattice", &with(&[]), 1500, Stable),
         case("cubic spline at low Re (section 3.2.6)", "square-lattice", &with(&["resolution.kernel=cubic"]), 1500, Noisy),
         case("Tait, gamma = 7, at low Re (eq 3.17, section 3.2.1)", "square-lattice", &with(&["numerics.eos=tait"]), 1500, Noisy),
-        case("control: eq 3.18 started 5% below rho0", "square-lattice", &["resolution.across=30", "time.steady_window=100", "fluid.initial_density=950"], 1500, Noisy),
-        case("p = c^2 (rho - rho0) under sustained low pressure (started 5% below rho0; section 3.2.1)", "square-lattice", &["resolution.across=30", "time.steady_window=100", "fluid.initial_density=950", "numerics.eos=offset"], 1500, Unstable),
+        case("control: eq 3.18 started 5% below rho0", "square-lattice", &["resolution.length=\"cell\"", "resolution.across=30", "time.steady_window=100", "fluid.initial_density=950"], 1500, Noisy),
+        case("p = c^2 (rho - rho0) under sustained low pressure (started 5% below rho0; section 3.2.1)", "square-lattice", &["resolution.length=\"cell\"", "resolution.across=30", "time.steady_window=100", "fluid.initial_density=950", "numerics.eos=offset"], 1500, Unstable),
         case("sound speed 0.02 m/s, below eq 3.20 (0.077 m/s) and the report's 0.045", "square-lattice", &with(&["fluid.sound_speed=0.02"]), 1500, Noisy),
         case("sound speed 0.01 m/s", "square-lattice", &with(&["fluid.sound_speed=0.01"]), 1500, Unstable),
-        case("control: c = 0.5 m/s, eq 3.45 at cfl = 0.25", "square-lattice", &["resolution.across=42", "time.steady_window=100", "fluid.sound_speed=0.5"], 300, Stable),
-        case("eq 3.45 beyond its limit: cfl = 1.0 (c = 0.5 m/s)", "square-lattice", &["resolution.across=42", "time.steady_window=100", "fluid.sound_speed=0.5", "numerics.cfl=1.0", "numerics.unchecked_coefficients=true"], 300, Unstable),
+        case("control: c = 0.5 m/s, eq 3.45 at cfl = 0.25", "square-lattice", &["resolution.length=\"cell\"", "resolution.across=42", "time.steady_window=100", "fluid.sound_speed=0.5"], 300, Stable),
+        case("eq 3.45 beyond its limit: cfl = 1.0 (c = 0.5 m/s)", "square-lattice", &["resolution.length=\"cell\"", "resolution.across=42", "time.steady_window=100", "fluid.sound_speed=0.5", "numerics.cfl=1.0", "numerics.unchecked_coefficients=true"], 300, Unstable),
         case("eq 3.47 beyond its limit: viscous_coeff = 0.25 (Poiseuille)", "poiseuille", &["resolution.across=20", "time.end=0.5", "numerics.viscous_coeff=0.25", "numerics.unchecked_coefficients=true"], 2000, Unstable),
         case("control: transport.coeff = 0.125 (eq 4.4)", "diffusion-slab", &[], 400, Stable),
         case("eq 4.4 beyond its limit: transport.coeff = 0.3", "diffusion-slab", &["transport.coeff=0.3", "numerics.unchecked_coefficients=true"], 400, Unstable),
