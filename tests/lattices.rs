@@ -267,3 +267,26 @@ fn default_flow_resolution_holds_at_any_porosity_full() {
         assert!(e.abs() < 0.01, "{scene} n = {n}: {:+.2}% at the default resolution", 100.0 * e);
     }
 }
+
+/// `converge` on a flow (issue 15 item 6): square n = 0.6, four rungs from 10 to 28 across the
+/// throat. The converged FEM permeability and a run at 40 across both lie within the ladder's
+/// error estimate of its extrapolated k (about 3 minutes:
+/// `cargo test --release --test lattices -- --ignored converge_on_a_flow`).
+#[test]
+#[ignore]
+fn converge_on_a_flow_meets_its_own_error_estimate() {
+    let v = common::json(&["converge", "square-lattice", "--set", "geometry.porosity=0.6", "--target-error", "0.5%", "--max-rungs", "4", "--no-record", "--json"]);
+    let e = &v["estimates"]["permeability"];
+    let (limit, err) = (e["limit"].as_f64().unwrap(), e["error"].as_f64().unwrap());
+    let fem = poresph::exact::fem_cylinder_array_permeability("square", 0.6).unwrap() * 1.2e-3f64.powi(2);
+    let finer = run_scene("square-lattice", &["geometry.porosity=0.6", "resolution.across=40"]).permeability.unwrap();
+    eprintln!(
+        "ladder 10-28 across: k = {limit:.5e} +- {err:.2e} ({:.2}%, met: {}); FEM {fem:.5e} ({:+.2}%), run at 40 across {finer:.5e} ({:+.2}%)",
+        100.0 * err / limit,
+        v["met"],
+        100.0 * (limit / fem - 1.0),
+        100.0 * (finer / limit - 1.0)
+    );
+    assert!((fem - limit).abs() <= err, "FEM {fem} outside {limit} +- {err}");
+    assert!((finer - limit).abs() <= err, "40 across: {finer} outside {limit} +- {err}");
+}
