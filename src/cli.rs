@@ -133,8 +133,8 @@ fn ladder_rung(path: &Path) -> Result<analysis::LadderRung> {
             let scene2 = rec2.scene()?;
             let s2 = analysis::flow(&rec2.diagnostics, &scene2.flow_setup(), rec2.particle_counts(), None).ok_or_else(|| BadInput(format!("{}: no /diagnostics records", second.display())))?;
             let k = poresph::data::PermeabilityTensor::from_loads(scene.nu, scene.force_magnitude(), (scene.drive_direction(), s.darcy_velocity), (scene2.drive_direction(), s2.darcy_velocity));
-            for (n, v) in [("xx", k.xx), ("xy", k.xy), ("yx", k.yx), ("yy", k.yy)] {
-                values.insert(format!("permeability_tensor.{n}"), v);
+            for (n, v) in k.named_values() {
+                values.insert(n.into(), v);
             }
         } else if let Some(k) = s.permeability {
             values.insert("permeability".into(), k);

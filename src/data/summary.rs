@@ -380,6 +380,19 @@ pub struct PermeabilityTensor {
 }
 
 impl PermeabilityTensor {
+    /// The components and principal values under the names `run --json` gives them, dots for
+    /// nesting: what a resolution ladder extrapolates.
+    pub fn named_values(&self) -> [(&'static str, f64); 6] {
+        [
+            ("permeability_tensor.xx", self.xx),
+            ("permeability_tensor.xy", self.xy),
+            ("permeability_tensor.yx", self.yx),
+            ("permeability_tensor.yy", self.yy),
+            ("permeability_tensor.principal.0", self.principal[0]),
+            ("permeability_tensor.principal.1", self.principal[1]),
+        ]
+    }
+
     /// From the Darcy velocities `u1`, `u2` under loads of magnitude `force` along the unit
     /// vectors `e1`, `e2` (at right angles).
     pub fn from_loads(nu: f64, force: f64, (e1, u1): ([f64; 2], [f64; 2]), (e2, u2): ([f64; 2], [f64; 2])) -> Self {

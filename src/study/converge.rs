@@ -35,8 +35,8 @@ pub fn ladder_values(s: &Summary) -> BTreeMap<String, f64> {
     match s {
         Summary::Flow(f) => {
             if let Some(k) = &f.permeability_tensor {
-                for (name, x) in [("xx", k.xx), ("xy", k.xy), ("yx", k.yx), ("yy", k.yy)] {
-                    v.insert(format!("permeability_tensor.{name}"), x);
+                for (name, x) in k.named_values() {
+                    v.insert(name.into(), x);
                 }
             } else if let Some(k) = f.permeability {
                 v.insert("permeability".into(), k);
