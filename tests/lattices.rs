@@ -256,7 +256,7 @@ fn default_flow_resolution_holds_at_any_porosity() {
 }
 
 /// The same over the whole range the FEM and Sangani-Acrivos tables cover, n = 0.4 to 0.9
-/// (about 4 minutes): `cargo test --release --test lattices -- --ignored default_flow`.
+/// (about 8 minutes, n = 0.9 alone 5.5): `cargo test --release --test lattices -- --ignored default_flow`.
 #[test]
 #[ignore]
 fn default_flow_resolution_holds_at_any_porosity_full() {
