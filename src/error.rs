@@ -37,4 +37,6 @@ pub enum RunError {
     PlumeAtEdge { step: u64, time: f64, share: f64, cells: [usize; 2] },
     #[error("the cell problem could not be solved at step {step} (t = {time:.6e} s): {message}")]
     CellProblem { step: u64, time: f64, message: String },
+    #[error("the steady solve (numerics.flow_solver = \"steady\") failed: {message}")]
+    SteadySolve { message: String },
 }

@@ -74,6 +74,8 @@ fn diffusion_is_deterministic_across_thread_counts() {
     // the direct solve (conjugate gradients, more carriers than one dot-product chunk), time
     // stepping, and a plume over a domain of 25 cells
     same_numbers_at_one_and_two_threads(&["run", "diffusivity-staggered"]);
+    // the steady Stokes solve: the tensor's two loads on two threads or one
+    same_numbers_at_one_and_two_threads(&["run", "image", "--set", "resolution.across=8", "--set", "numerics.flow_solver=\"steady\""]);
     same_numbers_at_one_and_two_threads(&["run", "diffusivity-square", "--set", "resolution.across=10", "--set", "resolution.length=\"throat\"", "--set", "transport.method=time", "--set", "time.steady_tol=1e-5"]);
     same_numbers_at_one_and_two_threads(&["run", "diffusion-moments-square", "--set", "resolution.across=10", "--max-steps", "400"]);
 }

@@ -354,8 +354,8 @@ impl DistanceField {
     }
 }
 
-/// Periodic disks dropped at random (uniform centres, equal radii) until the pore share falls to
-/// `porosity`: overlapping grains, the usual model of a consolidated medium. Deterministic in
+/// Periodic disks dropped at random (uniform centres, equal radii), each whole, until the pore
+/// share falls to `porosity` (the last disk takes it a little below): overlapping grains, the usual model of a consolidated medium. Deterministic in
 /// `seed` (a small PCG generator, so the pictures do not change with a crate's version).
 pub fn random_disks(size: usize, porosity: f64, radius_px: f64, seed: u64) -> Raster {
     let mut rng = Pcg::new(seed);
@@ -377,12 +377,10 @@ pub fn random_disks(size: usize, porosity: f64, radius_px: f64, seed: u64) -> Ra
                     continue;
                 }
                 let k = (py.rem_euclid(size as i64) as usize) * size + px.rem_euclid(size as i64) as usize;
+                // (every disk whole: stopping inside one left a one-pixel arc of solid)
                 if !solid[k] {
                     solid[k] = true;
                     pore -= 1;
-                    if pore <= target {
-                        break;
-                    }
                 }
             }
         }

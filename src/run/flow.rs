@@ -168,6 +168,36 @@ impl FlowSchedule {
         Ok(())
     }
 
+    /// The steady Stokes solve in place of time stepping (`numerics.flow_solver = "steady"`).
+    fn solve_steady(sim: &mut Simulation, obs: &mut dyn Observer<Simulation>) -> Result<(), RunError> {
+        let both = sim.scene.tensor && sim.steady_preset.is_none();
+        let preset = sim.steady_preset.is_some();
+        match sim.solve_steady(both) {
+            Ok(st) => {
+                let message = if preset {
+                    "steady Stokes field installed: solved with the first load (one factorisation for both)".to_string()
+                } else {
+                    format!(
+                        "steady Stokes solve of {} fluid particles{}: assembly {:.2} s, Cholesky factor {:.2} s, {} pressure iterations to relative residual {:.1e} in {:.2} s",
+                        st.fluid_particles,
+                        if both { ", both loads" } else { "" },
+                        st.assemble_seconds,
+                        st.factor_seconds,
+                        st.iterations,
+                        st.residual,
+                        st.solve_seconds
+                    )
+                };
+                obs.event(sim, EventKind::Steady, &message);
+                Ok(())
+            }
+            Err(e) => {
+                obs.event(sim, EventKind::Unstable, &e.to_string());
+                Err(e)
+            }
+        }
+    }
+
     /// Tracers still to be tagged at a given time.
     fn tag_at(&self, sim: &Simulation) -> Option<&TracerSpec> {
         self.tracers
@@ -249,6 +279,13 @@ impl Schedule<Simulation> for FlowSchedule {
                 }
                 obs.step(sim, Some(&first));
                 self.history = vec![first];
+                if sim.scene.numerics.flow_solver == crate::scene::FlowSolver::Steady {
+                    Self::solve_steady(sim, obs)?;
+                    let d = sim.diagnostics();
+                    obs.step(sim, Some(&d));
+                    self.history.push(d);
+                    self.steady_time = Some(sim.time);
+                }
             }
         }
         if sim.tag_time.is_none() {

@@ -126,10 +126,16 @@ tee_observer!(Simulation, FlowRecorder);
 tee_observer!(DiffusionSim, DiffusionRecorder);
 
 fn execute_flow(start: Start, max_steps: Option<u64>, out: Option<&Path>, progress: &mut dyn Progress) -> Result<RunSummary, SessionError> {
+    execute_flow_with(start, max_steps, out, progress, None)
+}
+
+/// [`execute_flow`], with the steady field a first load solved for this one (`preset`).
+fn execute_flow_with(start: Start, max_steps: Option<u64>, out: Option<&Path>, progress: &mut dyn Progress, preset: Option<crate::solver::flow::SteadyState>) -> Result<RunSummary, SessionError> {
     let resuming = matches!(start, Start::Resume { .. });
     let (mut sim, recorder, resumed) = match start {
         Start::Fresh(scene) => {
-            let sim = Simulation::new(refined(scene, progress)?);
+            let mut sim = Simulation::new(refined(scene, progress)?);
+            sim.steady_preset = preset;
             let recorder = out.map(|p| FlowRecorder::create(p, &sim, Default::default())).transpose()?;
             (sim, recorder, None)
         }
@@ -215,7 +221,11 @@ fn second_load(first: &Simulation, summary: &RunSummary, max_steps: Option<u64>,
     };
     let out2 = out.map(second_load_path);
     progress.line(&format!("{}: second load at {} deg from +x for the permeability tensor", first.scene.name, scene.file.drive.angle_deg));
-    let s2 = execute_flow(Start::Fresh(scene), max_steps, out2.as_deref(), progress)?;
+    // a steady solve of the first load solved this one too
+    let preset = first.steady.as_ref().and_then(|st| {
+        st.other_load.clone().map(|field| crate::solver::flow::SteadyState { field, other_load: None, ..st.clone() })
+    });
+    let s2 = execute_flow_with(Start::Fresh(scene), max_steps, out2.as_deref(), progress, preset)?;
     let f = first.scene.force_magnitude();
     let (e1, e2) = (first.scene.drive_direction(), crate::data::drive_direction([-first.scene.force[1], first.scene.force[0]]));
     let mut k = crate::data::PermeabilityTensor::from_loads(first.scene.nu, f, (e1, summary.darcy_velocity), (e2, s2.darcy_velocity));

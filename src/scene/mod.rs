@@ -428,6 +428,23 @@ pub struct NumericsSpec {
     /// onto the field's nodes (the carriers cluster otherwise), >= 0; 0 never. Default: five
     /// transits of the cell at the mean speed in a lattice, never in a channel.
     pub remap_every: Option<f64>,
+    /// How a flow reaches its steady state.
+    #[serde(default)]
+    pub flow_solver: FlowSolver,
+}
+
+/// How a flow scene is solved (see [`NumericsSpec::flow_solver`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, schemars::JsonSchema)]
+#[serde(rename_all = "lowercase")]
+pub enum FlowSolver {
+    /// Weakly compressible SPH stepped in time to steady state (chapter 3): particles move, the
+    /// start-up transient is resolved; tracers, plumes and moving walls' start-up need it.
+    #[default]
+    Explicit,
+    /// The steady Stokes equations of the same SPH operators on the particles as placed, solved
+    /// at once (Re -> 0: no inertia; docs/numerics.md, Steady solve): for permeability, far
+    /// faster at fine resolution; physics = "flow" without tracers only.
+    Steady,
 }
 
 /// What carries tracers and concentration (see [`NumericsSpec::transport_flow`]).
@@ -500,6 +517,7 @@ impl Default for NumericsSpec {
             shifting: d_shifting(),
             cell_advection: Default::default(),
             remap_every: None,
+            flow_solver: FlowSolver::Explicit,
         }
     }
 }

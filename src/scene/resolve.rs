@@ -708,6 +708,9 @@ fn check_numerics(file: &SceneFile, dispersion: bool) -> Result<(), SceneError> 
     if !(n.shifting.is_finite() && (0.0..=100.0).contains(&n.shifting)) {
         return Err(SceneError::invalid("numerics.shifting", format!("must lie in [0, 100] (0: off); got {}", n.shifting)));
     }
+    if n.flow_solver == crate::scene::FlowSolver::Steady && (dispersion || file.tracers.is_some()) {
+        return Err(SceneError::invalid("numerics.flow_solver", "\"steady\" solves the steady flow alone (physics = \"flow\" without [tracers]); tracers and plumes need \"explicit\""));
+    }
     if n.transport_flow == crate::scene::CarrierFlow::Frozen && !(dispersion || file.tracers.is_some()) {
         return Err(SceneError::invalid("numerics.transport_flow", "\"frozen\" needs something to carry: a [tracers] table or physics = \"dispersion\""));
     }

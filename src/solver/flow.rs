@@ -90,6 +90,26 @@ pub struct Simulation {
     last_remap: f64,
     /// Remaps of the carried concentration so far.
     pub remaps: u64,
+    /// The steady solve, once done (`numerics.flow_solver = "steady"`).
+    pub steady: Option<SteadyState>,
+    /// A steady field solved by another run on the same particles (the tensor's first load
+    /// solves both), installed instead of solving again.
+    pub steady_preset: Option<SteadyState>,
+}
+
+/// What a steady solve left: how it went, and the field under the load at right angles when
+/// both were solved together (keyed by particle id).
+#[derive(Debug, Clone)]
+pub struct SteadyState {
+    pub iterations: usize,
+    pub residual: f64,
+    pub fluid_particles: usize,
+    pub assemble_seconds: f64,
+    pub factor_seconds: f64,
+    pub solve_seconds: f64,
+    pub field: crate::solver::stokes::StokesField,
+    pub ids: Vec<u32>,
+    pub other_load: Option<crate::solver::stokes::StokesField>,
 }
 
 impl Simulation {
@@ -140,6 +160,8 @@ impl Simulation {
             remap_targets: None,
             last_remap: 0.0,
             remaps: 0,
+            steady: None,
+            steady_preset: None,
             scene,
         };
         sim.rates.resize(n);
@@ -289,6 +311,11 @@ impl Simulation {
         Some(Plume { released_at: d.released_at, m0, m1: m.m1, m2: m.m2, edge_share: m.edge_share })
     }
 
+    /// The neighbour lists of the last build.
+    pub fn neighbors(&self) -> &NeighborList {
+        &self.neighbors
+    }
+
     pub fn neighbor_builds(&self) -> u64 {
         self.neighbors.builds
     }
@@ -343,6 +370,57 @@ impl Simulation {
             }
             self.drag_pairs = d;
         }
+    }
+
+    /// Solves the steady Stokes flow on the particles as placed (`numerics.flow_solver =
+    /// "steady"`; [`crate::solver::stokes`]), under the scene's force and, with `both_loads`,
+    /// the force turned by +90 degrees too (one factorisation serves both); installs the first.
+    pub fn solve_steady(&mut self, both_loads: bool) -> Result<&SteadyState, RunError> {
+        let state = match self.steady_preset.take() {
+            Some(preset) => preset,
+            None => {
+                let fail = |e: crate::solver::stokes::StokesError| RunError::SteadySolve { message: e.to_string() };
+                let problem = crate::solver::stokes::StokesProblem::new(self).map_err(fail)?;
+                let f = self.scene.force;
+                let mut forces = vec![f];
+                if both_loads {
+                    forces.push([-f[1], f[0]]);
+                }
+                let mut sol = problem.solve(&forces).map_err(fail)?;
+                let other_load = (sol.fields.len() > 1).then(|| sol.fields.remove(1));
+                let nf = self.particles.n_fluid;
+                SteadyState {
+                    iterations: sol.iterations,
+                    residual: sol.residual,
+                    fluid_particles: nf,
+                    assemble_seconds: problem.assemble_seconds,
+                    factor_seconds: problem.factor_seconds,
+                    solve_seconds: sol.solve_seconds,
+                    field: sol.fields.remove(0),
+                    ids: self.particles.id[..nf].to_vec(),
+                    other_load,
+                }
+            }
+        };
+        let nf = self.particles.n_fluid;
+        let index: std::collections::HashMap<u32, usize> = state.ids.iter().enumerate().map(|(k, &id)| (id, k)).collect();
+        for a in 0..nf {
+            let Some(&k) = index.get(&self.particles.id[a]) else {
+                return Err(RunError::SteadySolve { message: format!("the preset field does not hold particle {}", self.particles.id[a]) });
+            };
+            self.particles.vx[a] = state.field.velocity[0][k];
+            self.particles.vy[a] = state.field.velocity[1][k];
+            // incompressible: V = m / rho0, as the solve has it
+            self.particles.rho[a] = self.scene.rho0;
+        }
+        self.step += 1;
+        // The solid takes what holds the fluid still, shared equally among its parts (steady
+        // momentum balance); the imposed mean pressure gradient is added in `diagnostics`.
+        let n_s = self.scene.solid_parts();
+        let m: f64 = self.particles.mass[..nf].iter().sum();
+        let f = state.field.force;
+        self.drag_pairs = vec![[m * f[0] / n_s.max(1) as f64, m * f[1] / n_s.max(1) as f64]; self.surfaces.list.len().max(n_s)];
+        Ok(self.steady.insert(state))
     }
 
     /// The time step: the minimum of eqs 3.45, 3.46 and 3.47 (and eq 4.4 with a
@@ -883,6 +961,8 @@ impl Simulation {
     /// peak velocity (eq 3.64 or 3.66).
     pub fn profile_error(&self) -> Option<f64> {
         let p = &self.particles;
-        self.scene.channel().map(|c| crate::exact::channel_profile_error(c, self.time, &p.y[..p.n_fluid], &p.vx[..p.n_fluid]))
+        // a steady solve has the t -> infinity profile
+        let t = if self.steady.is_some() { f64::INFINITY } else { self.time };
+        self.scene.channel().map(|c| crate::exact::channel_profile_error(c, t, &p.y[..p.n_fluid], &p.vx[..p.n_fluid]))
     }
 }

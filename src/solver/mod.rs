@@ -8,6 +8,7 @@ pub mod diffusion;
 pub mod flow;
 pub mod frozen;
 pub mod remap;
+pub mod stokes;
 
 pub use diffusion::DiffusionSim;
 pub use flow::Simulation;

@@ -1,0 +1,430 @@
+//! Steady Stokes flow on the fixed particles of a flow scene (`numerics.flow_solver =
+//! "steady"`): the steady state the explicit run of chapter 3 steps towards, solved for at
+//! once. A permeability needs no more than that (Re -> 0, no sound waves, no time).
+//!
+//! The unknowns are the fluid particles' velocities u_a and pressures p_a where placement put
+//! them. Per fluid particle a, with V = m / rho0 and grad_a W_ab = F_ab r_ab:
+//!
+//!   momentum (eq 3.36 at steady state, Re -> 0):
+//!     - sum_b m_b nu (2 / rho0) F_ab (u_a - v_b) + (1/rho0) sum_b V_b (p_b - p_a) F_ab r_ab = f
+//!   continuity (eq 3.5 at steady state, with pressure stabilisation):
+//!     sum_b V_b (u_b - u_a) . F_ab r_ab - eps sum_b 2 V_b (p_a - p_b) F_ab = 0,
+//!
+//! v_b the eq 3.40 velocity of a boundary particle (linear in u_a, so the viscous operator
+//! stays one sparse symmetric positive definite matrix per component), p_b of a boundary
+//! particle Adami et al.'s (2012) extrapolation p_w = sum_f W_wf (p_f + rho0 f . r_wf) /
+//! sum_f W_wf, the pressure gradient in difference form (a constant pressure exerts nothing,
+//! next to walls too). eps = `STABILISATION` dx^2 / mu (Brezzi-Pitkaranta) keeps the pressure
+//! free of the checkerboard modes equal-order collocation allows; it vanishes as dx^2.
+//!
+//! Solution: the velocity block A (scaled by m_a, symmetric) is factored once by sparse
+//! Cholesky and serves both components and every load. The pressure solves the Schur
+//! complement S q = C q - D A^-1 G q (one operator, both loads as two columns) by faer's
+//! BiCGSTAB; constants span its null space (G 1 = 0, C 1 = 0), which a rank-one term pins
+//! (the mean pressure is arbitrary and is set to zero afterwards).
+
+use super::flow::Simulation;
+use crate::kernels::Kernel;
+use crate::with_kernel;
+use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
+use faer::matrix_free::bicgstab::{bicgstab, bicgstab_scratch, BicgParams};
+use faer::matrix_free::{IdentityPrecond, LinOp};
+use faer::prelude::*;
+use faer::sparse::linalg::solvers::Llt;
+use faer::sparse::{SparseColMat, Triplet};
+use faer::{Accum, Side};
+
+/// Brezzi-Pitkaranta coefficient: eps = STABILISATION dx^2 / mu.
+pub const STABILISATION: f64 = 0.05;
+
+/// Relative residual of the pressure equation at which the iteration stops.
+pub const PRESSURE_TOLERANCE: f64 = 1e-9;
+
+/// Iterations after which the pressure solve gives up.
+pub const MAX_ITERATIONS: usize = 2000;
+
+/// Why a steady solve failed.
+#[derive(Debug, thiserror::Error)]
+pub enum StokesError {
+    #[error("the sparse Cholesky factorisation of the viscous operator failed ({0}): some fluid particle has no neighbour")]
+    Factorisation(String),
+    #[error("the pressure iteration did not converge in {iterations} iterations (relative residual {residual:.2e}, asked {PRESSURE_TOLERANCE:.0e})")]
+    NoConvergence { iterations: usize, residual: f64 },
+    #[error("the steady solution is not finite")]
+    NotFinite,
+}
+
+/// The assembled steady problem of one set of fixed particles.
+pub struct StokesProblem {
+    nf: usize,
+    /// V_a = m_a / rho0 of the fluid particles.
+    volume: Vec<f64>,
+    cell_area: f64,
+    /// Cholesky factor of the velocity block (one component; both use it).
+    viscous: Llt<usize, f64>,
+    /// Pressure to momentum rows: nf x nf per component.
+    grad: [SparseColMat<usize, f64>; 2],
+    /// Velocity component to continuity rows: nf x nf per component.
+    div: [SparseColMat<usize, f64>; 2],
+    /// The stabilisation C (nf x nf, positive semi-definite).
+    stab: SparseColMat<usize, f64>,
+    /// Momentum right sides per unit body force along x and along y (m_a e_j and the walls'
+    /// hydrostatic pressure): `load[j][c]` is component c.
+    load: [[Vec<f64>; 2]; 2],
+    /// Momentum and continuity right sides of the moving walls.
+    wall_momentum: [Vec<f64>; 2],
+    wall_continuity: Vec<f64>,
+    /// Weight of the rank-one term that pins the mean pressure.
+    pin: f64,
+    /// Nonzeros of the velocity block and of the pressure coupling (for reports).
+    pub nonzeros: usize,
+    pub assemble_seconds: f64,
+    pub factor_seconds: f64,
+}
+
+/// The steady field under one load.
+#[derive(Debug, Clone)]
+pub struct StokesField {
+    /// The body force of the load, m/s^2.
+    pub force: [f64; 2],
+    /// Velocity of each fluid particle, m/s.
+    pub velocity: [Vec<f64>; 2],
+    /// Pressure of each fluid particle (mean zero over the fluid), Pa.
+    pub pressure: Vec<f64>,
+    /// Darcy velocity sum V u / cell area, m/s.
+    pub darcy_velocity: [f64; 2],
+}
+
+/// What a steady solve gives: one field per load, and how the solve went.
+#[derive(Debug, Clone)]
+pub struct StokesSolution {
+    pub fields: Vec<StokesField>,
+    pub iterations: usize,
+    pub residual: f64,
+    pub solve_seconds: f64,
+}
+
+impl StokesProblem {
+    /// The steady problem of `sim`'s particles as placed.
+    pub fn new(sim: &Simulation) -> Result<Self, StokesError> {
+        with_kernel!(sim.scene.kernel, K => Self::assemble::<K>(sim))
+    }
+
+    fn assemble<K: Kernel>(sim: &Simulation) -> Result<Self, StokesError> {
+        let start = std::time::Instant::now();
+        let s = &sim.scene;
+        let p = &sim.particles;
+        let nl = sim.neighbors();
+        let nf = p.n_fluid;
+        let (h, nu, rho0) = (s.h, s.nu, s.rho0);
+        let support2 = (K::SUPPORT * h).powi(2);
+        let da_min = 3f64.sqrt() / 4.0 * s.dx;
+        let eps = STABILISATION * s.dx * s.dx / (rho0 * nu);
+        let vol: Vec<f64> = p.mass.iter().map(|m| m / rho0).collect();
+        let delta = |a: usize, b: usize| sim.domain.delta(p.x[a] - p.x[b], p.y[a] - p.y[b]);
+
+        // Each boundary particle's pressure as weights over its fluid neighbours, and the
+        // hydrostatic offset per unit force, sum_f c_wf r_wf.
+        let n = p.len();
+        let mut wall_start = vec![0usize; n - nf + 1];
+        let mut wall_weights: Vec<(u32, f64)> = vec![];
+        let mut wall_offset = vec![[0.0; 2]; n - nf];
+        for w in nf..n {
+            let k = w - nf;
+            let first = wall_weights.len();
+            let mut sum = 0.0;
+            let mut r = [0.0; 2];
+            for &f in nl.fluid_of(w, nf) {
+                let (dx, dy) = delta(w, f as usize);
+                let r2 = dx * dx + dy * dy;
+                if r2 >= support2 {
+                    continue;
+                }
+                let wt = K::w(r2.sqrt(), h);
+                wall_weights.push((f, wt));
+                sum += wt;
+                r[0] += wt * dx;
+                r[1] += wt * dy;
+            }
+            if sum > 0.0 {
+                wall_weights[first..].iter_mut().for_each(|(_, wt)| *wt /= sum);
+                wall_offset[k] = [r[0] / sum, r[1] / sum];
+            }
+            wall_start[k + 1] = wall_weights.len();
+        }
+
+        let mut visc = vec![];
+        let mut grad: [Vec<Triplet<usize, usize, f64>>; 2] = [vec![], vec![]];
+        let mut div: [Vec<Triplet<usize, usize, f64>>; 2] = [vec![], vec![]];
+        let mut stab = vec![];
+        let mut load = [[vec![0.0; nf], vec![0.0; nf]], [vec![0.0; nf], vec![0.0; nf]]];
+        let mut wall_momentum = [vec![0.0; nf], vec![0.0; nf]];
+        let mut wall_continuity = vec![0.0; nf];
+        for a in 0..nf {
+            let (xa, ya) = (p.x[a], p.y[a]);
+            let (mut diag, mut pdiag, mut sdiag) = (0.0, [0.0; 2], 0.0);
+            let mut ddiag = [0.0; 2];
+            for j in 0..2 {
+                load[j][j][a] = p.mass[a];
+            }
+            let mut frame = None;
+            for &b in nl.of(a) {
+                let b = b as usize;
+                let (dx, dy) = delta(a, b);
+                let r2 = dx * dx + dy * dy;
+                if r2 >= support2 {
+                    continue;
+                }
+                let r = r2.sqrt().max(1e-12 * h);
+                let fab = K::dw_dr(r, h) / r;
+                // viscous coefficient of (u_a - v_b) in -m_a (momentum rate), > 0
+                let vc = -p.mass[a] * p.mass[b] * nu * 2.0 / rho0 * fab;
+                // pressure-difference coefficient V_a V_b F_ab r_ab
+                let pc = [vol[a] * vol[b] * fab * dx, vol[a] * vol[b] * fab * dy];
+                if b < nf {
+                    diag += vc;
+                    visc.push(Triplet::new(a, b, -vc));
+                    for c in 0..2 {
+                        grad[c].push(Triplet::new(a, b, pc[c]));
+                        pdiag[c] -= pc[c];
+                        div[c].push(Triplet::new(a, b, pc[c]));
+                        ddiag[c] -= pc[c];
+                    }
+                    let sc = -2.0 * eps * vol[a] * vol[b] * fab;
+                    stab.push(Triplet::new(a, b, -sc));
+                    sdiag += sc;
+                } else {
+                    let sf = p.surface[b] as usize;
+                    let pb = [xa - dx, ya - dy];
+                    let image = sim.surfaces.image_of(sf, pb);
+                    let f = match frame {
+                        Some((fs, fi, f)) if fs == sf && fi == image => f,
+                        _ => {
+                            let f = sim.surfaces.tangent_frame(sf, image, [xa, ya]);
+                            frame = Some((sf, image, f));
+                            f
+                        }
+                    };
+                    let (da, db) = sim.surfaces.pair_distances(sf, &f, [xa, ya], pb, da_min);
+                    // eq 3.40: v_b = u_w - ratio (u_a - u_w)
+                    let ratio = db / da.max(da_min);
+                    let uw = sim.surfaces.velocity(sf);
+                    diag += vc * (1.0 + ratio);
+                    let k = b - nf;
+                    for c in 0..2 {
+                        wall_momentum[c][a] += vc * (1.0 + ratio) * uw[c];
+                        // p_w - p_a with p_w = sum_f c_wf p_f + rho0 F . offset
+                        pdiag[c] -= pc[c];
+                        for &(fl, wt) in &wall_weights[wall_start[k]..wall_start[k + 1]] {
+                            grad[c].push(Triplet::new(a, fl as usize, pc[c] * wt));
+                        }
+                        for j in 0..2 {
+                            load[j][c][a] -= pc[c] * rho0 * wall_offset[k][j];
+                        }
+                        // continuity: the wall's own velocity (eq 3.5)
+                        ddiag[c] -= pc[c];
+                        wall_continuity[a] -= pc[c] * uw[c];
+                    }
+                }
+            }
+            visc.push(Triplet::new(a, a, diag));
+            for c in 0..2 {
+                grad[c].push(Triplet::new(a, a, pdiag[c]));
+                div[c].push(Triplet::new(a, a, ddiag[c]));
+            }
+            stab.push(Triplet::new(a, a, sdiag));
+        }
+        let build = |t: &[Triplet<usize, usize, f64>]| SparseColMat::<usize, f64>::try_new_from_triplets(nf, nf, t).map_err(|e| StokesError::Factorisation(format!("{e:?}")));
+        let nonzeros = visc.len() + grad[0].len();
+        let viscous = build(&visc)?;
+        let grad = [build(&grad[0])?, build(&grad[1])?];
+        let div = [build(&div[0])?, build(&div[1])?];
+        let stab = build(&stab)?;
+        let assemble_seconds = start.elapsed().as_secs_f64();
+        let start = std::time::Instant::now();
+        let viscous = viscous.sp_cholesky(Side::Lower).map_err(|e| StokesError::Factorisation(format!("{e:?}")))?;
+        let factor_seconds = start.elapsed().as_secs_f64();
+        let mut problem = StokesProblem {
+            nf,
+            volume: vol[..nf].to_vec(),
+            cell_area: s.cell_area(),
+            viscous,
+            grad,
+            div,
+            stab,
+            load,
+            wall_momentum,
+            wall_continuity,
+            pin: 0.0,
+            nonzeros,
+            assemble_seconds,
+            factor_seconds,
+        };
+        problem.pin = problem.operator_scale();
+        Ok(problem)
+    }
+
+    /// |S x| / |x| for a fixed oscillating x: the scale the rank-one pin is given.
+    fn operator_scale(&self) -> f64 {
+        let x = Mat::<f64>::from_fn(self.nf, 1, |i, _| if i % 2 == 0 { 1.0 } else { -1.0 });
+        let mut y = Mat::<f64>::zeros(self.nf, 1);
+        self.schur(y.as_mut(), x.as_ref());
+        y.norm_l2() / x.norm_l2()
+    }
+
+    pub fn fluid_particles(&self) -> usize {
+        self.nf
+    }
+
+    /// A^-1 applied to the two momentum components of each column block.
+    fn velocity_of(&self, momentum: [&Mat<f64>; 2]) -> [Mat<f64>; 2] {
+        let k = momentum[0].ncols();
+        let mut both = Mat::<f64>::zeros(self.nf, 2 * k);
+        both.as_mut().subcols_mut(0, k).copy_from(momentum[0]);
+        both.as_mut().subcols_mut(k, k).copy_from(momentum[1]);
+        self.viscous.solve_in_place(both.as_mut());
+        [both.as_ref().subcols(0, k).to_owned(), both.as_ref().subcols(k, k).to_owned()]
+    }
+
+    /// out = C q - D A^-1 G q (+ the pin), column by column.
+    fn schur(&self, mut out: MatMut<'_, f64>, q: MatRef<'_, f64>) {
+        let k = q.ncols();
+        let g = [self.apply(&self.grad[0], q), self.apply(&self.grad[1], q)];
+        let u = self.velocity_of([&g[0], &g[1]]);
+        faer::sparse::linalg::matmul::sparse_dense_matmul(out.rb_mut(), Accum::Replace, self.stab.as_ref(), q, 1.0, Par::Seq);
+        for c in 0..2 {
+            faer::sparse::linalg::matmul::sparse_dense_matmul(out.rb_mut(), Accum::Add, self.div[c].as_ref(), u[c].as_ref(), -1.0, Par::Seq);
+        }
+        let total: f64 = self.volume.iter().sum();
+        for j in 0..k {
+            let mean: f64 = (0..self.nf).map(|i| self.volume[i] * q[(i, j)]).sum::<f64>() / total;
+            for i in 0..self.nf {
+                out[(i, j)] += self.pin * mean;
+            }
+        }
+    }
+
+    fn apply(&self, m: &SparseColMat<usize, f64>, x: MatRef<'_, f64>) -> Mat<f64> {
+        let mut y = Mat::<f64>::zeros(m.nrows(), x.ncols());
+        faer::sparse::linalg::matmul::sparse_dense_matmul(y.as_mut(), Accum::Replace, m.as_ref(), x, 1.0, Par::Seq);
+        y
+    }
+
+    /// The steady fields under each of `forces` (body forces per unit mass, m/s^2), solved
+    /// together.
+    pub fn solve(&self, forces: &[[f64; 2]]) -> Result<StokesSolution, StokesError> {
+        let start = std::time::Instant::now();
+        let (nf, k) = (self.nf, forces.len());
+        let momentum: [Mat<f64>; 2] = std::array::from_fn(|c| Mat::from_fn(nf, k, |i, j| forces[j][0] * self.load[0][c][i] + forces[j][1] * self.load[1][c][i] + self.wall_momentum[c][i]));
+        // S q = w - D A^-1 f
+        let u0 = self.velocity_of([&momentum[0], &momentum[1]]);
+        let mut rhs = Mat::<f64>::from_fn(nf, k, |i, _| self.wall_continuity[i]);
+        for c in 0..2 {
+            faer::sparse::linalg::matmul::sparse_dense_matmul(rhs.as_mut(), Accum::Add, self.div[c].as_ref(), u0[c].as_ref(), -1.0, Par::Seq);
+        }
+        // each load's pressure on its own thread (each solve is sequential in itself, so the
+        // numbers do not depend on the thread count)
+        use rayon::prelude::*;
+        let columns: Vec<Result<(Mat<f64>, usize, f64), StokesError>> = (0..k).into_par_iter().map(|j| self.pressure(rhs.as_ref().subcols(j, 1))).collect();
+        let mut q = Mat::<f64>::zeros(nf, k);
+        let (mut iterations, mut residual) = (0, 0.0f64);
+        for (j, c) in columns.into_iter().enumerate() {
+            let (col, it, res) = c?;
+            q.as_mut().subcols_mut(j, 1).copy_from(&col);
+            iterations = iterations.max(it);
+            residual = residual.max(res);
+        }
+        // u = A^-1 (f - G q)
+        let gq = [self.apply(&self.grad[0], q.as_ref()), self.apply(&self.grad[1], q.as_ref())];
+        let rest: [Mat<f64>; 2] = std::array::from_fn(|c| &momentum[c] - &gq[c]);
+        let u = self.velocity_of([&rest[0], &rest[1]]);
+        let total: f64 = self.volume.iter().sum();
+        let mut fields = vec![];
+        for (j, &force) in forces.iter().enumerate() {
+            let velocity: [Vec<f64>; 2] = std::array::from_fn(|c| (0..nf).map(|i| u[c][(i, j)]).collect());
+            let mean: f64 = (0..nf).map(|i| self.volume[i] * q[(i, j)]).sum::<f64>() / total;
+            let pressure: Vec<f64> = (0..nf).map(|i| q[(i, j)] - mean).collect();
+            let darcy_velocity: [f64; 2] = std::array::from_fn(|c| (0..nf).map(|i| self.volume[i] * velocity[c][i]).sum::<f64>() / self.cell_area);
+            if !velocity.iter().flatten().chain(&pressure).all(|v| v.is_finite()) {
+                return Err(StokesError::NotFinite);
+            }
+            fields.push(StokesField { force, velocity, pressure, darcy_velocity });
+        }
+        Ok(StokesSolution { fields, iterations, residual, solve_seconds: start.elapsed().as_secs_f64() })
+    }
+}
+
+impl StokesProblem {
+    /// S q = rhs by faer's BiCGSTAB: q, iterations, relative residual.
+    fn pressure(&self, rhs: MatRef<'_, f64>) -> Result<(Mat<f64>, usize, f64), StokesError> {
+        let op = SchurOperator(self);
+        let precond = IdentityPrecond { dim: self.nf };
+        let mut q = Mat::<f64>::zeros(self.nf, rhs.ncols());
+        // (MaybeNonZero with q = 0: faer 0.24's Zero branch leaves its first residual unset)
+        let params = BicgParams { initial_guess: faer::matrix_free::InitialGuessStatus::MaybeNonZero, abs_tolerance: 0.0, rel_tolerance: PRESSURE_TOLERANCE, max_iters: MAX_ITERATIONS, ..Default::default() };
+        let mut buf = MemBuffer::new(bicgstab_scratch(precond, precond, &op, rhs.ncols(), Par::Seq));
+        match bicgstab(q.as_mut(), precond, precond, &op, rhs, params, |_| {}, Par::Seq, MemStack::new(&mut buf)) {
+            Ok(i) => Ok((q, i.iter_count, i.rel_residual)),
+            Err(faer::matrix_free::bicgstab::BicgError::NoConvergence { rel_residual, .. }) => Err(StokesError::NoConvergence { iterations: MAX_ITERATIONS, residual: rel_residual }),
+        }
+    }
+}
+
+/// The pressure Schur complement as faer's iterative solvers see it.
+#[derive(Clone, Copy)]
+struct SchurOperator<'a>(&'a StokesProblem);
+
+impl std::fmt::Debug for SchurOperator<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "SchurOperator({} pressures)", self.0.nf)
+    }
+}
+
+impl LinOp<f64> for SchurOperator<'_> {
+    fn apply_scratch(&self, _rhs_ncols: usize, _par: Par) -> StackReq {
+        StackReq::EMPTY
+    }
+    fn nrows(&self) -> usize {
+        self.0.nf
+    }
+    fn ncols(&self) -> usize {
+        self.0.nf
+    }
+    fn apply(&self, out: MatMut<'_, f64>, rhs: MatRef<'_, f64>, _par: Par, _stack: &mut MemStack) {
+        self.0.schur(out, rhs)
+    }
+    fn conj_apply(&self, out: MatMut<'_, f64>, rhs: MatRef<'_, f64>, _par: Par, _stack: &mut MemStack) {
+        self.0.schur(out, rhs)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// On a small square-array cell: the pressure Schur complement has the constants as its
+    /// null space (a constant pressure exerts nothing and the stabilisation ignores it, so S 1
+    /// is the pin alone), every other mode has a positive real part (the pressure is
+    /// determined), and BiCGSTAB's pressure satisfies the dense system.
+    #[test]
+    fn schur_complement_is_pinned_and_well_posed() {
+        let o: Vec<String> = vec!["resolution.length=\"cell\"".into(), "resolution.across=26".into()];
+        let sim = Simulation::new(crate::load_scene("square-lattice", &o).unwrap());
+        let pr = StokesProblem::new(&sim).unwrap();
+        let n = pr.nf;
+        let id = Mat::<f64>::identity(n, n);
+        let mut s = Mat::<f64>::zeros(n, n);
+        pr.schur(s.as_mut(), id.as_ref());
+        let ones = Mat::<f64>::from_fn(n, 1, |_, _| 1.0);
+        let s1 = &s * &ones;
+        let off = (0..n).map(|i| (s1[(i, 0)] - pr.pin).abs()).fold(0.0, f64::max);
+        assert!(off < 1e-9 * pr.pin, "S 1 departs from the pin by {off:e} (pin {:e})", pr.pin);
+        let ev = s.eigenvalues().unwrap();
+        let min_re = ev.iter().map(|c| c.re).fold(f64::INFINITY, f64::min);
+        assert!(min_re > 0.0, "an eigenvalue of S has real part {min_re:e}");
+        let f = sim.scene.force_magnitude();
+        let sol = pr.solve(&[[f, 0.0]]).unwrap();
+        assert!(sol.residual < PRESSURE_TOLERANCE, "{}", sol.residual);
+        assert!(sol.fields[0].darcy_velocity[0] > 0.0);
+    }
+}
