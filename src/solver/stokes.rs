@@ -19,8 +19,8 @@
 //!
 //! Solution: the velocity block A (scaled by m_a, symmetric) is factored once by sparse
 //! Cholesky and serves both components and every load. The pressure solves the Schur
-//! complement S q = C q - D A^-1 G q (one operator, both loads as two columns) by faer's
-//! BiCGSTAB; constants span its null space (G 1 = 0, C 1 = 0), which a rank-one term pins
+//! complement S q = C q - D A^-1 G q (one operator; each load's pressure on its own thread)
+//! by faer's BiCGSTAB; constants span its null space (G 1 = 0, C 1 = 0), which a rank-one term pins
 //! (the mean pressure is arbitrary and is set to zero afterwards).
 
 use super::flow::Simulation;
@@ -76,7 +76,8 @@ pub struct StokesProblem {
     wall_continuity: Vec<f64>,
     /// Weight of the rank-one term that pins the mean pressure.
     pin: f64,
-    /// Nonzeros of the velocity block and of the pressure coupling (for reports).
+    /// Triplets assembled for the velocity block and the x pressure coupling, duplicates
+    /// included (for reports).
     pub nonzeros: usize,
     pub assemble_seconds: f64,
     pub factor_seconds: f64,
