@@ -39,4 +39,22 @@ pub enum RunError {
     CellProblem { step: u64, time: f64, message: String },
     #[error("the steady solve (numerics.flow_solver = \"steady\") failed: {message}")]
     SteadySolve { message: String },
+    /// Stopped by a signal (SIGTERM from a scheduler's time limit, SIGINT from Ctrl-C).
+    #[error("run stopped by {signal} at step {step} (t = {time:.6e} s); the recording is closed with its summary and continues with `poresph run --resume`")]
+    Interrupted { signal: String, code: i32, step: u64, time: f64 },
+    /// The recording could not be written (a full disk, a lost mount).
+    #[error("run stopped at step {step} (t = {time:.6e} s): the recording can no longer be written: {message}; what was written before reads (and `poresph recover` makes it a complete file)")]
+    RecordingFailed { step: u64, time: f64, message: String },
+}
+
+impl RunError {
+    /// The exit code of a run that stopped this way, when it is not the usual 3: 128 + the
+    /// signal for a stop by signal (as shells report it), 4 for a recording that failed.
+    pub fn exit_code(&self) -> Option<i32> {
+        match self {
+            RunError::Interrupted { code, .. } => Some(*code),
+            RunError::RecordingFailed { .. } => Some(4),
+            _ => None,
+        }
+    }
 }

@@ -199,7 +199,9 @@ fn main() {
     if let Err(e) = dispatch(cli) {
         let session = e.downcast_ref::<SessionError>();
         let bad_input = e.downcast_ref::<SceneError>().is_some() || e.downcast_ref::<poresph::record::RecordError>().is_some() || e.downcast_ref::<cli::BadInput>().is_some() || e.downcast_ref::<poresph::export::ExportError>().is_some() || session.is_some_and(|s| !matches!(s, SessionError::Run(_)));
-        let code = if bad_input {
+        let code = if let Some(c) = run_error(&e).and_then(RunError::exit_code) {
+            c
+        } else if bad_input {
             2
         } else if e.downcast_ref::<RunError>().is_some() || matches!(session, Some(SessionError::Run(_))) {
             3
@@ -217,6 +219,28 @@ fn main() {
         eprintln!("error: {text}");
         std::process::exit(code);
     }
+}
+
+/// SIGTERM (a scheduler's time limit) and SIGINT (Ctrl-C) stop the run before its next step,
+/// its recording closed with a summary; a second SIGINT ends the process at once.
+pub(crate) fn stop_on_signals() -> Result<()> {
+    use signal_hook::consts::{SIGINT, SIGTERM};
+    let flag = poresph::run::stop_flag();
+    let asked = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    for sig in [SIGTERM, SIGINT] {
+        signal_hook::flag::register_conditional_shutdown(sig, 128 + sig, asked.clone())?;
+        signal_hook::flag::register(sig, asked.clone())?;
+        signal_hook::flag::register_usize(sig, flag.clone(), sig as usize)?;
+    }
+    Ok(())
+}
+
+/// The run error under `e`, if a run failed.
+fn run_error(e: &anyhow::Error) -> Option<&RunError> {
+    e.downcast_ref::<RunError>().or(match e.downcast_ref::<SessionError>() {
+        Some(SessionError::Run(r)) => Some(r),
+        _ => None,
+    })
 }
 
 fn pool(threads: Option<usize>) -> Result<rayon::ThreadPool> {
@@ -331,6 +355,15 @@ fn dispatch(cli: Cli) -> Result<()> {
             let bar = ProgressBar::new_spinner();
             bar.set_style(ProgressStyle::with_template("{spinner} [{elapsed_precise}] {msg}").unwrap());
             let mut progress = CliProgress { bar, quiet: json };
+            // a resumed run keeps the step cap its first part was given unless told otherwise
+            let max_steps = match (max_steps, start.recorded_cap()) {
+                (None, Some(cap)) => {
+                    progress.line(&format!("{}: resuming with the recorded run's --max-steps {cap} (give --max-steps to change it)", start.scene().name));
+                    Some(cap)
+                }
+                (given, _) => given,
+            };
+            stop_on_signals()?;
             let summary = pool.install(|| execute(start, max_steps, out.as_deref(), &mut progress));
             progress.bar.finish_and_clear();
             match summary? {

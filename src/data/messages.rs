@@ -136,6 +136,8 @@ pub enum EventKind {
     Warning,
     Finished,
     Unstable,
+    /// Stopped by a signal (SIGTERM, SIGINT) with the recording closed cleanly.
+    Interrupted,
 }
 
 impl EventKind {
@@ -152,6 +154,7 @@ impl EventKind {
             EventKind::Warning => "warning",
             EventKind::Finished => "finished",
             EventKind::Unstable => "unstable",
+            EventKind::Interrupted => "interrupted",
         }
     }
 }

@@ -146,7 +146,7 @@ impl Recorder {
                 super::stream::Item::Message { channel_id, log_time, data, .. } if !done && log_time <= until => {
                     let Some(topic) = topics.get(&channel_id) else { return Ok(()) };
                     let Some(name) = self.ch.keys().find(|k| **k == topic.as_str()).copied() else { return Ok(()) };
-                    if name == TOPIC_EVENTS && serde_json::from_slice::<EventMsg>(data).is_ok_and(|e| e.kind == EventKind::Finished) {
+                    if name == TOPIC_EVENTS && serde_json::from_slice::<EventMsg>(data).is_ok_and(|e| matches!(e.kind, EventKind::Finished | EventKind::Interrupted)) {
                         done = true;
                         return Ok(());
                     }
@@ -221,6 +221,11 @@ impl Recorder {
         let msg = EventMsg { time, step, kind, message: message.to_string() };
         let data = serde_json::to_vec(&msg).unwrap_or_default();
         self.put(TOPIC_EVENTS, time, &data);
+    }
+
+    /// The first write error, in words, while the run goes on (None: every write so far landed).
+    pub fn failure(&self) -> Option<String> {
+        self.error.as_ref().map(|e| e.to_string())
     }
 
     /// Messages written so far, per topic.

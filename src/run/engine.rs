@@ -28,6 +28,28 @@ pub trait Observer<S: Solver + ?Sized> {
     /// that made one.
     fn step(&mut self, _sim: &S, _record: Option<&S::Record>) {}
     fn event(&mut self, _sim: &S, _kind: EventKind, _message: &str) {}
+    /// Why the run must stop now (a recording that can no longer be written), or None.
+    fn failure(&self) -> Option<String> {
+        None
+    }
+}
+
+/// The signal a stop was asked for with (0: none). Set from a signal handler (the CLI's, for
+/// SIGTERM and SIGINT), read by [`drive`] before every step.
+static STOP_REQUEST: std::sync::OnceLock<std::sync::Arc<std::sync::atomic::AtomicUsize>> = std::sync::OnceLock::new();
+
+/// The flag a signal handler stores its signal number in to stop the run at the next step.
+pub fn stop_flag() -> std::sync::Arc<std::sync::atomic::AtomicUsize> {
+    STOP_REQUEST.get_or_init(Default::default).clone()
+}
+
+/// Asks the run (every run of this process) to stop before its next step, as signal `signal`.
+pub fn request_stop(signal: usize) {
+    stop_flag().store(signal, std::sync::atomic::Ordering::SeqCst);
+}
+
+fn stop_requested() -> Option<usize> {
+    STOP_REQUEST.get().map(|f| f.load(std::sync::atomic::Ordering::SeqCst)).filter(|&s| s != 0)
 }
 
 /// An observer that ignores everything.
@@ -72,6 +94,16 @@ pub fn drive<S: Solver>(
     let cap = max_steps.or(sim.scene().max_steps);
     schedule.begin(sim, obs)?;
     while let Some(max_tau) = schedule.next(sim, cap, obs)? {
+        if let Some(signal) = stop_requested() {
+            let e = RunError::Interrupted { signal: signal_name(signal), code: 128 + signal as i32, step: sim.steps(), time: sim.time() };
+            obs.event(sim, EventKind::Interrupted, &e.to_string());
+            return Err(e);
+        }
+        if let Some(message) = obs.failure() {
+            let e = RunError::RecordingFailed { step: sim.steps(), time: sim.time(), message };
+            obs.event(sim, EventKind::Unstable, &e.to_string());
+            return Err(e);
+        }
         let records = schedule.records(sim, max_tau, cap);
         if let Err(e) = sim.advance(max_tau, records) {
             obs.event(sim, EventKind::Unstable, &e.to_string());
@@ -84,4 +116,14 @@ pub fn drive<S: Solver>(
     schedule.end(sim, obs);
     obs.event(sim, EventKind::Finished, &format!("{} steps", sim.steps()));
     Ok(())
+}
+
+/// SIGTERM, SIGINT, ... by number (Linux numbering).
+fn signal_name(signal: usize) -> String {
+    match signal {
+        1 => "SIGHUP".into(),
+        2 => "SIGINT".into(),
+        15 => "SIGTERM".into(),
+        n => format!("signal {n}"),
+    }
 }

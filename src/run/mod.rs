@@ -13,7 +13,7 @@ use crate::data::{Diagnostics, RunSummary};
 use crate::solver::Simulation;
 
 pub use diffusion::run_diffusion;
-pub use engine::{drive, Observer, Quiet, Schedule, Solver};
+pub use engine::{drive, request_stop, stop_flag, Observer, Quiet, Schedule, Solver};
 pub use flow::{run, run_from, Resumed, RunOutcome};
 
 /// Fewer particles across the narrowest throat than a few-percent permeability needs.

@@ -77,7 +77,8 @@ impl Observer<Simulation> for FlowRecorder {
                     self.recorder.point_cloud(m.time, &m.point_cloud());
                 }
             }
-            EventKind::Finished => {
+            // an interrupted run ends with the state a resume picks up from
+            EventKind::Finished | EventKind::Interrupted => {
                 if sim.tag_time.is_some() && sim.step % self.tracers_every != 0 {
                     self.tracers(sim);
                 }
@@ -90,6 +91,10 @@ impl Observer<Simulation> for FlowRecorder {
             }
             _ => {}
         }
+    }
+
+    fn failure(&self) -> Option<String> {
+        self.recorder.failure()
     }
 }
 
@@ -137,9 +142,12 @@ impl Observer<DiffusionSim> for DiffusionRecorder {
     }
     fn event(&mut self, sim: &DiffusionSim, kind: EventKind, message: &str) {
         self.recorder.event_at(sim.time, sim.step, kind, message);
-        if kind == EventKind::Finished {
+        if matches!(kind, EventKind::Finished | EventKind::Interrupted) {
             self.snapshot(sim);
             self.viz(sim);
         }
+    }
+    fn failure(&self) -> Option<String> {
+        self.recorder.failure()
     }
 }

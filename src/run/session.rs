@@ -24,14 +24,27 @@ pub enum Summary {
 /// How a run starts: from a scene, or from a recording's last snapshot.
 pub enum Start {
     Fresh(Resolved),
-    Resume { from: PathBuf, scene: Box<Resolved>, snapshot: Box<ParticlesMsg>, resumed: Resumed },
+    /// `cap`: the step cap (`--max-steps`) the recorded run was given, which a resume keeps
+    /// unless it is given another.
+    Resume { from: PathBuf, scene: Box<Resolved>, snapshot: Box<ParticlesMsg>, resumed: Resumed, cap: Option<u64> },
 }
+
+/// The metadata entry a recording keeps its run's step cap (`run --max-steps`) in.
+pub const MAX_STEPS_CAP: &str = "max_steps_cap";
 
 impl Start {
     pub fn scene(&self) -> &Resolved {
         match self {
             Start::Fresh(s) => s,
             Start::Resume { scene, .. } => scene,
+        }
+    }
+
+    /// The step cap the recorded run was given (`run --max-steps`), for a resume.
+    pub fn recorded_cap(&self) -> Option<u64> {
+        match self {
+            Start::Fresh(_) => None,
+            Start::Resume { cap, .. } => *cap,
         }
     }
 }
@@ -77,11 +90,13 @@ pub fn resume_point(rec: &Recording) -> Result<Start, SessionError> {
     let step = snapshot.step;
     let history: Vec<_> = rec.diagnostics.iter().filter(|d| d.step <= step).cloned().collect();
     let steady_time = rec.events.iter().find(|e| e.kind == EventKind::Steady && e.step <= step).map(|e| e.time);
-    Ok(Start::Resume { from: path.to_path_buf(), scene: Box::new(scene), snapshot: Box::new(snapshot), resumed: Resumed { history, steady_time } })
+    let cap = rec.metadata.get(MAX_STEPS_CAP).and_then(|v| v.parse().ok());
+    Ok(Start::Resume { from: path.to_path_buf(), scene: Box::new(scene), snapshot: Box::new(snapshot), resumed: Resumed { history, steady_time }, cap })
 }
 
 /// Runs `start` to its end (or `max_steps`), recording into `out` when given.
 pub fn execute(start: Start, max_steps: Option<u64>, out: Option<&Path>, progress: &mut dyn Progress) -> Result<Summary, SessionError> {
+    check_footprint(start.scene(), available_memory(), progress)?;
     if let Start::Fresh(scene) = &start {
         if scene.physics == Physics::Diffusion {
             return Ok(Summary::Diffusion(execute_diffusion(scene.clone(), max_steps, out, progress)?));
@@ -119,6 +134,9 @@ macro_rules! tee_observer {
                 }
                 Observer::<$solver>::event(self.progress, sim, kind, message);
             }
+            fn failure(&self) -> Option<String> {
+                self.recorder.as_ref().and_then(|r| r.failure())
+            }
         }
     };
 }
@@ -136,15 +154,17 @@ fn execute_flow_with(start: Start, max_steps: Option<u64>, out: Option<&Path>, p
         Start::Fresh(scene) => {
             let mut sim = Simulation::new(refined(scene, progress)?);
             sim.steady_preset = preset;
-            let recorder = out.map(|p| FlowRecorder::create(p, &sim, Default::default())).transpose()?;
+            let recorder = out.map(|p| FlowRecorder::create(p, &sim, cap_metadata(max_steps))).transpose()?;
             (sim, recorder, None)
         }
-        Start::Resume { from, scene, snapshot, resumed } => {
+        Start::Resume { from, scene, snapshot, resumed, .. } => {
             let sim = Simulation::from_snapshot(refined(*scene, progress)?, &snapshot).map_err(|m| SessionError::Resume(format!("cannot resume {}: {m}", from.display())))?;
             let recorder = match out {
                 Some(p) => {
-                    let meta = [("resumed_from".to_string(), from.display().to_string()), ("resumed_at_step".to_string(), sim.step.to_string())];
-                    let mut r = FlowRecorder::create(p, &sim, meta.into_iter().collect())?;
+                    let mut meta = cap_metadata(max_steps);
+                    meta.insert("resumed_from".to_string(), from.display().to_string());
+                    meta.insert("resumed_at_step".to_string(), sim.step.to_string());
+                    let mut r = FlowRecorder::create(p, &sim, meta)?;
                     r.recorder.copy_until(&from, snapshot.time)?;
                     Some(r)
                 }
@@ -171,11 +191,10 @@ fn execute_flow_with(start: Start, max_steps: Option<u64>, out: Option<&Path>, p
     }
     let mut tee = Tee { recorder, progress };
     let outcome = run_from(&mut sim, max_steps, &mut tee, resumed);
-    if let Some(mut r) = tee.recorder.take() {
-        r.recorder.finish()?;
-        tee.progress.line(&format!("recording: {}", out.map(|p| p.display().to_string()).unwrap_or_default()));
-    }
+    let closed = close(tee.recorder.take().map(|r| r.recorder), out, tee.progress);
+    // the run's own error first: a recording that failed stopped the run, and says so there
     let outcome = outcome?;
+    closed?;
     let mut summary = summarise(&sim, &outcome);
     summary.recording = out.map(|p| p.display().to_string());
     if sim.scene.tensor && !resuming {
@@ -258,13 +277,64 @@ fn execute_diffusion(scene: Resolved, max_steps: Option<u64>, out: Option<&Path>
     let mut tee = Tee { recorder, progress };
     let outcome = run_diffusion(&mut sim, max_steps, &mut tee);
     let recorded = tee.recorder.is_some();
-    if let Some(mut r) = tee.recorder.take() {
-        r.recorder.finish()?;
-        tee.progress.line(&format!("recording: {}", out.map(|p| p.display().to_string()).unwrap_or_default()));
-    }
+    let closed = close(tee.recorder.take().map(|r| r.recorder), out, tee.progress);
     let mut summary = outcome?;
+    closed?;
     if recorded {
         summary.recording = out.map(|p| p.display().to_string());
     }
     Ok(summary)
+}
+
+/// Closes a run's recording (summary and indexes written) and says where it is.
+fn close(recorder: Option<crate::record::Recorder>, out: Option<&Path>, progress: &mut dyn Progress) -> Result<(), RecordError> {
+    if let Some(mut r) = recorder {
+        r.finish()?;
+        progress.line(&format!("recording: {}", out.map(|p| p.display().to_string()).unwrap_or_default()));
+    }
+    Ok(())
+}
+
+/// The step cap of a run as a metadata entry (none without one).
+fn cap_metadata(max_steps: Option<u64>) -> std::collections::BTreeMap<String, String> {
+    max_steps.map(|n| (MAX_STEPS_CAP.to_string(), n.to_string())).into_iter().collect()
+}
+
+/// Memory this machine can give a run now, bytes (MemAvailable of /proc/meminfo; None where
+/// there is none to read).
+pub fn available_memory() -> Option<f64> {
+    let text = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = text.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024.0)
+}
+
+/// Refuses, before anything is allocated, a scene whose estimated memory exceeds what the
+/// machine has (`available`, bytes), naming the key that set the particle spacing; says how
+/// big a large set-up will be before it starts.
+pub fn check_footprint(scene: &Resolved, available: Option<f64>, progress: &mut dyn Progress) -> Result<(), SceneError> {
+    let f = scene.footprint();
+    let r = &scene.file.resolution;
+    let key = if r.across.is_some() { "resolution.across" } else { "resolution.dx" };
+    let gib = |b: f64| b / (1u64 << 30) as f64;
+    if let Some(avail) = available {
+        if f.bytes > avail {
+            return Err(SceneError::invalid(
+                key,
+                format!(
+                    "{} gives ~{:.3e} particles and ~{:.3e} neighbour pairs, ~{:.1} GiB, more than the {:.1} GiB this machine has available: lower {key} (dx = {:.3e} m now)",
+                    scene.resolution_source(),
+                    f.particles,
+                    f.pairs,
+                    gib(f.bytes),
+                    gib(avail),
+                    scene.dx
+                ),
+            ));
+        }
+    }
+    if f.particles > 2e5 {
+        progress.line(&format!("{}: setting up ~{:.2e} particles (~{:.1} GiB estimated); placement and neighbour lists take a while", scene.name, f.particles, gib(f.bytes)));
+    }
+    Ok(())
 }

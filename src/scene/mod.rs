@@ -12,7 +12,7 @@ pub use keys::{check_keys, scene_keys, KeyDoc};
 pub use overrides::apply_overrides;
 pub use crate::data::{SolveMethod, SoundSpeedSource, TransportProblem};
 pub use crate::geometry::{Inclusion, Shape};
-pub use resolve::{prerun_scene, sound_speed_eq_3_20, Resolved, Solute};
+pub use resolve::{prerun_scene, sound_speed_eq_3_20, Resolved, Solute, Footprint};
 
 use crate::error::SceneError;
 use crate::kernels::KernelKind;

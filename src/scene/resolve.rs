@@ -100,6 +100,23 @@ pub struct Resolved {
 
 /// The low-resolution flow scene of a pre-run for eq 3.22: `across` particles across, no
 /// tracers or concentration, the sound speed of eq 3.20.
+/// A run's size estimated before it starts ([`Resolved::footprint`]).
+#[derive(Debug, Clone, Copy, serde::Serialize)]
+pub struct Footprint {
+    pub particles: f64,
+    pub pairs: f64,
+    pub bytes: f64,
+}
+
+impl Footprint {
+    /// Bytes per particle: the struct of arrays, cell lists, the recorder's snapshot buffers.
+    pub const PARTICLE_BYTES: f64 = 1000.0;
+    /// Bytes per neighbour pair: the Verlet list and the cached kernel values.
+    pub const PAIR_BYTES: f64 = 64.0;
+    /// More bytes per pair for the steady solve: its sparse matrices and their factor.
+    pub const STEADY_PAIR_BYTES: f64 = 400.0;
+}
+
 pub fn prerun_scene(file: &SceneFile, across: u32) -> Result<Resolved, SceneError> {
     let mut file = file.clone();
     file.resolution.across = Some(across);
@@ -345,6 +362,24 @@ impl Resolved {
     }
     pub fn cell_area(&self) -> f64 {
         self.lx * self.ly
+    }
+
+    /// What a run of this scene will hold, estimated from the resolved numbers alone (nothing
+    /// placed): an upper bound on the particles (the whole cell at dx, a channel's walls two
+    /// supports deep), their neighbour pairs within the support and a Verlet skin, and the
+    /// memory both take, calibrated on measured runs (docs/sweeps.md, "Resources").
+    pub fn footprint(&self) -> Footprint {
+        let dx2 = self.dx * self.dx;
+        let walls = if self.is_channel() { 2.0 * self.lx * 2.0 * self.support() / dx2 } else { 0.0 };
+        let particles = self.cell_area() / dx2 + walls;
+        let reach = 1.1 * self.support();
+        let pairs = 0.5 * particles * std::f64::consts::PI * reach * reach / dx2;
+        // concentration carriers of a dispersion domain: one value per carrier and cell
+        let cells = self.transport.as_ref().map_or(1.0, |t| (t.cells[0] as f64 * t.cells[1] as f64).max(1.0));
+        let steady = self.numerics.flow_solver == super::FlowSolver::Steady;
+        let per_pair = if steady { Footprint::PAIR_BYTES + Footprint::STEADY_PAIR_BYTES } else { Footprint::PAIR_BYTES };
+        let bytes = particles * (Footprint::PARTICLE_BYTES + 8.0 * cells) + pairs * per_pair;
+        Footprint { particles, pairs, bytes }
     }
     /// Which length set the particle spacing, for the start line.
     pub fn resolution_source(&self) -> String {

@@ -134,7 +134,7 @@ fn classify(c: &Case) -> (Outcome, u64, String) {
     };
     let unstable = |e: crate::RunError| {
         let step = match &e {
-            crate::RunError::Unstable { step, .. } | crate::RunError::PlumeAtEdge { step, .. } | crate::RunError::CellProblem { step, .. } => *step,
+            crate::RunError::Unstable { step, .. } | crate::RunError::PlumeAtEdge { step, .. } | crate::RunError::CellProblem { step, .. } | crate::RunError::Interrupted { step, .. } | crate::RunError::RecordingFailed { step, .. } => *step,
             crate::RunError::SteadySolve { .. } => 0,
         };
         (Outcome::Unstable, step, e.to_string())
