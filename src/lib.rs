@@ -21,6 +21,7 @@ pub mod run;
 pub mod scene;
 pub mod solver;
 pub mod study;
+pub mod sweep;
 
 pub use error::{RunError, SceneError};
 pub use scene::{load_scene, Resolved};

@@ -8,6 +8,7 @@ mod cli;
 mod image_cli;
 mod plot;
 mod report;
+mod sweep_cli;
 
 use poresph::data::EventKind;
 use poresph::run::session::{execute, resume_point, Progress, SessionError, Start, Summary};
@@ -122,6 +123,14 @@ enum Command {
         #[command(subcommand)]
         what: cli::Study,
     },
+    /// List the built-in sweeps (parameter studies of the report's tables).
+    Sweeps,
+    /// Parameter studies: plan a sweep file into tasks, run them here or as a Slurm job array,
+    /// collect every result into one table.
+    Sweep {
+        #[command(subcommand)]
+        action: sweep_cli::SweepAction,
+    },
     /// Measure pair interactions and particle-steps per second.
     Bench {
         /// A built-in scene name or a path to a .toml file (default: square-lattice).
@@ -198,7 +207,7 @@ fn main() {
     let cli = Cli::parse();
     if let Err(e) = dispatch(cli) {
         let session = e.downcast_ref::<SessionError>();
-        let bad_input = e.downcast_ref::<SceneError>().is_some() || e.downcast_ref::<poresph::record::RecordError>().is_some() || e.downcast_ref::<cli::BadInput>().is_some() || e.downcast_ref::<poresph::export::ExportError>().is_some() || session.is_some_and(|s| !matches!(s, SessionError::Run(_)));
+        let bad_input = e.downcast_ref::<SceneError>().is_some() || e.downcast_ref::<poresph::record::RecordError>().is_some() || e.downcast_ref::<cli::BadInput>().is_some() || e.downcast_ref::<poresph::export::ExportError>().is_some() || e.downcast_ref::<poresph::sweep::SweepError>().is_some_and(|s| !matches!(s, poresph::sweep::SweepError::Io { .. })) || session.is_some_and(|s| !matches!(s, SessionError::Run(_)));
         let code = if let Some(c) = run_error(&e).and_then(RunError::exit_code) {
             c
         } else if bad_input {
@@ -300,6 +309,8 @@ fn dispatch(cli: Cli) -> Result<()> {
             Ok(())
         }
         Command::Info { recording, json } => cli::info(&recording, json),
+        Command::Sweeps => sweep_cli::sweeps(),
+        Command::Sweep { action } => sweep_cli::sweep(action),
         Command::Converge { scene, set, target_error, max_rungs, out_dir, no_record, threads, json } => {
             let name = scene.as_deref().unwrap_or(DEFAULT_SCENE);
             let out_dir = (!no_record).then(|| out_dir.unwrap_or_else(|| cli::default_recording_path(&format!("converge-{}", load_scene(name, &set).map(|s| s.name).unwrap_or_default())).with_extension("")));

@@ -1,0 +1,190 @@
+//! A sweep gathered into one table: per task its status and message, its axis values (columns
+//! named by their key) and the results replayed from its recording by the same analyses as
+//! `analyze` (never the solver), named as `run --json` names them, nested keys joined by dots
+//! (`d_star.xx`, `permeability_tensor.xy`).
+
+use super::{read_manifest, read_outcome, Manifest, Status, SweepError, Task};
+use crate::analysis;
+use crate::data::{EventKind, SolveMethod};
+use crate::record::{RecordError, Recording};
+use polars::prelude::*;
+use serde_json::{Map, Value};
+use std::path::Path;
+
+/// Why a recording's results cannot be replayed.
+#[derive(Debug, thiserror::Error)]
+pub enum ReplayError {
+    #[error(transparent)]
+    Record(#[from] RecordError),
+    #[error("{0}")]
+    Scene(#[from] crate::SceneError),
+    #[error("{0}")]
+    Frame(#[from] PolarsError),
+    #[error("{0}")]
+    Empty(String),
+}
+
+/// The results of one recording, as `run --json` names them: a flow's summary (with the
+/// tensor from its `-load2` sibling, tracer tortuosity and seepage, a cell problem's
+/// dispersion), or a diffusion run's d*.
+pub fn replay(path: &Path) -> Result<Value, ReplayError> {
+    let rec = Recording::open(path)?;
+    let scene = rec.scene()?;
+    if !rec.transport.is_empty() {
+        let frame = analysis::transport_frame(&rec.transport)?;
+        let direct = scene.transport.as_ref().is_some_and(|t| t.method == SolveMethod::Direct);
+        let finished = rec.events.iter().any(|e| e.kind == EventKind::Finished);
+        let steady = rec.events.iter().any(|e| e.kind == EventKind::Steady);
+        let d = analysis::diffusivity(&frame, steady || (direct && finished), scene.steady_window)?.ok_or_else(|| ReplayError::Empty(format!("{}: no d* records", path.display())))?;
+        let (nf, nb) = rec.particle_counts();
+        let mut v = serde_json::json!({
+            "scene": scene.name,
+            "d_star": d.d_star,
+            "principal": d.principal,
+            "theta_deg": d.theta_deg,
+            "converged": d.converged,
+            "steps": d.step,
+            "time": d.time,
+            "particles": {"fluid": nf, "boundary": nb},
+        });
+        if !scene.transport.as_ref().is_some_and(|t| t.beta > 0.0) {
+            // impermeable solids: F = 1 / (n d*) along each principal direction
+            let n = scene.medium.as_ref().map_or(scene.nominal_porosity, |m| m.report.effective_porosity);
+            v["formation_factor"] = serde_json::json!([1.0 / (n * d.principal[0]), 1.0 / (n * d.principal[1])]);
+        }
+        return Ok(v);
+    }
+    let setup = scene.flow_setup();
+    let last = rec.last_particles()?;
+    let profile_error = match (&last, rec.diagnostics.last(), scene.channel()) {
+        (Some(p), Some(d), Some(c)) => analysis::snapshot_profile_error(p, c, d.time),
+        _ => None,
+    };
+    let mut s = analysis::flow(&rec.diagnostics, &setup, rec.particle_counts(), profile_error).ok_or_else(|| ReplayError::Empty(format!("{}: no /diagnostics records", path.display())))?;
+    let second = crate::run::session::second_load_path(path);
+    if scene.tensor && second.exists() {
+        let rec2 = Recording::open(&second)?;
+        let scene2 = rec2.scene()?;
+        if let Some(s2) = analysis::flow(&rec2.diagnostics, &scene2.flow_setup(), rec2.particle_counts(), None) {
+            s.permeability_tensor = Some(crate::data::PermeabilityTensor::from_loads(scene.nu, scene.force_magnitude(), (scene.drive_direction(), s.darcy_velocity), (scene2.drive_direction(), s2.darcy_velocity)));
+        }
+    }
+    if let Some(m) = rec.cell_problem.as_ref() {
+        s.dispersion_tensor = Some(m.dispersion_tensor);
+    }
+    let mut v = serde_json::to_value(&s).unwrap_or(Value::Null);
+    if let Some(m) = rec.cell_problem.as_ref() {
+        v["cell_problem"] = serde_json::to_value(analysis::cell_summary(m)).unwrap_or(Value::Null);
+    }
+    if !rec.tracers.is_empty() {
+        let mom = analysis::moments_frame(&rec.tracers)?;
+        if let Some(t) = analysis::tortuosity(&mom)? {
+            v["tortuosity"] = t.tortuosity.into();
+        }
+        let diag = analysis::diagnostics_frame(&rec.diagnostics)?;
+        if let Some(sp) = analysis::seepage(&mom, &diag, scene.drive_direction())? {
+            v["seepage_velocity"] = serde_json::to_value(&sp.seepage_velocity).unwrap_or(Value::Null);
+            v["effective_porosity"] = sp.effective_porosity.into();
+        }
+    }
+    Ok(v)
+}
+
+/// Nested results flattened to dotted keys; arrays of up to eight numbers by index
+/// (`principal.0`); longer arrays, nulls and the run's own bookkeeping left out.
+fn flatten(prefix: &str, v: &Value, out: &mut Vec<(String, Value)>) {
+    match v {
+        Value::Object(m) => {
+            for (k, x) in m {
+                let key = if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") };
+                if prefix.is_empty() && matches!(k.as_str(), "recording" | "notes" | "second_load" | "scene") {
+                    continue;
+                }
+                flatten(&key, x, out);
+            }
+        }
+        Value::Array(a) if a.len() <= 8 && a.iter().all(|x| x.is_number() || x.is_object()) => {
+            for (i, x) in a.iter().enumerate() {
+                flatten(&format!("{prefix}.{i}"), x, out);
+            }
+        }
+        Value::Array(_) | Value::Null => {}
+        x => out.push((prefix.to_string(), x.clone())),
+    }
+}
+
+/// One row of the table before it is a frame.
+struct Row {
+    cells: Vec<(String, Value)>,
+}
+
+fn row(dir: &Path, m: &Manifest, t: &Task) -> Row {
+    let mut cells: Vec<(String, Value)> = vec![("task".into(), t.id.into())];
+    let outcome = read_outcome(dir, t);
+    let rec = dir.join(&t.recording);
+    let (mut status, mut message) = match &outcome {
+        Some(o) => (o.status.name().to_string(), o.message.clone()),
+        None => ("pending".to_string(), String::new()),
+    };
+    // a task whose outcome still says running has no process writing it if its recording is
+    // cut short and the sweep is over: the caller sees "running" and decides
+    let results = if outcome.as_ref().is_some_and(|o| o.status == Status::Ok) {
+        match replay(&rec) {
+            Ok(v) => Some(v),
+            Err(e) => {
+                (status, message) = ("unreadable".into(), e.to_string());
+                None
+            }
+        }
+    } else {
+        None
+    };
+    cells.push(("status".into(), status.into()));
+    cells.push(("message".into(), message.into()));
+    for k in &m.axes {
+        cells.push((k.clone(), t.overrides.get(k).cloned().unwrap_or(Value::Null)));
+    }
+    if let Some(v) = results {
+        let mut flat = vec![];
+        flatten("", &v, &mut flat);
+        cells.extend(flat.into_iter().filter(|(k, _)| k != "wall_seconds"));
+    }
+    cells.push(("wall_seconds".into(), outcome.as_ref().map_or(Value::Null, |o| o.wall_seconds.into())));
+    Row { cells }
+}
+
+/// The sweep in `dir` as one table, one row per task in task order.
+pub fn collect(dir: &Path) -> Result<DataFrame, SweepError> {
+    let m = read_manifest(dir)?;
+    let rows: Vec<Row> = m.tasks.iter().map(|t| row(dir, &m, t)).collect();
+    frame(&rows).map_err(|e| SweepError::Invalid { field: "collect".into(), message: e.to_string() })
+}
+
+/// Columns in the order they first appear; numbers as f64, true/false as booleans, anything
+/// else as text; a cell a row lacks is null.
+fn frame(rows: &[Row]) -> PolarsResult<DataFrame> {
+    let mut names: Vec<String> = vec![];
+    for r in rows {
+        for (k, _) in &r.cells {
+            if !names.contains(k) {
+                names.push(k.clone());
+            }
+        }
+    }
+    let maps: Vec<Map<String, Value>> = rows.iter().map(|r| r.cells.iter().cloned().collect()).collect();
+    let mut columns = vec![];
+    for name in &names {
+        let vals: Vec<Option<&Value>> = maps.iter().map(|m| m.get(name).filter(|v| !v.is_null())).collect();
+        let col = if name == "task" {
+            Column::new(name.into(), vals.iter().map(|v| v.and_then(Value::as_u64)).collect::<Vec<_>>())
+        } else if vals.iter().flatten().all(|v| v.is_number()) {
+            Column::new(name.into(), vals.iter().map(|v| v.and_then(Value::as_f64)).collect::<Vec<_>>())
+        } else if vals.iter().flatten().all(|v| v.is_boolean()) {
+            Column::new(name.into(), vals.iter().map(|v| v.and_then(Value::as_bool)).collect::<Vec<_>>())
+        } else {
+            Column::new(name.into(), vals.iter().map(|v| v.map(|x| x.as_str().map_or_else(|| x.to_string(), str::to_string))).collect::<Vec<_>>())
+        };
+        columns.push(col);
+    }
+    DataFrame::new(rows.len(), columns)
+}

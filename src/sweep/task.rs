@@ -1,0 +1,125 @@
+//! One task of a sweep: what `poresph sweep task DIR ID` does here or on a cluster node. A
+//! done task is skipped; a flow run cut short resumes from its recording (`run --resume`); any
+//! other cut run starts again. The outcome file says how it ended.
+
+use super::{read_manifest, read_outcome, write_atomic, Manifest, Outcome, Status, SweepError, Task};
+use crate::data::EventKind;
+use crate::record::Recording;
+use crate::run::session::{execute, resume_point, second_load_path, Progress, SessionError, Start};
+use crate::run::Observer;
+use crate::scene::Physics;
+use crate::solver::{DiffusionSim, Simulation};
+use std::path::{Path, PathBuf};
+
+/// Lines of a task's run, to stderr (the task's log).
+struct LogLines;
+impl Observer<Simulation> for LogLines {
+    fn event(&mut self, _sim: &Simulation, kind: EventKind, message: &str) {
+        eprintln!("[{}] {message}", kind.label());
+    }
+}
+impl Observer<DiffusionSim> for LogLines {
+    fn event(&mut self, _sim: &DiffusionSim, kind: EventKind, message: &str) {
+        eprintln!("[{}] {message}", kind.label());
+    }
+}
+impl Progress for LogLines {
+    fn line(&mut self, text: &str) {
+        eprintln!("{text}");
+    }
+}
+
+/// A task is done when its outcome says ok and its recording is complete.
+pub fn is_done(dir: &Path, t: &Task) -> bool {
+    read_outcome(dir, t).is_some_and(|o| o.status == Status::Ok) && Recording::open(&dir.join(&t.recording)).is_ok_and(|r| r.complete)
+}
+
+/// What a task run did.
+pub enum Ran {
+    /// It was done already.
+    Skipped,
+    /// It ran (or resumed) to this outcome.
+    Ran(Outcome),
+}
+
+fn host() -> String {
+    std::fs::read_to_string("/proc/sys/kernel/hostname").map(|h| h.trim().to_string()).unwrap_or_default()
+}
+
+/// Writes a task's outcome.
+pub fn write_outcome(dir: &Path, t: &Task, status: Status, message: String, wall_seconds: f64) -> Result<Outcome, SweepError> {
+    let o = Outcome { status, message, wall_seconds, host: host(), at: chrono::Utc::now().to_rfc3339_opts(chrono::SecondsFormat::Secs, true) };
+    write_atomic(&dir.join(&t.outcome), &serde_json::to_string_pretty(&o).unwrap_or_default())?;
+    Ok(o)
+}
+
+/// The recording a cut-short flow run resumes from, if it can: the task's recording (moved
+/// aside as run.partial.mcap), else a partial one left by a resume that was cut in turn.
+fn resumable(dir: &Path, t: &Task, physics: Physics, tensor: bool) -> Option<PathBuf> {
+    let rec = dir.join(&t.recording);
+    let partial = rec.with_extension("partial.mcap");
+    if physics != Physics::Flow || tensor {
+        return None;
+    }
+    let has_snapshot = |p: &Path| Recording::open(p).is_ok_and(|r| r.particle_snapshots() > 0);
+    if has_snapshot(&rec) {
+        std::fs::rename(&rec, &partial).ok()?;
+        return Some(partial);
+    }
+    has_snapshot(&partial).then_some(partial)
+}
+
+/// Runs task `id` of the sweep planned in `dir` (skipping it when done).
+pub fn run_task(dir: &Path, id: usize) -> Result<Ran, SweepError> {
+    let m: Manifest = read_manifest(dir)?;
+    let t = m.tasks.get(id).ok_or_else(|| SweepError::Invalid { field: "ID".into(), message: format!("task {id} is not in {} (tasks 0 to {})", dir.display(), m.tasks.len().saturating_sub(1)) })?.clone();
+    if is_done(dir, &t) {
+        return Ok(Ran::Skipped);
+    }
+    let started = std::time::Instant::now();
+    let rec = dir.join(&t.recording);
+    let scene_path = dir.join(&t.scene_file);
+    let text = std::fs::read_to_string(&scene_path).map_err(|source| SweepError::Io { action: "read", path: scene_path.display().to_string(), source })?;
+    let scene = match crate::scene::parse_scene(&text, &[]) {
+        Ok(s) => s,
+        Err(e) => return Ok(Ran::Ran(write_outcome(dir, &t, Status::BadInput, e.to_string(), 0.0)?)),
+    };
+    write_outcome(dir, &t, Status::Running, format!("started (pid {})", std::process::id()), 0.0)?;
+    let from = resumable(dir, &t, scene.physics, scene.tensor);
+    let start = match from.as_deref().map(|p| Recording::open(p).map_err(SessionError::from).and_then(|r| resume_point(&r))) {
+        Some(Ok(start)) => {
+            eprintln!("task {id}: resuming from {}", from.as_deref().unwrap_or(&rec).display());
+            start
+        }
+        other => {
+            if let Some(Err(e)) = other {
+                eprintln!("task {id}: cannot resume ({e}); starting again");
+            }
+            let _ = std::fs::remove_file(&rec);
+            let _ = std::fs::remove_file(second_load_path(&rec));
+            Start::Fresh(scene)
+        }
+    };
+    let result = execute(start, m.max_steps, Some(&rec), &mut LogLines);
+    let wall = started.elapsed().as_secs_f64();
+    let (status, message) = match result {
+        Ok(_) => {
+            if let Some(p) = from {
+                let _ = std::fs::remove_file(p);
+            }
+            (Status::Ok, String::new())
+        }
+        Err(e) => (classify(&e), e.to_string()),
+    };
+    Ok(Ran::Ran(write_outcome(dir, &t, status, message, wall)?))
+}
+
+/// The outcome a failed run gets.
+pub fn classify(e: &SessionError) -> Status {
+    match e {
+        SessionError::Scene(_) | SessionError::Record(_) | SessionError::Resume(_) => Status::BadInput,
+        SessionError::Run(crate::RunError::Interrupted { .. }) => Status::Killed,
+        SessionError::Run(crate::RunError::RecordingFailed { .. }) => Status::Failed,
+        SessionError::Run(_) => Status::Unstable,
+    }
+}
