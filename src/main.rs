@@ -369,7 +369,8 @@ fn dispatch(cli: Cli) -> Result<()> {
             // a resumed run keeps the step cap its first part was given unless told otherwise
             let max_steps = match (max_steps, start.recorded_cap()) {
                 (None, Some(cap)) => {
-                    progress.line(&format!("{}: resuming with the recorded run's --max-steps {cap} (give --max-steps to change it)", start.scene().name));
+                    // said even under --json: the run is not the scene's whole run
+                    progress.bar.suspend(|| eprintln!("{}: resuming with the recorded run's --max-steps {cap} (give --max-steps to change it)", start.scene().name));
                     Some(cap)
                 }
                 (given, _) => given,

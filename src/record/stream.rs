@@ -34,7 +34,11 @@ pub fn for_each(path: &Path, mut visit: impl FnMut(Item<'_>) -> Result<(), Recor
         return Err(RecordError::NotARecording { path: p, message: "no MCAP magic at the start".into() });
     }
     file.rewind().map_err(|source| RecordError::Io { action: "read", path: p.clone(), source })?;
-    let mut reader = LinearReader::new();
+    // a chunk whose CRC fails is not read (a byte flipped on disk ends the stream at the last
+    // good chunk), and no record may claim more than 1 GiB (a corrupt length must not ask for
+    // an allocation the machine cannot make)
+    let options = mcap::sans_io::linear_reader::LinearReaderOptions::default().with_prevalidate_chunk_crcs(true).with_record_length_limit(1 << 30);
+    let mut reader = LinearReader::new_with_options(options);
     let mut complete = false;
     let mut at_eof = false;
     while let Some(event) = reader.next_event() {

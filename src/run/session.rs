@@ -318,7 +318,8 @@ pub fn check_footprint(scene: &Resolved, available: Option<f64>, progress: &mut 
     let key = if r.across.is_some() { "resolution.across" } else { "resolution.dx" };
     let gib = |b: f64| b / (1u64 << 30) as f64;
     if let Some(avail) = available {
-        if f.bytes > avail {
+        // a size that is not a number (an absurd length somewhere) is refused as too big
+        if !(f.bytes <= avail) {
             return Err(SceneError::invalid(
                 key,
                 format!(

@@ -139,12 +139,21 @@ pub fn sound_speed_eq_3_20(u: f64, nu: f64, length: f64, force_length: f64, lamb
 }
 
 fn positive(field: &str, v: f64, unit: &str) -> Result<f64, SceneError> {
-    if v.is_finite() && v > 0.0 {
+    // a length beyond these is a typo (a pore of 1e-300 m, a pixel of 1e300 m), and its
+    // squares overflow the arithmetic that sizes a run
+    let length = unit == "m" || unit.starts_with("m (");
+    if length && v.is_finite() && !(LENGTH_MIN..=LENGTH_MAX).contains(&v) {
+        Err(SceneError::invalid(field, format!("must lie in [{LENGTH_MIN:e}, {LENGTH_MAX:e}] {unit}; got {v}")))
+    } else if v.is_finite() && v > 0.0 {
         Ok(v)
     } else {
         Err(SceneError::invalid(field, format!("must be a finite number > 0 {unit}; got {v}")))
     }
 }
+
+/// Lengths a scene may give, m: a nanometre pore to a kilometre cell.
+const LENGTH_MIN: f64 = 1e-9;
+const LENGTH_MAX: f64 = 1e3;
 
 fn in_range(field: &str, v: f64, lo: f64, hi: f64, why: &str) -> Result<f64, SceneError> {
     if v.is_finite() && v > lo && v <= hi {
@@ -633,6 +642,9 @@ fn resolve_spacing(file: &SceneFile, lattice: Lattice, cell: f64, throat: f64, f
                 throat, across_throat
             ),
         ));
+    }
+    if !(file.numerics.skin.is_finite() && (0.0..=1.0).contains(&file.numerics.skin)) {
+        return Err(SceneError::invalid("numerics.skin", format!("must lie in [0, 1]; got {}", file.numerics.skin)));
     }
     let min_period = 3.0 * support * (1.0 + file.numerics.skin);
     // A channel is periodic in x over the shortest whole number of spacings that

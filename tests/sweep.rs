@@ -1,0 +1,247 @@
+//! Sweeps: plans refused before any task for bad sweep files; a local run collected into the
+//! same numbers `run --json` gives; a Slurm job array collected equal to a local run; sweeps
+//! killed at random moments finish on a re-run with the table of an uninterrupted one; the
+//! Table 4.2 sweep against Rayleigh and Perrins.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+const EXE: &str = env!("CARGO_BIN_EXE_poresph");
+
+fn poresph(args: &[&str]) -> (i32, String) {
+    let out = Command::new(EXE).args(args).output().unwrap();
+    let text = String::from_utf8_lossy(&out.stderr).to_string() + &String::from_utf8_lossy(&out.stdout);
+    (out.status.code().unwrap_or(-1), text)
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("poresph-sweep-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn write(dir: &Path, name: &str, text: &str) -> String {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p.display().to_string()
+}
+
+/// The collected table as rows of (column, value) text, read back from its CSV.
+fn table(dir: &Path) -> Vec<std::collections::BTreeMap<String, String>> {
+    let csv = dir.join("table.csv");
+    let (code, text) = poresph(&["sweep", "collect", dir.to_str().unwrap(), "--csv", csv.to_str().unwrap()]);
+    assert_eq!(code, 0, "{text}");
+    let text = std::fs::read_to_string(csv).unwrap();
+    let mut lines = text.lines();
+    let head: Vec<String> = lines.next().unwrap().split(',').map(String::from).collect();
+    lines.map(|l| head.iter().cloned().zip(l.split(',').map(String::from)).collect()).collect()
+}
+
+/// Every column but the wall time and the message (which can quote a time).
+fn without_wall_time(rows: &[std::collections::BTreeMap<String, String>]) -> Vec<std::collections::BTreeMap<String, String>> {
+    rows.iter().map(|r| r.iter().filter(|(k, _)| *k != "wall_seconds").map(|(k, v)| (k.clone(), v.clone())).collect()).collect()
+}
+
+const SMALL_DIFFUSIVITY: &str = r#"
+description = "d* of two arrays at four porosities, coarse"
+mode = "product"
+[set]
+"resolution.across" = 10
+[axes]
+scene = ["diffusivity-square", "diffusivity-hexagonal"]
+"geometry.porosity" = [0.5, 0.6, 0.7, 0.8]
+"#;
+
+#[test]
+fn bad_sweep_files_are_refused_before_any_task() {
+    let d = scratch("bad");
+    let cases: &[(&str, &[&str])] = &[
+        ("scene = \"diffusivity-square\"\ncolour = 3\n[axes]\n\"geometry.porosity\" = [0.5]\n", &["unknown field", "colour"]),
+        ("scene = \"diffusivity-square\"\n[axes]\n\"geometry.porosity\" = []\n", &["axes.geometry.porosity", "empty"]),
+        ("scene = \"diffusivity-square\"\n", &["axes", "no axes"]),
+        ("scene = \"diffusivity-square\"\n[axes]\n\"geometry.porsity\" = [0.5, 0.6]\n", &["geometry.porsity", "task 0"]),
+        ("scene = \"diffusivity-square\"\n[set]\n\"geometry.porosity\" = 0.5\n[axes]\n\"geometry.porosity\" = [0.6]\n", &["axes.geometry.porosity", "also in [set]"]),
+        ("scene = \"diffusivity-square\"\nmode = \"zip\"\n[axes]\n\"geometry.porosity\" = [0.5, 0.6]\n\"resolution.across\" = [10]\n", &["has 1 values", "2"]),
+        ("scene = \"diffusivity-square\"\n[axes]\n\"geometry.porosity\" = [0.5, 0.5]\n", &["tasks 0 and 1", "same run"]),
+        ("scene = \"diffusivity-square\"\n[axes]\n\"geometry.porosity\" = [0.5, 1.5]\n", &["task 1", "geometry.porosity"]),
+        ("scene = \"no-such-scene\"\n[axes]\n\"geometry.porosity\" = [0.5]\n", &["no-such-scene"]),
+        ("mode = \"spiral\"\nscene = \"diffusivity-square\"\n[axes]\n\"geometry.porosity\" = [0.5]\n", &["spiral"]),
+        ("[axes]\n\"geometry.porosity\" = [0.5]\n", &["scene", "missing"]),
+    ];
+    for (i, (text, needles)) in cases.iter().enumerate() {
+        let f = write(&d, &format!("bad{i}.toml"), text);
+        let out = d.join(format!("plan{i}"));
+        let (code, msg) = poresph(&["sweep", "plan", &f, "--out", out.to_str().unwrap()]);
+        assert_eq!(code, 2, "case {i}: {msg}");
+        assert!(!msg.contains("panicked"), "{msg}");
+        for n in *needles {
+            assert!(msg.contains(n), "case {i}: the message lacks '{n}': {msg}");
+        }
+        assert!(!out.join("manifest.json").exists(), "case {i}: a refused plan wrote a manifest");
+    }
+    // a folder holding another sweep is not overwritten; the same plan again is kept
+    let f = write(&d, "good.toml", SMALL_DIFFUSIVITY);
+    let out = d.join("plan-good");
+    assert_eq!(poresph(&["sweep", "plan", &f, "--out", out.to_str().unwrap()]).0, 0);
+    assert_eq!(poresph(&["sweep", "plan", &f, "--out", out.to_str().unwrap()]).0, 0);
+    let other = write(&d, "other.toml", "scene = \"diffusivity-square\"\n[axes]\n\"geometry.porosity\" = [0.7]\n");
+    let (code, msg) = poresph(&["sweep", "plan", &other, "--out", out.to_str().unwrap()]);
+    assert!(code == 2 && msg.contains("holds another sweep"), "{msg}");
+}
+
+/// A local sweep's table holds, task for task, the numbers `run --json` prints for the same
+/// scene (the collection replays the recordings; it never reruns the solver).
+#[test]
+fn a_local_sweep_collects_what_run_prints() {
+    let d = scratch("local");
+    let f = write(&d, "s.toml", SMALL_DIFFUSIVITY);
+    let dir = d.join("plan");
+    assert_eq!(poresph(&["sweep", "plan", &f, "--out", dir.to_str().unwrap()]).0, 0);
+    let (code, msg) = poresph(&["sweep", "run", dir.to_str().unwrap(), "--jobs", "2"]);
+    assert_eq!(code, 0, "{msg}");
+    let rows = table(&dir);
+    assert_eq!(rows.len(), 8);
+    for r in &rows {
+        assert_eq!(r["status"], "ok", "{r:?}");
+        let run = common_json(&["run", &r["scene"], "--set", "resolution.across=10", "--set", &format!("geometry.porosity={}", r["geometry.porosity"]), "--no-record", "--json", "--threads", "1"]);
+        for k in ["xx", "yy", "xy"] {
+            let collected: f64 = r[&format!("d_star.{k}")].parse().unwrap();
+            let printed = run["d_star"][k].as_f64().unwrap();
+            assert_eq!(collected, printed, "task {}: d_star.{k}", r["task"]);
+        }
+    }
+    // a second run has nothing left to do
+    let (code, msg) = poresph(&["sweep", "run", dir.to_str().unwrap()]);
+    assert!(code == 0 && msg.contains("0 of 8 tasks to run"), "{msg}");
+}
+
+fn common_json(args: &[&str]) -> serde_json::Value {
+    let out = Command::new(EXE).args(args).output().unwrap();
+    assert!(out.status.success(), "{args:?}: {}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8_lossy(&out.stdout);
+    serde_json::from_str(&text[text.find('{').unwrap()..]).unwrap()
+}
+
+fn slurm_up() -> Result<(), String> {
+    match Command::new("sinfo").args(["-h", "-o", "%t"]).output() {
+        Ok(o) if o.status.success() && !String::from_utf8_lossy(&o.stdout).trim().is_empty() => Ok(()),
+        Ok(o) => Err(format!("sinfo answered no nodes: {}", String::from_utf8_lossy(&o.stderr).trim())),
+        Err(e) => Err(format!("no sinfo here ({e})")),
+    }
+}
+
+/// The scheduler test: 8 tasks through `sweep slurm --submit` on a real Slurm (.ci/slurm-up
+/// starts a single-node cluster), collected equal, value for value, to `sweep run --jobs 2`.
+#[test]
+fn slurm_array_equals_a_local_run() {
+    if let Err(why) = slurm_up() {
+        assert!(std::env::var_os("CI").is_none(), "CI must run the Slurm test, but {why} (did .ci/slurm-up run?)");
+        eprintln!("SKIPPED: no Slurm cluster reachable: {why}; run .ci/slurm-up (as root) to start one");
+        return;
+    }
+    let d = scratch("slurm");
+    let f = write(&d, "s.toml", SMALL_DIFFUSIVITY);
+    let (local, array) = (d.join("local"), d.join("array"));
+    for dir in [&local, &array] {
+        assert_eq!(poresph(&["sweep", "plan", &f, "--out", dir.to_str().unwrap()]).0, 0);
+    }
+    assert_eq!(poresph(&["sweep", "run", local.to_str().unwrap(), "--jobs", "2"]).0, 0);
+    let started = std::time::Instant::now();
+    let out = Command::new(EXE).args(["sweep", "slurm", array.to_str().unwrap(), "--submit", "--cpus-per-task", "1", "--time", "10:00"]).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let job = String::from_utf8_lossy(&out.stdout).trim().to_string();
+    assert!(job.parse::<u64>().is_ok(), "sbatch gave no job id: {job:?}");
+    loop {
+        let q = Command::new("squeue").args(["-h", "-j", &job, "-o", "%i %t"]).output().unwrap();
+        if String::from_utf8_lossy(&q.stdout).trim().is_empty() {
+            break;
+        }
+        assert!(started.elapsed().as_secs() < 600, "job {job} still queued after 10 minutes: {}", String::from_utf8_lossy(&q.stdout));
+        std::thread::sleep(std::time::Duration::from_millis(500));
+    }
+    eprintln!("Slurm job {job}: 8 array tasks in {:.1} s", started.elapsed().as_secs_f64());
+    let (a, b) = (table(&local), table(&array));
+    assert!(b.iter().all(|r| r["status"] == "ok"), "{b:?}");
+    assert_eq!(without_wall_time(&a), without_wall_time(&b));
+    // everything is done: a re-submission has nothing to cover
+    let (code, msg) = poresph(&["sweep", "slurm", array.to_str().unwrap(), "--submit"]);
+    assert!(code == 0 && msg.contains("nothing to submit"), "{msg}");
+}
+
+/// A flow sweep (resumable tasks) SIGKILLed at random moments, whole process group: a re-run
+/// finishes every task, and the table equals that of a sweep never interrupted.
+#[test]
+fn killed_sweeps_finish_with_the_table_of_an_uninterrupted_one() {
+    use std::os::unix::process::CommandExt;
+    let d = scratch("kill");
+    let text = r#"
+description = "square array, four porosities, coarse, capped"
+scene = "square-lattice"
+max_steps = 1200
+[set]
+"resolution.length" = "cell"
+"resolution.across" = 30
+"record.particles_every" = 100
+[axes]
+"geometry.porosity" = [0.5, 0.6, 0.7, 0.8]
+"#;
+    let f = write(&d, "s.toml", text);
+    let whole = d.join("whole");
+    assert_eq!(poresph(&["sweep", "plan", &f, "--out", whole.to_str().unwrap()]).0, 0);
+    let t0 = std::time::Instant::now();
+    assert_eq!(poresph(&["sweep", "run", whole.to_str().unwrap(), "--jobs", "2"]).0, 0);
+    let full = t0.elapsed().as_millis() as u64;
+    let reference = without_wall_time(&table(&whole));
+    // a small linear congruential generator: the kill moments, reproducible by seed
+    let mut state: u64 = 0x9e3779b97f4a7c15;
+    let mut resumed = 0;
+    for seed in 0..3 {
+        let dir = d.join(format!("killed{seed}"));
+        assert_eq!(poresph(&["sweep", "plan", &f, "--out", dir.to_str().unwrap()]).0, 0);
+        for _ in 0..2 {
+            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            let at = 200 + (state >> 33) % full.max(400);
+            let mut child = Command::new(EXE).args(["sweep", "run", dir.to_str().unwrap(), "--jobs", "2"]).stdout(std::process::Stdio::null()).stderr(std::process::Stdio::null()).process_group(0).spawn().unwrap();
+            std::thread::sleep(std::time::Duration::from_millis(at));
+            // SAFETY: killpg on the group the child leads
+            unsafe { libc::killpg(child.id() as i32, libc::SIGKILL) };
+            let _ = child.wait();
+        }
+        let logs: String = (0..4).map(|i| std::fs::read_to_string(dir.join(format!("tasks/{i:04}/log.txt"))).unwrap_or_default()).collect();
+        resumed += logs.matches("resuming from").count();
+        let (code, msg) = poresph(&["sweep", "run", dir.to_str().unwrap(), "--jobs", "2"]);
+        assert_eq!(code, 0, "seed {seed}: {msg}");
+        assert_eq!(without_wall_time(&table(&dir)), reference, "seed {seed}");
+    }
+    eprintln!("uninterrupted sweep {full} ms; {resumed} task runs resumed from a cut recording");
+}
+
+/// Table 4.2 by its built-in sweep at the scenes' default resolution: d* of every row within
+/// the tolerance the diffusion tests hold the default resolution to (0.5% of Rayleigh or
+/// Perrins at n >= 0.4; 1% at n = 0.2-0.3, where docs/verification.md shows the reference
+/// formulas, not the runs, limit the agreement).
+///
+/// Slow (behind `--ignored`): the n = 0.3 and 0.2 rows hold 100k-200k carriers each; the
+/// whole sweep takes about 6 minutes on 2 cores (BENCHMARKS.md, "Sweeps").
+#[test]
+#[ignore]
+fn table_4_2_sweep_agrees_with_rayleigh_and_perrins() {
+    let d = scratch("t42");
+    let dir = d.join("plan");
+    assert_eq!(poresph(&["sweep", "plan", "diffusivity-arrays", "--out", dir.to_str().unwrap()]).0, 0);
+    let (code, msg) = poresph(&["sweep", "run", dir.to_str().unwrap(), "--jobs", "2"]);
+    assert_eq!(code, 0, "{msg}");
+    let rows = table(&dir);
+    assert_eq!(rows.len(), 22);
+    for r in &rows {
+        let n: f64 = r["geometry.porosity"].parse().unwrap();
+        let exact = if r["scene"].contains("hexagonal") { poresph::exact::perrins_hexagonal_d_star(n) } else { poresph::exact::rayleigh_square_d_star(n) };
+        let tol = if n >= 0.4 { 0.005 } else { 0.01 };
+        for k in ["d_star.xx", "d_star.yy"] {
+            let v: f64 = r[k].parse().unwrap();
+            eprintln!("{} n = {n}: {k} {v:.5} vs {exact:.5} ({:+.3}%)", r["scene"], 100.0 * (v / exact - 1.0));
+            assert!((v / exact - 1.0).abs() < tol, "{} n = {n}: {k} = {v} vs {exact}", r["scene"]);
+        }
+    }
+}
