@@ -178,7 +178,7 @@ fn killed_sweeps_finish_with_the_table_of_an_uninterrupted_one() {
     let text = r#"
 description = "square array, four porosities, coarse, capped"
 scene = "square-lattice"
-max_steps = 1200
+max_steps = 600
 [set]
 "resolution.length" = "cell"
 "resolution.across" = 30

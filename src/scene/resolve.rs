@@ -142,7 +142,7 @@ fn positive(field: &str, v: f64, unit: &str) -> Result<f64, SceneError> {
     // a length beyond these is a typo (a pore of 1e-300 m, a pixel of 1e300 m), and its
     // squares overflow the arithmetic that sizes a run
     let length = unit == "m" || unit.starts_with("m (");
-    if length && v.is_finite() && !(LENGTH_MIN..=LENGTH_MAX).contains(&v) {
+    if length && v.is_finite() && v > 0.0 && !(LENGTH_MIN..=LENGTH_MAX).contains(&v) {
         Err(SceneError::invalid(field, format!("must lie in [{LENGTH_MIN:e}, {LENGTH_MAX:e}] {unit}; got {v}")))
     } else if v.is_finite() && v > 0.0 {
         Ok(v)
