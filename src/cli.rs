@@ -118,27 +118,11 @@ fn ladder_rung(path: &Path) -> Result<analysis::LadderRung> {
         None => scene.across_length() / scene.dx,
     };
     let counts = rec.particle_counts();
-    let mut values = std::collections::BTreeMap::new();
-    if !rec.transport.is_empty() {
-        let frame = analysis::transport_frame(&rec.transport)?;
-        let d = analysis::diffusivity(&frame, true, scene.steady_window)?.ok_or_else(|| BadInput(format!("{}: no d* records", path.display())))?;
-        for (n, v) in [("xx", d.d_star.xx), ("xy", d.d_star.xy), ("yx", d.d_star.yx), ("yy", d.d_star.yy)] {
-            values.insert(format!("d_star.{n}"), v);
-        }
-    } else {
-        let s = analysis::flow(&rec.diagnostics, &scene.flow_setup(), counts, None).ok_or_else(|| BadInput(format!("{}: no /diagnostics records", path.display())))?;
-        let second = poresph::run::session::second_load_path(path);
-        if second.exists() {
-            let rec2 = open(&second)?;
-            let scene2 = rec2.scene()?;
-            let s2 = analysis::flow(&rec2.diagnostics, &scene2.flow_setup(), rec2.particle_counts(), None).ok_or_else(|| BadInput(format!("{}: no /diagnostics records", second.display())))?;
-            let k = poresph::data::PermeabilityTensor::from_loads(scene.nu, scene.force_magnitude(), (scene.drive_direction(), s.darcy_velocity), (scene2.drive_direction(), s2.darcy_velocity));
-            for (n, v) in k.named_values() {
-                values.insert(n.into(), v);
-            }
-        } else if let Some(k) = s.permeability {
-            values.insert("permeability".into(), k);
-        }
+    // the same replay `sweep collect` reads results with, and the same names `converge` keeps
+    let results = poresph::sweep::collect::replay(path)?;
+    let values = poresph::study::converge::ladder_values(&results);
+    if values.is_empty() {
+        return Err(BadInput(format!("{}: no k or d* to extrapolate", path.display())).into());
     }
     Ok(analysis::LadderRung { across, dx: scene.dx, particles: counts.0 + counts.1, wall_seconds: f64::NAN, values, recording: Some(path.display().to_string()) })
 }

@@ -207,7 +207,7 @@ fn main() {
     let cli = Cli::parse();
     if let Err(e) = dispatch(cli) {
         let session = e.downcast_ref::<SessionError>();
-        let bad_input = e.downcast_ref::<SceneError>().is_some() || e.downcast_ref::<poresph::record::RecordError>().is_some() || e.downcast_ref::<cli::BadInput>().is_some() || e.downcast_ref::<poresph::export::ExportError>().is_some() || e.downcast_ref::<poresph::sweep::SweepError>().is_some_and(|s| !matches!(s, poresph::sweep::SweepError::Io { .. })) || session.is_some_and(|s| !matches!(s, SessionError::Run(_)));
+        let bad_input = e.downcast_ref::<SceneError>().is_some() || e.downcast_ref::<poresph::record::RecordError>().is_some() || e.downcast_ref::<cli::BadInput>().is_some() || e.downcast_ref::<poresph::export::ExportError>().is_some() || e.downcast_ref::<poresph::sweep::collect::ReplayError>().is_some() || e.downcast_ref::<poresph::sweep::SweepError>().is_some_and(|s| !matches!(s, poresph::sweep::SweepError::Io { .. })) || session.is_some_and(|s| !matches!(s, SessionError::Run(_)));
         let code = if let Some(c) = run_error(&e).and_then(RunError::exit_code) {
             c
         } else if bad_input {

@@ -270,9 +270,12 @@ fn run(dir: &Path, jobs: usize) -> Result<()> {
                 let name = match (&outcome, std::os::unix::process::ExitStatusExt::signal(&status)) {
                     (Some(o), None) if o.status != Status::Running => o.status.name(),
                     (_, sig) => {
-                        let why = sig.map_or(format!("ended with {status} before writing its outcome"), |s| format!("killed by signal {s}"));
-                        task::write_outcome(dir, t, Status::Killed, why, 0.0)?;
-                        Status::Killed.name()
+                        let (status, why) = match sig {
+                            Some(s) => (Status::Killed, format!("killed by signal {s}")),
+                            None => (Status::Failed, format!("ended with {status} before writing its outcome (see {})", t.log)),
+                        };
+                        task::write_outcome(dir, t, status, why, 0.0)?;
+                        status.name()
                     }
                 };
                 *ended.entry(name).or_default() += 1;

@@ -10,7 +10,7 @@ mod summary;
 pub use diagnostics::{concentration_moments, f64_or_nan, f64s_or_nan, is_edge_cell, tracer_moments, ConcentrationMoments, Diagnostics, Plume, TracerMoments, TracerRecord};
 pub use diffusion::{DStar, DiffusionDiagnostics, MomentsFit, PlumeMoments, ProfileCheck};
 pub use messages::{CellProblemMsg, ConcentrationMsg, EventKind, EventMsg, ParticleKind, ParticlesMsg, ResumeState, TracersMsg};
-pub use summary::{drive_direction, AdvectionScheme, CellDispersion, DiffusionSummary, Directional, FlowSetup, MediumReport, ParticleCounts, PermeabilityTensor, PlumeScales, PlumeSetup, Porosity, RunSummary, SolveMethod, SoundSpeedSource, TransportProblem};
+pub use summary::{drive_direction, results_by_name, AdvectionScheme, CellDispersion, DiffusionSummary, Directional, FlowSetup, MediumReport, ParticleCounts, PermeabilityTensor, PlumeScales, PlumeSetup, Porosity, RunSummary, SolveMethod, SoundSpeedSource, TransportProblem};
 
 /// A number as a person writes it: at most six significant digits, no float noise
 /// (0.05000000000000001 reads 0.05, 2.5e-9 stays 2.5e-9).

@@ -425,3 +425,33 @@ mod tests {
         }
     }
 }
+
+/// Results (a `run --json` object) by dotted name, as a table's columns take them: nested
+/// keys joined by dots (`d_star.xx`, `permeability_tensor.principal.0`), arrays of up to eight
+/// entries by index; longer arrays, nulls, notes and the run's bookkeeping (scene name,
+/// recording paths) left out.
+pub fn results_by_name(v: &serde_json::Value) -> Vec<(String, serde_json::Value)> {
+    fn walk(prefix: &str, v: &serde_json::Value, out: &mut Vec<(String, serde_json::Value)>) {
+        use serde_json::Value;
+        match v {
+            Value::Object(m) => {
+                for (k, x) in m {
+                    if prefix.is_empty() && matches!(k.as_str(), "recording" | "notes" | "scene") || k == "second_load" {
+                        continue;
+                    }
+                    walk(&if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") }, x, out);
+                }
+            }
+            Value::Array(a) if a.len() <= 8 && a.iter().all(|x| x.is_number() || x.is_object()) => {
+                for (i, x) in a.iter().enumerate() {
+                    walk(&format!("{prefix}.{i}"), x, out);
+                }
+            }
+            Value::Array(_) | Value::Null => {}
+            x => out.push((prefix.to_string(), x.clone())),
+        }
+    }
+    let mut out = vec![];
+    walk("", v, &mut out);
+    out
+}

@@ -29,33 +29,20 @@ pub struct Ladder {
     pub result: LadderResult,
 }
 
-/// The results of a run that a ladder extrapolates, named as `run --json` names them.
-pub fn ladder_values(s: &Summary) -> BTreeMap<String, f64> {
-    let mut v = BTreeMap::new();
-    match s {
-        Summary::Flow(f) => {
-            if let Some(k) = &f.permeability_tensor {
-                for (name, x) in k.named_values() {
-                    v.insert(name.into(), x);
-                }
-            } else if let Some(k) = f.permeability {
-                v.insert("permeability".into(), k);
-            }
-            for (name, x) in [("D_L", f.d_l), ("D_T", f.d_t), ("seepage_velocity.L", f.seepage_velocity.as_ref().map(|s| s.l))] {
-                if let Some(x) = x {
-                    v.insert(name.into(), x);
-                }
-            }
-        }
-        Summary::Diffusion(d) => {
-            if let Some(t) = d.d_star {
-                for (name, x) in [("xx", t.xx), ("xy", t.xy), ("yx", t.yx), ("yy", t.yy)] {
-                    v.insert(format!("d_star.{name}"), x);
-                }
-            }
-        }
-    }
-    v
+/// The results of a run (a `run --json` object, live or replayed) that a ladder extrapolates,
+/// by their `run --json` names: the permeability tensor's components and principal values (or
+/// k without a tensor), d*, D_L, D_T and the seepage velocity along the drive.
+pub fn ladder_values(results: &serde_json::Value) -> BTreeMap<String, f64> {
+    let named = crate::data::results_by_name(results);
+    let tensor = named.iter().any(|(k, _)| k.starts_with("permeability_tensor."));
+    named
+        .into_iter()
+        .filter(|(k, _)| {
+            let of_tensor = k.starts_with("permeability_tensor.") && !k.ends_with("theta_deg") && !k.ends_with("asymmetry");
+            of_tensor || (k == "permeability" && !tensor) || k.starts_with("d_star.") || matches!(k.as_str(), "D_L" | "D_T" | "seepage_velocity.L")
+        })
+        .filter_map(|(k, v)| Some((k, v.as_f64()?)))
+        .collect()
 }
 
 /// Runs the ladder for `scene_name` with `sets`: rungs from the coarsest the throat allows (8
@@ -92,7 +79,7 @@ pub fn converge(scene_name: &str, sets: &[String], target: f64, max_rungs: usize
             Summary::Flow(f) => f.particles.fluid + f.particles.boundary,
             Summary::Diffusion(d) => d.particles.fluid + d.particles.boundary,
         };
-        rungs.push(LadderRung { across: n as f64, dx: scene.dx, particles, wall_seconds: start.elapsed().as_secs_f64(), values: ladder_values(&summary), recording: out.map(|p| p.display().to_string()) });
+        rungs.push(LadderRung { across: n as f64, dx: scene.dx, particles, wall_seconds: start.elapsed().as_secs_f64(), values: ladder_values(&serde_json::to_value(&summary).unwrap_or_default()), recording: out.map(|p| p.display().to_string()) });
         result = extrapolate_ladder(&rungs, target);
         if rungs.len() >= 3 && result.met {
             break;

@@ -90,29 +90,6 @@ pub fn replay(path: &Path) -> Result<Value, ReplayError> {
     Ok(v)
 }
 
-/// Nested results flattened to dotted keys; arrays of up to eight numbers by index
-/// (`principal.0`); longer arrays, nulls and the run's own bookkeeping left out.
-fn flatten(prefix: &str, v: &Value, out: &mut Vec<(String, Value)>) {
-    match v {
-        Value::Object(m) => {
-            for (k, x) in m {
-                let key = if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") };
-                if prefix.is_empty() && matches!(k.as_str(), "recording" | "notes" | "second_load" | "scene") {
-                    continue;
-                }
-                flatten(&key, x, out);
-            }
-        }
-        Value::Array(a) if a.len() <= 8 && a.iter().all(|x| x.is_number() || x.is_object()) => {
-            for (i, x) in a.iter().enumerate() {
-                flatten(&format!("{prefix}.{i}"), x, out);
-            }
-        }
-        Value::Array(_) | Value::Null => {}
-        x => out.push((prefix.to_string(), x.clone())),
-    }
-}
-
 /// One row of the table before it is a frame.
 struct Row {
     cells: Vec<(String, Value)>,
@@ -145,9 +122,7 @@ fn row(dir: &Path, m: &Manifest, t: &Task) -> Row {
         cells.push((k.clone(), t.overrides.get(k).cloned().unwrap_or(Value::Null)));
     }
     if let Some(v) = results {
-        let mut flat = vec![];
-        flatten("", &v, &mut flat);
-        cells.extend(flat.into_iter().filter(|(k, _)| k != "wall_seconds"));
+        cells.extend(crate::data::results_by_name(&v).into_iter().filter(|(k, _)| k != "wall_seconds"));
     }
     cells.push(("wall_seconds".into(), outcome.as_ref().map_or(Value::Null, |o| o.wall_seconds.into())));
     Row { cells }
