@@ -183,7 +183,7 @@ pub fn sweep(action: SweepAction) -> Result<()> {
             }
             if let Some(p) = &plot {
                 let m = sweep::read_manifest(&dir)?;
-                crate::plot::figure(p, &crate::plot::Style::default(), &[panel(&df, &m, x.as_deref(), y.as_deref())?])?;
+                crate::plot::figure(p, &crate::plot::Style::default(), &[panel(&df, &dir, &m, x.as_deref(), y.as_deref())?])?;
             }
             if csv.is_none() && parquet.is_none() && plot.is_none() {
                 std::env::set_var("POLARS_FMT_MAX_COLS", "12");
@@ -318,9 +318,27 @@ fn spawn_task(exe: &Path, dir: &Path, t: &sweep::Task, threads: usize) -> Result
     Ok(cmd.spawn()?)
 }
 
+/// The exact value of result `y` for a task whose scene is `s` at porosity `n`, where the
+/// project has one: d* of square and staggered arrays of circles (Rayleigh), of hexagonal ones
+/// (Perrins); k of the square array (Sangani-Acrivos, k = L^2 / drag, n >= 0.25).
+fn exact_value(s: &poresph::Resolved, y: &str, n: f64) -> Option<(f64, &'static str)> {
+    use poresph::scene::{Lattice, Shape};
+    let circles = !s.inclusions.is_empty() && s.inclusions.iter().all(|c| matches!(c.shape, Shape::Circle { .. }));
+    if !circles {
+        return None;
+    }
+    match (y, s.lattice) {
+        ("d_star.xx" | "d_star.yy" | "principal.0" | "principal.1", Lattice::Square | Lattice::Staggered) => Some((poresph::exact::rayleigh_square_d_star(n), "Rayleigh")),
+        ("d_star.xx" | "d_star.yy" | "principal.0" | "principal.1", Lattice::Hexagonal) => Some((poresph::exact::perrins_hexagonal_d_star(n), "Perrins")),
+        ("permeability" | "permeability_tensor.xx" | "permeability_tensor.yy", Lattice::Square) => Some((s.lx * s.lx / poresph::exact::sangani_acrivos_square_drag(1.0 - n)?, "Sangani-Acrivos")),
+        _ => None,
+    }
+}
+
 /// One result against one axis, a line per value of the other axes, the exact curve where the
-/// project has one: Rayleigh / Perrins for d* of the arrays, eq 5.14 for Taylor dispersion.
-fn panel(df: &DataFrame, m: &sweep::Manifest, x: Option<&str>, y: Option<&str>) -> Result<crate::plot::Panel> {
+/// project has one: Rayleigh / Perrins for d* of the arrays, Sangani-Acrivos for k of the
+/// square array (against porosity), eq 5.14 for Taylor dispersion.
+fn panel(df: &DataFrame, dir: &Path, m: &sweep::Manifest, x: Option<&str>, y: Option<&str>) -> Result<crate::plot::Panel> {
     use crate::plot::Line;
     let has = |k: &str| df.column(k).is_ok();
     let numeric = |k: &str| df.column(k).is_ok_and(|c| c.dtype() == &DataType::Float64);
@@ -364,12 +382,22 @@ fn panel(df: &DataFrame, m: &sweep::Manifest, x: Option<&str>, y: Option<&str>) 
         let (px, py): (Vec<f64>, Vec<f64>) = pts.iter().copied().unzip();
         let shown = if name.is_empty() { y.clone() } else { name.clone() };
         lines.push(Line::data(&shown, &px, &py));
-        // the exact values where the project has them
-        if y.starts_with("d_star.") && x == "geometry.porosity" && (y.ends_with("xx") || y.ends_with("yy")) {
-            let exact = if name.contains("hexagonal") { Some(poresph::exact::perrins_hexagonal_d_star as fn(f64) -> f64) } else if name.contains("square") || name.contains("staggered") { Some(poresph::exact::rayleigh_square_d_star as fn(f64) -> f64) } else { None };
-            if let Some(f) = exact {
-                let which = if name.contains("hexagonal") { "Perrins" } else { "Rayleigh" };
-                lines.push(Line::guide(&format!("{which}{}", if name.is_empty() { String::new() } else { format!(" ({name})") }), px.iter().map(|&n| (n, f(n))).collect()));
+        // the exact values where the project has them, from each task's resolved scene
+        if x == "geometry.porosity" {
+            let mut e: Vec<(f64, f64)> = vec![];
+            let mut which = "";
+            for &i in &rows {
+                let t = &m.tasks[i];
+                let Ok(text) = std::fs::read_to_string(dir.join(&t.scene_file)) else { continue };
+                let Ok(scene) = poresph::scene::parse_scene(&text, &[]) else { continue };
+                if let Some((v, w)) = exact_value(&scene, &y, xs[i]) {
+                    e.push((xs[i], v));
+                    which = w;
+                }
+            }
+            if !e.is_empty() {
+                e.sort_by(|a, b| a.0.total_cmp(&b.0));
+                lines.push(Line::guide(&format!("{which}{}", if name.is_empty() { String::new() } else { format!(" ({name})") }), e));
             }
         }
         if y == "plume_scales.D_L_over_d0" && has("plume_scales.peclet") {
@@ -380,5 +408,25 @@ fn panel(df: &DataFrame, m: &sweep::Manifest, x: Option<&str>, y: Option<&str>) 
         }
     }
     let loglog = y == "permeability" && x == "geometry.porosity";
-    Ok(crate::plot::Panel { title: format!("{}: {y} against {x}", m.name), subtitle: m.description.clone(), x_label: x.clone(), y_label: y.clone(), loglog, lines })
+    Ok(crate::plot::Panel { title: format!("{}: {y} against {x}", m.name), subtitle: m.description.clone(), x_label: with_unit(&x), y_label: with_unit(&y), loglog, lines })
+}
+
+/// An axis label: the key, with its unit where the key says it.
+fn with_unit(key: &str) -> String {
+    let unit = match key {
+        "permeability" => "m^2",
+        "D_L" | "D_T" => "m^2/s",
+        k if k.starts_with("permeability_tensor.") && !k.ends_with("theta_deg") && !k.ends_with("asymmetry") => "m^2",
+        "hydraulic_conductivity" | "u_max" => "m/s",
+        k if k.starts_with("seepage_velocity.") || k.starts_with("darcy_velocity.") => "m/s",
+        "drive.force" => "m/s^2",
+        "fluid.sound_speed" => "m/s",
+        "wall_seconds" => "s",
+        _ => "",
+    };
+    if unit.is_empty() {
+        key.to_string()
+    } else {
+        format!("{key} ({unit})")
+    }
 }

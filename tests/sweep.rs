@@ -111,6 +111,12 @@ fn a_local_sweep_collects_what_run_prints() {
             assert_eq!(collected, printed, "task {}: d_star.{k}", r["task"]);
         }
     }
+    // the chart of the table (d* against porosity, one line per scene); a bad column is named
+    let png = dir.join("dstar.png");
+    let (code, msg) = poresph(&["sweep", "collect", dir.to_str().unwrap(), "--plot", png.to_str().unwrap()]);
+    assert_eq!(code, 0, "{msg}");
+    let (code, msg) = poresph(&["sweep", "collect", dir.to_str().unwrap(), "--plot", png.to_str().unwrap(), "--y", "no.such.column"]);
+    assert!(code == 2 && msg.contains("no.such.column") && msg.contains("d_star.xx"), "{msg}");
     // a second run has nothing left to do
     let (code, msg) = poresph(&["sweep", "run", dir.to_str().unwrap()]);
     assert!(code == 0 && msg.contains("0 of 8 tasks to run"), "{msg}");
