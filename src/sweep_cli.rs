@@ -123,6 +123,10 @@ pub fn sweep(action: SweepAction) -> Result<()> {
                     eprintln!("task {id}: done already");
                     Ok(())
                 }
+                task::Ran::Busy => {
+                    eprintln!("task {id}: another process is running it (it holds the task's lock); left to it");
+                    std::process::exit(BUSY)
+                }
                 task::Ran::Ran(o) => {
                     eprintln!("task {id}: {} ({:.1} s){}", o.status.name(), o.wall_seconds, if o.message.is_empty() { String::new() } else { format!(": {}", o.message) });
                     match o.status {
@@ -200,6 +204,9 @@ pub fn sweep(action: SweepAction) -> Result<()> {
     }
 }
 
+/// The exit code of `sweep task` when another process holds the task (EX_TEMPFAIL).
+const BUSY: i32 = 75;
+
 /// The exit code of `sweep task` per outcome, as `run` would give it.
 fn exit_code(s: Status) -> i32 {
     match s {
@@ -268,6 +275,7 @@ fn run(dir: &Path, jobs: usize) -> Result<()> {
                 let t = &m.tasks[id];
                 let outcome = sweep::read_outcome(dir, t);
                 let name = match (&outcome, std::os::unix::process::ExitStatusExt::signal(&status)) {
+                    _ if status.code() == Some(BUSY) => "busy elsewhere",
                     (Some(o), None) if o.status != Status::Running => o.status.name(),
                     (_, sig) => {
                         let (status, why) = match sig {

@@ -251,3 +251,35 @@ fn table_4_2_sweep_agrees_with_rayleigh_and_perrins() {
         }
     }
 }
+
+/// A task already running elsewhere (a Slurm array and a local `sweep run` over one folder) is
+/// left to it: the second process exits 75 without touching the outcome; a task whose run
+/// finished but whose outcome was lost is marked ok without running again.
+#[test]
+fn a_task_runs_in_one_process_at_a_time() {
+    let d = scratch("lock");
+    let text = "scene = \"square-lattice\"\nmax_steps = 800\n[set]\n\"resolution.length\" = \"cell\"\n\"resolution.across\" = 40\n[axes]\n\"geometry.porosity\" = [0.6]\n";
+    let f = write(&d, "s.toml", text);
+    let dir = d.join("plan");
+    assert_eq!(poresph(&["sweep", "plan", &f, "--out", dir.to_str().unwrap()]).0, 0);
+    let mut first = Command::new(EXE).args(["sweep", "task", dir.to_str().unwrap(), "0", "--threads", "1"]).stderr(std::process::Stdio::null()).spawn().unwrap();
+    let outcome = dir.join("tasks/0000/outcome.json");
+    let t0 = std::time::Instant::now();
+    while !std::fs::read_to_string(&outcome).is_ok_and(|t| t.contains("running")) {
+        assert!(t0.elapsed().as_secs() < 30, "the first task never started");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let (code, msg) = poresph(&["sweep", "task", dir.to_str().unwrap(), "0", "--threads", "1"]);
+    let busy_while_running = first.try_wait().unwrap().is_none();
+    assert!(first.wait().unwrap().success());
+    if busy_while_running {
+        assert!(code == 75 && msg.contains("another process"), "{code}: {msg}");
+    }
+    assert!(std::fs::read_to_string(&outcome).unwrap().contains("\"ok\""));
+    // the outcome lost after the run finished: ok again without a second run
+    std::fs::remove_file(&outcome).unwrap();
+    let t1 = std::time::Instant::now();
+    let (code, msg) = poresph(&["sweep", "task", dir.to_str().unwrap(), "0", "--threads", "1"]);
+    assert!(code == 0 && msg.contains("ok (0.0 s)"), "{msg}");
+    assert!(t1.elapsed().as_secs_f64() < 5.0);
+}

@@ -38,6 +38,8 @@ pub fn is_done(dir: &Path, t: &Task) -> bool {
 pub enum Ran {
     /// It was done already.
     Skipped,
+    /// Another process is running it now (it holds the task's lock).
+    Busy,
     /// It ran (or resumed) to this outcome.
     Ran(Outcome),
 }
@@ -76,8 +78,17 @@ pub fn run_task(dir: &Path, id: usize) -> Result<Ran, SweepError> {
     if is_done(dir, &t) {
         return Ok(Ran::Skipped);
     }
+    // one process per task: a Slurm array and a `sweep run` over the same folder never run a
+    // task twice at once (the lock goes with the process, however it ends)
+    let Some(_lock) = TaskLock::take(&dir.join(&t.outcome).with_extension("lock"))? else {
+        return Ok(Ran::Busy);
+    };
     let started = std::time::Instant::now();
     let rec = dir.join(&t.recording);
+    if finished(&rec) {
+        // the run ended and only its outcome was lost (a kill in between)
+        return Ok(Ran::Ran(write_outcome(dir, &t, Status::Ok, String::new(), 0.0)?));
+    }
     let scene_path = dir.join(&t.scene_file);
     let text = std::fs::read_to_string(&scene_path).map_err(|source| SweepError::Io { action: "read", path: scene_path.display().to_string(), source })?;
     let scene = match crate::scene::parse_scene(&text, &[]) {
@@ -112,6 +123,35 @@ pub fn run_task(dir: &Path, id: usize) -> Result<Ran, SweepError> {
         Err(e) => (classify(&e), e.to_string()),
     };
     Ok(Ran::Ran(write_outcome(dir, &t, status, message, wall)?))
+}
+
+/// A recording (and its second load, for a tensor) that was closed after its run finished.
+fn finished(rec: &Path) -> bool {
+    let done = |p: &Path| Recording::open(p).is_ok_and(|r| r.complete && r.events.iter().any(|e| e.kind == EventKind::Finished));
+    if !done(rec) {
+        return false;
+    }
+    let tensor = Recording::open(rec).ok().and_then(|r| r.scene().ok()).is_some_and(|s| s.tensor && s.second_load().is_ok());
+    !tensor || done(&second_load_path(rec))
+}
+
+/// An exclusive advisory lock on a file, released when dropped or when the process ends.
+struct TaskLock(#[allow(dead_code)] std::fs::File);
+
+impl TaskLock {
+    /// The lock, or None when another process holds it.
+    fn take(path: &Path) -> Result<Option<TaskLock>, SweepError> {
+        let f = std::fs::OpenOptions::new().create(true).truncate(false).write(true).open(path).map_err(|source| SweepError::Io { action: "open", path: path.display().to_string(), source })?;
+        #[cfg(unix)]
+        {
+            use std::os::unix::io::AsRawFd;
+            // SAFETY: flock on a descriptor this File owns
+            if unsafe { libc::flock(f.as_raw_fd(), libc::LOCK_EX | libc::LOCK_NB) } != 0 {
+                return Ok(None);
+            }
+        }
+        Ok(Some(TaskLock(f)))
+    }
 }
 
 /// The outcome a failed run gets.
