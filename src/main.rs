@@ -1,5 +1,7 @@
 //! The `poresph` command line. Library errors are typed; they become exit codes here:
-//! 2 for bad input, 3 for a run that went unstable, 1 for anything else.
+//! 2 for bad input, 3 for a run that went unstable, 4 for a recording that could not be
+//! written, 128 + the signal for a run stopped by SIGTERM or SIGINT, 1 for anything else
+//! (`sweep task` adds 75: the task is running in another process).
 
 use anyhow::Result;
 use clap::{Parser, Subcommand};

@@ -311,6 +311,12 @@ fn spawn_task(exe: &Path, dir: &Path, t: &sweep::Task, threads: usize) -> Result
     let log = std::fs::File::create(&log_path).with_context(|| format!("cannot create {}", log_path.display()))?;
     let mut cmd = std::process::Command::new(exe);
     cmd.args(["sweep", "task"]).arg(dir).arg(t.id.to_string()).args(["--threads", &threads.to_string()]).stdin(std::process::Stdio::null()).stdout(log.try_clone()?).stderr(log);
+    {
+        use std::os::unix::process::CommandExt;
+        // a group of its own: a Ctrl-C at the terminal reaches the sweep alone, which passes on
+        // one SIGTERM (a second signal would end a task before it closes its recording)
+        cmd.process_group(0);
+    }
     #[cfg(target_os = "linux")]
     {
         use std::os::unix::process::CommandExt;

@@ -198,7 +198,9 @@ fn a_resumed_run_ends_bit_for_bit_like_an_uninterrupted_one() {
     let b = json(&args);
     assert_eq!(b["steps"], 1000);
     assert!(a["steps"].as_u64().unwrap() > 1000, "the full run must go past the cut");
-    let c = json(&["run", "--resume", part.to_str().unwrap(), "--out", cont.to_str().unwrap(), "--json"]);
+    // the cut run's --max-steps 1000 is recorded and a resume keeps it (tests/hardening.rs);
+    // a larger cap lets the continuation run to the scene's own end
+    let c = json(&["run", "--resume", part.to_str().unwrap(), "--max-steps", "100000", "--out", cont.to_str().unwrap(), "--json"]);
     assert_eq!(results(c), results(a), "final results after resuming");
     assert_eq!(last_message(&cont, "/particles"), last_message(&full, "/particles"), "final /particles snapshot");
     // the continued recording replays like the uninterrupted one
