@@ -93,10 +93,8 @@ pub fn sweeps() -> Result<()> {
     let w = sweep::builtin_names().map(str::len).max().unwrap_or(0);
     println!("{:<w$}  {:>5}  description", "sweep", "tasks");
     for name in sweep::builtin_names() {
-        let text = sweep::builtin_text(name).unwrap_or_default();
-        let file: sweep::SweepFile = toml::from_str(text)?;
-        let (m, _) = sweep::expand(name, text, None)?;
-        println!("{name:<w$}  {:>5}  {}", m.tasks.len(), file.description);
+        let (m, _) = sweep::expand(name, sweep::builtin_text(name).unwrap_or_default(), None)?;
+        println!("{name:<w$}  {:>5}  {}", m.tasks.len(), m.description);
     }
     Ok(())
 }

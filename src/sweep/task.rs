@@ -127,12 +127,13 @@ pub fn run_task(dir: &Path, id: usize) -> Result<Ran, SweepError> {
 
 /// A recording (and its second load, for a tensor) that was closed after its run finished.
 fn finished(rec: &Path) -> bool {
-    let done = |p: &Path| Recording::open(p).is_ok_and(|r| r.complete && r.events.iter().any(|e| e.kind == EventKind::Finished));
-    if !done(rec) {
+    let done = |r: &Recording| r.complete && r.events.iter().any(|e| e.kind == EventKind::Finished);
+    let Ok(first) = Recording::open(rec) else { return false };
+    if !done(&first) {
         return false;
     }
-    let tensor = Recording::open(rec).ok().and_then(|r| r.scene().ok()).is_some_and(|s| s.tensor && s.second_load().is_ok());
-    !tensor || done(&second_load_path(rec))
+    let tensor = first.scene().is_ok_and(|s| s.tensor && s.second_load().is_ok());
+    !tensor || Recording::open(&second_load_path(rec)).is_ok_and(|r| done(&r))
 }
 
 /// An exclusive advisory lock on a file, released when dropped or when the process ends.
