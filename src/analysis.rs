@@ -1,10 +1,13 @@
 //! Offline analysis: pure functions from recorded messages to polars DataFrames, and from
 //! DataFrames to results. Nothing here reads files or knows the solver.
 
-use crate::data::TracerRecord;
-use crate::data::{Directional, FlowSetup, ParticleCounts, ParticleKind, ParticlesMsg, PlumeScales, PlumeSetup, Porosity, RunSummary};
-use crate::exact::{channel_profile_error, Channel};
 use crate::data::Diagnostics;
+use crate::data::TracerRecord;
+use crate::data::{
+    Directional, FlowSetup, ParticleCounts, ParticleKind, ParticlesMsg, PlumeScales, PlumeSetup,
+    Porosity, RunSummary,
+};
+use crate::exact::{channel_profile_error, Channel};
 use polars::prelude::*;
 use serde::Serialize;
 
@@ -54,23 +57,44 @@ pub fn moments_frame(tracers: &[TracerRecord]) -> PolarsResult<DataFrame> {
 /// Rows with `from <= time <= to`.
 pub fn window(df: &DataFrame, from: Option<f64>, to: Option<f64>) -> PolarsResult<DataFrame> {
     let t = df.column("time")?.f64()?;
-    let mask: BooleanChunked = t.iter().map(|v| v.map(|v| from.is_none_or(|f| v >= f) && to.is_none_or(|e| v <= e))).collect();
+    let mask: BooleanChunked = t
+        .iter()
+        .map(|v| v.map(|v| from.is_none_or(|f| v >= f) && to.is_none_or(|e| v <= e)))
+        .collect();
     df.filter(&mask)
 }
 
 /// A column as a plain vector.
 pub fn values(df: &DataFrame, name: &str) -> PolarsResult<Vec<f64>> {
-    Ok(df.column(name)?.f64()?.iter().map(|v| v.unwrap_or(f64::NAN)).collect())
+    Ok(df
+        .column(name)?
+        .f64()?
+        .iter()
+        .map(|v| v.unwrap_or(f64::NAN))
+        .collect())
 }
 
 /// Flow results from the diagnostics, the same numbers `run --json` prints: the final record,
 /// with steady state found by the same test as the live run.
-pub fn flow(diag: &[Diagnostics], scene: &FlowSetup, particles: (usize, usize), profile_error: Option<f64>) -> Option<RunSummary> {
+pub fn flow(
+    diag: &[Diagnostics],
+    scene: &FlowSetup,
+    particles: (usize, usize),
+    profile_error: Option<f64>,
+) -> Option<RunSummary> {
     let e = scene.drive_direction();
     let steady_time = scene.steady_tol.and_then(|tol| {
-        (1..=diag.len()).find(|&n| is_steady(&diag[..n], e, scene.steady_window, tol)).map(|n| diag[n - 1].time)
+        (1..=diag.len())
+            .find(|&n| is_steady(&diag[..n], e, scene.steady_window, tol))
+            .map(|n| diag[n - 1].time)
     });
-    let mut s = flow_summary(scene, particles, flow_record(diag, steady_time)?, steady_time, profile_error);
+    let mut s = flow_summary(
+        scene,
+        particles,
+        flow_record(diag, steady_time)?,
+        steady_time,
+        profile_error,
+    );
     (s.steps, s.time) = (diag.last()?.step, diag.last()?.time);
     add_plume_results(&mut s, diag, scene);
     Some(s)
@@ -93,7 +117,9 @@ pub const G: f64 = 9.81;
 /// Relative change of the Darcy velocity along `e` over the trailing window below `tol`.
 pub fn is_steady(history: &[Diagnostics], e: [f64; 2], window: f64, tol: f64) -> bool {
     let along = |d: &Diagnostics| d.darcy_velocity[0] * e[0] + d.darcy_velocity[1] * e[1];
-    let Some(last) = history.last() else { return false };
+    let Some(last) = history.last() else {
+        return false;
+    };
     let (t, v) = (last.time, along(last));
     if t < window || v == 0.0 {
         return false;
@@ -102,13 +128,23 @@ pub fn is_steady(history: &[Diagnostics], e: [f64; 2], window: f64, tol: f64) ->
     // within tol of the last: comparing the two ends alone passes an oscillating transient
     // where it crosses its own earlier value (the square lattice at 60 across stopped on an
     // undershoot 1% below its plateau that way)
-    let Some(start) = history.iter().rposition(|d| d.time <= t - window) else { return false };
-    history[start..].iter().all(|d| ((v - along(d)) / v).abs() < tol)
+    let Some(start) = history.iter().rposition(|d| d.time <= t - window) else {
+        return false;
+    };
+    history[start..]
+        .iter()
+        .all(|d| ((v - along(d)) / v).abs() < tol)
 }
 
 /// The final flow results from the last diagnostics record: shared by `run` and by the replay
 /// (`analyze flow`), so the two agree by construction.
-pub fn flow_summary(s: &FlowSetup, particles: (usize, usize), d: &Diagnostics, steady_time: Option<f64>, profile_error: Option<f64>) -> RunSummary {
+pub fn flow_summary(
+    s: &FlowSetup,
+    particles: (usize, usize),
+    d: &Diagnostics,
+    steady_time: Option<f64>,
+    profile_error: Option<f64>,
+) -> RunSummary {
     let e = s.drive_direction();
     let v_along = d.darcy_velocity[0] * e[0] + d.darcy_velocity[1] * e[1];
     let f = s.force[0].hypot(s.force[1]);
@@ -123,7 +159,10 @@ pub fn flow_summary(s: &FlowSetup, particles: (usize, usize), d: &Diagnostics, s
     };
     RunSummary {
         scene: s.name.clone(),
-        particles: ParticleCounts { fluid: particles.0, boundary: particles.1 },
+        particles: ParticleCounts {
+            fluid: particles.0,
+            boundary: particles.1,
+        },
         steps: d.step,
         time: d.time,
         wall_seconds: f64::NAN,
@@ -137,7 +176,10 @@ pub fn flow_summary(s: &FlowSetup, particles: (usize, usize), d: &Diagnostics, s
         max_density_deviation: d.max_density_deviation,
         velocity_noise: d.velocity_noise,
         min_separation: d.min_separation,
-        porosity: Porosity { nominal: s.nominal_porosity, represented: d.porosity_represented },
+        porosity: Porosity {
+            nominal: s.nominal_porosity,
+            represented: d.porosity_represented,
+        },
         darcy_check_error,
         steady: steady_time.is_some(),
         steady_time,
@@ -220,7 +262,9 @@ pub fn snapshot_profile_error(p: &ParticlesMsg, channel: Channel, time: f64) -> 
     if (p.time - time).abs() > 1e-12 * time.abs().max(1.0) {
         return None;
     }
-    let fluid: Vec<usize> = (0..p.id.len()).filter(|&i| ParticleKind::from_code(p.kind[i]) != Some(ParticleKind::Boundary)).collect();
+    let fluid: Vec<usize> = (0..p.id.len())
+        .filter(|&i| ParticleKind::from_code(p.kind[i]) != Some(ParticleKind::Boundary))
+        .collect();
     let y: Vec<f64> = fluid.iter().map(|&i| p.y[i]).collect();
     let u: Vec<f64> = fluid.iter().map(|&i| p.vx[i]).collect();
     Some(channel_profile_error(channel, p.time, &y, &u))
@@ -236,8 +280,20 @@ pub fn snapshot_profile_error(p: &ParticlesMsg, channel: Channel, time: f64) -> 
 /// circle (periodic images included). The background pressure integrates to zero. This is a
 /// measurement of the computed pressure and velocity fields, independent of the boundary
 /// particles' forces that the recorded drag sums.
-pub fn drag_from_stress(p: &ParticlesMsg, centre: [f64; 2], cylinder: f64, contour: f64, reach: f64, points: usize, rho0: f64, nu: f64, force: [f64; 2]) -> Option<[f64; 2]> {
-    let fluid: Vec<usize> = (0..p.id.len()).filter(|&i| ParticleKind::from_code(p.kind[i]) == Some(ParticleKind::Fluid)).collect();
+pub fn drag_from_stress(
+    p: &ParticlesMsg,
+    centre: [f64; 2],
+    cylinder: f64,
+    contour: f64,
+    reach: f64,
+    points: usize,
+    rho0: f64,
+    nu: f64,
+    force: [f64; 2],
+) -> Option<[f64; 2]> {
+    let fluid: Vec<usize> = (0..p.id.len())
+        .filter(|&i| ParticleKind::from_code(p.kind[i]) == Some(ParticleKind::Fluid))
+        .collect();
     let mu = rho0 * nu;
     let image = |d: f64, l: f64| d - l * (d / l).round();
     let dl = 2.0 * std::f64::consts::PI * contour / points as f64;
@@ -263,14 +319,20 @@ pub fn drag_from_stress(p: &ParticlesMsg, centre: [f64; 2], cylinder: f64, conto
         let c = m.cholesky()?.solve(&rhs);
         let pressure = c[(0, 0)];
         // gradient entries g[a][b] = d u_a / d x_b
-        let g = [[c[(1, 1)] / reach, c[(2, 1)] / reach], [c[(1, 2)] / reach, c[(2, 2)] / reach]];
+        let g = [
+            [c[(1, 1)] / reach, c[(2, 1)] / reach],
+            [c[(1, 2)] / reach, c[(2, 2)] / reach],
+        ];
         for a in 0..2 {
             let viscous = (0..2).map(|b| mu * (g[a][b] + g[b][a]) * n[b]).sum::<f64>();
             total[a] += (-pressure * n[a] + viscous) * dl;
         }
     }
     let annulus = std::f64::consts::PI * (contour * contour - cylinder * cylinder);
-    Some([total[0] + rho0 * force[0] * annulus, total[1] + rho0 * force[1] * annulus])
+    Some([
+        total[0] + rho0 * force[0] * annulus,
+        total[1] + rho0 * force[1] * annulus,
+    ])
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -284,8 +346,22 @@ pub struct Tortuosity {
 pub fn tortuosity(mom: &DataFrame) -> PolarsResult<Option<Tortuosity>> {
     let t = values(mom, "time")?;
     let tau = values(mom, "tortuosity")?;
-    let n = mom.column("count")?.u64()?.iter().last().flatten().unwrap_or(0);
-    Ok(t.iter().zip(&tau).rev().find(|(_, v)| v.is_finite()).map(|(&time, &tortuosity)| Tortuosity { tortuosity, time, tracers: n }))
+    let n = mom
+        .column("count")?
+        .u64()?
+        .iter()
+        .last()
+        .flatten()
+        .unwrap_or(0);
+    Ok(t.iter()
+        .zip(&tau)
+        .rev()
+        .find(|(_, v)| v.is_finite())
+        .map(|(&time, &tortuosity)| Tortuosity {
+            tortuosity,
+            time,
+            tracers: n,
+        }))
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -305,7 +381,10 @@ pub fn seepage(mom: &DataFrame, diag: &DataFrame, e: [f64; 2]) -> PolarsResult<O
     if t.len() < 2 {
         return Ok(None);
     }
-    let (Some((vl, _, _)), Some((vt, _, _))) = (linear_fit(&t, &values(mom, "m1_L")?), linear_fit(&t, &values(mom, "m1_T")?)) else {
+    let (Some((vl, _, _)), Some((vt, _, _))) = (
+        linear_fit(&t, &values(mom, "m1_L")?),
+        linear_fit(&t, &values(mom, "m1_T")?),
+    ) else {
         return Ok(None);
     };
     let (from, to) = (t[0], t[t.len() - 1]);
@@ -313,7 +392,10 @@ pub fn seepage(mom: &DataFrame, diag: &DataFrame, e: [f64; 2]) -> PolarsResult<O
     let (vx, vy) = (values(&d, "v_x")?, values(&d, "v_y")?);
     let n = vx.len().max(1) as f64;
     let (mx, my) = (vx.iter().sum::<f64>() / n, vy.iter().sum::<f64>() / n);
-    let darcy = Directional { l: mx * e[0] + my * e[1], t: -mx * e[1] + my * e[0] };
+    let darcy = Directional {
+        l: mx * e[0] + my * e[1],
+        t: -mx * e[1] + my * e[0],
+    };
     Ok(Some(Seepage {
         effective_porosity: darcy.l / vl,
         seepage_velocity: Directional { l: vl, t: vt },
@@ -367,9 +449,15 @@ pub fn dispersion(mom: &DataFrame) -> PolarsResult<Option<Dispersion>> {
         return Ok(None);
     }
     let loglog = |m: &[f64]| {
-        let (x, y): (Vec<f64>, Vec<f64>) =
-            tr.iter().zip(m).filter(|(a, b)| **a > 0.0 && **b > 0.0).map(|(a, b)| (a.ln(), b.ln())).unzip();
-        linear_fit(&x, &y).map(|(s, _, r)| (s, r)).unwrap_or((f64::NAN, f64::NAN))
+        let (x, y): (Vec<f64>, Vec<f64>) = tr
+            .iter()
+            .zip(m)
+            .filter(|(a, b)| **a > 0.0 && **b > 0.0)
+            .map(|(a, b)| (a.ln(), b.ln()))
+            .unzip();
+        linear_fit(&x, &y)
+            .map(|(s, _, r)| (s, r))
+            .unwrap_or((f64::NAN, f64::NAN))
     };
     let (slope, r) = loglog(&values(mom, "dm2_L")?);
     let (slope_t, r_t) = loglog(&values(mom, "dm2_T")?);
@@ -410,7 +498,9 @@ pub struct RunningWindow {
 pub fn running_dispersion(mom: &DataFrame, n: usize) -> PolarsResult<Vec<RunningWindow>> {
     let (t, tr) = (values(mom, "time")?, values(mom, "t_rel")?);
     let (ml, mt) = (values(mom, "m2_L")?, values(mom, "m2_T")?);
-    let Some(&end) = tr.last() else { return Ok(vec![]) };
+    let Some(&end) = tr.last() else {
+        return Ok(vec![]);
+    };
     let n = n.max(1);
     let mut out = vec![];
     for k in 0..n {
@@ -421,8 +511,15 @@ pub fn running_dispersion(mom: &DataFrame, n: usize) -> PolarsResult<Vec<Running
         }
         let pick = |v: &[f64]| idx.iter().map(|&i| v[i]).collect::<Vec<f64>>();
         let tt = pick(&t);
-        if let (Some((d_l, _)), Some((d_t, _))) = (d_from_m2(&tt, &pick(&ml)), d_from_m2(&tt, &pick(&mt))) {
-            out.push(RunningWindow { from: a, to: b, d_l, d_t });
+        if let (Some((d_l, _)), Some((d_t, _))) =
+            (d_from_m2(&tt, &pick(&ml)), d_from_m2(&tt, &pick(&mt)))
+        {
+            out.push(RunningWindow {
+                from: a,
+                to: b,
+                d_l,
+                d_t,
+            });
         }
     }
     Ok(out)
@@ -450,15 +547,30 @@ pub struct Approach {
 pub fn approach(running: &[RunningWindow], d_l_cell: Option<f64>, tol: f64) -> Option<Approach> {
     let last = running.last()?;
     let tail = &running[running.len().saturating_sub(3)..];
-    let (lo, hi) = tail.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), w| (a.min(w.d_l), b.max(w.d_l)));
+    let (lo, hi) = tail
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), w| {
+            (a.min(w.d_l), b.max(w.d_l))
+        });
     let mean = tail.iter().map(|w| w.d_l).sum::<f64>() / tail.len() as f64;
     let last_change = (hi - lo) / mean.abs().max(1e-300);
-    Some(Approach { last_change, levelled_off: tail.len() == 3 && last_change < tol, windows: running.len(), d_l_cell, last_over_cell: d_l_cell.map(|c| last.d_l / c) })
+    Some(Approach {
+        last_change,
+        levelled_off: tail.len() == 3 && last_change < tol,
+        windows: running.len(),
+        d_l_cell,
+        last_over_cell: d_l_cell.map(|c| last.d_l / c),
+    })
 }
 
 /// What the approach says in words, for the notes.
 pub fn approach_note(a: &Approach, tol: f64) -> String {
-    let cell = a.last_over_cell.map_or(String::new(), |r| format!("; its last window is {:+.2}% from the cell problem's long-time value", 100.0 * (r - 1.0)));
+    let cell = a.last_over_cell.map_or(String::new(), |r| {
+        format!(
+            "; its last window is {:+.2}% from the cell problem's long-time value",
+            100.0 * (r - 1.0)
+        )
+    });
     if a.windows < 3 {
         format!("the running D_L cannot be judged: {} window(s) hold three records or more (need 3; record more often, or lower --windows){cell}", a.windows)
     } else if a.levelled_off {
@@ -488,22 +600,32 @@ pub struct CarrierSpacing {
 
 pub fn carrier_spacing(p: &ParticlesMsg, dx: f64) -> CarrierSpacing {
     use rayon::prelude::*;
-    let fluid: Vec<usize> = (0..p.x.len()).filter(|&i| p.kind[i] != crate::data::ParticleKind::Boundary.code()).collect();
+    let fluid: Vec<usize> = (0..p.x.len())
+        .filter(|&i| p.kind[i] != crate::data::ParticleKind::Boundary.code())
+        .collect();
     let (lx, ly) = (p.lx, p.ly);
     let mut nn: Vec<f64> = fluid
         .par_iter()
         .map(|&a| {
-            fluid.iter().filter(|&&b| b != a).fold(f64::INFINITY, |m, &b| {
-                let (mut dx_, mut dy_) = (p.x[a] - p.x[b], p.y[a] - p.y[b]);
-                dx_ -= lx * (dx_ / lx).round();
-                dy_ -= ly * (dy_ / ly).round();
-                m.min(dx_.hypot(dy_))
-            }) / dx
+            fluid
+                .iter()
+                .filter(|&&b| b != a)
+                .fold(f64::INFINITY, |m, &b| {
+                    let (mut dx_, mut dy_) = (p.x[a] - p.x[b], p.y[a] - p.y[b]);
+                    dx_ -= lx * (dx_ / lx).round();
+                    dy_ -= ly * (dy_ / ly).round();
+                    m.min(dx_.hypot(dy_))
+                })
+                / dx
         })
         .collect();
     nn.sort_by(f64::total_cmp);
     let n = nn.len().max(1);
-    let q = |f: f64| nn.get(((f * n as f64) as usize).min(n - 1)).copied().unwrap_or(f64::NAN);
+    let q = |f: f64| {
+        nn.get(((f * n as f64) as usize).min(n - 1))
+            .copied()
+            .unwrap_or(f64::NAN)
+    };
     let speed: Vec<f64> = fluid.iter().map(|&i| p.vx[i].hypot(p.vy[i])).collect();
     let top = speed.iter().cloned().fold(0.0, f64::max);
     CarrierSpacing {
@@ -553,14 +675,27 @@ pub fn cell_summary(m: &crate::data::CellProblemMsg) -> CellSummary {
     let e = crate::data::drive_direction(m.mean_velocity);
     let (d_l, d_t) = m.dispersion_tensor.along_and_across(e);
     let vol: f64 = m.volume.iter().sum();
-    let rms = |b: &[f64]| (b.iter().zip(&m.volume).map(|(b, v)| v * b * b).sum::<f64>() / vol).sqrt();
-    CellSummary { d0: m.d0, dispersion_tensor: m.dispersion_tensor, d_l, d_t, mean_velocity: m.mean_velocity, grid_peclet: m.grid_peclet, carriers: m.x.len(), b_rms: [rms(&m.b_x), rms(&m.b_y)] }
+    let rms =
+        |b: &[f64]| (b.iter().zip(&m.volume).map(|(b, v)| v * b * b).sum::<f64>() / vol).sqrt();
+    CellSummary {
+        d0: m.d0,
+        dispersion_tensor: m.dispersion_tensor,
+        d_l,
+        d_t,
+        mean_velocity: m.mean_velocity,
+        grid_peclet: m.grid_peclet,
+        carriers: m.x.len(),
+        b_rms: [rms(&m.b_x), rms(&m.b_y)],
+    }
 }
 
 /// The /transport series of a diffusion run as a DataFrame (one row per record).
 pub fn transport_frame(d: &[crate::data::DiffusionDiagnostics]) -> PolarsResult<DataFrame> {
-    let col = |f: &dyn Fn(&crate::data::DiffusionDiagnostics) -> f64| d.iter().map(f).collect::<Vec<f64>>();
-    let ds = |f: &dyn Fn(&crate::data::DStar) -> f64| col(&|x| x.d_star.as_ref().map_or(f64::NAN, f));
+    let col = |f: &dyn Fn(&crate::data::DiffusionDiagnostics) -> f64| {
+        d.iter().map(f).collect::<Vec<f64>>()
+    };
+    let ds =
+        |f: &dyn Fn(&crate::data::DStar) -> f64| col(&|x| x.d_star.as_ref().map_or(f64::NAN, f));
     df!(
         "time" => col(&|x| x.time),
         "step" => d.iter().map(|x| x.step).collect::<Vec<u64>>(),
@@ -592,28 +727,65 @@ pub struct Diffusivity {
     pub records: usize,
 }
 
-pub fn diffusivity(frame: &DataFrame, converged: bool, window: f64) -> PolarsResult<Option<Diffusivity>> {
+pub fn diffusivity(
+    frame: &DataFrame,
+    converged: bool,
+    window: f64,
+) -> PolarsResult<Option<Diffusivity>> {
     let t = values(frame, "time")?;
     let step = frame.column("step")?.u64()?;
-    let cols = [values(frame, "d_xx")?, values(frame, "d_yy")?, values(frame, "d_xy")?, values(frame, "d_yx")?];
-    let Some(last) = (0..t.len()).rev().find(|&i| cols[0][i].is_finite()) else { return Ok(None) };
-    let d = crate::data::DStar { xx: cols[0][last], yy: cols[1][last], xy: cols[2][last], yx: cols[3][last] };
-    let last_change = (0..last).rev().find(|&i| t[i] <= t[last] - window && cols[0][i].is_finite()).or((last > 0).then_some(0)).map(|i| {
-        let scale = d.xx.abs().max(d.yy.abs());
-        cols.iter().map(|c| (c[last] - c[i]).abs()).fold(0.0, f64::max) / scale
-    });
+    let cols = [
+        values(frame, "d_xx")?,
+        values(frame, "d_yy")?,
+        values(frame, "d_xy")?,
+        values(frame, "d_yx")?,
+    ];
+    let Some(last) = (0..t.len()).rev().find(|&i| cols[0][i].is_finite()) else {
+        return Ok(None);
+    };
+    let d = crate::data::DStar {
+        xx: cols[0][last],
+        yy: cols[1][last],
+        xy: cols[2][last],
+        yx: cols[3][last],
+    };
+    let last_change = (0..last)
+        .rev()
+        .find(|&i| t[i] <= t[last] - window && cols[0][i].is_finite())
+        .or((last > 0).then_some(0))
+        .map(|i| {
+            let scale = d.xx.abs().max(d.yy.abs());
+            cols.iter()
+                .map(|c| (c[last] - c[i]).abs())
+                .fold(0.0, f64::max)
+                / scale
+        });
     let (principal, theta_deg) = d.principal();
-    Ok(Some(Diffusivity { d_star: d, principal, theta_deg, time: t[last], step: step.get(last).unwrap_or(0), converged, last_change, records: t.len() }))
+    Ok(Some(Diffusivity {
+        d_star: d,
+        principal,
+        theta_deg,
+        time: t[last],
+        step: step.get(last).unwrap_or(0),
+        converged,
+        last_change,
+        records: t.len(),
+    }))
 }
 
 /// The plume moments of a dispersion run's /diagnostics (eqs 5.7-5.9) as a DataFrame with the
 /// columns of [`moments_frame`], projected on L = `e` and T (L turned by +90 degrees).
 pub fn plume_frame(diag: &[Diagnostics], e: [f64; 2]) -> PolarsResult<DataFrame> {
-    let rows: Vec<(f64, crate::data::Plume)> = diag.iter().filter_map(|d| d.plume.map(|p| (d.time, p))).collect();
+    let rows: Vec<(f64, crate::data::Plume)> = diag
+        .iter()
+        .filter_map(|d| d.plume.map(|p| (d.time, p)))
+        .collect();
     let t = [-e[1], e[0]];
     let proj = |m: &[f64; 2], u: [f64; 2]| m[0] * u[0] + m[1] * u[1];
     // u.M2.u for the tensor [xx, yy, xy]
-    let quad = |m: &[f64; 3], u: [f64; 2]| m[0] * u[0] * u[0] + m[1] * u[1] * u[1] + 2.0 * m[2] * u[0] * u[1];
+    let quad = |m: &[f64; 3], u: [f64; 2]| {
+        m[0] * u[0] * u[0] + m[1] * u[1] * u[1] + 2.0 * m[2] * u[0] * u[1]
+    };
     let m2l: Vec<f64> = rows.iter().map(|(_, p)| quad(&p.m2, e)).collect();
     let m2t: Vec<f64> = rows.iter().map(|(_, p)| quad(&p.m2, t)).collect();
     df!(
@@ -663,7 +835,13 @@ pub struct Extrapolation {
 
 /// The limit of f(N) = f_inf + C N^-p from runs at two resolutions (particles across,
 /// `n_coarse` < `n_fine`) at an assumed order p.
-pub fn richardson_at_order(n_coarse: f64, f_coarse: f64, n_fine: f64, f_fine: f64, order: f64) -> f64 {
+pub fn richardson_at_order(
+    n_coarse: f64,
+    f_coarse: f64,
+    n_fine: f64,
+    f_fine: f64,
+    order: f64,
+) -> f64 {
     f_fine + (f_fine - f_coarse) / ((n_fine / n_coarse).powf(order) - 1.0)
 }
 
@@ -677,7 +855,12 @@ pub fn richardson(n: [f64; 3], f: [f64; 3], assumed: f64) -> Extrapolation {
     let ratio = |p: f64| (n[0].powf(-p) - n[1].powf(-p)) / (n[1].powf(-p) - n[2].powf(-p));
     let target = d1 / d2;
     let (mut lo, mut hi) = (0.5, 6.0);
-    let observed = d1 != 0.0 && d2 != 0.0 && target > 0.0 && target.is_finite() && ratio(lo) < target && target < ratio(hi);
+    let observed = d1 != 0.0
+        && d2 != 0.0
+        && target > 0.0
+        && target.is_finite()
+        && ratio(lo) < target
+        && target < ratio(hi);
     let order = if observed {
         for _ in 0..100 {
             let mid = 0.5 * (lo + hi);
@@ -691,7 +874,11 @@ pub fn richardson(n: [f64; 3], f: [f64; 3], assumed: f64) -> Extrapolation {
     } else {
         assumed
     };
-    Extrapolation { limit: richardson_at_order(n[1], f[1], n[2], f[2], order), order, observed }
+    Extrapolation {
+        limit: richardson_at_order(n[1], f[1], n[2], f[2], order),
+        order,
+        observed,
+    }
 }
 
 /// Least-squares slope and correlation coefficient of y against x.
@@ -710,7 +897,11 @@ pub fn linear_fit(x: &[f64], y: &[f64]) -> Option<(f64, f64, f64)> {
         return None;
     }
     let slope = sxy / sxx;
-    let r = if syy > 0.0 { sxy / (sxx * syy).sqrt() } else { 1.0 };
+    let r = if syy > 0.0 {
+        sxy / (sxx * syy).sqrt()
+    } else {
+        1.0
+    };
     Some((slope, my - slope * mx, r))
 }
 
@@ -724,13 +915,21 @@ mod tests {
     fn the_running_coefficient_finds_its_plateau() {
         let t: Vec<f64> = (0..=400).map(|k| k as f64).collect();
         // dM2/dt = 2 D(t), D(t) = 1 - exp(-t / 20): M2 = 2 (t - 20 (1 - exp(-t / 20)))
-        let m2: Vec<f64> = t.iter().map(|&t| 2.0 * (t - 20.0 * (1.0 - (-t / 20.0f64).exp()))).collect();
-        let mom = df!("time" => t.clone(), "t_rel" => t.clone(), "m2_L" => m2.clone(), "m2_T" => m2).unwrap();
+        let m2: Vec<f64> = t
+            .iter()
+            .map(|&t| 2.0 * (t - 20.0 * (1.0 - (-t / 20.0f64).exp())))
+            .collect();
+        let mom =
+            df!("time" => t.clone(), "t_rel" => t.clone(), "m2_L" => m2.clone(), "m2_T" => m2)
+                .unwrap();
         let w = running_dispersion(&mom, 8).unwrap();
         assert_eq!(w.len(), 8);
         assert!(w[0].d_l < 0.7 && (w[7].d_l - 1.0).abs() < 1e-6, "{w:?}");
         let a = approach(&w, Some(1.02), 0.02).unwrap();
-        assert!(a.levelled_off && (a.last_over_cell.unwrap() - 1.0 / 1.02).abs() < 1e-6, "{a:?}");
+        assert!(
+            a.levelled_off && (a.last_over_cell.unwrap() - 1.0 / 1.02).abs() < 1e-6,
+            "{a:?}"
+        );
         // cut short while still rising: not levelled
         let early = running_dispersion(&window(&mom, None, Some(60.0)).unwrap(), 6).unwrap();
         let b = approach(&early, None, 0.02).unwrap();
@@ -776,7 +975,10 @@ mod tests {
         let n = [10.0, 20.0, 40.0];
         let f = n.map(|x: f64| 2.0 - 0.7 * x.powf(-1.3));
         let e = richardson(n, f, 2.0);
-        assert!(e.observed && (e.order - 1.3).abs() < 1e-9 && (e.limit - 2.0).abs() < 1e-12, "{e:?}");
+        assert!(
+            e.observed && (e.order - 1.3).abs() < 1e-9 && (e.limit - 2.0).abs() < 1e-12,
+            "{e:?}"
+        );
     }
 
     #[test]
@@ -791,13 +993,30 @@ mod tests {
 
     #[test]
     fn non_physical_dispersion_results_are_flagged() {
-        let d = |d_l: f64, d_t: f64| Dispersion { d_l, d_t, slope: 1.0, r: 1.0, slope_t: 1.0, r_t: 1.0, slope_m2: 1.0, r_m2: 1.0, m0: 1.0, from: 1.0, to: 2.0, notes: Vec::new() };
+        let d = |d_l: f64, d_t: f64| Dispersion {
+            d_l,
+            d_t,
+            slope: 1.0,
+            r: 1.0,
+            slope_t: 1.0,
+            r_t: 1.0,
+            slope_m2: 1.0,
+            r_m2: 1.0,
+            m0: 1.0,
+            from: 1.0,
+            to: 2.0,
+            notes: Vec::new(),
+        };
         assert!(dispersion_notes(&d(1e-9, 1e-10), None).is_empty());
         let n = dispersion_notes(&d(1e-9, -1e-10), None);
         assert!(n.len() == 1 && n[0].starts_with("D_T is negative"), "{n:?}");
         let n = dispersion_notes(&d(-1e-9, 1e-10), None);
         assert!(n.len() == 1 && n[0].starts_with("D_L is negative"), "{n:?}");
-        let slab = PlumeSetup { problem: crate::data::TransportProblem::Slab, d0: 1e-9, peclet_length: 1e-3 };
+        let slab = PlumeSetup {
+            problem: crate::data::TransportProblem::Slab,
+            d0: 1e-9,
+            peclet_length: 1e-3,
+        };
         let n = dispersion_notes(&d(1e-9, -1e-10), Some(&slab));
         assert!(n.len() == 1 && n[0].contains("slab"), "{n:?}");
         assert_eq!(measured_d_t(&d(1e-9, -1e-10), Some(&slab)), None);
@@ -854,7 +1073,13 @@ pub struct LadderResult {
 fn ladder_scale(name: &str, values: &std::collections::BTreeMap<String, f64>) -> f64 {
     match name.rsplit_once('.') {
         Some((tensor, _)) if values.contains_key(&format!("{tensor}.xx")) => {
-            values[&format!("{tensor}.xx")].abs().max(values.get(&format!("{tensor}.yy")).copied().unwrap_or(0.0).abs())
+            values[&format!("{tensor}.xx")].abs().max(
+                values
+                    .get(&format!("{tensor}.yy"))
+                    .copied()
+                    .unwrap_or(0.0)
+                    .abs(),
+            )
         }
         _ => values[name].abs(),
     }
@@ -867,13 +1092,27 @@ pub fn extrapolate_ladder(rungs: &[LadderRung], target: f64) -> LadderResult {
     let mut estimates = std::collections::BTreeMap::new();
     let mut notes = vec![];
     if rungs.len() < 3 {
-        notes.push(format!("{} rungs: three are needed to fit an order of convergence", rungs.len()));
-        return LadderResult { target, estimates, met: false, notes };
+        notes.push(format!(
+            "{} rungs: three are needed to fit an order of convergence",
+            rungs.len()
+        ));
+        return LadderResult {
+            target,
+            estimates,
+            met: false,
+            notes,
+        };
     }
     let last = &rungs[rungs.len() - 3..];
     let n = [last[0].across, last[1].across, last[2].across];
     for name in last[2].values.keys() {
-        let Some(f) = last.iter().map(|r| r.values.get(name).copied()).collect::<Option<Vec<f64>>>() else { continue };
+        let Some(f) = last
+            .iter()
+            .map(|r| r.values.get(name).copied())
+            .collect::<Option<Vec<f64>>>()
+        else {
+            continue;
+        };
         let f = [f[0], f[1], f[2]];
         let scale = ladder_scale(name, &last[2].values);
         if !(scale > 0.0) || f.iter().any(|v| !v.is_finite()) {
@@ -892,16 +1131,35 @@ pub fn extrapolate_ladder(rungs: &[LadderRung], target: f64) -> LadderResult {
             LADDER_SAFETY * d1.abs().max(d2.abs()) / ((n[2] / n[1]).powi(2) - 1.0)
         };
         let limit = if settled { f[2] } else { e.limit };
-        let est = LadderEstimate { limit, error, relative_error: error / scale, order: e.order, observed: e.observed, monotone: monotone || settled, finest: f[2] };
+        let est = LadderEstimate {
+            limit,
+            error,
+            relative_error: error / scale,
+            order: e.order,
+            observed: e.observed,
+            monotone: monotone || settled,
+            finest: f[2],
+        };
         if !est.monotone {
             notes.push(format!("{name}: the three finest rungs do not converge monotonically ({:.6e}, {:.6e}, {:.6e}): the error estimate takes the larger step at order 2 with a safety factor of {LADDER_SAFETY}", f[0], f[1], f[2]));
         }
         estimates.insert(name.clone(), est);
     }
-    let worst = estimates.iter().max_by(|a, b| a.1.relative_error.total_cmp(&b.1.relative_error));
+    let worst = estimates
+        .iter()
+        .max_by(|a, b| a.1.relative_error.total_cmp(&b.1.relative_error));
     let met = !estimates.is_empty() && estimates.values().all(|e| e.relative_error <= target);
     if let (false, Some((name, e))) = (met, worst) {
-        notes.push(format!("the estimated error stays above the target: {name} {:.2}% > {:.2}%", 100.0 * e.relative_error, 100.0 * target));
+        notes.push(format!(
+            "the estimated error stays above the target: {name} {:.2}% > {:.2}%",
+            100.0 * e.relative_error,
+            100.0 * target
+        ));
     }
-    LadderResult { target, estimates, met, notes }
+    LadderResult {
+        target,
+        estimates,
+        met,
+        notes,
+    }
 }

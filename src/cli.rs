@@ -1,12 +1,12 @@
 //! `info` and `analyze`: subcommands that read only a recording.
 
+use crate::plot::{Line, LineKind, Panel};
 use anyhow::{Context, Result};
 use clap::{Args, Subcommand};
+use polars::prelude::*;
 use poresph::analysis;
 use poresph::record::Recording;
-use polars::prelude::*;
 use std::path::{Path, PathBuf};
-use crate::plot::{Line, LineKind, Panel};
 
 /// Input the command cannot work with (exit code 2): a recording that lacks what an analysis
 /// needs, a time window outside the data.
@@ -16,7 +16,11 @@ pub struct BadInput(pub String);
 
 /// The window given holds too little of what an analysis needs.
 fn window_error(c: &Common, what: &str) -> anyhow::Error {
-    let w = |v: Option<f64>| v.map_or("(open)".to_string(), |v| format!("{} s", poresph::data::short_number(v)));
+    let w = |v: Option<f64>| {
+        v.map_or("(open)".to_string(), |v| {
+            format!("{} s", poresph::data::short_number(v))
+        })
+    };
     BadInput(format!("{}: no {what} in the time window --from {} --to {} (see `poresph info` for the time range)", c.recording.display(), w(c.from), w(c.to))).into()
 }
 
@@ -55,9 +59,16 @@ pub struct Common {
 }
 
 fn parse_size(s: &str) -> std::result::Result<(u32, u32), String> {
-    let bad = || format!("--size: give WIDTHxHEIGHT in pixels, each in [200, 10000], e.g. 1600x900; got '{s}'");
+    let bad = || {
+        format!(
+            "--size: give WIDTHxHEIGHT in pixels, each in [200, 10000], e.g. 1600x900; got '{s}'"
+        )
+    };
     let (w, h) = s.split_once(['x', 'X']).ok_or_else(bad)?;
-    let (w, h): (u32, u32) = (w.trim().parse().map_err(|_| bad())?, h.trim().parse().map_err(|_| bad())?);
+    let (w, h): (u32, u32) = (
+        w.trim().parse().map_err(|_| bad())?,
+        h.trim().parse().map_err(|_| bad())?,
+    );
     if !(200..=10000).contains(&w) || !(200..=10000).contains(&h) {
         return Err(bad());
     }
@@ -67,9 +78,16 @@ fn parse_size(s: &str) -> std::result::Result<(u32, u32), String> {
 impl Common {
     fn style(&self) -> Result<crate::plot::Style> {
         if !(self.font_scale.is_finite() && (0.25..=8.0).contains(&self.font_scale)) {
-            return Err(BadInput(format!("--font-scale must lie in [0.25, 8]; got {}", self.font_scale)).into());
+            return Err(BadInput(format!(
+                "--font-scale must lie in [0.25, 8]; got {}",
+                self.font_scale
+            ))
+            .into());
         }
-        Ok(crate::plot::Style { size: self.size, font_scale: self.font_scale })
+        Ok(crate::plot::Style {
+            size: self.size,
+            font_scale: self.font_scale,
+        })
     }
 }
 
@@ -124,36 +142,59 @@ fn ladder_rung(path: &Path) -> Result<analysis::LadderRung> {
     if values.is_empty() {
         return Err(BadInput(format!("{}: no k or d* to extrapolate", path.display())).into());
     }
-    Ok(analysis::LadderRung { across, dx: scene.dx, particles: counts.0 + counts.1, wall_seconds: f64::NAN, values, recording: Some(path.display().to_string()) })
+    Ok(analysis::LadderRung {
+        across,
+        dx: scene.dx,
+        particles: counts.0 + counts.1,
+        wall_seconds: f64::NAN,
+        values,
+        recording: Some(path.display().to_string()),
+    })
 }
 
 fn ladder(recordings: &[PathBuf], target: f64, json: bool) -> Result<()> {
-    let mut rungs = recordings.iter().map(|p| ladder_rung(p)).collect::<Result<Vec<_>>>()?;
+    let mut rungs = recordings
+        .iter()
+        .map(|p| ladder_rung(p))
+        .collect::<Result<Vec<_>>>()?;
     rungs.sort_by(|a, b| a.across.total_cmp(&b.across));
     let scene = open(&recordings[0])?.scene()?;
     let length = scene.file.resolution.length.name();
     let result = analysis::extrapolate_ladder(&rungs, target);
-    let l = poresph::study::converge::Ladder { scene: scene.name.clone(), length, rungs, result };
+    let l = poresph::study::converge::Ladder {
+        scene: scene.name.clone(),
+        length,
+        rungs,
+        result,
+    };
     print(&l, json, crate::report::ladder)
 }
 
 /// recordings/SCENE-YYYYMMDD-HHMMSS.mcap, the time in UTC.
 pub fn default_recording_path(scene: &str) -> PathBuf {
-    PathBuf::from("recordings").join(format!("{scene}-{}.mcap", chrono::Utc::now().format("%Y%m%d-%H%M%S")))
+    PathBuf::from("recordings").join(format!(
+        "{scene}-{}.mcap",
+        chrono::Utc::now().format("%Y%m%d-%H%M%S")
+    ))
 }
 
 /// A recording, with a warning when it was cut short.
 pub fn open(path: &Path) -> Result<Recording> {
     let rec = Recording::open(path)?;
     if !rec.complete {
-        eprintln!("warning: {} has no summary (the run was cut short); reading what it holds", path.display());
+        eprintln!(
+            "warning: {} has no summary (the run was cut short); reading what it holds",
+            path.display()
+        );
     }
     Ok(rec)
 }
 
 pub fn info(path: &Path, json: bool) -> Result<()> {
     let rec = open(path)?;
-    let scene = rec.scene().context("the scene stored in the recording does not resolve")?;
+    let scene = rec
+        .scene()
+        .context("the scene stored in the recording does not resolve")?;
     let (nf, nb) = rec.particle_counts();
     if json {
         let v = serde_json::json!({
@@ -171,40 +212,74 @@ pub fn info(path: &Path, json: bool) -> Result<()> {
         println!("{}", serde_json::to_string_pretty(&v)?);
         return Ok(());
     }
-    println!("recording   {}{}", rec.path, if rec.complete { "" } else { " (cut short: no summary)" });
+    println!(
+        "recording   {}{}",
+        rec.path,
+        if rec.complete {
+            ""
+        } else {
+            " (cut short: no summary)"
+        }
+    );
     println!(
         "written by  poresph {} (recording schema {})",
-        rec.metadata.get("version").map(String::as_str).unwrap_or("?"),
-        rec.metadata.get("schema_version").map(String::as_str).unwrap_or("?")
+        rec.metadata
+            .get("version")
+            .map(String::as_str)
+            .unwrap_or("?"),
+        rec.metadata
+            .get("schema_version")
+            .map(String::as_str)
+            .unwrap_or("?")
     );
     println!("scene       {}: {}", scene.name, scene.file.description);
     println!("            {} cell {:.4e} x {:.4e} m, porosity {:.4}, dx {:.3e} m, {} fluid + {} boundary particles", scene.lattice, scene.lx, scene.ly, scene.nominal_porosity, scene.dx, nf, nb);
     println!("channels:");
     for c in &rec.channels {
-        println!("  {:<16} {:>7} messages  t = {} .. {} s  ({}, {})", c.topic, c.messages, crate::report::sci(c.first_time), crate::report::sci(c.last_time), c.schema, c.encoding);
+        println!(
+            "  {:<16} {:>7} messages  t = {} .. {} s  ({}, {})",
+            c.topic,
+            c.messages,
+            crate::report::sci(c.first_time),
+            crate::report::sci(c.last_time),
+            c.schema,
+            c.encoding
+        );
     }
     for e in &rec.events {
         // older recordings repeat the kind at the start of the message
         let message = e.message.strip_prefix("steady: ").unwrap_or(&e.message);
-        println!("  event at t = {} s, step {}: [{}] {}", crate::report::sci(e.time), e.step, e.kind.label(), message);
+        println!(
+            "  event at t = {} s, step {}: [{}] {}",
+            crate::report::sci(e.time),
+            e.step,
+            e.kind.label(),
+            message
+        );
     }
     Ok(())
 }
 
 fn write_outputs(df: &mut DataFrame, c: &Common) -> Result<()> {
     if let Some(p) = &c.csv {
-        let mut f = std::fs::File::create(p).with_context(|| format!("cannot create {}", p.display()))?;
+        let mut f =
+            std::fs::File::create(p).with_context(|| format!("cannot create {}", p.display()))?;
         CsvWriter::new(&mut f).finish(df)?;
     }
     if let Some(p) = &c.parquet {
-        let f = std::fs::File::create(p).with_context(|| format!("cannot create {}", p.display()))?;
+        let f =
+            std::fs::File::create(p).with_context(|| format!("cannot create {}", p.display()))?;
         ParquetWriter::new(f).finish(df)?;
     }
     Ok(())
 }
 
 /// The result as JSON for programs, or as a [`crate::report::Report`] for people.
-fn print<T: serde::Serialize>(v: &T, json: bool, text: impl FnOnce(&T) -> crate::report::Report) -> Result<()> {
+fn print<T: serde::Serialize>(
+    v: &T,
+    json: bool,
+    text: impl FnOnce(&T) -> crate::report::Report,
+) -> Result<()> {
     if json {
         println!("{}", serde_json::to_string_pretty(v)?);
     } else {
@@ -219,35 +294,65 @@ pub fn analyze(what: Analysis) -> Result<()> {
             let rec = open(&c.recording)?;
             let scene = rec.scene()?;
             let diag = analysis::diagnostics_frame(&rec.diagnostics)?;
-            let in_window: Vec<_> = rec.diagnostics.iter().filter(|d| c.from.is_none_or(|f| d.time >= f) && c.to.is_none_or(|t| d.time <= t)).cloned().collect();
+            let in_window: Vec<_> = rec
+                .diagnostics
+                .iter()
+                .filter(|d| c.from.is_none_or(|f| d.time >= f) && c.to.is_none_or(|t| d.time <= t))
+                .cloned()
+                .collect();
             let last_snapshot = rec.last_particles()?;
             // the profile error needs the particles at the record's last time
             let profile_error = match (&last_snapshot, in_window.last(), scene.channel()) {
-                (Some(p), Some(d), Some(channel)) => analysis::snapshot_profile_error(p, channel, d.time),
+                (Some(p), Some(d), Some(channel)) => {
+                    analysis::snapshot_profile_error(p, channel, d.time)
+                }
                 _ => None,
             };
-            let Some(result) = analysis::flow(&in_window, &scene.flow_setup(), rec.particle_counts(), profile_error) else {
+            let Some(result) = analysis::flow(
+                &in_window,
+                &scene.flow_setup(),
+                rec.particle_counts(),
+                profile_error,
+            ) else {
                 return Err(window_error(&c, "/diagnostics records"));
             };
             let mut w = analysis::window(&diag, c.from, c.to)?;
             write_outputs(&mut w, &c)?;
             if let Some(p) = &c.plot {
-                let (t, vx, vy) = (analysis::values(&w, "time")?, analysis::values(&w, "v_x")?, analysis::values(&w, "v_y")?);
+                let (t, vx, vy) = (
+                    analysis::values(&w, "time")?,
+                    analysis::values(&w, "v_x")?,
+                    analysis::values(&w, "v_y")?,
+                );
                 let e = scene.drive_direction();
-                let along: Vec<f64> = vx.iter().zip(&vy).map(|(x, y)| x * e[0] + y * e[1]).collect();
+                let along: Vec<f64> = vx
+                    .iter()
+                    .zip(&vy)
+                    .map(|(x, y)| x * e[0] + y * e[1])
+                    .collect();
                 let mut lines = vec![Line::data("along the drive", &t, &along)];
                 if e[1].abs() > 1e-12 {
                     lines.push(Line::data("x component", &t, &vx));
                     lines.push(Line::data("y component", &t, &vy));
                 }
                 if let Some(ts) = result.steady_time {
-                    let (lo, hi) = along.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
-                    lines.push(Line::guide(&format!("steady state, t = {} s", poresph::data::short_number(ts)), vec![(ts, lo), (ts, hi)]));
+                    let (lo, hi) = along
+                        .iter()
+                        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+                            (a.min(v), b.max(v))
+                        });
+                    lines.push(Line::guide(
+                        &format!("steady state, t = {} s", poresph::data::short_number(ts)),
+                        vec![(ts, lo), (ts, hi)],
+                    ));
                 }
                 let angle = e[1].atan2(e[0]).to_degrees();
                 let panel = Panel {
                     title: "Darcy velocity".into(),
-                    subtitle: format!("superficial velocity of the cell, eqs 3.62-3.63; drive at {} deg", poresph::data::short_number(angle)),
+                    subtitle: format!(
+                        "superficial velocity of the cell, eqs 3.62-3.63; drive at {} deg",
+                        poresph::data::short_number(angle)
+                    ),
                     x_label: "time t (s)".into(),
                     y_label: "Darcy velocity (m/s)".into(),
                     loglog: false,
@@ -266,17 +371,35 @@ pub fn analyze(what: Analysis) -> Result<()> {
             let frame = analysis::transport_frame(&rec.transport)?;
             let mut w = analysis::window(&frame, c.from, c.to)?;
             write_outputs(&mut w, &c)?;
-            let direct = scene.transport.as_ref().is_some_and(|t| t.method == poresph::data::SolveMethod::Direct);
-            let finished = rec.events.iter().any(|e| e.kind == poresph::data::EventKind::Finished);
-            let steady = rec.events.iter().any(|e| e.kind == poresph::data::EventKind::Steady);
+            let direct = scene
+                .transport
+                .as_ref()
+                .is_some_and(|t| t.method == poresph::data::SolveMethod::Direct);
+            let finished = rec
+                .events
+                .iter()
+                .any(|e| e.kind == poresph::data::EventKind::Finished);
+            let steady = rec
+                .events
+                .iter()
+                .any(|e| e.kind == poresph::data::EventKind::Steady);
             let converged = steady || (direct && finished);
-            let mut result = analysis::diffusivity(&w, converged, scene.steady_window)?.ok_or_else(|| window_error(&c, "d* records (is this a diffusivity problem?)"))?;
+            let mut result = analysis::diffusivity(&w, converged, scene.steady_window)?
+                .ok_or_else(|| window_error(&c, "d* records (is this a diffusivity problem?)"))?;
             if direct {
                 result.last_change = None; // a direct solve has no history to converge over
             }
             if let Some(p) = &c.plot {
                 let t = analysis::values(&w, "time")?;
-                let lines = [("d*_xx", "d_xx"), ("d*_yy", "d_yy"), ("d*_xy", "d_xy"), ("d*_yx", "d_yx")].iter().map(|(name, k)| Ok(Line::data(name, &t, &analysis::values(&w, k)?))).collect::<Result<Vec<_>>>()?;
+                let lines = [
+                    ("d*_xx", "d_xx"),
+                    ("d*_yy", "d_yy"),
+                    ("d*_xy", "d_xy"),
+                    ("d*_yx", "d_yx"),
+                ]
+                .iter()
+                .map(|(name, k)| Ok(Line::data(name, &t, &analysis::values(&w, k)?)))
+                .collect::<Result<Vec<_>>>()?;
                 let panel = Panel {
                     title: "Effective diffusivity".into(),
                     subtitle: "d* = effective over molecular diffusivity, eq 4.16, as the solution settles".into(),
@@ -289,7 +412,11 @@ pub fn analyze(what: Analysis) -> Result<()> {
             }
             print(&result, c.json, crate::report::diffusivity)
         }
-        Analysis::Ladder { recordings, target_error, json } => ladder(&recordings, target_error, json),
+        Analysis::Ladder {
+            recordings,
+            target_error,
+            json,
+        } => ladder(&recordings, target_error, json),
         Analysis::Tortuosity(c) => tracer_analysis(TracerAnalysis::Tortuosity, c),
         Analysis::Seepage(c) => tracer_analysis(TracerAnalysis::Seepage, c),
         Analysis::Dispersion(c) => tracer_analysis(TracerAnalysis::Dispersion, c),
@@ -315,7 +442,17 @@ pub fn analyze(what: Analysis) -> Result<()> {
                 println!("| t (s) | step | carriers | mean NN / dx | 1% | 5% | < dx/2 | still |");
                 println!("| --- | --- | --- | --- | --- | --- | --- | --- |");
                 for r in &rows {
-                    println!("| {} | {} | {} | {:.3} | {:.3} | {:.3} | {:.2}% | {:.2}% |", crate::report::sci(r.time), r.step, r.carriers, r.mean, r.p01, r.p05, 100.0 * r.below_half, 100.0 * r.still);
+                    println!(
+                        "| {} | {} | {} | {:.3} | {:.3} | {:.3} | {:.2}% | {:.2}% |",
+                        crate::report::sci(r.time),
+                        r.step,
+                        r.carriers,
+                        r.mean,
+                        r.p01,
+                        r.p05,
+                        100.0 * r.below_half,
+                        100.0 * r.still
+                    );
                 }
             }
             Ok(())
@@ -346,7 +483,11 @@ fn tracer_analysis(kind: TracerAnalysis, c: Common) -> Result<()> {
         let from = c.from.or(analysis::plume_default_from(&f)?);
         (f, from)
     } else if rec.tracers.is_empty() {
-        return Err(BadInput(format!("{} has no /tracers records: the scene tagged no tracers (give it a [tracers] table)", c.recording.display())).into());
+        return Err(BadInput(format!(
+            "{} has no /tracers records: the scene tagged no tracers (give it a [tracers] table)",
+            c.recording.display()
+        ))
+        .into());
     } else {
         (analysis::moments_frame(&rec.tracers)?, c.from)
     };
@@ -360,7 +501,8 @@ fn tracer_analysis(kind: TracerAnalysis, c: Common) -> Result<()> {
             if let Some(p) = &c.plot {
                 let panel = Panel {
                     title: "Tortuosity of the tracer paths".into(),
-                    subtitle: "eq 5.16: mean path length over mean displacement along the drive".into(),
+                    subtitle: "eq 5.16: mean path length over mean displacement along the drive"
+                        .into(),
                     x_label: "time t (s)".into(),
                     y_label: "tortuosity (dimensionless)".into(),
                     loglog: false,
@@ -368,16 +510,27 @@ fn tracer_analysis(kind: TracerAnalysis, c: Common) -> Result<()> {
                 };
                 crate::plot::figure(p, &c.style()?, &[panel])?;
             }
-            print(&analysis::tortuosity(&w)?.ok_or_else(|| window_error(&c, "moved tracers"))?, c.json, crate::report::tortuosity)
+            print(
+                &analysis::tortuosity(&w)?.ok_or_else(|| window_error(&c, "moved tracers"))?,
+                c.json,
+                crate::report::tortuosity,
+            )
         }
         TracerAnalysis::Seepage => {
             if let Some(p) = &c.plot {
                 let mut lines = Vec::new();
-                for (name, key) in [("along the drive, M1_L", "m1_L"), ("across the drive, M1_T", "m1_T")] {
+                for (name, key) in [
+                    ("along the drive, M1_L", "m1_L"),
+                    ("across the drive, M1_T", "m1_T"),
+                ] {
                     let m = col(key)?;
                     lines.push(Line::data(name, &t, &m));
                     if let Some((v, b, _)) = analysis::linear_fit(&t, &m) {
-                        lines.push(Line::fit(&format!("fit: v_s = {} m/s", crate::report::sci(v)), &t, |x| v * x + b));
+                        lines.push(Line::fit(
+                            &format!("fit: v_s = {} m/s", crate::report::sci(v)),
+                            &t,
+                            |x| v * x + b,
+                        ));
                     }
                 }
                 let panel = Panel {
@@ -391,7 +544,11 @@ fn tracer_analysis(kind: TracerAnalysis, c: Common) -> Result<()> {
                 crate::plot::figure(p, &c.style()?, &[panel])?;
             }
             let diag = analysis::diagnostics_frame(&rec.diagnostics)?;
-            print(&analysis::seepage(&w, &diag, e)?.ok_or_else(|| window_error(&c, TOO_FEW))?, c.json, crate::report::seepage)
+            print(
+                &analysis::seepage(&w, &diag, e)?.ok_or_else(|| window_error(&c, TOO_FEW))?,
+                c.json,
+                crate::report::seepage,
+            )
         }
         TracerAnalysis::Dispersion => {
             let mut d = analysis::dispersion(&w)?.ok_or_else(|| window_error(&c, TOO_FEW))?;
@@ -400,8 +557,14 @@ fn tracer_analysis(kind: TracerAnalysis, c: Common) -> Result<()> {
             d.notes = analysis::dispersion_notes(&d, source.as_ref());
             let d_t = analysis::measured_d_t(&d, source.as_ref());
             // the running coefficient over the whole phase (to --to), against the cell problem
-            let running = analysis::running_dispersion(&analysis::window(&mom, None, c.to)?, c.windows as usize)?;
-            let cell = rec.cell_problem.as_ref().map(|m| m.dispersion_tensor.along_and_across(e));
+            let running = analysis::running_dispersion(
+                &analysis::window(&mom, None, c.to)?,
+                c.windows as usize,
+            )?;
+            let cell = rec
+                .cell_problem
+                .as_ref()
+                .map(|m| m.dispersion_tensor.along_and_across(e));
             let approach = analysis::approach(&running, cell.map(|c| c.0), LEVELLED);
             if let Some(a) = &approach {
                 d.notes.push(analysis::approach_note(a, LEVELLED));
@@ -427,8 +590,21 @@ fn tracer_analysis(kind: TracerAnalysis, c: Common) -> Result<()> {
                 #[serde(skip_serializing_if = "Option::is_none")]
                 approach: Option<analysis::Approach>,
             }
-            let out = WithScales { dispersion: &d, plume_scales: scales, running: &running, approach };
-            print(&out, c.json, |x| crate::report::dispersion(x.dispersion, x.plume_scales.as_ref(), d_t, x.running, x.approach.as_ref()))
+            let out = WithScales {
+                dispersion: &d,
+                plume_scales: scales,
+                running: &running,
+                approach,
+            };
+            print(&out, c.json, |x| {
+                crate::report::dispersion(
+                    x.dispersion,
+                    x.plume_scales.as_ref(),
+                    d_t,
+                    x.running,
+                    x.approach.as_ref(),
+                )
+            })
         }
     }
 }
@@ -442,11 +618,16 @@ fn running_panel(running: &[analysis::RunningWindow], cell: Option<f64>) -> Pane
     let d: Vec<f64> = running.iter().map(|w| w.d_l).collect();
     let mut lines = vec![Line::data("D_L over each window", &mid, &d)];
     if let (Some(c), Some(a), Some(b)) = (cell, running.first(), running.last()) {
-        lines.push(Line::guide(&format!("cell problem: {} m^2/s", crate::report::sci(c)), vec![(a.from, c), (b.to, c)]));
+        lines.push(Line::guide(
+            &format!("cell problem: {} m^2/s", crate::report::sci(c)),
+            vec![(a.from, c), (b.to, c)],
+        ));
     }
     Panel {
         title: "Running dispersion coefficient".into(),
-        subtitle: "eq 5.6 over consecutive windows; levelled off when the last three agree within 2%".into(),
+        subtitle:
+            "eq 5.6 over consecutive windows; levelled off when the last three agree within 2%"
+                .into(),
         x_label: "time since release t - t0 (s)".into(),
         y_label: "D_L (m^2/s)".into(),
         loglog: false,
@@ -465,37 +646,71 @@ fn what(plume: bool) -> &'static str {
 /// The two views of a dispersion result on one time axis (time since tagging or release):
 /// M2 with the least-squares lines whose half-slopes are D_L and D_T (eq 5.6), and the growth
 /// of the spread on log-log axes with the eq 5.18 fit and the Fickian and ballistic slopes.
-fn dispersion_panels(w: &polars::prelude::DataFrame, d: &analysis::Dispersion, d_t: Option<f64>, plume: bool) -> Result<Vec<Panel>> {
+fn dispersion_panels(
+    w: &polars::prelude::DataFrame,
+    d: &analysis::Dispersion,
+    d_t: Option<f64>,
+    plume: bool,
+) -> Result<Vec<Panel>> {
     let tr = analysis::values(w, "t_rel")?;
     let mut left = Vec::new();
     // D_T only where the source measures it (not a slab)
     let across = d_t.map(|d_t| ("across the drive, M2_T", "m2_T", d_t, "D_T"));
-    for (name, key, coeff, label) in std::iter::once(("along the drive, M2_L", "m2_L", d.d_l, "D_L")).chain(across) {
+    for (name, key, coeff, label) in
+        std::iter::once(("along the drive, M2_L", "m2_L", d.d_l, "D_L")).chain(across)
+    {
         let m = analysis::values(w, key)?;
         left.push(Line::data(name, &tr, &m));
         if let Some((_, b, _)) = analysis::linear_fit(&tr, &m) {
             // the slope is 2 D by construction (d_from_m2 is half the same least-squares slope)
-            left.push(Line::fit(&format!("fit: {label} = {} m^2/s", crate::report::sci(coeff)), &tr, |x| 2.0 * coeff * x + b));
+            left.push(Line::fit(
+                &format!("fit: {label} = {} m^2/s", crate::report::sci(coeff)),
+                &tr,
+                |x| 2.0 * coeff * x + b,
+            ));
         }
     }
     let since = if plume { "release" } else { "tagging" };
     let growth = analysis::values(w, "dm2_L")?;
-    let positive: Vec<(f64, f64)> = tr.iter().copied().zip(growth.iter().copied()).filter(|(a, b)| *a > 0.0 && *b > 0.0).collect();
-    let mut right = vec![Line { name: format!("M2_L minus its value at {since}"), points: positive.clone(), kind: LineKind::Data }];
+    let positive: Vec<(f64, f64)> = tr
+        .iter()
+        .copied()
+        .zip(growth.iter().copied())
+        .filter(|(a, b)| *a > 0.0 && *b > 0.0)
+        .collect();
+    let mut right = vec![Line {
+        name: format!("M2_L minus its value at {since}"),
+        points: positive.clone(),
+        kind: LineKind::Data,
+    }];
     if let (Some(&(ta, ma)), Some(&(tb, _))) = (positive.first(), positive.last()) {
         // eq 5.18 through the same points it was fitted to: ln M = slope ln t + b
         let (lx, ly): (Vec<f64>, Vec<f64>) = positive.iter().map(|(a, b)| (a.ln(), b.ln())).unzip();
         if let Some((slope, b, _)) = analysis::linear_fit(&lx, &ly) {
-            right.push(Line { name: format!("fit, eq 5.18: slope {slope:.2}"), points: positive.iter().map(|&(t, _)| (t, (b + slope * t.ln()).exp())).collect(), kind: LineKind::Fit });
+            right.push(Line {
+                name: format!("fit, eq 5.18: slope {slope:.2}"),
+                points: positive
+                    .iter()
+                    .map(|&(t, _)| (t, (b + slope * t.ln()).exp()))
+                    .collect(),
+                kind: LineKind::Fit,
+            });
         }
         for (k, label) in [(1.0, "slope 1: Fickian"), (2.0, "slope 2: ballistic")] {
-            right.push(Line::guide(label, vec![(ta, ma), (tb, ma * (tb / ta).powf(k))]));
+            right.push(Line::guide(
+                label,
+                vec![(ta, ma), (tb, ma * (tb / ta).powf(k))],
+            ));
         }
     }
     Ok(vec![
         Panel {
             title: format!("Spread of the {}", what(plume)),
-            subtitle: format!("eq 5.5; dashed: least squares over {} to {} s, slope 2 D (eq 5.6)", poresph::data::short_number(tr[0]), poresph::data::short_number(tr[tr.len() - 1])),
+            subtitle: format!(
+                "eq 5.5; dashed: least squares over {} to {} s, slope 2 D (eq 5.6)",
+                poresph::data::short_number(tr[0]),
+                poresph::data::short_number(tr[tr.len() - 1])
+            ),
             x_label: format!("time since {since} (s)"),
             y_label: "second moment M2 (m^2)".into(),
             loglog: false,
@@ -569,11 +784,21 @@ pub enum AdvectionArg {
 
 /// `--pe LO..HI`: a range of Peclet numbers.
 fn parse_pe_range(s: &str) -> std::result::Result<(f64, f64), String> {
-    let (a, b) = s.split_once("..").ok_or_else(|| format!("expected LO..HI (e.g. 0.1..1000); got {s}"))?;
-    let lo: f64 = a.trim().parse().map_err(|_| format!("LO of --pe is not a number: {a}"))?;
-    let hi: f64 = b.trim().parse().map_err(|_| format!("HI of --pe is not a number: {b}"))?;
+    let (a, b) = s
+        .split_once("..")
+        .ok_or_else(|| format!("expected LO..HI (e.g. 0.1..1000); got {s}"))?;
+    let lo: f64 = a
+        .trim()
+        .parse()
+        .map_err(|_| format!("LO of --pe is not a number: {a}"))?;
+    let hi: f64 = b
+        .trim()
+        .parse()
+        .map_err(|_| format!("HI of --pe is not a number: {b}"))?;
     if !(lo.is_finite() && hi.is_finite() && lo > 0.0 && hi > lo && hi <= 1e6) {
-        return Err(format!("--pe must satisfy 0 < LO < HI <= 1e6; got {lo}..{hi}"));
+        return Err(format!(
+            "--pe must satisfy 0 < LO < HI <= 1e6; got {lo}..{hi}"
+        ));
     }
     Ok((lo, hi))
 }
@@ -600,17 +825,27 @@ pub struct StudyOpts {
 impl StudyOpts {
     fn style(&self) -> Result<crate::plot::Style> {
         if !(self.font_scale.is_finite() && (0.25..=8.0).contains(&self.font_scale)) {
-            return Err(BadInput(format!("--font-scale must lie in [0.25, 8]; got {}", self.font_scale)).into());
+            return Err(BadInput(format!(
+                "--font-scale must lie in [0.25, 8]; got {}",
+                self.font_scale
+            ))
+            .into());
         }
-        Ok(crate::plot::Style { size: self.size, font_scale: self.font_scale })
+        Ok(crate::plot::Style {
+            size: self.size,
+            font_scale: self.font_scale,
+        })
     }
     fn jobs(&self) -> usize {
-        self.jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
+        self.jobs
+            .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
     }
     fn csv(&self, name: &str, df: &mut DataFrame) -> Result<PathBuf> {
-        std::fs::create_dir_all(&self.out).with_context(|| format!("cannot create {}", self.out.display()))?;
+        std::fs::create_dir_all(&self.out)
+            .with_context(|| format!("cannot create {}", self.out.display()))?;
         let p = self.out.join(name);
-        let mut f = std::fs::File::create(&p).with_context(|| format!("cannot create {}", p.display()))?;
+        let mut f =
+            std::fs::File::create(&p).with_context(|| format!("cannot create {}", p.display()))?;
         CsvWriter::new(&mut f).finish(df)?;
         Ok(p)
     }
@@ -620,61 +855,146 @@ pub fn study(s: Study) -> Result<()> {
     use poresph::study::{speed_accuracy as sa, stability as st};
     match s {
         Study::SpeedAccuracy { case, opts } => {
-            let cases = case.map_or_else(|| vec![sa::Case::Poiseuille, sa::Case::SquareDiffusivity, sa::Case::SquarePermeability], |c| vec![c]);
+            let cases = case.map_or_else(
+                || {
+                    vec![
+                        sa::Case::Poiseuille,
+                        sa::Case::SquareDiffusivity,
+                        sa::Case::SquarePermeability,
+                    ]
+                },
+                |c| vec![c],
+            );
             for c in cases {
                 let plan = sa::plan(c, opts.quick);
                 let sweep = sa::run(c, &plan, opts.jobs(), &|m| eprintln!("{m}"));
-                let csv = opts.csv(&format!("speed-accuracy-{}.csv", c.name()), &mut sa::speed_accuracy_frame(&sweep.rows)?)?;
+                let csv = opts.csv(
+                    &format!("speed-accuracy-{}.csv", c.name()),
+                    &mut sa::speed_accuracy_frame(&sweep.rows)?,
+                )?;
                 let stem = opts.out.join(format!("speed-accuracy-{}", c.name()));
                 let title = format!("{}: error against wall time", c.name());
                 crate::plot::speed_accuracy(&stem, &title, &sweep.rows, &opts.style()?)?;
-                println!("## {} (reference {:.6e} +- {:.1e}: {})", c.name(), sweep.reference, sweep.reference_uncertainty, sweep.reference_kind);
-                println!("| series | across | particles | steps | wall s | value | error | Pareto |");
+                println!(
+                    "## {} (reference {:.6e} +- {:.1e}: {})",
+                    c.name(),
+                    sweep.reference,
+                    sweep.reference_uncertainty,
+                    sweep.reference_kind
+                );
+                println!(
+                    "| series | across | particles | steps | wall s | value | error | Pareto |"
+                );
                 println!("| --- | --- | --- | --- | --- | --- | --- | --- |");
                 for r in &sweep.rows {
                     if r.failure.is_empty() {
-                        println!("| {} | {} | {} | {} | {:.2} | {:.5e} | {:.3}% | {} |", r.series, r.across, r.particles, r.steps, r.wall_seconds, r.value, 100.0 * r.error, if r.pareto { "yes" } else { "" });
+                        println!(
+                            "| {} | {} | {} | {} | {:.2} | {:.5e} | {:.3}% | {} |",
+                            r.series,
+                            r.across,
+                            r.particles,
+                            r.steps,
+                            r.wall_seconds,
+                            r.value,
+                            100.0 * r.error,
+                            if r.pareto { "yes" } else { "" }
+                        );
                     } else {
-                        println!("| {} | {} | | | | failed: {} | | |", r.series, r.across, r.failure);
+                        println!(
+                            "| {} | {} | | | | failed: {} | | |",
+                            r.series, r.across, r.failure
+                        );
                     }
                 }
-                println!("wrote {}, {}.png, {}.svg\n", csv.display(), stem.display(), stem.display());
+                println!(
+                    "wrote {}, {}.png, {}.svg\n",
+                    csv.display(),
+                    stem.display(),
+                    stem.display()
+                );
             }
             Ok(())
         }
-        Study::DispersionPe { scene, pe, points, sets, advection, opts } => dispersion_pe(&scene, pe, points as usize, &sets, advection, &opts),
+        Study::DispersionPe {
+            scene,
+            pe,
+            points,
+            sets,
+            advection,
+            opts,
+        } => dispersion_pe(&scene, pe, points as usize, &sets, advection, &opts),
         Study::Stability { no_grid, opts } => {
             let modes = st::failure_modes();
-            let results = st::run(&modes, opts.jobs(), &|r| eprintln!("{}: {} at step {}", r.mode, r.outcome.name(), r.step));
+            let results = st::run(&modes, opts.jobs(), &|r| {
+                eprintln!("{}: {} at step {}", r.mode, r.outcome.name(), r.step)
+            });
             let csv = opts.csv("stability.csv", &mut st::stability_frame(&results)?)?;
             println!("| failure mode | expected | outcome | step | detector |");
             println!("| --- | --- | --- | --- | --- |");
             for r in &results {
-                println!("| {} | {} | {} | {} | {} |", r.mode, r.expected.name(), r.outcome.name(), r.step, r.diagnostic.replace('|', "/"));
+                println!(
+                    "| {} | {} | {} | {} | {} |",
+                    r.mode,
+                    r.expected.name(),
+                    r.outcome.name(),
+                    r.step,
+                    r.diagnostic.replace('|', "/")
+                );
             }
             println!("wrote {}", csv.display());
             if !no_grid {
                 let grid = st::coefficient_grid();
                 let cases: Vec<st::Case> = grid.iter().map(|g| g.case.clone()).collect();
-                let gr = st::run(&cases, opts.jobs(), &|r| eprintln!("{}: {} at step {}", r.overrides, r.outcome.name(), r.step));
+                let gr = st::run(&cases, opts.jobs(), &|r| {
+                    eprintln!("{}: {} at step {}", r.overrides, r.outcome.name(), r.step)
+                });
                 let csv = opts.csv("stability-grid.csv", &mut st::stability_frame(&gr)?)?;
                 let kernels = st::GRID_KERNELS;
-                let cells: Vec<(f64, usize, st::Outcome)> = grid.iter().zip(&gr).map(|(g, r)| (g.coeff, g.kernel, r.outcome)).collect();
+                let cells: Vec<(f64, usize, st::Outcome)> = grid
+                    .iter()
+                    .zip(&gr)
+                    .map(|(g, r)| (g.coeff, g.kernel, r.outcome))
+                    .collect();
                 let stem = opts.out.join("stability-grid");
-                crate::plot::outcome_grid(&stem, "Poiseuille, 20 across, 0.5 s: eq 3.47 coefficient against kernel", &cells, &kernels, &opts.style()?)?;
+                crate::plot::outcome_grid(
+                    &stem,
+                    "Poiseuille, 20 across, 0.5 s: eq 3.47 coefficient against kernel",
+                    &cells,
+                    &kernels,
+                    &opts.style()?,
+                )?;
                 println!("\n| kernel | viscous_coeff | outcome | step | detector |");
                 println!("| --- | --- | --- | --- | --- |");
                 for (c, r) in cells.iter().zip(&gr) {
-                    println!("| {} | {} | {} | {} | {} |", kernels[c.1], c.0, r.outcome.name(), r.step, r.diagnostic.chars().take(90).collect::<String>());
+                    println!(
+                        "| {} | {} | {} | {} | {} |",
+                        kernels[c.1],
+                        c.0,
+                        r.outcome.name(),
+                        r.step,
+                        r.diagnostic.chars().take(90).collect::<String>()
+                    );
                 }
-                println!("wrote {}, {}.png, {}.svg", csv.display(), stem.display(), stem.display());
+                println!(
+                    "wrote {}, {}.png, {}.svg",
+                    csv.display(),
+                    stem.display(),
+                    stem.display()
+                );
             }
             Ok(())
         }
     }
 }
 
-fn dispersion_pe(scene: &str, pe: (f64, f64), points: usize, sets: &[String], advection: Option<AdvectionArg>, opts: &StudyOpts) -> Result<()> {
+fn dispersion_pe(
+    scene: &str,
+    pe: (f64, f64),
+    points: usize,
+    sets: &[String],
+    advection: Option<AdvectionArg>,
+    opts: &StudyOpts,
+) -> Result<()> {
     use poresph::study::dispersion_pe as dp;
     let resolved = dp::cell_scene(scene, sets)?;
     let scheme = match advection {
@@ -685,28 +1005,59 @@ fn dispersion_pe(scene: &str, pe: (f64, f64), points: usize, sets: &[String], ad
     let name = resolved.name.clone();
     let pes = dp::log_range(pe.0, pe.1, points);
     let sweep = dp::run(resolved, &pes, scheme, &|m| eprintln!("{m}"))?;
-    let csv = opts.csv(&format!("dispersion-pe-{name}.csv"), &mut dp::frame(&sweep)?)?;
+    let csv = opts.csv(
+        &format!("dispersion-pe-{name}.csv"),
+        &mut dp::frame(&sweep)?,
+    )?;
     let stem = opts.out.join(format!("dispersion-pe-{name}"));
     let style = opts.style()?;
     let drawn = sweep.rows.iter().any(|r| r.reliable);
     if drawn {
         for ext in ["png", "svg"] {
-            crate::plot::figure(&stem.with_extension(ext), &style, &[dispersion_pe_panel(&sweep)])?;
+            crate::plot::figure(
+                &stem.with_extension(ext),
+                &style,
+                &[dispersion_pe_panel(&sweep)],
+            )?;
         }
     }
     println!("{name}: v_s = {:.4e} m/s, l = {:.4e} m, {} carriers, {} advection; flow {:.1} s, cell problems {:.1} s", sweep.seepage_velocity, sweep.peclet_length, sweep.carriers, scheme.name(), sweep.flow_seconds, sweep.rows.iter().map(|r| r.solve_seconds).sum::<f64>());
-    println!("pure diffusion (Pe -> 0): d*_L = {:.5}, d*_T = {:.5}", sweep.d_star_l, sweep.d_star_t);
+    println!(
+        "pure diffusion (Pe -> 0): d*_L = {:.5}, d*_T = {:.5}",
+        sweep.d_star_l, sweep.d_star_t
+    );
     println!("| Pe | D_L/d0 | D_T/d0 | grid Pe | |");
     println!("| --- | --- | --- | --- | --- |");
     for r in &sweep.rows {
-        let flag = if !r.reliable { "unreliable: not drawn" } else if r.grid_peclet > poresph::run::GRID_PECLET_LIMITED { "resolution-limited" } else { "" };
-        println!("| {} | {:.5} | {:.5} | {:.3} | {flag} |", poresph::data::short_number(r.peclet), r.d_l_over_d0, r.d_t_over_d0, r.grid_peclet);
+        let flag = if !r.reliable {
+            "unreliable: not drawn"
+        } else if r.grid_peclet > poresph::run::GRID_PECLET_LIMITED {
+            "resolution-limited"
+        } else {
+            ""
+        };
+        println!(
+            "| {} | {:.5} | {:.5} | {:.3} | {flag} |",
+            poresph::data::short_number(r.peclet),
+            r.d_l_over_d0,
+            r.d_t_over_d0,
+            r.grid_peclet
+        );
     }
-    if let Some(r) = sweep.rows.iter().find(|r| r.grid_peclet > poresph::run::GRID_PECLET_LIMITED) {
+    if let Some(r) = sweep
+        .rows
+        .iter()
+        .find(|r| r.grid_peclet > poresph::run::GRID_PECLET_LIMITED)
+    {
         println!("note: from Pe = {} on the grid Peclet number max |u| dx / d0 exceeds {}: those points are resolution-limited (several percent), and beyond {} not to be trusted (raise resolution.across and compare)", poresph::data::short_number(r.peclet), poresph::run::GRID_PECLET_LIMITED, poresph::run::GRID_PECLET_UNRELIABLE);
     }
     if drawn {
-        println!("wrote {}, {}.png, {}.svg", csv.display(), stem.display(), stem.display());
+        println!(
+            "wrote {}, {}.png, {}.svg",
+            csv.display(),
+            stem.display(),
+            stem.display()
+        );
     } else {
         println!("wrote {}; no chart: no point is reliable (grid Peclet number above {} everywhere: raise resolution.across)", csv.display(), poresph::run::GRID_PECLET_UNRELIABLE);
     }
@@ -716,18 +1067,29 @@ fn dispersion_pe(scene: &str, pe: (f64, f64), points: usize, sets: &[String], ad
 /// D_L/d0 and D_T/d0 against Pe with the pure-diffusion limit and the Taylor scaling.
 fn dispersion_pe_panel(s: &poresph::study::dispersion_pe::PeSweep) -> crate::plot::Panel {
     use crate::plot::Line;
-    let ok: Vec<&poresph::study::dispersion_pe::PeRow> = s.rows.iter().filter(|r| r.reliable).collect();
+    let ok: Vec<&poresph::study::dispersion_pe::PeRow> =
+        s.rows.iter().filter(|r| r.reliable).collect();
     let pe: Vec<f64> = ok.iter().map(|r| r.peclet).collect();
     let l: Vec<f64> = ok.iter().map(|r| r.d_l_over_d0).collect();
     let t: Vec<f64> = ok.iter().map(|r| r.d_t_over_d0).collect();
     let (lo, hi) = (s.rows[0].peclet, s.rows.last().map_or(1.0, |r| r.peclet));
     let top = l.iter().cloned().fold(0.0, f64::max);
-    let mut lines = vec![Line::data("D_L / d0 (along the flow)", &pe, &l), Line::data("D_T / d0 (across)", &pe, &t)];
-    lines.push(Line::guide(&format!("pure diffusion d*_L = {:.3}", s.d_star_l), vec![(lo, s.d_star_l), (hi, s.d_star_l)]));
+    let mut lines = vec![
+        Line::data("D_L / d0 (along the flow)", &pe, &l),
+        Line::data("D_T / d0 (across)", &pe, &t),
+    ];
+    lines.push(Line::guide(
+        &format!("pure diffusion d*_L = {:.3}", s.d_star_l),
+        vec![(lo, s.d_star_l), (hi, s.d_star_l)],
+    ));
     // the Taylor (Pe^2) growth of the low-Pe end, from its first point
     let a = (l[0] - s.d_star_l) / (pe[0] * pe[0]);
     if a > 0.0 {
-        let taylor: Vec<(f64, f64)> = poresph::study::dispersion_pe::log_range(lo, hi, 60).into_iter().map(|p| (p, s.d_star_l + a * p * p)).filter(|&(_, y)| y <= 3.0 * top).collect();
+        let taylor: Vec<(f64, f64)> = poresph::study::dispersion_pe::log_range(lo, hi, 60)
+            .into_iter()
+            .map(|p| (p, s.d_star_l + a * p * p))
+            .filter(|&(_, y)| y <= 3.0 * top)
+            .collect();
         lines.push(Line::guide("Taylor scaling d*_L + a Pe^2", taylor));
     }
     crate::plot::Panel {

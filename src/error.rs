@@ -24,7 +24,10 @@ pub enum SceneError {
 
 impl SceneError {
     pub fn invalid(field: &str, message: impl Into<String>) -> Self {
-        SceneError::Invalid { field: field.to_string(), message: message.into() }
+        SceneError::Invalid {
+            field: field.to_string(),
+            message: message.into(),
+        }
     }
 }
 
@@ -32,19 +35,42 @@ impl SceneError {
 #[derive(Debug, Error)]
 pub enum RunError {
     #[error("run unstable at step {step} (t = {time:.6e} s): {diagnostic}; likely cause: {cause}")]
-    Unstable { step: u64, time: f64, diagnostic: String, cause: String },
+    Unstable {
+        step: u64,
+        time: f64,
+        diagnostic: String,
+        cause: String,
+    },
     #[error("run stopped at step {step} (t = {time:.6e} s): the plume reached the edge of the concentration domain ({share:.3}% of the solute in its outermost cells of {cells:?}); enlarge transport.cells or shorten the run")]
-    PlumeAtEdge { step: u64, time: f64, share: f64, cells: [usize; 2] },
+    PlumeAtEdge {
+        step: u64,
+        time: f64,
+        share: f64,
+        cells: [usize; 2],
+    },
     #[error("the cell problem could not be solved at step {step} (t = {time:.6e} s): {message}")]
-    CellProblem { step: u64, time: f64, message: String },
+    CellProblem {
+        step: u64,
+        time: f64,
+        message: String,
+    },
     #[error("the steady solve (numerics.flow_solver = \"steady\") failed: {message}")]
     SteadySolve { message: String },
     /// Stopped by a signal (SIGTERM from a scheduler's time limit, SIGINT from Ctrl-C).
     #[error("run stopped by {signal} at step {step} (t = {time:.6e} s); the recording is closed with its summary and continues with `poresph run --resume`")]
-    Interrupted { signal: String, code: i32, step: u64, time: f64 },
+    Interrupted {
+        signal: String,
+        code: i32,
+        step: u64,
+        time: f64,
+    },
     /// The recording could not be written (a full disk, a lost mount).
     #[error("run stopped at step {step} (t = {time:.6e} s): the recording can no longer be written: {message}; what was written before reads (and `poresph recover` makes it a complete file)")]
-    RecordingFailed { step: u64, time: f64, message: String },
+    RecordingFailed {
+        step: u64,
+        time: f64,
+        message: String,
+    },
 }
 
 impl RunError {

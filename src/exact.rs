@@ -52,9 +52,16 @@ pub fn channel_profile_error(c: Channel, time: f64, y: &[f64], ux: &[f64]) -> f6
         (u0.abs(), Box::new(move |y| couette(y, time, u0, l, nu)))
     } else {
         let f = c.force_x;
-        (f * l * l / (8.0 * nu), Box::new(move |y| poiseuille(y, time, f, l, nu)))
+        (
+            f * l * l / (8.0 * nu),
+            Box::new(move |y| poiseuille(y, time, f, l, nu)),
+        )
     };
-    let err = y.iter().zip(ux).map(|(&y, &u)| (u - exact(y)).abs()).fold(0.0, f64::max);
+    let err = y
+        .iter()
+        .zip(ux)
+        .map(|(&y, &u)| (u - exact(y)).abs())
+        .fold(0.0, f64::max);
     err / peak
 }
 
@@ -88,7 +95,9 @@ pub fn sangani_acrivos_square_drag(phi: f64) -> Option<f64> {
             Some((a.trim().parse().ok()?, b.trim().parse().ok()?))
         })
         .collect();
-    let i = rows.windows(2).position(|w| phi >= w[0].0 - 1e-12 && phi <= w[1].0 + 1e-12)?;
+    let i = rows
+        .windows(2)
+        .position(|w| phi >= w[0].0 - 1e-12 && phi <= w[1].0 + 1e-12)?;
     let ((p0, d0), (p1, d1)) = (rows[i], rows[i + 1]);
     let f = (phi - p0) / (p1 - p0);
     Some((d0.ln() + f * (d1.ln() - d0.ln())).exp())
@@ -107,7 +116,9 @@ pub fn fem_cylinder_array_permeability(lattice: &str, n: f64) -> Option<f64> {
         .find_map(|l| {
             let f: Vec<&str> = l.split(',').map(str::trim).collect();
             let porosity: f64 = f.get(1)?.parse().ok()?;
-            (f[0] == lattice && (porosity - n).abs() < 1e-9).then(|| f.get(3)?.parse().ok()).flatten()
+            (f[0] == lattice && (porosity - n).abs() < 1e-9)
+                .then(|| f.get(3)?.parse().ok())
+                .flatten()
         })
 }
 
@@ -134,15 +145,24 @@ impl RadialTable {
                 let mut s = 0.0;
                 let sub = 8;
                 for q in 0..sub {
-                    let (a, b) = (radius * q as f64 / sub as f64, radius * (q + 1) as f64 / sub as f64);
+                    let (a, b) = (
+                        radius * q as f64 / sub as f64,
+                        radius * (q + 1) as f64 / sub as f64,
+                    );
                     for (x, w) in xs.iter().zip(&ws) {
                         let rho = 0.5 * (a + b) + 0.5 * (b - a) * x;
                         let mut ang = 0.0;
                         for k in 0..na {
                             let phi = 2.0 * std::f64::consts::PI * k as f64 / na as f64;
-                            ang += (-(r * r + rho * rho - 2.0 * r * rho * phi.cos()) / (4.0 * d0t)).exp();
+                            ang += (-(r * r + rho * rho - 2.0 * r * rho * phi.cos()) / (4.0 * d0t))
+                                .exp();
                         }
-                        s += 0.5 * (b - a) * w * rho * ang * (2.0 * std::f64::consts::PI / na as f64);
+                        s += 0.5
+                            * (b - a)
+                            * w
+                            * rho
+                            * ang
+                            * (2.0 * std::f64::consts::PI / na as f64);
                     }
                 }
                 s / (4.0 * std::f64::consts::PI * d0t)
@@ -160,7 +180,10 @@ impl RadialTable {
         let f = u - i as f64;
         let p0 = if i == 0 { self.c[1] } else { self.c[i - 1] };
         let (p1, p2, p3) = (self.c[i], self.c[i + 1], self.c[i + 2]);
-        p1 + 0.5 * f * (p2 - p0 + f * (2.0 * p0 - 5.0 * p1 + 4.0 * p2 - p3 + f * (3.0 * (p1 - p2) + p3 - p0)))
+        p1 + 0.5
+            * f
+            * (p2 - p0
+                + f * (2.0 * p0 - 5.0 * p1 + 4.0 * p2 - p3 + f * (3.0 * (p1 - p2) + p3 - p0)))
     }
 }
 
@@ -210,11 +233,27 @@ mod tests {
         // total solute pi R^2 at any time; far from the source it is a point source
         let (r0, d0t) = (1e-3, 0.25e-6);
         let t = RadialTable::disk(r0, d0t, 0.02);
-        let total: f64 = (0..t.c.len() - 1).map(|i| 2.0 * std::f64::consts::PI * (i as f64 + 0.5) * t.dr * 0.5 * (t.c[i] + t.c[i + 1]) * t.dr).sum();
-        assert!((total / (std::f64::consts::PI * r0 * r0) - 1.0).abs() < 1e-4, "{total}");
+        let total: f64 = (0..t.c.len() - 1)
+            .map(|i| {
+                2.0 * std::f64::consts::PI
+                    * (i as f64 + 0.5)
+                    * t.dr
+                    * 0.5
+                    * (t.c[i] + t.c[i + 1])
+                    * t.dr
+            })
+            .sum();
+        assert!(
+            (total / (std::f64::consts::PI * r0 * r0) - 1.0).abs() < 1e-4,
+            "{total}"
+        );
         // the centre: 1 - exp(-R^2 / 4 d0 t)
         let centre = 1.0 - (-(r0 * r0) / (4.0 * d0t)).exp();
-        assert!((t.at(0.0) - centre).abs() < 1e-9, "{} vs {centre}", t.at(0.0));
+        assert!(
+            (t.at(0.0) - centre).abs() < 1e-9,
+            "{} vs {centre}",
+            t.at(0.0)
+        );
     }
 
     #[test]
@@ -234,7 +273,11 @@ mod tests {
 /// cylinders at solid fraction phi, sigma/sigma0, and d* = (sigma/sigma0) / n.
 pub fn rayleigh_square_d_star(n: f64) -> f64 {
     let phi = 1.0 - n;
-    let s = 1.0 - 2.0 * phi / (1.0 + phi - 0.305827 * phi.powi(4) / (1.0 - 1.402958 * phi.powi(8)) - 0.013362 * phi.powi(8));
+    let s = 1.0
+        - 2.0 * phi
+            / (1.0 + phi
+                - 0.305827 * phi.powi(4) / (1.0 - 1.402958 * phi.powi(8))
+                - 0.013362 * phi.powi(8));
     s / n
 }
 
@@ -243,6 +286,10 @@ pub fn rayleigh_square_d_star(n: f64) -> f64 {
 /// and d* = (sigma/sigma0) / n.
 pub fn perrins_hexagonal_d_star(n: f64) -> f64 {
     let phi = 1.0 - n;
-    let s = 1.0 - 2.0 * phi / (1.0 + phi - 0.075422 * phi.powi(6) / (1.0 - 1.060283 * phi.powi(12)) - 0.000076 * phi.powi(12));
+    let s = 1.0
+        - 2.0 * phi
+            / (1.0 + phi
+                - 0.075422 * phi.powi(6) / (1.0 - 1.060283 * phi.powi(12))
+                - 0.000076 * phi.powi(12));
     s / n
 }

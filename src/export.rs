@@ -3,11 +3,11 @@
 //! time series that ParaView opens as one animated dataset.
 
 use crate::data::{ConcentrationMsg, ParticlesMsg};
-use crate::record::{for_each_snapshot, Snapshot};
 use crate::record::RecordError;
-use std::path::{Path, PathBuf};
+use crate::record::{for_each_snapshot, Snapshot};
 use quick_xml::events::{BytesDecl, BytesText, Event};
 use std::io::Write;
+use std::path::{Path, PathBuf};
 
 #[derive(Debug, thiserror::Error)]
 pub enum ExportError {
@@ -44,22 +44,48 @@ pub struct VtkExport {
 /// velocity, pressure, density, mass, kind, id) and `concentration-STEP.vtp` (one point per
 /// carrier and cell of the concentration domain, at its position in that cell; one array per
 /// field), and the `.pvd` series of each.
-pub fn vtk(recording: &Path, from: Option<f64>, to: Option<f64>, out: &Path) -> Result<VtkExport, ExportError> {
+pub fn vtk(
+    recording: &Path,
+    from: Option<f64>,
+    to: Option<f64>,
+    out: &Path,
+) -> Result<VtkExport, ExportError> {
     // the unit cell, which the concentration snapshots do not carry, from the recorded scene
-    let scene = crate::record::Recording::open(recording)?.scene().map_err(|e| RecordError::NotARecording { path: recording.display().to_string(), message: format!("its stored scene does not resolve: {e}") })?;
+    let scene = crate::record::Recording::open(recording)?
+        .scene()
+        .map_err(|e| RecordError::NotARecording {
+            path: recording.display().to_string(),
+            message: format!("its stored scene does not resolve: {e}"),
+        })?;
     let cell = (scene.lx, scene.ly);
-    std::fs::create_dir_all(out).map_err(|source| ExportError::Io { action: "create the folder", path: out.display().to_string(), source })?;
-    let mut result = VtkExport { particles: vec![], concentration: vec![], collections: vec![] };
+    std::fs::create_dir_all(out).map_err(|source| ExportError::Io {
+        action: "create the folder",
+        path: out.display().to_string(),
+        source,
+    })?;
+    let mut result = VtkExport {
+        particles: vec![],
+        concentration: vec![],
+        collections: vec![],
+    };
     let mut failure: Option<ExportError> = None;
     for_each_snapshot(recording, from, to, |s| {
         let written = match s {
-            Snapshot::Particles(p) => write_piece(out, "particles", p.step, particles_piece(&p)).map(|file| result.particles.push(Exported { time: p.time, file })),
-            Snapshot::Concentration(c) => write_piece(out, "concentration", c.step, concentration_piece(&c, cell)).map(|file| result.concentration.push(Exported { time: c.time, file })),
+            Snapshot::Particles(p) => write_piece(out, "particles", p.step, particles_piece(&p))
+                .map(|file| result.particles.push(Exported { time: p.time, file })),
+            Snapshot::Concentration(c) => {
+                write_piece(out, "concentration", c.step, concentration_piece(&c, cell))
+                    .map(|file| result.concentration.push(Exported { time: c.time, file }))
+            }
         };
         // the stream's error type is the recorder's: keep the export's own error aside
         written.map_err(|e| {
             failure = Some(e);
-            RecordError::Decode { path: recording.display().to_string(), topic: "(export)".into(), message: "stopped".into() }
+            RecordError::Decode {
+                path: recording.display().to_string(),
+                topic: "(export)".into(),
+                message: "stopped".into(),
+            }
         })
     })
     .or_else(|e| match failure.take() {
@@ -69,11 +95,21 @@ pub fn vtk(recording: &Path, from: Option<f64>, to: Option<f64>, out: &Path) -> 
     if result.particles.is_empty() && result.concentration.is_empty() {
         let window = match (from, to) {
             (None, None) => String::new(),
-            (f, t) => format!(" between t = {} and {} s", f.map_or("the start".into(), |v| v.to_string()), t.map_or("the end".into(), |v| v.to_string())),
+            (f, t) => format!(
+                " between t = {} and {} s",
+                f.map_or("the start".into(), |v| v.to_string()),
+                t.map_or("the end".into(), |v| v.to_string())
+            ),
         };
-        return Err(ExportError::NothingToExport { path: recording.display().to_string(), window });
+        return Err(ExportError::NothingToExport {
+            path: recording.display().to_string(),
+            window,
+        });
     }
-    for (name, series) in [("particles", &result.particles), ("concentration", &result.concentration)] {
+    for (name, series) in [
+        ("particles", &result.particles),
+        ("concentration", &result.concentration),
+    ] {
         if !series.is_empty() {
             let path = out.join(format!("{name}.pvd"));
             write_collection(&path, series)?;
@@ -97,10 +133,18 @@ enum Values {
 
 impl Array {
     fn float(name: &str, components: usize, values: Vec<f64>) -> Self {
-        Array { name: name.to_string(), components, values: Values::Float(values) }
+        Array {
+            name: name.to_string(),
+            components,
+            values: Values::Float(values),
+        }
     }
     fn int(name: &str, values: Vec<i64>) -> Self {
-        Array { name: name.to_string(), components: 1, values: Values::Int(values) }
+        Array {
+            name: name.to_string(),
+            components: 1,
+            values: Values::Int(values),
+        }
     }
 }
 
@@ -112,7 +156,11 @@ struct Piece {
 }
 
 fn particles_piece(p: &ParticlesMsg) -> Piece {
-    let velocity = p.vx.iter().zip(&p.vy).flat_map(|(&u, &v)| [u, v, 0.0]).collect();
+    let velocity =
+        p.vx.iter()
+            .zip(&p.vy)
+            .flat_map(|(&u, &v)| [u, v, 0.0])
+            .collect();
     Piece {
         x: p.x.clone(),
         y: p.y.clone(),
@@ -133,20 +181,42 @@ fn particles_piece(p: &ParticlesMsg) -> Piece {
 fn concentration_piece(c: &ConcentrationMsg, (lx, ly): (f64, f64)) -> Piece {
     let n = c.id.len();
     let [ci, cj] = [c.cells[0] as usize, c.cells[1] as usize];
-    let (mut x, mut y) = (Vec::with_capacity(n * ci * cj), Vec::with_capacity(n * ci * cj));
+    let (mut x, mut y) = (
+        Vec::with_capacity(n * ci * cj),
+        Vec::with_capacity(n * ci * cj),
+    );
     for q in 0..ci * cj {
         let (i, j) = (q % ci, q / ci);
         x.extend(c.x.iter().map(|&v| v + i as f64 * lx));
         y.extend(c.y.iter().map(|&v| v + j as f64 * ly));
     }
-    let mut arrays: Vec<Array> = c
-        .c
-        .iter()
-        .enumerate()
-        .map(|(k, field)| Array::float(&if c.c.len() == 1 { "concentration".to_string() } else { format!("concentration_{k}") }, 1, field.clone()))
-        .collect();
-    arrays.push(Array::int("kind", (0..ci * cj).flat_map(|_| c.kind.iter().map(|&k| k as i64)).collect()));
-    arrays.push(Array::int("id", (0..ci * cj).flat_map(|_| c.id.iter().map(|&i| i as i64)).collect()));
+    let mut arrays: Vec<Array> =
+        c.c.iter()
+            .enumerate()
+            .map(|(k, field)| {
+                Array::float(
+                    &if c.c.len() == 1 {
+                        "concentration".to_string()
+                    } else {
+                        format!("concentration_{k}")
+                    },
+                    1,
+                    field.clone(),
+                )
+            })
+            .collect();
+    arrays.push(Array::int(
+        "kind",
+        (0..ci * cj)
+            .flat_map(|_| c.kind.iter().map(|&k| k as i64))
+            .collect(),
+    ));
+    arrays.push(Array::int(
+        "id",
+        (0..ci * cj)
+            .flat_map(|_| c.id.iter().map(|&i| i as i64))
+            .collect(),
+    ));
     Piece { x, y, arrays }
 }
 
@@ -169,30 +239,59 @@ fn ascii(values: &Values) -> String {
 /// a Glyph filter), the arrays as point data.
 fn write_piece(out: &Path, name: &str, step: u64, piece: Piece) -> Result<PathBuf, ExportError> {
     let path = out.join(format!("{name}-{step:09}.vtp"));
-    let io = |source: std::io::Error| ExportError::Io { action: "write", path: path.display().to_string(), source };
+    let io = |source: std::io::Error| ExportError::Io {
+        action: "write",
+        path: path.display().to_string(),
+        source,
+    };
     let n = piece.x.len();
     let file = std::fs::File::create(&path).map_err(io)?;
     let mut w = quick_xml::Writer::new_with_indent(std::io::BufWriter::new(file), b' ', 1);
-    let array = |w: &mut quick_xml::Writer<_>, name: &str, kind: &str, components: usize, text: &str| -> std::io::Result<()> {
+    let array = |w: &mut quick_xml::Writer<_>,
+                 name: &str,
+                 kind: &str,
+                 components: usize,
+                 text: &str|
+     -> std::io::Result<()> {
         let comps = components.to_string();
-        let mut e = w.create_element("DataArray").with_attributes([("type", kind), ("format", "ascii")]);
+        let mut e = w
+            .create_element("DataArray")
+            .with_attributes([("type", kind), ("format", "ascii")]);
         if !name.is_empty() {
             e = e.with_attribute(("Name", name));
         }
-        e.with_attribute(("NumberOfComponents", comps.as_str())).write_text_content(BytesText::new(text))?;
+        e.with_attribute(("NumberOfComponents", comps.as_str()))
+            .write_text_content(BytesText::new(text))?;
         Ok(())
     };
-    w.write_event(Event::Decl(BytesDecl::new("1.0", None, None))).map_err(io)?;
+    w.write_event(Event::Decl(BytesDecl::new("1.0", None, None)))
+        .map_err(io)?;
     let count = n.to_string();
     w.create_element("VTKFile")
-        .with_attributes([("type", "PolyData"), ("version", "1.0"), ("byte_order", "LittleEndian"), ("header_type", "UInt64")])
+        .with_attributes([
+            ("type", "PolyData"),
+            ("version", "1.0"),
+            ("byte_order", "LittleEndian"),
+            ("header_type", "UInt64"),
+        ])
         .write_inner_content(|w| {
             w.create_element("PolyData").write_inner_content(|w| {
                 w.create_element("Piece")
-                    .with_attributes([("NumberOfPoints", count.as_str()), ("NumberOfVerts", count.as_str()), ("NumberOfLines", "0"), ("NumberOfStrips", "0"), ("NumberOfPolys", "0")])
+                    .with_attributes([
+                        ("NumberOfPoints", count.as_str()),
+                        ("NumberOfVerts", count.as_str()),
+                        ("NumberOfLines", "0"),
+                        ("NumberOfStrips", "0"),
+                        ("NumberOfPolys", "0"),
+                    ])
                     .write_inner_content(|w| {
                         w.create_element("Points").write_inner_content(|w| {
-                            let xyz: Vec<f64> = piece.x.iter().zip(&piece.y).flat_map(|(&x, &y)| [x, y, 0.0]).collect();
+                            let xyz: Vec<f64> = piece
+                                .x
+                                .iter()
+                                .zip(&piece.y)
+                                .flat_map(|(&x, &y)| [x, y, 0.0])
+                                .collect();
                             array(w, "", "Float64", 3, &ascii(&Values::Float(xyz)))
                         })?;
                         w.create_element("PointData").write_inner_content(|w| {
@@ -206,8 +305,20 @@ fn write_piece(out: &Path, name: &str, step: u64, piece: Piece) -> Result<PathBu
                             Ok(())
                         })?;
                         w.create_element("Verts").write_inner_content(|w| {
-                            array(w, "connectivity", "Int64", 1, &ascii(&Values::Int((0..n as i64).collect())))?;
-                            array(w, "offsets", "Int64", 1, &ascii(&Values::Int((1..=n as i64).collect())))
+                            array(
+                                w,
+                                "connectivity",
+                                "Int64",
+                                1,
+                                &ascii(&Values::Int((0..n as i64).collect())),
+                            )?;
+                            array(
+                                w,
+                                "offsets",
+                                "Int64",
+                                1,
+                                &ascii(&Values::Int((1..=n as i64).collect())),
+                            )
                         })?;
                         Ok(())
                     })?;
@@ -222,17 +333,37 @@ fn write_piece(out: &Path, name: &str, step: u64, piece: Piece) -> Result<PathBu
 
 /// The ParaView collection: one DataSet per file with its simulated time.
 fn write_collection(path: &Path, series: &[Exported]) -> Result<(), ExportError> {
-    let io = |source: std::io::Error| ExportError::Io { action: "write", path: path.display().to_string(), source };
+    let io = |source: std::io::Error| ExportError::Io {
+        action: "write",
+        path: path.display().to_string(),
+        source,
+    };
     let file = std::fs::File::create(path).map_err(io)?;
     let mut w = quick_xml::Writer::new_with_indent(std::io::BufWriter::new(file), b' ', 2);
-    w.write_event(Event::Decl(BytesDecl::new("1.0", None, None))).map_err(io)?;
+    w.write_event(Event::Decl(BytesDecl::new("1.0", None, None)))
+        .map_err(io)?;
     w.create_element("VTKFile")
-        .with_attributes([("type", "Collection"), ("version", "0.1"), ("byte_order", "LittleEndian")])
+        .with_attributes([
+            ("type", "Collection"),
+            ("version", "0.1"),
+            ("byte_order", "LittleEndian"),
+        ])
         .write_inner_content(|w| {
             w.create_element("Collection").write_inner_content(|w| {
                 for e in series {
-                    let file = e.file.file_name().map(|f| f.to_string_lossy().to_string()).unwrap_or_default();
-                    w.create_element("DataSet").with_attributes([("timestep", format!("{:e}", e.time).as_str()), ("group", ""), ("part", "0"), ("file", file.as_str())]).write_empty()?;
+                    let file = e
+                        .file
+                        .file_name()
+                        .map(|f| f.to_string_lossy().to_string())
+                        .unwrap_or_default();
+                    w.create_element("DataSet")
+                        .with_attributes([
+                            ("timestep", format!("{:e}", e.time).as_str()),
+                            ("group", ""),
+                            ("part", "0"),
+                            ("file", file.as_str()),
+                        ])
+                        .write_empty()?;
                 }
                 Ok(())
             })?;

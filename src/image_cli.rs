@@ -125,27 +125,62 @@ pub fn parse_solid(s: &str) -> Result<SolidRule> {
 
 pub fn image(action: ImageAction) -> Result<()> {
     match action {
-        ImageAction::Check { image, pixel_size, solid, threshold, mirror, json } => check(&image, pixel_size, parse_solid(&solid)?, threshold, mirror, json),
+        ImageAction::Check {
+            image,
+            pixel_size,
+            solid,
+            threshold,
+            mirror,
+            json,
+        } => check(
+            &image,
+            pixel_size,
+            parse_solid(&solid)?,
+            threshold,
+            mirror,
+            json,
+        ),
         ImageAction::Make { kind } => {
             let (r, out) = match kind {
-                MakeKind::RandomDisks { porosity, seed, size, radius, out } => {
+                MakeKind::RandomDisks {
+                    porosity,
+                    seed,
+                    size,
+                    radius,
+                    out,
+                } => {
                     check_make(porosity, size)?;
                     let radius = radius.unwrap_or(size as f64 / 12.0);
                     if !(radius.is_finite() && radius >= 1.0 && radius < size as f64 / 2.0) {
-                        return Err(BadInput(format!("--radius must lie in [1, size/2) pixels; got {radius}")).into());
+                        return Err(BadInput(format!(
+                            "--radius must lie in [1, size/2) pixels; got {radius}"
+                        ))
+                        .into());
                     }
                     (raster::random_disks(size, porosity, radius, seed), out)
                 }
-                MakeKind::SquareArray { porosity, size, out } => {
+                MakeKind::SquareArray {
+                    porosity,
+                    size,
+                    out,
+                } => {
                     check_make(porosity, size)?;
                     if porosity <= 1.0 - std::f64::consts::PI / 4.0 {
                         return Err(BadInput(format!("--porosity must exceed 0.2146 (touching circles) for a square array; got {porosity}")).into());
                     }
                     (raster::circle_array(size, porosity, false), out)
                 }
-                MakeKind::EllipseArray { porosity, aspect, angle_deg, size, out } => {
+                MakeKind::EllipseArray {
+                    porosity,
+                    aspect,
+                    angle_deg,
+                    size,
+                    out,
+                } => {
                     check_make(porosity, size)?;
-                    if !(aspect.is_finite() && (1.0..=20.0).contains(&aspect)) || !angle_deg.is_finite() {
+                    if !(aspect.is_finite() && (1.0..=20.0).contains(&aspect))
+                        || !angle_deg.is_finite()
+                    {
                         return Err(BadInput(format!("--aspect must lie in [1, 20] and --angle-deg be finite; got {aspect}, {angle_deg}")).into());
                     }
                     let r = raster::ellipse_array(size, porosity, aspect, angle_deg.to_radians());
@@ -154,7 +189,11 @@ pub fn image(action: ImageAction) -> Result<()> {
                     }
                     (r, out)
                 }
-                MakeKind::StaggeredArray { porosity, size, out } => {
+                MakeKind::StaggeredArray {
+                    porosity,
+                    size,
+                    out,
+                } => {
                     check_make(porosity, size)?;
                     if porosity <= 1.0 - std::f64::consts::PI / 4.0 {
                         return Err(BadInput(format!("--porosity must exceed 0.2146 (touching circles) for a staggered array; got {porosity}")).into());
@@ -163,7 +202,13 @@ pub fn image(action: ImageAction) -> Result<()> {
                 }
             };
             std::fs::write(&out, media::encode_png(&r))?;
-            eprintln!("{}: {} x {} pixels, porosity {:.4} (solid black, pore white)", out.display(), r.nx, r.ny, r.porosity());
+            eprintln!(
+                "{}: {} x {} pixels, porosity {:.4} (solid black, pore white)",
+                out.display(),
+                r.nx,
+                r.ny,
+                r.porosity()
+            );
             Ok(())
         }
     }
@@ -179,9 +224,19 @@ fn check_make(porosity: f64, size: usize) -> Result<()> {
     Ok(())
 }
 
-fn check(path: &std::path::Path, pixel_size: f64, solid: SolidRule, threshold: Option<f64>, mirror: bool, json: bool) -> Result<()> {
+fn check(
+    path: &std::path::Path,
+    pixel_size: f64,
+    solid: SolidRule,
+    threshold: Option<f64>,
+    mirror: bool,
+    json: bool,
+) -> Result<()> {
     if !(pixel_size.is_finite() && pixel_size > 0.0) {
-        return Err(BadInput(format!("--pixel-size must be a finite number > 0 m; got {pixel_size}")).into());
+        return Err(BadInput(format!(
+            "--pixel-size must be a finite number > 0 m; got {pixel_size}"
+        ))
+        .into());
     }
     let name = path.display().to_string();
     let spec = MediumSpec {
@@ -189,20 +244,36 @@ fn check(path: &std::path::Path, pixel_size: f64, solid: SolidRule, threshold: O
         pixel_size,
         solid: solid.clone(),
         threshold,
-        periodic: if mirror { Periodic::Mirror } else { Periodic::AsIs },
+        periodic: if mirror {
+            Periodic::Mirror
+        } else {
+            Periodic::AsIs
+        },
         fill_isolated: true,
         min_island: 0.0,
     };
     let m = media::load_medium(&spec)?;
     let r = &m.report;
-    let throat = r.throat.iter().flatten().copied().fold(f64::INFINITY, f64::min);
+    let throat = r
+        .throat
+        .iter()
+        .flatten()
+        .copied()
+        .fold(f64::INFINITY, f64::min);
     // what a flow run at 15 particles across the narrower critical throat takes
     let dx = throat / THROAT_ACROSS;
     let layer = 3f64.sqrt() / 2.0 * dx;
     let cell_area = m.raster.nx as f64 * m.raster.ny as f64 * pixel_size * pixel_size;
     let fluid = (cell_area * r.effective_porosity / (dx * layer)).round();
     // boundary particles: two kernel supports (12 dx) into the solid behind the surface
-    let solid_near = m.field.phi.iter().filter(|&&p| p < 0.0 && p > -12.0 * dx).count() as f64 * pixel_size * pixel_size;
+    let solid_near = m
+        .field
+        .phi
+        .iter()
+        .filter(|&&p| p < 0.0 && p > -12.0 * dx)
+        .count() as f64
+        * pixel_size
+        * pixel_size;
     let boundary = (solid_near / (dx * layer)).round();
     // steps to steady state: the widest pore's slowest viscous mode (width w, e-folding
     // w^2 / (pi^2 nu)) decays by 1e-4, at the viscous step 0.125 h^2 / nu with h = 2 dx
@@ -226,9 +297,21 @@ fn check(path: &std::path::Path, pixel_size: f64, solid: SolidRule, threshold: O
     }
     let yes = |b: bool| if b { "yes" } else { "NO" };
     println!("image        {name}: {} x {} pixels{} (x along the columns, y up the rows; row 0 is the top)", r.width_px, r.height_px, if r.mirrored { ", mirrored in x and y" } else { "" });
-    println!("cell         {:.4e} x {:.4e} m at {:.4e} m per pixel", r.width_px as f64 * pixel_size, r.height_px as f64 * pixel_size, pixel_size);
-    println!("porosity     {:.4} nominal, {:.4} connected across the cell", r.nominal_porosity, r.effective_porosity);
-    println!("percolates   x: {}, y: {}", yes(r.spans[0]), yes(r.spans[1]));
+    println!(
+        "cell         {:.4e} x {:.4e} m at {:.4e} m per pixel",
+        r.width_px as f64 * pixel_size,
+        r.height_px as f64 * pixel_size,
+        pixel_size
+    );
+    println!(
+        "porosity     {:.4} nominal, {:.4} connected across the cell",
+        r.nominal_porosity, r.effective_porosity
+    );
+    println!(
+        "percolates   x: {}, y: {}",
+        yes(r.spans[0]),
+        yes(r.spans[1])
+    );
     println!("isolated     {} closed pores, {:.4e} m^2 (filled for flow: they count in the nominal porosity only)", r.isolated_pores, r.isolated_pore_area);
     for (axis, t) in ["x", "y"].iter().zip(r.throat) {
         match t {

@@ -19,7 +19,11 @@ use poresph::scene::{builtin_names, load_scene, DEFAULT_SCENE};
 use poresph::{RunError, SceneError, Simulation};
 
 #[derive(Parser)]
-#[command(name = "poresph", version, about = "SPH for pore-scale flow through spatially periodic porous media")]
+#[command(
+    name = "poresph",
+    version,
+    about = "SPH for pore-scale flow through spatially periodic porous media"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -209,12 +213,22 @@ fn main() {
     let cli = Cli::parse();
     if let Err(e) = dispatch(cli) {
         let session = e.downcast_ref::<SessionError>();
-        let bad_input = e.downcast_ref::<SceneError>().is_some() || e.downcast_ref::<poresph::record::RecordError>().is_some() || e.downcast_ref::<cli::BadInput>().is_some() || e.downcast_ref::<poresph::export::ExportError>().is_some() || e.downcast_ref::<poresph::sweep::collect::ReplayError>().is_some() || e.downcast_ref::<poresph::sweep::SweepError>().is_some_and(|s| !matches!(s, poresph::sweep::SweepError::Io { .. })) || session.is_some_and(|s| !matches!(s, SessionError::Run(_)));
+        let bad_input = e.downcast_ref::<SceneError>().is_some()
+            || e.downcast_ref::<poresph::record::RecordError>().is_some()
+            || e.downcast_ref::<cli::BadInput>().is_some()
+            || e.downcast_ref::<poresph::export::ExportError>().is_some()
+            || e.downcast_ref::<poresph::sweep::collect::ReplayError>()
+                .is_some()
+            || e.downcast_ref::<poresph::sweep::SweepError>()
+                .is_some_and(|s| !matches!(s, poresph::sweep::SweepError::Io { .. }))
+            || session.is_some_and(|s| !matches!(s, SessionError::Run(_)));
         let code = if let Some(c) = run_error(&e).and_then(RunError::exit_code) {
             c
         } else if bad_input {
             2
-        } else if e.downcast_ref::<RunError>().is_some() || matches!(session, Some(SessionError::Run(_))) {
+        } else if e.downcast_ref::<RunError>().is_some()
+            || matches!(session, Some(SessionError::Run(_)))
+        {
             3
         } else {
             1
@@ -248,10 +262,11 @@ pub(crate) fn stop_on_signals() -> Result<()> {
 
 /// The run error under `e`, if a run failed.
 fn run_error(e: &anyhow::Error) -> Option<&RunError> {
-    e.downcast_ref::<RunError>().or(match e.downcast_ref::<SessionError>() {
-        Some(SessionError::Run(r)) => Some(r),
-        _ => None,
-    })
+    e.downcast_ref::<RunError>()
+        .or(match e.downcast_ref::<SessionError>() {
+            Some(SessionError::Run(r)) => Some(r),
+            _ => None,
+        })
 }
 
 fn pool(threads: Option<usize>) -> Result<rayon::ThreadPool> {
@@ -271,12 +286,23 @@ pub(crate) fn parse_fraction(s: &str) -> std::result::Result<f64, String> {
         Some(p) => (p, 0.01),
         None => (s, 1.0),
     };
-    v.trim().parse::<f64>().map(|x| x * scale).map_err(|_| format!("expected a fraction (0.01) or a percentage (1%); got {s:?}"))
+    v.trim()
+        .parse::<f64>()
+        .map(|x| x * scale)
+        .map_err(|_| format!("expected a fraction (0.01) or a percentage (1%); got {s:?}"))
 }
 
 fn dispatch(cli: Cli) -> Result<()> {
     match cli.command {
-        Command::Export { format: ExportFormat::Vtk { recording, from, to, out } } => {
+        Command::Export {
+            format:
+                ExportFormat::Vtk {
+                    recording,
+                    from,
+                    to,
+                    out,
+                },
+        } => {
             let e = poresph::export::vtk(&recording, from, to, &out)?;
             eprintln!(
                 "{}: {} particle and {} concentration snapshots written to {} (open {} in ParaView)",
@@ -298,7 +324,14 @@ fn dispatch(cli: Cli) -> Result<()> {
             }
             Ok(())
         }
-        Command::Scene { action: SceneAction::Show { scene, set, resolved } } => {
+        Command::Scene {
+            action:
+                SceneAction::Show {
+                    scene,
+                    set,
+                    resolved,
+                },
+        } => {
             if resolved || !set.is_empty() {
                 print!("{}", load_scene(&scene, &set)?.to_toml());
             } else {
@@ -306,21 +339,58 @@ fn dispatch(cli: Cli) -> Result<()> {
             }
             Ok(())
         }
-        Command::Scene { action: SceneAction::Keys { markdown } } => {
-            print!("{}", if markdown { report::keys_markdown(&poresph::scene::scene_keys()) } else { report::keys_text(&poresph::scene::scene_keys()) });
+        Command::Scene {
+            action: SceneAction::Keys { markdown },
+        } => {
+            print!(
+                "{}",
+                if markdown {
+                    report::keys_markdown(&poresph::scene::scene_keys())
+                } else {
+                    report::keys_text(&poresph::scene::scene_keys())
+                }
+            );
             Ok(())
         }
         Command::Info { recording, json } => cli::info(&recording, json),
         Command::Sweeps => sweep_cli::sweeps(),
         Command::Sweep { action } => sweep_cli::sweep(action),
-        Command::Converge { scene, set, target_error, max_rungs, out_dir, no_record, threads, json } => {
+        Command::Converge {
+            scene,
+            set,
+            target_error,
+            max_rungs,
+            out_dir,
+            no_record,
+            threads,
+            json,
+        } => {
             let name = scene.as_deref().unwrap_or(DEFAULT_SCENE);
-            let out_dir = (!no_record).then(|| out_dir.unwrap_or_else(|| cli::default_recording_path(&format!("converge-{}", load_scene(name, &set).map(|s| s.name).unwrap_or_default())).with_extension("")));
+            let out_dir = (!no_record).then(|| {
+                out_dir.unwrap_or_else(|| {
+                    cli::default_recording_path(&format!(
+                        "converge-{}",
+                        load_scene(name, &set).map(|s| s.name).unwrap_or_default()
+                    ))
+                    .with_extension("")
+                })
+            });
             let pool = pool(threads)?;
             let bar = ProgressBar::new_spinner();
-            bar.set_style(ProgressStyle::with_template("{spinner} [{elapsed_precise}] {msg}").unwrap());
+            bar.set_style(
+                ProgressStyle::with_template("{spinner} [{elapsed_precise}] {msg}").unwrap(),
+            );
             let mut progress = CliProgress { bar, quiet: json };
-            let ladder = pool.install(|| poresph::study::converge::converge(name, &set, target_error, max_rungs, out_dir.as_deref(), &mut progress));
+            let ladder = pool.install(|| {
+                poresph::study::converge::converge(
+                    name,
+                    &set,
+                    target_error,
+                    max_rungs,
+                    out_dir.as_deref(),
+                    &mut progress,
+                )
+            });
             progress.bar.finish_and_clear();
             let ladder = ladder?;
             if json {
@@ -340,11 +410,24 @@ fn dispatch(cli: Cli) -> Result<()> {
                 recording.display(),
                 r.messages,
                 out.display(),
-                if r.source_complete { " (the source was already complete)" } else { " with a summary and indexes" }
+                if r.source_complete {
+                    " (the source was already complete)"
+                } else {
+                    " with a summary and indexes"
+                }
             );
             Ok(())
         }
-        Command::Run { scene, set, threads, max_steps, json, out, no_record, resume } => {
+        Command::Run {
+            scene,
+            set,
+            threads,
+            max_steps,
+            json,
+            out,
+            no_record,
+            resume,
+        } => {
             let start = match resume {
                 Some(rec) => resume_point(&cli::open(&rec)?)?,
                 None => {
@@ -364,9 +447,12 @@ fn dispatch(cli: Cli) -> Result<()> {
                 }
             };
             let pool = pool(threads)?;
-            let out = (!no_record).then(|| out.unwrap_or_else(|| cli::default_recording_path(&start.scene().name)));
+            let out = (!no_record)
+                .then(|| out.unwrap_or_else(|| cli::default_recording_path(&start.scene().name)));
             let bar = ProgressBar::new_spinner();
-            bar.set_style(ProgressStyle::with_template("{spinner} [{elapsed_precise}] {msg}").unwrap());
+            bar.set_style(
+                ProgressStyle::with_template("{spinner} [{elapsed_precise}] {msg}").unwrap(),
+            );
             let mut progress = CliProgress { bar, quiet: json };
             // a resumed run keeps the step cap its first part was given unless told otherwise
             let max_steps = match (max_steps, start.recorded_cap()) {
@@ -387,12 +473,24 @@ fn dispatch(cli: Cli) -> Result<()> {
             }
             Ok(())
         }
-        Command::Bench { scene, set, steps, threads, settle, plume } => {
+        Command::Bench {
+            scene,
+            set,
+            steps,
+            threads,
+            settle,
+            plume,
+        } => {
             let name = scene.as_deref().unwrap_or(DEFAULT_SCENE);
             let resolved = load_scene(name, &set)?;
             for &t in &threads {
                 let pool = pool(Some(t))?;
-                print!("{}", pool.install(|| poresph::run::bench::bench(&resolved, steps, t, settle, plume))?);
+                print!(
+                    "{}",
+                    pool.install(|| poresph::run::bench::bench(
+                        &resolved, steps, t, settle, plume
+                    ))?
+                );
             }
             Ok(())
         }
@@ -423,8 +521,20 @@ impl Observer<Simulation> for CliProgress {
     fn event(&mut self, sim: &Simulation, kind: EventKind, message: &str) {
         if kind == EventKind::Warning {
             self.say(format!("warning: {message}"));
-        } else if !self.quiet && matches!(kind, EventKind::Steady | EventKind::TracersTagged | EventKind::FlowFrozen | EventKind::SourceReleased) {
-            self.say(format!("t = {} s: [{}] {message}", poresph::data::short_number(sim.time), kind.label()));
+        } else if !self.quiet
+            && matches!(
+                kind,
+                EventKind::Steady
+                    | EventKind::TracersTagged
+                    | EventKind::FlowFrozen
+                    | EventKind::SourceReleased
+            )
+        {
+            self.say(format!(
+                "t = {} s: [{}] {message}",
+                poresph::data::short_number(sim.time),
+                kind.label()
+            ));
         }
     }
 }
@@ -461,7 +571,11 @@ mod tests {
         fn walk(cmd: &clap::Command, path: &str, missing: &mut Vec<String>) {
             for a in cmd.get_arguments() {
                 let id = a.get_id().as_str();
-                if id != "help" && id != "version" && a.get_help().is_none() && a.get_long_help().is_none() {
+                if id != "help"
+                    && id != "version"
+                    && a.get_help().is_none()
+                    && a.get_long_help().is_none()
+                {
                     missing.push(format!("{path} {id}"));
                 }
             }

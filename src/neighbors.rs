@@ -86,14 +86,31 @@ impl NeighborList {
     /// Rebuilds the lists of a restored state exactly as its last build made them: from the
     /// positions at that build and without reordering (the stored order is the order that
     /// build produced). Fails if the stored order is not that build's order.
-    pub fn restore(&mut self, p: &mut Particles, domain: &Domain, radius: f64, x_ref: &[f64], y_ref: &[f64], builds: u64) -> Result<(), String> {
+    pub fn restore(
+        &mut self,
+        p: &mut Particles,
+        domain: &Domain,
+        radius: f64,
+        x_ref: &[f64],
+        y_ref: &[f64],
+        builds: u64,
+    ) -> Result<(), String> {
         if x_ref.len() != p.len() || y_ref.len() != p.len() {
-            return Err(format!("{} reference positions for {} particles", x_ref.len(), p.len()));
+            return Err(format!(
+                "{} reference positions for {} particles",
+                x_ref.len(),
+                p.len()
+            ));
         }
-        let now = (std::mem::replace(&mut p.x, x_ref.to_vec()), std::mem::replace(&mut p.y, y_ref.to_vec()));
+        let now = (
+            std::mem::replace(&mut p.x, x_ref.to_vec()),
+            std::mem::replace(&mut p.y, y_ref.to_vec()),
+        );
         let perm = self.rebuild(p, domain, radius);
         if perm.iter().enumerate().any(|(i, &j)| j as usize != i) {
-            return Err("the stored particle order is not the order of the last neighbour build".into());
+            return Err(
+                "the stored particle order is not the order of the last neighbour build".into(),
+            );
         }
         (p.x, p.y) = now;
         self.builds = builds;
@@ -110,7 +127,13 @@ impl NeighborList {
     /// [`NeighborList::rebuild`], or with `fluid_only` the fluid-fluid pairs alone (boundary
     /// particles get empty lists): what carriers in a frozen flow need, at a fraction of the
     /// cost. The fluid lists are the same as the fluid prefixes of the full ones.
-    pub fn rebuild_with(&mut self, p: &mut Particles, domain: &Domain, radius: f64, fluid_only: bool) -> Vec<u32> {
+    pub fn rebuild_with(
+        &mut self,
+        p: &mut Particles,
+        domain: &Domain,
+        radius: f64,
+        fluid_only: bool,
+    ) -> Vec<u32> {
         let grid = Grid::new(p, domain, radius);
         let cells: Vec<u32> = (0..p.len()).map(|i| grid.cell_of(p.x[i], p.y[i])).collect();
         let n_fluid = p.n_fluid;
@@ -212,7 +235,14 @@ impl Grid {
             let n = (((hi - lo) / radius).floor() as usize).max(1);
             (n, lo, (hi - lo) / n as f64 * (1.0 + 1e-12))
         };
-        Grid { ncx, ncy, wx: d.lx / ncx as f64, wy, y0, periodic_y: d.periodic_y }
+        Grid {
+            ncx,
+            ncy,
+            wx: d.lx / ncx as f64,
+            wy,
+            y0,
+            periodic_y: d.periodic_y,
+        }
     }
     fn cell_of(&self, x: f64, y: f64) -> u32 {
         let cx = ((x / self.wx).floor() as i64).rem_euclid(self.ncx as i64) as usize;
@@ -244,7 +274,11 @@ mod tests {
             p.push(x, y, 1.0, 1.0, crate::particles::FLUID);
         }
         p.n_fluid = p.len();
-        let d = Domain { lx: 1.0, ly: 0.8, periodic_y: true };
+        let d = Domain {
+            lx: 1.0,
+            ly: 0.8,
+            periodic_y: true,
+        };
         let mut nl = NeighborList::default();
         nl.rebuild(&mut p, &d, 0.2);
         for i in 0..p.len() {

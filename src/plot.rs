@@ -36,7 +36,10 @@ pub struct Style {
 
 impl Default for Style {
     fn default() -> Self {
-        Style { size: (1000, 620), font_scale: 1.0 }
+        Style {
+            size: (1000, 620),
+            font_scale: 1.0,
+        }
     }
 }
 
@@ -62,13 +65,25 @@ pub struct Line {
 
 impl Line {
     pub fn data(name: &str, x: &[f64], y: &[f64]) -> Self {
-        Line { name: name.to_string(), points: x.iter().copied().zip(y.iter().copied()).collect(), kind: LineKind::Data }
+        Line {
+            name: name.to_string(),
+            points: x.iter().copied().zip(y.iter().copied()).collect(),
+            kind: LineKind::Data,
+        }
     }
     pub fn fit(name: &str, x: &[f64], f: impl Fn(f64) -> f64) -> Self {
-        Line { name: name.to_string(), points: x.iter().map(|&x| (x, f(x))).collect(), kind: LineKind::Fit }
+        Line {
+            name: name.to_string(),
+            points: x.iter().map(|&x| (x, f(x))).collect(),
+            kind: LineKind::Fit,
+        }
     }
     pub fn guide(name: &str, points: Vec<(f64, f64)>) -> Self {
-        Line { name: name.to_string(), points, kind: LineKind::Guide }
+        Line {
+            name: name.to_string(),
+            points,
+            kind: LineKind::Guide,
+        }
     }
 }
 
@@ -87,14 +102,26 @@ pub struct Panel {
 pub fn figure(path: &Path, style: &Style, panels: &[Panel]) -> Result<()> {
     register_font()?;
     match path.extension().and_then(|e| e.to_str()) {
-        Some("png") => draw_figure(BitMapBackend::new(path, style.size).into_drawing_area(), style, panels),
-        Some("svg") => draw_figure(SVGBackend::new(path, style.size).into_drawing_area(), style, panels),
+        Some("png") => draw_figure(
+            BitMapBackend::new(path, style.size).into_drawing_area(),
+            style,
+            panels,
+        ),
+        Some("svg") => draw_figure(
+            SVGBackend::new(path, style.size).into_drawing_area(),
+            style,
+            panels,
+        ),
         _ => anyhow::bail!("--plot {}: give a .png or .svg file", path.display()),
     }
     .with_context(|| format!("cannot draw {}", path.display()))
 }
 
-fn draw_figure<DB: DrawingBackend>(root: DrawingArea<DB, plotters::coord::Shift>, style: &Style, panels: &[Panel]) -> Result<()>
+fn draw_figure<DB: DrawingBackend>(
+    root: DrawingArea<DB, plotters::coord::Shift>,
+    style: &Style,
+    panels: &[Panel],
+) -> Result<()>
 where
     DB::ErrorType: 'static,
 {
@@ -108,20 +135,36 @@ where
 }
 
 fn range(v: impl Iterator<Item = f64>, log: bool) -> Option<(f64, f64)> {
-    let (lo, hi) = v.filter(|x| x.is_finite() && (!log || *x > 0.0)).fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(x), b.max(x)));
+    let (lo, hi) = v
+        .filter(|x| x.is_finite() && (!log || *x > 0.0))
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+            (a.min(x), b.max(x))
+        });
     if !lo.is_finite() {
         return None;
     }
     Some(if log {
-        let (lo, hi) = if hi > lo { (lo, hi) } else { (lo / 2.0, lo * 2.0) };
+        let (lo, hi) = if hi > lo {
+            (lo, hi)
+        } else {
+            (lo / 2.0, lo * 2.0)
+        };
         (lo / 1.15, hi * 1.15)
     } else {
-        let pad = if hi > lo { 0.05 * (hi - lo) } else { lo.abs().max(1e-30) * 0.05 };
+        let pad = if hi > lo {
+            0.05 * (hi - lo)
+        } else {
+            lo.abs().max(1e-30) * 0.05
+        };
         (lo - pad, hi + pad)
     })
 }
 
-fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, plotters::coord::Shift>, style: &Style, p: &Panel) -> Result<()>
+fn draw_panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    style: &Style,
+    p: &Panel,
+) -> Result<()>
 where
     DB::ErrorType: 'static,
 {
@@ -135,16 +178,28 @@ where
     let (plot_area, legend_area) = area.split_vertically(h.saturating_sub(legend_h));
     let header = plot_area.titled(&p.title, ("sans-serif", style.font(22.0)))?;
     let (sub, body) = header.split_vertically(style.font(22.0));
-    sub.draw(&Text::new(p.subtitle.clone(), (style.font(10.0) as i32, 0), ("sans-serif", style.font(14.0)).into_font().color(&RGBColor(90, 90, 90))))?;
+    sub.draw(&Text::new(
+        p.subtitle.clone(),
+        (style.font(10.0) as i32, 0),
+        ("sans-serif", style.font(14.0))
+            .into_font()
+            .color(&RGBColor(90, 90, 90)),
+    ))?;
     // a log axis over less than a decade would carry no labelled tick: draw it linear
     let xs = || lines.iter().flat_map(|l| l.points.iter().map(|q| q.0));
     let ys = || lines.iter().flat_map(|l| l.points.iter().map(|q| q.1));
     let decade = |r: Option<(f64, f64)>| r.is_some_and(|(a, b)| b / a >= 10.0);
-    let (xlog, ylog) = (p.loglog && decade(range(xs(), true)), p.loglog && decade(range(ys(), true)));
+    let (xlog, ylog) = (
+        p.loglog && decade(range(xs(), true)),
+        p.loglog && decade(range(ys(), true)),
+    );
     let (x0, x1) = range(xs(), xlog).context("no finite x")?;
     let (y0, y1) = range(ys(), ylog).context("no finite y")?;
     let mut builder = ChartBuilder::on(&body);
-    builder.margin(style.font(10.0)).x_label_area_size(style.font(50.0)).y_label_area_size(style.font(85.0));
+    builder
+        .margin(style.font(10.0))
+        .x_label_area_size(style.font(50.0))
+        .y_label_area_size(style.font(85.0));
     let label_font = ("sans-serif", style.font(15.0));
     let tick_font = ("sans-serif", style.font(13.0));
     macro_rules! chart {
@@ -163,32 +218,64 @@ where
                 .light_line_style(RGBColor(238, 238, 238))
                 .draw()?;
             for (l, c) in lines.iter().zip(&colours) {
-                let pts = l.points.iter().copied().filter(|q| q.0.is_finite() && q.1.is_finite() && (!xlog || q.0 > 0.0) && (!ylog || q.1 > 0.0));
+                let pts = l.points.iter().copied().filter(|q| {
+                    q.0.is_finite()
+                        && q.1.is_finite()
+                        && (!xlog || q.0 > 0.0)
+                        && (!ylog || q.1 > 0.0)
+                });
                 match l.kind {
                     LineKind::Data => chart.draw_series(LineSeries::new(pts, c.stroke_width(2)))?,
-                    LineKind::Fit => chart.draw_series(DashedLineSeries::new(pts, 10, 5, c.stroke_width(2)))?,
-                    LineKind::Guide => chart.draw_series(DashedLineSeries::new(pts, 3, 4, c.stroke_width(1)))?,
+                    LineKind::Fit => {
+                        chart.draw_series(DashedLineSeries::new(pts, 10, 5, c.stroke_width(2)))?
+                    }
+                    LineKind::Guide => {
+                        chart.draw_series(DashedLineSeries::new(pts, 3, 4, c.stroke_width(1)))?
+                    }
                 };
             }
         }};
     }
     let (kx, ky) = (log_keys(x0, x1), log_keys(y0, y1));
     match (xlog, ylog) {
-        (true, true) => chart!(builder.build_cartesian_2d((x0..x1).log_scale().with_key_points(kx), (y0..y1).log_scale().with_key_points(ky))?),
-        (true, false) => chart!(builder.build_cartesian_2d((x0..x1).log_scale().with_key_points(kx), y0..y1)?),
-        (false, true) => chart!(builder.build_cartesian_2d(x0..x1, (y0..y1).log_scale().with_key_points(ky))?),
+        (true, true) => chart!(builder.build_cartesian_2d(
+            (x0..x1).log_scale().with_key_points(kx),
+            (y0..y1).log_scale().with_key_points(ky)
+        )?),
+        (true, false) => {
+            chart!(builder.build_cartesian_2d((x0..x1).log_scale().with_key_points(kx), y0..y1)?)
+        }
+        (false, true) => {
+            chart!(builder.build_cartesian_2d(x0..x1, (y0..y1).log_scale().with_key_points(ky))?)
+        }
         (false, false) => chart!(builder.build_cartesian_2d(x0..x1, y0..y1)?),
     }
     let col_w = (w / 2) as i32;
     for (k, (l, c)) in lines.iter().zip(&colours).enumerate() {
-        let (x, y) = (if k % 2 == 0 { style.font(60.0) as i32 } else { col_w + style.font(10.0) as i32 }, (k / 2) as i32 * row as i32 + row as i32 / 2);
+        let (x, y) = (
+            if k % 2 == 0 {
+                style.font(60.0) as i32
+            } else {
+                col_w + style.font(10.0) as i32
+            },
+            (k / 2) as i32 * row as i32 + row as i32 / 2,
+        );
         let width = if l.kind == LineKind::Guide { 1 } else { 2 };
         let sample: Vec<(i32, i32)> = vec![(x, y), (x + style.font(30.0) as i32, y)];
         match l.kind {
             LineKind::Data => legend_area.draw(&PathElement::new(sample, c.stroke_width(width)))?,
-            _ => legend_area.draw(&plotters::element::DashedPathElement::new(sample, 6, 3, c.stroke_width(width)))?,
+            _ => legend_area.draw(&plotters::element::DashedPathElement::new(
+                sample,
+                6,
+                3,
+                c.stroke_width(width),
+            ))?,
         }
-        legend_area.draw(&Text::new(l.name.clone(), (x + style.font(36.0) as i32, y - style.font(7.0) as i32), ("sans-serif", style.font(13.0))))?;
+        legend_area.draw(&Text::new(
+            l.name.clone(),
+            (x + style.font(36.0) as i32, y - style.font(7.0) as i32),
+            ("sans-serif", style.font(13.0)),
+        ))?;
     }
     Ok(())
 }
@@ -201,7 +288,11 @@ fn legend_width(lengths: impl Iterator<Item = usize>, style: &Style, total: u32)
 
 /// A legend in its own column, outside the data: a line sample (dashed when `dashed`) and a name
 /// an entry.
-fn legend_column<DB: DrawingBackend>(area: &DrawingArea<DB, plotters::coord::Shift>, entries: &[(String, RGBColor, bool)], style: &Style) -> Result<()>
+fn legend_column<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    entries: &[(String, RGBColor, bool)],
+    style: &Style,
+) -> Result<()>
 where
     DB::ErrorType: 'static,
 {
@@ -211,11 +302,20 @@ where
         let y = top + k as i32 * row;
         let sample = vec![(4, y), (4 + style.font(26.0) as i32, y)];
         if *dashed {
-            area.draw(&plotters::element::DashedPathElement::new(sample, 6, 3, c.stroke_width(2)))?;
+            area.draw(&plotters::element::DashedPathElement::new(
+                sample,
+                6,
+                3,
+                c.stroke_width(2),
+            ))?;
         } else {
             area.draw(&PathElement::new(sample, c.stroke_width(3)))?;
         }
-        area.draw(&Text::new(name.clone(), (8 + style.font(28.0) as i32, y - style.font(7.0) as i32), ("sans-serif", style.font(13.0))))?;
+        area.draw(&Text::new(
+            name.clone(),
+            (8 + style.font(28.0) as i32, y - style.font(7.0) as i32),
+            ("sans-serif", style.font(13.0)),
+        ))?;
     }
     Ok(())
 }
@@ -235,7 +335,11 @@ fn log_keys(lo: f64, hi: f64) -> Vec<f64> {
     if !(lo > 0.0 && hi > lo) {
         return vec![];
     }
-    let steps: &[f64] = if hi / lo > 1e3 { &[1.0] } else { &[1.0, 2.0, 5.0] };
+    let steps: &[f64] = if hi / lo > 1e3 {
+        &[1.0]
+    } else {
+        &[1.0, 2.0, 5.0]
+    };
     let mut keys = Vec::new();
     for e in lo.log10().floor() as i32..=hi.log10().ceil() as i32 {
         for m in steps {
@@ -274,7 +378,13 @@ fn tick(v: &f64) -> String {
     if v == 0.0 || !v.is_finite() {
         return format!("{v}");
     }
-    let trim = |s: String| if s.contains('.') { s.trim_end_matches('0').trim_end_matches('.').to_string() } else { s };
+    let trim = |s: String| {
+        if s.contains('.') {
+            s.trim_end_matches('0').trim_end_matches('.').to_string()
+        } else {
+            s
+        }
+    };
     let e = v.abs().log10().floor() as i32;
     if !(-3..5).contains(&e) {
         let s = format!("{v:.2e}");
@@ -284,13 +394,30 @@ fn tick(v: &f64) -> String {
     trim(format!("{:.*}", (2 - e).max(0) as usize, v))
 }
 
-const PALETTE: [RGBColor; 8] = [RGBColor(31, 119, 180), RGBColor(214, 39, 40), RGBColor(44, 160, 44), RGBColor(148, 103, 189), RGBColor(255, 127, 14), RGBColor(140, 86, 75), RGBColor(227, 119, 194), RGBColor(23, 190, 207)];
+const PALETTE: [RGBColor; 8] = [
+    RGBColor(31, 119, 180),
+    RGBColor(214, 39, 40),
+    RGBColor(44, 160, 44),
+    RGBColor(148, 103, 189),
+    RGBColor(255, 127, 14),
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    RGBColor(23, 190, 207),
+];
 
 /// Error against wall time, log-log, one line per series, the Pareto front circled and joined.
 /// Writes `stem.png` and `stem.svg`.
-pub fn speed_accuracy(stem: &Path, title: &str, rows: &[poresph::study::speed_accuracy::Row], style: &Style) -> Result<()> {
+pub fn speed_accuracy(
+    stem: &Path,
+    title: &str,
+    rows: &[poresph::study::speed_accuracy::Row],
+    style: &Style,
+) -> Result<()> {
     register_font()?;
-    let ok: Vec<&poresph::study::speed_accuracy::Row> = rows.iter().filter(|r| r.wall_seconds > 0.0 && r.error > 0.0 && r.error.is_finite()).collect();
+    let ok: Vec<&poresph::study::speed_accuracy::Row> = rows
+        .iter()
+        .filter(|r| r.wall_seconds > 0.0 && r.error > 0.0 && r.error.is_finite())
+        .collect();
     anyhow::ensure!(!ok.is_empty(), "no finished runs to chart");
     let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, 0.0f64, f64::INFINITY, 0.0f64);
     for r in &ok {
@@ -311,13 +438,18 @@ pub fn speed_accuracy(stem: &Path, title: &str, rows: &[poresph::study::speed_ac
             let root = $root.into_drawing_area();
             root.fill(&WHITE)?;
             let (w, _) = root.dim_in_pixel();
-            let (plot, legend) = root.split_horizontally(w - legend_width(names.iter().map(|n| n.len()).chain([12]), style, w));
+            let (plot, legend) = root.split_horizontally(
+                w - legend_width(names.iter().map(|n| n.len()).chain([12]), style, w),
+            );
             let mut chart = ChartBuilder::on(&plot)
                 .caption(title, ("sans-serif", style.font(22.0)))
                 .margin(style.font(15.0))
                 .x_label_area_size(style.font(50.0))
                 .y_label_area_size(style.font(85.0))
-                .build_cartesian_2d((x0..x1).log_scale().with_key_points(log_keys(x0, x1)), (y0..y1).log_scale().with_key_points(log_keys(y0, y1)))?;
+                .build_cartesian_2d(
+                    (x0..x1).log_scale().with_key_points(log_keys(x0, x1)),
+                    (y0..y1).log_scale().with_key_points(log_keys(y0, y1)),
+                )?;
             chart
                 .configure_mesh()
                 .x_desc("wall time of the run, s (one thread)")
@@ -330,16 +462,33 @@ pub fn speed_accuracy(stem: &Path, title: &str, rows: &[poresph::study::speed_ac
             let mut entries: Vec<(String, RGBColor, bool)> = Vec::new();
             for (k, name) in names.iter().enumerate() {
                 let c = PALETTE[k % PALETTE.len()];
-                let mut pts: Vec<(f64, f64)> = ok.iter().filter(|r| r.series == *name).map(|r| (r.wall_seconds, r.error)).collect();
+                let mut pts: Vec<(f64, f64)> = ok
+                    .iter()
+                    .filter(|r| r.series == *name)
+                    .map(|r| (r.wall_seconds, r.error))
+                    .collect();
                 pts.sort_by(|a, b| a.0.total_cmp(&b.0));
                 chart.draw_series(LineSeries::new(pts.clone(), c.stroke_width(2)))?;
                 chart.draw_series(pts.iter().map(|&p| Circle::new(p, 4, c.filled())))?;
                 entries.push((name.to_string(), c, false));
             }
-            let mut front: Vec<(f64, f64)> = ok.iter().filter(|r| r.pareto).map(|r| (r.wall_seconds, r.error)).collect();
+            let mut front: Vec<(f64, f64)> = ok
+                .iter()
+                .filter(|r| r.pareto)
+                .map(|r| (r.wall_seconds, r.error))
+                .collect();
             front.sort_by(|a, b| a.0.total_cmp(&b.0));
-            chart.draw_series(DashedLineSeries::new(front.clone(), 6, 4, BLACK.stroke_width(1)))?;
-            chart.draw_series(front.iter().map(|&p| Circle::new(p, 8, BLACK.stroke_width(2))))?;
+            chart.draw_series(DashedLineSeries::new(
+                front.clone(),
+                6,
+                4,
+                BLACK.stroke_width(1),
+            ))?;
+            chart.draw_series(
+                front
+                    .iter()
+                    .map(|&p| Circle::new(p, 8, BLACK.stroke_width(2))),
+            )?;
             entries.push(("Pareto front".to_string(), BLACK, true));
             legend_column(&legend, &entries, style)?;
             root.present()?;
@@ -353,11 +502,20 @@ pub fn speed_accuracy(stem: &Path, title: &str, rows: &[poresph::study::speed_ac
 }
 
 /// Outcome grid: time-step coefficient (x) against kernel (y), coloured by outcome.
-pub fn outcome_grid(stem: &Path, title: &str, cells: &[(f64, usize, poresph::study::stability::Outcome)], kernels: &[&str], style: &Style) -> Result<()> {
+pub fn outcome_grid(
+    stem: &Path,
+    title: &str,
+    cells: &[(f64, usize, poresph::study::stability::Outcome)],
+    kernels: &[&str],
+    style: &Style,
+) -> Result<()> {
     use poresph::study::stability::Outcome;
     register_font()?;
     let xs: Vec<f64> = cells.iter().map(|c| c.0).collect();
-    let (x0, x1) = (xs.iter().cloned().fold(f64::INFINITY, f64::min) / 1.4, xs.iter().cloned().fold(0.0, f64::max) * 1.4);
+    let (x0, x1) = (
+        xs.iter().cloned().fold(f64::INFINITY, f64::min) / 1.4,
+        xs.iter().cloned().fold(0.0, f64::max) * 1.4,
+    );
     let kernels: Vec<String> = kernels.iter().map(|s| s.to_string()).collect();
     let colour = |o: Outcome| match o {
         Outcome::Stable => RGBColor(44, 160, 44),
@@ -370,7 +528,8 @@ pub fn outcome_grid(stem: &Path, title: &str, cells: &[(f64, usize, poresph::stu
             root.fill(&WHITE)?;
             let ks = kernels.clone();
             let (w, _) = root.dim_in_pixel();
-            let (plot, legend) = root.split_horizontally(w - legend_width([8usize].into_iter(), style, w));
+            let (plot, legend) =
+                root.split_horizontally(w - legend_width([8usize].into_iter(), style, w));
             let mut chart = ChartBuilder::on(&plot)
                 .caption(title, ("sans-serif", style.font(20.0)))
                 .margin(style.font(15.0))
@@ -382,18 +541,36 @@ pub fn outcome_grid(stem: &Path, title: &str, cells: &[(f64, usize, poresph::stu
                 .axis_desc_style(("sans-serif", style.font(15.0)))
                 .label_style(("sans-serif", style.font(13.0)))
                 .x_desc("viscous_coeff of eq 3.47 (tau = coeff h'^2 / nu)")
-                .x_label_formatter(&|x: &f64| format!("{:.4}", x).trim_end_matches('0').trim_end_matches('.').to_string())
+                .x_label_formatter(&|x: &f64| {
+                    format!("{:.4}", x)
+                        .trim_end_matches('0')
+                        .trim_end_matches('.')
+                        .to_string()
+                })
                 .y_labels(kernels.len())
                 .y_label_formatter(&move |y: &f64| {
                     let k = y.round();
-                    if (y - k).abs() < 0.01 && k >= 0.0 && (k as usize) < ks.len() { ks[k as usize].clone() } else { String::new() }
+                    if (y - k).abs() < 0.01 && k >= 0.0 && (k as usize) < ks.len() {
+                        ks[k as usize].clone()
+                    } else {
+                        String::new()
+                    }
                 })
                 .draw()?;
             let mut entries = Vec::new();
             for o in [Outcome::Stable, Outcome::Noisy, Outcome::Unstable] {
                 let c = colour(o);
-                let pts: Vec<(f64, f64)> = cells.iter().filter(|x| x.2 == o).map(|x| (x.0, x.1 as f64)).collect();
-                chart.draw_series(pts.iter().map(|&p| Rectangle::new([(p.0 / 1.12, p.1 - 0.3), (p.0 * 1.12, p.1 + 0.3)], c.filled())))?;
+                let pts: Vec<(f64, f64)> = cells
+                    .iter()
+                    .filter(|x| x.2 == o)
+                    .map(|x| (x.0, x.1 as f64))
+                    .collect();
+                chart.draw_series(pts.iter().map(|&p| {
+                    Rectangle::new(
+                        [(p.0 / 1.12, p.1 - 0.3), (p.0 * 1.12, p.1 + 0.3)],
+                        c.filled(),
+                    )
+                }))?;
                 entries.push((o.name().to_string(), c, false));
             }
             legend_column(&legend, &entries, style)?;
@@ -414,7 +591,17 @@ mod tests {
 
     #[test]
     fn tick_labels_read_as_written_numbers() {
-        for (v, want) in [(0.0100000000000001, "0.01"), (0.1, "0.1"), (1.0, "1"), (25.0, "25"), (1234.0, "1234"), (0.00012, "1.2e-4"), (2.0e6, "2e6"), (0.0625, "0.0625"), (-0.5, "-0.5")] {
+        for (v, want) in [
+            (0.0100000000000001, "0.01"),
+            (0.1, "0.1"),
+            (1.0, "1"),
+            (25.0, "25"),
+            (1234.0, "1234"),
+            (0.00012, "1.2e-4"),
+            (2.0e6, "2e6"),
+            (0.0625, "0.0625"),
+            (-0.5, "-0.5"),
+        ] {
             assert_eq!(tick(&v), want, "{v}");
         }
     }

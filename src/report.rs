@@ -13,11 +13,13 @@ pub struct Report {
 
 impl Report {
     pub fn row(&mut self, label: &str, value: impl Into<String>) -> &mut Self {
-        self.rows.push((label.to_string(), value.into(), String::new()));
+        self.rows
+            .push((label.to_string(), value.into(), String::new()));
         self
     }
     pub fn row_with(&mut self, label: &str, value: impl Into<String>, note: &str) -> &mut Self {
-        self.rows.push((label.to_string(), value.into(), note.to_string()));
+        self.rows
+            .push((label.to_string(), value.into(), note.to_string()));
         self
     }
     /// A warning printed under the table.
@@ -26,8 +28,19 @@ impl Report {
         self
     }
     pub fn print(&self) {
-        let w = self.rows.iter().map(|r| r.0.chars().count()).max().unwrap_or(0);
-        let v = self.rows.iter().filter(|r| !r.2.is_empty()).map(|r| r.1.chars().count()).max().unwrap_or(0);
+        let w = self
+            .rows
+            .iter()
+            .map(|r| r.0.chars().count())
+            .max()
+            .unwrap_or(0);
+        let v = self
+            .rows
+            .iter()
+            .filter(|r| !r.2.is_empty())
+            .map(|r| r.1.chars().count())
+            .max()
+            .unwrap_or(0);
         for (label, value, note) in &self.rows {
             if note.is_empty() {
                 println!("{label:<w$}  {value}");
@@ -48,7 +61,11 @@ pub fn sci(x: f64) -> String {
     }
     let a = x.abs();
     if a == 0.0 || (1e-2..1e5).contains(&a) {
-        let decimals = if a == 0.0 { 0 } else { (4 - a.log10().floor() as i32).max(0) as usize };
+        let decimals = if a == 0.0 {
+            0
+        } else {
+            (4 - a.log10().floor() as i32).max(0) as usize
+        };
         format!("{x:.decimals$}")
     } else {
         format!("{x:.4e}")
@@ -69,21 +86,46 @@ fn percent(x: f64) -> String {
 }
 
 fn porosity(r: &mut Report, p: &Porosity) {
-    r.row_with("porosity, nominal", format!("{:.4}", p.nominal), "of the geometry: the pore area over the cell area; report this one");
-    r.row_with("porosity, represented", format!("{:.4}", p.represented), "the fluid particles' volume over the cell area: the medium the particles resolve");
+    r.row_with(
+        "porosity, nominal",
+        format!("{:.4}", p.nominal),
+        "of the geometry: the pore area over the cell area; report this one",
+    );
+    r.row_with(
+        "porosity, represented",
+        format!("{:.4}", p.represented),
+        "the fluid particles' volume over the cell area: the medium the particles resolve",
+    );
 }
 
 fn window(r: &mut Report, from: f64, to: f64) {
-    r.row_with("window", format!("{from:.4} to {to:.4} s"), "the records the fit uses: set it with --from / --to");
+    r.row_with(
+        "window",
+        format!("{from:.4} to {to:.4} s"),
+        "the records the fit uses: set it with --from / --to",
+    );
 }
 
 /// `run` of a flow or dispersion scene, and `analyze flow`.
 pub fn flow(s: &RunSummary) -> Report {
     let mut r = Report::default();
     r.row("scene", s.scene.as_str());
-    r.row("particles", format!("{} fluid, {} boundary", s.particles.fluid, s.particles.boundary));
-    let wall = if s.wall_seconds.is_finite() { format!(", {:.1} s wall", s.wall_seconds) } else { String::new() };
-    r.row("run", format!("{} steps, {} s simulated{wall}", s.steps, sci(s.time)));
+    r.row(
+        "particles",
+        format!(
+            "{} fluid, {} boundary",
+            s.particles.fluid, s.particles.boundary
+        ),
+    );
+    let wall = if s.wall_seconds.is_finite() {
+        format!(", {:.1} s wall", s.wall_seconds)
+    } else {
+        String::new()
+    };
+    r.row(
+        "run",
+        format!("{} steps, {} s simulated{wall}", s.steps, sci(s.time)),
+    );
     match s.steady_time {
         Some(t) if (t - s.time).abs() > 1e-12 * s.time.abs().max(1.0) => {
             r.row_with("steady state", format!("reached at t = {} s", sci(t)), "the flow results below are those of that time; the run went on for the tracers or the plume")
@@ -91,66 +133,194 @@ pub fn flow(s: &RunSummary) -> Report {
         Some(t) => r.row("steady state", format!("reached at t = {} s", sci(t))),
         None => r.row_with("steady state", "not reached", "the flow results are those of the last record"),
     };
-    r.row_with("Darcy velocity", format!("({}, {}) m/s", sci(s.darcy_velocity[0]), sci(s.darcy_velocity[1])), "superficial: the flux over the whole cell area, x and y");
+    r.row_with(
+        "Darcy velocity",
+        format!(
+            "({}, {}) m/s",
+            sci(s.darcy_velocity[0]),
+            sci(s.darcy_velocity[1])
+        ),
+        "superficial: the flux over the whole cell area, x and y",
+    );
     r.row("peak speed u_max", qty(s.u_max, "m/s"));
     match (s.permeability, s.hydraulic_conductivity) {
         (Some(k), Some(kh)) => {
             r.row_with("permeability k", qty(k, "m^2"), "nu v / F along the drive");
-            r.row_with("hydraulic conductivity", qty(kh, "m/s"), "k g / nu, g = 9.81 m/s^2: for water-like fluids, eq 3.59");
+            r.row_with(
+                "hydraulic conductivity",
+                qty(kh, "m/s"),
+                "k g / nu, g = 9.81 m/s^2: for water-like fluids, eq 3.59",
+            );
         }
         _ => {
-            r.row_with("permeability k", "none", "no body force drives this flow (a plate-driven channel)");
+            r.row_with(
+                "permeability k",
+                "none",
+                "no body force drives this flow (a plate-driven channel)",
+            );
         }
     };
     if let Some(k) = &s.permeability_tensor {
-        r.row_with("permeability tensor", format!("[[{}, {}], [{}, {}]] m^2", sci(k.xx), sci(k.xy), sci(k.yx), sci(k.yy)), "two loads at right angles: K = (nu / F) (U1 e1 + U2 e2)");
-        r.row_with("principal k1, k2", format!("{}, {} m^2 at {:.2} deg", sci(k.principal[0]), sci(k.principal[1]), k.theta_deg), "of the symmetric part; the angle of k1 from +x");
-        r.row_with("asymmetry", format!("{:.2e}", k.asymmetry), "|k_xy - k_yx| / k1: reciprocity, zero when converged");
+        r.row_with(
+            "permeability tensor",
+            format!(
+                "[[{}, {}], [{}, {}]] m^2",
+                sci(k.xx),
+                sci(k.xy),
+                sci(k.yx),
+                sci(k.yy)
+            ),
+            "two loads at right angles: K = (nu / F) (U1 e1 + U2 e2)",
+        );
+        r.row_with(
+            "principal k1, k2",
+            format!(
+                "{}, {} m^2 at {:.2} deg",
+                sci(k.principal[0]),
+                sci(k.principal[1]),
+                k.theta_deg
+            ),
+            "of the symmetric part; the angle of k1 from +x",
+        );
+        r.row_with(
+            "asymmetry",
+            format!("{:.2e}", k.asymmetry),
+            "|k_xy - k_yx| / k1: reciprocity, zero when converged",
+        );
     }
     if let Some(m) = &s.medium {
         medium(&mut r, m);
     }
     if let Some(fd) = s.drag_dimensionless {
-        r.row_with(if s.medium.is_some() { "drag of the solid" } else { "drag per cylinder" }, format!("{fd:.2}"), "F_d / mu v, dimensionless, eq 3.67");
+        r.row_with(
+            if s.medium.is_some() {
+                "drag of the solid"
+            } else {
+                "drag per cylinder"
+            },
+            format!("{fd:.2}"),
+            "F_d / mu v, dimensionless, eq 3.67",
+        );
     }
     if let Some(e) = s.darcy_check_error {
-        r.row_with("Darcy check", percent(e), "n_s k Fbar_d against the cell area, eq 3.70: a consistency check, not an accuracy");
+        r.row_with(
+            "Darcy check",
+            percent(e),
+            "n_s k Fbar_d against the cell area, eq 3.70: a consistency check, not an accuracy",
+        );
     }
     r.row_with("Reynolds number", format!("{:.4e}", s.reynolds), "eq 3.68");
-    r.row_with("Mach number", format!("{:.4e}", s.mach), "u_max / c, eq 3.69: keep it well under 0.1");
-    r.row_with("largest density deviation", format!("{:.3}%", 100.0 * s.max_density_deviation), "the weak compressibility: about lambda of eq 3.21");
+    r.row_with(
+        "Mach number",
+        format!("{:.4e}", s.mach),
+        "u_max / c, eq 3.69: keep it well under 0.1",
+    );
+    r.row_with(
+        "largest density deviation",
+        format!("{:.3}%", 100.0 * s.max_density_deviation),
+        "the weak compressibility: about lambda of eq 3.21",
+    );
     porosity(&mut r, &s.porosity);
     if let Some(e) = s.profile_error {
-        r.row_with("profile error", format!("{:.3}%", 100.0 * e), "of the peak velocity, against the series of eqs 3.64 / 3.66");
+        r.row_with(
+            "profile error",
+            format!("{:.3}%", 100.0 * e),
+            "of the peak velocity, against the series of eqs 3.64 / 3.66",
+        );
     }
     let cell_only = s.dispersion_tensor.is_some();
     if let (Some(c), true) = (&s.cell_problem, cell_only) {
         let t = &c.dispersion_tensor;
-        r.row_with("dispersion D_L", qty(c.d_l, "m^2/s"), "long-time, along the mean pore velocity: the cell problem (Brenner 1980)");
-        r.row_with("dispersion D_T", qty(c.d_t, "m^2/s"), "long-time, across it");
-        r.row_with("D_L / d0, D_T / d0", format!("{:.5}, {:.5}", c.d_l_over_d0, c.d_t_over_d0), &format!("d0 = {} m^2/s", sci(c.d0)));
-        r.row_with("tensor D*", format!("[[{}, {}], [{}, {}]] m^2/s", sci(t.xx), sci(t.xy), sci(t.yx), sci(t.yy)), "flux along i per unit mean gradient along j");
-        r.row_with("Peclet number Pe", format!("{:.4}", c.peclet), &format!("v_s l / d0, l = {} m; v_s L / d0 = {:.4}", sci(c.peclet_length), c.peclet_cell));
-        r.row_with("grid Peclet number", format!("{:.3}", c.grid_peclet), "max |u| dx / d0: above 20 resolution-limited, above 100 unreliable");
-        r.row_with("cell problem", format!("{} advection, solved in {:.2} s", c.advection.name(), c.solve_seconds), &format!("solvability {:.1e}", c.solvability));
+        r.row_with(
+            "dispersion D_L",
+            qty(c.d_l, "m^2/s"),
+            "long-time, along the mean pore velocity: the cell problem (Brenner 1980)",
+        );
+        r.row_with(
+            "dispersion D_T",
+            qty(c.d_t, "m^2/s"),
+            "long-time, across it",
+        );
+        r.row_with(
+            "D_L / d0, D_T / d0",
+            format!("{:.5}, {:.5}", c.d_l_over_d0, c.d_t_over_d0),
+            &format!("d0 = {} m^2/s", sci(c.d0)),
+        );
+        r.row_with(
+            "tensor D*",
+            format!(
+                "[[{}, {}], [{}, {}]] m^2/s",
+                sci(t.xx),
+                sci(t.xy),
+                sci(t.yx),
+                sci(t.yy)
+            ),
+            "flux along i per unit mean gradient along j",
+        );
+        r.row_with(
+            "Peclet number Pe",
+            format!("{:.4}", c.peclet),
+            &format!(
+                "v_s l / d0, l = {} m; v_s L / d0 = {:.4}",
+                sci(c.peclet_length),
+                c.peclet_cell
+            ),
+        );
+        r.row_with(
+            "grid Peclet number",
+            format!("{:.3}", c.grid_peclet),
+            "max |u| dx / d0: above 20 resolution-limited, above 100 unreliable",
+        );
+        r.row_with(
+            "cell problem",
+            format!(
+                "{} advection, solved in {:.2} s",
+                c.advection.name(),
+                c.solve_seconds
+            ),
+            &format!("solvability {:.1e}", c.solvability),
+        );
     } else if let Some(d_l) = s.d_l {
-        r.row_with("dispersion D_L", qty(d_l, "m^2/s"), "along the drive, eq 5.6 over the second half of the plume phase");
+        r.row_with(
+            "dispersion D_L",
+            qty(d_l, "m^2/s"),
+            "along the drive, eq 5.6 over the second half of the plume phase",
+        );
         match s.d_t {
             Some(d_t) => r.row_with("dispersion D_T", qty(d_t, "m^2/s"), "across the drive"),
-            None => r.row_with("dispersion D_T", "not measured", "a slab source: see the note"),
+            None => r.row_with(
+                "dispersion D_T",
+                "not measured",
+                "a slab source: see the note",
+            ),
         };
     }
     if let Some(v) = &s.seepage_velocity {
-        r.row_with("seepage velocity v_s", qty(v.l, "m/s"), "of the plume: dM1/dt along the drive, eq 5.4");
+        r.row_with(
+            "seepage velocity v_s",
+            qty(v.l, "m/s"),
+            "of the plume: dM1/dt along the drive, eq 5.4",
+        );
     }
     if let Some(p) = &s.plume_scales {
         scales(&mut r, p);
     }
     if let Some(m0) = s.plume_m0 {
-        r.row_with("solute M0", format!("{m0:.6}"), "of the released solute at the end: 1 when conserved");
+        r.row_with(
+            "solute M0",
+            format!("{m0:.6}"),
+            "of the released solute at the end: 1 when conserved",
+        );
     }
     if let (Some(c), false) = (&s.cell_problem, cell_only) {
-        r.row_with("long-time D_L", qty(c.d_l, "m^2/s"), &format!("the cell problem's, what the plume's running D_L tends to ({:.4} d0)", c.d_l_over_d0));
+        r.row_with(
+            "long-time D_L",
+            qty(c.d_l, "m^2/s"),
+            &format!(
+                "the cell problem's, what the plume's running D_L tends to ({:.4} d0)",
+                c.d_l_over_d0
+            ),
+        );
     }
     if let Some(path) = &s.recording {
         r.row("recording", path.as_str());
@@ -162,17 +332,29 @@ pub fn flow(s: &RunSummary) -> Report {
 }
 
 fn scales(r: &mut Report, p: &PlumeScales) {
-    r.row_with("Peclet number Pe", format!("{:.4}", p.peclet), &format!("v_s l / d0, l = {} m", sci(p.peclet_length)));
+    r.row_with(
+        "Peclet number Pe",
+        format!("{:.4}", p.peclet),
+        &format!("v_s l / d0, l = {} m", sci(p.peclet_length)),
+    );
     r.row("D_L / d0", format!("{:.4}", p.d_l_over_d0));
     if let Some(x) = p.d_t_over_d0 {
         r.row("D_T / d0", format!("{x:.4}"));
     }
-    r.row_with("dispersivity alpha_L", qty(p.dispersivity, "m"), "D_L / v_s, molecular diffusion included");
+    r.row_with(
+        "dispersivity alpha_L",
+        qty(p.dispersivity, "m"),
+        "D_L / v_s, molecular diffusion included",
+    );
 }
 
 pub fn tortuosity(t: &Tortuosity) -> Report {
     let mut r = Report::default();
-    r.row_with("tortuosity T", format!("{:.5}", t.tortuosity), "path length over displacement along the drive at the last record, eq 5.16");
+    r.row_with(
+        "tortuosity T",
+        format!("{:.5}", t.tortuosity),
+        "path length over displacement along the drive at the last record, eq 5.16",
+    );
     r.row("at time", qty(t.time, "s"));
     r.row("tracers", t.tracers.to_string());
     r
@@ -180,17 +362,43 @@ pub fn tortuosity(t: &Tortuosity) -> Report {
 
 pub fn seepage(s: &Seepage) -> Report {
     let mut r = Report::default();
-    r.row_with("seepage velocity v_s", qty(s.seepage_velocity.l, "m/s"), "dM1/dt along the drive by least squares, eq 5.4");
-    r.row_with("  across the drive", qty(s.seepage_velocity.t, "m/s"), "0 for a flow that follows the force");
-    r.row_with("Darcy velocity", qty(s.darcy_velocity.l, "m/s"), "mean over the window, along the drive");
-    r.row_with("effective porosity n_eff", format!("{:.4}", s.effective_porosity), "v / v_s, eq 5.17: the share of the cell that carries the flow");
+    r.row_with(
+        "seepage velocity v_s",
+        qty(s.seepage_velocity.l, "m/s"),
+        "dM1/dt along the drive by least squares, eq 5.4",
+    );
+    r.row_with(
+        "  across the drive",
+        qty(s.seepage_velocity.t, "m/s"),
+        "0 for a flow that follows the force",
+    );
+    r.row_with(
+        "Darcy velocity",
+        qty(s.darcy_velocity.l, "m/s"),
+        "mean over the window, along the drive",
+    );
+    r.row_with(
+        "effective porosity n_eff",
+        format!("{:.4}", s.effective_porosity),
+        "v / v_s, eq 5.17: the share of the cell that carries the flow",
+    );
     window(&mut r, s.from, s.to);
     r
 }
 
-pub fn dispersion(d: &Dispersion, scales_of_plume: Option<&PlumeScales>, d_t: Option<f64>, running: &[poresph::analysis::RunningWindow], approach: Option<&poresph::analysis::Approach>) -> Report {
+pub fn dispersion(
+    d: &Dispersion,
+    scales_of_plume: Option<&PlumeScales>,
+    d_t: Option<f64>,
+    running: &[poresph::analysis::RunningWindow],
+    approach: Option<&poresph::analysis::Approach>,
+) -> Report {
     let mut r = Report::default();
-    r.row_with("D_L", qty(d.d_l, "m^2/s"), "along the drive: half the least-squares slope of M2_L, eq 5.6");
+    r.row_with(
+        "D_L",
+        qty(d.d_l, "m^2/s"),
+        "along the drive: half the least-squares slope of M2_L, eq 5.6",
+    );
     match d_t {
         Some(d_t) => r.row_with("D_T", qty(d_t, "m^2/s"), "across the drive"),
         None => r.row_with("D_T", "not measured", "a slab source: see the note"),
@@ -198,22 +406,56 @@ pub fn dispersion(d: &Dispersion, scales_of_plume: Option<&PlumeScales>, d_t: Op
     if let Some(p) = scales_of_plume {
         scales(&mut r, p);
     }
-    let slope = |s: f64, c: f64| if s.is_finite() { format!("{s:.3} (r = {c:.4})") } else { "not measured (no growth to fit)".to_string() };
-    r.row_with("growth exponent, L", slope(d.slope, d.r), "log-log slope of M2_L - M2_L at tagging, eq 5.18: 1 Fickian, 2 ballistic");
-    r.row_with("growth exponent, T", slope(d.slope_t, d.r_t), "the same across the drive");
-    r.row_with("exponent of M2_L itself", slope(d.slope_m2, d.r_m2), "includes the spread at tagging");
-    r.row_with("M0", format!("{:.6}", d.m0), "the zeroth moment at the end: 1 when all solute or tracers are counted");
+    let slope = |s: f64, c: f64| {
+        if s.is_finite() {
+            format!("{s:.3} (r = {c:.4})")
+        } else {
+            "not measured (no growth to fit)".to_string()
+        }
+    };
+    r.row_with(
+        "growth exponent, L",
+        slope(d.slope, d.r),
+        "log-log slope of M2_L - M2_L at tagging, eq 5.18: 1 Fickian, 2 ballistic",
+    );
+    r.row_with(
+        "growth exponent, T",
+        slope(d.slope_t, d.r_t),
+        "the same across the drive",
+    );
+    r.row_with(
+        "exponent of M2_L itself",
+        slope(d.slope_m2, d.r_m2),
+        "includes the spread at tagging",
+    );
+    r.row_with(
+        "M0",
+        format!("{:.6}", d.m0),
+        "the zeroth moment at the end: 1 when all solute or tracers are counted",
+    );
     window(&mut r, d.from, d.to);
     for (k, w) in running.iter().enumerate() {
-        let name = format!("D_L over {}-{} s", crate::report::short(w.from), crate::report::short(w.to));
+        let name = format!(
+            "D_L over {}-{} s",
+            crate::report::short(w.from),
+            crate::report::short(w.to)
+        );
         if k == 0 {
-            r.row_with(&name, qty(w.d_l, "m^2/s"), "the running coefficient: eq 5.6 over windows of the time since release");
+            r.row_with(
+                &name,
+                qty(w.d_l, "m^2/s"),
+                "the running coefficient: eq 5.6 over windows of the time since release",
+            );
         } else {
             r.row(&name, qty(w.d_l, "m^2/s"));
         }
     }
     if let Some(c) = approach.and_then(|a| a.d_l_cell) {
-        r.row_with("cell problem D_L", qty(c, "m^2/s"), "the long-time coefficient of the same cell (recorded at release)");
+        r.row_with(
+            "cell problem D_L",
+            qty(c, "m^2/s"),
+            "the long-time coefficient of the same cell (recorded at release)",
+        );
     }
     for n in &d.notes {
         r.note(n.as_str());
@@ -224,9 +466,30 @@ pub fn dispersion(d: &Dispersion, scales_of_plume: Option<&PlumeScales>, d_t: Op
 /// Rows on a pixel medium.
 fn medium(r: &mut Report, m: &poresph::data::MediumReport) {
     let t = |v: Option<f64>| v.map_or("none".to_string(), |t| qty(t, "m"));
-    r.row_with("medium", format!("{} x {} pixels of {}{}", m.width_px, m.height_px, qty(m.pixel_size, "m"), if m.mirrored { ", mirrored" } else { "" }), "x along the columns, y up the rows (row 0 is the top)");
-    r.row_with("porosity of the picture", format!("{:.4} nominal, {:.4} connected", m.nominal_porosity, m.effective_porosity), &format!("{} closed pores filled", m.isolated_pores));
-    r.row_with("critical throat x, y", format!("{}, {}", t(m.throat[0]), t(m.throat[1])), "the widest opening a path across must pass");
+    r.row_with(
+        "medium",
+        format!(
+            "{} x {} pixels of {}{}",
+            m.width_px,
+            m.height_px,
+            qty(m.pixel_size, "m"),
+            if m.mirrored { ", mirrored" } else { "" }
+        ),
+        "x along the columns, y up the rows (row 0 is the top)",
+    );
+    r.row_with(
+        "porosity of the picture",
+        format!(
+            "{:.4} nominal, {:.4} connected",
+            m.nominal_porosity, m.effective_porosity
+        ),
+        &format!("{} closed pores filled", m.isolated_pores),
+    );
+    r.row_with(
+        "critical throat x, y",
+        format!("{}, {}", t(m.throat[0]), t(m.throat[1])),
+        "the widest opening a path across must pass",
+    );
 }
 
 /// `converge`: the rungs and the extrapolated results with their error estimates.
@@ -234,17 +497,47 @@ pub fn ladder(l: &poresph::study::converge::Ladder) -> Report {
     let mut r = Report::default();
     r.row("scene", l.scene.as_str());
     for (k, rung) in l.rungs.iter().enumerate() {
-        let values: Vec<String> = rung.values.iter().map(|(n, v)| format!("{n} {}", sci(*v))).collect();
-        r.row(&format!("rung {} ({} across the {})", k + 1, rung.across, l.length), format!("{} particles, {:.1} s: {}", rung.particles, rung.wall_seconds, values.join(", ")));
+        let values: Vec<String> = rung
+            .values
+            .iter()
+            .map(|(n, v)| format!("{n} {}", sci(*v)))
+            .collect();
+        r.row(
+            &format!("rung {} ({} across the {})", k + 1, rung.across, l.length),
+            format!(
+                "{} particles, {:.1} s: {}",
+                rung.particles,
+                rung.wall_seconds,
+                values.join(", ")
+            ),
+        );
     }
     for (name, e) in &l.result.estimates {
         r.row_with(
             name,
-            format!("{} +- {} ({:.2}%)", sci(e.limit), sci(e.error), 100.0 * e.relative_error),
-            &format!("order {:.2}{}, finest {}", e.order, if e.observed { " observed" } else { " assumed" }, sci(e.finest)),
+            format!(
+                "{} +- {} ({:.2}%)",
+                sci(e.limit),
+                sci(e.error),
+                100.0 * e.relative_error
+            ),
+            &format!(
+                "order {:.2}{}, finest {}",
+                e.order,
+                if e.observed { " observed" } else { " assumed" },
+                sci(e.finest)
+            ),
         );
     }
-    r.row_with("target", format!("{:.2}%: {}", 100.0 * l.result.target, if l.result.met { "met" } else { "NOT met" }), "estimated error of every result relative to its scale");
+    r.row_with(
+        "target",
+        format!(
+            "{:.2}%: {}",
+            100.0 * l.result.target,
+            if l.result.met { "met" } else { "NOT met" }
+        ),
+        "estimated error of every result relative to its scale",
+    );
     for n in &l.result.notes {
         r.note(n.clone());
     }
@@ -254,11 +547,27 @@ pub fn ladder(l: &poresph::study::converge::Ladder) -> Report {
 pub fn diffusivity(d: &Diffusivity) -> Report {
     let mut r = Report::default();
     let s = &d.d_star;
-    r.row_with("d*", format!("[[{:.5}, {:.5}], [{:.5}, {:.5}]]", s.xx, s.xy, s.yx, s.yy), "effective over molecular diffusivity, eq 4.16");
-    r.row_with("principal values d1, d2", format!("{:.5}, {:.5}", d.principal[0], d.principal[1]), "eq 2.49");
-    r.row_with("angle of d1", format!("{:.2} deg", d.theta_deg), "from +x, eq 2.50");
+    r.row_with(
+        "d*",
+        format!("[[{:.5}, {:.5}], [{:.5}, {:.5}]]", s.xx, s.xy, s.yx, s.yy),
+        "effective over molecular diffusivity, eq 4.16",
+    );
+    r.row_with(
+        "principal values d1, d2",
+        format!("{:.5}, {:.5}", d.principal[0], d.principal[1]),
+        "eq 2.49",
+    );
+    r.row_with(
+        "angle of d1",
+        format!("{:.2} deg", d.theta_deg),
+        "from +x, eq 2.50",
+    );
     r.row("at", format!("t = {} s, step {}", sci(d.time), d.step));
-    r.row_with("converged", if d.converged { "yes" } else { "no" }, "the run's own test: a steady event or a finished direct solve");
+    r.row_with(
+        "converged",
+        if d.converged { "yes" } else { "no" },
+        "the run's own test: a steady event or a finished direct solve",
+    );
     match d.last_change {
         Some(c) => r.row_with("last change", format!("{:.2e}", c), "largest change of a component over the last window, relative to the largest diagonal entry"),
         None => r.row_with("last change", "not measured", "fewer than two records"),
@@ -271,24 +580,66 @@ pub fn diffusivity(d: &Diffusivity) -> Report {
 pub fn diffusion(s: &DiffusionSummary) -> Report {
     let mut r = Report::default();
     r.row("scene", s.scene.as_str());
-    r.row("problem", format!("{:?}, solved by {:?}", s.problem, s.method).to_lowercase());
-    r.row("particles", format!("{} fluid, {} boundary ({} carry concentration)", s.particles.fluid, s.particles.boundary, s.carriers));
-    r.row("run", format!("{} steps, {} s simulated, {:.1} s wall", s.steps, sci(s.time), s.wall_seconds));
+    r.row(
+        "problem",
+        format!("{:?}, solved by {:?}", s.problem, s.method).to_lowercase(),
+    );
+    r.row(
+        "particles",
+        format!(
+            "{} fluid, {} boundary ({} carry concentration)",
+            s.particles.fluid, s.particles.boundary, s.carriers
+        ),
+    );
+    r.row(
+        "run",
+        format!(
+            "{} steps, {} s simulated, {:.1} s wall",
+            s.steps,
+            sci(s.time),
+            s.wall_seconds
+        ),
+    );
     r.row("molecular diffusivity d0", qty(s.d0, "m^2/s"));
     if s.beta != 0.0 {
-        r.row_with("solid diffusivity beta", format!("{}", s.beta), "over d0 (composite medium)");
+        r.row_with(
+            "solid diffusivity beta",
+            format!("{}", s.beta),
+            "over d0 (composite medium)",
+        );
     }
     if let Some(d) = &s.d_star {
-        r.row_with("d*", format!("[[{:.5}, {:.5}], [{:.5}, {:.5}]]", d.xx, d.xy, d.yx, d.yy), "effective over molecular diffusivity, eq 4.16");
+        r.row_with(
+            "d*",
+            format!("[[{:.5}, {:.5}], [{:.5}, {:.5}]]", d.xx, d.xy, d.yx, d.yy),
+            "effective over molecular diffusivity, eq 4.16",
+        );
         if s.beta == 0.0 {
             let n = s.porosity.nominal;
-            r.row_with("formation factor", format!("{:.4} along x, {:.4} along y", 1.0 / (n * d.xx), 1.0 / (n * d.yy)), "1 / (n d*): the bulk resistivity over the fluid's, n the nominal porosity");
+            r.row_with(
+                "formation factor",
+                format!(
+                    "{:.4} along x, {:.4} along y",
+                    1.0 / (n * d.xx),
+                    1.0 / (n * d.yy)
+                ),
+                "1 / (n d*): the bulk resistivity over the fluid's, n the nominal porosity",
+            );
         }
     }
     if let (Some(p), Some(t)) = (s.principal, s.theta_deg) {
-        r.row_with("principal values d1, d2", format!("{:.5}, {:.5}", p[0], p[1]), &format!("d1 at {t:.2} deg from +x, eqs 2.49-2.50"));
-    }    if let Some(f) = s.formation_factor {
-        r.row_with("formation factor F1, F2", format!("{:.4}, {:.4}", f[0], f[1]), "1 / (n d*) along d1 and d2: d0 over the effective diffusivity");
+        r.row_with(
+            "principal values d1, d2",
+            format!("{:.5}, {:.5}", p[0], p[1]),
+            &format!("d1 at {t:.2} deg from +x, eqs 2.49-2.50"),
+        );
+    }
+    if let Some(f) = s.formation_factor {
+        r.row_with(
+            "formation factor F1, F2",
+            format!("{:.4}, {:.4}", f[0], f[1]),
+            "1 / (n d*) along d1 and d2: d0 over the effective diffusivity",
+        );
     }
     if let Some(m) = &s.medium {
         medium(&mut r, m);
@@ -297,17 +648,36 @@ pub fn diffusion(s: &DiffusionSummary) -> Report {
     if let Some(e) = s.d_star_estimator {
         r.row("estimator", e);
     }
-    r.row_with("converged", if s.converged { "yes" } else { "no" }, "time stepping: d* settled to time.steady_tol; direct: the solver met its tolerance");
+    r.row_with(
+        "converged",
+        if s.converged { "yes" } else { "no" },
+        "time stepping: d* settled to time.steady_tol; direct: the solver met its tolerance",
+    );
     if let Some(it) = &s.iterations {
         r.row("CG iterations", format!("{it:?}"));
     }
-    r.row_with("solute change", format!("{:.2e}", s.m0_change), "relative change of the total over the run");
+    r.row_with(
+        "solute change",
+        format!("{:.2e}", s.m0_change),
+        "relative change of the total over the run",
+    );
     for c in &s.profile_checks {
-        r.row_with(&format!("profile error at {} s", sci(c.time)), format!("{:.3}%", 100.0 * c.error), "max |C - C_exact| / C0, eqs 4.22 / 4.24");
+        r.row_with(
+            &format!("profile error at {} s", sci(c.time)),
+            format!("{:.3}%", 100.0 * c.error),
+            "max |C - C_exact| / C0, eqs 4.22 / 4.24",
+        );
     }
     if let Some(m) = &s.moments {
-        r.row_with("D from the moments", format!("({}, {}) m^2/s", sci(m.d[0]), sci(m.d[1])), "x and y, eq 5.6, section 5.4");
-        r.row("d* from the moments", format!("({:.5}, {:.5})", m.d_star[0], m.d_star[1]));
+        r.row_with(
+            "D from the moments",
+            format!("({}, {}) m^2/s", sci(m.d[0]), sci(m.d[1])),
+            "x and y, eq 5.6, section 5.4",
+        );
+        r.row(
+            "d* from the moments",
+            format!("({:.5}, {:.5})", m.d_star[0], m.d_star[1]),
+        );
         window(&mut r, m.from, m.to);
     }
     porosity(&mut r, &s.porosity);
@@ -333,7 +703,11 @@ pub fn keys_text(keys: &[poresph::scene::KeyDoc]) -> String {
     let mut out = String::new();
     for k in keys {
         if k.kind == "table" {
-            out.push_str(&format!("\n[{}]{}\n", k.key, if k.required { "  (required)" } else { "" }));
+            out.push_str(&format!(
+                "\n[{}]{}\n",
+                k.key,
+                if k.required { "  (required)" } else { "" }
+            ));
             if !k.meaning.is_empty() {
                 out.push_str(&format!("    {}\n", k.meaning));
             }
@@ -358,8 +732,16 @@ pub fn keys_markdown(keys: &[poresph::scene::KeyDoc]) -> String {
         for (c, m) in k.choices.iter().filter(|c| !c.1.is_empty()) {
             meaning.push_str(&format!(" `\"{c}\"`: {m}"));
         }
-        let key = if k.kind == "table" { format!("`[{}]`", k.key) } else { format!("`{}`", k.key) };
-        out.push_str(&format!("| {key} | {} | {} |\n", key_summary(k).replace('|', "\\|"), meaning.replace('|', "\\|")));
+        let key = if k.kind == "table" {
+            format!("`[{}]`", k.key)
+        } else {
+            format!("`{}`", k.key)
+        };
+        out.push_str(&format!(
+            "| {key} | {} | {} |\n",
+            key_summary(k).replace('|', "\\|"),
+            meaning.replace('|', "\\|")
+        ));
     }
     out
 }
@@ -373,12 +755,50 @@ pub fn short(x: f64) -> String {
 pub fn cell(c: &poresph::analysis::CellSummary) -> Report {
     let mut r = Report::default();
     let t = &c.dispersion_tensor;
-    r.row_with("dispersion D_L", qty(c.d_l, "m^2/s"), "long-time, along the mean pore velocity (cell problem)");
-    r.row_with("dispersion D_T", qty(c.d_t, "m^2/s"), "long-time, across it");
-    r.row_with("D_L / d0, D_T / d0", format!("{:.5}, {:.5}", c.d_l / c.d0, c.d_t / c.d0), &format!("d0 = {} m^2/s", sci(c.d0)));
-    r.row_with("tensor D*", format!("[[{}, {}], [{}, {}]] m^2/s", sci(t.xx), sci(t.xy), sci(t.yx), sci(t.yy)), "flux along i per unit mean gradient along j");
-    r.row_with("mean pore velocity", format!("[{}, {}] m/s", sci(c.mean_velocity[0]), sci(c.mean_velocity[1])), "v_s, over the carriers");
-    r.row_with("grid Peclet number", format!("{:.3}", c.grid_peclet), "max |u| dx / d0: above 20 resolution-limited, above 100 unreliable");
-    r.row_with("rms of b_x, b_y", format!("{}, {} m", sci(c.b_rms[0]), sci(c.b_rms[1])), &format!("over {} carriers; --csv FILE writes the fields", c.carriers));
+    r.row_with(
+        "dispersion D_L",
+        qty(c.d_l, "m^2/s"),
+        "long-time, along the mean pore velocity (cell problem)",
+    );
+    r.row_with(
+        "dispersion D_T",
+        qty(c.d_t, "m^2/s"),
+        "long-time, across it",
+    );
+    r.row_with(
+        "D_L / d0, D_T / d0",
+        format!("{:.5}, {:.5}", c.d_l / c.d0, c.d_t / c.d0),
+        &format!("d0 = {} m^2/s", sci(c.d0)),
+    );
+    r.row_with(
+        "tensor D*",
+        format!(
+            "[[{}, {}], [{}, {}]] m^2/s",
+            sci(t.xx),
+            sci(t.xy),
+            sci(t.yx),
+            sci(t.yy)
+        ),
+        "flux along i per unit mean gradient along j",
+    );
+    r.row_with(
+        "mean pore velocity",
+        format!(
+            "[{}, {}] m/s",
+            sci(c.mean_velocity[0]),
+            sci(c.mean_velocity[1])
+        ),
+        "v_s, over the carriers",
+    );
+    r.row_with(
+        "grid Peclet number",
+        format!("{:.3}", c.grid_peclet),
+        "max |u| dx / d0: above 20 resolution-limited, above 100 unreliable",
+    );
+    r.row_with(
+        "rms of b_x, b_y",
+        format!("{}, {} m", sci(c.b_rms[0]), sci(c.b_rms[1])),
+        &format!("over {} carriers; --csv FILE writes the fields", c.carriers),
+    );
     r
 }

@@ -108,8 +108,19 @@ pub fn sweep(action: SweepAction) -> Result<()> {
         SweepAction::Plan { sweep, out } => {
             let m = sweep::plan(&sweep, &out)?;
             let pending = sweep::pending(&out, &m).len();
-            eprintln!("{}: {} tasks planned in {} ({} not done); axes {}", m.name, m.tasks.len(), out.display(), pending, m.axes.join(", "));
-            eprintln!("next: poresph sweep run {} --jobs 2   or   poresph sweep slurm {} --submit", out.display(), out.display());
+            eprintln!(
+                "{}: {} tasks planned in {} ({} not done); axes {}",
+                m.name,
+                m.tasks.len(),
+                out.display(),
+                pending,
+                m.axes.join(", ")
+            );
+            eprintln!(
+                "next: poresph sweep run {} --jobs 2   or   poresph sweep slurm {} --submit",
+                out.display(),
+                out.display()
+            );
             Ok(())
         }
         SweepAction::Run { dir, jobs } => run(&dir, jobs),
@@ -126,7 +137,16 @@ pub fn sweep(action: SweepAction) -> Result<()> {
                     std::process::exit(BUSY)
                 }
                 task::Ran::Ran(o) => {
-                    eprintln!("task {id}: {} ({:.1} s){}", o.status.name(), o.wall_seconds, if o.message.is_empty() { String::new() } else { format!(": {}", o.message) });
+                    eprintln!(
+                        "task {id}: {} ({:.1} s){}",
+                        o.status.name(),
+                        o.wall_seconds,
+                        if o.message.is_empty() {
+                            String::new()
+                        } else {
+                            format!(": {}", o.message)
+                        }
+                    );
                     match o.status {
                         Status::Ok => Ok(()),
                         s => std::process::exit(exit_code(s)),
@@ -134,37 +154,73 @@ pub fn sweep(action: SweepAction) -> Result<()> {
                 }
             }
         }
-        SweepAction::Slurm { dir, partition, time, cpus_per_task, max_running, submit } => {
+        SweepAction::Slurm {
+            dir,
+            partition,
+            time,
+            cpus_per_task,
+            max_running,
+            submit,
+        } => {
             if cpus_per_task == 0 {
                 return Err(crate::cli::BadInput("--cpus-per-task must be >= 1".into()).into());
             }
             if max_running == Some(0) {
                 return Err(crate::cli::BadInput("--max-running must be >= 1".into()).into());
             }
-            let dir = std::fs::canonicalize(&dir).with_context(|| format!("no sweep folder {}", dir.display()))?;
+            let dir = std::fs::canonicalize(&dir)
+                .with_context(|| format!("no sweep folder {}", dir.display()))?;
             let m = sweep::read_manifest(&dir)?;
             let pending = sweep::pending(&dir, &m);
             if pending.is_empty() {
-                eprintln!("{}: every task is done; nothing to submit (collect: poresph sweep collect {})", m.name, dir.display());
+                eprintln!(
+                    "{}: every task is done; nothing to submit (collect: poresph sweep collect {})",
+                    m.name,
+                    dir.display()
+                );
                 return Ok(());
             }
             let exe = std::env::current_exe()?;
-            let opts = slurm::ArrayOptions { partition, time, cpus_per_task, max_running };
+            let opts = slurm::ArrayOptions {
+                partition,
+                time,
+                cpus_per_task,
+                max_running,
+            };
             let script = slurm::script(&dir, &m.name, &pending, &exe, &opts);
             std::fs::create_dir_all(dir.join("logs"))?;
             let path = dir.join("slurm.sh");
             std::fs::write(&path, &script)?;
-            eprintln!("{}: job array over {} of {} tasks written to {}", m.name, pending.len(), m.tasks.len(), path.display());
+            eprintln!(
+                "{}: job array over {} of {} tasks written to {}",
+                m.name,
+                pending.len(),
+                m.tasks.len(),
+                path.display()
+            );
             if submit {
                 let jobs_file = dir.join("slurm-jobs.txt");
                 if let Some(active) = active_jobs(&jobs_file) {
                     return Err(crate::cli::BadInput(format!("job {active} of this sweep is still queued or running: wait for it (squeue -j {active}) or cancel it (scancel {active}) before submitting again")).into());
                 }
-                let out = std::process::Command::new("sbatch").arg("--parsable").arg(&path).current_dir(&dir).output().context("cannot run sbatch (is Slurm installed here?)")?;
+                let out = std::process::Command::new("sbatch")
+                    .arg("--parsable")
+                    .arg(&path)
+                    .current_dir(&dir)
+                    .output()
+                    .context("cannot run sbatch (is Slurm installed here?)")?;
                 if !out.status.success() {
-                    anyhow::bail!("sbatch refused the job array: {}", String::from_utf8_lossy(&out.stderr).trim());
+                    anyhow::bail!(
+                        "sbatch refused the job array: {}",
+                        String::from_utf8_lossy(&out.stderr).trim()
+                    );
                 }
-                let id = String::from_utf8_lossy(&out.stdout).trim().split(';').next().unwrap_or_default().to_string();
+                let id = String::from_utf8_lossy(&out.stdout)
+                    .trim()
+                    .split(';')
+                    .next()
+                    .unwrap_or_default()
+                    .to_string();
                 let mut jobs = std::fs::read_to_string(&jobs_file).unwrap_or_default();
                 jobs += &format!("{id}\n");
                 std::fs::write(&jobs_file, jobs)?;
@@ -173,30 +229,54 @@ pub fn sweep(action: SweepAction) -> Result<()> {
             }
             Ok(())
         }
-        SweepAction::Collect { dir, csv, parquet, plot, x, y } => {
+        SweepAction::Collect {
+            dir,
+            csv,
+            parquet,
+            plot,
+            x,
+            y,
+        } => {
             let mut df = collect::collect(&dir)?;
             if let Some(p) = &csv {
-                let mut f = std::fs::File::create(p).with_context(|| format!("cannot create {}", p.display()))?;
+                let mut f = std::fs::File::create(p)
+                    .with_context(|| format!("cannot create {}", p.display()))?;
                 CsvWriter::new(&mut f).finish(&mut df)?;
             }
             if let Some(p) = &parquet {
-                let f = std::fs::File::create(p).with_context(|| format!("cannot create {}", p.display()))?;
+                let f = std::fs::File::create(p)
+                    .with_context(|| format!("cannot create {}", p.display()))?;
                 ParquetWriter::new(f).finish(&mut df)?;
             }
             if let Some(p) = &plot {
                 let m = sweep::read_manifest(&dir)?;
-                crate::plot::figure(p, &crate::plot::Style::default(), &[panel(&df, &dir, &m, x.as_deref(), y.as_deref())?])?;
+                crate::plot::figure(
+                    p,
+                    &crate::plot::Style::default(),
+                    &[panel(&df, &dir, &m, x.as_deref(), y.as_deref())?],
+                )?;
             }
             if csv.is_none() && parquet.is_none() && plot.is_none() {
                 std::env::set_var("POLARS_FMT_MAX_COLS", "12");
                 std::env::set_var("POLARS_FMT_MAX_ROWS", "50");
                 println!("{df}");
             }
-            let statuses = df.column("status")?.str()?.iter().flatten().fold(std::collections::BTreeMap::<String, usize>::new(), |mut m, s| {
-                *m.entry(s.to_string()).or_default() += 1;
-                m
-            });
-            eprintln!("{} tasks: {}", df.height(), statuses.iter().map(|(s, n)| format!("{n} {s}")).collect::<Vec<_>>().join(", "));
+            let statuses = df.column("status")?.str()?.iter().flatten().fold(
+                std::collections::BTreeMap::<String, usize>::new(),
+                |mut m, s| {
+                    *m.entry(s.to_string()).or_default() += 1;
+                    m
+                },
+            );
+            eprintln!(
+                "{} tasks: {}",
+                df.height(),
+                statuses
+                    .iter()
+                    .map(|(s, n)| format!("{n} {s}"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            );
             Ok(())
         }
     }
@@ -219,12 +299,25 @@ fn exit_code(s: Status) -> i32 {
 
 /// A job of this sweep still known to the scheduler, if any.
 fn active_jobs(jobs_file: &Path) -> Option<String> {
-    let ids: Vec<String> = std::fs::read_to_string(jobs_file).ok()?.lines().map(str::trim).filter(|l| !l.is_empty()).map(String::from).collect();
+    let ids: Vec<String> = std::fs::read_to_string(jobs_file)
+        .ok()?
+        .lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty())
+        .map(String::from)
+        .collect();
     if ids.is_empty() {
         return None;
     }
-    let out = std::process::Command::new("squeue").args(["-h", "-o", "%F", "-j", &ids.join(",")]).output().ok()?;
-    String::from_utf8_lossy(&out.stdout).lines().map(str::trim).find(|l| !l.is_empty()).map(String::from)
+    let out = std::process::Command::new("squeue")
+        .args(["-h", "-o", "%F", "-j", &ids.join(",")])
+        .output()
+        .ok()?;
+    String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .map(str::trim)
+        .find(|l| !l.is_empty())
+        .map(String::from)
 }
 
 /// The tasks not done, --jobs at a time, each a `poresph sweep task` process writing its log;
@@ -243,9 +336,19 @@ fn run(dir: &Path, jobs: usize) -> Result<()> {
         signal_hook::flag::register(sig, stop.clone())?;
     }
     let bar = ProgressBar::new(m.tasks.len() as u64);
-    bar.set_style(ProgressStyle::with_template("{bar:30} {pos}/{len} tasks [{elapsed_precise}, eta {eta}] {msg}").unwrap());
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{bar:30} {pos}/{len} tasks [{elapsed_precise}, eta {eta}] {msg}",
+        )
+        .unwrap(),
+    );
     bar.set_position((m.tasks.len() - pending.len()) as u64);
-    eprintln!("{}: {} of {} tasks to run, {jobs} at a time with {threads} threads each", m.name, pending.len(), m.tasks.len());
+    eprintln!(
+        "{}: {} of {} tasks to run, {jobs} at a time with {threads} threads each",
+        m.name,
+        pending.len(),
+        m.tasks.len()
+    );
     let mut queue = pending.into_iter();
     let mut running: Vec<(usize, std::process::Child)> = vec![];
     let mut ended: std::collections::BTreeMap<&'static str, usize> = Default::default();
@@ -272,13 +375,22 @@ fn run(dir: &Path, jobs: usize) -> Result<()> {
                 let (id, _) = running.remove(i);
                 let t = &m.tasks[id];
                 let outcome = sweep::read_outcome(dir, t);
-                let name = match (&outcome, std::os::unix::process::ExitStatusExt::signal(&status)) {
+                let name = match (
+                    &outcome,
+                    std::os::unix::process::ExitStatusExt::signal(&status),
+                ) {
                     _ if status.code() == Some(BUSY) => "busy elsewhere",
                     (Some(o), None) if o.status != Status::Running => o.status.name(),
                     (_, sig) => {
                         let (status, why) = match sig {
                             Some(s) => (Status::Killed, format!("killed by signal {s}")),
-                            None => (Status::Failed, format!("ended with {status} before writing its outcome (see {})", t.log)),
+                            None => (
+                                Status::Failed,
+                                format!(
+                                    "ended with {status} before writing its outcome (see {})",
+                                    t.log
+                                ),
+                            ),
                         };
                         task::write_outcome(dir, t, status, why, 0.0)?;
                         status.name()
@@ -286,7 +398,13 @@ fn run(dir: &Path, jobs: usize) -> Result<()> {
                 };
                 *ended.entry(name).or_default() += 1;
                 bar.inc(1);
-                bar.set_message(ended.iter().map(|(s, n)| format!("{n} {s}")).collect::<Vec<_>>().join(", "));
+                bar.set_message(
+                    ended
+                        .iter()
+                        .map(|(s, n)| format!("{n} {s}"))
+                        .collect::<Vec<_>>()
+                        .join(", "),
+                );
             } else {
                 i += 1;
             }
@@ -294,9 +412,23 @@ fn run(dir: &Path, jobs: usize) -> Result<()> {
         std::thread::sleep(std::time::Duration::from_millis(50));
     }
     bar.finish_and_clear();
-    let not_ok: usize = ended.iter().filter(|(s, _)| **s != "ok").map(|(_, n)| n).sum();
+    let not_ok: usize = ended
+        .iter()
+        .filter(|(s, _)| **s != "ok")
+        .map(|(_, n)| n)
+        .sum();
     let left = sweep::pending(dir, &m).len();
-    eprintln!("{}: {} ran ({}); {left} of {} tasks not done", m.name, ended.values().sum::<usize>(), ended.iter().map(|(s, n)| format!("{n} {s}")).collect::<Vec<_>>().join(", "), m.tasks.len());
+    eprintln!(
+        "{}: {} ran ({}); {left} of {} tasks not done",
+        m.name,
+        ended.values().sum::<usize>(),
+        ended
+            .iter()
+            .map(|(s, n)| format!("{n} {s}"))
+            .collect::<Vec<_>>()
+            .join(", "),
+        m.tasks.len()
+    );
     if not_ok > 0 || left > 0 {
         eprintln!("see each task's log (tasks/NNNN/log.txt); run `poresph sweep run {}` again to resume the unfinished", dir.display());
         std::process::exit(3);
@@ -304,11 +436,23 @@ fn run(dir: &Path, jobs: usize) -> Result<()> {
     Ok(())
 }
 
-fn spawn_task(exe: &Path, dir: &Path, t: &sweep::Task, threads: usize) -> Result<std::process::Child> {
+fn spawn_task(
+    exe: &Path,
+    dir: &Path,
+    t: &sweep::Task,
+    threads: usize,
+) -> Result<std::process::Child> {
     let log_path = dir.join(&t.log);
-    let log = std::fs::File::create(&log_path).with_context(|| format!("cannot create {}", log_path.display()))?;
+    let log = std::fs::File::create(&log_path)
+        .with_context(|| format!("cannot create {}", log_path.display()))?;
     let mut cmd = std::process::Command::new(exe);
-    cmd.args(["sweep", "task"]).arg(dir).arg(t.id.to_string()).args(["--threads", &threads.to_string()]).stdin(std::process::Stdio::null()).stdout(log.try_clone()?).stderr(log);
+    cmd.args(["sweep", "task"])
+        .arg(dir)
+        .arg(t.id.to_string())
+        .args(["--threads", &threads.to_string()])
+        .stdin(std::process::Stdio::null())
+        .stdout(log.try_clone()?)
+        .stderr(log);
     {
         use std::os::unix::process::CommandExt;
         // a group of its own: a Ctrl-C at the terminal reaches the sweep alone, which passes on
@@ -335,14 +479,27 @@ fn spawn_task(exe: &Path, dir: &Path, t: &sweep::Task, threads: usize) -> Result
 /// (Perrins); k of the square array (Sangani-Acrivos, k = L^2 / drag, n >= 0.25).
 fn exact_value(s: &poresph::Resolved, y: &str, n: f64) -> Option<(f64, &'static str)> {
     use poresph::scene::{Lattice, Shape};
-    let circles = !s.inclusions.is_empty() && s.inclusions.iter().all(|c| matches!(c.shape, Shape::Circle { .. }));
+    let circles = !s.inclusions.is_empty()
+        && s.inclusions
+            .iter()
+            .all(|c| matches!(c.shape, Shape::Circle { .. }));
     if !circles {
         return None;
     }
     match (y, s.lattice) {
-        ("d_star.xx" | "d_star.yy" | "principal.0" | "principal.1", Lattice::Square | Lattice::Staggered) => Some((poresph::exact::rayleigh_square_d_star(n), "Rayleigh")),
-        ("d_star.xx" | "d_star.yy" | "principal.0" | "principal.1", Lattice::Hexagonal) => Some((poresph::exact::perrins_hexagonal_d_star(n), "Perrins")),
-        ("permeability" | "permeability_tensor.xx" | "permeability_tensor.yy", Lattice::Square) => Some((s.lx * s.lx / poresph::exact::sangani_acrivos_square_drag(1.0 - n)?, "Sangani-Acrivos")),
+        (
+            "d_star.xx" | "d_star.yy" | "principal.0" | "principal.1",
+            Lattice::Square | Lattice::Staggered,
+        ) => Some((poresph::exact::rayleigh_square_d_star(n), "Rayleigh")),
+        ("d_star.xx" | "d_star.yy" | "principal.0" | "principal.1", Lattice::Hexagonal) => {
+            Some((poresph::exact::perrins_hexagonal_d_star(n), "Perrins"))
+        }
+        ("permeability" | "permeability_tensor.xx" | "permeability_tensor.yy", Lattice::Square) => {
+            Some((
+                s.lx * s.lx / poresph::exact::sangani_acrivos_square_drag(1.0 - n)?,
+                "Sangani-Acrivos",
+            ))
+        }
         _ => None,
     }
 }
@@ -350,29 +507,63 @@ fn exact_value(s: &poresph::Resolved, y: &str, n: f64) -> Option<(f64, &'static 
 /// One result against one axis, a line per value of the other axes, the exact curve where the
 /// project has one: Rayleigh / Perrins for d* of the arrays, Sangani-Acrivos for k of the
 /// square array (against porosity), eq 5.14 for Taylor dispersion.
-fn panel(df: &DataFrame, dir: &Path, m: &sweep::Manifest, x: Option<&str>, y: Option<&str>) -> Result<crate::plot::Panel> {
+fn panel(
+    df: &DataFrame,
+    dir: &Path,
+    m: &sweep::Manifest,
+    x: Option<&str>,
+    y: Option<&str>,
+) -> Result<crate::plot::Panel> {
     use crate::plot::Line;
     let has = |k: &str| df.column(k).is_ok();
     let numeric = |k: &str| df.column(k).is_ok_and(|c| c.dtype() == &DataType::Float64);
     let x = match x {
         Some(k) => k.to_string(),
-        None => m.axes.iter().find(|k| numeric(k)).cloned().ok_or_else(|| crate::cli::BadInput("--plot: no numeric axis to draw against; give --x KEY".into()))?,
+        None => m.axes.iter().find(|k| numeric(k)).cloned().ok_or_else(|| {
+            crate::cli::BadInput("--plot: no numeric axis to draw against; give --x KEY".into())
+        })?,
     };
     let y = match y {
         Some(k) => k.to_string(),
-        None => ["permeability", "d_star.xx", "D_L"].into_iter().find(|k| has(k)).map(String::from).ok_or_else(|| crate::cli::BadInput("--plot: give --y KEY (a numeric column of the table)".into()))?,
+        None => ["permeability", "d_star.xx", "D_L"]
+            .into_iter()
+            .find(|k| has(k))
+            .map(String::from)
+            .ok_or_else(|| {
+                crate::cli::BadInput("--plot: give --y KEY (a numeric column of the table)".into())
+            })?,
     };
     for k in [&x, &y] {
         if !numeric(k) {
-            let cols: Vec<String> = df.get_column_names().iter().filter(|c| numeric(c)).map(|c| c.to_string()).collect();
-            return Err(crate::cli::BadInput(format!("--plot: '{k}' is not a numeric column of the table; numeric columns: {}", cols.join(", "))).into());
+            let cols: Vec<String> = df
+                .get_column_names()
+                .iter()
+                .filter(|c| numeric(c))
+                .map(|c| c.to_string())
+                .collect();
+            return Err(crate::cli::BadInput(format!(
+                "--plot: '{k}' is not a numeric column of the table; numeric columns: {}",
+                cols.join(", ")
+            ))
+            .into());
         }
     }
     let xs = poresph::analysis::values(df, &x)?;
     let ys = poresph::analysis::values(df, &y)?;
     let others: Vec<&String> = m.axes.iter().filter(|k| **k != x).collect();
     let label = |i: usize| -> String {
-        others.iter().map(|k| df.column(k).ok().and_then(|c| c.get(i).ok()).map_or(String::new(), |v| format!("{k} = {}", v.to_string().trim_matches('"')))).collect::<Vec<_>>().join(", ")
+        others
+            .iter()
+            .map(|k| {
+                df.column(k)
+                    .ok()
+                    .and_then(|c| c.get(i).ok())
+                    .map_or(String::new(), |v| {
+                        format!("{k} = {}", v.to_string().trim_matches('"'))
+                    })
+            })
+            .collect::<Vec<_>>()
+            .join(", ")
     };
     let mut groups: Vec<(String, Vec<(f64, f64)>, Vec<usize>)> = vec![];
     for i in 0..df.height() {
@@ -392,7 +583,11 @@ fn panel(df: &DataFrame, dir: &Path, m: &sweep::Manifest, x: Option<&str>, y: Op
     for (name, mut pts, rows) in groups {
         pts.sort_by(|a, b| a.0.total_cmp(&b.0));
         let (px, py): (Vec<f64>, Vec<f64>) = pts.iter().copied().unzip();
-        let shown = if name.is_empty() { y.clone() } else { name.clone() };
+        let shown = if name.is_empty() {
+            y.clone()
+        } else {
+            name.clone()
+        };
         lines.push(Line::data(&shown, &px, &py));
         // the exact values where the project has them, from each task's resolved scene
         if x == "geometry.porosity" {
@@ -400,8 +595,12 @@ fn panel(df: &DataFrame, dir: &Path, m: &sweep::Manifest, x: Option<&str>, y: Op
             let mut which = "";
             for &i in &rows {
                 let t = &m.tasks[i];
-                let Ok(text) = std::fs::read_to_string(dir.join(&t.scene_file)) else { continue };
-                let Ok(scene) = poresph::scene::parse_scene(&text, &[]) else { continue };
+                let Ok(text) = std::fs::read_to_string(dir.join(&t.scene_file)) else {
+                    continue;
+                };
+                let Ok(scene) = poresph::scene::parse_scene(&text, &[]) else {
+                    continue;
+                };
                 if let Some((v, w)) = exact_value(&scene, &y, xs[i]) {
                     e.push((xs[i], v));
                     which = w;
@@ -409,18 +608,38 @@ fn panel(df: &DataFrame, dir: &Path, m: &sweep::Manifest, x: Option<&str>, y: Op
             }
             if !e.is_empty() {
                 e.sort_by(|a, b| a.0.total_cmp(&b.0));
-                lines.push(Line::guide(&format!("{which}{}", if name.is_empty() { String::new() } else { format!(" ({name})") }), e));
+                lines.push(Line::guide(
+                    &format!(
+                        "{which}{}",
+                        if name.is_empty() {
+                            String::new()
+                        } else {
+                            format!(" ({name})")
+                        }
+                    ),
+                    e,
+                ));
             }
         }
         if y == "plume_scales.D_L_over_d0" && has("plume_scales.peclet") {
             let pe = poresph::analysis::values(df, "plume_scales.peclet")?;
-            let mut e: Vec<(f64, f64)> = rows.iter().map(|&i| (xs[i], poresph::exact::taylor_dispersion(pe[i]))).collect();
+            let mut e: Vec<(f64, f64)> = rows
+                .iter()
+                .map(|&i| (xs[i], poresph::exact::taylor_dispersion(pe[i])))
+                .collect();
             e.sort_by(|a, b| a.0.total_cmp(&b.0));
             lines.push(Line::guide("eq 5.14: 1 + Pe^2 / 210", e));
         }
     }
     let loglog = y == "permeability" && x == "geometry.porosity";
-    Ok(crate::plot::Panel { title: format!("{}: {y} against {x}", m.name), subtitle: m.description.clone(), x_label: with_unit(&x), y_label: with_unit(&y), loglog, lines })
+    Ok(crate::plot::Panel {
+        title: format!("{}: {y} against {x}", m.name),
+        subtitle: m.description.clone(),
+        x_label: with_unit(&x),
+        y_label: with_unit(&y),
+        loglog,
+        lines,
+    })
 }
 
 /// An axis label: the key, with its unit where the key says it.
@@ -428,7 +647,12 @@ fn with_unit(key: &str) -> String {
     let unit = match key {
         "permeability" => "m^2",
         "D_L" | "D_T" => "m^2/s",
-        k if k.starts_with("permeability_tensor.") && !k.ends_with("theta_deg") && !k.ends_with("asymmetry") => "m^2",
+        k if k.starts_with("permeability_tensor.")
+            && !k.ends_with("theta_deg")
+            && !k.ends_with("asymmetry") =>
+        {
+            "m^2"
+        }
         "hydraulic_conductivity" | "u_max" => "m/s",
         k if k.starts_with("seepage_velocity.") || k.starts_with("darcy_velocity.") => "m/s",
         "drive.force" => "m/s^2",

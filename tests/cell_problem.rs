@@ -13,9 +13,18 @@ use poresph::solver::cell::CellProblem;
 /// chapter 4 flux estimator on the same operator), for the three arrays at n = 0.5-0.9.
 #[test]
 fn without_flow_the_cell_problem_is_the_diffusivity_problem() {
-    for (scene, lattice) in [("diffusivity-square", "square"), ("diffusivity-staggered", "staggered"), ("diffusivity-hexagonal", "hexagonal")] {
+    for (scene, lattice) in [
+        ("diffusivity-square", "square"),
+        ("diffusivity-staggered", "staggered"),
+        ("diffusivity-hexagonal", "hexagonal"),
+    ] {
         for n in [0.5, 0.7, 0.9] {
-            let sets = [format!("geometry.porosity={n}"), format!("geometry.lattice=\"{lattice}\""), "resolution.length=\"throat\"".to_string(), "resolution.across=20".to_string()];
+            let sets = [
+                format!("geometry.porosity={n}"),
+                format!("geometry.lattice=\"{lattice}\""),
+                "resolution.length=\"throat\"".to_string(),
+                "resolution.across=20".to_string(),
+            ];
             let s = poresph::load_scene(scene, &sets).unwrap();
             let d0 = s.transport.as_ref().unwrap().d0;
             let mut direct = poresph::solver::DiffusionSim::new(s.clone());
@@ -24,7 +33,14 @@ fn without_flow_the_cell_problem_is_the_diffusivity_problem() {
             let cell = CellProblem::with_velocity(&s, |_, _| [0.0, 0.0]);
             let sol = cell.solve(d0, AdvectionScheme::Central).unwrap();
             let t = sol.tensor;
-            let diff = [(t.xx / d0 - d_star.xx), (t.yy / d0 - d_star.yy), (t.xy / d0 - d_star.xy), (t.yx / d0 - d_star.yx)].iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            let diff = [
+                (t.xx / d0 - d_star.xx),
+                (t.yy / d0 - d_star.yy),
+                (t.xy / d0 - d_star.xy),
+                (t.yx / d0 - d_star.yx),
+            ]
+            .iter()
+            .fold(0.0f64, |m, v| m.max(v.abs()));
             eprintln!("{lattice} n = {n}: d* = {:.8} / {:.8}, cell D/d0 = {:.8} / {:.8}, max diff {diff:.2e}", d_star.xx, d_star.yy, t.xx / d0, t.yy / d0);
             assert!(diff < 1e-6, "{lattice} n = {n}: {diff}");
             assert!(sol.solvability < 1e-9, "{}", sol.solvability);
@@ -37,7 +53,10 @@ fn without_flow_the_cell_problem_is_the_diffusivity_problem() {
 #[test]
 fn between_plates_the_cell_problem_gives_taylor_dispersion() {
     for f in [0.05, 0.10, 0.15] {
-        let s = run_scene("taylor", &["transport.problem=\"cell\"", &format!("drive.force={f}")]);
+        let s = run_scene(
+            "taylor",
+            &["transport.problem=\"cell\"", &format!("drive.force={f}")],
+        );
         let c = s.cell_problem.as_ref().unwrap();
         let (l, nu, d0) = (1e-3, 1e-6, 1e-6);
         let vs = poresph::exact::plates_mean_velocity(f, l, nu);
@@ -45,10 +64,18 @@ fn between_plates_the_cell_problem_gives_taylor_dispersion() {
         // the SPH flow's own mean velocity, to separate the flow's error from the transport's
         let own = poresph::exact::taylor_dispersion(c.peclet);
         eprintln!("F = {f}: D_L/d0 = {:.5}, eq 5.14 {taylor:.5} ({:+.3}%), with the SPH mean velocity {own:.5} ({:+.3}%), D_T/d0 = {}", c.d_l_over_d0, 100.0 * (c.d_l_over_d0 / taylor - 1.0), 100.0 * (c.d_l_over_d0 / own - 1.0), c.d_t_over_d0);
-        assert!((c.d_l_over_d0 / taylor - 1.0).abs() < 0.005, "F = {f}: {} vs {taylor}", c.d_l_over_d0);
+        assert!(
+            (c.d_l_over_d0 / taylor - 1.0).abs() < 0.005,
+            "F = {f}: {} vs {taylor}",
+            c.d_l_over_d0
+        );
         assert!((c.d_t_over_d0 - 1.0).abs() < 1e-12);
         // nothing crosses the plates at long times
-        assert!(c.dispersion_tensor.yy.abs() < 1e-4 * d0, "{}", c.dispersion_tensor.yy);
+        assert!(
+            c.dispersion_tensor.yy.abs() < 1e-4 * d0,
+            "{}",
+            c.dispersion_tensor.yy
+        );
     }
 }
 
@@ -58,14 +85,26 @@ fn between_plates_the_cell_problem_gives_taylor_dispersion() {
 #[test]
 fn the_square_array_tensor_is_symmetric_and_turns_with_the_flow() {
     let tensor = |angle: f64| {
-        let s = run_scene("dispersion-tensor-square", &["resolution.across=30", &format!("drive.angle_deg={angle}")]);
+        let s = run_scene(
+            "dispersion-tensor-square",
+            &["resolution.across=30", &format!("drive.angle_deg={angle}")],
+        );
         s.cell_problem.unwrap()
     };
-    let (d0, d30, d45, d60, d90) = (tensor(0.0), tensor(30.0), tensor(45.0), tensor(60.0), tensor(90.0));
+    let (d0, d30, d45, d60, d90) = (
+        tensor(0.0),
+        tensor(30.0),
+        tensor(45.0),
+        tensor(60.0),
+        tensor(90.0),
+    );
     for (angle, c) in [(30, &d30), (45, &d45)] {
         let t = c.dispersion_tensor;
         let asym = (t.xy - t.yx).abs() / c.d_l;
-        eprintln!("{angle} deg: D = [{:.4e} {:.4e}; {:.4e} {:.4e}], |D_xy - D_yx| / D_L = {asym:.2e}", t.xx, t.xy, t.yx, t.yy);
+        eprintln!(
+            "{angle} deg: D = [{:.4e} {:.4e}; {:.4e} {:.4e}], |D_xy - D_yx| / D_L = {asym:.2e}",
+            t.xx, t.xy, t.yx, t.yy
+        );
         assert!(asym < 0.01, "{angle}: {asym}");
     }
     let (p, theta) = d45.dispersion_tensor.principal();
@@ -75,7 +114,10 @@ fn the_square_array_tensor_is_symmetric_and_turns_with_the_flow() {
     let mirror = |a: &poresph::data::CellDispersion, b: &poresph::data::CellDispersion| {
         let (s, t) = (a.dispersion_tensor, b.dispersion_tensor);
         let scale = a.d_l;
-        [(s.xx - t.yy), (s.yy - t.xx), (s.xy - t.yx), (s.yx - t.xy)].iter().fold(0.0f64, |m, v| m.max(v.abs())) / scale
+        [(s.xx - t.yy), (s.yy - t.xx), (s.xy - t.yx), (s.yx - t.xy)]
+            .iter()
+            .fold(0.0f64, |m, v| m.max(v.abs()))
+            / scale
     };
     let (m30, m0) = (mirror(&d30, &d60), mirror(&d0, &d90));
     eprintln!("mirror errors: 30/60 {m30:.2e}, 0/90 {m0:.2e}; D_L at 0/30/45 deg = {:.4} / {:.4} / {:.4} d0", d0.d_l_over_d0, d30.d_l_over_d0, d45.d_l_over_d0);
@@ -90,7 +132,15 @@ fn the_square_array_tensor_is_symmetric_and_turns_with_the_flow() {
 /// across shrink (observed order above 1).
 #[test]
 fn the_cell_problem_converges_with_resolution() {
-    let d = |across: u32| run_scene("dispersion-tensor-square", &[&format!("resolution.across={across}")]).cell_problem.unwrap().d_l_over_d0;
+    let d = |across: u32| {
+        run_scene(
+            "dispersion-tensor-square",
+            &[&format!("resolution.across={across}")],
+        )
+        .cell_problem
+        .unwrap()
+        .d_l_over_d0
+    };
     let (a, b, c) = (d(30), d(40), d(54));
     eprintln!("D_L/d0 at 30 / 40 / 54 across: {a:.5} / {b:.5} / {c:.5}");
     assert!((b - c).abs() < (a - b).abs(), "{a} {b} {c}");
@@ -106,23 +156,83 @@ fn the_recorded_cell_problem_is_replayed() {
     let dir = std::env::temp_dir().join(format!("poresph-cell-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let (rec, csv) = (dir.join("cell.mcap"), dir.join("b.csv"));
-    let run = json(&["run", "dispersion-tensor-square", "--set", "resolution.across=30", "--out", rec.to_str().unwrap(), "--json"]);
-    let a = json(&["analyze", "cell", rec.to_str().unwrap(), "--csv", csv.to_str().unwrap(), "--json"]);
+    let run = json(&[
+        "run",
+        "dispersion-tensor-square",
+        "--set",
+        "resolution.across=30",
+        "--out",
+        rec.to_str().unwrap(),
+        "--json",
+    ]);
+    let a = json(&[
+        "analyze",
+        "cell",
+        rec.to_str().unwrap(),
+        "--csv",
+        csv.to_str().unwrap(),
+        "--json",
+    ]);
     assert_eq!(a["D_L"], run["D_L"]);
     assert_eq!(a["D_T"], run["D_T"]);
     let text = std::fs::read_to_string(&csv).unwrap();
     let mut lines = text.lines();
     let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-    let (cb, cv) = (header.iter().position(|h| *h == "b_x").unwrap(), header.iter().position(|h| *h == "volume").unwrap());
-    let rows: Vec<Vec<f64>> = lines.map(|l| l.split(',').map(|v| v.parse().unwrap()).collect()).collect();
+    let (cb, cv) = (
+        header.iter().position(|h| *h == "b_x").unwrap(),
+        header.iter().position(|h| *h == "volume").unwrap(),
+    );
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
     assert_eq!(rows.len() as u64, a["carriers"].as_u64().unwrap());
-    let (vb, v): (f64, f64) = rows.iter().fold((0.0, 0.0), |(s, t), r| (s + r[cb] * r[cv], t + r[cv]));
+    let (vb, v): (f64, f64) = rows
+        .iter()
+        .fold((0.0, 0.0), |(s, t), r| (s + r[cb] * r[cv], t + r[cv]));
     let rms = a["b_rms"][0].as_f64().unwrap();
-    assert!(rms > 0.0 && (vb / v).abs() < 1e-9 * rms, "pore mean of b_x {} vs rms {rms}", vb / v);
-    let flow = json(&["run", "hexagonal-lattice", "--set", "resolution.length=\"cell\"", "--set", "resolution.across=30", "--set", "transport.problem=\"cell\"", "--set", "transport.d0=1e-9", "--no-record", "--json"]);
-    assert!(flow["cell_problem"]["D_L_over_d0"].as_f64().unwrap() > 1.0, "{}", flow["cell_problem"]);
+    assert!(
+        rms > 0.0 && (vb / v).abs() < 1e-9 * rms,
+        "pore mean of b_x {} vs rms {rms}",
+        vb / v
+    );
+    let flow = json(&[
+        "run",
+        "hexagonal-lattice",
+        "--set",
+        "resolution.length=\"cell\"",
+        "--set",
+        "resolution.across=30",
+        "--set",
+        "transport.problem=\"cell\"",
+        "--set",
+        "transport.d0=1e-9",
+        "--no-record",
+        "--json",
+    ]);
+    assert!(
+        flow["cell_problem"]["D_L_over_d0"].as_f64().unwrap() > 1.0,
+        "{}",
+        flow["cell_problem"]
+    );
     // a flow that never turns steady says that it solved nothing
-    let cut = json(&["run", "dispersion-tensor-square", "--set", "resolution.across=24", "--max-steps", "50", "--no-record", "--json"]);
-    assert!(cut.get("cell_problem").is_none() && cut["notes"][0].as_str().unwrap().contains("no cell problem was solved"), "{}", cut["notes"]);
+    let cut = json(&[
+        "run",
+        "dispersion-tensor-square",
+        "--set",
+        "resolution.across=24",
+        "--max-steps",
+        "50",
+        "--no-record",
+        "--json",
+    ]);
+    assert!(
+        cut.get("cell_problem").is_none()
+            && cut["notes"][0]
+                .as_str()
+                .unwrap()
+                .contains("no cell problem was solved"),
+        "{}",
+        cut["notes"]
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -22,7 +22,11 @@ fn couette_transient_and_steady_within_half_a_percent_at_50_across() {
     let e = errors("couette", 50, &TIMES);
     eprintln!("couette 50 across: {e:?}");
     for (t, e) in TIMES.iter().zip(&e) {
-        assert!(*e < 0.005, "couette at t = {t}: error {:.3}% of u0", 100.0 * e);
+        assert!(
+            *e < 0.005,
+            "couette at t = {t}: error {:.3}% of u0",
+            100.0 * e
+        );
     }
 }
 
@@ -31,7 +35,11 @@ fn couette_within_two_percent_at_20_across() {
     let e = errors("couette", 20, &TIMES);
     eprintln!("couette 20 across: {e:?}");
     for (t, e) in TIMES.iter().zip(&e) {
-        assert!(*e < 0.02, "couette at t = {t}: error {:.3}% of u0", 100.0 * e);
+        assert!(
+            *e < 0.02,
+            "couette at t = {t}: error {:.3}% of u0",
+            100.0 * e
+        );
     }
 }
 
@@ -40,7 +48,11 @@ fn poiseuille_transient_and_steady_within_half_a_percent_at_50_across() {
     let e = errors("poiseuille", 50, &TIMES);
     eprintln!("poiseuille 50 across: {e:?}");
     for (t, e) in TIMES.iter().zip(&e) {
-        assert!(*e < 0.005, "poiseuille at t = {t}: error {:.3}% of the peak", 100.0 * e);
+        assert!(
+            *e < 0.005,
+            "poiseuille at t = {t}: error {:.3}% of the peak",
+            100.0 * e
+        );
     }
 }
 
@@ -54,8 +66,22 @@ fn poiseuille_error_falls_with_resolution() {
     let mid = errors("poiseuille", 30, &at);
     let fine = errors("poiseuille", 50, &at);
     eprintln!("poiseuille errors at t = {at:?}: 20 across {coarse:?}, 30 across {mid:?}, 50 across {fine:?}");
-    assert!(coarse[0] < 0.02 && coarse[1] < 0.02, "20 across: {coarse:?}");
-    assert!(mid[0] < coarse[0] && fine[0] < mid[0], "no convergence in the transient: {} {} {}", coarse[0], mid[0], fine[0]);
-    assert!(fine[1] < 0.5 * coarse[1], "steady error at 50 across {} not below half that at 20 across {}", fine[1], coarse[1]);
+    assert!(
+        coarse[0] < 0.02 && coarse[1] < 0.02,
+        "20 across: {coarse:?}"
+    );
+    assert!(
+        mid[0] < coarse[0] && fine[0] < mid[0],
+        "no convergence in the transient: {} {} {}",
+        coarse[0],
+        mid[0],
+        fine[0]
+    );
+    assert!(
+        fine[1] < 0.5 * coarse[1],
+        "steady error at 50 across {} not below half that at 20 across {}",
+        fine[1],
+        coarse[1]
+    );
     assert!(fine[1] < 0.005);
 }

@@ -5,8 +5,14 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 fn poresph(args: &[&str]) -> (bool, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_poresph")).args(args).output().unwrap();
-    (out.status.success(), String::from_utf8_lossy(&out.stderr).to_string())
+    let out = Command::new(env!("CARGO_BIN_EXE_poresph"))
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        out.status.success(),
+        String::from_utf8_lossy(&out.stderr).to_string(),
+    )
 }
 
 fn sample(name: &str) -> String {
@@ -19,7 +25,11 @@ fn check_png(path: &Path, size: (u32, u32)) {
     // not blank: a chart draws in more than one colour
     let rgb = img.to_rgb8();
     let first = rgb.get_pixel(0, 0);
-    assert!(rgb.pixels().filter(|p| *p != first).count() > 1000, "{}: blank", path.display());
+    assert!(
+        rgb.pixels().filter(|p| *p != first).count() > 1000,
+        "{}: blank",
+        path.display()
+    );
 }
 
 fn check_svg(path: &Path, size: (u32, u32)) {
@@ -32,8 +42,17 @@ fn check_svg(path: &Path, size: (u32, u32)) {
             Ok(quick_xml::events::Event::Start(e)) | Ok(quick_xml::events::Event::Empty(e)) => {
                 elements += 1;
                 if root.is_none() {
-                    let attr = |k: &str| e.attributes().flatten().find(|a| a.key.as_ref() == k.as_bytes()).map(|a| String::from_utf8_lossy(&a.value).to_string());
-                    root = Some((String::from_utf8_lossy(e.name().as_ref()).to_string(), attr("width"), attr("height")));
+                    let attr = |k: &str| {
+                        e.attributes()
+                            .flatten()
+                            .find(|a| a.key.as_ref() == k.as_bytes())
+                            .map(|a| String::from_utf8_lossy(&a.value).to_string())
+                    };
+                    root = Some((
+                        String::from_utf8_lossy(e.name().as_ref()).to_string(),
+                        attr("width"),
+                        attr("height"),
+                    ));
                 }
             }
             Ok(quick_xml::events::Event::Eof) => break,
@@ -41,7 +60,16 @@ fn check_svg(path: &Path, size: (u32, u32)) {
             _ => {}
         }
     }
-    assert_eq!(root, Some(("svg".to_string(), Some(size.0.to_string()), Some(size.1.to_string()))), "{}", path.display());
+    assert_eq!(
+        root,
+        Some((
+            "svg".to_string(),
+            Some(size.0.to_string()),
+            Some(size.1.to_string())
+        )),
+        "{}",
+        path.display()
+    );
     assert!(elements > 50, "{}: {elements} elements", path.display());
 }
 
@@ -51,11 +79,27 @@ fn every_analysis_plot_is_a_valid_png_and_svg() {
     std::fs::create_dir_all(&dir).unwrap();
     let convection = sample("sample-convection-square.mcap");
     let diffusivity = sample("sample-diffusivity-square.mcap");
-    let cases = [("flow", &convection), ("tortuosity", &convection), ("seepage", &convection), ("dispersion", &convection), ("diffusivity", &diffusivity)];
+    let cases = [
+        ("flow", &convection),
+        ("tortuosity", &convection),
+        ("seepage", &convection),
+        ("dispersion", &convection),
+        ("diffusivity", &diffusivity),
+    ];
     for (what, rec) in cases {
         for ext in ["png", "svg"] {
             let out = dir.join(format!("{what}.{ext}"));
-            let (ok, err) = poresph(&["analyze", what, rec, "--plot", out.to_str().unwrap(), "--size", "480x320", "--font-scale", "0.8"]);
+            let (ok, err) = poresph(&[
+                "analyze",
+                what,
+                rec,
+                "--plot",
+                out.to_str().unwrap(),
+                "--size",
+                "480x320",
+                "--font-scale",
+                "0.8",
+            ]);
             assert!(ok, "analyze {what} --plot {ext}: {err}");
             if ext == "png" {
                 check_png(&out, (480, 320));
@@ -65,9 +109,23 @@ fn every_analysis_plot_is_a_valid_png_and_svg() {
         }
     }
     // a format that is neither is refused, naming both
-    let (ok, err) = poresph(&["analyze", "flow", &convection, "--plot", dir.join("flow.jpg").to_str().unwrap()]);
+    let (ok, err) = poresph(&[
+        "analyze",
+        "flow",
+        &convection,
+        "--plot",
+        dir.join("flow.jpg").to_str().unwrap(),
+    ]);
     assert!(!ok && err.contains(".png or .svg"), "{err}");
-    let (ok, err) = poresph(&["analyze", "flow", &convection, "--plot", dir.join("x.png").to_str().unwrap(), "--size", "10x10"]);
+    let (ok, err) = poresph(&[
+        "analyze",
+        "flow",
+        &convection,
+        "--plot",
+        dir.join("x.png").to_str().unwrap(),
+        "--size",
+        "10x10",
+    ]);
     assert!(!ok && err.contains("--size"), "{err}");
     let _ = std::fs::remove_dir_all(&dir);
 }

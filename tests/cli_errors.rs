@@ -3,8 +3,12 @@
 use std::process::Command;
 
 fn poresph(args: &[&str]) -> (i32, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_poresph")).args(args).output().unwrap();
-    let text = String::from_utf8_lossy(&out.stderr).to_string() + &String::from_utf8_lossy(&out.stdout);
+    let out = Command::new(env!("CARGO_BIN_EXE_poresph"))
+        .args(args)
+        .output()
+        .unwrap();
+    let text =
+        String::from_utf8_lossy(&out.stderr).to_string() + &String::from_utf8_lossy(&out.stdout);
     (out.status.code().unwrap_or(-1), text)
 }
 
@@ -21,20 +25,69 @@ fn expect_input_error(args: &[&str], needles: &[&str]) {
 fn bad_values_name_the_field_and_the_range() {
     expect_input_error(&["run", "--set", "fluid.nu=-1"], &["fluid.nu", "> 0"]);
     expect_input_error(&["run", "--set", "fluid.rho0=0"], &["fluid.rho0", "> 0"]);
-    expect_input_error(&["run", "--set", "resolution.dx=0"], &["resolution.dx", "> 0"]);
-    expect_input_error(&["run", "--set", "geometry.cell=-1e-3"], &["geometry.cell", "> 0"]);
-    expect_input_error(&["run", "--set", "geometry.porosity=0.1"], &["geometry.porosity", "overlap", "0.2146"]);
-    expect_input_error(&["run", "hexagonal-lattice", "--set", "geometry.porosity=0.05"], &["geometry.porosity", "0.0931"]);
-    expect_input_error(&["run", "--set", "geometry.porosity=0.3", "--set", "resolution.length=\"cell\"", "--set", "resolution.across=40"], &["throat", "at least 5"]);
-    expect_input_error(&["run", "--set", "numerics.cfl=0.4"], &["numerics.cfl", "0.25", "eq 3.45"]);
-    expect_input_error(&["run", "--set", "numerics.viscous_coeff=0.2"], &["numerics.viscous_coeff", "0.125"]);
-    expect_input_error(&["run", "--set", "geometry.colour=1"], &["unknown key", "geometry.colour"]);
+    expect_input_error(
+        &["run", "--set", "resolution.dx=0"],
+        &["resolution.dx", "> 0"],
+    );
+    expect_input_error(
+        &["run", "--set", "geometry.cell=-1e-3"],
+        &["geometry.cell", "> 0"],
+    );
+    expect_input_error(
+        &["run", "--set", "geometry.porosity=0.1"],
+        &["geometry.porosity", "overlap", "0.2146"],
+    );
+    expect_input_error(
+        &[
+            "run",
+            "hexagonal-lattice",
+            "--set",
+            "geometry.porosity=0.05",
+        ],
+        &["geometry.porosity", "0.0931"],
+    );
+    expect_input_error(
+        &[
+            "run",
+            "--set",
+            "geometry.porosity=0.3",
+            "--set",
+            "resolution.length=\"cell\"",
+            "--set",
+            "resolution.across=40",
+        ],
+        &["throat", "at least 5"],
+    );
+    expect_input_error(
+        &["run", "--set", "numerics.cfl=0.4"],
+        &["numerics.cfl", "0.25", "eq 3.45"],
+    );
+    expect_input_error(
+        &["run", "--set", "numerics.viscous_coeff=0.2"],
+        &["numerics.viscous_coeff", "0.125"],
+    );
+    expect_input_error(
+        &["run", "--set", "geometry.colour=1"],
+        &["unknown key", "geometry.colour"],
+    );
     expect_input_error(&["run", "no-such-scene"], &["unknown scene"]);
-    expect_input_error(&["run", "--set", "numerics.shifting=200"], &["numerics.shifting", "[0, 100]"]);
+    expect_input_error(
+        &["run", "--set", "numerics.shifting=200"],
+        &["numerics.shifting", "[0, 100]"],
+    );
     // eq 3.22 refines a sound speed that is not given; the pre-run must itself be a valid scene
-    expect_input_error(&["run", "--set", "fluid.prerun_across=30"], &["fluid.prerun_across", "fluid.sound_speed"]);
-    expect_input_error(&["run", "poiseuille", "--set", "fluid.prerun_across=4"], &["fluid.prerun_across", "[8, 400]"]);
-    expect_input_error(&["run", "convection-square", "--set", "fluid.prerun_across=8"], &["fluid.prerun_across", "not a valid scene", "throat"]);
+    expect_input_error(
+        &["run", "--set", "fluid.prerun_across=30"],
+        &["fluid.prerun_across", "fluid.sound_speed"],
+    );
+    expect_input_error(
+        &["run", "poiseuille", "--set", "fluid.prerun_across=4"],
+        &["fluid.prerun_across", "[8, 400]"],
+    );
+    expect_input_error(
+        &["run", "convection-square", "--set", "fluid.prerun_across=8"],
+        &["fluid.prerun_across", "not a valid scene", "throat"],
+    );
 }
 
 #[test]
@@ -45,27 +98,66 @@ fn malformed_and_incomplete_scene_files_are_rejected() {
     std::fs::write(&bad, "name = \"x\"\n[geometry\nlattice = 1").unwrap();
     expect_input_error(&["run", bad.to_str().unwrap()], &["malformed"]);
     let missing = dir.join("missing.toml");
-    std::fs::write(&missing, "name = \"x\"\n[geometry]\nlattice = \"square\"\ncell = 1e-3\nporosity = 0.5\n").unwrap();
+    std::fs::write(
+        &missing,
+        "name = \"x\"\n[geometry]\nlattice = \"square\"\ncell = 1e-3\nporosity = 0.5\n",
+    )
+    .unwrap();
     expect_input_error(&["run", missing.to_str().unwrap()], &["missing field"]);
 }
 
 #[test]
 fn a_run_with_too_low_a_sound_speed_stops_and_names_the_cause() {
-    let (code, text) = poresph(&["run", "--no-record", "--set", "resolution.length=\"cell\"", "--set", "resolution.across=30", "--set", "fluid.sound_speed=0.004"]);
+    let (code, text) = poresph(&[
+        "run",
+        "--no-record",
+        "--set",
+        "resolution.length=\"cell\"",
+        "--set",
+        "resolution.across=30",
+        "--set",
+        "fluid.sound_speed=0.004",
+    ]);
     assert_eq!(code, 3, "{text}");
-    assert!(text.contains("sound speed") && text.contains("density"), "{text}");
+    assert!(
+        text.contains("sound speed") && text.contains("density"),
+        "{text}"
+    );
 }
 
 #[test]
 fn run_json_reports_the_documented_keys() {
-    let (code, text) = poresph(&["run", "poiseuille", "--no-record", "--set", "resolution.across=20", "--set", "time.end=0.2", "--json"]);
+    let (code, text) = poresph(&[
+        "run",
+        "poiseuille",
+        "--no-record",
+        "--set",
+        "resolution.across=20",
+        "--set",
+        "time.end=0.2",
+        "--json",
+    ]);
     assert_eq!(code, 0, "{text}");
     let start = text.find('{').unwrap();
     let v: serde_json::Value = serde_json::from_str(&text[start..]).unwrap();
     for key in [
-        "scene", "particles", "steps", "time", "wall_seconds", "darcy_velocity", "u_max", "permeability",
-        "hydraulic_conductivity", "drag_dimensionless", "reynolds", "mach", "max_density_deviation", "porosity",
-        "darcy_check_error", "steady", "profile_error",
+        "scene",
+        "particles",
+        "steps",
+        "time",
+        "wall_seconds",
+        "darcy_velocity",
+        "u_max",
+        "permeability",
+        "hydraulic_conductivity",
+        "drag_dimensionless",
+        "reynolds",
+        "mach",
+        "max_density_deviation",
+        "porosity",
+        "darcy_check_error",
+        "steady",
+        "profile_error",
     ] {
         assert!(v.get(key).is_some(), "missing key {key}");
     }
@@ -78,14 +170,38 @@ fn max_steps_on_the_command_line_is_a_stop_condition() {
     // a scene with no stop condition of its own
     let text: String = include_str!("../scenes/square-lattice.toml")
         .lines()
-        .filter(|l| !(l.starts_with("steady_tol") || l.starts_with("steady_window") || l.starts_with("end")))
+        .filter(|l| {
+            !(l.starts_with("steady_tol") || l.starts_with("steady_window") || l.starts_with("end"))
+        })
         .map(|l| format!("{l}\n"))
         .collect();
     let path = std::env::temp_dir().join(format!("poresph-nostop-{}.toml", std::process::id()));
     std::fs::write(&path, text).unwrap();
     let p = path.to_str().unwrap();
-    expect_input_error(&["run", p, "--no-record", "--set", "resolution.length=\"cell\"", "--set", "resolution.across=30"], &["time.end", "time.max_steps", "--max-steps"]);
-    let (code, text) = poresph(&["run", p, "--no-record", "--set", "resolution.length=\"cell\"", "--set", "resolution.across=30", "--max-steps", "7", "--json"]);
+    expect_input_error(
+        &[
+            "run",
+            p,
+            "--no-record",
+            "--set",
+            "resolution.length=\"cell\"",
+            "--set",
+            "resolution.across=30",
+        ],
+        &["time.end", "time.max_steps", "--max-steps"],
+    );
+    let (code, text) = poresph(&[
+        "run",
+        p,
+        "--no-record",
+        "--set",
+        "resolution.length=\"cell\"",
+        "--set",
+        "resolution.across=30",
+        "--max-steps",
+        "7",
+        "--json",
+    ]);
     assert_eq!(code, 0, "{text}");
     assert!(text.contains("\"steps\": 7"), "{text}");
     std::fs::remove_file(&path).ok();
@@ -95,13 +211,41 @@ fn max_steps_on_the_command_line_is_a_stop_condition() {
 fn sources_that_cannot_measure_what_they_report_are_refused() {
     // a slab spans the domain's height normal to x: an angled drive would make v_s the
     // projection of the motion on x and D_T meaningless
-    expect_input_error(&["run", "dispersion-square", "--set", "drive.angle_deg=30"], &["transport.problem", "drive.angle_deg", "30", "disk"]);
+    expect_input_error(
+        &["run", "dispersion-square", "--set", "drive.angle_deg=30"],
+        &["transport.problem", "drive.angle_deg", "30", "disk"],
+    );
     // more cells in y put a slab in the outermost cells
-    expect_input_error(&["run", "dispersion-square", "--set", "transport.cells=[10,6]"], &["transport.cells[1]", "must be 1", "disk"]);
+    expect_input_error(
+        &[
+            "run",
+            "dispersion-square",
+            "--set",
+            "transport.cells=[10,6]",
+        ],
+        &["transport.cells[1]", "must be 1", "disk"],
+    );
     // a disk centred on a cylinder holds no fluid
     expect_input_error(
-        &["run", "dispersion-square", "--set", "transport.problem=disk", "--set", "transport.radius=4e-4", "--set", "transport.cells=[7,5]"],
+        &[
+            "run",
+            "dispersion-square",
+            "--set",
+            "transport.problem=disk",
+            "--set",
+            "transport.radius=4e-4",
+            "--set",
+            "transport.cells=[7,5]",
+        ],
         &["transport.source_offset", "inside the solid"],
     );
-    expect_input_error(&["run", "dispersion-square", "--set", "transport.source_offset=[1,0]"], &["transport.source_offset[0]", "within the source's cell"]);
+    expect_input_error(
+        &[
+            "run",
+            "dispersion-square",
+            "--set",
+            "transport.source_offset=[1,0]",
+        ],
+        &["transport.source_offset[0]", "within the source's cell"],
+    );
 }

@@ -6,7 +6,16 @@
 mod common;
 use common::json;
 
-const COARSE: [&str; 8] = ["--set", "resolution.across=20", "--set", "transport.cells=[24,1]", "--set", "transport.source_cell=[4,0]", "--set", "drive.force=0.05"];
+const COARSE: [&str; 8] = [
+    "--set",
+    "resolution.across=20",
+    "--set",
+    "transport.cells=[24,1]",
+    "--set",
+    "transport.source_cell=[4,0]",
+    "--set",
+    "drive.force=0.05",
+];
 
 #[test]
 fn taylor_dispersion_at_coarse_resolution() {
@@ -19,18 +28,31 @@ fn taylor_dispersion_at_coarse_resolution() {
     let (l, nu, d0, f) = (1e-3, 1e-6, 1e-6, 0.05);
     let vs = poresph::exact::plates_mean_velocity(f, l, nu);
     let taylor = poresph::exact::taylor_dispersion(l * vs / d0);
-    let (d, v, m0) = (run["D_L"].as_f64().unwrap() / d0, run["seepage_velocity"]["L"].as_f64().unwrap(), run["plume_m0"].as_f64().unwrap());
+    let (d, v, m0) = (
+        run["D_L"].as_f64().unwrap() / d0,
+        run["seepage_velocity"]["L"].as_f64().unwrap(),
+        run["plume_m0"].as_f64().unwrap(),
+    );
     eprintln!("taylor at 20 across: D/d0 = {d:.4} (eq 5.14: {taylor:.4}, {:+.2}%), v_s = {v:.5e} (eq 5.11: {vs:.5e}, {:+.2}%), M0 = {m0}", 100.0 * (d / taylor - 1.0), 100.0 * (v / vs - 1.0));
     assert!((d / taylor - 1.0).abs() < 0.015, "{d} vs {taylor}");
     // at 20 across the flow itself is 1-2% fast (Poiseuille, tests/channel_flows.rs); the plume
     // moves with it: v_s equals the Darcy velocity of the channel
     let darcy = run["darcy_velocity"][0].as_f64().unwrap();
-    assert!((v / darcy - 1.0).abs() < 0.005, "v_s {v} vs mean velocity {darcy}");
+    assert!(
+        (v / darcy - 1.0).abs() < 0.005,
+        "v_s {v} vs mean velocity {darcy}"
+    );
     assert!((v / vs - 1.0).abs() < 0.03);
     assert!((m0 - 1.0).abs() < 1e-6, "{m0}");
     // a slab is uniform across the flow: D_T is withheld, and the run says why
     assert!(run.get("D_T").is_none(), "D_T of a slab: {}", run["D_T"]);
-    assert!(run["notes"][0].as_str().is_some_and(|n| n.contains("D_T is not measured by a slab")), "{}", run["notes"]);
+    assert!(
+        run["notes"][0]
+            .as_str()
+            .is_some_and(|n| n.contains("D_T is not measured by a slab")),
+        "{}",
+        run["notes"]
+    );
     // Pe = L v_s / d0 (eq 5.13) and D_L / d0 beside D_L
     let pe = run["plume_scales"]["peclet"].as_f64().unwrap();
     assert!((pe / (l * v / d0) - 1.0).abs() < 1e-12, "Pe {pe}");
@@ -47,25 +69,55 @@ fn taylor_dispersion_at_coarse_resolution() {
 #[test]
 fn a_plume_reaching_the_edge_of_its_domain_stops_the_run() {
     let mut args = vec!["run", "taylor", "--no-record"];
-    args.extend(["--set", "resolution.across=20", "--set", "transport.cells=[5,1]", "--set", "transport.source_cell=[2,0]", "--set", "transport.duration=4"]);
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_poresph")).args(&args).output().unwrap();
+    args.extend([
+        "--set",
+        "resolution.across=20",
+        "--set",
+        "transport.cells=[5,1]",
+        "--set",
+        "transport.source_cell=[2,0]",
+        "--set",
+        "transport.duration=4",
+    ]);
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_poresph"))
+        .args(&args)
+        .output()
+        .unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(3), "{err}");
-    assert!(err.contains("plume reached the edge") && err.contains("transport.cells"), "{err}");
+    assert!(
+        err.contains("plume reached the edge") && err.contains("transport.cells"),
+        "{err}"
+    );
 }
 
 #[test]
 fn dispersion_scenes_refuse_what_they_cannot_do() {
     let err = |args: &[&str], needle: &str| {
-        let out = std::process::Command::new(env!("CARGO_BIN_EXE_poresph")).args(args).output().unwrap();
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_poresph"))
+            .args(args)
+            .output()
+            .unwrap();
         let text = String::from_utf8_lossy(&out.stderr).to_string();
         assert_eq!(out.status.code(), Some(2), "{args:?}: {text}");
         assert!(text.contains(needle), "{args:?}: no '{needle}' in {text}");
     };
-    err(&["run", "taylor", "--set", "transport.source_cell=[96,0]"], "transport.source_cell[0]");
-    err(&["run", "taylor", "--set", "transport.half_width=1e-3"], "transport.half_width");
-    err(&["run", "taylor", "--set", "transport.beta=1"], "transport.beta");
-    err(&["run", "taylor", "--set", "transport.problem=disk"], "slab");
+    err(
+        &["run", "taylor", "--set", "transport.source_cell=[96,0]"],
+        "transport.source_cell[0]",
+    );
+    err(
+        &["run", "taylor", "--set", "transport.half_width=1e-3"],
+        "transport.half_width",
+    );
+    err(
+        &["run", "taylor", "--set", "transport.beta=1"],
+        "transport.beta",
+    );
+    err(
+        &["run", "taylor", "--set", "transport.problem=disk"],
+        "slab",
+    );
 }
 
 /// Frozen flow (issue 5): the plume carried through the frozen steady field gives the D of
@@ -83,18 +135,40 @@ fn frozen_flow_agrees_with_full_sph_and_takes_far_fewer_steps_at_sc_1000() {
     };
     let (live, frozen) = (run("live", &[]), run("frozen", &[]));
     let (l, nu, d0, f) = (1e-3, 1e-6, 1e-6, 0.05);
-    let taylor = poresph::exact::taylor_dispersion(l * poresph::exact::plates_mean_velocity(f, l, nu) / d0);
-    let (dl, dfz) = (live["D_L"].as_f64().unwrap() / d0, frozen["D_L"].as_f64().unwrap() / d0);
+    let taylor =
+        poresph::exact::taylor_dispersion(l * poresph::exact::plates_mean_velocity(f, l, nu) / d0);
+    let (dl, dfz) = (
+        live["D_L"].as_f64().unwrap() / d0,
+        frozen["D_L"].as_f64().unwrap() / d0,
+    );
     eprintln!("taylor at 20 across: D/d0 live {dl:.4} ({:+.2}%), frozen {dfz:.4} ({:+.2}%) vs eq 5.14 {taylor:.4}", 100.0 * (dl / taylor - 1.0), 100.0 * (dfz / taylor - 1.0));
-    assert!((dfz / taylor - 1.0).abs() < 0.015 && (dfz / dl - 1.0).abs() < 0.01, "frozen {dfz}, live {dl}, eq 5.14 {taylor}");
+    assert!(
+        (dfz / taylor - 1.0).abs() < 0.015 && (dfz / dl - 1.0).abs() < 0.01,
+        "frozen {dfz}, live {dl}, eq 5.14 {taylor}"
+    );
     assert!((frozen["plume_m0"].as_f64().unwrap() - 1.0).abs() < 1e-9);
     // Sc = 1000: steps per second of plume, from runs 1 s apart
     let per_second = |flow: &str| {
-        let steps = |dur: &str| run(flow, &["--set", "transport.d0=1e-9", "--set", &format!("transport.duration={dur}")])["steps"].as_u64().unwrap();
+        let steps = |dur: &str| {
+            run(
+                flow,
+                &[
+                    "--set",
+                    "transport.d0=1e-9",
+                    "--set",
+                    &format!("transport.duration={dur}"),
+                ],
+            )["steps"]
+                .as_u64()
+                .unwrap()
+        };
         steps("2") - steps("1")
     };
     let (sl, sf) = (per_second("live"), per_second("frozen"));
-    eprintln!("Sc = 1000 at 20 across: {sl} steps per second of plume live, {sf} frozen ({:.0}x)", sl as f64 / sf as f64);
+    eprintln!(
+        "Sc = 1000 at 20 across: {sl} steps per second of plume live, {sf} frozen ({:.0}x)",
+        sl as f64 / sf as f64
+    );
     assert!(sl >= 40 * sf, "live {sl} vs frozen {sf} steps per second");
 }
 
@@ -103,21 +177,57 @@ fn frozen_flow_agrees_with_full_sph_and_takes_far_fewer_steps_at_sc_1000() {
 /// own velocity where it starts.
 #[test]
 fn tracers_in_frozen_flow_move_at_the_seepage_velocity() {
-    let args = ["run", "convection-square", "--no-record", "--json", "--set", "resolution.length=throat", "--set", "resolution.across=10", "--set", "tracers.duration=4", "--set", "numerics.transport_flow=frozen"];
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_poresph")).args(args).output().unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let args = [
+        "run",
+        "convection-square",
+        "--no-record",
+        "--json",
+        "--set",
+        "resolution.length=throat",
+        "--set",
+        "resolution.across=10",
+        "--set",
+        "tracers.duration=4",
+        "--set",
+        "numerics.transport_flow=frozen",
+    ];
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_poresph"))
+        .args(args)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let run: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let v = run["darcy_velocity"][0].as_f64().unwrap();
     let n = run["porosity"]["represented"].as_f64().unwrap();
-    let rec = std::env::temp_dir().join(format!("poresph-frozen-tracers-{}.mcap", std::process::id()));
+    let rec = std::env::temp_dir().join(format!(
+        "poresph-frozen-tracers-{}.mcap",
+        std::process::id()
+    ));
     let r = rec.to_str().unwrap();
-    let mut with_rec: Vec<&str> = args.iter().copied().filter(|a| *a != "--no-record").collect();
+    let mut with_rec: Vec<&str> = args
+        .iter()
+        .copied()
+        .filter(|a| *a != "--no-record")
+        .collect();
     with_rec.extend(["--out", r]);
     json(&with_rec);
     let seep = json(&["analyze", "seepage", r, "--json"]);
     let vs = seep["seepage_velocity"]["L"].as_f64().unwrap();
-    eprintln!("frozen tracers: v_s = {vs:.5e}, v / n_p = {:.5e} ({:+.2}%), {} steps", v / n, 100.0 * (vs / (v / n) - 1.0), run["steps"]);
-    assert!((vs / (v / n) - 1.0).abs() < 0.01, "v_s {vs} vs v/n {}", v / n);
+    eprintln!(
+        "frozen tracers: v_s = {vs:.5e}, v / n_p = {:.5e} ({:+.2}%), {} steps",
+        v / n,
+        100.0 * (vs / (v / n) - 1.0),
+        run["steps"]
+    );
+    assert!(
+        (vs / (v / n) - 1.0).abs() < 0.01,
+        "v_s {vs} vs v/n {}",
+        v / n
+    );
     let _ = std::fs::remove_file(&rec);
 }
 
@@ -129,9 +239,15 @@ fn eqs_5_11_and_5_14_reproduce_the_analytic_columns_of_table_5_1() {
         let f = common::num(&row, "F_m_s2");
         let vs = poresph::exact::plates_mean_velocity(f, l, nu);
         let d = poresph::exact::taylor_dispersion(l * vs / d0);
-        let (vs_t, d_t) = (common::num(&row, "v_s_analytic"), common::num(&row, "D_over_d0_analytic"));
+        let (vs_t, d_t) = (
+            common::num(&row, "v_s_analytic"),
+            common::num(&row, "D_over_d0_analytic"),
+        );
         // the table prints 3-4 significant digits
-        assert!((vs / vs_t - 1.0).abs() < 2e-3 && (d / d_t - 1.0).abs() < 2e-3, "F = {f}: v_s {vs} vs {vs_t}, D/d0 {d} vs {d_t}");
+        assert!(
+            (vs / vs_t - 1.0).abs() < 2e-3 && (d / d_t - 1.0).abs() < 2e-3,
+            "F = {f}: v_s {vs} vs {vs_t}, D/d0 {d} vs {d_t}"
+        );
     }
 }
 
@@ -141,15 +257,50 @@ fn dispersion_through_the_square_array_levels_off_after_t_c_at_reduced_resolutio
     // section_5_7_dispersion_reaches_a_plateau in tests/verification.rs, plateau 3.96e-8 m^2/s)
     let rec = std::env::temp_dir().join(format!("poresph-disp-square-{}.mcap", std::process::id()));
     let r = rec.to_str().unwrap();
-    let run = json(&["run", "dispersion-square", "--set", "resolution.length=throat", "--set", "resolution.across=10", "--set", "transport.duration=60", "--out", r, "--json"]);
+    let run = json(&[
+        "run",
+        "dispersion-square",
+        "--set",
+        "resolution.length=throat",
+        "--set",
+        "resolution.across=10",
+        "--set",
+        "transport.duration=60",
+        "--out",
+        r,
+        "--json",
+    ]);
     let info = json(&["info", r, "--json"]);
-    let released = info["events"].as_array().unwrap().iter().find(|e| e["kind"] == "source_released").unwrap()["time"].as_f64().unwrap();
-    let window = |a: f64| json(&["analyze", "dispersion", r, "--from", &format!("{}", released + a), "--to", &format!("{}", released + a + 10.0), "--json"])["D_L"].as_f64().unwrap();
+    let released = info["events"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|e| e["kind"] == "source_released")
+        .unwrap()["time"]
+        .as_f64()
+        .unwrap();
+    let window = |a: f64| {
+        json(&[
+            "analyze",
+            "dispersion",
+            r,
+            "--from",
+            &format!("{}", released + a),
+            "--to",
+            &format!("{}", released + a + 10.0),
+            "--json",
+        ])["D_L"]
+            .as_f64()
+            .unwrap()
+    };
     let (early, late) = (window(5.0), [window(35.0), window(45.0)]);
     eprintln!("dispersion-square at 10 across: D_L {early:.3e} (5-15 s), {:.3e}, {:.3e} (35-45, 45-55 s); run D_L {:.3e}", late[0], late[1], run["D_L"].as_f64().unwrap());
     // measured 2.39e-8, then 4.07e-8, 4.09e-8: growth before t_c = 25 s, a plateau after it
     assert!(early < 0.7 * late[0], "{early} vs {late:?}");
-    assert!((late[1] / late[0] - 1.0).abs() < 0.02, "no plateau: {late:?}");
+    assert!(
+        (late[1] / late[0] - 1.0).abs() < 0.02,
+        "no plateau: {late:?}"
+    );
     // within 5% of the finer run's plateau (+3% measured)
     assert!((late[1] / 3.96e-8 - 1.0).abs() < 0.05, "{late:?}");
     assert!((run["plume_m0"].as_f64().unwrap() - 1.0).abs() < 1e-6);

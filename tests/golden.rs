@@ -24,8 +24,17 @@ fn bless() -> bool {
 }
 
 fn poresph(args: &[&str]) -> String {
-    let out = Command::new(env!("CARGO_BIN_EXE_poresph")).args(args).current_dir(env!("CARGO_MANIFEST_DIR")).output().unwrap();
-    assert!(out.status.success(), "poresph {args:?} failed ({}):\n{}", out.status, String::from_utf8_lossy(&out.stderr));
+    let out = Command::new(env!("CARGO_BIN_EXE_poresph"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "poresph {args:?} failed ({}):\n{}",
+        out.status,
+        String::from_utf8_lossy(&out.stderr)
+    );
     String::from_utf8(out.stdout).unwrap()
 }
 
@@ -51,11 +60,16 @@ fn check(name: &str, text: &str) -> Option<String> {
         std::fs::write(&path, text).unwrap();
         return None;
     }
-    let want = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e} (regenerate with PORESPH_BLESS=1)", path.display()));
+    let want = std::fs::read_to_string(&path)
+        .unwrap_or_else(|e| panic!("{}: {e} (regenerate with PORESPH_BLESS=1)", path.display()));
     if want == text {
         return None;
     }
-    let line = want.lines().zip(text.lines()).position(|(a, b)| a != b).unwrap_or(want.lines().count().min(text.lines().count()));
+    let line = want
+        .lines()
+        .zip(text.lines())
+        .position(|(a, b)| a != b)
+        .unwrap_or(want.lines().count().min(text.lines().count()));
     Some(format!(
         "{name}: differs from the golden file at line {}:\n  golden: {}\n  now:    {}",
         line + 1,
@@ -66,14 +80,23 @@ fn check(name: &str, text: &str) -> Option<String> {
 
 fn json_case(name: &str, args: &[&str]) -> Option<String> {
     let out = poresph(args);
-    let mut v: serde_json::Value = serde_json::from_str(&out).unwrap_or_else(|e| panic!("{args:?}: not JSON ({e}):\n{out}"));
+    let mut v: serde_json::Value =
+        serde_json::from_str(&out).unwrap_or_else(|e| panic!("{args:?}: not JSON ({e}):\n{out}"));
     strip(&mut v);
-    check(&format!("{name}.json"), &(serde_json::to_string_pretty(&v).unwrap() + "\n"))
+    check(
+        &format!("{name}.json"),
+        &(serde_json::to_string_pretty(&v).unwrap() + "\n"),
+    )
 }
 
 fn report(failures: Vec<Option<String>>) {
     let failures: Vec<String> = failures.into_iter().flatten().collect();
-    assert!(failures.is_empty(), "{} golden outputs differ:\n{}", failures.len(), failures.join("\n"));
+    assert!(
+        failures.is_empty(),
+        "{} golden outputs differ:\n{}",
+        failures.len(),
+        failures.join("\n")
+    );
 }
 
 /// `run --json` of every built-in scene for a few steps: flow and dispersion scenes at their
@@ -82,14 +105,25 @@ fn report(failures: Vec<Option<String>>) {
 #[test]
 fn run_outputs_of_every_built_in_scene() {
     let list = poresph(&["scenes"]);
-    let names: Vec<&str> = list.lines().skip(1).filter_map(|l| l.split_whitespace().next()).collect();
-    assert!(list.starts_with("scene "), "the listing starts with its header: {list}");
+    let names: Vec<&str> = list
+        .lines()
+        .skip(1)
+        .filter_map(|l| l.split_whitespace().next())
+        .collect();
+    assert!(
+        list.starts_with("scene "),
+        "the listing starts with its header: {list}"
+    );
     assert!(names.len() >= 20, "{list}");
     let mut failures = vec![];
     for name in names {
         let scene = poresph(&["scene", "show", name]);
-        let mut args: Vec<String> = ["run", name, "--threads", "1", "--no-record", "--json"].iter().map(|s| s.to_string()).collect();
-        let set = |args: &mut Vec<String>, kv: &str| args.extend(["--set".to_string(), kv.to_string()]);
+        let mut args: Vec<String> = ["run", name, "--threads", "1", "--no-record", "--json"]
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+        let set =
+            |args: &mut Vec<String>, kv: &str| args.extend(["--set".to_string(), kv.to_string()]);
         if scene.contains("physics = \"diffusion\"") {
             if scene.contains("problem = \"diffusivity\"") {
                 // to convergence (direct solve), at a reduced resolution
@@ -123,17 +157,31 @@ fn analyses_of_the_sample_recordings() {
     let diff = "recordings/sample-diffusivity-square.mcap";
     let mut failures = vec![];
     for what in ["flow", "tortuosity", "seepage", "dispersion"] {
-        failures.push(json_case(&format!("analyze-{what}-sample-convection"), &["analyze", what, conv, "--json"]));
+        failures.push(json_case(
+            &format!("analyze-{what}-sample-convection"),
+            &["analyze", what, conv, "--json"],
+        ));
     }
-    failures.push(json_case("analyze-diffusivity-sample-diffusivity", &["analyze", "diffusivity", diff, "--json"]));
-    failures.push(json_case("info-sample-convection", &["info", conv, "--json"]));
-    failures.push(json_case("info-sample-diffusivity", &["info", diff, "--json"]));
+    failures.push(json_case(
+        "analyze-diffusivity-sample-diffusivity",
+        &["analyze", "diffusivity", diff, "--json"],
+    ));
+    failures.push(json_case(
+        "info-sample-convection",
+        &["info", conv, "--json"],
+    ));
+    failures.push(json_case(
+        "info-sample-diffusivity",
+        &["info", diff, "--json"],
+    ));
     report(failures);
 }
 
 /// FNV-1a, 64 bit: a fingerprint of a message payload for the golden listing.
 fn fnv1a(data: &[u8]) -> u64 {
-    data.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| (h ^ b as u64).wrapping_mul(0x0100_0000_01b3))
+    data.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| {
+        (h ^ b as u64).wrapping_mul(0x0100_0000_01b3)
+    })
 }
 
 /// Every message of a recording, one line each: topic, log time, size and fingerprint
@@ -146,9 +194,18 @@ fn payload_listing(path: &Path) -> String {
         let m = m.unwrap();
         let topic = m.channel.topic.as_str();
         if topic == "/diagnostics" {
-            out += &format!("{topic} {} {}\n", m.log_time, String::from_utf8_lossy(&m.data));
+            out += &format!(
+                "{topic} {} {}\n",
+                m.log_time,
+                String::from_utf8_lossy(&m.data)
+            );
         } else {
-            out += &format!("{topic} {} {} {:016x}\n", m.log_time, m.data.len(), fnv1a(&m.data));
+            out += &format!(
+                "{topic} {} {} {:016x}\n",
+                m.log_time,
+                m.data.len(),
+                fnv1a(&m.data)
+            );
         }
     }
     out
@@ -187,9 +244,15 @@ fn a_fresh_convection_recording_and_its_analyses() {
         r,
     ];
     let mut failures = vec![json_case("run-convection-recorded", &args)];
-    failures.push(check("payloads-convection-recorded.txt", &payload_listing(&rec)));
+    failures.push(check(
+        "payloads-convection-recorded.txt",
+        &payload_listing(&rec),
+    ));
     for what in ["flow", "tortuosity", "seepage", "dispersion"] {
-        failures.push(json_case(&format!("analyze-{what}-convection-recorded"), &["analyze", what, r, "--json"]));
+        failures.push(json_case(
+            &format!("analyze-{what}-convection-recorded"),
+            &["analyze", what, r, "--json"],
+        ));
     }
     std::fs::remove_dir_all(&dir).ok();
     report(failures);
@@ -203,19 +266,77 @@ fn diffusion_by_time_stepping_and_a_fresh_diffusion_recording() {
     std::fs::create_dir_all(&dir).unwrap();
     let mut failures = vec![json_case(
         "run-diffusivity-square-time-stepping",
-        &["run", "diffusivity-square", "--threads", "1", "--no-record", "--json", "--set", "resolution.across=8", "--set", "resolution.length=\"throat\"", "--set", "transport.method=time", "--set", "time.steady_tol=1e-6"],
+        &[
+            "run",
+            "diffusivity-square",
+            "--threads",
+            "1",
+            "--no-record",
+            "--json",
+            "--set",
+            "resolution.across=8",
+            "--set",
+            "resolution.length=\"throat\"",
+            "--set",
+            "transport.method=time",
+            "--set",
+            "time.steady_tol=1e-6",
+        ],
     )];
     let slab = dir.join("slab.mcap");
     let s = slab.to_str().unwrap();
-    let args = ["run", "diffusion-slab", "--threads", "1", "--json", "--max-steps", "400", "--set", "record.diagnostics_every=50", "--set", "record.particles_every=200", "--set", "record.viz_every=200", "--out", s];
+    let args = [
+        "run",
+        "diffusion-slab",
+        "--threads",
+        "1",
+        "--json",
+        "--max-steps",
+        "400",
+        "--set",
+        "record.diagnostics_every=50",
+        "--set",
+        "record.particles_every=200",
+        "--set",
+        "record.viz_every=200",
+        "--out",
+        s,
+    ];
     failures.push(json_case("run-diffusion-slab-recorded", &args));
-    failures.push(check("payloads-diffusion-slab-recorded.txt", &payload_listing(&slab)));
+    failures.push(check(
+        "payloads-diffusion-slab-recorded.txt",
+        &payload_listing(&slab),
+    ));
     let d = dir.join("diffusivity.mcap");
     let dp = d.to_str().unwrap();
-    let args = ["run", "diffusivity-square", "--threads", "1", "--json", "--set", "resolution.across=8", "--set", "resolution.length=\"throat\"", "--set", "transport.method=time", "--set", "time.steady_tol=1e-6", "--set", "record.diagnostics_every=200", "--out", dp];
+    let args = [
+        "run",
+        "diffusivity-square",
+        "--threads",
+        "1",
+        "--json",
+        "--set",
+        "resolution.across=8",
+        "--set",
+        "resolution.length=\"throat\"",
+        "--set",
+        "transport.method=time",
+        "--set",
+        "time.steady_tol=1e-6",
+        "--set",
+        "record.diagnostics_every=200",
+        "--out",
+        dp,
+    ];
     failures.push(json_case("run-diffusivity-square-recorded", &args));
-    failures.push(json_case("analyze-diffusivity-recorded", &["analyze", "diffusivity", dp, "--json"]));
-    failures.push(check("payloads-diffusivity-square-recorded.txt", &payload_listing(&d)));
+    failures.push(json_case(
+        "analyze-diffusivity-recorded",
+        &["analyze", "diffusivity", dp, "--json"],
+    ));
+    failures.push(check(
+        "payloads-diffusivity-square-recorded.txt",
+        &payload_listing(&d),
+    ));
     std::fs::remove_dir_all(&dir).ok();
     report(failures);
 }

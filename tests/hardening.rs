@@ -24,14 +24,36 @@ fn scene_for(key: &str) -> &'static str {
         "diffusivity-square"
     } else if key.starts_with("tracers.") {
         "convection-square"
-    } else if key.starts_with("geometry.image") || key == "geometry.pixel_size" || key == "geometry.solid" || key == "geometry.threshold" || key == "geometry.periodic" {
+    } else if key.starts_with("geometry.image")
+        || key == "geometry.pixel_size"
+        || key == "geometry.solid"
+        || key == "geometry.threshold"
+        || key == "geometry.periodic"
+    {
         "image"
     } else {
         "square-lattice"
     }
 }
 
-const BAD_VALUES: &[&str] = &["-1", "0", "1e300", "-1e300", "nan", "inf", "-inf", "1e-300", "4294967296", "-9223372036854775808", "\"text\"", "true", "[1, 2]", "{ a = 1 }", "\"\"", "0.5"];
+const BAD_VALUES: &[&str] = &[
+    "-1",
+    "0",
+    "1e300",
+    "-1e300",
+    "nan",
+    "inf",
+    "-inf",
+    "1e-300",
+    "4294967296",
+    "-9223372036854775808",
+    "\"text\"",
+    "true",
+    "[1, 2]",
+    "{ a = 1 }",
+    "\"\"",
+    "0.5",
+];
 
 /// A value resolves or is refused with a SceneError naming a key; never a panic; a resolved
 /// scene has a finite size estimate.
@@ -46,10 +68,16 @@ fn try_value(key: &str, value: &str) -> Result<(), String> {
             // the message names the key, or its table (a wrong type inside a table), or says
             // what cannot parse
             let table = key.split('.').next().unwrap_or(key);
-            if m.contains(key) || m.contains(table) || m.contains("malformed") || m.contains("bad --set") {
+            if m.contains(key)
+                || m.contains(table)
+                || m.contains("malformed")
+                || m.contains("bad --set")
+            {
                 Ok(())
             } else {
-                Err(format!("{scene} --set {set}: refused without naming {key}: {m}"))
+                Err(format!(
+                    "{scene} --set {set}: refused without naming {key}: {m}"
+                ))
             }
         }
         Ok(Ok(s)) => {
@@ -57,7 +85,9 @@ fn try_value(key: &str, value: &str) -> Result<(), String> {
             if f.bytes.is_finite() {
                 Ok(())
             } else {
-                Err(format!("{scene} --set {set}: resolved with a size estimate of {f:?}"))
+                Err(format!(
+                    "{scene} --set {set}: resolved with a size estimate of {f:?}"
+                ))
             }
         }
     }
@@ -78,7 +108,12 @@ fn every_scene_key_takes_bad_values_without_a_panic() {
         }
     }
     eprintln!("{tried} key-value cases over {} keys", keys.len());
-    assert!(failures.is_empty(), "{} failures:\n{}", failures.len(), failures.join("\n"));
+    assert!(
+        failures.is_empty(),
+        "{} failures:\n{}",
+        failures.len(),
+        failures.join("\n")
+    );
 }
 
 proptest! {
@@ -104,10 +139,30 @@ fn sample_recording() -> PathBuf {
         let d = scratch("sample");
         let rec = d.join("sample.mcap");
         let out = Command::new(EXE)
-            .args(["run", "square-lattice", "--set", "resolution.length=\"cell\"", "--set", "resolution.across=40", "--set", "record.particles_every=20", "--max-steps", "200", "--out", rec.to_str().unwrap(), "--json", "--threads", "1"])
+            .args([
+                "run",
+                "square-lattice",
+                "--set",
+                "resolution.length=\"cell\"",
+                "--set",
+                "resolution.across=40",
+                "--set",
+                "record.particles_every=20",
+                "--max-steps",
+                "200",
+                "--out",
+                rec.to_str().unwrap(),
+                "--json",
+                "--threads",
+                "1",
+            ])
             .output()
             .unwrap();
-        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
         rec
     })
     .clone()
@@ -162,12 +217,36 @@ proptest! {
 fn sigterm_closes_the_recording_and_resume_keeps_the_step_cap() {
     let d = scratch("sigterm");
     let rec = d.join("cut.mcap");
-    let args = ["run", "square-lattice", "--set", "resolution.length=\"cell\"", "--set", "resolution.across=40", "--set", "record.particles_every=50", "--set", "time.steady_tol=1e-15", "--max-steps", "1500", "--threads", "1"];
-    let child = Command::new(EXE).args(args).args(["--out", rec.to_str().unwrap(), "--json"]).stdout(std::process::Stdio::null()).stderr(std::process::Stdio::piped()).spawn().unwrap();
+    let args = [
+        "run",
+        "square-lattice",
+        "--set",
+        "resolution.length=\"cell\"",
+        "--set",
+        "resolution.across=40",
+        "--set",
+        "record.particles_every=50",
+        "--set",
+        "time.steady_tol=1e-15",
+        "--max-steps",
+        "1500",
+        "--threads",
+        "1",
+    ];
+    let child = Command::new(EXE)
+        .args(args)
+        .args(["--out", rec.to_str().unwrap(), "--json"])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
     // wait for the run to be stepping (a second of recording on disk), then stop it
     let t0 = std::time::Instant::now();
     while Recording::open(&rec).map_or(true, |r| r.diagnostics.len() < 3) {
-        assert!(t0.elapsed().as_secs() < 60, "the run never started recording");
+        assert!(
+            t0.elapsed().as_secs() < 60,
+            "the run never started recording"
+        );
         std::thread::sleep(std::time::Duration::from_millis(100));
     }
     // SAFETY: kill(2) on our child's pid
@@ -175,27 +254,57 @@ fn sigterm_closes_the_recording_and_resume_keeps_the_step_cap() {
     let out = child.wait_with_output().unwrap();
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(143), "{stderr}");
-    assert!(stderr.contains("SIGTERM") && stderr.contains("--resume"), "{stderr}");
+    assert!(
+        stderr.contains("SIGTERM") && stderr.contains("--resume"),
+        "{stderr}"
+    );
     let r = Recording::open(&rec).unwrap();
     assert!(r.complete, "the interrupted recording has no summary");
     let last = r.events.last().unwrap();
-    assert_eq!(last.kind, poresph::data::EventKind::Interrupted, "{:?}", r.events);
+    assert_eq!(
+        last.kind,
+        poresph::data::EventKind::Interrupted,
+        "{:?}",
+        r.events
+    );
     let cut_at = last.step;
     assert!(cut_at < 1500, "the run ended before the signal: {cut_at}");
     // resume without the flag: the recorded cap of 1500 steps, not the scene's 10,000
     let rec2 = d.join("resumed.mcap");
-    let out = Command::new(EXE).args(["run", "--resume", rec.to_str().unwrap(), "--out", rec2.to_str().unwrap(), "--json", "--threads", "1"]).output().unwrap();
+    let out = Command::new(EXE)
+        .args([
+            "run",
+            "--resume",
+            rec.to_str().unwrap(),
+            "--out",
+            rec2.to_str().unwrap(),
+            "--json",
+            "--threads",
+            "1",
+        ])
+        .output()
+        .unwrap();
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "{stderr}");
-    assert!(stderr.contains("recorded run's --max-steps 1500"), "the start line does not say so: {stderr}");
+    assert!(
+        stderr.contains("recorded run's --max-steps 1500"),
+        "the start line does not say so: {stderr}"
+    );
     let resumed: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let whole = {
-        let out = Command::new(EXE).args(args).args(["--no-record", "--json"]).output().unwrap();
+        let out = Command::new(EXE)
+            .args(args)
+            .args(["--no-record", "--json"])
+            .output()
+            .unwrap();
         serde_json::from_slice::<serde_json::Value>(&out.stdout).unwrap()
     };
     assert_eq!(resumed["steps"], 1500);
     assert_eq!(resumed["steps"], whole["steps"]);
-    assert_eq!(resumed["darcy_velocity"], whole["darcy_velocity"], "the resumed run's numbers differ from an uninterrupted one (cut at step {cut_at})");
+    assert_eq!(
+        resumed["darcy_velocity"], whole["darcy_velocity"],
+        "the resumed run's numbers differ from an uninterrupted one (cut at step {cut_at})"
+    );
 }
 
 /// A recording onto a file system that fills up (a 2 MiB tmpfs): the run stops with exit 4
@@ -205,27 +314,70 @@ fn a_full_disk_stops_the_run_with_a_readable_recording() {
     let d = scratch("full");
     let mnt = d.join("small");
     std::fs::create_dir_all(&mnt).unwrap();
-    let mounted = Command::new("mount").args(["-t", "tmpfs", "-o", "size=2m", "tmpfs", mnt.to_str().unwrap()]).status().is_ok_and(|s| s.success());
+    let mounted = Command::new("mount")
+        .args([
+            "-t",
+            "tmpfs",
+            "-o",
+            "size=2m",
+            "tmpfs",
+            mnt.to_str().unwrap(),
+        ])
+        .status()
+        .is_ok_and(|s| s.success());
     if !mounted {
-        assert!(std::env::var_os("CI").is_none(), "CI must run the full-disk test, but mount -t tmpfs failed (CI runs as root)");
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "CI must run the full-disk test, but mount -t tmpfs failed (CI runs as root)"
+        );
         eprintln!("SKIPPED: cannot mount a tmpfs here (not root?)");
         return;
     }
     let rec = mnt.join("run.mcap");
     let out = Command::new(EXE)
-        .args(["run", "square-lattice", "--set", "resolution.length=\"cell\"", "--set", "resolution.across=60", "--set", "record.particles_every=25", "--max-steps", "20000", "--threads", "1", "--out", rec.to_str().unwrap(), "--json"])
+        .args([
+            "run",
+            "square-lattice",
+            "--set",
+            "resolution.length=\"cell\"",
+            "--set",
+            "resolution.across=60",
+            "--set",
+            "record.particles_every=25",
+            "--max-steps",
+            "20000",
+            "--threads",
+            "1",
+            "--out",
+            rec.to_str().unwrap(),
+            "--json",
+        ])
         .output()
         .unwrap();
     let stderr = String::from_utf8_lossy(&out.stderr).to_string();
     let read = Recording::open(&rec).map(|r| (r.complete, r.diagnostics.len()));
     let recovered = d.join("recovered.mcap");
-    let rec_out = Command::new(EXE).args(["recover", rec.to_str().unwrap(), recovered.to_str().unwrap()]).output().unwrap();
+    let rec_out = Command::new(EXE)
+        .args([
+            "recover",
+            rec.to_str().unwrap(),
+            recovered.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
     let _ = Command::new("umount").arg(&mnt).status();
     assert_eq!(out.status.code(), Some(4), "{stderr}");
     assert!(stderr.contains("can no longer be written"), "{stderr}");
     let (complete, records) = read.unwrap();
-    assert!(!complete && records > 0, "the part written should read: {records} records");
-    assert!(rec_out.status.success(), "{}", String::from_utf8_lossy(&rec_out.stderr));
+    assert!(
+        !complete && records > 0,
+        "the part written should read: {records} records"
+    );
+    assert!(
+        rec_out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&rec_out.stderr)
+    );
     assert!(Recording::open(&recovered).unwrap().complete);
 }
 
@@ -234,13 +386,19 @@ fn a_full_disk_stops_the_run_with_a_readable_recording() {
 #[test]
 fn a_scene_too_big_for_the_machine_is_refused_at_once() {
     let t0 = std::time::Instant::now();
-    let out = Command::new(EXE).args(["run", "--set", "resolution.across=100000", "--no-record"]).output().unwrap();
+    let out = Command::new(EXE)
+        .args(["run", "--set", "resolution.across=100000", "--no-record"])
+        .output()
+        .unwrap();
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{stderr}");
     for n in ["resolution.across", "particles", "GiB", "available"] {
         assert!(stderr.contains(n), "lacks '{n}': {stderr}");
     }
     assert!(t0.elapsed().as_secs() < 10, "took {:?}", t0.elapsed());
-    let out = Command::new(EXE).args(["sweep", "plan", "/no/such/sweep.toml", "--out", "/tmp/x"]).output().unwrap();
+    let out = Command::new(EXE)
+        .args(["sweep", "plan", "/no/such/sweep.toml", "--out", "/tmp/x"])
+        .output()
+        .unwrap();
     assert_eq!(out.status.code(), Some(2));
 }

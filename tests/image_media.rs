@@ -24,8 +24,15 @@ fn write_png(dir: &std::path::Path, name: &str, r: &Raster) -> String {
 }
 
 fn poresph(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_poresph")).args(args).output().unwrap();
-    (out.status.code().unwrap_or(-1), String::from_utf8_lossy(&out.stdout).into(), String::from_utf8_lossy(&out.stderr).into())
+    let out = Command::new(env!("CARGO_BIN_EXE_poresph"))
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into(),
+        String::from_utf8_lossy(&out.stderr).into(),
+    )
 }
 
 /// The square-lattice scene's cell (L = 1.2 mm, F, c) on a picture of `px` pixels across.
@@ -48,7 +55,8 @@ fn square_picture_sets(path: &str, px: usize, across: u32) -> Vec<String> {
 #[test]
 fn rasterised_square_array_has_the_exact_permeability() {
     let dir = scratch("square");
-    let exact = poresph::exact::fem_cylinder_array_permeability("square", 0.5).unwrap() * 1.2e-3 * 1.2e-3;
+    let exact =
+        poresph::exact::fem_cylinder_array_permeability("square", 0.5).unwrap() * 1.2e-3 * 1.2e-3;
     for (px, tol) in [(256, 0.015), (1024, 0.01)] {
         let path = write_png(&dir, &format!("sq-{px}.png"), &circle_array(px, 0.5, false));
         let sets = square_picture_sets(&path, px, 84);
@@ -57,7 +65,10 @@ fn rasterised_square_array_has_the_exact_permeability() {
         assert!(s.steady, "{px}: not steady");
         let k = s.permeability.unwrap();
         let err = k / exact - 1.0;
-        eprintln!("square n = 0.5 as {px} x {px} pixels, 84 across: k = {k:.5e}, {:+.3}% vs FEM", 100.0 * err);
+        eprintln!(
+            "square n = 0.5 as {px} x {px} pixels, 84 across: k = {k:.5e}, {:+.3}% vs FEM",
+            100.0 * err
+        );
         assert!(err.abs() < tol, "{px}: {err}");
     }
 }
@@ -67,20 +78,41 @@ fn rasterised_square_array_has_the_exact_permeability() {
 #[test]
 fn rasterised_square_array_has_the_exact_diffusivity() {
     let dir = scratch("dstar");
-    let exact_run = run_diffusion("diffusivity-square", &["geometry.porosity=0.6", "resolution.length=\"cell\"", "resolution.across=70"]);
+    let exact_run = run_diffusion(
+        "diffusivity-square",
+        &[
+            "geometry.porosity=0.6",
+            "resolution.length=\"cell\"",
+            "resolution.across=70",
+        ],
+    );
     // the built-in scene's cell: R = 2 / S0 = 0.5 mm, L = R sqrt(pi / (1 - n))
     let l = 0.5e-3 * (std::f64::consts::PI / 0.4f64).sqrt();
     let px = 512;
     let path = write_png(&dir, "sq-06.png", &circle_array(px, 0.6, false));
-    let (image_set, pixel_set) = (format!("geometry.image=\"{path}\""), format!("geometry.pixel_size={}", l / px as f64));
-    let img = run_diffusion("image-diffusivity", &[&image_set, &pixel_set, "resolution.length=\"cell\"", "resolution.across=70"]);
+    let (image_set, pixel_set) = (
+        format!("geometry.image=\"{path}\""),
+        format!("geometry.pixel_size={}", l / px as f64),
+    );
+    let img = run_diffusion(
+        "image-diffusivity",
+        &[
+            &image_set,
+            &pixel_set,
+            "resolution.length=\"cell\"",
+            "resolution.across=70",
+        ],
+    );
     assert!((img.dx / exact_run.dx - 1.0).abs() < 1e-12);
     let (a, b) = (exact_run.d_star.unwrap(), img.d_star.unwrap());
     let rayleigh = rayleigh_square_d_star(0.6);
     eprintln!("d* square n = 0.6: exact geometry {:.5} / {:.5}, picture {:.5} / {:.5}, Rayleigh {rayleigh:.5}", a.xx, a.yy, b.xx, b.yy);
     for (v, w) in [(b.xx, a.xx), (b.yy, a.yy)] {
         assert!((v / w - 1.0).abs() < 0.015, "{v} vs {w}");
-        assert!((v / rayleigh - 1.0).abs() < 0.015, "{v} vs Rayleigh {rayleigh}");
+        assert!(
+            (v / rayleigh - 1.0).abs() < 0.015,
+            "{v} vs Rayleigh {rayleigh}"
+        );
     }
     // the formation factor is 1 / (n d*) along each principal direction
     let f = img.formation_factor.unwrap();
@@ -98,14 +130,27 @@ fn mirrored_quadrant_is_the_square_array() {
     // the mirrored picture starts (y = 0) at the quadrant's bottom edge, the circle's middle: it
     // is the full picture moved by half a cell in y, the same periodic medium
     let rolled = Raster::from_top_rows(256, 256, 1.0, |i, j| full.top_row((j + 128) % 256)[i]);
-    assert!(quadrant.mirrored() == rolled, "the mirrored quadrant differs from the array's picture");
+    assert!(
+        quadrant.mirrored() == rolled,
+        "the mirrored quadrant differs from the array's picture"
+    );
     // and through a scene: the same cell, porosity and throat as the full picture
     let dir = scratch("mirror");
     let q = write_png(&dir, "quadrant.png", &quadrant);
     let f = write_png(&dir, "full.png", &full);
-    let a = poresph::load_scene("image", &[format!("geometry.image=\"{q}\""), "geometry.periodic=\"mirror\"".into()]).unwrap();
+    let a = poresph::load_scene(
+        "image",
+        &[
+            format!("geometry.image=\"{q}\""),
+            "geometry.periodic=\"mirror\"".into(),
+        ],
+    )
+    .unwrap();
     let b = poresph::load_scene("image", &[format!("geometry.image=\"{f}\"")]).unwrap();
-    assert_eq!((a.lx, a.ly, a.nominal_porosity, a.throat), (b.lx, b.ly, b.nominal_porosity, b.throat));
+    assert_eq!(
+        (a.lx, a.ly, a.nominal_porosity, a.throat),
+        (b.lx, b.ly, b.nominal_porosity, b.throat)
+    );
     assert!(a.medium.as_ref().unwrap().report.mirrored);
 }
 
@@ -114,7 +159,15 @@ fn mirrored_quadrant_is_the_square_array() {
 fn pictures_that_make_no_medium_are_refused_with_a_reason() {
     let dir = scratch("bad");
     let run = |path: &str, extra: &[&str]| {
-        let mut args = vec!["run".to_string(), "image".into(), "--no-record".into(), "--max-steps".into(), "2".into(), "--set".into(), format!("geometry.image=\"{path}\"")];
+        let mut args = vec![
+            "run".to_string(),
+            "image".into(),
+            "--no-record".into(),
+            "--max-steps".into(),
+            "2".into(),
+            "--set".into(),
+            format!("geometry.image=\"{path}\""),
+        ];
         for e in extra {
             args.push("--set".into());
             args.push(e.to_string());
@@ -123,43 +176,92 @@ fn pictures_that_make_no_medium_are_refused_with_a_reason() {
         poresph(&a)
     };
     // a closed box of pore inside solid: nothing spans the cell
-    let boxed = write_png(&dir, "box.png", &Raster::from_top_rows(64, 64, 1.0, |i, j| !((20..44).contains(&i) && (20..44).contains(&j))));
+    let boxed = write_png(
+        &dir,
+        "box.png",
+        &Raster::from_top_rows(64, 64, 1.0, |i, j| {
+            !((20..44).contains(&i) && (20..44).contains(&j))
+        }),
+    );
     let (code, _, err) = run(&boxed, &[]);
     assert_eq!(code, 2, "{err}");
-    assert!(err.contains("geometry.image") && err.contains("no pore space connects"), "{err}");
+    assert!(
+        err.contains("geometry.image") && err.contains("no pore space connects"),
+        "{err}"
+    );
     // a solid wall across y: flow along x passes, along y it does not, and the error says so
-    let wall = write_png(&dir, "wall.png", &Raster::from_top_rows(64, 64, 1.0, |_, j| (28..36).contains(&j)));
+    let wall = write_png(
+        &dir,
+        "wall.png",
+        &Raster::from_top_rows(64, 64, 1.0, |_, j| (28..36).contains(&j)),
+    );
     let (code, _, err) = run(&wall, &["drive.angle_deg=90", "drive.tensor=false"]);
     assert_eq!(code, 2, "{err}");
-    assert!(err.contains("does not percolate along y") && err.contains("it does along x"), "{err}");
+    assert!(
+        err.contains("does not percolate along y") && err.contains("it does along x"),
+        "{err}"
+    );
     // one-pixel solid islands are dropped with a warning naming their area
-    let islands = write_png(&dir, "islands.png", &Raster::from_top_rows(128, 128, 1.0, |i, j| {
-        let (x, y) = (i as f64 - 64.0, j as f64 - 64.0);
-        x * x + y * y < 900.0 || (i % 32 == 5 && j % 32 == 5)
-    }));
-    let s = poresph::load_scene("image", &[format!("geometry.image=\"{islands}\""), "geometry.pixel_size=1e-5".into()]).unwrap();
+    let islands = write_png(
+        &dir,
+        "islands.png",
+        &Raster::from_top_rows(128, 128, 1.0, |i, j| {
+            let (x, y) = (i as f64 - 64.0, j as f64 - 64.0);
+            x * x + y * y < 900.0 || (i % 32 == 5 && j % 32 == 5)
+        }),
+    );
+    let s = poresph::load_scene(
+        "image",
+        &[
+            format!("geometry.image=\"{islands}\""),
+            "geometry.pixel_size=1e-5".into(),
+        ],
+    )
+    .unwrap();
     let r = &s.medium.as_ref().unwrap().report;
     // 16 one-pixel islands on a 32-pixel grid, 3 of them inside the disk of radius 30
     assert_eq!(r.islands_dropped, 13, "{r:?}");
     assert!((r.islands_area - 13.0 * 1e-10).abs() < 1e-15);
-    assert!(poresph::run::medium_notes(&s).iter().any(|n| n.contains("13 solid islands")));
+    assert!(poresph::run::medium_notes(&s)
+        .iter()
+        .any(|n| n.contains("13 solid islands")));
     // a text file named .png, a colour picture, an all-solid and an all-pore picture
     let text = dir.join("text.png");
     std::fs::write(&text, "not a picture\n").unwrap();
     let (code, _, err) = run(&text.display().to_string(), &[]);
-    assert!(code == 2 && err.contains("geometry.image") && err.contains("not a PNG or TIFF"), "{code} {err}");
+    assert!(
+        code == 2 && err.contains("geometry.image") && err.contains("not a PNG or TIFF"),
+        "{code} {err}"
+    );
     let colour = dir.join("colour.png");
     let mut rgb = image::RgbImage::new(8, 8);
     rgb.put_pixel(3, 2, image::Rgb([200, 10, 10]));
     rgb.save(&colour).unwrap();
     let (code, _, err) = run(&colour.display().to_string(), &[]);
-    assert!(code == 2 && err.contains("a colour picture"), "{code} {err}");
-    let solid = write_png(&dir, "solid.png", &Raster::from_top_rows(16, 16, 1.0, |_, _| true));
+    assert!(
+        code == 2 && err.contains("a colour picture"),
+        "{code} {err}"
+    );
+    let solid = write_png(
+        &dir,
+        "solid.png",
+        &Raster::from_top_rows(16, 16, 1.0, |_, _| true),
+    );
     let (code, _, err) = run(&solid, &[]);
-    assert!(code == 2 && err.contains("every pixel is solid"), "{code} {err}");
-    let empty = write_png(&dir, "empty.png", &Raster::from_top_rows(16, 16, 1.0, |_, _| false));
+    assert!(
+        code == 2 && err.contains("every pixel is solid"),
+        "{code} {err}"
+    );
+    let empty = write_png(
+        &dir,
+        "empty.png",
+        &Raster::from_top_rows(16, 16, 1.0, |_, _| false),
+    );
     let (code, _, err) = run(&empty, &[]);
-    assert!(code == 2 && err.contains("no pixel is solid"), "{code} {err}");
+    assert!(
+        code == 2 && err.contains("no pixel is solid"),
+        "{code} {err}"
+    );
     // a picture whose header says 0 x 0 pixels
     let zero = dir.join("zero.png");
     std::fs::write(&zero, zero_size_png()).unwrap();
@@ -167,9 +269,15 @@ fn pictures_that_make_no_medium_are_refused_with_a_reason() {
     assert!(code == 2 && err.contains("geometry.image"), "{code} {err}");
     // a missing or non-finite pixel size
     let (code, _, err) = run(&wall, &["geometry.pixel_size=nan"]);
-    assert!(code == 2 && err.contains("geometry.pixel_size"), "{code} {err}");
+    assert!(
+        code == 2 && err.contains("geometry.pixel_size"),
+        "{code} {err}"
+    );
     let (code, _, err) = run("/nonexistent/medium.png", &[]);
-    assert!(code == 2 && err.contains("/nonexistent/medium.png"), "{code} {err}");
+    assert!(
+        code == 2 && err.contains("/nonexistent/medium.png"),
+        "{code} {err}"
+    );
 }
 
 /// A PNG signature and an IHDR chunk that declares 0 x 0 pixels.
@@ -208,7 +316,19 @@ fn a_recording_carries_its_picture() {
     let dir = scratch("rec");
     let path = write_png(&dir, "medium.png", &circle_array(128, 0.6, false));
     let rec = dir.join("run.mcap").display().to_string();
-    let run = json(&["run", "image", "--set", &format!("geometry.image=\"{path}\""), "--set", "drive.tensor=false", "--max-steps", "40", "--json", "--out", &rec]);
+    let run = json(&[
+        "run",
+        "image",
+        "--set",
+        &format!("geometry.image=\"{path}\""),
+        "--set",
+        "drive.tensor=false",
+        "--max-steps",
+        "40",
+        "--json",
+        "--out",
+        &rec,
+    ]);
     std::fs::remove_file(&path).unwrap();
     let replay = json(&["analyze", "flow", &rec, "--json"]);
     assert_eq!(run["darcy_velocity"], replay["darcy_velocity"]);
@@ -223,13 +343,46 @@ fn a_recording_carries_its_picture() {
 fn ellipse_picture_has_a_symmetric_tensor_along_its_axes() {
     let dir = scratch("tensor");
     let png = dir.join("ellipse.png").display().to_string();
-    let (code, _, err) = poresph(&["image", "make", "ellipse-array", "--porosity", "0.6", "--aspect", "2", "--angle-deg", "45", "--size", "256", "--out", &png]);
+    let (code, _, err) = poresph(&[
+        "image",
+        "make",
+        "ellipse-array",
+        "--porosity",
+        "0.6",
+        "--aspect",
+        "2",
+        "--angle-deg",
+        "45",
+        "--size",
+        "256",
+        "--out",
+        &png,
+    ]);
     assert_eq!(code, 0, "{err}");
-    let v = json(&["run", "image", "--set", &format!("geometry.image=\"{png}\""), "--set", "resolution.length=\"cell\"", "--set", "resolution.across=50", "--no-record", "--json"]);
+    let v = json(&[
+        "run",
+        "image",
+        "--set",
+        &format!("geometry.image=\"{png}\""),
+        "--set",
+        "resolution.length=\"cell\"",
+        "--set",
+        "resolution.across=50",
+        "--no-record",
+        "--json",
+    ]);
     let k = &v["permeability_tensor"];
-    let (xx, xy, yx, yy) = (k["xx"].as_f64().unwrap(), k["xy"].as_f64().unwrap(), k["yx"].as_f64().unwrap(), k["yy"].as_f64().unwrap());
+    let (xx, xy, yx, yy) = (
+        k["xx"].as_f64().unwrap(),
+        k["xy"].as_f64().unwrap(),
+        k["yx"].as_f64().unwrap(),
+        k["yy"].as_f64().unwrap(),
+    );
     let theta = k["theta_deg"].as_f64().unwrap();
-    eprintln!("k = [[{xx:.5e}, {xy:.5e}], [{yx:.5e}, {yy:.5e}]], asymmetry {}, k1 at {theta:.3} deg", k["asymmetry"]);
+    eprintln!(
+        "k = [[{xx:.5e}, {xy:.5e}], [{yx:.5e}, {yy:.5e}]], asymmetry {}, k1 at {theta:.3} deg",
+        k["asymmetry"]
+    );
     assert!(k["asymmetry"].as_f64().unwrap() < 0.01);
     assert!(xx > 0.0 && yy > 0.0 && xx * yy > xy * yx);
     assert!((theta - 45.0).abs() < 1.0, "principal axis at {theta} deg");
@@ -243,23 +396,46 @@ fn ellipse_picture_has_a_symmetric_tensor_along_its_axes() {
 fn converge_meets_its_own_error_estimate() {
     let dir = scratch("ladder");
     let out = dir.join("rungs").display().to_string();
-    let v = json(&["converge", "image-diffusivity", "--target-error", "1%", "--max-rungs", "3", "--out-dir", &out, "--json"]);
+    let v = json(&[
+        "converge",
+        "image-diffusivity",
+        "--target-error",
+        "1%",
+        "--max-rungs",
+        "3",
+        "--out-dir",
+        &out,
+        "--json",
+    ]);
     let rungs = v["rungs"].as_array().unwrap();
     assert_eq!(rungs.len(), 3);
     // the replay redoes the extrapolation from the recordings alone, to the same numbers
-    let recs: Vec<String> = rungs.iter().map(|r| r["recording"].as_str().unwrap().to_string()).collect();
+    let recs: Vec<String> = rungs
+        .iter()
+        .map(|r| r["recording"].as_str().unwrap().to_string())
+        .collect();
     let mut args = vec!["analyze", "ladder", "--json", "--target-error", "1%"];
     args.extend(recs.iter().rev().map(String::as_str));
     let replay = json(&args);
     assert_eq!(replay["estimates"], v["estimates"]);
     let finest = rungs.last().unwrap()["across"].as_f64().unwrap();
-    let check = run_diffusion("image-diffusivity", &[&format!("resolution.across={}", 2.0 * finest)]);
+    let check = run_diffusion(
+        "image-diffusivity",
+        &[&format!("resolution.across={}", 2.0 * finest)],
+    );
     let d = check.d_star.unwrap();
     for (name, fine) in [("d_star.xx", d.xx), ("d_star.yy", d.yy)] {
         let e = &v["estimates"][name];
         let (limit, err) = (e["limit"].as_f64().unwrap(), e["error"].as_f64().unwrap());
-        eprintln!("{name}: ladder {limit:.5} +- {err:.2e} (met: {}), run at {} across {fine:.5}", v["met"], 2.0 * finest);
-        assert!((fine - limit).abs() <= err, "{name}: {fine} outside {limit} +- {err}");
+        eprintln!(
+            "{name}: ladder {limit:.5} +- {err:.2e} (met: {}), run at {} across {fine:.5}",
+            v["met"],
+            2.0 * finest
+        );
+        assert!(
+            (fine - limit).abs() <= err,
+            "{name}: {fine} outside {limit} +- {err}"
+        );
     }
 }
 
@@ -272,22 +448,49 @@ fn rasterised_ellipse_and_staggered_arrays_have_the_exact_diffusivity() {
     let dir = scratch("dstar-ellipse");
     let px = 512;
     for (scene, raster, across) in [
-        ("diffusivity-ellipse", ellipse_array(px, 0.8, 2.0, 45f64.to_radians()), 60),
+        (
+            "diffusivity-ellipse",
+            ellipse_array(px, 0.8, 2.0, 45f64.to_radians()),
+            60,
+        ),
         ("diffusivity-staggered", circle_array(px, 0.6, true), 70),
     ] {
-        let extra: &[&str] = if scene == "diffusivity-staggered" { &["geometry.porosity=0.6"] } else { &[] };
+        let extra: &[&str] = if scene == "diffusivity-staggered" {
+            &["geometry.porosity=0.6"]
+        } else {
+            &[]
+        };
         let across_set = format!("resolution.across={across}");
         let mut sets = vec!["resolution.length=\"cell\"", across_set.as_str()];
         sets.extend_from_slice(extra);
         let exact_run = run_diffusion(scene, &sets);
-        let l = poresph::load_scene(scene, &sets.iter().map(|s| s.to_string()).collect::<Vec<_>>()).unwrap().lx;
+        let l = poresph::load_scene(
+            scene,
+            &sets.iter().map(|s| s.to_string()).collect::<Vec<_>>(),
+        )
+        .unwrap()
+        .lx;
         let path = write_png(&dir, &format!("{scene}.png"), &raster);
-        let (image_set, pixel_set) = (format!("geometry.image=\"{path}\""), format!("geometry.pixel_size={}", l / px as f64));
-        let img = run_diffusion("image-diffusivity", &[&image_set, &pixel_set, "resolution.length=\"cell\"", &across_set]);
+        let (image_set, pixel_set) = (
+            format!("geometry.image=\"{path}\""),
+            format!("geometry.pixel_size={}", l / px as f64),
+        );
+        let img = run_diffusion(
+            "image-diffusivity",
+            &[
+                &image_set,
+                &pixel_set,
+                "resolution.length=\"cell\"",
+                &across_set,
+            ],
+        );
         let (a, b) = (exact_run.principal.unwrap(), img.principal.unwrap());
         let (ta, tb) = (exact_run.theta_deg.unwrap(), img.theta_deg.unwrap());
         eprintln!("{scene}: exact geometry d1, d2 = {:.5}, {:.5} at {ta:.2} deg; picture {:.5}, {:.5} at {tb:.2} deg", a[0], a[1], b[0], b[1]);
-        assert!((b[0] / a[0] - 1.0).abs() < 0.015 && (b[1] / a[1] - 1.0).abs() < 0.015, "{scene}: {b:?} vs {a:?}");
+        assert!(
+            (b[0] / a[0] - 1.0).abs() < 0.015 && (b[1] / a[1] - 1.0).abs() < 0.015,
+            "{scene}: {b:?} vs {a:?}"
+        );
         if scene == "diffusivity-ellipse" {
             assert!((tb - ta).abs() < 1.0, "angle {tb} vs {ta}");
         }

@@ -24,7 +24,11 @@ fn python() -> String {
 /// The published PointCloud schema: $PORESPH_FOXGLOVE_SCHEMAS/PointCloud.json, or where
 /// .ci/run puts it.
 fn published_schema() -> Option<PathBuf> {
-    let dir = std::env::var("PORESPH_FOXGLOVE_SCHEMAS").map(PathBuf::from).unwrap_or_else(|_| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("target/foxglove-schemas"));
+    let dir = std::env::var("PORESPH_FOXGLOVE_SCHEMAS")
+        .map(PathBuf::from)
+        .unwrap_or_else(|_| {
+            PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("target/foxglove-schemas")
+        });
     let p = dir.join("PointCloud.json");
     p.exists().then_some(p)
 }
@@ -32,54 +36,124 @@ fn published_schema() -> Option<PathBuf> {
 /// Without the Python packages and the schema (see build.rs) the test is listed as ignored,
 /// with the reason; CI, which installs them, must run it.
 #[test]
-#[cfg_attr(not(poresph_interop), ignore = "SKIPPED: needs a Python with mcap, msgpack and jsonschema and the published PointCloud schema; bash .ci/run installs them")]
+#[cfg_attr(
+    not(poresph_interop),
+    ignore = "SKIPPED: needs a Python with mcap, msgpack and jsonschema and the published PointCloud schema; bash .ci/run installs them"
+)]
 fn python_mcap_reader_reads_our_recordings() {
     let py = python();
     let schema = published_schema();
-    assert!(schema.is_some(), "the published PointCloud schema (see .ci/run)");
+    assert!(
+        schema.is_some(),
+        "the published PointCloud schema (see .ci/run)"
+    );
     let schema = schema.unwrap();
     let rec = std::env::temp_dir().join(format!("poresph-interop-{}.mcap", std::process::id()));
     let r = rec.to_str().unwrap();
     json(&[
-        "run", "convection-square", "--set", "resolution.length=throat", "--set", "resolution.across=12", "--set", "tracers.duration=2",
-        "--set", "record.viz_every=100", "--out", r, "--json",
+        "run",
+        "convection-square",
+        "--set",
+        "resolution.length=throat",
+        "--set",
+        "resolution.across=12",
+        "--set",
+        "tracers.duration=2",
+        "--set",
+        "record.viz_every=100",
+        "--out",
+        r,
+        "--json",
     ]);
-    let script = format!("{}/tests/interop/read_recording.py", env!("CARGO_MANIFEST_DIR"));
-    let out = Command::new(&py).args([script.as_str(), r, schema.to_str().unwrap()]).output().unwrap();
-    assert!(out.status.success(), "python reader failed: {}", String::from_utf8_lossy(&out.stderr));
+    let script = format!(
+        "{}/tests/interop/read_recording.py",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let out = Command::new(&py)
+        .args([script.as_str(), r, schema.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "python reader failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let py: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let info = json(&["info", r, "--json"]);
     for c in info["channels"].as_array().unwrap() {
         let topic = c["topic"].as_str().unwrap();
-        assert_eq!(py["counts"][topic], c["messages"], "message count on {topic} (counted by the Python reader)");
+        assert_eq!(
+            py["counts"][topic], c["messages"],
+            "message count on {topic} (counted by the Python reader)"
+        );
     }
     assert_eq!(py["compression"], serde_json::json!(["zstd"]));
     assert_eq!(py["schema_version"], info["schema_version"]);
-    let clouds = info["channels"].as_array().unwrap().iter().find(|c| c["topic"] == "/viz/particles").unwrap()["messages"].as_u64().unwrap();
+    let clouds = info["channels"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|c| c["topic"] == "/viz/particles")
+        .unwrap()["messages"]
+        .as_u64()
+        .unwrap();
     assert!(clouds >= 2);
     assert_eq!(py["clouds_validated"].as_u64().unwrap(), clouds);
-    assert_eq!(py["cloud_errors"], serde_json::json!([]), "against the published foxglove.PointCloud schema");
+    assert_eq!(
+        py["cloud_errors"],
+        serde_json::json!([]),
+        "against the published foxglove.PointCloud schema"
+    );
     assert_eq!(py["embedded_schema_is_published"], true);
     assert_eq!(py["scene_name"], "convection-square");
-    let particles = info["particles"]["fluid"].as_u64().unwrap() + info["particles"]["boundary"].as_u64().unwrap();
+    let particles = info["particles"]["fluid"].as_u64().unwrap()
+        + info["particles"]["boundary"].as_u64().unwrap();
     assert_eq!(py["particles"].as_u64().unwrap(), particles);
     assert_eq!(py["particle_fields_equal_length"], true);
     assert_eq!(py["cloud_points"].as_u64().unwrap(), particles);
-    assert_eq!(py["cloud_fields"], serde_json::json!(["x", "y", "speed", "pressure", "kind"]));
-    assert_eq!(py["tracers"].as_u64().unwrap(), info["particles"]["fluid"].as_u64().unwrap());
+    assert_eq!(
+        py["cloud_fields"],
+        serde_json::json!(["x", "y", "speed", "pressure", "kind"])
+    );
+    assert_eq!(
+        py["tracers"].as_u64().unwrap(),
+        info["particles"]["fluid"].as_u64().unwrap()
+    );
     // every message valid against the schema its channel embeds (ours, from schemas/)
     assert!(py["own_schema_validated"].as_u64().unwrap() > 0);
-    assert_eq!(py["own_schema_errors"], serde_json::json!([]), "against the schemas in schemas/");
+    assert_eq!(
+        py["own_schema_errors"],
+        serde_json::json!([]),
+        "against the schemas in schemas/"
+    );
     // the point cloud written with the first snapshot holds its positions (as float32)
-    assert_eq!(py["cloud_vs_particles_compared"].as_u64().unwrap(), particles);
-    assert_eq!(py["cloud_vs_particles_max_diff"].as_f64().unwrap(), 0.0, "x, y of /viz/particles against /particles at t = 0");
+    assert_eq!(
+        py["cloud_vs_particles_compared"].as_u64().unwrap(),
+        particles
+    );
+    assert_eq!(
+        py["cloud_vs_particles_max_diff"].as_f64().unwrap(),
+        0.0,
+        "x, y of /viz/particles against /particles at t = 0"
+    );
     // the flow results are the steady state's: the Python reader's record at that time
     let flow = json(&["analyze", "flow", r, "--json"]);
     let steady = flow["steady_time"].as_f64().unwrap();
-    let at_steady = py["darcy_velocity_by_time"].as_array().unwrap().iter().find(|e| e[0].as_f64() == Some(steady)).unwrap_or_else(|| panic!("no /diagnostics record at t = {steady}"));
+    let at_steady = py["darcy_velocity_by_time"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|e| e[0].as_f64() == Some(steady))
+        .unwrap_or_else(|| panic!("no /diagnostics record at t = {steady}"));
     for k in 0..2 {
-        let (a, b) = (at_steady[1][k].as_f64().unwrap(), flow["darcy_velocity"][k].as_f64().unwrap());
-        assert!((a - b).abs() <= 1e-12 * a.abs().max(b.abs()), "Darcy velocity {a} vs {b}");
+        let (a, b) = (
+            at_steady[1][k].as_f64().unwrap(),
+            flow["darcy_velocity"][k].as_f64().unwrap(),
+        );
+        assert!(
+            (a - b).abs() <= 1e-12 * a.abs().max(b.abs()),
+            "Darcy velocity {a} vs {b}"
+        );
     }
     let _ = std::fs::remove_file(&rec);
 }
@@ -87,35 +161,106 @@ fn python_mcap_reader_reads_our_recordings() {
 /// `export vtk` read back by VTK's own XML reader (PyPI vtk): every array of every snapshot
 /// equal to the recording's, bit for bit, and the .pvd times equal to the snapshots' times.
 #[test]
-#[cfg_attr(not(poresph_vtk), ignore = "SKIPPED: needs a Python with mcap, msgpack, numpy and vtk; bash .ci/run installs them")]
+#[cfg_attr(
+    not(poresph_vtk),
+    ignore = "SKIPPED: needs a Python with mcap, msgpack, numpy and vtk; bash .ci/run installs them"
+)]
 fn vtk_reader_reads_our_export_back_equal() {
     let tmp = std::env::temp_dir().join(format!("poresph-vtk-{}", std::process::id()));
     let rec = tmp.with_extension("mcap");
     let r = rec.to_str().unwrap();
     json(&[
-        "run", "dispersion-square", "--set", "resolution.across=20", "--set", "transport.cells=[5,1]", "--set", "transport.source_cell=[2,0]",
-        "--set", "transport.duration=1", "--set", "record.particles_every=300", "--out", r, "--json",
+        "run",
+        "dispersion-square",
+        "--set",
+        "resolution.across=20",
+        "--set",
+        "transport.cells=[5,1]",
+        "--set",
+        "transport.source_cell=[2,0]",
+        "--set",
+        "transport.duration=1",
+        "--set",
+        "record.particles_every=300",
+        "--out",
+        r,
+        "--json",
     ]);
-    let out = Command::new(env!("CARGO_BIN_EXE_poresph")).args(["export", "vtk", r, "--out", tmp.to_str().unwrap()]).output().unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = Command::new(env!("CARGO_BIN_EXE_poresph"))
+        .args(["export", "vtk", r, "--out", tmp.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let script = format!("{}/tests/interop/read_vtk.py", env!("CARGO_MANIFEST_DIR"));
-    let out = Command::new(python()).args([script.as_str(), r, tmp.to_str().unwrap()]).output().unwrap();
-    assert!(out.status.success(), "python vtk reader failed: {}", String::from_utf8_lossy(&out.stderr));
+    let out = Command::new(python())
+        .args([script.as_str(), r, tmp.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "python vtk reader failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let py: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let info = json(&["info", r, "--json"]);
-    let count = |topic: &str| info["channels"].as_array().unwrap().iter().find(|c| c["topic"] == topic).map_or(0, |c| c["messages"].as_u64().unwrap());
-    assert!(count("/particles") >= 3 && count("/concentration") >= 1, "{info}");
+    let count = |topic: &str| {
+        info["channels"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|c| c["topic"] == topic)
+            .map_or(0, |c| c["messages"].as_u64().unwrap())
+    };
+    assert!(
+        count("/particles") >= 3 && count("/concentration") >= 1,
+        "{info}"
+    );
     assert_eq!(py["particle_files"].as_u64().unwrap(), count("/particles"));
-    assert_eq!(py["concentration_files"].as_u64().unwrap(), count("/concentration"));
+    assert_eq!(
+        py["concentration_files"].as_u64().unwrap(),
+        count("/concentration")
+    );
     assert_eq!(py["mismatches"], serde_json::json!([]));
     assert_eq!(py["max_diff"].as_f64().unwrap(), 0.0);
     assert_eq!(py["times_match"], true);
     // --from / --to keep only the snapshots inside the window
     let window = tmp.join("window");
-    let out = Command::new(env!("CARGO_BIN_EXE_poresph")).args(["export", "vtk", r, "--from", "1e-6", "--out", window.to_str().unwrap()]).output().unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let files = std::fs::read_dir(&window).unwrap().filter(|e| e.as_ref().unwrap().file_name().to_string_lossy().starts_with("particles-")).count() as u64;
-    assert_eq!(files, count("/particles") - 1, "the t = 0 snapshot is outside --from 1e-6");
+    let out = Command::new(env!("CARGO_BIN_EXE_poresph"))
+        .args([
+            "export",
+            "vtk",
+            r,
+            "--from",
+            "1e-6",
+            "--out",
+            window.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let files = std::fs::read_dir(&window)
+        .unwrap()
+        .filter(|e| {
+            e.as_ref()
+                .unwrap()
+                .file_name()
+                .to_string_lossy()
+                .starts_with("particles-")
+        })
+        .count() as u64;
+    assert_eq!(
+        files,
+        count("/particles") - 1,
+        "the t = 0 snapshot is outside --from 1e-6"
+    );
     let _ = std::fs::remove_dir_all(&tmp);
     let _ = std::fs::remove_file(&rec);
 }
@@ -125,6 +270,10 @@ fn vtk_reader_reads_our_export_back_equal() {
 fn ci_runs_the_interop_test() {
     if std::env::var("CI").is_ok() {
         assert!(cfg!(poresph_interop), "CI needs {} with mcap, msgpack and jsonschema, and the published PointCloud schema (see .ci/run and build.rs)", python());
-        assert!(cfg!(poresph_vtk), "CI needs {} with numpy and vtk for the VTK export test (see .ci/run and build.rs)", python());
+        assert!(
+            cfg!(poresph_vtk),
+            "CI needs {} with numpy and vtk for the VTK export test (see .ci/run and build.rs)",
+            python()
+        );
     }
 }

@@ -3,7 +3,16 @@
 use poresph::{load_scene, Simulation};
 
 fn small_square() -> Simulation {
-    Simulation::new(load_scene("square-lattice", &["resolution.length=\"cell\"".into(), "resolution.across=30".into()]).unwrap())
+    Simulation::new(
+        load_scene(
+            "square-lattice",
+            &[
+                "resolution.length=\"cell\"".into(),
+                "resolution.across=30".into(),
+            ],
+        )
+        .unwrap(),
+    )
 }
 
 #[test]
@@ -33,21 +42,41 @@ fn mass_and_particle_count_stay_constant_and_particles_stay_in_the_cell() {
 #[test]
 fn one_and_two_threads_give_bitwise_identical_results() {
     let run = |threads: usize| {
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
         pool.install(|| {
             let mut sim = small_square();
             for k in 0..150 {
                 sim.step(f64::INFINITY, k % 20 == 0).unwrap();
             }
             let p = &sim.particles;
-            (p.id.clone(), p.x.clone(), p.y.clone(), p.vx.clone(), p.vy.clone(), p.rho.clone(), sim.diagnostics().drag)
+            (
+                p.id.clone(),
+                p.x.clone(),
+                p.y.clone(),
+                p.vx.clone(),
+                p.vy.clone(),
+                p.rho.clone(),
+                sim.diagnostics().drag,
+            )
         })
     };
     let a = run(1);
     let b = run(2);
     assert_eq!(a.0, b.0);
-    for (u, v) in [(&a.1, &b.1), (&a.2, &b.2), (&a.3, &b.3), (&a.4, &b.4), (&a.5, &b.5)] {
-        assert!(u.iter().zip(v.iter()).all(|(x, y)| x.to_bits() == y.to_bits()));
+    for (u, v) in [
+        (&a.1, &b.1),
+        (&a.2, &b.2),
+        (&a.3, &b.3),
+        (&a.4, &b.4),
+        (&a.5, &b.5),
+    ] {
+        assert!(u
+            .iter()
+            .zip(v.iter())
+            .all(|(x, y)| x.to_bits() == y.to_bits()));
     }
     assert_eq!(format!("{:?}", a.6), format!("{:?}", b.6));
 }
@@ -56,8 +85,16 @@ fn one_and_two_threads_give_bitwise_identical_results() {
 /// prints the shortest decimal that reads back to the same bits).
 fn same_numbers_at_one_and_two_threads(args: &[&str]) {
     let run = |threads: &str| {
-        let out = std::process::Command::new(env!("CARGO_BIN_EXE_poresph")).args(args).args(["--threads", threads, "--no-record", "--json"]).output().unwrap();
-        assert!(out.status.success(), "{args:?}: {}", String::from_utf8_lossy(&out.stderr));
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_poresph"))
+            .args(args)
+            .args(["--threads", threads, "--no-record", "--json"])
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
         let mut v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
         v.as_object_mut().unwrap().remove("wall_seconds");
         if let Some(c) = v.get_mut("cell_problem").and_then(|c| c.as_object_mut()) {
@@ -75,18 +112,66 @@ fn diffusion_is_deterministic_across_thread_counts() {
     // stepping, and a plume over a domain of 25 cells
     same_numbers_at_one_and_two_threads(&["run", "diffusivity-staggered"]);
     // the steady Stokes solve: the tensor's two loads on two threads or one
-    same_numbers_at_one_and_two_threads(&["run", "image", "--set", "resolution.across=8", "--set", "numerics.flow_solver=\"steady\""]);
-    same_numbers_at_one_and_two_threads(&["run", "diffusivity-square", "--set", "resolution.across=10", "--set", "resolution.length=\"throat\"", "--set", "transport.method=time", "--set", "time.steady_tol=1e-5"]);
-    same_numbers_at_one_and_two_threads(&["run", "diffusion-moments-square", "--set", "resolution.across=10", "--max-steps", "400"]);
+    same_numbers_at_one_and_two_threads(&[
+        "run",
+        "image",
+        "--set",
+        "resolution.across=8",
+        "--set",
+        "numerics.flow_solver=\"steady\"",
+    ]);
+    same_numbers_at_one_and_two_threads(&[
+        "run",
+        "diffusivity-square",
+        "--set",
+        "resolution.across=10",
+        "--set",
+        "resolution.length=\"throat\"",
+        "--set",
+        "transport.method=time",
+        "--set",
+        "time.steady_tol=1e-5",
+    ]);
+    same_numbers_at_one_and_two_threads(&[
+        "run",
+        "diffusion-moments-square",
+        "--set",
+        "resolution.across=10",
+        "--max-steps",
+        "400",
+    ]);
 }
 
 #[test]
 fn dispersion_and_frozen_flow_are_deterministic_across_thread_counts() {
     // a plume carried by the live flow, a plume carried through the frozen flow, tracers
     // through the frozen flow, and a cell problem in a steady flow
-    same_numbers_at_one_and_two_threads(&["run", "dispersion-square", "--set", "transport.start_at=0", "--set", "resolution.across=30", "--max-steps", "120"]);
-    same_numbers_at_one_and_two_threads(&["run", "dispersion-tensor-square", "--set", "resolution.across=24"]);
-    same_numbers_at_one_and_two_threads(&["run", "taylor", "--set", "resolution.across=20", "--set", "transport.start_at=2e-3", "--max-steps", "150"]);
+    same_numbers_at_one_and_two_threads(&[
+        "run",
+        "dispersion-square",
+        "--set",
+        "transport.start_at=0",
+        "--set",
+        "resolution.across=30",
+        "--max-steps",
+        "120",
+    ]);
+    same_numbers_at_one_and_two_threads(&[
+        "run",
+        "dispersion-tensor-square",
+        "--set",
+        "resolution.across=24",
+    ]);
+    same_numbers_at_one_and_two_threads(&[
+        "run",
+        "taylor",
+        "--set",
+        "resolution.across=20",
+        "--set",
+        "transport.start_at=2e-3",
+        "--max-steps",
+        "150",
+    ]);
     same_numbers_at_one_and_two_threads(&[
         "run",
         "convection-square",

@@ -12,18 +12,34 @@ fn rel(a: f64, b: f64) -> f64 {
 fn square_lattice_permeability_within_6_percent_of_table_3_1() {
     let table = flow_table("flow_square_lattice.csv");
     let row = &table[1]; // simulation 2: n = 0.5, F = 0.049
-    let s = run_scene("square-lattice", &["resolution.length=\"cell\"", "resolution.across=84"]);
+    let s = run_scene(
+        "square-lattice",
+        &["resolution.length=\"cell\"", "resolution.across=84"],
+    );
     let k = s.permeability.unwrap();
-    eprintln!("square n=0.5: k = {k:.4e} (table {:.3e}, {:+.2}%), Fbar_d = {:?} (table {})", row.k, 100.0 * rel(k, row.k), s.drag_dimensionless, row.fbar_d);
+    eprintln!(
+        "square n=0.5: k = {k:.4e} (table {:.3e}, {:+.2}%), Fbar_d = {:?} (table {})",
+        row.k,
+        100.0 * rel(k, row.k),
+        s.drag_dimensionless,
+        row.fbar_d
+    );
     assert!(s.steady);
     assert!(rel(k, row.k).abs() < 0.06);
     assert!(rel(s.drag_dimensionless.unwrap(), row.fbar_d).abs() < 0.06);
     // against the converged multipole solution of Sangani and Acrivos (1982): k = L^2 / (F / mu U)
     let exact = 1.2e-3f64.powi(2) / sangani_acrivos_drag(0.5);
-    eprintln!("square n=0.5: k vs Sangani-Acrivos {exact:.4e}: {:+.2}%", 100.0 * rel(k, exact));
+    eprintln!(
+        "square n=0.5: k vs Sangani-Acrivos {exact:.4e}: {:+.2}%",
+        100.0 * rel(k, exact)
+    );
     assert!(rel(k, exact).abs() < 0.015);
     // Darcy check, eq 3.70
-    assert!(s.darcy_check_error.unwrap().abs() < 0.02, "darcy check {:?}", s.darcy_check_error);
+    assert!(
+        s.darcy_check_error.unwrap().abs() < 0.02,
+        "darcy check {:?}",
+        s.darcy_check_error
+    );
     // the flow follows the force: no transverse Darcy velocity to speak of
     assert!(s.darcy_velocity[1].abs() < 1e-3 * s.darcy_velocity[0]);
 }
@@ -32,11 +48,15 @@ fn square_lattice_permeability_within_6_percent_of_table_3_1() {
 fn hexagonal_lattice_permeability_within_1_percent_of_converged_fem() {
     let table = flow_table("flow_hexagonal_lattice.csv");
     let row = &table[1];
-    let s = run_scene("hexagonal-lattice", &["resolution.length=\"cell\"", "resolution.across=84"]);
+    let s = run_scene(
+        "hexagonal-lattice",
+        &["resolution.length=\"cell\"", "resolution.across=84"],
+    );
     let k = s.permeability.unwrap();
     // converged Taylor-Hood finite elements (tools/fem/stokes_cells.py), the same method that
     // reproduces Sangani-Acrivos's square table to its digits
-    let exact = 1.2e-3f64.powi(2) * poresph::exact::fem_cylinder_array_permeability("hexagonal", 0.5).unwrap();
+    let exact = 1.2e-3f64.powi(2)
+        * poresph::exact::fem_cylinder_array_permeability("hexagonal", 0.5).unwrap();
     eprintln!(
         "hexagonal n=0.5: k = {k:.4e}, {:+.2}% vs FEM {exact:.4e} (report {:.3e}, {:+.2}%), Fbar_d = {:?} (table {})",
         100.0 * rel(k, exact),
@@ -50,7 +70,11 @@ fn hexagonal_lattice_permeability_within_1_percent_of_converged_fem() {
     // and so within the report's own band (its SPH runs 4.1% below the converged value)
     assert!(rel(k, row.k).abs() < 0.06);
     assert!(rel(s.drag_dimensionless.unwrap(), row.fbar_d).abs() < 0.06);
-    assert!(s.darcy_check_error.unwrap().abs() < 0.02, "darcy check {:?}", s.darcy_check_error);
+    assert!(
+        s.darcy_check_error.unwrap().abs() < 0.02,
+        "darcy check {:?}",
+        s.darcy_check_error
+    );
 }
 
 #[test]
@@ -62,15 +86,22 @@ fn darcy_velocity_is_linear_in_the_force() {
         .map(|row| {
             let f = format!("drive.force={}", row.force);
             let c = format!("fluid.sound_speed={}", row.c);
-            let s = run_scene("square-lattice", &["resolution.length=\"cell\"", "resolution.across=40", &f, &c]);
+            let s = run_scene(
+                "square-lattice",
+                &["resolution.length=\"cell\"", "resolution.across=40", &f, &c],
+            );
             (row.force, s.darcy_velocity[0])
         })
         .collect();
     // least-squares line through the origin
-    let slope = runs.iter().map(|(f, v)| f * v).sum::<f64>() / runs.iter().map(|(f, _)| f * f).sum::<f64>();
+    let slope =
+        runs.iter().map(|(f, v)| f * v).sum::<f64>() / runs.iter().map(|(f, _)| f * f).sum::<f64>();
     for (f, v) in &runs {
         let dev = rel(*v, slope * f);
-        eprintln!("F = {f}: v = {v:.4e}, deviation from the line {:+.3}%", 100.0 * dev);
+        eprintln!(
+            "F = {f}: v = {v:.4e}, deviation from the line {:+.3}%",
+            100.0 * dev
+        );
         assert!(dev.abs() < 0.01, "F = {f}: deviation {dev}");
     }
 }
@@ -88,18 +119,36 @@ fn staggered_array_matches_the_square_array_turned_by_45_degrees() {
     let r_st = l * ((1.0 - n) / (2.0 * std::f64::consts::PI)).sqrt();
     let across_sq = 40.0;
     let across_st = (across_sq * r_sq / r_st).round();
-    let sq = run_scene("square-lattice", &["resolution.length=\"cell\"", "resolution.across=40"]);
+    let sq = run_scene(
+        "square-lattice",
+        &["resolution.length=\"cell\"", "resolution.across=40"],
+    );
     for angle in [0.0, 45.0] {
         let a = format!("drive.angle_deg={angle}");
-        let st = run_scene("staggered-lattice", &["resolution.length=\"cell\"", &format!("resolution.across={across_st}"), &a]);
+        let st = run_scene(
+            "staggered-lattice",
+            &[
+                "resolution.length=\"cell\"",
+                &format!("resolution.across={across_st}"),
+                &a,
+            ],
+        );
         let d = rel(k_over_r2(&st, r_st), k_over_r2(&sq, r_sq));
-        eprintln!("staggered at {angle} deg: k/R^2 = {:.5}, square: {:.5}, difference {:+.2}%", k_over_r2(&st, r_st), k_over_r2(&sq, r_sq), 100.0 * d);
+        eprintln!(
+            "staggered at {angle} deg: k/R^2 = {:.5}, square: {:.5}, difference {:+.2}%",
+            k_over_r2(&st, r_st),
+            k_over_r2(&sq, r_sq),
+            100.0 * d
+        );
         // docs/verification.md: -0.13 / -0.10%
         assert!(d.abs() < 0.003);
         // isotropy: the Darcy velocity points along the force
         let v = st.darcy_velocity;
         let dir = v[1].atan2(v[0]).to_degrees();
-        assert!((dir - angle).abs() < 1.0, "flow direction {dir} for force at {angle}");
+        assert!(
+            (dir - angle).abs() < 1.0,
+            "flow direction {dir} for force at {angle}"
+        );
     }
 }
 
@@ -112,7 +161,8 @@ fn cylinder_re1_reaches_steady_state_near_the_dilute_stokes_drag() {
     // Sangani and Acrivos (1982) for a dilute square array, phi = pi R^2 / L^2:
     // F/(mu U) = 4 pi / (-ln(phi)/2 - 0.738 + phi - 0.887 phi^2 + 2.038 phi^3)
     let phi = std::f64::consts::PI * r * r / (0.1 * 0.1);
-    let sa = 4.0 * std::f64::consts::PI / (-0.5 * phi.ln() - 0.738 + phi - 0.887 * phi * phi + 2.038 * phi.powi(3));
+    let sa = 4.0 * std::f64::consts::PI
+        / (-0.5 * phi.ln() - 0.738 + phi - 0.887 * phi * phi + 2.038 * phi.powi(3));
     let fd = s.drag_dimensionless.unwrap();
     eprintln!("cylinder-re1: steady {} after {} steps, R v/nu = {re_r:.3}, Fbar_d = {fd:.2} vs Stokes (Sangani-Acrivos) {sa:.2} ({:+.2}%)", s.steady, s.steps, 100.0 * rel(fd, sa));
     assert!(s.steady && s.steps < 3000);
@@ -124,14 +174,28 @@ fn cylinder_re1_reaches_steady_state_near_the_dilute_stokes_drag() {
 /// Largest |v(t) / v_steady - 1| of the Darcy velocity over t >= `from`, for a run of
 /// `steps` steps of square-lattice at 42 across.
 fn drift_after_lattice_breaks(extra: &[&str], steps: u64, from: f64) -> (f64, f64) {
-    let mut o: Vec<String> = ["resolution.length=\"cell\"", "resolution.across=42", "time.steady_tol=1e-12", "time.end=100", "record.diagnostics_every=50"].iter().map(|s| s.to_string()).collect();
+    let mut o: Vec<String> = [
+        "resolution.length=\"cell\"",
+        "resolution.across=42",
+        "time.steady_tol=1e-12",
+        "time.end=100",
+        "record.diagnostics_every=50",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
     o.extend(extra.iter().map(|s| s.to_string()));
     let mut first: Vec<&str> = vec!["resolution.length=\"cell\"", "resolution.across=42"];
     first.extend_from_slice(extra);
     let steady = run_scene("square-lattice", &first).darcy_velocity[0];
     let mut sim = poresph::Simulation::new(poresph::load_scene("square-lattice", &o).unwrap());
     let out = poresph::run::run(&mut sim, Some(steps), &mut poresph::run::Quiet).unwrap();
-    let worst = out.history.iter().filter(|d| d.time >= from).map(|d| (d.darcy_velocity[0] / steady - 1.0).abs()).fold(0.0, f64::max);
+    let worst = out
+        .history
+        .iter()
+        .filter(|d| d.time >= from)
+        .map(|d| (d.darcy_velocity[0] / steady - 1.0).abs())
+        .fold(0.0, f64::max);
     (worst, sim.health().min_separation)
 }
 
@@ -142,10 +206,17 @@ fn shifting_holds_the_darcy_velocity_as_the_particles_disorder() {
     // steady value and particles pair up; particle shifting with chi = 0.02 (the built-in
     // numerics) keeps it within 1% and the particles apart.
     let (shifted, sep) = drift_after_lattice_breaks(&[], 5000, 0.3);
-    let (report, sep_report) = drift_after_lattice_breaks(&["numerics.shifting=0", "numerics.background_pressure=1"], 5000, 0.3);
+    let (report, sep_report) = drift_after_lattice_breaks(
+        &["numerics.shifting=0", "numerics.background_pressure=1"],
+        5000,
+        0.3,
+    );
     eprintln!("largest drift after t = 0.3 s: {:.2}% shifted (min separation {sep:.3} dx), {:.2}% with the report's scheme ({sep_report:.3} dx)", 100.0 * shifted, 100.0 * report);
     assert!(shifted < 0.01, "{shifted}");
-    assert!(report > 0.015, "the report's scheme drifted only {report}: the test no longer shows what shifting fixes");
+    assert!(
+        report > 0.015,
+        "the report's scheme drifted only {report}: the test no longer shows what shifting fixes"
+    );
     assert!(sep > 0.15, "{sep}");
 }
 
@@ -153,28 +224,53 @@ fn shifting_holds_the_darcy_velocity_as_the_particles_disorder() {
 fn sound_speed_from_a_prerun_holds_the_density_variation_near_lambda() {
     // Eq 3.22: a pre-run at 30 across measures Delta L between the densest and lightest
     // particles; c^2 = F Delta L / lambda then gives a density variation of about lambda = 1%.
-    let text = poresph::scene::builtin_text("square-lattice").unwrap().replace("sound_speed = 0.045", "prerun_across = 30");
-    let scene = poresph::scene::parse_scene(&text, &["resolution.length=\"cell\"".to_string(), "resolution.across=42".to_string()]).unwrap();
+    let text = poresph::scene::builtin_text("square-lattice")
+        .unwrap()
+        .replace("sound_speed = 0.045", "prerun_across = 30");
+    let scene = poresph::scene::parse_scene(
+        &text,
+        &[
+            "resolution.length=\"cell\"".to_string(),
+            "resolution.across=42".to_string(),
+        ],
+    )
+    .unwrap();
     let c_eq_3_20 = scene.c;
     let scene = poresph::run::prerun::refine_sound_speed(scene).unwrap();
-    assert!(matches!(scene.sound_speed_source, poresph::data::SoundSpeedSource::Eq3_22 { across: 30, .. }));
+    assert!(matches!(
+        scene.sound_speed_source,
+        poresph::data::SoundSpeedSource::Eq3_22 { across: 30, .. }
+    ));
     let c = scene.c;
     let mut sim = poresph::Simulation::new(scene);
     let out = poresph::run::run(&mut sim, None, &mut poresph::run::Quiet).unwrap();
     let s = poresph::run::summarise(&sim, &out);
     eprintln!("eq 3.20: c = {c_eq_3_20:.4e} m/s; eq 3.22: c = {c:.4e} m/s (the report chose 0.045); max density deviation {:.3}%", 100.0 * s.max_density_deviation);
-    assert!(c < c_eq_3_20, "eq 3.22 should lower the guess of eq 3.20 here ({c} vs {c_eq_3_20})");
-    assert!(s.max_density_deviation > 0.004 && s.max_density_deviation <= 0.01, "{}", s.max_density_deviation);
+    assert!(
+        c < c_eq_3_20,
+        "eq 3.22 should lower the guess of eq 3.20 here ({c} vs {c_eq_3_20})"
+    );
+    assert!(
+        s.max_density_deviation > 0.004 && s.max_density_deviation <= 0.01,
+        "{}",
+        s.max_density_deviation
+    );
 }
 
 #[test]
 fn ellipse_lattice_near_the_finite_element_velocity_at_reduced_resolution() {
     // section 3.4.2.3 at 50 across (the scene: 200; tests/verification.rs runs 100): the
     // report's FEM v_x = 8.29e-5 m/s; measured -1.3% here (-1.9% at 100 across)
-    let s = run_scene("ellipse-lattice", &["resolution.length=\"cell\"", "resolution.across=50"]);
+    let s = run_scene(
+        "ellipse-lattice",
+        &["resolution.length=\"cell\"", "resolution.across=50"],
+    );
     let fem = 8.29e-5;
     let [vx, vy] = s.darcy_velocity;
-    eprintln!("ellipse-lattice at 50 across: v = ({vx:.4e}, {vy:.4e}) m/s, {:+.2}% vs FEM", 100.0 * (vx / fem - 1.0));
+    eprintln!(
+        "ellipse-lattice at 50 across: v = ({vx:.4e}, {vy:.4e}) m/s, {:+.2}% vs FEM",
+        100.0 * (vx / fem - 1.0)
+    );
     assert!(s.steady);
     assert!((vx / fem - 1.0).abs() < 0.03, "{vx}");
     // the major axis at 45 degrees turns the flow towards it: v_y / v_x = 0.21 at 50 and 100 across
@@ -190,14 +286,19 @@ fn square_lattice_drag_from_the_stress_field_matches_sangani_acrivos() {
     use poresph::geometry::Shape;
     let mut errors = Vec::new();
     for across in [40u32, 60] {
-        let o = vec!["resolution.length=\"cell\"".to_string(), format!("resolution.across={across}")];
+        let o = vec![
+            "resolution.length=\"cell\"".to_string(),
+            format!("resolution.across={across}"),
+        ];
         let mut sim = poresph::Simulation::new(poresph::load_scene("square-lattice", &o).unwrap());
         let out = poresph::run::run(&mut sim, None, &mut poresph::run::Quiet).unwrap();
         let s = poresph::run::summarise(&sim, &out);
         assert!(s.steady);
         let sc = sim.scene.clone();
         let inc = sc.inclusions[0];
-        let Shape::Circle { r: a } = inc.shape else { panic!("circle") };
+        let Shape::Circle { r: a } = inc.shape else {
+            panic!("circle")
+        };
         let l = sc.lx;
         let balance = sc.rho0 * sc.force[0] * (l * l - std::f64::consts::PI * a * a);
         let period = 0.002;
@@ -209,7 +310,10 @@ fn square_lattice_drag_from_the_stress_field_matches_sangani_acrivos() {
                 let reach = 1.5 * sc.h;
                 let gap = l - 2.0 * a - 2.0 * reach;
                 let contour = a + reach + frac * gap;
-                let d = poresph::analysis::drag_from_stress(&snap, inc.centre, a, contour, reach, 256, sc.rho0, sc.nu, sc.force).unwrap();
+                let d = poresph::analysis::drag_from_stress(
+                    &snap, inc.centre, a, contour, reach, 256, sc.rho0, sc.nu, sc.force,
+                )
+                .unwrap();
                 if k == 9 {
                     eprintln!("  across {across}: contour {:.3} a: F/balance = {:.4}, Fy/balance = {:+.4}", contour / a, d[0] / balance, d[1] / balance);
                 }
@@ -223,11 +327,17 @@ fn square_lattice_drag_from_the_stress_field_matches_sangani_acrivos() {
         eprintln!("square n=0.5 across {across}: stress drag / balance = {:.4}, F/(mu U) = {fbar_sa:.1} vs Sangani-Acrivos {exact:.2} ({:+.2}%)", mean / balance, 100.0 * rel(fbar_sa, exact));
         // the computed pressure and velocity fields carry the drag the fluid's momentum
         // balance says they must (measured 0.7% / 0.02% at 40 / 60 across)
-        assert!(rel(mean, balance).abs() < 0.01, "stress drag {mean} vs balance {balance}");
+        assert!(
+            rel(mean, balance).abs() < 0.01,
+            "stress drag {mean} vs balance {balance}"
+        );
         errors.push(rel(fbar_sa, exact));
     }
     // and against the multipole solution, converging (measured -3.9% / -2.0%)
-    assert!(errors[1].abs() < 0.025 && errors[1].abs() < errors[0].abs(), "{errors:?}");
+    assert!(
+        errors[1].abs() < 0.025 && errors[1].abs() < errors[0].abs(),
+        "{errors:?}"
+    );
 }
 
 /// k of a lattice at its default resolution (20 particles across the smallest feature: the
@@ -248,10 +358,18 @@ fn default_resolution_error(scene: &str, lattice: &str, n: f64) -> f64 {
 /// / 0.5), +0.75 / +0.78% (hexagonal); n = 0.4 in the full check below.
 #[test]
 fn default_flow_resolution_holds_at_any_porosity() {
-    for (scene, lattice, n) in [("square-lattice", "square", 0.6), ("square-lattice", "square", 0.5), ("hexagonal-lattice", "hexagonal", 0.6)] {
+    for (scene, lattice, n) in [
+        ("square-lattice", "square", 0.6),
+        ("square-lattice", "square", 0.5),
+        ("hexagonal-lattice", "hexagonal", 0.6),
+    ] {
         let e = default_resolution_error(scene, lattice, n);
         // the error is positive and second order in dx: a sign change would mean another regime
-        assert!(e > 0.0 && e < 0.01, "{scene} n = {n}: {:+.2}% at the default resolution", 100.0 * e);
+        assert!(
+            e > 0.0 && e < 0.01,
+            "{scene} n = {n}: {:+.2}% at the default resolution",
+            100.0 * e
+        );
     }
 }
 
@@ -260,11 +378,19 @@ fn default_flow_resolution_holds_at_any_porosity() {
 #[test]
 #[ignore]
 fn default_flow_resolution_holds_at_any_porosity_full() {
-    let mut cases = vec![("hexagonal-lattice", "hexagonal", 0.5), ("hexagonal-lattice", "hexagonal", 0.4), ("square-lattice", "square", 0.4)];
+    let mut cases = vec![
+        ("hexagonal-lattice", "hexagonal", 0.5),
+        ("hexagonal-lattice", "hexagonal", 0.4),
+        ("square-lattice", "square", 0.4),
+    ];
     cases.extend([0.8, 0.9].map(|n| ("square-lattice", "square", n)));
     for (scene, lattice, n) in cases {
         let e = default_resolution_error(scene, lattice, n);
-        assert!(e.abs() < 0.01, "{scene} n = {n}: {:+.2}% at the default resolution", 100.0 * e);
+        assert!(
+            e.abs() < 0.01,
+            "{scene} n = {n}: {:+.2}% at the default resolution",
+            100.0 * e
+        );
     }
 }
 
@@ -275,11 +401,28 @@ fn default_flow_resolution_holds_at_any_porosity_full() {
 #[test]
 #[ignore]
 fn converge_on_a_flow_meets_its_own_error_estimate() {
-    let v = common::json(&["converge", "square-lattice", "--set", "geometry.porosity=0.6", "--target-error", "0.5%", "--max-rungs", "4", "--no-record", "--json"]);
+    let v = common::json(&[
+        "converge",
+        "square-lattice",
+        "--set",
+        "geometry.porosity=0.6",
+        "--target-error",
+        "0.5%",
+        "--max-rungs",
+        "4",
+        "--no-record",
+        "--json",
+    ]);
     let e = &v["estimates"]["permeability"];
     let (limit, err) = (e["limit"].as_f64().unwrap(), e["error"].as_f64().unwrap());
-    let fem = poresph::exact::fem_cylinder_array_permeability("square", 0.6).unwrap() * 1.2e-3f64.powi(2);
-    let finer = run_scene("square-lattice", &["geometry.porosity=0.6", "resolution.across=40"]).permeability.unwrap();
+    let fem =
+        poresph::exact::fem_cylinder_array_permeability("square", 0.6).unwrap() * 1.2e-3f64.powi(2);
+    let finer = run_scene(
+        "square-lattice",
+        &["geometry.porosity=0.6", "resolution.across=40"],
+    )
+    .permeability
+    .unwrap();
     eprintln!(
         "ladder 10-28 across: k = {limit:.5e} +- {err:.2e} ({:.2}%, met: {}); FEM {fem:.5e} ({:+.2}%), run at 40 across {finer:.5e} ({:+.2}%)",
         100.0 * err / limit,
@@ -287,6 +430,12 @@ fn converge_on_a_flow_meets_its_own_error_estimate() {
         100.0 * (limit / fem - 1.0),
         100.0 * (finer / limit - 1.0)
     );
-    assert!((fem - limit).abs() <= err, "FEM {fem} outside {limit} +- {err}");
-    assert!((finer - limit).abs() <= err, "40 across: {finer} outside {limit} +- {err}");
+    assert!(
+        (fem - limit).abs() <= err,
+        "FEM {fem} outside {limit} +- {err}"
+    );
+    assert!(
+        (finer - limit).abs() <= err,
+        "40 across: {finer} outside {limit} +- {err}"
+    );
 }

@@ -15,16 +15,27 @@ fn root() -> PathBuf {
 /// The layering table: module -> the modules it may use.
 fn allowed() -> BTreeMap<String, BTreeSet<String>> {
     let text = std::fs::read_to_string(root().join("ARCHITECTURE.md")).expect("ARCHITECTURE.md");
-    let section = text.split("\n## Layers").nth(1).expect("a '## Layers' section in ARCHITECTURE.md");
+    let section = text
+        .split("\n## Layers")
+        .nth(1)
+        .expect("a '## Layers' section in ARCHITECTURE.md");
     let section = section.split("\n## ").next().unwrap();
     let mut table = BTreeMap::new();
     for line in section.lines().filter(|l| l.starts_with("| `")) {
         let cells: Vec<&str> = line.split('|').map(str::trim).collect();
         let module = cells[1].trim_matches('`').to_string();
-        let uses: BTreeSet<String> = cells[2].split(',').map(|s| s.trim().trim_matches('`').to_string()).filter(|s| !s.is_empty() && s != "-").collect();
+        let uses: BTreeSet<String> = cells[2]
+            .split(',')
+            .map(|s| s.trim().trim_matches('`').to_string())
+            .filter(|s| !s.is_empty() && s != "-")
+            .collect();
         table.insert(module, uses);
     }
-    assert!(table.len() >= 10, "the layering table of ARCHITECTURE.md has {} rows", table.len());
+    assert!(
+        table.len() >= 10,
+        "the layering table of ARCHITECTURE.md has {} rows",
+        table.len()
+    );
     table
 }
 
@@ -46,7 +57,14 @@ fn module_of(path: &Path) -> Option<String> {
     let first = rel.components().next()?.as_os_str().to_str()?.to_string();
     let name = first.strip_suffix(".rs").unwrap_or(&first).to_string();
     let lib = std::fs::read_to_string(root().join("src/lib.rs")).unwrap();
-    let declared = lib.lines().filter_map(|l| l.trim().strip_prefix("pub mod ").or_else(|| l.trim().strip_prefix("mod "))).any(|m| m.trim_end_matches(';').trim() == name);
+    let declared = lib
+        .lines()
+        .filter_map(|l| {
+            l.trim()
+                .strip_prefix("pub mod ")
+                .or_else(|| l.trim().strip_prefix("mod "))
+        })
+        .any(|m| m.trim_end_matches(';').trim() == name);
     declared.then_some(name)
 }
 
@@ -55,9 +73,16 @@ fn module_of(path: &Path) -> Option<String> {
 fn root_names() -> BTreeMap<String, String> {
     let lib = std::fs::read_to_string(root().join("src/lib.rs")).unwrap();
     let mut names = BTreeMap::new();
-    for line in lib.lines().filter_map(|l| l.trim().strip_prefix("pub use ")) {
+    for line in lib
+        .lines()
+        .filter_map(|l| l.trim().strip_prefix("pub use "))
+    {
         let (module, rest) = line.split_once("::").unwrap();
-        for n in rest.trim_end_matches(';').trim_matches(|c| c == '{' || c == '}').split(',') {
+        for n in rest
+            .trim_end_matches(';')
+            .trim_matches(|c| c == '{' || c == '}')
+            .split(',')
+        {
             names.insert(n.trim().to_string(), module.to_string());
         }
     }
@@ -73,7 +98,9 @@ fn without_test_modules(text: &str) -> String {
     while let Some(i) = rest.find("#[cfg(test)]") {
         out.push_str(&rest[..i]);
         let after = &rest[i..];
-        let Some(open) = after.find('{') else { return out };
+        let Some(open) = after.find('{') else {
+            return out;
+        };
         let mut depth = 0;
         let mut end = after.len();
         for (k, c) in after[open..].char_indices() {
@@ -96,17 +123,34 @@ fn without_test_modules(text: &str) -> String {
 }
 
 /// The modules a file's non-test code refers to by `crate::name`.
-fn references(text: &str, modules: &BTreeSet<String>, names: &BTreeMap<String, String>) -> BTreeSet<String> {
+fn references(
+    text: &str,
+    modules: &BTreeSet<String>,
+    names: &BTreeMap<String, String>,
+) -> BTreeSet<String> {
     let code = without_test_modules(text);
-    let code: String = code.lines().filter(|l| !l.trim_start().starts_with("//")).collect::<Vec<_>>().join("\n");
+    let code: String = code
+        .lines()
+        .filter(|l| !l.trim_start().starts_with("//"))
+        .collect::<Vec<_>>()
+        .join("\n");
     let mut out = BTreeSet::new();
     let mut rest = code.as_str();
     while let Some(i) = rest.find("crate::") {
         let after = &rest[i + 7..];
         let idents: Vec<String> = if let Some(group) = after.strip_prefix('{') {
-            group.split('}').next().unwrap().split(',').map(|s| s.trim().split("::").next().unwrap().to_string()).collect()
+            group
+                .split('}')
+                .next()
+                .unwrap()
+                .split(',')
+                .map(|s| s.trim().split("::").next().unwrap().to_string())
+                .collect()
         } else {
-            vec![after.chars().take_while(|c| c.is_alphanumeric() || *c == '_').collect()]
+            vec![after
+                .chars()
+                .take_while(|c| c.is_alphanumeric() || *c == '_')
+                .collect()]
         };
         for id in idents {
             if modules.contains(&id) {
@@ -129,7 +173,10 @@ fn edges() -> Vec<(String, String, PathBuf)> {
     rust_files(&root().join("src"), &mut files);
     let modules: BTreeSet<String> = files.iter().filter_map(|f| module_of(f)).collect();
     for m in &modules {
-        assert!(table.contains_key(m), "module `{m}` has no row in the layering table of ARCHITECTURE.md");
+        assert!(
+            table.contains_key(m),
+            "module `{m}` has no row in the layering table of ARCHITECTURE.md"
+        );
     }
     let names = root_names();
     let mut edges = vec![];
@@ -151,9 +198,18 @@ fn every_import_is_allowed_by_the_layering_table() {
     let bad: Vec<String> = edges()
         .into_iter()
         .filter(|(from, to, _)| !table[from].contains(to))
-        .map(|(from, to, f)| format!("{} uses `{to}`, which the row of `{from}` does not allow", f.strip_prefix(root()).unwrap().display()))
+        .map(|(from, to, f)| {
+            format!(
+                "{} uses `{to}`, which the row of `{from}` does not allow",
+                f.strip_prefix(root()).unwrap().display()
+            )
+        })
         .collect();
-    assert!(bad.is_empty(), "forbidden imports (see ARCHITECTURE.md, Layers):\n{}", bad.join("\n"));
+    assert!(
+        bad.is_empty(),
+        "forbidden imports (see ARCHITECTURE.md, Layers):\n{}",
+        bad.join("\n")
+    );
 }
 
 #[test]
@@ -163,7 +219,12 @@ fn the_modules_import_one_another_without_cycles() {
         graph.entry(from).or_default().insert(to);
     }
     // depth-first search for a back edge
-    fn visit(n: &str, g: &BTreeMap<String, BTreeSet<String>>, state: &mut BTreeMap<String, u8>, path: &mut Vec<String>) -> Option<Vec<String>> {
+    fn visit(
+        n: &str,
+        g: &BTreeMap<String, BTreeSet<String>>,
+        state: &mut BTreeMap<String, u8>,
+        path: &mut Vec<String>,
+    ) -> Option<Vec<String>> {
         match state.get(n) {
             Some(1) => {
                 let i = path.iter().position(|p| p == n).unwrap();
@@ -200,8 +261,19 @@ fn the_layering_table_itself_has_no_cycle() {
     let mut order: Vec<String> = vec![];
     let mut left: BTreeMap<String, BTreeSet<String>> = table.clone();
     while !left.is_empty() {
-        let ready: Vec<String> = left.iter().filter(|(_, uses)| uses.iter().all(|u| order.contains(u) || !table.contains_key(u))).map(|(m, _)| m.clone()).collect();
-        assert!(!ready.is_empty(), "the layering table allows a cycle among {:?}", left.keys().collect::<Vec<_>>());
+        let ready: Vec<String> = left
+            .iter()
+            .filter(|(_, uses)| {
+                uses.iter()
+                    .all(|u| order.contains(u) || !table.contains_key(u))
+            })
+            .map(|(m, _)| m.clone())
+            .collect();
+        assert!(
+            !ready.is_empty(),
+            "the layering table allows a cycle among {:?}",
+            left.keys().collect::<Vec<_>>()
+        );
         for m in ready {
             left.remove(&m);
             order.push(m);

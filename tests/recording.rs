@@ -17,9 +17,14 @@ fn tmp(name: &str) -> PathBuf {
 
 fn json(args: &[&str]) -> serde_json::Value {
     let out = bin().args(args).output().unwrap();
-    assert!(out.status.success(), "{args:?}: {}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let text = String::from_utf8_lossy(&out.stdout);
-    serde_json::from_str(&text[text.find('{').unwrap()..]).unwrap_or_else(|e| panic!("{args:?}: {e}: {text}"))
+    serde_json::from_str(&text[text.find('{').unwrap()..])
+        .unwrap_or_else(|e| panic!("{args:?}: {e}: {text}"))
 }
 
 fn run_to(path: &Path, scene: &str, sets: &[&str]) -> serde_json::Value {
@@ -34,20 +39,35 @@ fn run_to(path: &Path, scene: &str, sets: &[&str]) -> serde_json::Value {
 #[test]
 fn run_and_replay_agree_on_every_flow_number() {
     let rec = tmp("square.mcap");
-    let live = run_to(&rec, "square-lattice", &["resolution.length=\"cell\"", "resolution.across=30"]);
+    let live = run_to(
+        &rec,
+        "square-lattice",
+        &["resolution.length=\"cell\"", "resolution.across=30"],
+    );
     let replay = json(&["analyze", "flow", rec.to_str().unwrap(), "--json"]);
     let live = live.as_object().unwrap();
     for (k, v) in live {
         if k == "wall_seconds" || k == "recording" {
             continue;
         }
-        assert_eq!(Some(v), replay.get(k), "key {k}: run {v} vs replay {:?}", replay.get(k));
+        assert_eq!(
+            Some(v),
+            replay.get(k),
+            "key {k}: run {v} vs replay {:?}",
+            replay.get(k)
+        );
     }
     // info lists the channels with their counts
     let info = json(&["info", rec.to_str().unwrap(), "--json"]);
     assert_eq!(info["complete"], true);
     let chans = info["channels"].as_array().unwrap();
-    let count = |t: &str| chans.iter().find(|c| c["topic"] == t).map(|c| c["messages"].as_u64().unwrap()).unwrap_or(0);
+    let count = |t: &str| {
+        chans
+            .iter()
+            .find(|c| c["topic"] == t)
+            .map(|c| c["messages"].as_u64().unwrap())
+            .unwrap_or(0)
+    };
     let steps = live["steps"].as_u64().unwrap();
     // one record at t = 0, one every 20 steps, and the last step
     let expected = 1 + steps / 20 + (steps % 20 != 0) as u64;
@@ -58,22 +78,62 @@ fn run_and_replay_agree_on_every_flow_number() {
 #[test]
 fn channel_replay_reproduces_the_profile_error() {
     let rec = tmp("poiseuille.mcap");
-    let live = run_to(&rec, "poiseuille", &["resolution.across=20", "time.end=0.2"]);
+    let live = run_to(
+        &rec,
+        "poiseuille",
+        &["resolution.across=20", "time.end=0.2"],
+    );
     let replay = json(&["analyze", "flow", rec.to_str().unwrap(), "--json"]);
     assert_eq!(live["profile_error"], replay["profile_error"]);
     // a time window: the flow results at the last record before t = 0.1 s
-    let early = json(&["analyze", "flow", rec.to_str().unwrap(), "--to", "0.1", "--json"]);
-    assert!(early["time"].as_f64().unwrap() <= 0.1 && early["time"].as_f64().unwrap() > 0.05, "{early}");
-    assert!(early["darcy_velocity"][0].as_f64().unwrap() < live["darcy_velocity"][0].as_f64().unwrap());
+    let early = json(&[
+        "analyze",
+        "flow",
+        rec.to_str().unwrap(),
+        "--to",
+        "0.1",
+        "--json",
+    ]);
+    assert!(
+        early["time"].as_f64().unwrap() <= 0.1 && early["time"].as_f64().unwrap() > 0.05,
+        "{early}"
+    );
+    assert!(
+        early["darcy_velocity"][0].as_f64().unwrap() < live["darcy_velocity"][0].as_f64().unwrap()
+    );
     assert!(live["profile_error"].as_f64().unwrap() < 0.02);
     // CSV and Parquet of the series
     let csv = tmp("poiseuille.csv");
     let pq = tmp("poiseuille.parquet");
-    let out = bin().args(["analyze", "flow", rec.to_str().unwrap(), "--csv", csv.to_str().unwrap(), "--parquet", pq.to_str().unwrap()]).output().unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = bin()
+        .args([
+            "analyze",
+            "flow",
+            rec.to_str().unwrap(),
+            "--csv",
+            csv.to_str().unwrap(),
+            "--parquet",
+            pq.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let text = std::fs::read_to_string(&csv).unwrap();
-    assert!(text.lines().next().unwrap().starts_with("time,step,tau,v_x"));
-    assert_eq!(text.lines().count() as u64, 1 + 1 + live["steps"].as_u64().unwrap() / 50 + (live["steps"].as_u64().unwrap() % 50 != 0) as u64);
+    assert!(text
+        .lines()
+        .next()
+        .unwrap()
+        .starts_with("time,step,tau,v_x"));
+    assert_eq!(
+        text.lines().count() as u64,
+        1 + 1
+            + live["steps"].as_u64().unwrap() / 50
+            + (live["steps"].as_u64().unwrap() % 50 != 0) as u64
+    );
     assert_eq!(&std::fs::read(&pq).unwrap()[..4], b"PAR1");
 }
 
@@ -81,7 +141,20 @@ fn channel_replay_reproduces_the_profile_error() {
 fn a_killed_run_leaves_a_readable_recording() {
     let rec = tmp("killed.mcap");
     let mut child = bin()
-        .args(["run", "square-lattice", "--set", "resolution.length=\"cell\"", "--set", "resolution.across=30", "--set", "time.steady_tol=1e-12", "--set", "time.end=100", "--out", rec.to_str().unwrap()])
+        .args([
+            "run",
+            "square-lattice",
+            "--set",
+            "resolution.length=\"cell\"",
+            "--set",
+            "resolution.across=30",
+            "--set",
+            "time.steady_tol=1e-12",
+            "--set",
+            "time.end=100",
+            "--out",
+            rec.to_str().unwrap(),
+        ])
         .stderr(std::process::Stdio::null())
         .spawn()
         .unwrap();
@@ -99,15 +172,27 @@ fn a_killed_run_leaves_a_readable_recording() {
 
     // `recover` rewrites it with a summary, keeping every message that was readable
     let fixed = tmp("killed-recovered.mcap");
-    let out = bin().args(["recover", rec.to_str().unwrap(), fixed.to_str().unwrap()]).output().unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = bin()
+        .args(["recover", rec.to_str().unwrap(), fixed.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let info2 = json(&["info", fixed.to_str().unwrap(), "--json"]);
     assert_eq!(info2["complete"], true);
     assert_eq!(info2["channels"], info["channels"]);
-    assert_eq!(json(&["analyze", "flow", fixed.to_str().unwrap(), "--json"]), flow);
+    assert_eq!(
+        json(&["analyze", "flow", fixed.to_str().unwrap(), "--json"]),
+        flow
+    );
     // and its summary counts every message
     let bytes = std::fs::read(&fixed).unwrap();
-    let summary = mcap::read::Summary::read(&bytes).unwrap().expect("a summary");
+    let summary = mcap::read::Summary::read(&bytes)
+        .unwrap()
+        .expect("a summary");
     let total: u64 = chans.iter().map(|c| c["messages"].as_u64().unwrap()).sum();
     assert_eq!(summary.stats.expect("statistics").message_count, total);
     let _ = std::fs::remove_file(&rec);
@@ -122,18 +207,36 @@ fn an_unknown_major_schema_version_is_refused() {
         let mut w = mcap::Writer::new(f).unwrap();
         let mut meta = std::collections::BTreeMap::new();
         meta.insert("schema_version".to_string(), "2.0".to_string());
-        w.write_metadata(&mcap::records::Metadata { name: "poresph".into(), metadata: meta }).unwrap();
+        w.write_metadata(&mcap::records::Metadata {
+            name: "poresph".into(),
+            metadata: meta,
+        })
+        .unwrap();
         w.finish().unwrap();
     }
-    let out = bin().args(["info", path.to_str().unwrap()]).output().unwrap();
+    let out = bin()
+        .args(["info", path.to_str().unwrap()])
+        .output()
+        .unwrap();
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("schema version 2.0") && err.contains("major version 1"), "{err}");
+    assert!(
+        err.contains("schema version 2.0") && err.contains("major version 1"),
+        "{err}"
+    );
 }
 
 /// A short tracer run on a coarse square array: tag at steady state, follow for `duration` s.
 fn convection(path: &Path, every: u32) -> serde_json::Value {
-    run_to(path, "convection-square", &["resolution.across=30", "tracers.duration=8", &format!("record.tracers_every={every}")])
+    run_to(
+        path,
+        "convection-square",
+        &[
+            "resolution.across=30",
+            "tracers.duration=8",
+            &format!("record.tracers_every={every}"),
+        ],
+    )
 }
 
 #[test]
@@ -142,13 +245,20 @@ fn tracer_results_do_not_depend_on_the_recording_interval() {
     let b = tmp("conv50.mcap");
     convection(&a, 1);
     convection(&b, 50);
-    let ta = json(&["analyze", "tortuosity", a.to_str().unwrap(), "--json"])["tortuosity"].as_f64().unwrap();
+    let ta = json(&["analyze", "tortuosity", a.to_str().unwrap(), "--json"])["tortuosity"]
+        .as_f64()
+        .unwrap();
     let cleanup = [a.clone(), b.clone()];
-    let tb = json(&["analyze", "tortuosity", b.to_str().unwrap(), "--json"])["tortuosity"].as_f64().unwrap();
+    let tb = json(&["analyze", "tortuosity", b.to_str().unwrap(), "--json"])["tortuosity"]
+        .as_f64()
+        .unwrap();
     assert!((ta / tb - 1.0).abs() < 0.005, "tortuosity {ta} vs {tb}");
     let sa = json(&["analyze", "seepage", a.to_str().unwrap(), "--json"]);
     let sb = json(&["analyze", "seepage", b.to_str().unwrap(), "--json"]);
-    let (va, vb) = (sa["seepage_velocity"]["L"].as_f64().unwrap(), sb["seepage_velocity"]["L"].as_f64().unwrap());
+    let (va, vb) = (
+        sa["seepage_velocity"]["L"].as_f64().unwrap(),
+        sb["seepage_velocity"]["L"].as_f64().unwrap(),
+    );
     assert!((va / vb - 1.0).abs() < 0.005, "v_s {va} vs {vb}");
     assert!(ta > 1.0 && ta < 1.3, "tortuosity {ta}");
     for f in cleanup {
@@ -166,7 +276,10 @@ fn seepage_velocity_equals_darcy_velocity_over_represented_porosity() {
     let v_s = s["seepage_velocity"]["L"].as_f64().unwrap();
     let v = s["darcy_velocity"]["L"].as_f64().unwrap();
     let n_eff = s["effective_porosity"].as_f64().unwrap();
-    eprintln!("v_s = {v_s:.5e}, v/n = {:.5e}, n_eff = {n_eff:.5}, n represented = {n_rep:.5}", v / n_rep);
+    eprintln!(
+        "v_s = {v_s:.5e}, v/n = {:.5e}, n_eff = {n_eff:.5}, n represented = {n_rep:.5}",
+        v / n_rep
+    );
     assert!((v_s / (v / n_rep) - 1.0).abs() < 0.005);
     assert!((n_eff / n_rep - 1.0).abs() < 0.005);
     // transverse drift is small for a force along a symmetry line
@@ -187,22 +300,51 @@ fn results(mut v: serde_json::Value) -> serde_json::Value {
 #[test]
 fn a_resumed_run_ends_bit_for_bit_like_an_uninterrupted_one() {
     // convection: a flow phase, steady state, tagging, then tracers; stopped after tagging
-    let sets = ["resolution.length=throat", "resolution.across=12", "tracers.duration=2", "record.particles_every=500"];
+    let sets = [
+        "resolution.length=throat",
+        "resolution.across=12",
+        "tracers.duration=2",
+        "record.particles_every=500",
+    ];
     let (full, part, cont) = (tmp("full.mcap"), tmp("part.mcap"), tmp("cont.mcap"));
     let a = run_to(&full, "convection-square", &sets);
     // (steady and tagged at about step 550 of 1,239)
-    let mut args = vec!["run", "convection-square", "--max-steps", "1000", "--out", part.to_str().unwrap(), "--json"];
+    let mut args = vec![
+        "run",
+        "convection-square",
+        "--max-steps",
+        "1000",
+        "--out",
+        part.to_str().unwrap(),
+        "--json",
+    ];
     for s in &sets {
         args.extend(["--set", s]);
     }
     let b = json(&args);
     assert_eq!(b["steps"], 1000);
-    assert!(a["steps"].as_u64().unwrap() > 1000, "the full run must go past the cut");
+    assert!(
+        a["steps"].as_u64().unwrap() > 1000,
+        "the full run must go past the cut"
+    );
     // the cut run's --max-steps 1000 is recorded and a resume keeps it (tests/hardening.rs);
     // a larger cap lets the continuation run to the scene's own end
-    let c = json(&["run", "--resume", part.to_str().unwrap(), "--max-steps", "100000", "--out", cont.to_str().unwrap(), "--json"]);
+    let c = json(&[
+        "run",
+        "--resume",
+        part.to_str().unwrap(),
+        "--max-steps",
+        "100000",
+        "--out",
+        cont.to_str().unwrap(),
+        "--json",
+    ]);
     assert_eq!(results(c), results(a), "final results after resuming");
-    assert_eq!(last_message(&cont, "/particles"), last_message(&full, "/particles"), "final /particles snapshot");
+    assert_eq!(
+        last_message(&cont, "/particles"),
+        last_message(&full, "/particles"),
+        "final /particles snapshot"
+    );
     // the continued recording replays like the uninterrupted one
     for what in ["flow", "tortuosity", "seepage", "dispersion"] {
         let x = json(&["analyze", what, full.to_str().unwrap(), "--json"]);
@@ -216,22 +358,56 @@ fn a_resumed_run_ends_bit_for_bit_like_an_uninterrupted_one() {
 
 #[test]
 fn a_killed_run_resumes_to_the_same_numbers() {
-    let sets = ["--set", "resolution.length=\"cell\"", "--set", "resolution.across=30", "--set", "time.steady_tol=1e-12", "--set", "time.max_steps=6000", "--set", "record.particles_every=200"];
+    let sets = [
+        "--set",
+        "resolution.length=\"cell\"",
+        "--set",
+        "resolution.across=30",
+        "--set",
+        "time.steady_tol=1e-12",
+        "--set",
+        "time.max_steps=6000",
+        "--set",
+        "record.particles_every=200",
+    ];
     let (full, killed, cont) = (tmp("k-full.mcap"), tmp("k-killed.mcap"), tmp("k-cont.mcap"));
-    let mut args = vec!["run", "square-lattice", "--json", "--out", full.to_str().unwrap()];
+    let mut args = vec![
+        "run",
+        "square-lattice",
+        "--json",
+        "--out",
+        full.to_str().unwrap(),
+    ];
     args.extend(sets);
     let a = json(&args);
     let mut args = vec!["run", "square-lattice", "--out", killed.to_str().unwrap()];
     args.extend(sets);
-    let mut child = bin().args(&args).stderr(std::process::Stdio::null()).stdout(std::process::Stdio::null()).spawn().unwrap();
+    let mut child = bin()
+        .args(&args)
+        .stderr(std::process::Stdio::null())
+        .stdout(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
     // kill once the file holds a snapshot after step 0 (however loaded the machine), at most 120 s
-    let snapshots = |info: &serde_json::Value| info["channels"].as_array().and_then(|c| c.iter().find(|c| c["topic"] == "/particles")).map_or(0, |c| c["messages"].as_u64().unwrap());
+    let snapshots = |info: &serde_json::Value| {
+        info["channels"]
+            .as_array()
+            .and_then(|c| c.iter().find(|c| c["topic"] == "/particles"))
+            .map_or(0, |c| c["messages"].as_u64().unwrap())
+    };
     let t0 = std::time::Instant::now();
     loop {
         std::thread::sleep(std::time::Duration::from_millis(200));
-        let out = bin().args(["info", killed.to_str().unwrap(), "--json"]).output().unwrap();
-        let seen = serde_json::from_slice::<serde_json::Value>(&out.stdout).map_or(0, |v| snapshots(&v));
-        assert!(t0.elapsed().as_secs() < 120 && child.try_wait().unwrap().is_none(), "no second snapshot before the run ended or within 120 s");
+        let out = bin()
+            .args(["info", killed.to_str().unwrap(), "--json"])
+            .output()
+            .unwrap();
+        let seen =
+            serde_json::from_slice::<serde_json::Value>(&out.stdout).map_or(0, |v| snapshots(&v));
+        assert!(
+            t0.elapsed().as_secs() < 120 && child.try_wait().unwrap().is_none(),
+            "no second snapshot before the run ended or within 120 s"
+        );
         if seen >= 2 {
             break;
         }
@@ -240,13 +416,33 @@ fn a_killed_run_resumes_to_the_same_numbers() {
     child.wait().unwrap();
     let info = json(&["info", killed.to_str().unwrap(), "--json"]);
     assert!(info["complete"] == false && snapshots(&info) >= 2, "{info}");
-    let c = json(&["run", "--resume", killed.to_str().unwrap(), "--out", cont.to_str().unwrap(), "--json"]);
-    assert_eq!(results(c), results(a), "final results after resuming a killed run");
+    let c = json(&[
+        "run",
+        "--resume",
+        killed.to_str().unwrap(),
+        "--out",
+        cont.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(
+        results(c),
+        results(a),
+        "final results after resuming a killed run"
+    );
     // it resumed from a snapshot after step 0, and its final state is the full run's, bit for bit
     let cinfo = json(&["info", cont.to_str().unwrap(), "--json"]);
-    let resumed = cinfo["events"].as_array().unwrap().iter().find(|e| e["kind"] == "resumed").expect("a resumed event");
+    let resumed = cinfo["events"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|e| e["kind"] == "resumed")
+        .expect("a resumed event");
     assert!(resumed["step"].as_u64().unwrap() > 0, "{resumed}");
-    assert_eq!(last_message(&cont, "/particles"), last_message(&full, "/particles"), "final /particles snapshot");
+    assert_eq!(
+        last_message(&cont, "/particles"),
+        last_message(&full, "/particles"),
+        "final /particles snapshot"
+    );
     for p in [&full, &killed, &cont] {
         let _ = std::fs::remove_file(p);
     }
@@ -255,19 +451,45 @@ fn a_killed_run_resumes_to_the_same_numbers() {
 /// The payload of the last message on `topic`.
 fn last_message(path: &Path, topic: &str) -> Vec<u8> {
     let bytes = std::fs::read(path).unwrap();
-    mcap::MessageStream::new(&bytes).unwrap().map(|m| m.unwrap()).filter(|m| m.channel.topic == topic).last().map(|m| m.data.into_owned()).expect("a message")
+    mcap::MessageStream::new(&bytes)
+        .unwrap()
+        .map(|m| m.unwrap())
+        .filter(|m| m.channel.topic == topic)
+        .last()
+        .map(|m| m.data.into_owned())
+        .expect("a message")
 }
 
 #[test]
 fn resume_refuses_a_recording_without_snapshots() {
     let rec = tmp("nosnap.mcap");
-    run_to(&rec, "poiseuille", &["resolution.across=10", "time.end=0.001", "record.particles_every=0", "time.steady_tol=1e-12"]);
+    run_to(
+        &rec,
+        "poiseuille",
+        &[
+            "resolution.across=10",
+            "time.end=0.001",
+            "record.particles_every=0",
+            "time.steady_tol=1e-12",
+        ],
+    );
     // the final snapshot is always written; a file cut before any snapshot has none
     let bytes = std::fs::read(&rec).unwrap();
     let cut = tmp("nosnap-cut.mcap");
     std::fs::write(&cut, &bytes[..600.min(bytes.len())]).unwrap();
-    let out = bin().args(["run", "--resume", cut.to_str().unwrap(), "--no-record"]).output().unwrap();
-    assert_eq!(out.status.code(), Some(2), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = bin()
+        .args(["run", "--resume", cut.to_str().unwrap(), "--no-record"])
+        .output()
+        .unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(2),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("no /particles snapshot") || err.contains("metadata"), "{err}");
+    assert!(
+        err.contains("no /particles snapshot") || err.contains("metadata"),
+        "{err}"
+    );
 }

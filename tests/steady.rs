@@ -45,7 +45,12 @@ fn steady_tensor_of_the_pictured_square_array_is_within_half_a_percent_of_fem() 
     let path = square_picture();
     let exact = fem_square(0.5);
     for across in [20, 28] {
-        let mut args = vec!["run".to_string(), "image".into(), "--no-record".into(), "--json".into()];
+        let mut args = vec![
+            "run".to_string(),
+            "image".into(),
+            "--no-record".into(),
+            "--json".into(),
+        ];
         for s in picture_sets(&path, across, "steady") {
             args.push("--set".into());
             args.push(s);
@@ -53,11 +58,25 @@ fn steady_tensor_of_the_pictured_square_array_is_within_half_a_percent_of_fem() 
         let args: Vec<&str> = args.iter().map(String::as_str).collect();
         let v = json(&args);
         let t = &v["permeability_tensor"];
-        let (xx, yy, xy, yx) = (t["xx"].as_f64().unwrap(), t["yy"].as_f64().unwrap(), t["xy"].as_f64().unwrap(), t["yx"].as_f64().unwrap());
+        let (xx, yy, xy, yx) = (
+            t["xx"].as_f64().unwrap(),
+            t["yy"].as_f64().unwrap(),
+            t["xy"].as_f64().unwrap(),
+            t["yx"].as_f64().unwrap(),
+        );
         eprintln!("pictured square, {across} across the throat, steady: k_xx {:+.3}%, k_yy {:+.3}%, k_xy/k_xx {:.1e}, asymmetry {:.1e}", 100.0 * rel(xx, exact), 100.0 * rel(yy, exact), xy / xx, t["asymmetry"].as_f64().unwrap());
-        assert!(rel(xx, exact).abs() < 0.005 && rel(yy, exact).abs() < 0.005, "{across}: {xx:e} {yy:e} vs {exact:e}");
-        assert!(rel(xx, yy).abs() < 0.002, "{across}: the square's k_xx and k_yy differ: {xx:e} {yy:e}");
-        assert!(xy.abs() < 1e-3 * xx && yx.abs() < 1e-3 * xx, "{across}: off-diagonal {xy:e} {yx:e}");
+        assert!(
+            rel(xx, exact).abs() < 0.005 && rel(yy, exact).abs() < 0.005,
+            "{across}: {xx:e} {yy:e} vs {exact:e}"
+        );
+        assert!(
+            rel(xx, yy).abs() < 0.002,
+            "{across}: the square's k_xx and k_yy differ: {xx:e} {yy:e}"
+        );
+        assert!(
+            xy.abs() < 1e-3 * xx && yx.abs() < 1e-3 * xx,
+            "{across}: off-diagonal {xy:e} {yx:e}"
+        );
         assert_eq!(v["steps"].as_u64(), Some(1));
     }
 }
@@ -81,7 +100,10 @@ fn steady_solve_agrees_with_the_explicit_run() {
     let (steady, explicit) = (k("steady"), k("explicit"));
     let exact = fem_square(0.5);
     eprintln!("pictured square, 20 across: steady {steady:.5e} ({:+.3}%), explicit {explicit:.5e} ({:+.3}%) vs FEM", 100.0 * rel(steady, exact), 100.0 * rel(explicit, exact));
-    assert!(rel(steady, explicit).abs() < 0.005, "steady {steady:e}, explicit {explicit:e}");
+    assert!(
+        rel(steady, explicit).abs() < 0.005,
+        "steady {steady:e}, explicit {explicit:e}"
+    );
 }
 
 /// Plane Poiseuille flow by the steady solve: the t -> infinity profile of eq 3.66 within 0.5%
@@ -89,12 +111,22 @@ fn steady_solve_agrees_with_the_explicit_run() {
 #[test]
 fn steady_poiseuille_profile_is_exact_and_converges() {
     let err = |across: u32| {
-        let s = run_scene("poiseuille", &[&format!("resolution.across={across}"), "numerics.flow_solver=\"steady\""]);
+        let s = run_scene(
+            "poiseuille",
+            &[
+                &format!("resolution.across={across}"),
+                "numerics.flow_solver=\"steady\"",
+            ],
+        );
         assert!(s.steady);
         s.profile_error.unwrap()
     };
     let (coarse, fine) = (err(20), err(40));
-    eprintln!("steady Poiseuille: profile error {:.3}% at 20 across, {:.3}% at 40", 100.0 * coarse, 100.0 * fine);
+    eprintln!(
+        "steady Poiseuille: profile error {:.3}% at 20 across, {:.3}% at 40",
+        100.0 * coarse,
+        100.0 * fine
+    );
     assert!(fine < 0.005, "{fine}");
     assert!(fine < coarse, "{coarse} -> {fine}");
 }
@@ -102,7 +134,12 @@ fn steady_poiseuille_profile_is_exact_and_converges() {
 /// A steady scene that asks for what only time stepping gives is refused, naming the key.
 #[test]
 fn steady_solver_refuses_tracers() {
-    let e = load_scene("convection-square", &["numerics.flow_solver=\"steady\"".into()]).err().expect("refused");
+    let e = load_scene(
+        "convection-square",
+        &["numerics.flow_solver=\"steady\"".into()],
+    )
+    .err()
+    .expect("refused");
     assert!(e.to_string().contains("numerics.flow_solver"), "{e}");
 }
 
@@ -116,7 +153,10 @@ fn steady_k(name: &str, overrides: &[String]) -> ([f64; 2], usize) {
     let f = sim.scene.force_magnitude();
     let sol = problem.solve(&[[f, 0.0], [0.0, f]]).unwrap();
     let nu = sim.scene.nu;
-    let k = [nu * sol.fields[0].darcy_velocity[0] / f, nu * sol.fields[1].darcy_velocity[1] / f];
+    let k = [
+        nu * sol.fields[0].darcy_velocity[0] / f,
+        nu * sol.fields[1].darcy_velocity[1] / f,
+    ];
     eprintln!(
         "{name} {overrides:?}: {} fluid, nnz {}, place {placed:.2} s, assemble {:.2} s, factor {:.2} s, solve {:.2} s ({} iterations, residual {:.1e}); k = {:.5e} {:.5e}",
         problem.fluid_particles(), problem.nonzeros, problem.assemble_seconds, problem.factor_seconds, sol.solve_seconds, sol.iterations, sol.residual, k[0], k[1]
@@ -128,13 +168,27 @@ fn steady_k(name: &str, overrides: &[String]) -> ([f64; 2], usize) {
 #[ignore]
 fn explore() {
     let cases = std::env::var("STOKES_CASES").unwrap_or("square-lattice:0.5".into());
-    let across: Vec<String> = std::env::var("STOKES_ACROSS").unwrap_or("20".into()).split(',').map(String::from).collect();
-    let extra: Vec<String> = std::env::var("STOKES_SET").map(|s| s.split(';').map(String::from).collect()).unwrap_or_default();
+    let across: Vec<String> = std::env::var("STOKES_ACROSS")
+        .unwrap_or("20".into())
+        .split(',')
+        .map(String::from)
+        .collect();
+    let extra: Vec<String> = std::env::var("STOKES_SET")
+        .map(|s| s.split(';').map(String::from).collect())
+        .unwrap_or_default();
     for case in cases.split(',') {
         // "scene:n" (a lattice at porosity n) or "image:lattice:n" (a picture of it, STOKES_SET names it)
         let parts: Vec<&str> = case.split(':').collect();
         let (name, lattice, n) = match parts[..] {
-            [name, n] => (name, if name.starts_with("square") { "square" } else { "hexagonal" }, n),
+            [name, n] => (
+                name,
+                if name.starts_with("square") {
+                    "square"
+                } else {
+                    "hexagonal"
+                },
+                n,
+            ),
             [name, lattice, n] => (name, lattice, n),
             _ => panic!("STOKES_CASES: {case}"),
         };
@@ -149,7 +203,11 @@ fn explore() {
             let scene = load_scene(name, &o).unwrap();
             if let Some(e) = exact {
                 let e = e * scene.lx * scene.lx;
-                eprintln!("   vs FEM {e:.5e}: {:+.3}% {:+.3}%", 100.0 * rel(k[0], e), 100.0 * rel(k[1], e));
+                eprintln!(
+                    "   vs FEM {e:.5e}: {:+.3}% {:+.3}%",
+                    100.0 * rel(k[0], e),
+                    100.0 * rel(k[1], e)
+                );
             }
         }
     }

@@ -10,7 +10,8 @@ const EXE: &str = env!("CARGO_BIN_EXE_poresph");
 
 fn poresph(args: &[&str]) -> (i32, String) {
     let out = Command::new(EXE).args(args).output().unwrap();
-    let text = String::from_utf8_lossy(&out.stderr).to_string() + &String::from_utf8_lossy(&out.stdout);
+    let text =
+        String::from_utf8_lossy(&out.stderr).to_string() + &String::from_utf8_lossy(&out.stdout);
     (out.status.code().unwrap_or(-1), text)
 }
 
@@ -30,17 +31,39 @@ fn write(dir: &Path, name: &str, text: &str) -> String {
 /// The collected table as rows of (column, value) text, read back from its CSV.
 fn table(dir: &Path) -> Vec<std::collections::BTreeMap<String, String>> {
     let csv = dir.join("table.csv");
-    let (code, text) = poresph(&["sweep", "collect", dir.to_str().unwrap(), "--csv", csv.to_str().unwrap()]);
+    let (code, text) = poresph(&[
+        "sweep",
+        "collect",
+        dir.to_str().unwrap(),
+        "--csv",
+        csv.to_str().unwrap(),
+    ]);
     assert_eq!(code, 0, "{text}");
     let text = std::fs::read_to_string(csv).unwrap();
     let mut lines = text.lines();
     let head: Vec<String> = lines.next().unwrap().split(',').map(String::from).collect();
-    lines.map(|l| head.iter().cloned().zip(l.split(',').map(String::from)).collect()).collect()
+    lines
+        .map(|l| {
+            head.iter()
+                .cloned()
+                .zip(l.split(',').map(String::from))
+                .collect()
+        })
+        .collect()
 }
 
 /// Every column but the wall time and the message (which can quote a time).
-fn without_wall_time(rows: &[std::collections::BTreeMap<String, String>]) -> Vec<std::collections::BTreeMap<String, String>> {
-    rows.iter().map(|r| r.iter().filter(|(k, _)| *k != "wall_seconds").map(|(k, v)| (k.clone(), v.clone())).collect()).collect()
+fn without_wall_time(
+    rows: &[std::collections::BTreeMap<String, String>],
+) -> Vec<std::collections::BTreeMap<String, String>> {
+    rows.iter()
+        .map(|r| {
+            r.iter()
+                .filter(|(k, _)| *k != "wall_seconds")
+                .map(|(k, v)| (k.clone(), v.clone()))
+                .collect()
+        })
+        .collect()
 }
 
 const SMALL_DIFFUSIVITY: &str = r#"
@@ -78,14 +101,27 @@ fn bad_sweep_files_are_refused_before_any_task() {
         for n in *needles {
             assert!(msg.contains(n), "case {i}: the message lacks '{n}': {msg}");
         }
-        assert!(!out.join("manifest.json").exists(), "case {i}: a refused plan wrote a manifest");
+        assert!(
+            !out.join("manifest.json").exists(),
+            "case {i}: a refused plan wrote a manifest"
+        );
     }
     // a folder holding another sweep is not overwritten; the same plan again is kept
     let f = write(&d, "good.toml", SMALL_DIFFUSIVITY);
     let out = d.join("plan-good");
-    assert_eq!(poresph(&["sweep", "plan", &f, "--out", out.to_str().unwrap()]).0, 0);
-    assert_eq!(poresph(&["sweep", "plan", &f, "--out", out.to_str().unwrap()]).0, 0);
-    let other = write(&d, "other.toml", "scene = \"diffusivity-square\"\n[axes]\n\"geometry.porosity\" = [0.7]\n");
+    assert_eq!(
+        poresph(&["sweep", "plan", &f, "--out", out.to_str().unwrap()]).0,
+        0
+    );
+    assert_eq!(
+        poresph(&["sweep", "plan", &f, "--out", out.to_str().unwrap()]).0,
+        0
+    );
+    let other = write(
+        &d,
+        "other.toml",
+        "scene = \"diffusivity-square\"\n[axes]\n\"geometry.porosity\" = [0.7]\n",
+    );
     let (code, msg) = poresph(&["sweep", "plan", &other, "--out", out.to_str().unwrap()]);
     assert!(code == 2 && msg.contains("holds another sweep"), "{msg}");
 }
@@ -97,14 +133,28 @@ fn a_local_sweep_collects_what_run_prints() {
     let d = scratch("local");
     let f = write(&d, "s.toml", SMALL_DIFFUSIVITY);
     let dir = d.join("plan");
-    assert_eq!(poresph(&["sweep", "plan", &f, "--out", dir.to_str().unwrap()]).0, 0);
+    assert_eq!(
+        poresph(&["sweep", "plan", &f, "--out", dir.to_str().unwrap()]).0,
+        0
+    );
     let (code, msg) = poresph(&["sweep", "run", dir.to_str().unwrap(), "--jobs", "2"]);
     assert_eq!(code, 0, "{msg}");
     let rows = table(&dir);
     assert_eq!(rows.len(), 8);
     for r in &rows {
         assert_eq!(r["status"], "ok", "{r:?}");
-        let run = common_json(&["run", &r["scene"], "--set", "resolution.across=10", "--set", &format!("geometry.porosity={}", r["geometry.porosity"]), "--no-record", "--json", "--threads", "1"]);
+        let run = common_json(&[
+            "run",
+            &r["scene"],
+            "--set",
+            "resolution.across=10",
+            "--set",
+            &format!("geometry.porosity={}", r["geometry.porosity"]),
+            "--no-record",
+            "--json",
+            "--threads",
+            "1",
+        ]);
         for k in ["xx", "yy", "xy"] {
             let collected: f64 = r[&format!("d_star.{k}")].parse().unwrap();
             let printed = run["d_star"][k].as_f64().unwrap();
@@ -113,10 +163,27 @@ fn a_local_sweep_collects_what_run_prints() {
     }
     // the chart of the table (d* against porosity, one line per scene); a bad column is named
     let png = dir.join("dstar.png");
-    let (code, msg) = poresph(&["sweep", "collect", dir.to_str().unwrap(), "--plot", png.to_str().unwrap()]);
+    let (code, msg) = poresph(&[
+        "sweep",
+        "collect",
+        dir.to_str().unwrap(),
+        "--plot",
+        png.to_str().unwrap(),
+    ]);
     assert_eq!(code, 0, "{msg}");
-    let (code, msg) = poresph(&["sweep", "collect", dir.to_str().unwrap(), "--plot", png.to_str().unwrap(), "--y", "no.such.column"]);
-    assert!(code == 2 && msg.contains("no.such.column") && msg.contains("d_star.xx"), "{msg}");
+    let (code, msg) = poresph(&[
+        "sweep",
+        "collect",
+        dir.to_str().unwrap(),
+        "--plot",
+        png.to_str().unwrap(),
+        "--y",
+        "no.such.column",
+    ]);
+    assert!(
+        code == 2 && msg.contains("no.such.column") && msg.contains("d_star.xx"),
+        "{msg}"
+    );
     // a second run has nothing left to do
     let (code, msg) = poresph(&["sweep", "run", dir.to_str().unwrap()]);
     assert!(code == 0 && msg.contains("0 of 8 tasks to run"), "{msg}");
@@ -124,15 +191,24 @@ fn a_local_sweep_collects_what_run_prints() {
 
 fn common_json(args: &[&str]) -> serde_json::Value {
     let out = Command::new(EXE).args(args).output().unwrap();
-    assert!(out.status.success(), "{args:?}: {}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let text = String::from_utf8_lossy(&out.stdout);
     serde_json::from_str(&text[text.find('{').unwrap()..]).unwrap()
 }
 
 fn slurm_up() -> Result<(), String> {
     match Command::new("sinfo").args(["-h", "-o", "%t"]).output() {
-        Ok(o) if o.status.success() && !String::from_utf8_lossy(&o.stdout).trim().is_empty() => Ok(()),
-        Ok(o) => Err(format!("sinfo answered no nodes: {}", String::from_utf8_lossy(&o.stderr).trim())),
+        Ok(o) if o.status.success() && !String::from_utf8_lossy(&o.stdout).trim().is_empty() => {
+            Ok(())
+        }
+        Ok(o) => Err(format!(
+            "sinfo answered no nodes: {}",
+            String::from_utf8_lossy(&o.stderr).trim()
+        )),
         Err(e) => Err(format!("no sinfo here ({e})")),
     }
 }
@@ -142,31 +218,68 @@ fn slurm_up() -> Result<(), String> {
 #[test]
 fn slurm_array_equals_a_local_run() {
     if let Err(why) = slurm_up() {
-        assert!(std::env::var_os("CI").is_none(), "CI must run the Slurm test, but {why} (did .ci/slurm-up run?)");
-        eprintln!("SKIPPED: no Slurm cluster reachable: {why}; run .ci/slurm-up (as root) to start one");
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "CI must run the Slurm test, but {why} (did .ci/slurm-up run?)"
+        );
+        eprintln!(
+            "SKIPPED: no Slurm cluster reachable: {why}; run .ci/slurm-up (as root) to start one"
+        );
         return;
     }
     let d = scratch("slurm");
     let f = write(&d, "s.toml", SMALL_DIFFUSIVITY);
     let (local, array) = (d.join("local"), d.join("array"));
     for dir in [&local, &array] {
-        assert_eq!(poresph(&["sweep", "plan", &f, "--out", dir.to_str().unwrap()]).0, 0);
+        assert_eq!(
+            poresph(&["sweep", "plan", &f, "--out", dir.to_str().unwrap()]).0,
+            0
+        );
     }
-    assert_eq!(poresph(&["sweep", "run", local.to_str().unwrap(), "--jobs", "2"]).0, 0);
+    assert_eq!(
+        poresph(&["sweep", "run", local.to_str().unwrap(), "--jobs", "2"]).0,
+        0
+    );
     let started = std::time::Instant::now();
-    let out = Command::new(EXE).args(["sweep", "slurm", array.to_str().unwrap(), "--submit", "--cpus-per-task", "1", "--time", "10:00"]).output().unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = Command::new(EXE)
+        .args([
+            "sweep",
+            "slurm",
+            array.to_str().unwrap(),
+            "--submit",
+            "--cpus-per-task",
+            "1",
+            "--time",
+            "10:00",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let job = String::from_utf8_lossy(&out.stdout).trim().to_string();
     assert!(job.parse::<u64>().is_ok(), "sbatch gave no job id: {job:?}");
     loop {
-        let q = Command::new("squeue").args(["-h", "-j", &job, "-o", "%i %t"]).output().unwrap();
+        let q = Command::new("squeue")
+            .args(["-h", "-j", &job, "-o", "%i %t"])
+            .output()
+            .unwrap();
         if String::from_utf8_lossy(&q.stdout).trim().is_empty() {
             break;
         }
-        assert!(started.elapsed().as_secs() < 600, "job {job} still queued after 10 minutes: {}", String::from_utf8_lossy(&q.stdout));
+        assert!(
+            started.elapsed().as_secs() < 600,
+            "job {job} still queued after 10 minutes: {}",
+            String::from_utf8_lossy(&q.stdout)
+        );
         std::thread::sleep(std::time::Duration::from_millis(500));
     }
-    eprintln!("Slurm job {job}: 8 array tasks in {:.1} s", started.elapsed().as_secs_f64());
+    eprintln!(
+        "Slurm job {job}: 8 array tasks in {:.1} s",
+        started.elapsed().as_secs_f64()
+    );
     let (a, b) = (table(&local), table(&array));
     assert!(b.iter().all(|r| r["status"] == "ok"), "{b:?}");
     assert_eq!(without_wall_time(&a), without_wall_time(&b));
@@ -194,9 +307,15 @@ max_steps = 600
 "#;
     let f = write(&d, "s.toml", text);
     let whole = d.join("whole");
-    assert_eq!(poresph(&["sweep", "plan", &f, "--out", whole.to_str().unwrap()]).0, 0);
+    assert_eq!(
+        poresph(&["sweep", "plan", &f, "--out", whole.to_str().unwrap()]).0,
+        0
+    );
     let t0 = std::time::Instant::now();
-    assert_eq!(poresph(&["sweep", "run", whole.to_str().unwrap(), "--jobs", "2"]).0, 0);
+    assert_eq!(
+        poresph(&["sweep", "run", whole.to_str().unwrap(), "--jobs", "2"]).0,
+        0
+    );
     let full = t0.elapsed().as_millis() as u64;
     let reference = without_wall_time(&table(&whole));
     // a small linear congruential generator: the kill moments, reproducible by seed
@@ -204,17 +323,33 @@ max_steps = 600
     let mut resumed = 0;
     for seed in 0..3 {
         let dir = d.join(format!("killed{seed}"));
-        assert_eq!(poresph(&["sweep", "plan", &f, "--out", dir.to_str().unwrap()]).0, 0);
+        assert_eq!(
+            poresph(&["sweep", "plan", &f, "--out", dir.to_str().unwrap()]).0,
+            0
+        );
         for _ in 0..2 {
-            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             let at = 200 + (state >> 33) % full.max(400);
-            let mut child = Command::new(EXE).args(["sweep", "run", dir.to_str().unwrap(), "--jobs", "2"]).stdout(std::process::Stdio::null()).stderr(std::process::Stdio::null()).process_group(0).spawn().unwrap();
+            let mut child = Command::new(EXE)
+                .args(["sweep", "run", dir.to_str().unwrap(), "--jobs", "2"])
+                .stdout(std::process::Stdio::null())
+                .stderr(std::process::Stdio::null())
+                .process_group(0)
+                .spawn()
+                .unwrap();
             std::thread::sleep(std::time::Duration::from_millis(at));
             // SAFETY: killpg on the group the child leads
             unsafe { libc::killpg(child.id() as i32, libc::SIGKILL) };
             let _ = child.wait();
         }
-        let logs: String = (0..4).map(|i| std::fs::read_to_string(dir.join(format!("tasks/{i:04}/log.txt"))).unwrap_or_default()).collect();
+        let logs: String = (0..4)
+            .map(|i| {
+                std::fs::read_to_string(dir.join(format!("tasks/{i:04}/log.txt")))
+                    .unwrap_or_default()
+            })
+            .collect();
         resumed += logs.matches("resuming from").count();
         let (code, msg) = poresph(&["sweep", "run", dir.to_str().unwrap(), "--jobs", "2"]);
         assert_eq!(code, 0, "seed {seed}: {msg}");
@@ -235,19 +370,41 @@ max_steps = 600
 fn table_4_2_sweep_agrees_with_rayleigh_and_perrins() {
     let d = scratch("t42");
     let dir = d.join("plan");
-    assert_eq!(poresph(&["sweep", "plan", "diffusivity-arrays", "--out", dir.to_str().unwrap()]).0, 0);
+    assert_eq!(
+        poresph(&[
+            "sweep",
+            "plan",
+            "diffusivity-arrays",
+            "--out",
+            dir.to_str().unwrap()
+        ])
+        .0,
+        0
+    );
     let (code, msg) = poresph(&["sweep", "run", dir.to_str().unwrap(), "--jobs", "2"]);
     assert_eq!(code, 0, "{msg}");
     let rows = table(&dir);
     assert_eq!(rows.len(), 22);
     for r in &rows {
         let n: f64 = r["geometry.porosity"].parse().unwrap();
-        let exact = if r["scene"].contains("hexagonal") { poresph::exact::perrins_hexagonal_d_star(n) } else { poresph::exact::rayleigh_square_d_star(n) };
+        let exact = if r["scene"].contains("hexagonal") {
+            poresph::exact::perrins_hexagonal_d_star(n)
+        } else {
+            poresph::exact::rayleigh_square_d_star(n)
+        };
         let tol = if n >= 0.4 { 0.005 } else { 0.01 };
         for k in ["d_star.xx", "d_star.yy"] {
             let v: f64 = r[k].parse().unwrap();
-            eprintln!("{} n = {n}: {k} {v:.5} vs {exact:.5} ({:+.3}%)", r["scene"], 100.0 * (v / exact - 1.0));
-            assert!((v / exact - 1.0).abs() < tol, "{} n = {n}: {k} = {v} vs {exact}", r["scene"]);
+            eprintln!(
+                "{} n = {n}: {k} {v:.5} vs {exact:.5} ({:+.3}%)",
+                r["scene"],
+                100.0 * (v / exact - 1.0)
+            );
+            assert!(
+                (v / exact - 1.0).abs() < tol,
+                "{} n = {n}: {k} = {v} vs {exact}",
+                r["scene"]
+            );
         }
     }
 }
@@ -261,25 +418,58 @@ fn a_task_runs_in_one_process_at_a_time() {
     let text = "scene = \"square-lattice\"\nmax_steps = 800\n[set]\n\"resolution.length\" = \"cell\"\n\"resolution.across\" = 40\n[axes]\n\"geometry.porosity\" = [0.6]\n";
     let f = write(&d, "s.toml", text);
     let dir = d.join("plan");
-    assert_eq!(poresph(&["sweep", "plan", &f, "--out", dir.to_str().unwrap()]).0, 0);
-    let mut first = Command::new(EXE).args(["sweep", "task", dir.to_str().unwrap(), "0", "--threads", "1"]).stderr(std::process::Stdio::null()).spawn().unwrap();
+    assert_eq!(
+        poresph(&["sweep", "plan", &f, "--out", dir.to_str().unwrap()]).0,
+        0
+    );
+    let mut first = Command::new(EXE)
+        .args([
+            "sweep",
+            "task",
+            dir.to_str().unwrap(),
+            "0",
+            "--threads",
+            "1",
+        ])
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
     let outcome = dir.join("tasks/0000/outcome.json");
     let t0 = std::time::Instant::now();
     while !std::fs::read_to_string(&outcome).is_ok_and(|t| t.contains("running")) {
         assert!(t0.elapsed().as_secs() < 30, "the first task never started");
         std::thread::sleep(std::time::Duration::from_millis(20));
     }
-    let (code, msg) = poresph(&["sweep", "task", dir.to_str().unwrap(), "0", "--threads", "1"]);
+    let (code, msg) = poresph(&[
+        "sweep",
+        "task",
+        dir.to_str().unwrap(),
+        "0",
+        "--threads",
+        "1",
+    ]);
     let busy_while_running = first.try_wait().unwrap().is_none();
     assert!(first.wait().unwrap().success());
     if busy_while_running {
-        assert!(code == 75 && msg.contains("another process"), "{code}: {msg}");
+        assert!(
+            code == 75 && msg.contains("another process"),
+            "{code}: {msg}"
+        );
     }
-    assert!(std::fs::read_to_string(&outcome).unwrap().contains("\"ok\""));
+    assert!(std::fs::read_to_string(&outcome)
+        .unwrap()
+        .contains("\"ok\""));
     // the outcome lost after the run finished: ok again without a second run
     std::fs::remove_file(&outcome).unwrap();
     let t1 = std::time::Instant::now();
-    let (code, msg) = poresph(&["sweep", "task", dir.to_str().unwrap(), "0", "--threads", "1"]);
+    let (code, msg) = poresph(&[
+        "sweep",
+        "task",
+        dir.to_str().unwrap(),
+        "0",
+        "--threads",
+        "1",
+    ]);
     assert!(code == 0 && msg.contains("ok (0.0 s)"), "{msg}");
     assert!(t1.elapsed().as_secs_f64() < 5.0);
 }

@@ -84,17 +84,38 @@ pub struct TracerMoments {
 
 /// Moments of tracers at unwrapped positions `pos` (started at `starts`, trajectory lengths
 /// `paths`) projected on the unit vectors `e` (L) and `t` (T).
-pub fn tracer_moments(pos: &[[f64; 2]], starts: &[[f64; 2]], paths: &[f64], e: [f64; 2], t: [f64; 2]) -> TracerMoments {
+pub fn tracer_moments(
+    pos: &[[f64; 2]],
+    starts: &[[f64; 2]],
+    paths: &[f64],
+    e: [f64; 2],
+    t: [f64; 2],
+) -> TracerMoments {
     let n = pos.len();
     if n == 0 {
-        return TracerMoments { count: 0, m0: 0.0, m1: [0.0; 2], m2: [0.0; 2], tortuosity: None };
+        return TracerMoments {
+            count: 0,
+            m0: 0.0,
+            m1: [0.0; 2],
+            m2: [0.0; 2],
+            tortuosity: None,
+        };
     }
     let proj = |p: &[f64; 2], u: [f64; 2]| p[0] * u[0] + p[1] * u[1];
     let nf = n as f64;
-    let m1 = [pos.iter().map(|p| proj(p, e)).sum::<f64>() / nf, pos.iter().map(|p| proj(p, t)).sum::<f64>() / nf];
+    let m1 = [
+        pos.iter().map(|p| proj(p, e)).sum::<f64>() / nf,
+        pos.iter().map(|p| proj(p, t)).sum::<f64>() / nf,
+    ];
     let m2 = [
-        pos.iter().map(|p| (proj(p, e) - m1[0]).powi(2)).sum::<f64>() / nf,
-        pos.iter().map(|p| (proj(p, t) - m1[1]).powi(2)).sum::<f64>() / nf,
+        pos.iter()
+            .map(|p| (proj(p, e) - m1[0]).powi(2))
+            .sum::<f64>()
+            / nf,
+        pos.iter()
+            .map(|p| (proj(p, t) - m1[1]).powi(2))
+            .sum::<f64>()
+            / nf,
     ];
     // eq 5.16: mean over tracers of trajectory length over straight-line distance, over the
     // tracers that have moved at all
@@ -106,11 +127,19 @@ pub fn tracer_moments(pos: &[[f64; 2]], starts: &[[f64; 2]], paths: &[f64], e: [
             k += 1;
         }
     }
-    TracerMoments { count: n, m0: 1.0, m1, m2, tortuosity: (k > 0).then(|| sum / k as f64) }
+    TracerMoments {
+        count: n,
+        m0: 1.0,
+        m1,
+        m2,
+        tortuosity: (k > 0).then(|| sum / k as f64),
+    }
 }
 
 /// Reads numbers that JSON may have stored as null (non-finite values) back as NaN.
-pub fn f64s_or_nan<'de, D: serde::Deserializer<'de>, const N: usize>(d: D) -> Result<[f64; N], D::Error>
+pub fn f64s_or_nan<'de, D: serde::Deserializer<'de>, const N: usize>(
+    d: D,
+) -> Result<[f64; N], D::Error>
 where
     [Option<f64>; N]: serde::Deserialize<'de>,
 {
@@ -127,7 +156,12 @@ pub fn f64_or_nan<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Erro
 /// Moments of a concentration over a domain of cells (eqs 5.7-5.9), from its `n` values:
 /// value q holds the solute `w(q)` at `pos(q)`, and `edge(q)` says whether it lies in the
 /// outermost cells of the domain.
-pub fn concentration_moments(n: usize, w: impl Fn(usize) -> f64, pos: impl Fn(usize) -> [f64; 2], edge: impl Fn(usize) -> bool) -> ConcentrationMoments {
+pub fn concentration_moments(
+    n: usize,
+    w: impl Fn(usize) -> f64,
+    pos: impl Fn(usize) -> [f64; 2],
+    edge: impl Fn(usize) -> bool,
+) -> ConcentrationMoments {
     let (mut s0, mut sx, mut sy, mut at_edge) = (0.0, 0.0, 0.0, 0.0);
     for q in 0..n {
         let (wq, r) = (w(q), pos(q));
@@ -146,7 +180,12 @@ pub fn concentration_moments(n: usize, w: impl Fn(usize) -> f64, pos: impl Fn(us
         vyy += wq * (r[1] - my).powi(2);
         vxy += wq * (r[0] - mx) * (r[1] - my);
     }
-    ConcentrationMoments { total: s0, m1: [mx, my], m2: [vxx / s0, vyy / s0, vxy / s0], edge_share: at_edge / s0.abs().max(1e-300) }
+    ConcentrationMoments {
+        total: s0,
+        m1: [mx, my],
+        m2: [vxx / s0, vyy / s0, vxy / s0],
+        edge_share: at_edge / s0.abs().max(1e-300),
+    }
 }
 
 /// What [`concentration_moments`] returns.

@@ -1,7 +1,6 @@
 //! What a diffusion run (chapter 4) measures: the /transport records, the diffusivity tensor
 //! and the moments of a diffusing plume.
 
-
 /// Diagnostics of a diffusion run at one instant.
 #[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct DiffusionDiagnostics {
@@ -73,12 +72,21 @@ impl DStar {
     /// (D_L and D_T of a dispersion tensor along the mean flow).
     pub fn along_and_across(&self, e: [f64; 2]) -> (f64, f64) {
         let t = [-e[1], e[0]];
-        let q = |v: [f64; 2]| v[0] * (self.xx * v[0] + self.xy * v[1]) + v[1] * (self.yx * v[0] + self.yy * v[1]);
+        let q = |v: [f64; 2]| {
+            v[0] * (self.xx * v[0] + self.xy * v[1]) + v[1] * (self.yx * v[0] + self.yy * v[1])
+        };
         (q(e), q(t))
     }
     /// Largest absolute difference of the four entries.
     pub fn max_abs_diff(&self, o: &DStar) -> f64 {
-        [(self.xx - o.xx), (self.yy - o.yy), (self.xy - o.xy), (self.yx - o.yx)].iter().fold(0.0f64, |m, v| m.max(v.abs()))
+        [
+            (self.xx - o.xx),
+            (self.yy - o.yy),
+            (self.xy - o.xy),
+            (self.yx - o.yx),
+        ]
+        .iter()
+        .fold(0.0f64, |m, v| m.max(v.abs()))
     }
 }
 

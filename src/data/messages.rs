@@ -163,7 +163,12 @@ impl TracersMsg {
     /// Moments of this record along `e` (L) and `t` (T) (eqs 5.2-5.5, 5.16).
     pub fn moments(&self, e: [f64; 2], t: [f64; 2]) -> super::TracerMoments {
         let pos: Vec<[f64; 2]> = self.x.iter().zip(&self.y).map(|(&x, &y)| [x, y]).collect();
-        let start: Vec<[f64; 2]> = self.x0.iter().zip(&self.y0).map(|(&x, &y)| [x, y]).collect();
+        let start: Vec<[f64; 2]> = self
+            .x0
+            .iter()
+            .zip(&self.y0)
+            .map(|(&x, &y)| [x, y])
+            .collect();
         super::tracer_moments(&pos, &start, &self.path_length, e, t)
     }
 }

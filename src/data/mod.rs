@@ -7,10 +7,20 @@ mod diffusion;
 mod messages;
 mod summary;
 
-pub use diagnostics::{concentration_moments, f64_or_nan, f64s_or_nan, is_edge_cell, tracer_moments, ConcentrationMoments, Diagnostics, Plume, TracerMoments, TracerRecord};
+pub use diagnostics::{
+    concentration_moments, f64_or_nan, f64s_or_nan, is_edge_cell, tracer_moments,
+    ConcentrationMoments, Diagnostics, Plume, TracerMoments, TracerRecord,
+};
 pub use diffusion::{DStar, DiffusionDiagnostics, MomentsFit, PlumeMoments, ProfileCheck};
-pub use messages::{CellProblemMsg, ConcentrationMsg, EventKind, EventMsg, ParticleKind, ParticlesMsg, ResumeState, TracersMsg};
-pub use summary::{drive_direction, results_by_name, AdvectionScheme, CellDispersion, DiffusionSummary, Directional, FlowSetup, MediumReport, ParticleCounts, PermeabilityTensor, PlumeScales, PlumeSetup, Porosity, RunSummary, SolveMethod, SoundSpeedSource, TransportProblem};
+pub use messages::{
+    CellProblemMsg, ConcentrationMsg, EventKind, EventMsg, ParticleKind, ParticlesMsg, ResumeState,
+    TracersMsg,
+};
+pub use summary::{
+    drive_direction, results_by_name, AdvectionScheme, CellDispersion, DiffusionSummary,
+    Directional, FlowSetup, MediumReport, ParticleCounts, PermeabilityTensor, PlumeScales,
+    PlumeSetup, Porosity, RunSummary, SolveMethod, SoundSpeedSource, TransportProblem,
+};
 
 /// A number as a person writes it: at most six significant digits, no float noise
 /// (0.05000000000000001 reads 0.05, 2.5e-9 stays 2.5e-9).
@@ -18,7 +28,13 @@ pub fn short_number(x: f64) -> String {
     if !x.is_finite() || x == 0.0 {
         return format!("{x}");
     }
-    let trim = |m: &str| if m.contains('.') { m.trim_end_matches('0').trim_end_matches('.').to_string() } else { m.to_string() };
+    let trim = |m: &str| {
+        if m.contains('.') {
+            m.trim_end_matches('0').trim_end_matches('.').to_string()
+        } else {
+            m.to_string()
+        }
+    };
     if (1e-4..1e6).contains(&x.abs()) {
         let digits = (5 - x.abs().log10().floor() as i32).max(0) as usize;
         trim(&format!("{x:.digits$}"))
@@ -33,7 +49,15 @@ pub fn short_number(x: f64) -> String {
 mod tests {
     #[test]
     fn short_numbers_read_as_written() {
-        for (x, s) in [(0.05000000000000001, "0.05"), (0.5, "0.5"), (200.0, "200"), (2.5e-9, "2.5e-9"), (1.0 / 3.0, "0.333333"), (123456.7, "123457"), (-0.125, "-0.125")] {
+        for (x, s) in [
+            (0.05000000000000001, "0.05"),
+            (0.5, "0.5"),
+            (200.0, "200"),
+            (2.5e-9, "2.5e-9"),
+            (1.0 / 3.0, "0.333333"),
+            (123456.7, "123457"),
+            (-0.125, "-0.125"),
+        ] {
             assert_eq!(super::short_number(x), s);
         }
     }

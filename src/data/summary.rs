@@ -167,7 +167,12 @@ pub enum SoundSpeedSource {
     /// Eq 3.20 with guessed scales (no `fluid.sound_speed`).
     Eq3_20,
     /// Eq 3.22 from a pre-run (`fluid.prerun_across`; see `prerun`).
-    Eq3_22 { across: u32, u_max: f64, delta_l: f64, c_eq_3_20: f64 },
+    Eq3_22 {
+        across: u32,
+        u_max: f64,
+        delta_l: f64,
+        c_eq_3_20: f64,
+    },
 }
 
 impl SoundSpeedSource {
@@ -175,7 +180,12 @@ impl SoundSpeedSource {
         match self {
             SoundSpeedSource::Given => String::new(),
             SoundSpeedSource::Eq3_20 => " (eq 3.20)".into(),
-            SoundSpeedSource::Eq3_22 { across, u_max, delta_l, c_eq_3_20 } => {
+            SoundSpeedSource::Eq3_22 {
+                across,
+                u_max,
+                delta_l,
+                c_eq_3_20,
+            } => {
                 format!(" (eq 3.22 from a pre-run at {across} across: U = {u_max:.3e} m/s, Delta L = {delta_l:.3e} m; eq 3.20 gave {c_eq_3_20:.3e})")
             }
         }
@@ -183,7 +193,9 @@ impl SoundSpeedSource {
 }
 
 /// The diffusion problem a scene solves.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, schemars::JsonSchema)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, schemars::JsonSchema,
+)]
 #[serde(rename_all = "lowercase")]
 pub enum TransportProblem {
     /// Steady state under imposed macroscopic gradients in x and in y (section 4.2, eq 4.11):
@@ -200,7 +212,9 @@ pub enum TransportProblem {
 }
 
 /// How the advection term u . grad b of the cell problem is discretised on the particles.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, schemars::JsonSchema)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, schemars::JsonSchema,
+)]
 #[serde(rename_all = "lowercase")]
 pub enum AdvectionScheme {
     /// u_a . (grad C)_a with the kernel gradient corrected to be exact for linear fields:
@@ -258,7 +272,9 @@ pub struct CellDispersion {
 }
 
 /// How a steady diffusivity problem is solved.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, schemars::JsonSchema)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, schemars::JsonSchema,
+)]
 #[serde(rename_all = "lowercase")]
 pub enum SolveMethod {
     /// Predictor-corrector time stepping (eqs 4.5-4.8) to steady state.
@@ -359,7 +375,6 @@ pub struct MediumReport {
     pub smallest_solid: f64,
 }
 
-
 /// The permeability tensor of a periodic medium from two body-force directions at right angles:
 /// K = (nu / F) (U1 e1^T + U2 e2^T), U_j the Darcy velocity under the load along e_j.
 #[derive(Debug, Clone, Serialize, PartialEq)]
@@ -395,12 +410,31 @@ impl PermeabilityTensor {
 
     /// From the Darcy velocities `u1`, `u2` under loads of magnitude `force` along the unit
     /// vectors `e1`, `e2` (at right angles).
-    pub fn from_loads(nu: f64, force: f64, (e1, u1): ([f64; 2], [f64; 2]), (e2, u2): ([f64; 2], [f64; 2])) -> Self {
+    pub fn from_loads(
+        nu: f64,
+        force: f64,
+        (e1, u1): ([f64; 2], [f64; 2]),
+        (e2, u2): ([f64; 2], [f64; 2]),
+    ) -> Self {
         let s = nu / force;
         let k = |i: usize, j: usize| s * (u1[i] * e1[j] + u2[i] * e2[j]);
-        let t = crate::data::DStar { xx: k(0, 0), xy: k(0, 1), yx: k(1, 0), yy: k(1, 1) };
+        let t = crate::data::DStar {
+            xx: k(0, 0),
+            xy: k(0, 1),
+            yx: k(1, 0),
+            yy: k(1, 1),
+        };
         let (principal, theta_deg) = t.principal();
-        PermeabilityTensor { xx: t.xx, xy: t.xy, yx: t.yx, yy: t.yy, principal, theta_deg, asymmetry: (t.xy - t.yx).abs() / principal[0].abs(), second_load: None }
+        PermeabilityTensor {
+            xx: t.xx,
+            xy: t.xy,
+            yx: t.yx,
+            yy: t.yy,
+            principal,
+            theta_deg,
+            asymmetry: (t.xy - t.yx).abs() / principal[0].abs(),
+            second_load: None,
+        }
     }
 }
 
@@ -416,7 +450,12 @@ mod tests {
         for gamma in [0.0f64, 0.4, 1.2, 2.9] {
             let e1 = [gamma.cos(), gamma.sin()];
             let e2 = [-gamma.sin(), gamma.cos()];
-            let u = |e: [f64; 2]| [f / nu * (k[0][0] * e[0] + k[0][1] * e[1]), f / nu * (k[1][0] * e[0] + k[1][1] * e[1])];
+            let u = |e: [f64; 2]| {
+                [
+                    f / nu * (k[0][0] * e[0] + k[0][1] * e[1]),
+                    f / nu * (k[1][0] * e[0] + k[1][1] * e[1]),
+                ]
+            };
             let t = PermeabilityTensor::from_loads(nu, f, (e1, u(e1)), (e2, u(e2)));
             for (a, b) in [(t.xx, 3.0), (t.xy, 0.7), (t.yx, 0.7), (t.yy, 1.5)] {
                 assert!((a - b).abs() < 1e-12, "gamma {gamma}: {a} vs {b}");
@@ -436,10 +475,20 @@ pub fn results_by_name(v: &serde_json::Value) -> Vec<(String, serde_json::Value)
         match v {
             Value::Object(m) => {
                 for (k, x) in m {
-                    if prefix.is_empty() && matches!(k.as_str(), "recording" | "notes" | "scene") || k == "second_load" {
+                    if prefix.is_empty() && matches!(k.as_str(), "recording" | "notes" | "scene")
+                        || k == "second_load"
+                    {
                         continue;
                     }
-                    walk(&if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") }, x, out);
+                    walk(
+                        &if prefix.is_empty() {
+                            k.clone()
+                        } else {
+                            format!("{prefix}.{k}")
+                        },
+                        x,
+                        out,
+                    );
                 }
             }
             Value::Array(a) if a.len() <= 8 && a.iter().all(|x| x.is_number() || x.is_object()) => {

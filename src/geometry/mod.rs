@@ -8,8 +8,8 @@ mod shapes;
 
 pub use placement::{place_particles, Placement, PlacementSpec};
 pub use raster::{DistanceField, Raster};
-use std::sync::Arc;
 pub use shapes::{Inclusion, Shape};
+use std::sync::Arc;
 
 /// Is `p` (relative to the centre) strictly inside the shape?
 pub fn shape_inside(shape: &Shape, p: [f64; 2]) -> bool {
@@ -28,7 +28,11 @@ pub fn closest_on_shape(shape: &Shape, p: [f64; 2]) -> ([f64; 2], [f64; 2]) {
     match *shape {
         Shape::Circle { r } => {
             let d = p[0].hypot(p[1]);
-            let n = if d > 0.0 { [p[0] / d, p[1] / d] } else { [1.0, 0.0] };
+            let n = if d > 0.0 {
+                [p[0] / d, p[1] / d]
+            } else {
+                [1.0, 0.0]
+            };
             ([r * n[0], r * n[1]], n)
         }
         Shape::Ellipse { a, b, angle } => {
@@ -38,7 +42,10 @@ pub fn closest_on_shape(shape: &Shape, p: [f64; 2]) -> ([f64; 2], [f64; 2]) {
             let (nx, ny) = (qx / (a * a), qy / (b * b));
             let nn = nx.hypot(ny);
             let (nx, ny) = (nx / nn, ny / nn);
-            ([c * qx - s * qy, s * qx + c * qy], [c * nx - s * ny, s * nx + c * ny])
+            (
+                [c * qx - s * qy, s * qx + c * qy],
+                [c * nx - s * ny, s * nx + c * ny],
+            )
         }
     }
 }
@@ -47,7 +54,10 @@ pub fn closest_on_shape(shape: &Shape, p: [f64; 2]) -> ([f64; 2], [f64; 2]) {
 /// inside or outside, by the curvature-centre iteration (converges in a few steps).
 fn closest_on_ellipse(a: f64, b: f64, px: f64, py: f64) -> (f64, f64) {
     let (ax, ay) = (px.abs(), py.abs());
-    let (mut tx, mut ty) = (std::f64::consts::FRAC_1_SQRT_2, std::f64::consts::FRAC_1_SQRT_2);
+    let (mut tx, mut ty) = (
+        std::f64::consts::FRAC_1_SQRT_2,
+        std::f64::consts::FRAC_1_SQRT_2,
+    );
     for _ in 0..6 {
         let (x, y) = (a * tx, b * ty);
         let ex = (a * a - b * b) * tx * tx * tx / a;
@@ -123,7 +133,11 @@ impl Surfaces {
             Surface::Wall { .. } | Surface::Raster => [0, 0],
             Surface::Inclusion(inc) => {
                 let ix = ((pb[0] - inc.centre[0]) / self.lx).round() as i32;
-                let iy = if self.periodic_y { ((pb[1] - inc.centre[1]) / self.ly).round() as i32 } else { 0 };
+                let iy = if self.periodic_y {
+                    ((pb[1] - inc.centre[1]) / self.ly).round() as i32
+                } else {
+                    0
+                };
                 [ix, iy]
             }
         }
@@ -136,24 +150,41 @@ impl Surfaces {
         match self.list[s] {
             Surface::Wall { y, up, .. } => {
                 let n = if up { [0.0, 1.0] } else { [0.0, -1.0] };
-                TangentFrame { foot: [pa[0], y], n, da: (pa[1] - y) * n[1] }
+                TangentFrame {
+                    foot: [pa[0], y],
+                    n,
+                    da: (pa[1] - y) * n[1],
+                }
             }
             Surface::Inclusion(inc) => {
-                let c = [inc.centre[0] + image[0] as f64 * self.lx, inc.centre[1] + image[1] as f64 * self.ly];
+                let c = [
+                    inc.centre[0] + image[0] as f64 * self.lx,
+                    inc.centre[1] + image[1] as f64 * self.ly,
+                ];
                 let rel = [pa[0] - c[0], pa[1] - c[1]];
                 let (q, n) = closest_on_shape(&inc.shape, rel);
                 let da = (rel[0] - q[0]) * n[0] + (rel[1] - q[1]) * n[1];
-                TangentFrame { foot: [c[0] + q[0], c[1] + q[1]], n, da }
+                TangentFrame {
+                    foot: [c[0] + q[0], c[1] + q[1]],
+                    n,
+                    da,
+                }
             }
             Surface::Raster => {
                 let (da, n) = self.raster_field().sample(pa);
-                TangentFrame { foot: [pa[0] - da * n[0], pa[1] - da * n[1]], n, da }
+                TangentFrame {
+                    foot: [pa[0] - da * n[0], pa[1] - da * n[1]],
+                    n,
+                    da,
+                }
             }
         }
     }
 
     fn raster_field(&self) -> &DistanceField {
-        self.field.as_deref().expect("a pixel medium's surfaces carry its distance field")
+        self.field
+            .as_deref()
+            .expect("a pixel medium's surfaces carry its distance field")
     }
 
     /// (d_a, d_B) of eq 3.40 for the boundary particle at `pb` of surface `s`, given the fluid
@@ -162,7 +193,14 @@ impl Surfaces {
     /// particle itself lies behind another wall (the far side of a throat), and the tangent line
     /// through the foot of its own normal serves instead.
     #[inline(always)]
-    pub fn pair_distances(&self, s: usize, f: &TangentFrame, pa: [f64; 2], pb: [f64; 2], da_min: f64) -> (f64, f64) {
+    pub fn pair_distances(
+        &self,
+        s: usize,
+        f: &TangentFrame,
+        pa: [f64; 2],
+        pb: [f64; 2],
+        da_min: f64,
+    ) -> (f64, f64) {
         let db = f.depth(pb);
         if matches!(self.list[s], Surface::Raster) && db < -f.da.max(da_min) {
             let (phi_b, n) = self.raster_field().sample(pb);
@@ -178,7 +216,13 @@ impl Surfaces {
     /// frame, i.e. minimum-imaged), (d_a, d_B): the normal distance of the fluid particle to the
     /// surface, and of the boundary particle to the tangent line at the foot of that normal.
     #[inline]
-    pub fn tangent_distances(&self, s: usize, pa: [f64; 2], pb: [f64; 2], da_min: f64) -> (f64, f64) {
+    pub fn tangent_distances(
+        &self,
+        s: usize,
+        pa: [f64; 2],
+        pb: [f64; 2],
+        da_min: f64,
+    ) -> (f64, f64) {
         let f = self.tangent_frame(s, self.image_of(s, pb), pa);
         self.pair_distances(s, &f, pa, pb, da_min)
     }
@@ -187,17 +231,34 @@ impl Surfaces {
     /// particle at `pa` moving at `ua` (eq 3.40, relative to the wall velocity for moving
     /// walls), with d_a bounded below by `da_min` (eq 3.41: sqrt(3)/4 dx).
     #[inline(always)]
-    pub fn boundary_velocity(&self, s: usize, pa: [f64; 2], pb: [f64; 2], ua: [f64; 2], da_min: f64) -> [f64; 2] {
+    pub fn boundary_velocity(
+        &self,
+        s: usize,
+        pa: [f64; 2],
+        pb: [f64; 2],
+        ua: [f64; 2],
+        da_min: f64,
+    ) -> [f64; 2] {
         let (da, db) = self.tangent_distances(s, pa, pb, da_min);
         self.extrapolated_velocity(s, da, db, ua, da_min)
     }
 
     /// Eq 3.40 from the tangent-line distances: u_B = u_w - (d_B / max(d_a, da_min)) (u_a - u_w).
     #[inline(always)]
-    pub fn extrapolated_velocity(&self, s: usize, da: f64, db: f64, ua: [f64; 2], da_min: f64) -> [f64; 2] {
+    pub fn extrapolated_velocity(
+        &self,
+        s: usize,
+        da: f64,
+        db: f64,
+        ua: [f64; 2],
+        da_min: f64,
+    ) -> [f64; 2] {
         let ratio = db / da.max(da_min);
         let uw = self.velocity(s);
-        [uw[0] - ratio * (ua[0] - uw[0]), uw[1] - ratio * (ua[1] - uw[1])]
+        [
+            uw[0] - ratio * (ua[0] - uw[0]),
+            uw[1] - ratio * (ua[1] - uw[1]),
+        ]
     }
 
     /// Signed distance from `p` to the nearest solid (positive in the fluid).
@@ -240,10 +301,17 @@ mod tests {
 
     #[test]
     fn closest_point_on_ellipse_is_orthogonal_and_on_the_curve() {
-        let shape = Shape::Ellipse { a: 2.0, b: 0.7, angle: 0.6 };
+        let shape = Shape::Ellipse {
+            a: 2.0,
+            b: 0.7,
+            angle: 0.6,
+        };
         for k in 0..50 {
             let t = k as f64 * 0.37;
-            let p = [3.0 * t.cos() * (0.2 + (k % 5) as f64 * 0.3), 2.0 * t.sin() * (0.1 + (k % 3) as f64 * 0.5)];
+            let p = [
+                3.0 * t.cos() * (0.2 + (k % 5) as f64 * 0.3),
+                2.0 * t.sin() * (0.1 + (k % 3) as f64 * 0.5),
+            ];
             let (q, n) = closest_on_shape(&shape, p);
             // on the curve
             let (s, c) = 0.6f64.sin_cos();
@@ -252,14 +320,33 @@ mod tests {
             // p - q parallel to the normal
             let d = [p[0] - q[0], p[1] - q[1]];
             let cross = d[0] * n[1] - d[1] * n[0];
-            assert!(cross.abs() < 1e-7 * (1.0 + d[0].hypot(d[1])), "k={k} cross={cross}");
+            assert!(
+                cross.abs() < 1e-7 * (1.0 + d[0].hypot(d[1])),
+                "k={k} cross={cross}"
+            );
         }
     }
 
     #[test]
     fn tangent_distances_for_circle_and_wall() {
-        let inc = Inclusion { centre: [0.5, 0.5], shape: Shape::Circle { r: 0.2 } };
-        let s = Surfaces { list: vec![Surface::Inclusion(inc), Surface::Wall { y: 0.0, up: true, u: 0.0 }], lx: 1.0, ly: 1.0, periodic_y: true, field: None };
+        let inc = Inclusion {
+            centre: [0.5, 0.5],
+            shape: Shape::Circle { r: 0.2 },
+        };
+        let s = Surfaces {
+            list: vec![
+                Surface::Inclusion(inc),
+                Surface::Wall {
+                    y: 0.0,
+                    up: true,
+                    u: 0.0,
+                },
+            ],
+            lx: 1.0,
+            ly: 1.0,
+            periodic_y: true,
+            field: None,
+        };
         // fluid particle right of the circle, boundary particle 0.05 inside on the axis
         let (da, db) = s.tangent_distances(0, [0.8, 0.5], [0.65, 0.5], 0.0);
         assert!((da - 0.1).abs() < 1e-12 && (db - 0.05).abs() < 1e-12);

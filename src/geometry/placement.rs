@@ -3,9 +3,9 @@
 //! kernel supports; masses from contributing volumes.
 
 use super::{shape_inside, DistanceField, Inclusion, Shape, Surface, Surfaces};
-use std::sync::Arc;
 use crate::particles::{Particles, FLUID};
 use std::f64::consts::PI;
+use std::sync::Arc;
 
 pub struct Placement {
     pub particles: Particles,
@@ -75,21 +75,36 @@ pub fn place_particles(scene: &PlacementSpec) -> Placement {
         }
         let surfaces = Surfaces {
             list: vec![
-                Surface::Wall { y: 0.0, up: true, u: 0.0 },
-                Surface::Wall { y: ly, up: false, u: scene.wall_velocity },
+                Surface::Wall {
+                    y: 0.0,
+                    up: true,
+                    u: 0.0,
+                },
+                Surface::Wall {
+                    y: ly,
+                    up: false,
+                    u: scene.wall_velocity,
+                },
             ],
             lx,
             ly,
             periodic_y: false,
             field: None,
         };
-        return Placement { particles: p, surfaces };
+        return Placement {
+            particles: p,
+            surfaces,
+        };
     }
 
     let surfaces = Surfaces {
         list: match scene.raster {
             Some(_) => vec![Surface::Raster],
-            None => scene.inclusions.iter().map(|&i| Surface::Inclusion(i)).collect(),
+            None => scene
+                .inclusions
+                .iter()
+                .map(|&i| Surface::Inclusion(i))
+                .collect(),
         },
         lx,
         ly,
@@ -114,7 +129,13 @@ pub fn place_particles(scene: &PlacementSpec) -> Placement {
             let pos = [(i as f64 + off) * dxx, (j as f64 + 0.5) * dy];
             // Keep half a layer clear of the first boundary layer, which sits on the surface.
             let phi = surfaces.signed_distance(pos);
-            if phi >= if fluid_only || (raster && composite) { 0.0 } else { 0.5 * layer } {
+            if phi
+                >= if fluid_only || (raster && composite) {
+                    0.0
+                } else {
+                    0.5 * layer
+                }
+            {
                 p.push(pos[0], pos[1], m, rho0, FLUID);
             } else if raster && !fluid_only && phi >= -depth {
                 solid_nodes.push(pos);
@@ -126,7 +147,12 @@ pub fn place_particles(scene: &PlacementSpec) -> Placement {
         p.push(pos[0], pos[1], m, rho0, 0);
     }
 
-    for (s, inc) in scene.inclusions.iter().enumerate().filter(|_| !fluid_only && !raster) {
+    for (s, inc) in scene
+        .inclusions
+        .iter()
+        .enumerate()
+        .filter(|_| !fluid_only && !raster)
+    {
         let pts = match inc.shape {
             Shape::Circle { r } => circle_layers(r, dx, layer, depth),
             shape => curve_layers(&shape, dx, layer, depth),
@@ -137,7 +163,10 @@ pub fn place_particles(scene: &PlacementSpec) -> Placement {
             p.push(x, y, rho0 * vol, rho0, s as u32);
         }
     }
-    Placement { particles: p, surfaces }
+    Placement {
+        particles: p,
+        surfaces,
+    }
 }
 
 /// Wraps into [0, l): `rem_euclid` alone can round a tiny negative value up to l.
@@ -244,7 +273,14 @@ mod tests {
 
     #[test]
     fn square_lattice_particles_represent_the_cell() {
-        let scene = load_scene("square-lattice", &["resolution.length=\"cell\"".into(), "resolution.across=40".into()]).unwrap();
+        let scene = load_scene(
+            "square-lattice",
+            &[
+                "resolution.length=\"cell\"".into(),
+                "resolution.across=40".into(),
+            ],
+        )
+        .unwrap();
         let pl = place_particles(&scene.placement());
         let p = &pl.particles;
         assert!(p.n_fluid > 0 && p.n_boundary() > 0);
@@ -254,7 +290,10 @@ mod tests {
         // fluid volume close to the nominal pore volume, less about half a layer along the perimeter
         let vf: f64 = p.mass[..p.n_fluid].iter().sum::<f64>() / scene.rho0;
         let n_rep = vf / scene.cell_area();
-        assert!((n_rep - scene.nominal_porosity).abs() < 0.04, "represented {n_rep}");
+        assert!(
+            (n_rep - scene.nominal_porosity).abs() < 0.04,
+            "represented {n_rep}"
+        );
         // boundary volume of each layer ring matches its annulus
         let vb: f64 = p.mass[p.n_fluid..].iter().sum::<f64>() / scene.rho0;
         let r = match scene.inclusions[0].shape {
@@ -266,17 +305,26 @@ mod tests {
         let outer = r + 0.5 * layer;
         let inner = (r + 0.5 * layer - depth_layers * layer).max(0.0);
         let annulus = PI * (outer * outer - inner * inner);
-        assert!((vb / annulus - 1.0).abs() < 0.02, "boundary volume {vb} vs {annulus}");
+        assert!(
+            (vb / annulus - 1.0).abs() < 0.02,
+            "boundary volume {vb} vs {annulus}"
+        );
     }
 
     #[test]
     fn ellipse_layers_stay_inside_and_at_their_depth() {
-        let shape = Shape::Ellipse { a: 1.0, b: 0.5, angle: 0.3 };
+        let shape = Shape::Ellipse {
+            a: 1.0,
+            b: 0.5,
+            angle: 0.3,
+        };
         let pts = curve_layers(&shape, 0.05, 0.05 * 0.866, 0.6);
         assert!(pts.len() > 100);
         for (q, _) in &pts {
             let scaled = [q[0] * 0.999, q[1] * 0.999];
-            assert!(shape_inside(&shape, scaled) || shape_inside(&shape, [q[0] * 0.99, q[1] * 0.99]));
+            assert!(
+                shape_inside(&shape, scaled) || shape_inside(&shape, [q[0] * 0.99, q[1] * 0.99])
+            );
         }
     }
 }

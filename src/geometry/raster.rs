@@ -31,14 +31,24 @@ pub struct Components {
 
 impl Raster {
     /// From a picture's rows, row 0 at the top, as images store them.
-    pub fn from_top_rows(nx: usize, ny: usize, pixel: f64, solid_at: impl Fn(usize, usize) -> bool) -> Self {
+    pub fn from_top_rows(
+        nx: usize,
+        ny: usize,
+        pixel: f64,
+        solid_at: impl Fn(usize, usize) -> bool,
+    ) -> Self {
         let mut solid = vec![false; nx * ny];
         for j in 0..ny {
             for i in 0..nx {
                 solid[j * nx + i] = solid_at(i, ny - 1 - j);
             }
         }
-        Raster { nx, ny, solid, pixel }
+        Raster {
+            nx,
+            ny,
+            solid,
+            pixel,
+        }
     }
 
     /// Rows top first (for writing a picture).
@@ -63,7 +73,12 @@ impl Raster {
                 solid[j * nx + i] = self.solid[sj * self.nx + si];
             }
         }
-        Raster { nx, ny, solid, pixel: self.pixel }
+        Raster {
+            nx,
+            ny,
+            solid,
+            pixel: self.pixel,
+        }
     }
 
     /// Connected parts of the solid (`solid = true`, 8-connected) or of the pore (4-connected:
@@ -79,7 +94,16 @@ impl Raster {
         let mut offset = vec![(0i32, 0i32); n];
         let (mut size, mut wraps) = (Vec::new(), Vec::new());
         let steps: &[(i64, i64)] = if eight {
-            &[(1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (1, -1), (-1, 1), (-1, -1)]
+            &[
+                (1, 0),
+                (-1, 0),
+                (0, 1),
+                (0, -1),
+                (1, 1),
+                (1, -1),
+                (-1, 1),
+                (-1, -1),
+            ]
         } else {
             &[(1, 0), (-1, 0), (0, 1), (0, -1)]
         };
@@ -141,7 +165,11 @@ impl Raster {
         let to_pore = squared_distance_to(self, false);
         (0..self.solid.len())
             .map(|k| {
-                let d = if self.solid[k] { -(to_pore[k].sqrt() - 0.5) } else { to_solid[k].sqrt() - 0.5 };
+                let d = if self.solid[k] {
+                    -(to_pore[k].sqrt() - 0.5)
+                } else {
+                    to_solid[k].sqrt() - 0.5
+                };
                 d * self.pixel
             })
             .collect()
@@ -225,7 +253,11 @@ fn squared_distance_to(r: &Raster, solid: bool) -> Vec<f64> {
     let mut out = vec![0.0; ny.max(nx)];
     for i in 0..nx {
         for j in 0..ny {
-            line[j] = if r.solid[j * nx + i] == solid { 0.0 } else { f64::INFINITY };
+            line[j] = if r.solid[j * nx + i] == solid {
+                0.0
+            } else {
+                f64::INFINITY
+            };
         }
         periodic_dt(&line[..ny], &mut out[..ny]);
         for j in 0..ny {
@@ -307,7 +339,13 @@ impl DistanceField {
                 [gx, gy]
             })
             .collect();
-        DistanceField { nx, ny, pixel, phi, grad }
+        DistanceField {
+            nx,
+            ny,
+            pixel,
+            phi,
+            grad,
+        }
     }
 
     pub fn shared(self) -> Arc<Self> {
@@ -326,8 +364,18 @@ impl DistanceField {
         let i1 = (i0 + 1) % self.nx;
         let j1 = (j0 + 1) % self.ny;
         (
-            [j0 * self.nx + i0, j0 * self.nx + i1, j1 * self.nx + i0, j1 * self.nx + i1],
-            [(1.0 - tx) * (1.0 - ty), tx * (1.0 - ty), (1.0 - tx) * ty, tx * ty],
+            [
+                j0 * self.nx + i0,
+                j0 * self.nx + i1,
+                j1 * self.nx + i0,
+                j1 * self.nx + i1,
+            ],
+            [
+                (1.0 - tx) * (1.0 - ty),
+                tx * (1.0 - ty),
+                (1.0 - tx) * ty,
+                tx * ty,
+            ],
         )
     }
 
@@ -349,7 +397,11 @@ impl DistanceField {
             g[1] += w[c] * self.grad[k[c]][1];
         }
         let gn = g[0].hypot(g[1]);
-        let n = if gn > 0.0 { [g[0] / gn, g[1] / gn] } else { [1.0, 0.0] };
+        let n = if gn > 0.0 {
+            [g[0] / gn, g[1] / gn]
+        } else {
+            [1.0, 0.0]
+        };
         (d, n)
     }
 }
@@ -376,7 +428,8 @@ pub fn random_disks(size: usize, porosity: f64, radius_px: f64, seed: u64) -> Ra
                 if x * x + y * y >= r2 {
                     continue;
                 }
-                let k = (py.rem_euclid(size as i64) as usize) * size + px.rem_euclid(size as i64) as usize;
+                let k = (py.rem_euclid(size as i64) as usize) * size
+                    + px.rem_euclid(size as i64) as usize;
                 // (every disk whole: stopping inside one left a one-pixel arc of solid)
                 if !solid[k] {
                     solid[k] = true;
@@ -385,7 +438,12 @@ pub fn random_disks(size: usize, porosity: f64, radius_px: f64, seed: u64) -> Ra
             }
         }
     }
-    Raster { nx: size, ny: size, solid, pixel: 1.0 }
+    Raster {
+        nx: size,
+        ny: size,
+        solid,
+        pixel: 1.0,
+    }
 }
 
 /// The report's arrays of circles rasterised (a pixel is solid when its centre is inside):
@@ -395,7 +453,11 @@ pub fn circle_array(size: usize, porosity: f64, staggered: bool) -> Raster {
     let n = size as f64;
     let per_cell = if staggered { 2.0 } else { 1.0 };
     let r = ((1.0 - porosity) * n * n / (per_cell * std::f64::consts::PI)).sqrt();
-    let centres: &[[f64; 2]] = if staggered { &[[0.0, 0.0], [0.5, 0.5]] } else { &[[0.5, 0.5]] };
+    let centres: &[[f64; 2]] = if staggered {
+        &[[0.0, 0.0], [0.5, 0.5]]
+    } else {
+        &[[0.5, 0.5]]
+    };
     let mut solid = vec![false; size * size];
     for j in 0..size {
         for i in 0..size {
@@ -408,7 +470,12 @@ pub fn circle_array(size: usize, porosity: f64, staggered: bool) -> Raster {
             });
         }
     }
-    Raster { nx: size, ny: size, solid, pixel: 1.0 }
+    Raster {
+        nx: size,
+        ny: size,
+        solid,
+        pixel: 1.0,
+    }
 }
 
 /// One ellipse per square cell (section 3.4.2.3) rasterised: semi-axes a = aspect b, major
@@ -428,7 +495,12 @@ pub fn ellipse_array(size: usize, porosity: f64, aspect: f64, angle: f64) -> Ras
             solid[j * size + i] = (u / a).powi(2) + (v / b).powi(2) < 1.0;
         }
     }
-    Raster { nx: size, ny: size, solid, pixel: 1.0 }
+    Raster {
+        nx: size,
+        ny: size,
+        solid,
+        pixel: 1.0,
+    }
 }
 
 /// PCG-XSH-RR 64/32 (O'Neill 2014).
@@ -442,7 +514,9 @@ impl Pcg {
     }
     fn next_u32(&mut self) -> u32 {
         let old = self.0;
-        self.0 = old.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
+        self.0 = old
+            .wrapping_mul(6_364_136_223_846_793_005)
+            .wrapping_add(1_442_695_040_888_963_407);
         let xorshifted = (((old >> 18) ^ old) >> 27) as u32;
         xorshifted.rotate_right((old >> 59) as u32)
     }
@@ -511,9 +585,14 @@ mod tests {
         for k in 0..720 {
             let t = k as f64 * std::f64::consts::PI / 360.0;
             for d in [1.0, 3.0, 6.0] {
-                let p = [0.5 + (r + d) * t.cos() / n as f64, 0.5 + (r + d) * t.sin() / n as f64];
+                let p = [
+                    0.5 + (r + d) * t.cos() / n as f64,
+                    0.5 + (r + d) * t.sin() / n as f64,
+                ];
                 let (_, nrm) = f.sample(p);
-                let a = (nrm[1].atan2(nrm[0]) - t + std::f64::consts::PI).rem_euclid(2.0 * std::f64::consts::PI) - std::f64::consts::PI;
+                let a = (nrm[1].atan2(nrm[0]) - t + std::f64::consts::PI)
+                    .rem_euclid(2.0 * std::f64::consts::PI)
+                    - std::f64::consts::PI;
                 worst_angle = worst_angle.max(a.abs());
             }
         }
@@ -528,7 +607,9 @@ mod tests {
         assert_eq!(c.size.len(), 1);
         assert_eq!(c.wraps[0], [true, false]);
         // a closed box of pore inside solid: a part that spans nothing
-        let boxed = Raster::from_top_rows(20, 20, 1.0, |i, j| !(3..8).contains(&i) || !(3..8).contains(&j) || (i + j) % 50 == 0);
+        let boxed = Raster::from_top_rows(20, 20, 1.0, |i, j| {
+            !(3..8).contains(&i) || !(3..8).contains(&j) || (i + j) % 50 == 0
+        });
         let c = boxed.components(false);
         assert_eq!(c.size, vec![25]);
         assert_eq!(c.wraps[0], [false, false]);
@@ -558,7 +639,10 @@ mod tests {
         let m = r.mirrored();
         assert_eq!((m.nx, m.ny), (8, 6));
         // the top-left solid pixel reflects about the sample's edges
-        let solid: Vec<(usize, usize)> = (0..48).filter(|&k| m.solid[k]).map(|k| (k % 8, k / 8)).collect();
+        let solid: Vec<(usize, usize)> = (0..48)
+            .filter(|&k| m.solid[k])
+            .map(|k| (k % 8, k / 8))
+            .collect();
         // (the sample's top row is row j = 2 from the bottom; its reflection is row 3)
         assert_eq!(solid, vec![(0, 2), (7, 2), (0, 3), (7, 3)]);
     }

@@ -6,9 +6,15 @@ use std::f64::consts::PI;
 /// The shape of one inclusion.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub enum Shape {
-    Circle { r: f64 },
+    Circle {
+        r: f64,
+    },
     /// Semi-axes a >= b, major axis at `angle` radians from +x.
-    Ellipse { a: f64, b: f64, angle: f64 },
+    Ellipse {
+        a: f64,
+        b: f64,
+        angle: f64,
+    },
 }
 
 impl Shape {

@@ -42,7 +42,9 @@ pub trait Kernel: Copy + Send + Sync + 'static {
 }
 
 /// The kernel a scene asks for.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, schemars::JsonSchema)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, schemars::JsonSchema,
+)]
 #[serde(rename_all = "lowercase")]
 pub enum KernelKind {
     /// Quintic spline, eq 3.44 (the report's choice, support 3h).
@@ -131,7 +133,10 @@ mod tests {
         for kind in ALL {
             let h = 1.7e-5;
             let integral = radial_integral(kind, h, |r| kind.w(r, h));
-            assert!((integral - 1.0).abs() < 1e-6, "{kind:?}: integral of W = {integral}");
+            assert!(
+                (integral - 1.0).abs() < 1e-6,
+                "{kind:?}: integral of W = {integral}"
+            );
         }
     }
 
@@ -168,7 +173,10 @@ mod tests {
                 }
             }
             assert!((s0 - 1.0).abs() < 2e-3, "{kind:?}: partition of unity {s0}");
-            assert!(sx.abs() < 2e-3 && sy.abs() < 2e-3, "{kind:?}: first moment ({sx}, {sy})");
+            assert!(
+                sx.abs() < 2e-3 && sy.abs() < 2e-3,
+                "{kind:?}: first moment ({sx}, {sy})"
+            );
         }
     }
 
@@ -194,7 +202,11 @@ mod tests {
             for k in 0..=130 {
                 let q = k as f64 * K::SUPPORT / 120.0;
                 let (f, df) = K::f_df(q);
-                assert!((f - K::f(q)).abs() <= 1e-12 * K::f(0.0) && (df - K::df(q)).abs() <= 1e-12 * K::f(0.0), "q = {q}");
+                assert!(
+                    (f - K::f(q)).abs() <= 1e-12 * K::f(0.0)
+                        && (df - K::df(q)).abs() <= 1e-12 * K::f(0.0),
+                    "q = {q}"
+                );
             }
         }
         check::<QuinticSpline>();

@@ -29,6 +29,9 @@ impl Kernel for QuinticSpline {
             x2 * x2
         };
         let (a4, b4, c4) = (p4(a), p4(b), p4(c));
-        (a4 * a - 6.0 * b4 * b + 15.0 * c4 * c, -5.0 * (a4 - 6.0 * b4 + 15.0 * c4))
+        (
+            a4 * a - 6.0 * b4 * b + 15.0 * c4 * c,
+            -5.0 * (a4 - 6.0 * b4 + 15.0 * c4),
+        )
     }
 }

@@ -87,7 +87,8 @@ pub fn concentration_rates<K: Kernel>(
             return None;
         }
         let r = r2.sqrt();
-        let k = mass[b] * (rho[a] + rho[b]) * d0 * r * K::dw_dr(r, h) / (rho[a] * rho[b] * (r2 + eta2));
+        let k =
+            mass[b] * (rho[a] + rho[b]) * d0 * r * K::dw_dr(r, h) / (rho[a] * rho[b] * (r2 + eta2));
         Some((k, dx, dy, raw_x, raw_y))
     };
     // Near a wall the solid cuts the kernel and eq 4.2 diffuses along the wall too slowly:
@@ -115,34 +116,43 @@ pub fn concentration_rates<K: Kernel>(
     // Only the cells the plume has reached, and their neighbours, have rates worth computing:
     // the pair loops run over that window of cells (the others get 0).
     let [(i0, i1), (j0, j1)] = reached_window(c);
-    out.par_chunks_mut(nc).enumerate().with_min_len(64).for_each(|(a, row)| {
-        row.iter_mut().for_each(|v| *v = 0.0);
-        let ca = &vals[a * nc..(a + 1) * nc];
-        for &b in neighbors.fluid_of(a, n_fluid) {
-            let b = b as usize;
-            let Some((k, dx, dy, raw_x, raw_y)) = pair(a, b) else { continue };
-            let k = k * 0.5 * (f[a] + f[b]);
-            // the image of b lies in the cell offset (sx, sy) from a's
-            let sx = ((raw_x - dx) / domain.lx).round() as i64;
-            let sy = if domain.periodic_y { ((raw_y - dy) / domain.ly).round() as i64 } else { 0 };
-            let cb = &vals[b * nc..(b + 1) * nc];
-            if sx == 0 && sy == 0 {
-                for j in j0..j1 {
-                    for q in ni * j + i0..ni * j + i1 {
-                        row[q] += k * (ca[q] - cb[q]);
+    out.par_chunks_mut(nc)
+        .enumerate()
+        .with_min_len(64)
+        .for_each(|(a, row)| {
+            row.iter_mut().for_each(|v| *v = 0.0);
+            let ca = &vals[a * nc..(a + 1) * nc];
+            for &b in neighbors.fluid_of(a, n_fluid) {
+                let b = b as usize;
+                let Some((k, dx, dy, raw_x, raw_y)) = pair(a, b) else {
+                    continue;
+                };
+                let k = k * 0.5 * (f[a] + f[b]);
+                // the image of b lies in the cell offset (sx, sy) from a's
+                let sx = ((raw_x - dx) / domain.lx).round() as i64;
+                let sy = if domain.periodic_y {
+                    ((raw_y - dy) / domain.ly).round() as i64
+                } else {
+                    0
+                };
+                let cb = &vals[b * nc..(b + 1) * nc];
+                if sx == 0 && sy == 0 {
+                    for j in j0..j1 {
+                        for q in ni * j + i0..ni * j + i1 {
+                            row[q] += k * (ca[q] - cb[q]);
+                        }
                     }
-                }
-            } else {
-                for j in j0..j1 {
-                    let jb = (j as i64 + sy).rem_euclid(nj as i64) as usize;
-                    for i in i0..i1 {
-                        let ib = (i as i64 + sx).rem_euclid(ni as i64) as usize;
-                        row[i + ni * j] += k * (ca[i + ni * j] - cb[ib + ni * jb]);
+                } else {
+                    for j in j0..j1 {
+                        let jb = (j as i64 + sy).rem_euclid(nj as i64) as usize;
+                        for i in i0..i1 {
+                            let ib = (i as i64 + sx).rem_euclid(ni as i64) as usize;
+                            row[i + ni * j] += k * (ca[i + ni * j] - cb[ib + ni * jb]);
+                        }
                     }
                 }
             }
-        }
-    });
+        });
 }
 
 /// The cells [i0, i1) x [j0, j1) holding solute (see the floor below), widened by one cell each way (an
@@ -180,7 +190,10 @@ mod tests {
 
     #[test]
     fn shifting_a_row_moves_values_one_cell_downstream() {
-        let mut c = CellValues { cells: [4, 1], values: vec![1.0, 2.0, 3.0, 4.0] };
+        let mut c = CellValues {
+            cells: [4, 1],
+            values: vec![1.0, 2.0, 3.0, 4.0],
+        };
         c.shift_row(0, 1, 0);
         assert_eq!(c.values, [4.0, 1.0, 2.0, 3.0]);
         c.shift_row(0, -1, 0);
@@ -193,11 +206,20 @@ mod tests {
         let mut v = vec![0.0; 16];
         v[3] = 1.0;
         v[8 + 4] = 0.5;
-        let c = CellValues { cells: [8, 1], values: v };
+        let c = CellValues {
+            cells: [8, 1],
+            values: v,
+        };
         assert_eq!(reached_window(&c), [(2, 6), (0, 1)]);
         // a plume touching the first cell takes the whole axis
         let mut v = vec![0.0; 16];
         v[0] = 1.0;
-        assert_eq!(reached_window(&CellValues { cells: [8, 1], values: v }), [(0, 8), (0, 1)]);
+        assert_eq!(
+            reached_window(&CellValues {
+                cells: [8, 1],
+                values: v
+            }),
+            [(0, 8), (0, 1)]
+        );
     }
 }

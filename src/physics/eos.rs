@@ -19,7 +19,9 @@ impl Eos {
             EosKind::Linear => self.c2 * (rho - self.p_zero_density),
             EosKind::Offset => self.c2 * (rho - self.rho0),
             // eq 3.17 with p0 = c^2 rho0 / gamma, so that dp/drho = c^2 at rho0
-            EosKind::Tait => self.c2 * self.rho0 / self.gamma * ((rho / self.rho0).powf(self.gamma) - 1.0),
+            EosKind::Tait => {
+                self.c2 * self.rho0 / self.gamma * ((rho / self.rho0).powf(self.gamma) - 1.0)
+            }
         }
     }
 }

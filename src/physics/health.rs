@@ -16,7 +16,17 @@ pub struct Health {
     pub min_separation: f64,
 }
 
-pub fn health<K: Kernel>(x: &[f64], y: &[f64], vx: &[f64], vy: &[f64], n_fluid: usize, neighbors: &NeighborList, domain: Domain, h: f64, dx: f64) -> Health {
+pub fn health<K: Kernel>(
+    x: &[f64],
+    y: &[f64],
+    vx: &[f64],
+    vy: &[f64],
+    n_fluid: usize,
+    neighbors: &NeighborList,
+    domain: Domain,
+    h: f64,
+    dx: f64,
+) -> Health {
     use nalgebra::{Matrix6, Vector6};
     let support = K::SUPPORT * h;
     let (mut sum2, mut umax2, mut dmin2) = (0.0f64, 0.0f64, f64::INFINITY);
@@ -51,6 +61,10 @@ pub fn health<K: Kernel>(x: &[f64], y: &[f64], vx: &[f64], vy: &[f64], n_fluid: 
     let rms = (sum2 / n_fluid.max(1) as f64).sqrt();
     Health {
         velocity_noise: if umax2 > 0.0 { rms / umax2.sqrt() } else { 0.0 },
-        min_separation: if dmin2.is_finite() { dmin2.sqrt() / dx } else { f64::INFINITY },
+        min_separation: if dmin2.is_finite() {
+            dmin2.sqrt() / dx
+        } else {
+            f64::INFINITY
+        },
     }
 }

@@ -5,8 +5,8 @@
 //! the same pair geometry, and fusing them halves the passes over the neighbour lists.
 
 pub mod concentration;
-mod health;
 mod eos;
+mod health;
 mod rates;
 mod shifting;
 

@@ -49,12 +49,24 @@ pub struct Rates {
 
 impl Rates {
     pub fn resize(&mut self, n: usize) {
-        for v in [&mut self.ax, &mut self.ay, &mut self.drho, &mut self.fbx, &mut self.fby] {
+        for v in [
+            &mut self.ax,
+            &mut self.ay,
+            &mut self.drho,
+            &mut self.fbx,
+            &mut self.fby,
+        ] {
             v.resize(n, 0.0);
         }
     }
     pub fn permute(&mut self, perm: &[u32]) {
-        for v in [&mut self.ax, &mut self.ay, &mut self.drho, &mut self.fbx, &mut self.fby] {
+        for v in [
+            &mut self.ax,
+            &mut self.ay,
+            &mut self.drho,
+            &mut self.fbx,
+            &mut self.fby,
+        ] {
             let out: Vec<f64> = perm.iter().map(|&i| v[i as usize]).collect();
             *v = out;
         }
@@ -64,7 +76,12 @@ impl Rates {
 /// Evaluates eqs 3.23 and 3.35 for every particle, and with `shifting` the sums particle
 /// shifting needs (same pairs, same midpoint). Each particle sums its own interactions in
 /// neighbour-list order, so the result does not depend on the thread count.
-pub fn compute_rates<K: Kernel>(inp: &RateInputs, out: &mut Rates, want_drag: bool, shifting: bool) {
+pub fn compute_rates<K: Kernel>(
+    inp: &RateInputs,
+    out: &mut Rates,
+    want_drag: bool,
+    shifting: bool,
+) {
     if shifting {
         compute_rates_with::<K, true>(inp, out, want_drag)
     } else {
@@ -75,15 +92,32 @@ pub fn compute_rates<K: Kernel>(inp: &RateInputs, out: &mut Rates, want_drag: bo
 // One function of ~145 lines on purpose: a single pass over the neighbour lists computes the
 // continuity and momentum sums, the wall velocities of eqs 3.40-3.41 and the shifting sums;
 // split into passes it walks the pairs again (a separate shifting pass cost +180% per step).
-fn compute_rates_with<K: Kernel, const SHIFT: bool>(inp: &RateInputs, out: &mut Rates, want_drag: bool) {
+fn compute_rates_with<K: Kernel, const SHIFT: bool>(
+    inp: &RateInputs,
+    out: &mut Rates,
+    want_drag: bool,
+) {
     use super::shifting::ShiftSums;
     let n = inp.x.len();
     out.resize(n);
     let eos = inp.eos;
     out.pack.resize(n, [0.0; 8]);
-    out.pack.par_iter_mut().enumerate().with_min_len(1024).for_each(|(i, q)| {
-        *q = [inp.x[i], inp.y[i], inp.vx[i], inp.vy[i], inp.mass[i], 1.0 / inp.rho[i], eos.pressure(inp.rho[i]), inp.rho[i]];
-    });
+    out.pack
+        .par_iter_mut()
+        .enumerate()
+        .with_min_len(1024)
+        .for_each(|(i, q)| {
+            *q = [
+                inp.x[i],
+                inp.y[i],
+                inp.vx[i],
+                inp.vy[i],
+                inp.mass[i],
+                1.0 / inp.rho[i],
+                eos.pressure(inp.rho[i]),
+                inp.rho[i],
+            ];
+        });
     // (sized also without shifting, so that one zipped loop serves both; left untouched then)
     out.shift.resize(inp.n_fluid, ShiftSums::default());
     let clump = super::shifting::AntiClumping::new::<K>(inp.h, inp.dx);
@@ -146,15 +180,26 @@ fn compute_rates_with<K: Kernel, const SHIFT: bool>(inp: &RateInputs, out: &mut 
                             f
                         }
                     };
-                    let (da, db) = inp.surfaces.pair_distances(s as usize, &f, [xa, ya], pb, inp.da_min);
-                    inp.surfaces.extrapolated_velocity(s as usize, da, db, ua, inp.da_min)
+                    let (da, db) =
+                        inp.surfaces
+                            .pair_distances(s as usize, &f, [xa, ya], pb, inp.da_min);
+                    inp.surfaces
+                        .extrapolated_velocity(s as usize, da, db, ua, inp.da_min)
                 };
                 // (mu_a + mu_b) / (rho_a rho_b) with mu = rho nu
                 let vc = mb * inp.nu * (inv_ra + inv_rb) * fab;
                 acx += pc * dx + vc * (ua[0] - vb[0]);
                 acy += pc * dy + vc * (ua[1] - vb[1]);
                 if SHIFT {
-                    sh.add(&clump, w_norm * fq, mb * inv_rb * fab, dx, dy, [vb[0] - ua[0], vb[1] - ua[1]], q[7] - ra);
+                    sh.add(
+                        &clump,
+                        w_norm * fq,
+                        mb * inv_rb * fab,
+                        dx,
+                        dy,
+                        [vb[0] - ua[0], vb[1] - ua[1]],
+                        q[7] - ra,
+                    );
                 }
             }
             *axo = acx + inp.force[0];
@@ -207,7 +252,9 @@ fn compute_rates_with<K: Kernel, const SHIFT: bool>(inp: &RateInputs, out: &mut 
                 if want_drag && a < nf {
                     let ra = inp.rho[a];
                     let pa_pos = [xb - dx, yb - dy];
-                    let vb = inp.surfaces.boundary_velocity(s, pa_pos, [xb, yb], ua, inp.da_min);
+                    let vb = inp
+                        .surfaces
+                        .boundary_velocity(s, pa_pos, [xb, yb], ua, inp.da_min);
                     // Acceleration of a due to b, with r_ab = -(dx, dy).
                     let pc = -inp.mass[bi] * (pack[a][6] + pb) / (ra * rb) * fab;
                     let vc = inp.mass[bi] * inp.nu * (ra + rb) / (ra * rb) * fab;
@@ -234,16 +281,19 @@ pub fn density_summation<K: Kernel>(
     rho: &mut [f64],
 ) {
     let w0 = K::w(0.0, h);
-    rho.par_iter_mut().enumerate().with_min_len(256).for_each(|(a, ro)| {
-        let mut s = mass[a] * w0;
-        for &b in neighbors.of(a) {
-            let b = b as usize;
-            let (dx, dy) = domain.delta(x[a] - x[b], y[a] - y[b]);
-            let r = (dx * dx + dy * dy).sqrt();
-            s += mass[b] * K::w(r, h);
-        }
-        *ro = s;
-    });
+    rho.par_iter_mut()
+        .enumerate()
+        .with_min_len(256)
+        .for_each(|(a, ro)| {
+            let mut s = mass[a] * w0;
+            for &b in neighbors.of(a) {
+                let b = b as usize;
+                let (dx, dy) = domain.delta(x[a] - x[b], y[a] - y[b]);
+                let r = (dx * dx + dy * dy).sqrt();
+                s += mass[b] * K::w(r, h);
+            }
+            *ro = s;
+        });
 }
 
 #[cfg(test)]
@@ -271,7 +321,13 @@ mod tests {
             for i in 0..n {
                 let x = (i as f64 + 0.3 * rnd()) * dx;
                 let y = (j as f64 + 0.3 * rnd()) * dx;
-                p.push(x, y, dx * dx * (1.0 + 0.2 * rnd()), 1.0 + 0.05 * rnd(), FLUID);
+                p.push(
+                    x,
+                    y,
+                    dx * dx * (1.0 + 0.2 * rnd()),
+                    1.0 + 0.05 * rnd(),
+                    FLUID,
+                );
             }
         }
         p.n_fluid = p.len();
@@ -279,11 +335,21 @@ mod tests {
             p.vx[i] = rnd() - 0.5;
             p.vy[i] = rnd() - 0.5;
         }
-        let domain = Domain { lx: 1.0, ly: 1.0, periodic_y: true };
+        let domain = Domain {
+            lx: 1.0,
+            ly: 1.0,
+            periodic_y: true,
+        };
         let h = 2.0 * dx;
         let mut nl = NeighborList::default();
         nl.rebuild(&mut p, &domain, 3.0 * h * 1.1);
-        let surfaces = Surfaces { list: vec![], lx: 1.0, ly: 1.0, periodic_y: true, field: None };
+        let surfaces = Surfaces {
+            list: vec![],
+            lx: 1.0,
+            ly: 1.0,
+            periodic_y: true,
+            field: None,
+        };
         let inp = RateInputs {
             x: &p.x,
             y: &p.y,
@@ -298,7 +364,13 @@ mod tests {
             surfaces: &surfaces,
             h,
             nu: 0.01,
-            eos: Eos { kind: EosKind::Linear, c2: 1.0, rho0: 1.0, gamma: 7.0, p_zero_density: 0.0 },
+            eos: Eos {
+                kind: EosKind::Linear,
+                c2: 1.0,
+                rho0: 1.0,
+                gamma: 7.0,
+                p_zero_density: 0.0,
+            },
             force: [0.0, 0.0],
             da_min: 0.1 * dx,
             dx,
@@ -313,6 +385,9 @@ mod tests {
             scale += p.mass[i] * r.ax[i].hypot(r.ay[i]);
         }
         assert!(scale > 0.0);
-        assert!(sx.abs() < 1e-12 * scale && sy.abs() < 1e-12 * scale, "momentum rate ({sx}, {sy}) vs {scale}");
+        assert!(
+            sx.abs() < 1e-12 * scale && sy.abs() < 1e-12 * scale,
+            "momentum rate ({sx}, {sy}) vs {scale}"
+        );
     }
 }

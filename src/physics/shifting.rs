@@ -34,7 +34,9 @@ pub struct AntiClumping {
 
 impl AntiClumping {
     pub fn new<K: Kernel>(h: f64, dx: f64) -> Self {
-        AntiClumping { inv_w_dx: 1.0 / K::w(dx, h) }
+        AntiClumping {
+            inv_w_dx: 1.0 / K::w(dx, h),
+        }
     }
 }
 
@@ -51,7 +53,16 @@ impl ShiftSums {
     /// One neighbour b of a: `w` = W_ab, `vol_f` = V_b (dW/dr) / r, (`rx`, `ry`) = r_a - r_b,
     /// `du` = u_b - u_a (the extrapolated velocity for a boundary particle), `drho` = rho_b - rho_a.
     #[inline(always)]
-    pub fn add(&mut self, clump: &AntiClumping, w: f64, vol_f: f64, rx: f64, ry: f64, du: [f64; 2], drho: f64) {
+    pub fn add(
+        &mut self,
+        clump: &AntiClumping,
+        w: f64,
+        vol_f: f64,
+        rx: f64,
+        ry: f64,
+        du: [f64; 2],
+        drho: f64,
+    ) {
         let (gx, gy) = (vol_f * rx, vol_f * ry);
         let q = w * clump.inv_w_dx;
         let q2 = q * q;

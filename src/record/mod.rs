@@ -32,7 +32,8 @@ pub(crate) const SCHEMA_PARTICLES: &str = include_str!("../../schemas/particles.
 pub(crate) const SCHEMA_TRACERS: &str = include_str!("../../schemas/tracers.schema.json");
 pub(crate) const SCHEMA_EVENTS: &str = include_str!("../../schemas/events.schema.json");
 pub(crate) const SCHEMA_TRANSPORT: &str = include_str!("../../schemas/transport.schema.json");
-pub(crate) const SCHEMA_CONCENTRATION: &str = include_str!("../../schemas/concentration.schema.json");
+pub(crate) const SCHEMA_CONCENTRATION: &str =
+    include_str!("../../schemas/concentration.schema.json");
 pub(crate) const SCHEMA_CELL_PROBLEM: &str = include_str!("../../schemas/cell_problem.schema.json");
 pub(crate) const SCHEMA_POINTCLOUD: &str = include_str!("../../schemas/foxglove.PointCloud.json");
 
@@ -50,9 +51,17 @@ pub enum RecordError {
     #[error("{path} is not a poresph recording: {message}")]
     NotARecording { path: String, message: String },
     #[error("{path} has recording schema version {found}; this poresph reads major version {supported} (upgrade poresph to read it)")]
-    UnsupportedVersion { path: String, found: String, supported: String },
+    UnsupportedVersion {
+        path: String,
+        found: String,
+        supported: String,
+    },
     #[error("cannot decode a {topic} message in {path}: {message}")]
-    Decode { path: String, topic: String, message: String },
+    Decode {
+        path: String,
+        topic: String,
+        message: String,
+    },
 }
 
 /// Simulated seconds to MCAP log time (nanoseconds).

@@ -1,7 +1,7 @@
 use super::stream::{self, Item};
 use super::*;
-use crate::data::{ConcentrationMsg, EventMsg, ParticlesMsg, TracerRecord, TracersMsg};
 use crate::data::Diagnostics;
+use crate::data::{ConcentrationMsg, EventMsg, ParticlesMsg, TracerRecord, TracersMsg};
 use std::collections::BTreeMap;
 
 /// One channel of a recording.
@@ -67,28 +67,59 @@ impl Recording {
                 Item::Schema { id, name, .. } => {
                     schemas.insert(id, name.to_string());
                 }
-                Item::Channel { id, schema_id, topic, encoding } => {
-                    topics.insert(id, (topic.to_string(), schemas.get(&schema_id).cloned().unwrap_or_default(), encoding.to_string()));
+                Item::Channel {
+                    id,
+                    schema_id,
+                    topic,
+                    encoding,
+                } => {
+                    topics.insert(
+                        id,
+                        (
+                            topic.to_string(),
+                            schemas.get(&schema_id).cloned().unwrap_or_default(),
+                            encoding.to_string(),
+                        ),
+                    );
                 }
                 Item::Metadata(m) if m.name == "poresph" => {
                     check_version(&p, &m.metadata)?;
                     rec.metadata = m.metadata.clone();
-                    let scene = crate::scene::parse_scene(rec.metadata.get("scene_toml").map_or("", |s| s.as_str()), &[]).map_err(|e| {
-                        RecordError::NotARecording { path: p.clone(), message: format!("its stored scene does not resolve: {e}") }
+                    let scene = crate::scene::parse_scene(
+                        rec.metadata.get("scene_toml").map_or("", |s| s.as_str()),
+                        &[],
+                    )
+                    .map_err(|e| RecordError::NotARecording {
+                        path: p.clone(),
+                        message: format!("its stored scene does not resolve: {e}"),
                     })?;
                     let e = scene.drive_direction();
                     axes = Some((e, [-e[1], e[0]]));
                 }
                 Item::Metadata(m) if m.name == super::MEDIA_METADATA => {
                     use base64::Engine as _;
-                    if let (Some(name), Some(b)) = (m.metadata.get("name"), m.metadata.get("bytes_base64")) {
-                        let bytes = base64::engine::general_purpose::STANDARD.decode(b).map_err(|e| RecordError::NotARecording { path: p.clone(), message: format!("its picture of the medium does not decode: {e}") })?;
+                    if let (Some(name), Some(b)) =
+                        (m.metadata.get("name"), m.metadata.get("bytes_base64"))
+                    {
+                        let bytes = base64::engine::general_purpose::STANDARD
+                            .decode(b)
+                            .map_err(|e| RecordError::NotARecording {
+                                path: p.clone(),
+                                message: format!("its picture of the medium does not decode: {e}"),
+                            })?;
                         crate::scene::media::register_picture(name, bytes);
                     }
                 }
                 Item::Metadata(_) => {}
-                Item::Message { channel_id, log_time, data, .. } => {
-                    let Some((topic, schema, encoding)) = topics.get(&channel_id) else { return Ok(()) };
+                Item::Message {
+                    channel_id,
+                    log_time,
+                    data,
+                    ..
+                } => {
+                    let Some((topic, schema, encoding)) = topics.get(&channel_id) else {
+                        return Ok(());
+                    };
                     let t = log_time as f64 * 1e-9;
                     let info = chans.entry(topic.clone()).or_insert_with(|| ChannelInfo {
                         topic: topic.clone(),
@@ -101,18 +132,40 @@ impl Recording {
                     info.messages += 1;
                     info.first_time = info.first_time.min(t);
                     info.last_time = info.last_time.max(t);
-                    let decode_err = |m: String| RecordError::Decode { path: p.clone(), topic: topic.clone(), message: m };
+                    let decode_err = |m: String| RecordError::Decode {
+                        path: p.clone(),
+                        topic: topic.clone(),
+                        message: m,
+                    };
                     match topic.as_str() {
-                        TOPIC_DIAGNOSTICS => rec.diagnostics.push(serde_json::from_slice(data).map_err(|e| decode_err(e.to_string()))?),
+                        TOPIC_DIAGNOSTICS => rec.diagnostics.push(
+                            serde_json::from_slice(data).map_err(|e| decode_err(e.to_string()))?,
+                        ),
                         TOPIC_TRACERS => {
-                            let m: TracersMsg = rmp_serde::from_slice(data).map_err(|e| decode_err(e.to_string()))?;
-                            let (e, t) = axes.ok_or_else(|| decode_err("a /tracers message before the poresph metadata".into()))?;
-                            rec.tracers.push(TracerRecord { time: m.time, tag_time: m.tag_time, moments: m.moments(e, t) });
+                            let m: TracersMsg = rmp_serde::from_slice(data)
+                                .map_err(|e| decode_err(e.to_string()))?;
+                            let (e, t) = axes.ok_or_else(|| {
+                                decode_err("a /tracers message before the poresph metadata".into())
+                            })?;
+                            rec.tracers.push(TracerRecord {
+                                time: m.time,
+                                tag_time: m.tag_time,
+                                moments: m.moments(e, t),
+                            });
                         }
-                        TOPIC_EVENTS => rec.events.push(serde_json::from_slice(data).map_err(|e| decode_err(e.to_string()))?),
-                        TOPIC_TRANSPORT => rec.transport.push(serde_json::from_slice(data).map_err(|e| decode_err(e.to_string()))?),
+                        TOPIC_EVENTS => rec.events.push(
+                            serde_json::from_slice(data).map_err(|e| decode_err(e.to_string()))?,
+                        ),
+                        TOPIC_TRANSPORT => rec.transport.push(
+                            serde_json::from_slice(data).map_err(|e| decode_err(e.to_string()))?,
+                        ),
                         TOPIC_CONCENTRATION => rec.last_concentration_blob = Some(data.to_vec()),
-                        TOPIC_CELL_PROBLEM => rec.cell_problem = Some(serde_json::from_slice(data).map_err(|e| decode_err(e.to_string()))?),
+                        TOPIC_CELL_PROBLEM => {
+                            rec.cell_problem = Some(
+                                serde_json::from_slice(data)
+                                    .map_err(|e| decode_err(e.to_string()))?,
+                            )
+                        }
                         TOPIC_PARTICLES => {
                             rec.particle_snapshots += 1;
                             rec.last_particle_blob = Some(data.to_vec());
@@ -124,7 +177,10 @@ impl Recording {
             Ok(())
         })?;
         if rec.metadata.is_empty() {
-            return Err(RecordError::NotARecording { path: p, message: "no 'poresph' metadata record".into() });
+            return Err(RecordError::NotARecording {
+                path: p,
+                message: "no 'poresph' metadata record".into(),
+            });
         }
         rec.complete = end.complete;
         rec.channels = chans.into_values().collect();
@@ -143,7 +199,12 @@ impl Recording {
 
     /// (fluid, boundary) particle counts.
     pub fn particle_counts(&self) -> (usize, usize) {
-        let n = |k: &str| self.metadata.get(k).and_then(|v| v.parse().ok()).unwrap_or(0);
+        let n = |k: &str| {
+            self.metadata
+                .get(k)
+                .and_then(|v| v.parse().ok())
+                .unwrap_or(0)
+        };
         (n("particles_fluid"), n("particles_boundary"))
     }
 
@@ -156,7 +217,11 @@ impl Recording {
         self.last_concentration_blob
             .as_ref()
             .map(|b| {
-                rmp_serde::from_slice(b).map_err(|e| RecordError::Decode { path: self.path.clone(), topic: TOPIC_CONCENTRATION.into(), message: e.to_string() })
+                rmp_serde::from_slice(b).map_err(|e| RecordError::Decode {
+                    path: self.path.clone(),
+                    topic: TOPIC_CONCENTRATION.into(),
+                    message: e.to_string(),
+                })
             })
             .transpose()
     }
@@ -166,18 +231,29 @@ impl Recording {
         self.last_particle_blob
             .as_ref()
             .map(|b| {
-                rmp_serde::from_slice(b).map_err(|e| RecordError::Decode { path: self.path.clone(), topic: TOPIC_PARTICLES.into(), message: e.to_string() })
+                rmp_serde::from_slice(b).map_err(|e| RecordError::Decode {
+                    path: self.path.clone(),
+                    topic: TOPIC_PARTICLES.into(),
+                    message: e.to_string(),
+                })
             })
             .transpose()
     }
 }
 
 /// Refuses a recording whose schema major version differs from ours.
-pub(crate) fn check_version(path: &str, metadata: &BTreeMap<String, String>) -> Result<(), RecordError> {
+pub(crate) fn check_version(
+    path: &str,
+    metadata: &BTreeMap<String, String>,
+) -> Result<(), RecordError> {
     let version = metadata.get("schema_version").cloned().unwrap_or_default();
     let major = |v: &str| v.split('.').next().unwrap_or("").to_string();
     if major(&version) != major(SCHEMA_VERSION) {
-        return Err(RecordError::UnsupportedVersion { path: path.into(), found: version, supported: major(SCHEMA_VERSION) });
+        return Err(RecordError::UnsupportedVersion {
+            path: path.into(),
+            found: version,
+            supported: major(SCHEMA_VERSION),
+        });
     }
     Ok(())
 }
@@ -191,7 +267,12 @@ pub enum Snapshot {
 /// Streams the `/particles` and `/concentration` snapshots of `path` logged within
 /// [`from`, `to`] (either end open), decoded one at a time in log order, so that a long
 /// recording is replayed in bounded memory.
-pub fn for_each_snapshot(path: &std::path::Path, from: Option<f64>, to: Option<f64>, mut visit: impl FnMut(Snapshot) -> Result<(), RecordError>) -> Result<(), RecordError> {
+pub fn for_each_snapshot(
+    path: &std::path::Path,
+    from: Option<f64>,
+    to: Option<f64>,
+    mut visit: impl FnMut(Snapshot) -> Result<(), RecordError>,
+) -> Result<(), RecordError> {
     let p = path.display().to_string();
     let mut topics: BTreeMap<u16, String> = BTreeMap::new();
     stream::for_each(path, |item| {
@@ -199,15 +280,31 @@ pub fn for_each_snapshot(path: &std::path::Path, from: Option<f64>, to: Option<f
             Item::Channel { id, topic, .. } => {
                 topics.insert(id, topic.to_string());
             }
-            Item::Message { channel_id, log_time, data, .. } => {
+            Item::Message {
+                channel_id,
+                log_time,
+                data,
+                ..
+            } => {
                 let t = log_time as f64 * 1e-9;
                 // log times are rounded to whole nanoseconds: allow that rounding
-                let inside = from.is_none_or(|f| t >= f - 0.5e-9) && to.is_none_or(|e| t <= e + 0.5e-9);
-                let Some(topic) = topics.get(&channel_id).filter(|_| inside) else { return Ok(()) };
-                let decode_err = |e: rmp_serde::decode::Error| RecordError::Decode { path: p.clone(), topic: topic.clone(), message: e.to_string() };
+                let inside =
+                    from.is_none_or(|f| t >= f - 0.5e-9) && to.is_none_or(|e| t <= e + 0.5e-9);
+                let Some(topic) = topics.get(&channel_id).filter(|_| inside) else {
+                    return Ok(());
+                };
+                let decode_err = |e: rmp_serde::decode::Error| RecordError::Decode {
+                    path: p.clone(),
+                    topic: topic.clone(),
+                    message: e.to_string(),
+                };
                 match topic.as_str() {
-                    TOPIC_PARTICLES => visit(Snapshot::Particles(rmp_serde::from_slice(data).map_err(decode_err)?))?,
-                    TOPIC_CONCENTRATION => visit(Snapshot::Concentration(rmp_serde::from_slice(data).map_err(decode_err)?))?,
+                    TOPIC_PARTICLES => visit(Snapshot::Particles(
+                        rmp_serde::from_slice(data).map_err(decode_err)?,
+                    ))?,
+                    TOPIC_CONCENTRATION => visit(Snapshot::Concentration(
+                        rmp_serde::from_slice(data).map_err(decode_err)?,
+                    ))?,
                     _ => {}
                 }
             }

@@ -18,15 +18,29 @@ pub struct Recovered {
 
 pub fn recover(src: &Path, dst: &Path) -> Result<Recovered, RecordError> {
     let d = dst.display().to_string();
-    if src.canonicalize().ok().is_some_and(|s| dst.canonicalize().ok().is_some_and(|t| s == t)) {
+    if src
+        .canonicalize()
+        .ok()
+        .is_some_and(|s| dst.canonicalize().ok().is_some_and(|t| s == t))
+    {
         return Err(RecordError::Io {
             action: "write the recovered file over its source",
             path: d,
-            source: std::io::Error::new(std::io::ErrorKind::InvalidInput, "give a different output path"),
+            source: std::io::Error::new(
+                std::io::ErrorKind::InvalidInput,
+                "give a different output path",
+            ),
         });
     }
-    let file = std::fs::File::create(dst).map_err(|source| RecordError::Io { action: "create", path: d.clone(), source })?;
-    let mcap_err = |e: mcap::McapError| RecordError::Mcap { path: d.clone(), message: e.to_string() };
+    let file = std::fs::File::create(dst).map_err(|source| RecordError::Io {
+        action: "create",
+        path: d.clone(),
+        source,
+    })?;
+    let mcap_err = |e: mcap::McapError| RecordError::Mcap {
+        path: d.clone(),
+        message: e.to_string(),
+    };
     let mut w = open_writer(file).map_err(mcap_err)?;
     let (mut schemas, mut channels) = (BTreeSet::new(), BTreeSet::new());
     let mut messages = 0u64;
@@ -35,14 +49,26 @@ pub fn recover(src: &Path, dst: &Path) -> Result<Recovered, RecordError> {
     let end = stream::for_each(src, |item| {
         match item {
             // chunks repeat the schemas and channels they use: add each once
-            Item::Schema { id, name, encoding, data } => {
+            Item::Schema {
+                id,
+                name,
+                encoding,
+                data,
+            } => {
                 if schemas.insert(id) {
-                    w.add_schema_with_id(id, name, encoding, data).map_err(mcap_err)?;
+                    w.add_schema_with_id(id, name, encoding, data)
+                        .map_err(mcap_err)?;
                 }
             }
-            Item::Channel { id, schema_id, topic, encoding } => {
+            Item::Channel {
+                id,
+                schema_id,
+                topic,
+                encoding,
+            } => {
                 if channels.insert(id) {
-                    w.add_channel_with_id(id, schema_id, topic, encoding, &none).map_err(mcap_err)?;
+                    w.add_channel_with_id(id, schema_id, topic, encoding, &none)
+                        .map_err(mcap_err)?;
                 }
             }
             Item::Metadata(m) => {
@@ -52,9 +78,20 @@ pub fn recover(src: &Path, dst: &Path) -> Result<Recovered, RecordError> {
                 }
                 w.write_metadata(m).map_err(mcap_err)?;
             }
-            Item::Message { channel_id, sequence, log_time, publish_time, data } => {
+            Item::Message {
+                channel_id,
+                sequence,
+                log_time,
+                publish_time,
+                data,
+            } => {
                 if channels.contains(&channel_id) {
-                    let header = mcap::records::MessageHeader { channel_id, sequence, log_time, publish_time };
+                    let header = mcap::records::MessageHeader {
+                        channel_id,
+                        sequence,
+                        log_time,
+                        publish_time,
+                    };
                     w.write_to_known_channel(&header, data).map_err(mcap_err)?;
                     messages += 1;
                 }
@@ -63,8 +100,14 @@ pub fn recover(src: &Path, dst: &Path) -> Result<Recovered, RecordError> {
         Ok(())
     })?;
     if !saw_metadata {
-        return Err(RecordError::NotARecording { path: src.display().to_string(), message: "no 'poresph' metadata record".into() });
+        return Err(RecordError::NotARecording {
+            path: src.display().to_string(),
+            message: "no 'poresph' metadata record".into(),
+        });
     }
     w.finish().map_err(mcap_err)?;
-    Ok(Recovered { messages, source_complete: end.complete })
+    Ok(Recovered {
+        messages,
+        source_complete: end.complete,
+    })
 }

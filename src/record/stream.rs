@@ -11,10 +11,26 @@ use std::path::Path;
 
 /// What the stream hands to its visitor, in file order.
 pub enum Item<'a> {
-    Schema { id: u16, name: &'a str, encoding: &'a str, data: &'a [u8] },
-    Channel { id: u16, schema_id: u16, topic: &'a str, encoding: &'a str },
+    Schema {
+        id: u16,
+        name: &'a str,
+        encoding: &'a str,
+        data: &'a [u8],
+    },
+    Channel {
+        id: u16,
+        schema_id: u16,
+        topic: &'a str,
+        encoding: &'a str,
+    },
     Metadata(&'a mcap::records::Metadata),
-    Message { channel_id: u16, sequence: u32, log_time: u64, publish_time: u64, data: &'a [u8] },
+    Message {
+        channel_id: u16,
+        sequence: u32,
+        log_time: u64,
+        publish_time: u64,
+        data: &'a [u8],
+    },
 }
 
 /// How the stream ended.
@@ -25,19 +41,39 @@ pub struct End {
 
 /// Calls `visit` on every schema, channel, metadata and message record of `path`. A visitor
 /// error stops the stream and is returned.
-pub fn for_each(path: &Path, mut visit: impl FnMut(Item<'_>) -> Result<(), RecordError>) -> Result<End, RecordError> {
+pub fn for_each(
+    path: &Path,
+    mut visit: impl FnMut(Item<'_>) -> Result<(), RecordError>,
+) -> Result<End, RecordError> {
     let p = path.display().to_string();
-    let mut file = std::fs::File::open(path).map_err(|source| RecordError::Io { action: "open", path: p.clone(), source })?;
+    let mut file = std::fs::File::open(path).map_err(|source| RecordError::Io {
+        action: "open",
+        path: p.clone(),
+        source,
+    })?;
     let mut magic = [0u8; 8];
-    let got = file.read(&mut magic).map_err(|source| RecordError::Io { action: "read", path: p.clone(), source })?;
+    let got = file.read(&mut magic).map_err(|source| RecordError::Io {
+        action: "read",
+        path: p.clone(),
+        source,
+    })?;
     if got < 8 || magic != *mcap::MAGIC {
-        return Err(RecordError::NotARecording { path: p, message: "no MCAP magic at the start".into() });
+        return Err(RecordError::NotARecording {
+            path: p,
+            message: "no MCAP magic at the start".into(),
+        });
     }
-    file.rewind().map_err(|source| RecordError::Io { action: "read", path: p.clone(), source })?;
+    file.rewind().map_err(|source| RecordError::Io {
+        action: "read",
+        path: p.clone(),
+        source,
+    })?;
     // a chunk whose CRC fails is not read (a byte flipped on disk ends the stream at the last
     // good chunk), and no record may claim more than 1 GiB (a corrupt length must not ask for
     // an allocation the machine cannot make)
-    let options = mcap::sans_io::linear_reader::LinearReaderOptions::default().with_prevalidate_chunk_crcs(true).with_record_length_limit(1 << 30);
+    let options = mcap::sans_io::linear_reader::LinearReaderOptions::default()
+        .with_prevalidate_chunk_crcs(true)
+        .with_record_length_limit(1 << 30);
     let mut reader = LinearReader::new_with_options(options);
     let mut complete = false;
     let mut at_eof = false;
@@ -49,17 +85,33 @@ pub fn for_each(path: &Path, mut visit: impl FnMut(Item<'_>) -> Result<(), Recor
                 if at_eof {
                     break;
                 }
-                let n = file.read(reader.insert(need.max(1 << 16))).map_err(|source| RecordError::Io { action: "read", path: p.clone(), source })?;
+                let n = file
+                    .read(reader.insert(need.max(1 << 16)))
+                    .map_err(|source| RecordError::Io {
+                        action: "read",
+                        path: p.clone(),
+                        source,
+                    })?;
                 at_eof = n == 0;
                 reader.notify_read(n);
             }
             LinearReadEvent::Record { opcode, data } => {
-                let Ok(record) = mcap::parse_record(opcode, data) else { break };
+                let Ok(record) = mcap::parse_record(opcode, data) else {
+                    break;
+                };
                 match record {
-                    Record::Schema { header, data } => visit(Item::Schema { id: header.id, name: &header.name, encoding: &header.encoding, data: &data })?,
-                    Record::Channel(c) => {
-                        visit(Item::Channel { id: c.id, schema_id: c.schema_id, topic: &c.topic, encoding: &c.message_encoding })?
-                    }
+                    Record::Schema { header, data } => visit(Item::Schema {
+                        id: header.id,
+                        name: &header.name,
+                        encoding: &header.encoding,
+                        data: &data,
+                    })?,
+                    Record::Channel(c) => visit(Item::Channel {
+                        id: c.id,
+                        schema_id: c.schema_id,
+                        topic: &c.topic,
+                        encoding: &c.message_encoding,
+                    })?,
                     Record::Metadata(m) => visit(Item::Metadata(&m))?,
                     Record::Message { header, data } => visit(Item::Message {
                         channel_id: header.channel_id,

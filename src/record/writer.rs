@@ -1,5 +1,8 @@
 use super::*;
-use crate::data::{ConcentrationMsg, DiffusionDiagnostics, Diagnostics, EventKind, EventMsg, ParticlesMsg, TracersMsg};
+use crate::data::{
+    ConcentrationMsg, Diagnostics, DiffusionDiagnostics, EventKind, EventMsg, ParticlesMsg,
+    TracersMsg,
+};
 use base64::Engine;
 use std::collections::BTreeMap;
 use std::fs::File;
@@ -34,44 +37,110 @@ pub struct Recorder {
 impl Recorder {
     /// A recording of `scene` with (fluid, boundary) particle counts and more entries for the
     /// 'poresph' metadata record. Its channels are those of the scene's physics.
-    pub fn create_with_metadata(path: &std::path::Path, scene: &crate::Resolved, counts: (usize, usize), extra: BTreeMap<String, String>) -> Result<Self, RecordError> {
+    pub fn create_with_metadata(
+        path: &std::path::Path,
+        scene: &crate::Resolved,
+        counts: (usize, usize),
+        extra: BTreeMap<String, String>,
+    ) -> Result<Self, RecordError> {
         let p = path.display().to_string();
         if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-            std::fs::create_dir_all(dir).map_err(|source| RecordError::Io { action: "create the folder of", path: p.clone(), source })?;
+            std::fs::create_dir_all(dir).map_err(|source| RecordError::Io {
+                action: "create the folder of",
+                path: p.clone(),
+                source,
+            })?;
         }
-        let file = File::create(path).map_err(|source| RecordError::Io { action: "create", path: p.clone(), source })?;
-        let mcap_err = |e: mcap::McapError| RecordError::Mcap { path: p.clone(), message: e.to_string() };
+        let file = File::create(path).map_err(|source| RecordError::Io {
+            action: "create",
+            path: p.clone(),
+            source,
+        })?;
+        let mcap_err = |e: mcap::McapError| RecordError::Mcap {
+            path: p.clone(),
+            message: e.to_string(),
+        };
         let mut w = open_writer(file).map_err(mcap_err)?;
         let none = BTreeMap::new();
-        let chan = |w: &mut mcap::Writer<_>, topic: &str, schema: &str, name: &str, enc: &str| -> Result<u16, RecordError> {
-            let sid = w.add_schema(name, "jsonschema", schema.as_bytes()).map_err(mcap_err)?;
+        let chan = |w: &mut mcap::Writer<_>,
+                    topic: &str,
+                    schema: &str,
+                    name: &str,
+                    enc: &str|
+         -> Result<u16, RecordError> {
+            let sid = w
+                .add_schema(name, "jsonschema", schema.as_bytes())
+                .map_err(mcap_err)?;
             w.add_channel(sid, topic, enc, &none).map_err(mcap_err)
         };
         let topics: &[(&'static str, &str, &str, &str)] = match scene.physics {
             crate::scene::Physics::Dispersion => &[
-                (TOPIC_DIAGNOSTICS, SCHEMA_DIAGNOSTICS, "poresph.Diagnostics", "json"),
-                (TOPIC_PARTICLES, SCHEMA_PARTICLES, "poresph.Particles", "msgpack"),
-                (TOPIC_CONCENTRATION, SCHEMA_CONCENTRATION, "poresph.Concentration", "msgpack"),
+                (
+                    TOPIC_DIAGNOSTICS,
+                    SCHEMA_DIAGNOSTICS,
+                    "poresph.Diagnostics",
+                    "json",
+                ),
+                (
+                    TOPIC_PARTICLES,
+                    SCHEMA_PARTICLES,
+                    "poresph.Particles",
+                    "msgpack",
+                ),
+                (
+                    TOPIC_CONCENTRATION,
+                    SCHEMA_CONCENTRATION,
+                    "poresph.Concentration",
+                    "msgpack",
+                ),
                 (TOPIC_VIZ, SCHEMA_POINTCLOUD, "foxglove.PointCloud", "json"),
                 (TOPIC_EVENTS, SCHEMA_EVENTS, "poresph.Event", "json"),
             ],
             crate::scene::Physics::Flow => &[
-                (TOPIC_DIAGNOSTICS, SCHEMA_DIAGNOSTICS, "poresph.Diagnostics", "json"),
-                (TOPIC_PARTICLES, SCHEMA_PARTICLES, "poresph.Particles", "msgpack"),
+                (
+                    TOPIC_DIAGNOSTICS,
+                    SCHEMA_DIAGNOSTICS,
+                    "poresph.Diagnostics",
+                    "json",
+                ),
+                (
+                    TOPIC_PARTICLES,
+                    SCHEMA_PARTICLES,
+                    "poresph.Particles",
+                    "msgpack",
+                ),
                 (TOPIC_TRACERS, SCHEMA_TRACERS, "poresph.Tracers", "msgpack"),
                 (TOPIC_VIZ, SCHEMA_POINTCLOUD, "foxglove.PointCloud", "json"),
                 (TOPIC_EVENTS, SCHEMA_EVENTS, "poresph.Event", "json"),
             ],
             crate::scene::Physics::Diffusion => &[
-                (TOPIC_TRANSPORT, SCHEMA_TRANSPORT, "poresph.Transport", "json"),
-                (TOPIC_CONCENTRATION, SCHEMA_CONCENTRATION, "poresph.Concentration", "msgpack"),
+                (
+                    TOPIC_TRANSPORT,
+                    SCHEMA_TRANSPORT,
+                    "poresph.Transport",
+                    "json",
+                ),
+                (
+                    TOPIC_CONCENTRATION,
+                    SCHEMA_CONCENTRATION,
+                    "poresph.Concentration",
+                    "msgpack",
+                ),
                 (TOPIC_VIZ, SCHEMA_POINTCLOUD, "foxglove.PointCloud", "json"),
                 (TOPIC_EVENTS, SCHEMA_EVENTS, "poresph.Event", "json"),
             ],
         };
         let mut topics = topics.to_vec();
         if scene.transport.as_ref().is_some_and(|t| t.cell_problem) {
-            topics.insert(topics.len() - 2, (TOPIC_CELL_PROBLEM, SCHEMA_CELL_PROBLEM, "poresph.CellProblem", "json"));
+            topics.insert(
+                topics.len() - 2,
+                (
+                    TOPIC_CELL_PROBLEM,
+                    SCHEMA_CELL_PROBLEM,
+                    "poresph.CellProblem",
+                    "json",
+                ),
+            );
         }
         let mut ch = BTreeMap::new();
         for &(topic, schema, name, enc) in &topics {
@@ -94,10 +163,21 @@ impl Recorder {
             use base64::Engine as _;
             let mut media = BTreeMap::new();
             media.insert("name".to_string(), m.name.clone());
-            media.insert("bytes_base64".to_string(), base64::engine::general_purpose::STANDARD.encode(m.bytes.as_slice()));
-            w.write_metadata(&mcap::records::Metadata { name: MEDIA_METADATA.into(), metadata: media }).map_err(mcap_err)?;
+            media.insert(
+                "bytes_base64".to_string(),
+                base64::engine::general_purpose::STANDARD.encode(m.bytes.as_slice()),
+            );
+            w.write_metadata(&mcap::records::Metadata {
+                name: MEDIA_METADATA.into(),
+                metadata: media,
+            })
+            .map_err(mcap_err)?;
         }
-        w.write_metadata(&mcap::records::Metadata { name: "poresph".into(), metadata: meta }).map_err(mcap_err)?;
+        w.write_metadata(&mcap::records::Metadata {
+            name: "poresph".into(),
+            metadata: meta,
+        })
+        .map_err(mcap_err)?;
         Ok(Recorder {
             writer: Some(w),
             path: p,
@@ -114,17 +194,32 @@ impl Recorder {
     }
 
     fn put_at(&mut self, topic: &'static str, ns: u64, data: &[u8]) {
-        let Some(&channel) = self.ch.get(topic) else { return };
-        let Some(w) = self.writer.as_mut() else { return };
+        let Some(&channel) = self.ch.get(topic) else {
+            return;
+        };
+        let Some(w) = self.writer.as_mut() else {
+            return;
+        };
         self.seq += 1;
-        let header = mcap::records::MessageHeader { channel_id: channel, sequence: self.seq, log_time: ns, publish_time: ns };
+        let header = mcap::records::MessageHeader {
+            channel_id: channel,
+            sequence: self.seq,
+            log_time: ns,
+            publish_time: ns,
+        };
         if let Err(e) = w.write_to_known_channel(&header, data) {
-            self.error.get_or_insert(RecordError::Mcap { path: self.path.clone(), message: e.to_string() });
+            self.error.get_or_insert(RecordError::Mcap {
+                path: self.path.clone(),
+                message: e.to_string(),
+            });
         }
         *self.counts.entry(topic).or_insert(0) += 1;
         if self.last_flush.elapsed() >= Duration::from_secs(1) {
             if let Err(e) = w.flush() {
-                self.error.get_or_insert(RecordError::Mcap { path: self.path.clone(), message: e.to_string() });
+                self.error.get_or_insert(RecordError::Mcap {
+                    path: self.path.clone(),
+                    message: e.to_string(),
+                });
             }
             self.last_flush = Instant::now();
         }
@@ -143,10 +238,23 @@ impl Recorder {
                 super::stream::Item::Channel { id, topic, .. } => {
                     topics.insert(id, topic.to_string());
                 }
-                super::stream::Item::Message { channel_id, log_time, data, .. } if !done && log_time <= until => {
-                    let Some(topic) = topics.get(&channel_id) else { return Ok(()) };
-                    let Some(name) = self.ch.keys().find(|k| **k == topic.as_str()).copied() else { return Ok(()) };
-                    if name == TOPIC_EVENTS && serde_json::from_slice::<EventMsg>(data).is_ok_and(|e| matches!(e.kind, EventKind::Finished | EventKind::Interrupted)) {
+                super::stream::Item::Message {
+                    channel_id,
+                    log_time,
+                    data,
+                    ..
+                } if !done && log_time <= until => {
+                    let Some(topic) = topics.get(&channel_id) else {
+                        return Ok(());
+                    };
+                    let Some(name) = self.ch.keys().find(|k| **k == topic.as_str()).copied() else {
+                        return Ok(());
+                    };
+                    if name == TOPIC_EVENTS
+                        && serde_json::from_slice::<EventMsg>(data).is_ok_and(|e| {
+                            matches!(e.kind, EventKind::Finished | EventKind::Interrupted)
+                        })
+                    {
                         done = true;
                         return Ok(());
                     }
@@ -186,7 +294,11 @@ impl Recorder {
             }
         }
         let ns = log_time(time);
-        let fields: Vec<_> = cols.iter().enumerate().map(|(k, c)| serde_json::json!({"name": c.0, "offset": 4 * k, "type": 7})).collect();
+        let fields: Vec<_> = cols
+            .iter()
+            .enumerate()
+            .map(|(k, c)| serde_json::json!({"name": c.0, "offset": 4 * k, "type": 7}))
+            .collect();
         let msg = serde_json::json!({
             "timestamp": {"sec": ns / 1_000_000_000, "nsec": ns % 1_000_000_000},
             "frame_id": "cell",
@@ -218,7 +330,12 @@ impl Recorder {
     }
 
     pub fn event_at(&mut self, time: f64, step: u64, kind: EventKind, message: &str) {
-        let msg = EventMsg { time, step, kind, message: message.to_string() };
+        let msg = EventMsg {
+            time,
+            step,
+            kind,
+            message: message.to_string(),
+        };
         let data = serde_json::to_vec(&msg).unwrap_or_default();
         self.put(TOPIC_EVENTS, time, &data);
     }
@@ -236,7 +353,10 @@ impl Recorder {
     /// Writes the summary and indexes and closes the file.
     pub fn finish(&mut self) -> Result<(), RecordError> {
         if let Some(mut w) = self.writer.take() {
-            w.finish().map_err(|e| RecordError::Mcap { path: self.path.clone(), message: e.to_string() })?;
+            w.finish().map_err(|e| RecordError::Mcap {
+                path: self.path.clone(),
+                message: e.to_string(),
+            })?;
         }
         match self.error.take() {
             Some(e) => Err(e),

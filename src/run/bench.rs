@@ -7,7 +7,11 @@ use std::fmt::Write;
 
 /// Diffusion scenes: pair terms and concentration updates (carriers x cells) per second of
 /// the time stepping, and for diffusivity problems the wall time of the direct solve.
-fn bench_diffusion(scene: &crate::Resolved, steps: u64, threads: usize) -> Result<String, RunError> {
+fn bench_diffusion(
+    scene: &crate::Resolved,
+    steps: u64,
+    threads: usize,
+) -> Result<String, RunError> {
     let mut out = String::new();
     let t_build = std::time::Instant::now();
     let mut sim = crate::solver::diffusion::DiffusionSim::new(scene.clone());
@@ -18,7 +22,7 @@ fn bench_diffusion(scene: &crate::Resolved, steps: u64, threads: usize) -> Resul
     }
     let secs = t0.elapsed().as_secs_f64();
     let values = sim.fields.iter().map(|f| f.len()).sum::<usize>() as f64;
-    let _ = write!(out, 
+    let _ = write!(out,
         "{} threads={} carriers={} cells={:?} steps={} setup={:.3}s wall={:.3}s  pair-terms/s={:.3e}  concentration-updates/s={:.3e}",
         scene.name,
         threads,
@@ -30,11 +34,20 @@ fn bench_diffusion(scene: &crate::Resolved, steps: u64, threads: usize) -> Resul
         sim.pair_evaluations as f64 / secs,
         values * steps as f64 / secs
     );
-    if scene.transport.as_ref().is_some_and(|t| t.problem == crate::data::TransportProblem::Diffusivity) {
+    if scene
+        .transport
+        .as_ref()
+        .is_some_and(|t| t.problem == crate::data::TransportProblem::Diffusivity)
+    {
         let mut direct = crate::solver::diffusion::DiffusionSim::new(scene.clone());
         let t1 = std::time::Instant::now();
         let it = direct.solve_steady(1e-12, 1_000_000);
-        let _ = write!(out, "  direct-solve={:.3}s ({:?} CG iterations)", t1.elapsed().as_secs_f64(), it);
+        let _ = write!(
+            out,
+            "  direct-solve={:.3}s ({:?} CG iterations)",
+            t1.elapsed().as_secs_f64(),
+            it
+        );
     }
     out.push('\n');
     Ok(out)
@@ -42,7 +55,12 @@ fn bench_diffusion(scene: &crate::Resolved, steps: u64, threads: usize) -> Resul
 
 /// The plume in the live flow and in the frozen flow from the same settled state, each for
 /// `plume` simulated seconds: steps, mean tau and simulated seconds per wall second.
-fn bench_frozen(scene: &crate::Resolved, threads: usize, settle: f64, plume: f64) -> Result<String, RunError> {
+fn bench_frozen(
+    scene: &crate::Resolved,
+    threads: usize,
+    settle: f64,
+    plume: f64,
+) -> Result<String, RunError> {
     let mut out = String::new();
     let mut sim = Simulation::new(scene.clone());
     sim.advance_to(settle)?;
@@ -57,7 +75,7 @@ fn bench_frozen(scene: &crate::Resolved, threads: usize, settle: f64, plume: f64
     sim.freeze();
     let (frozen, n_frozen, tau_frozen) = rate(&mut sim)?;
     let cells = sim.dispersal.as_ref().map_or([0, 0], |d| d.values.cells);
-    let _ = writeln!(out, 
+    let _ = writeln!(out,
         "{} threads={} d0={:.1e} cells={cells:?} settled {settle} s, {plume} s of plume each  live: {n_live} steps (tau {tau_live:.3e} s) {live:.3e} simulated-s/wall-s  frozen: {n_frozen} steps (tau {tau_frozen:.3e} s) {frozen:.3e} simulated-s/wall-s  frozen speed-up={:.0}x ({:.0}x fewer steps)",
         scene.name,
         threads,
@@ -68,7 +86,13 @@ fn bench_frozen(scene: &crate::Resolved, threads: usize, settle: f64, plume: f64
     Ok(out)
 }
 
-pub fn bench(scene: &crate::Resolved, steps: u64, threads: usize, settle: f64, plume: f64) -> Result<String, RunError> {
+pub fn bench(
+    scene: &crate::Resolved,
+    steps: u64,
+    threads: usize,
+    settle: f64,
+    plume: f64,
+) -> Result<String, RunError> {
     let mut out = String::new();
     if scene.physics == crate::scene::Physics::Diffusion {
         return bench_diffusion(scene, steps, threads);
@@ -93,7 +117,7 @@ pub fn bench(scene: &crate::Resolved, steps: u64, threads: usize, settle: f64, p
     let pairs = (sim.pair_evaluations - pairs0) as f64;
     let n = sim.particles.len() as f64;
     let nf = sim.particles.n_fluid as f64;
-    let _ = writeln!(out, 
+    let _ = writeln!(out,
         "{} threads={} particles={} (fluid {}) steps={} wall={:.3}s  pair-interactions/s={:.3e}  particle-steps/s={:.3e}  fluid-particle-steps/s={:.3e}  neighbour-builds={}",
         scene.name,
         threads,
@@ -107,7 +131,13 @@ pub fn bench(scene: &crate::Resolved, steps: u64, threads: usize, settle: f64, p
         sim.neighbor_builds()
     );
     if let Some(d) = sim.dispersal.as_ref() {
-        let _ = writeln!(out, "  concentration-updates/s={:.3e} ({} values: fluid particles x {:?} cells)", d.values.values.len() as f64 * steps as f64 / secs, d.values.values.len(), d.values.cells);
+        let _ = writeln!(
+            out,
+            "  concentration-updates/s={:.3e} ({} values: fluid particles x {:?} cells)",
+            d.values.values.len() as f64 * steps as f64 / secs,
+            d.values.values.len(),
+            d.values.cells
+        );
     }
     Ok(out)
 }

@@ -235,7 +235,10 @@ impl Schedule<DiffusionSim> for DiffusionSchedule {
                     obs.event(
                         sim,
                         EventKind::Steady,
-                        &format!("d* changed by less than {tol} over the last {} s", crate::data::short_number(window)),
+                        &format!(
+                            "d* changed by less than {tol} over the last {} s",
+                            crate::data::short_number(window)
+                        ),
                     );
                 }
             }
@@ -274,7 +277,9 @@ fn fit_moments(sim: &DiffusionSim, history: &[DiffusionDiagnostics]) -> Option<M
         .filter_map(|d| d.moments.map(|m| (d.time, m)))
         .collect();
     let t: Vec<f64> = rows.iter().map(|r| r.0).collect();
-    let fit = |k: usize| crate::analysis::d_from_m2(&t, &rows.iter().map(|r| r.1.m2[k]).collect::<Vec<_>>());
+    let fit = |k: usize| {
+        crate::analysis::d_from_m2(&t, &rows.iter().map(|r| r.1.m2[k]).collect::<Vec<_>>())
+    };
     let (dx, r) = fit(0)?;
     let (dy, _) = fit(1)?;
     let d0 = sim.transport.d0;

@@ -36,7 +36,8 @@ pub trait Observer<S: Solver + ?Sized> {
 
 /// The signal a stop was asked for with (0: none). Set from a signal handler (the CLI's, for
 /// SIGTERM and SIGINT), read by [`drive`] before every step.
-static STOP_REQUEST: std::sync::OnceLock<std::sync::Arc<std::sync::atomic::AtomicUsize>> = std::sync::OnceLock::new();
+static STOP_REQUEST: std::sync::OnceLock<std::sync::Arc<std::sync::atomic::AtomicUsize>> =
+    std::sync::OnceLock::new();
 
 /// The flag a signal handler stores its signal number in to stop the run at the next step.
 pub fn stop_flag() -> std::sync::Arc<std::sync::atomic::AtomicUsize> {
@@ -49,7 +50,10 @@ pub fn request_stop(signal: usize) {
 }
 
 fn stop_requested() -> Option<usize> {
-    STOP_REQUEST.get().map(|f| f.load(std::sync::atomic::Ordering::SeqCst)).filter(|&s| s != 0)
+    STOP_REQUEST
+        .get()
+        .map(|f| f.load(std::sync::atomic::Ordering::SeqCst))
+        .filter(|&s| s != 0)
 }
 
 /// An observer that ignores everything.
@@ -95,12 +99,21 @@ pub fn drive<S: Solver>(
     schedule.begin(sim, obs)?;
     while let Some(max_tau) = schedule.next(sim, cap, obs)? {
         if let Some(signal) = stop_requested() {
-            let e = RunError::Interrupted { signal: signal_name(signal), code: 128 + signal as i32, step: sim.steps(), time: sim.time() };
+            let e = RunError::Interrupted {
+                signal: signal_name(signal),
+                code: 128 + signal as i32,
+                step: sim.steps(),
+                time: sim.time(),
+            };
             obs.event(sim, EventKind::Interrupted, &e.to_string());
             return Err(e);
         }
         if let Some(message) = obs.failure() {
-            let e = RunError::RecordingFailed { step: sim.steps(), time: sim.time(), message };
+            let e = RunError::RecordingFailed {
+                step: sim.steps(),
+                time: sim.time(),
+                message,
+            };
             obs.event(sim, EventKind::Unstable, &e.to_string());
             return Err(e);
         }

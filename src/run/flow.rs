@@ -4,10 +4,10 @@
 //! `transport.start_at`) and follows the plume for `transport.duration`.
 
 use super::engine::{drive, Observer, Schedule, Solver};
+use crate::data::TransportProblem;
 use crate::data::{Diagnostics, EventKind};
 use crate::error::RunError;
-use crate::data::TransportProblem;
-use crate::scene::{Physics, TagWhen, TracerSpec, Solute, CarrierFlow};
+use crate::scene::{CarrierFlow, Physics, Solute, TagWhen, TracerSpec};
 use crate::solver::Simulation;
 
 impl Solver for Simulation {
@@ -109,12 +109,20 @@ impl FlowSchedule {
         obs.event(
             sim,
             EventKind::TracersTagged,
-            &format!("{n} tracers, followed for {} s", crate::data::short_number(spec.duration)),
+            &format!(
+                "{n} tracers, followed for {} s",
+                crate::data::short_number(spec.duration)
+            ),
         );
     }
 
     fn release(sim: &mut Simulation, obs: &mut dyn Observer<Simulation>) -> Result<(), RunError> {
-        if sim.scene.transport.as_ref().is_some_and(|t| t.problem == TransportProblem::Cell) {
+        if sim
+            .scene
+            .transport
+            .as_ref()
+            .is_some_and(|t| t.problem == TransportProblem::Cell)
+        {
             return Self::solve_cell(sim, obs, true);
         }
         // the plume's asymptote, in the flow it is released into
@@ -129,7 +137,9 @@ impl FlowSchedule {
             EventKind::SourceReleased,
             &format!(
                 "solute {m0:.4e}, followed for {} s over {} x {} cells",
-                crate::data::short_number(t.duration), t.cells[0], t.cells[1]
+                crate::data::short_number(t.duration),
+                t.cells[0],
+                t.cells[1]
             ),
         );
         Ok(())
@@ -137,7 +147,11 @@ impl FlowSchedule {
 
     /// The cell problem in the steady flow: the whole job (`fatal`: a failure ends the run) or
     /// a plume's asymptote (a failure is a warning).
-    fn solve_cell(sim: &mut Simulation, obs: &mut dyn Observer<Simulation>, fatal: bool) -> Result<(), RunError> {
+    fn solve_cell(
+        sim: &mut Simulation,
+        obs: &mut dyn Observer<Simulation>,
+        fatal: bool,
+    ) -> Result<(), RunError> {
         let out = match sim.solve_cell_problem() {
             Ok(out) => out,
             Err(e) if fatal => {
@@ -145,13 +159,19 @@ impl FlowSchedule {
                 return Err(e);
             }
             Err(e) => {
-                obs.event(sim, EventKind::Warning, &format!("{e}; the plume goes on without its asymptote"));
+                obs.event(
+                    sim,
+                    EventKind::Warning,
+                    &format!("{e}; the plume goes on without its asymptote"),
+                );
                 return Ok(());
             }
         };
         let (carriers, scheme) = (out.problem.len(), out.solution.scheme);
         // the numbers the run's summary prints (a channel's D_T included)
-        let Some(c) = super::cell_dispersion(sim) else { return Ok(()) };
+        let Some(c) = super::cell_dispersion(sim) else {
+            return Ok(());
+        };
         let message = format!(
             "D_L = {:.4e}, D_T = {:.4e} m^2/s ({:.4} and {:.4} d0) on {carriers} carriers, {} advection, {:.2} s",
             c.d_l,
@@ -169,7 +189,10 @@ impl FlowSchedule {
     }
 
     /// The steady Stokes solve in place of time stepping (`numerics.flow_solver = "steady"`).
-    fn solve_steady(sim: &mut Simulation, obs: &mut dyn Observer<Simulation>) -> Result<(), RunError> {
+    fn solve_steady(
+        sim: &mut Simulation,
+        obs: &mut dyn Observer<Simulation>,
+    ) -> Result<(), RunError> {
         let both = sim.scene.tensor && sim.steady_preset.is_none();
         let preset = sim.steady_preset.is_some();
         match sim.solve_steady(both) {
@@ -327,7 +350,13 @@ impl Schedule<Simulation> for FlowSchedule {
             return Ok(None);
         }
         // a cell problem ends the run once solved
-        if sim.cell.is_some() && sim.dispersal.is_none() && self.dispersion.as_ref().is_some_and(|t| t.problem == TransportProblem::Cell) {
+        if sim.cell.is_some()
+            && sim.dispersal.is_none()
+            && self
+                .dispersion
+                .as_ref()
+                .is_some_and(|t| t.problem == TransportProblem::Cell)
+        {
             return Ok(None);
         }
         if cap.is_some_and(|c| sim.step >= c) {
@@ -415,7 +444,12 @@ impl Schedule<Simulation> for FlowSchedule {
     }
 
     fn end(&mut self, sim: &mut Simulation, obs: &mut dyn Observer<Simulation>) {
-        if self.dispersion.as_ref().is_some_and(|t| t.problem == TransportProblem::Cell) && sim.cell.is_none() {
+        if self
+            .dispersion
+            .as_ref()
+            .is_some_and(|t| t.problem == TransportProblem::Cell)
+            && sim.cell.is_none()
+        {
             obs.event(sim, EventKind::Warning, super::NO_CELL_PROBLEM);
         }
         if let Some(last) = self.history.last() {

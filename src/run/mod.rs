@@ -4,9 +4,9 @@ pub mod bench;
 pub mod diffusion;
 mod engine;
 mod flow;
-pub mod session;
 pub mod prerun;
 pub mod recorder;
+pub mod session;
 mod snapshots;
 
 use crate::data::{Diagnostics, RunSummary};
@@ -31,7 +31,9 @@ pub const THROAT_ACROSS_WARN: f64 = 15.0;
 /// What a run says of its pixel medium: the cell mirrored, closed pores filled, islands dropped,
 /// a critical throat spanned by fewer than 15 particles.
 pub fn medium_notes(s: &crate::Resolved) -> Vec<String> {
-    let Some(m) = s.medium.as_ref() else { return vec![] };
+    let Some(m) = s.medium.as_ref() else {
+        return vec![];
+    };
     let r = &m.report;
     let mut notes = vec![];
     if r.mirrored {
@@ -48,7 +50,10 @@ pub fn medium_notes(s: &crate::Resolved) -> Vec<String> {
         ));
     }
     if r.islands_dropped > 0 {
-        notes.push(format!("{} solid islands smaller than a particle ({:.3e} m^2 in all) were dropped (made pore)", r.islands_dropped, r.islands_area));
+        notes.push(format!(
+            "{} solid islands smaller than a particle ({:.3e} m^2 in all) were dropped (made pore)",
+            r.islands_dropped, r.islands_area
+        ));
     }
     let across = s.throat / s.dx;
     if across < THROAT_ACROSS_WARN {
@@ -113,19 +118,37 @@ pub fn quality_warnings(s: &crate::Resolved, d: &Diagnostics) -> Vec<String> {
 }
 
 pub fn summarise(sim: &Simulation, outcome: &RunOutcome) -> RunSummary {
-    let d = crate::analysis::flow_record(&outcome.history, outcome.steady_time).cloned().unwrap_or_else(|| sim.diagnostics());
-    let mut s = crate::analysis::flow_summary(&sim.scene.flow_setup(), (sim.particles.n_fluid, sim.particles.n_boundary()), &d, outcome.steady_time, sim.profile_error());
+    let d = crate::analysis::flow_record(&outcome.history, outcome.steady_time)
+        .cloned()
+        .unwrap_or_else(|| sim.diagnostics());
+    let mut s = crate::analysis::flow_summary(
+        &sim.scene.flow_setup(),
+        (sim.particles.n_fluid, sim.particles.n_boundary()),
+        &d,
+        outcome.steady_time,
+        sim.profile_error(),
+    );
     // the flow results are the steady state's; the run's extent is its last record's
     if let Some(last) = outcome.history.last() {
         (s.steps, s.time) = (last.step, last.time);
     }
     crate::analysis::add_plume_results(&mut s, &outcome.history, &sim.scene.flow_setup());
     s.notes.extend(medium_notes(&sim.scene));
-    if sim.scene.transport.as_ref().is_some_and(|t| t.problem == crate::data::TransportProblem::Cell) && sim.cell.is_none() {
+    if sim
+        .scene
+        .transport
+        .as_ref()
+        .is_some_and(|t| t.problem == crate::data::TransportProblem::Cell)
+        && sim.cell.is_none()
+    {
         s.notes.push(NO_CELL_PROBLEM.into());
     }
     if let Some(c) = cell_dispersion(sim) {
-        let only = sim.scene.transport.as_ref().is_some_and(|t| t.problem == crate::data::TransportProblem::Cell);
+        let only = sim
+            .scene
+            .transport
+            .as_ref()
+            .is_some_and(|t| t.problem == crate::data::TransportProblem::Cell);
         if only {
             s.d_l = Some(c.d_l);
             s.d_t = Some(c.d_t);
@@ -158,11 +181,23 @@ pub fn cell_dispersion(sim: &Simulation) -> Option<crate::data::CellDispersion> 
     let out = sim.cell.as_deref()?;
     let setup = sim.scene.flow_setup();
     let l = setup.plume.map_or(sim.scene.lx, |p| p.peclet_length);
-    Some(cell_dispersion_of(&out.solution, out.problem.mean_velocity, l, sim.scene.lx, sim.scene.is_channel()))
+    Some(cell_dispersion_of(
+        &out.solution,
+        out.problem.mean_velocity,
+        l,
+        sim.scene.lx,
+        sim.scene.is_channel(),
+    ))
 }
 
 /// D_L, D_T, their ratios and the Peclet numbers of one cell solution.
-pub fn cell_dispersion_of(s: &crate::solver::cell::CellSolution, mean_velocity: [f64; 2], peclet_length: f64, lx: f64, channel: bool) -> crate::data::CellDispersion {
+pub fn cell_dispersion_of(
+    s: &crate::solver::cell::CellSolution,
+    mean_velocity: [f64; 2],
+    peclet_length: f64,
+    lx: f64,
+    channel: bool,
+) -> crate::data::CellDispersion {
     let e = crate::data::drive_direction(mean_velocity);
     let (d_l, mut d_t) = s.tensor.along_and_across(e);
     if channel {

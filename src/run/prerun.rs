@@ -7,8 +7,8 @@
 //! We also take U from the pre-run (its largest fluid speed) instead of the Poiseuille guess
 //! of eq 3.20, since the pre-run measures it anyway.
 
-use crate::run::{run, Quiet};
 use crate::data::SoundSpeedSource;
+use crate::run::{run, Quiet};
 use crate::{Resolved, RunError, Simulation};
 
 /// The scene with its sound speed refined by eq 3.22 when it asks for a pre-run
@@ -43,7 +43,13 @@ pub fn refine_sound_speed(mut scene: Resolved) -> Result<Resolved, RunError> {
     let u_max = outcome.history.last().map_or(0.0, |d| d.u_max);
     let s = &scene;
     let force = s.force[0].hypot(s.force[1]);
-    scene.c = crate::scene::sound_speed_eq_3_20(u_max, s.nu, s.length_scale, force * delta_l, s.lambda);
-    scene.sound_speed_source = SoundSpeedSource::Eq3_22 { across, u_max, delta_l, c_eq_3_20 };
+    scene.c =
+        crate::scene::sound_speed_eq_3_20(u_max, s.nu, s.length_scale, force * delta_l, s.lambda);
+    scene.sound_speed_source = SoundSpeedSource::Eq3_22 {
+        across,
+        u_max,
+        delta_l,
+        c_eq_3_20,
+    };
     Ok(scene)
 }

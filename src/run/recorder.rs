@@ -2,11 +2,11 @@
 //! The recorder itself ([`crate::record::Recorder`]) writes messages and knows no solver.
 
 use super::Observer;
+use crate::data::DiffusionDiagnostics;
 use crate::data::{ConcentrationMsg, Diagnostics, EventKind, ParticlesMsg, TracersMsg};
 use crate::record::{RecordError, Recorder};
 use crate::solver::DiffusionSim;
 use crate::solver::Simulation;
-use crate::data::DiffusionDiagnostics;
 
 /// Records a flow or dispersion run: /diagnostics at every record, /particles (and
 /// /concentration) every N steps, /tracers every M steps once tagged, /viz/particles, /events.
@@ -19,10 +19,24 @@ pub struct FlowRecorder {
 
 impl FlowRecorder {
     /// A recording of a flow run at `path`, with more entries for its metadata record.
-    pub fn create(path: &std::path::Path, sim: &Simulation, extra: std::collections::BTreeMap<String, String>) -> Result<Self, RecordError> {
-        let recorder = Recorder::create_with_metadata(path, &sim.scene, (sim.particles.n_fluid, sim.particles.n_boundary()), extra)?;
+    pub fn create(
+        path: &std::path::Path,
+        sim: &Simulation,
+        extra: std::collections::BTreeMap<String, String>,
+    ) -> Result<Self, RecordError> {
+        let recorder = Recorder::create_with_metadata(
+            path,
+            &sim.scene,
+            (sim.particles.n_fluid, sim.particles.n_boundary()),
+            extra,
+        )?;
         let r = &sim.scene.file.record;
-        Ok(FlowRecorder { recorder, particles_every: r.particles_every as u64, tracers_every: r.tracers_every as u64, viz_every: r.viz_every as u64 })
+        Ok(FlowRecorder {
+            recorder,
+            particles_every: r.particles_every as u64,
+            tracers_every: r.tracers_every as u64,
+            viz_every: r.viz_every as u64,
+        })
     }
 
     fn tracers(&mut self, sim: &Simulation) {
@@ -38,9 +52,20 @@ fn flow_point_cloud(sim: &Simulation) -> Vec<(&'static str, Vec<f32>)> {
     vec![
         ("x", p.x.iter().map(|&v| v as f32).collect()),
         ("y", p.y.iter().map(|&v| v as f32).collect()),
-        ("speed", (0..p.len()).map(|i| p.vx[i].hypot(p.vy[i]) as f32).collect()),
-        ("pressure", p.rho.iter().map(|&r| sim.pressure_of(r) as f32).collect()),
-        ("kind", (0..p.len()).map(|i| p.kind(i).code() as f32).collect()),
+        (
+            "speed",
+            (0..p.len())
+                .map(|i| p.vx[i].hypot(p.vy[i]) as f32)
+                .collect(),
+        ),
+        (
+            "pressure",
+            p.rho.iter().map(|&r| sim.pressure_of(r) as f32).collect(),
+        ),
+        (
+            "kind",
+            (0..p.len()).map(|i| p.kind(i).code() as f32).collect(),
+        ),
     ]
 }
 
@@ -108,12 +133,22 @@ pub struct DiffusionRecorder {
 
 impl DiffusionRecorder {
     pub fn create(path: &std::path::Path, sim: &DiffusionSim) -> Result<Self, RecordError> {
-        let recorder = Recorder::create_with_metadata(path, &sim.scene, (sim.particles.n_fluid, sim.particles.n_boundary()), Default::default())?;
+        let recorder = Recorder::create_with_metadata(
+            path,
+            &sim.scene,
+            (sim.particles.n_fluid, sim.particles.n_boundary()),
+            Default::default(),
+        )?;
         let r = &sim.scene.file.record;
-        Ok(DiffusionRecorder { recorder, particles_every: r.particles_every as u64, viz_every: r.viz_every as u64 })
+        Ok(DiffusionRecorder {
+            recorder,
+            particles_every: r.particles_every as u64,
+            viz_every: r.viz_every as u64,
+        })
     }
     fn snapshot(&mut self, sim: &DiffusionSim) {
-        self.recorder.concentration(&ConcentrationMsg::from_sim(sim));
+        self.recorder
+            .concentration(&ConcentrationMsg::from_sim(sim));
     }
     fn viz(&mut self, sim: &DiffusionSim) {
         let n = sim.n_active;

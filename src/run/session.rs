@@ -26,7 +26,13 @@ pub enum Start {
     Fresh(Resolved),
     /// `cap`: the step cap (`--max-steps`) the recorded run was given, which a resume keeps
     /// unless it is given another.
-    Resume { from: PathBuf, scene: Box<Resolved>, snapshot: Box<ParticlesMsg>, resumed: Resumed, cap: Option<u64> },
+    Resume {
+        from: PathBuf,
+        scene: Box<Resolved>,
+        snapshot: Box<ParticlesMsg>,
+        resumed: Resumed,
+        cap: Option<u64>,
+    },
 }
 
 /// The metadata entry a recording keeps its run's step cap (`run --max-steps`) in.
@@ -76,7 +82,11 @@ pub trait Progress: Observer<Simulation> + Observer<DiffusionSim> {
 /// to it and whether steady state had been found by then.
 pub fn resume_point(rec: &Recording) -> Result<Start, SessionError> {
     let path = Path::new(&rec.path);
-    let scene = rec.scene().map_err(|e| SessionError::Resume(format!("the scene stored in the recording does not resolve: {e}")))?;
+    let scene = rec.scene().map_err(|e| {
+        SessionError::Resume(format!(
+            "the scene stored in the recording does not resolve: {e}"
+        ))
+    })?;
     if scene.physics != Physics::Flow {
         return Err(SessionError::Resume(format!(
             "{}: resume continues flow runs (physics = \"flow\"); this is a {:?} run, whose snapshots do not hold the concentration state",
@@ -85,30 +95,72 @@ pub fn resume_point(rec: &Recording) -> Result<Start, SessionError> {
         )));
     }
     let Some(snapshot) = rec.last_particles()? else {
-        return Err(SessionError::Resume(format!("{} has no /particles snapshot to resume from", path.display())));
+        return Err(SessionError::Resume(format!(
+            "{} has no /particles snapshot to resume from",
+            path.display()
+        )));
     };
     let step = snapshot.step;
-    let history: Vec<_> = rec.diagnostics.iter().filter(|d| d.step <= step).cloned().collect();
-    let steady_time = rec.events.iter().find(|e| e.kind == EventKind::Steady && e.step <= step).map(|e| e.time);
+    let history: Vec<_> = rec
+        .diagnostics
+        .iter()
+        .filter(|d| d.step <= step)
+        .cloned()
+        .collect();
+    let steady_time = rec
+        .events
+        .iter()
+        .find(|e| e.kind == EventKind::Steady && e.step <= step)
+        .map(|e| e.time);
     let cap = rec.metadata.get(MAX_STEPS_CAP).and_then(|v| v.parse().ok());
-    Ok(Start::Resume { from: path.to_path_buf(), scene: Box::new(scene), snapshot: Box::new(snapshot), resumed: Resumed { history, steady_time }, cap })
+    Ok(Start::Resume {
+        from: path.to_path_buf(),
+        scene: Box::new(scene),
+        snapshot: Box::new(snapshot),
+        resumed: Resumed {
+            history,
+            steady_time,
+        },
+        cap,
+    })
 }
 
 /// Runs `start` to its end (or `max_steps`), recording into `out` when given.
-pub fn execute(start: Start, max_steps: Option<u64>, out: Option<&Path>, progress: &mut dyn Progress) -> Result<Summary, SessionError> {
+pub fn execute(
+    start: Start,
+    max_steps: Option<u64>,
+    out: Option<&Path>,
+    progress: &mut dyn Progress,
+) -> Result<Summary, SessionError> {
     check_footprint(start.scene(), available_memory(), progress)?;
     if let Start::Fresh(scene) = &start {
         if scene.physics == Physics::Diffusion {
-            return Ok(Summary::Diffusion(execute_diffusion(scene.clone(), max_steps, out, progress)?));
+            return Ok(Summary::Diffusion(execute_diffusion(
+                scene.clone(),
+                max_steps,
+                out,
+                progress,
+            )?));
         }
     }
-    Ok(Summary::Flow(execute_flow(start, max_steps, out, progress)?))
+    Ok(Summary::Flow(execute_flow(
+        start, max_steps, out, progress,
+    )?))
 }
 
 /// The scene with its sound speed refined by a pre-run when it asks for one (eq 3.22).
 fn refined(scene: Resolved, progress: &mut dyn Progress) -> Result<Resolved, RunError> {
-    if scene.file.fluid.as_ref().and_then(|f| f.prerun_across).is_some() {
-        progress.line(&format!("{}: pre-run for the sound speed (eq 3.22)", scene.name));
+    if scene
+        .file
+        .fluid
+        .as_ref()
+        .and_then(|f| f.prerun_across)
+        .is_some()
+    {
+        progress.line(&format!(
+            "{}: pre-run for the sound speed (eq 3.22)",
+            scene.name
+        ));
     }
     super::prerun::refine_sound_speed(scene)
 }
@@ -143,22 +195,44 @@ macro_rules! tee_observer {
 tee_observer!(Simulation, FlowRecorder);
 tee_observer!(DiffusionSim, DiffusionRecorder);
 
-fn execute_flow(start: Start, max_steps: Option<u64>, out: Option<&Path>, progress: &mut dyn Progress) -> Result<RunSummary, SessionError> {
+fn execute_flow(
+    start: Start,
+    max_steps: Option<u64>,
+    out: Option<&Path>,
+    progress: &mut dyn Progress,
+) -> Result<RunSummary, SessionError> {
     execute_flow_with(start, max_steps, out, progress, None)
 }
 
 /// [`execute_flow`], with the steady field a first load solved for this one (`preset`).
-fn execute_flow_with(start: Start, max_steps: Option<u64>, out: Option<&Path>, progress: &mut dyn Progress, preset: Option<crate::solver::flow::SteadyState>) -> Result<RunSummary, SessionError> {
+fn execute_flow_with(
+    start: Start,
+    max_steps: Option<u64>,
+    out: Option<&Path>,
+    progress: &mut dyn Progress,
+    preset: Option<crate::solver::flow::SteadyState>,
+) -> Result<RunSummary, SessionError> {
     let resuming = matches!(start, Start::Resume { .. });
     let (mut sim, recorder, resumed) = match start {
         Start::Fresh(scene) => {
             let mut sim = Simulation::new(refined(scene, progress)?);
             sim.steady_preset = preset;
-            let recorder = out.map(|p| FlowRecorder::create(p, &sim, cap_metadata(max_steps))).transpose()?;
+            let recorder = out
+                .map(|p| FlowRecorder::create(p, &sim, cap_metadata(max_steps)))
+                .transpose()?;
             (sim, recorder, None)
         }
-        Start::Resume { from, scene, snapshot, resumed, .. } => {
-            let sim = Simulation::from_snapshot(refined(*scene, progress)?, &snapshot).map_err(|m| SessionError::Resume(format!("cannot resume {}: {m}", from.display())))?;
+        Start::Resume {
+            from,
+            scene,
+            snapshot,
+            resumed,
+            ..
+        } => {
+            let sim =
+                Simulation::from_snapshot(refined(*scene, progress)?, &snapshot).map_err(|m| {
+                    SessionError::Resume(format!("cannot resume {}: {m}", from.display()))
+                })?;
             let recorder = match out {
                 Some(p) => {
                     let mut meta = cap_metadata(max_steps);
@@ -206,7 +280,13 @@ fn execute_flow_with(start: Start, max_steps: Option<u64>, out: Option<&Path>, p
 /// Where the tensor's second load of the run recorded at `first` is recorded: NAME-load2.mcap
 /// beside it.
 pub fn second_load_path(first: &Path) -> PathBuf {
-    first.with_file_name(format!("{}-load2.mcap", first.file_stem().map(|s| s.to_string_lossy()).unwrap_or_default()))
+    first.with_file_name(format!(
+        "{}-load2.mcap",
+        first
+            .file_stem()
+            .map(|s| s.to_string_lossy())
+            .unwrap_or_default()
+    ))
 }
 
 /// One line on a pixel medium: the picture, its cell, porosities and throats.
@@ -230,29 +310,66 @@ fn medium_line(m: &crate::scene::media::PixelMedium) -> String {
 /// The tensor's second load: the same set-up driven at right angles, recorded next to the first
 /// (`NAME-load2.mcap`). None, with a line saying why, when the pore space does not span the cell
 /// that way (no flow crosses it: the tensor is then the first load's column alone).
-fn second_load(first: &Simulation, summary: &RunSummary, max_steps: Option<u64>, out: Option<&Path>, progress: &mut dyn Progress) -> Result<Option<crate::data::PermeabilityTensor>, SessionError> {
+fn second_load(
+    first: &Simulation,
+    summary: &RunSummary,
+    max_steps: Option<u64>,
+    out: Option<&Path>,
+    progress: &mut dyn Progress,
+) -> Result<Option<crate::data::PermeabilityTensor>, SessionError> {
     let scene = match first.scene.second_load() {
         Ok(s) => s,
         Err(e) => {
-            progress.line(&format!("{}: no second load for the tensor: {e}", first.scene.name));
+            progress.line(&format!(
+                "{}: no second load for the tensor: {e}",
+                first.scene.name
+            ));
             return Ok(None);
         }
     };
     let out2 = out.map(second_load_path);
-    progress.line(&format!("{}: second load at {} deg from +x for the permeability tensor", first.scene.name, scene.file.drive.angle_deg));
+    progress.line(&format!(
+        "{}: second load at {} deg from +x for the permeability tensor",
+        first.scene.name, scene.file.drive.angle_deg
+    ));
     // a steady solve of the first load solved this one too
     let preset = first.steady.as_ref().and_then(|st| {
-        st.other_load.clone().map(|field| crate::solver::flow::SteadyState { field, other_load: None, ..st.clone() })
+        st.other_load
+            .clone()
+            .map(|field| crate::solver::flow::SteadyState {
+                field,
+                other_load: None,
+                ..st.clone()
+            })
     });
-    let s2 = execute_flow_with(Start::Fresh(scene), max_steps, out2.as_deref(), progress, preset)?;
+    let s2 = execute_flow_with(
+        Start::Fresh(scene),
+        max_steps,
+        out2.as_deref(),
+        progress,
+        preset,
+    )?;
     let f = first.scene.force_magnitude();
-    let (e1, e2) = (first.scene.drive_direction(), crate::data::drive_direction([-first.scene.force[1], first.scene.force[0]]));
-    let mut k = crate::data::PermeabilityTensor::from_loads(first.scene.nu, f, (e1, summary.darcy_velocity), (e2, s2.darcy_velocity));
+    let (e1, e2) = (
+        first.scene.drive_direction(),
+        crate::data::drive_direction([-first.scene.force[1], first.scene.force[0]]),
+    );
+    let mut k = crate::data::PermeabilityTensor::from_loads(
+        first.scene.nu,
+        f,
+        (e1, summary.darcy_velocity),
+        (e2, s2.darcy_velocity),
+    );
     k.second_load = s2.recording;
     Ok(Some(k))
 }
 
-fn execute_diffusion(scene: Resolved, max_steps: Option<u64>, out: Option<&Path>, progress: &mut dyn Progress) -> Result<DiffusionSummary, SessionError> {
+fn execute_diffusion(
+    scene: Resolved,
+    max_steps: Option<u64>,
+    out: Option<&Path>,
+    progress: &mut dyn Progress,
+) -> Result<DiffusionSummary, SessionError> {
     let mut sim = DiffusionSim::new(scene);
     let s = &sim.scene;
     if let Some(m) = s.medium.as_ref() {
@@ -273,7 +390,9 @@ fn execute_diffusion(scene: Resolved, max_steps: Option<u64>, out: Option<&Path>
         sim.stable_time_step(),
         s.kernel.name()
     ));
-    let recorder = out.map(|p| DiffusionRecorder::create(p, &sim)).transpose()?;
+    let recorder = out
+        .map(|p| DiffusionRecorder::create(p, &sim))
+        .transpose()?;
     let mut tee = Tee { recorder, progress };
     let outcome = run_diffusion(&mut sim, max_steps, &mut tee);
     let recorded = tee.recorder.is_some();
@@ -287,17 +406,27 @@ fn execute_diffusion(scene: Resolved, max_steps: Option<u64>, out: Option<&Path>
 }
 
 /// Closes a run's recording (summary and indexes written) and says where it is.
-fn close(recorder: Option<crate::record::Recorder>, out: Option<&Path>, progress: &mut dyn Progress) -> Result<(), RecordError> {
+fn close(
+    recorder: Option<crate::record::Recorder>,
+    out: Option<&Path>,
+    progress: &mut dyn Progress,
+) -> Result<(), RecordError> {
     if let Some(mut r) = recorder {
         r.finish()?;
-        progress.line(&format!("recording: {}", out.map(|p| p.display().to_string()).unwrap_or_default()));
+        progress.line(&format!(
+            "recording: {}",
+            out.map(|p| p.display().to_string()).unwrap_or_default()
+        ));
     }
     Ok(())
 }
 
 /// The step cap of a run as a metadata entry (none without one).
 fn cap_metadata(max_steps: Option<u64>) -> std::collections::BTreeMap<String, String> {
-    max_steps.map(|n| (MAX_STEPS_CAP.to_string(), n.to_string())).into_iter().collect()
+    max_steps
+        .map(|n| (MAX_STEPS_CAP.to_string(), n.to_string()))
+        .into_iter()
+        .collect()
 }
 
 /// Memory this machine can give a run now, bytes (MemAvailable of /proc/meminfo; None where
@@ -312,10 +441,18 @@ pub fn available_memory() -> Option<f64> {
 /// Refuses, before anything is allocated, a scene whose estimated memory exceeds what the
 /// machine has (`available`, bytes), naming the key that set the particle spacing; says how
 /// big a large set-up will be before it starts.
-pub fn check_footprint(scene: &Resolved, available: Option<f64>, progress: &mut dyn Progress) -> Result<(), SceneError> {
+pub fn check_footprint(
+    scene: &Resolved,
+    available: Option<f64>,
+    progress: &mut dyn Progress,
+) -> Result<(), SceneError> {
     let f = scene.footprint();
     let r = &scene.file.resolution;
-    let key = if r.across.is_some() { "resolution.across" } else { "resolution.dx" };
+    let key = if r.across.is_some() {
+        "resolution.across"
+    } else {
+        "resolution.dx"
+    };
     let gib = |b: f64| b / (1u64 << 30) as f64;
     if let Some(avail) = available {
         // a size that is not a number (an absurd length somewhere) is refused as too big

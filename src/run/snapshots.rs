@@ -96,7 +96,9 @@ impl ConcentrationMsg {
             y: p.y[..n].to_vec(),
             gradients: sim.gradients.clone(),
             cells: [sim.cells[0] as u32, sim.cells[1] as u32],
-            c: (0..sim.fields.len()).map(|k| sim.concentration(k)).collect(),
+            c: (0..sim.fields.len())
+                .map(|k| sim.concentration(k))
+                .collect(),
         }
     }
 }
@@ -136,7 +138,14 @@ impl CellProblemMsg {
         vec![
             ("x", f(&self.x)),
             ("y", f(&self.y)),
-            ("speed", self.vx.iter().zip(&self.vy).map(|(u, v)| u.hypot(*v) as f32).collect()),
+            (
+                "speed",
+                self.vx
+                    .iter()
+                    .zip(&self.vy)
+                    .map(|(u, v)| u.hypot(*v) as f32)
+                    .collect(),
+            ),
             ("b_x", f(&self.b_x)),
             ("b_y", f(&self.b_y)),
         ]

@@ -5,30 +5,96 @@ pub const DEFAULT_SCENE: &str = "square-lattice";
 const BUILTIN: &[(&str, &str)] = &[
     ("couette", include_str!("../../scenes/couette.toml")),
     ("poiseuille", include_str!("../../scenes/poiseuille.toml")),
-    ("square-lattice", include_str!("../../scenes/square-lattice.toml")),
-    ("hexagonal-lattice", include_str!("../../scenes/hexagonal-lattice.toml")),
-    ("staggered-lattice", include_str!("../../scenes/staggered-lattice.toml")),
-    ("ellipse-lattice", include_str!("../../scenes/ellipse-lattice.toml")),
-    ("cylinder-re1", include_str!("../../scenes/cylinder-re1.toml")),
-    ("convection-square", include_str!("../../scenes/convection-square.toml")),
-    ("convection-staggered", include_str!("../../scenes/convection-staggered.toml")),
-    ("convection-staggered-30", include_str!("../../scenes/convection-staggered-30.toml")),
-    ("convection-hexagonal", include_str!("../../scenes/convection-hexagonal.toml")),
-    ("convection-hexagonal-45", include_str!("../../scenes/convection-hexagonal-45.toml")),
-    ("diffusion-slab", include_str!("../../scenes/diffusion-slab.toml")),
-    ("diffusion-cylinder-source", include_str!("../../scenes/diffusion-cylinder-source.toml")),
-    ("diffusion-moments-square", include_str!("../../scenes/diffusion-moments-square.toml")),
-    ("diffusivity-square", include_str!("../../scenes/diffusivity-square.toml")),
-    ("diffusivity-staggered", include_str!("../../scenes/diffusivity-staggered.toml")),
-    ("diffusivity-hexagonal", include_str!("../../scenes/diffusivity-hexagonal.toml")),
-    ("diffusivity-ellipse", include_str!("../../scenes/diffusivity-ellipse.toml")),
-    ("diffusivity-composite", include_str!("../../scenes/diffusivity-composite.toml")),
+    (
+        "square-lattice",
+        include_str!("../../scenes/square-lattice.toml"),
+    ),
+    (
+        "hexagonal-lattice",
+        include_str!("../../scenes/hexagonal-lattice.toml"),
+    ),
+    (
+        "staggered-lattice",
+        include_str!("../../scenes/staggered-lattice.toml"),
+    ),
+    (
+        "ellipse-lattice",
+        include_str!("../../scenes/ellipse-lattice.toml"),
+    ),
+    (
+        "cylinder-re1",
+        include_str!("../../scenes/cylinder-re1.toml"),
+    ),
+    (
+        "convection-square",
+        include_str!("../../scenes/convection-square.toml"),
+    ),
+    (
+        "convection-staggered",
+        include_str!("../../scenes/convection-staggered.toml"),
+    ),
+    (
+        "convection-staggered-30",
+        include_str!("../../scenes/convection-staggered-30.toml"),
+    ),
+    (
+        "convection-hexagonal",
+        include_str!("../../scenes/convection-hexagonal.toml"),
+    ),
+    (
+        "convection-hexagonal-45",
+        include_str!("../../scenes/convection-hexagonal-45.toml"),
+    ),
+    (
+        "diffusion-slab",
+        include_str!("../../scenes/diffusion-slab.toml"),
+    ),
+    (
+        "diffusion-cylinder-source",
+        include_str!("../../scenes/diffusion-cylinder-source.toml"),
+    ),
+    (
+        "diffusion-moments-square",
+        include_str!("../../scenes/diffusion-moments-square.toml"),
+    ),
+    (
+        "diffusivity-square",
+        include_str!("../../scenes/diffusivity-square.toml"),
+    ),
+    (
+        "diffusivity-staggered",
+        include_str!("../../scenes/diffusivity-staggered.toml"),
+    ),
+    (
+        "diffusivity-hexagonal",
+        include_str!("../../scenes/diffusivity-hexagonal.toml"),
+    ),
+    (
+        "diffusivity-ellipse",
+        include_str!("../../scenes/diffusivity-ellipse.toml"),
+    ),
+    (
+        "diffusivity-composite",
+        include_str!("../../scenes/diffusivity-composite.toml"),
+    ),
     ("taylor", include_str!("../../scenes/taylor.toml")),
-    ("dispersion-square", include_str!("../../scenes/dispersion-square.toml")),
-    ("dispersion-square-sc1000", include_str!("../../scenes/dispersion-square-sc1000.toml")),
-    ("dispersion-tensor-square", include_str!("../../scenes/dispersion-tensor-square.toml")),
+    (
+        "dispersion-square",
+        include_str!("../../scenes/dispersion-square.toml"),
+    ),
+    (
+        "dispersion-square-sc1000",
+        include_str!("../../scenes/dispersion-square-sc1000.toml"),
+    ),
+    (
+        "dispersion-tensor-square",
+        include_str!("../../scenes/dispersion-tensor-square.toml"),
+    ),
     ("image", include_str!("../../scenes/image.toml")),
-    ("image-diffusivity", include_str!("../../scenes/image-diffusivity.toml")),
+    (
+        "image-diffusivity",
+        include_str!("../../scenes/image-diffusivity.toml"),
+    ),
 ];
 
 pub fn builtin_names() -> impl Iterator<Item = &'static str> {

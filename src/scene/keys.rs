@@ -26,8 +26,13 @@ pub struct KeyDoc {
 
 /// Every key: within each table its values, then its tables, each alphabetical.
 pub fn scene_keys() -> Vec<KeyDoc> {
-    let schema = serde_json::to_value(schemars::schema_for!(SceneFile)).expect("the scene schema serialises");
-    let defs = schema.get("$defs").and_then(Value::as_object).cloned().unwrap_or_default();
+    let schema = serde_json::to_value(schemars::schema_for!(SceneFile))
+        .expect("the scene schema serialises");
+    let defs = schema
+        .get("$defs")
+        .and_then(Value::as_object)
+        .cloned()
+        .unwrap_or_default();
     let mut out = Vec::new();
     walk(&schema, &defs, "", None, &mut out);
     out
@@ -36,31 +41,71 @@ pub fn scene_keys() -> Vec<KeyDoc> {
 /// The schema behind a `$ref`, or behind `anyOf: [X, null]` (an optional table or value).
 fn resolve<'a>(v: &'a Value, defs: &'a Map<String, Value>) -> &'a Value {
     if let Some(r) = v.get("$ref").and_then(Value::as_str) {
-        return defs.get(r.trim_start_matches("#/$defs/")).map_or(v, |d| resolve(d, defs));
+        return defs
+            .get(r.trim_start_matches("#/$defs/"))
+            .map_or(v, |d| resolve(d, defs));
     }
     if let Some(any) = v.get("anyOf").and_then(Value::as_array) {
-        if let Some(x) = any.iter().find(|a| a.get("type").and_then(Value::as_str) != Some("null")) {
+        if let Some(x) = any
+            .iter()
+            .find(|a| a.get("type").and_then(Value::as_str) != Some("null"))
+        {
             return resolve(x, defs);
         }
     }
     v
 }
 
-fn walk(table: &Value, defs: &Map<String, Value>, prefix: &str, defaults: Option<&Value>, out: &mut Vec<KeyDoc>) {
+fn walk(
+    table: &Value,
+    defs: &Map<String, Value>,
+    prefix: &str,
+    defaults: Option<&Value>,
+    out: &mut Vec<KeyDoc>,
+) {
     let table = resolve(table, defs);
-    let Some(props) = table.get("properties").and_then(Value::as_object) else { return };
-    let required: Vec<&str> = table.get("required").and_then(Value::as_array).map(|r| r.iter().filter_map(Value::as_str).collect()).unwrap_or_default();
+    let Some(props) = table.get("properties").and_then(Value::as_object) else {
+        return;
+    };
+    let required: Vec<&str> = table
+        .get("required")
+        .and_then(Value::as_array)
+        .map(|r| r.iter().filter_map(Value::as_str).collect())
+        .unwrap_or_default();
     // a table's own values first, then its tables (each set alphabetical)
     let is_table = |p: &Value| resolve(p, defs).get("properties").is_some();
-    let ordered = props.iter().filter(|(_, p)| !is_table(p)).chain(props.iter().filter(|(_, p)| is_table(p)));
+    let ordered = props
+        .iter()
+        .filter(|(_, p)| !is_table(p))
+        .chain(props.iter().filter(|(_, p)| is_table(p)));
     for (name, prop) in ordered {
-        let key = if prefix.is_empty() { name.clone() } else { format!("{prefix}.{name}") };
+        let key = if prefix.is_empty() {
+            name.clone()
+        } else {
+            format!("{prefix}.{name}")
+        };
         let target = resolve(prop, defs);
-        let meaning = prop.get("description").or_else(|| target.get("description")).and_then(Value::as_str).unwrap_or("").split_whitespace().collect::<Vec<_>>().join(" ");
-        let default = prop.get("default").or_else(|| defaults.and_then(|d| d.get(name)));
+        let meaning = prop
+            .get("description")
+            .or_else(|| target.get("description"))
+            .and_then(Value::as_str)
+            .unwrap_or("")
+            .split_whitespace()
+            .collect::<Vec<_>>()
+            .join(" ");
+        let default = prop
+            .get("default")
+            .or_else(|| defaults.and_then(|d| d.get(name)));
         let is_required = required.contains(&name.as_str());
         if target.get("properties").is_some() {
-            out.push(KeyDoc { key: key.clone(), kind: "table".into(), choices: vec![], default: None, required: is_required, meaning });
+            out.push(KeyDoc {
+                key: key.clone(),
+                kind: "table".into(),
+                choices: vec![],
+                default: None,
+                required: is_required,
+                meaning,
+            });
             walk(target, defs, &key, default, out);
             continue;
         }
@@ -73,33 +118,75 @@ fn walk(table: &Value, defs: &Map<String, Value>, prefix: &str, defaults: Option
                 // of the words that share one (variants without a doc comment)
                 alts.iter()
                     .flat_map(|a| {
-                        let meaning = a.get("description").and_then(Value::as_str).unwrap_or("").split_whitespace().collect::<Vec<_>>().join(" ");
+                        let meaning = a
+                            .get("description")
+                            .and_then(Value::as_str)
+                            .unwrap_or("")
+                            .split_whitespace()
+                            .collect::<Vec<_>>()
+                            .join(" ");
                         let words: Vec<String> = match a {
                             Value::String(s) => vec![s.clone()],
-                            _ => a.get("const").and_then(Value::as_str).map(|c| vec![c.to_string()]).or_else(|| a.get("enum").and_then(Value::as_array).map(|e| e.iter().filter_map(Value::as_str).map(str::to_string).collect())).unwrap_or_default(),
+                            _ => a
+                                .get("const")
+                                .and_then(Value::as_str)
+                                .map(|c| vec![c.to_string()])
+                                .or_else(|| {
+                                    a.get("enum").and_then(Value::as_array).map(|e| {
+                                        e.iter()
+                                            .filter_map(Value::as_str)
+                                            .map(str::to_string)
+                                            .collect()
+                                    })
+                                })
+                                .unwrap_or_default(),
                         };
                         words.into_iter().map(move |w| (w, meaning.clone()))
                     })
                     .collect()
             })
             .unwrap_or_default();
-        let kind = if choices.is_empty() { kind_of(target) } else { choices.iter().map(|c| format!("\"{}\"", c.0)).collect::<Vec<_>>().join(" | ") };
-        out.push(KeyDoc { key, kind, choices, default: default.and_then(as_toml), required: is_required, meaning });
+        let kind = if choices.is_empty() {
+            kind_of(target)
+        } else {
+            choices
+                .iter()
+                .map(|c| format!("\"{}\"", c.0))
+                .collect::<Vec<_>>()
+                .join(" | ")
+        };
+        out.push(KeyDoc {
+            key,
+            kind,
+            choices,
+            default: default.and_then(as_toml),
+            required: is_required,
+            meaning,
+        });
     }
 }
 
 fn kind_of(v: &Value) -> String {
     let types: Vec<&str> = match v.get("type") {
         Some(Value::String(t)) => vec![t.as_str()],
-        Some(Value::Array(t)) => t.iter().filter_map(Value::as_str).filter(|t| *t != "null").collect(),
+        Some(Value::Array(t)) => t
+            .iter()
+            .filter_map(Value::as_str)
+            .filter(|t| *t != "null")
+            .collect(),
         _ => vec![],
     };
     match types.first().copied() {
         Some("array") => {
             let n = v.get("minItems").and_then(Value::as_u64);
-            let item = v.get("items").map(kind_of).unwrap_or_else(|| "value".into());
+            let item = v
+                .get("items")
+                .map(kind_of)
+                .unwrap_or_else(|| "value".into());
             match n {
-                Some(n) if v.get("maxItems").and_then(Value::as_u64) == Some(n) => format!("array of {n} {item}s"),
+                Some(n) if v.get("maxItems").and_then(Value::as_u64) == Some(n) => {
+                    format!("array of {n} {item}s")
+                }
                 _ => format!("array of {item}s"),
             }
         }
@@ -113,7 +200,10 @@ fn as_toml(v: &Value) -> Option<String> {
     match v {
         Value::Null => None,
         Value::String(s) => Some(format!("\"{s}\"")),
-        Value::Array(a) => Some(format!("[{}]", a.iter().filter_map(as_toml).collect::<Vec<_>>().join(", "))),
+        Value::Array(a) => Some(format!(
+            "[{}]",
+            a.iter().filter_map(as_toml).collect::<Vec<_>>().join(", ")
+        )),
         other => Some(other.to_string()),
     }
 }
@@ -126,7 +216,11 @@ pub fn check_keys(table: &toml::Table) -> Result<(), SceneError> {
 
 fn check_table(table: &toml::Table, prefix: &str, keys: &[KeyDoc]) -> Result<(), SceneError> {
     for (name, value) in table {
-        let key = if prefix.is_empty() { name.clone() } else { format!("{prefix}.{name}") };
+        let key = if prefix.is_empty() {
+            name.clone()
+        } else {
+            format!("{prefix}.{name}")
+        };
         match keys.iter().find(|k| k.key == key) {
             Some(k) if k.kind == "table" => {
                 if let toml::Value::Table(t) = value {
@@ -135,18 +229,42 @@ fn check_table(table: &toml::Table, prefix: &str, keys: &[KeyDoc]) -> Result<(),
             }
             Some(_) => {}
             None => {
-                let siblings: Vec<&str> = keys.iter().map(|k| k.key.as_str()).filter(|k| k.rsplit_once('.').map_or("", |(p, _)| p) == prefix).collect();
+                let siblings: Vec<&str> = keys
+                    .iter()
+                    .map(|k| k.key.as_str())
+                    .filter(|k| k.rsplit_once('.').map_or("", |(p, _)| p) == prefix)
+                    .collect();
                 // the nearest key anywhere: a key can be mistyped or put in the wrong table
                 // edits to the last part of the name, plus one for a different table
                 let leaf = |k: &str| k.rsplit('.').next().unwrap_or(k).to_string();
-                let distance = |k: &str| strsim::levenshtein(&leaf(k), name) + usize::from(k.rsplit_once('.').map_or("", |(p, _)| p) != prefix);
-                let nearest = keys.iter().map(|k| k.key.as_str()).filter(|k| keys.iter().all(|t| t.key != *k || t.kind != "table")).min_by_key(|k| distance(k));
-                let hint = match nearest {
-                    Some(n) if distance(n) <= (name.len() / 3).max(1) => format!("; did you mean `{n}`?"),
-                    _ if siblings.is_empty() => String::new(),
-                    _ => format!("; {} takes {}", if prefix.is_empty() { "a scene" } else { prefix }, siblings.iter().map(|s| format!("`{}`", s.rsplit('.').next().unwrap_or(s))).collect::<Vec<_>>().join(", ")),
+                let distance = |k: &str| {
+                    strsim::levenshtein(&leaf(k), name)
+                        + usize::from(k.rsplit_once('.').map_or("", |(p, _)| p) != prefix)
                 };
-                return Err(SceneError::invalid(&key, format!("unknown key{hint} (`poresph scene keys` lists them all)")));
+                let nearest = keys
+                    .iter()
+                    .map(|k| k.key.as_str())
+                    .filter(|k| keys.iter().all(|t| t.key != *k || t.kind != "table"))
+                    .min_by_key(|k| distance(k));
+                let hint = match nearest {
+                    Some(n) if distance(n) <= (name.len() / 3).max(1) => {
+                        format!("; did you mean `{n}`?")
+                    }
+                    _ if siblings.is_empty() => String::new(),
+                    _ => format!(
+                        "; {} takes {}",
+                        if prefix.is_empty() { "a scene" } else { prefix },
+                        siblings
+                            .iter()
+                            .map(|s| format!("`{}`", s.rsplit('.').next().unwrap_or(s)))
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    ),
+                };
+                return Err(SceneError::invalid(
+                    &key,
+                    format!("unknown key{hint} (`poresph scene keys` lists them all)"),
+                ));
             }
         }
     }

@@ -38,7 +38,9 @@ impl Default for SolidRule {
 }
 
 /// How the picture is made periodic.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, schemars::JsonSchema)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, schemars::JsonSchema,
+)]
 pub enum Periodic {
     /// The picture is one periodic cell as it is.
     #[default]
@@ -74,25 +76,43 @@ fn registry() -> &'static Mutex<HashMap<String, Arc<Vec<u8>>>> {
 }
 
 /// The sample media shipped in the repository (`media/`), compiled in.
-const SAMPLES: &[(&str, &[u8])] = &[("media/random-disks-256.png", include_bytes!("../../media/random-disks-256.png"))];
+const SAMPLES: &[(&str, &[u8])] = &[(
+    "media/random-disks-256.png",
+    include_bytes!("../../media/random-disks-256.png"),
+)];
 
 /// Makes a picture's bytes known under `name` (the recording reader does this before it
 /// resolves a recording's scene).
 pub fn register_picture(name: &str, bytes: Vec<u8>) {
-    registry().lock().unwrap_or_else(|e| e.into_inner()).insert(name.to_string(), Arc::new(bytes));
+    registry()
+        .lock()
+        .unwrap_or_else(|e| e.into_inner())
+        .insert(name.to_string(), Arc::new(bytes));
 }
 
 /// The bytes of a picture: registered under its name, else read from disk.
 pub fn picture_bytes(name: &str) -> Result<Arc<Vec<u8>>, SceneError> {
-    if let Some(b) = registry().lock().unwrap_or_else(|e| e.into_inner()).get(name) {
+    if let Some(b) = registry()
+        .lock()
+        .unwrap_or_else(|e| e.into_inner())
+        .get(name)
+    {
         return Ok(b.clone());
     }
-    std::fs::read(name).map(Arc::new).map_err(|e| SceneError::invalid("geometry.image", format!("cannot read the picture {name}: {e}")))
+    std::fs::read(name).map(Arc::new).map_err(|e| {
+        SceneError::invalid(
+            "geometry.image",
+            format!("cannot read the picture {name}: {e}"),
+        )
+    })
 }
 
 /// Is `name` one of the compiled-in samples (or otherwise registered)?
 pub fn is_registered(name: &str) -> bool {
-    registry().lock().unwrap_or_else(|e| e.into_inner()).contains_key(name)
+    registry()
+        .lock()
+        .unwrap_or_else(|e| e.into_inner())
+        .contains_key(name)
 }
 
 /// Decodes PNG or TIFF bytes into grey values; colour pictures are refused unless every pixel is
@@ -100,14 +120,20 @@ pub fn is_registered(name: &str) -> bool {
 pub fn decode(name: &str, bytes: &[u8]) -> Result<Picture, SceneError> {
     use image::DynamicImage as D;
     let bad = |m: String| SceneError::invalid("geometry.image", format!("{name}: {m}"));
-    let format = image::guess_format(bytes).map_err(|_| bad("not a PNG or TIFF picture (unknown format)".into()))?;
+    let format = image::guess_format(bytes)
+        .map_err(|_| bad("not a PNG or TIFF picture (unknown format)".into()))?;
     if !matches!(format, image::ImageFormat::Png | image::ImageFormat::Tiff) {
-        return Err(bad(format!("{format:?} pictures are not read: give a PNG or TIFF")));
+        return Err(bad(format!(
+            "{format:?} pictures are not read: give a PNG or TIFF"
+        )));
     }
-    let img = image::load_from_memory_with_format(bytes, format).map_err(|e| bad(format!("cannot be decoded: {e}")))?;
+    let img = image::load_from_memory_with_format(bytes, format)
+        .map_err(|e| bad(format!("cannot be decoded: {e}")))?;
     let (width, height) = (img.width() as usize, img.height() as usize);
     if width == 0 || height == 0 {
-        return Err(bad(format!("the picture is empty ({width} x {height} pixels)")));
+        return Err(bad(format!(
+            "the picture is empty ({width} x {height} pixels)"
+        )));
     }
     let colour = |rgb: Vec<[u16; 3]>, max: u16| -> Result<Picture, SceneError> {
         if let Some(k) = rgb.iter().position(|p| p[0] != p[1] || p[1] != p[2]) {
@@ -118,34 +144,94 @@ pub fn decode(name: &str, bytes: &[u8]) -> Result<Picture, SceneError> {
                 rgb[k]
             )));
         }
-        Ok(Picture { width, height, grey: rgb.iter().map(|p| p[0]).collect(), max })
+        Ok(Picture {
+            width,
+            height,
+            grey: rgb.iter().map(|p| p[0]).collect(),
+            max,
+        })
     };
     match img {
-        D::ImageLuma8(b) => Ok(Picture { width, height, grey: b.pixels().map(|p| p.0[0] as u16).collect(), max: 255 }),
-        D::ImageLumaA8(b) => Ok(Picture { width, height, grey: b.pixels().map(|p| p.0[0] as u16).collect(), max: 255 }),
-        D::ImageLuma16(b) => Ok(Picture { width, height, grey: b.pixels().map(|p| p.0[0]).collect(), max: 65535 }),
-        D::ImageLumaA16(b) => Ok(Picture { width, height, grey: b.pixels().map(|p| p.0[0]).collect(), max: 65535 }),
-        D::ImageRgb8(b) => colour(b.pixels().map(|p| [p.0[0] as u16, p.0[1] as u16, p.0[2] as u16]).collect(), 255),
-        D::ImageRgba8(b) => colour(b.pixels().map(|p| [p.0[0] as u16, p.0[1] as u16, p.0[2] as u16]).collect(), 255),
-        D::ImageRgb16(b) => colour(b.pixels().map(|p| [p.0[0], p.0[1], p.0[2]]).collect(), 65535),
-        D::ImageRgba16(b) => colour(b.pixels().map(|p| [p.0[0], p.0[1], p.0[2]]).collect(), 65535),
-        other => Err(bad(format!("pixel type {:?} is not read: give 1, 8 or 16-bit grey", other.color()))),
+        D::ImageLuma8(b) => Ok(Picture {
+            width,
+            height,
+            grey: b.pixels().map(|p| p.0[0] as u16).collect(),
+            max: 255,
+        }),
+        D::ImageLumaA8(b) => Ok(Picture {
+            width,
+            height,
+            grey: b.pixels().map(|p| p.0[0] as u16).collect(),
+            max: 255,
+        }),
+        D::ImageLuma16(b) => Ok(Picture {
+            width,
+            height,
+            grey: b.pixels().map(|p| p.0[0]).collect(),
+            max: 65535,
+        }),
+        D::ImageLumaA16(b) => Ok(Picture {
+            width,
+            height,
+            grey: b.pixels().map(|p| p.0[0]).collect(),
+            max: 65535,
+        }),
+        D::ImageRgb8(b) => colour(
+            b.pixels()
+                .map(|p| [p.0[0] as u16, p.0[1] as u16, p.0[2] as u16])
+                .collect(),
+            255,
+        ),
+        D::ImageRgba8(b) => colour(
+            b.pixels()
+                .map(|p| [p.0[0] as u16, p.0[1] as u16, p.0[2] as u16])
+                .collect(),
+            255,
+        ),
+        D::ImageRgb16(b) => colour(
+            b.pixels().map(|p| [p.0[0], p.0[1], p.0[2]]).collect(),
+            65535,
+        ),
+        D::ImageRgba16(b) => colour(
+            b.pixels().map(|p| [p.0[0], p.0[1], p.0[2]]).collect(),
+            65535,
+        ),
+        other => Err(bad(format!(
+            "pixel type {:?} is not read: give 1, 8 or 16-bit grey",
+            other.color()
+        ))),
     }
 }
 
 /// The solid pixels of a picture under a rule; `threshold` splits black from white (default:
 /// half the format's range).
-pub fn to_raster(pic: &Picture, rule: &SolidRule, threshold: Option<f64>, pixel: f64) -> Result<Raster, SceneError> {
+pub fn to_raster(
+    pic: &Picture,
+    rule: &SolidRule,
+    threshold: Option<f64>,
+    pixel: f64,
+) -> Result<Raster, SceneError> {
     let t = threshold.unwrap_or(0.5 * pic.max as f64 + 0.5);
     if !(t.is_finite() && t > 0.0 && t <= pic.max as f64) {
-        return Err(SceneError::invalid("geometry.threshold", format!("must lie in (0, {}] (the picture's grey range); got {t}", pic.max)));
+        return Err(SceneError::invalid(
+            "geometry.threshold",
+            format!(
+                "must lie in (0, {}] (the picture's grey range); got {t}",
+                pic.max
+            ),
+        ));
     }
     let solid_value = |g: u16| match rule {
         SolidRule::Tone(Tone::Black) => (g as f64) < t,
         SolidRule::Tone(Tone::White) => (g as f64) >= t,
         SolidRule::Labels(l) => l.contains(&(g as u32)),
     };
-    Ok(Raster::from_top_rows(pic.width, pic.height, pixel, |i, j| solid_value(pic.grey[j * pic.width + i])))
+    Ok(Raster::from_top_rows(
+        pic.width,
+        pic.height,
+        pixel,
+        |i, j| solid_value(pic.grey[j * pic.width + i]),
+    ))
 }
 
 /// A checked pixel medium ready for placement.
@@ -186,7 +272,13 @@ pub fn load_medium(spec: &MediumSpec) -> Result<PixelMedium, SceneError> {
     let nominal = raster.porosity();
     let area_px = spec.pixel_size * spec.pixel_size;
     if nominal == 0.0 {
-        return Err(SceneError::invalid("geometry.image", format!("{}: every pixel is solid under geometry.solid = {:?}: no pore space", spec.name, spec.solid)));
+        return Err(SceneError::invalid(
+            "geometry.image",
+            format!(
+                "{}: every pixel is solid under geometry.solid = {:?}: no pore space",
+                spec.name, spec.solid
+            ),
+        ));
     }
     if nominal == 1.0 {
         return Err(SceneError::invalid("geometry.image", format!("{}: no pixel is solid under geometry.solid = {:?}: an empty cell has no medium (check geometry.solid and geometry.threshold)", spec.name, spec.solid)));
@@ -194,7 +286,11 @@ pub fn load_medium(spec: &MediumSpec) -> Result<PixelMedium, SceneError> {
     // solid islands smaller than a particle carry no boundary layer worth the name: dropped
     let solid_parts = raster.components(true);
     let (mut islands, mut island_px) = (0usize, 0usize);
-    let small: Vec<bool> = solid_parts.size.iter().map(|&s| (s as f64) * area_px < spec.min_island).collect();
+    let small: Vec<bool> = solid_parts
+        .size
+        .iter()
+        .map(|&s| (s as f64) * area_px < spec.min_island)
+        .collect();
     if small.iter().any(|s| *s) {
         for k in 0..raster.solid.len() {
             let l = solid_parts.label[k];
@@ -206,10 +302,17 @@ pub fn load_medium(spec: &MediumSpec) -> Result<PixelMedium, SceneError> {
         islands = small.iter().filter(|s| **s).count();
     }
     let pores = raster.components(false);
-    let isolated = |c: &Components, l: u32| l != u32::MAX && !c.wraps[l as usize][0] && !c.wraps[l as usize][1];
+    let isolated = |c: &Components, l: u32| {
+        l != u32::MAX && !c.wraps[l as usize][0] && !c.wraps[l as usize][1]
+    };
     let isolated_count = pores.wraps.iter().filter(|w| !w[0] && !w[1]).count();
-    let isolated_px = (0..raster.solid.len()).filter(|&k| isolated(&pores, pores.label[k])).count();
-    let spans = [pores.wraps.iter().any(|w| w[0]), pores.wraps.iter().any(|w| w[1])];
+    let isolated_px = (0..raster.solid.len())
+        .filter(|&k| isolated(&pores, pores.label[k]))
+        .count();
+    let spans = [
+        pores.wraps.iter().any(|w| w[0]),
+        pores.wraps.iter().any(|w| w[1]),
+    ];
     if !spans[0] && !spans[1] && spec.fill_isolated {
         return Err(SceneError::invalid(
             "geometry.image",
@@ -223,11 +326,24 @@ pub fn load_medium(spec: &MediumSpec) -> Result<PixelMedium, SceneError> {
             }
         }
     }
-    let smallest_solid = raster.components(true).size.iter().min().map_or(0.0, |&s| s as f64 * area_px);
+    let smallest_solid = raster
+        .components(true)
+        .size
+        .iter()
+        .min()
+        .map_or(0.0, |&s| s as f64 * area_px);
     let raw = raster.pixel_distance();
-    let throat = [raster.critical_throat(&raw, 0), raster.critical_throat(&raw, 1)];
+    let throat = [
+        raster.critical_throat(&raw, 0),
+        raster.critical_throat(&raw, 1),
+    ];
     let field = raster.signed_distance();
-    let effective = raster.porosity() - if spec.fill_isolated { 0.0 } else { isolated_px as f64 / raster.solid.len() as f64 };
+    let effective = raster.porosity()
+        - if spec.fill_isolated {
+            0.0
+        } else {
+            isolated_px as f64 / raster.solid.len() as f64
+        };
     let report = MediumReport {
         width_px: raster.nx,
         height_px: raster.ny,
@@ -243,7 +359,13 @@ pub fn load_medium(spec: &MediumSpec) -> Result<PixelMedium, SceneError> {
         throat,
         smallest_solid,
     };
-    Ok(PixelMedium { name: spec.name.clone(), raster, field: field.shared(), report, bytes })
+    Ok(PixelMedium {
+        name: spec.name.clone(),
+        raster,
+        field: field.shared(),
+        report,
+        bytes,
+    })
 }
 
 /// Media already read, by spec: studies and replays resolve the same scene many times.
@@ -251,7 +373,12 @@ pub fn load_medium_cached(spec: &MediumSpec) -> Result<Arc<PixelMedium>, SceneEr
     type Cache = Mutex<Vec<(MediumSpec, Arc<PixelMedium>)>>;
     static CACHE: OnceLock<Cache> = OnceLock::new();
     let cache = CACHE.get_or_init(|| Mutex::new(Vec::new()));
-    if let Some((_, m)) = cache.lock().unwrap_or_else(|e| e.into_inner()).iter().find(|(s, _)| s == spec) {
+    if let Some((_, m)) = cache
+        .lock()
+        .unwrap_or_else(|e| e.into_inner())
+        .iter()
+        .find(|(s, _)| s == spec)
+    {
         return Ok(m.clone());
     }
     let m = Arc::new(load_medium(spec)?);
@@ -272,7 +399,8 @@ pub fn encode_png(r: &Raster) -> Vec<u8> {
         }
     }
     let mut out = std::io::Cursor::new(Vec::new());
-    buf.write_to(&mut out, image::ImageFormat::Png).expect("PNG encoding into memory");
+    buf.write_to(&mut out, image::ImageFormat::Png)
+        .expect("PNG encoding into memory");
     out.into_inner()
 }
 
@@ -285,7 +413,15 @@ mod tests {
     #[test]
     fn tiff_and_png_pictures_read_alike_under_every_rule() {
         let (w, h) = (6u32, 4u32);
-        let value = |x: u32, y: u32| if (x + y) % 3 == 0 { 0u16 } else if x == 5 { 7 } else { 200 };
+        let value = |x: u32, y: u32| {
+            if (x + y) % 3 == 0 {
+                0u16
+            } else if x == 5 {
+                7
+            } else {
+                200
+            }
+        };
         let mut t = image::ImageBuffer::<image::Luma<u16>, Vec<u16>>::new(w, h);
         let mut p = image::GrayImage::new(w, h);
         for y in 0..h {
@@ -299,9 +435,23 @@ mod tests {
             img.write_to(&mut out, f).unwrap();
             out.into_inner()
         };
-        let tiff = decode("t.tif", &encode(image::DynamicImage::ImageLuma16(t), image::ImageFormat::Tiff)).unwrap();
-        let png = decode("p.png", &encode(image::DynamicImage::ImageLuma8(p), image::ImageFormat::Png)).unwrap();
-        assert_eq!((tiff.width, tiff.height, tiff.max, png.max), (6, 4, 65535, 255));
+        let tiff = decode(
+            "t.tif",
+            &encode(
+                image::DynamicImage::ImageLuma16(t),
+                image::ImageFormat::Tiff,
+            ),
+        )
+        .unwrap();
+        let png = decode(
+            "p.png",
+            &encode(image::DynamicImage::ImageLuma8(p), image::ImageFormat::Png),
+        )
+        .unwrap();
+        assert_eq!(
+            (tiff.width, tiff.height, tiff.max, png.max),
+            (6, 4, 65535, 255)
+        );
         for rule in [SolidRule::Tone(Tone::Black), SolidRule::Tone(Tone::White)] {
             let a = to_raster(&tiff, &rule, None, 1.0).unwrap();
             let b = to_raster(&png, &rule, None, 1.0).unwrap();
@@ -311,7 +461,10 @@ mod tests {
         let black = to_raster(&png, &SolidRule::Tone(Tone::Black), None, 1.0).unwrap();
         assert!(black.top_row(0)[0] && black.solid[3 * 6]);
         let labels = to_raster(&png, &SolidRule::Labels(vec![7]), None, 1.0).unwrap();
-        assert_eq!(labels.solid.iter().filter(|s| **s).count(), (0..4).filter(|&y| (5 + y) % 3 != 0).count());
+        assert_eq!(
+            labels.solid.iter().filter(|s| **s).count(),
+            (0..4).filter(|&y| (5 + y) % 3 != 0).count()
+        );
         // a threshold outside the format's range names the key
         let e = to_raster(&png, &SolidRule::Tone(Tone::Black), Some(300.0), 1.0).unwrap_err();
         assert!(e.to_string().contains("geometry.threshold"), "{e}");

@@ -7,12 +7,12 @@ pub mod media;
 mod overrides;
 mod resolve;
 
+pub use crate::data::{SolveMethod, SoundSpeedSource, TransportProblem};
+pub use crate::geometry::{Inclusion, Shape};
 pub use builtin::{builtin_names, builtin_text, DEFAULT_SCENE};
 pub use keys::{check_keys, scene_keys, KeyDoc};
 pub use overrides::apply_overrides;
-pub use crate::data::{SolveMethod, SoundSpeedSource, TransportProblem};
-pub use crate::geometry::{Inclusion, Shape};
-pub use resolve::{prerun_scene, sound_speed_eq_3_20, Resolved, Solute, Footprint};
+pub use resolve::{prerun_scene, sound_speed_eq_3_20, Footprint, Resolved, Solute};
 
 use crate::error::SceneError;
 use crate::kernels::KernelKind;
@@ -58,7 +58,9 @@ pub struct SceneFile {
     pub transport: Option<SoluteSpec>,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, schemars::JsonSchema)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, schemars::JsonSchema,
+)]
 #[serde(rename_all = "lowercase")]
 pub enum Physics {
     /// Weakly compressible SPH flow (chapter 3), tracers optional (section 5.1).
@@ -73,7 +75,9 @@ pub enum Physics {
 }
 
 /// The pair diffusivity between particles of different d (composite media, section 4.4.3).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, schemars::JsonSchema)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, schemars::JsonSchema,
+)]
 #[serde(rename_all = "lowercase")]
 pub enum InterfaceMean {
     /// 2 d_a d_b / (d_a + d_b) (Cleary and Monaghan 1999): flux continuity at the interface.
@@ -84,7 +88,9 @@ pub enum InterfaceMean {
 }
 
 /// Impermeable walls in diffusion (beta = 0).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, schemars::JsonSchema)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, schemars::JsonSchema,
+)]
 #[serde(rename_all = "lowercase")]
 pub enum WallModel {
     /// Fluid particles tile the pore up to the surface with their lattice volumes (no
@@ -206,7 +212,9 @@ impl std::fmt::Display for Lattice {
     }
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, schemars::JsonSchema)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, schemars::JsonSchema,
+)]
 #[serde(rename_all = "lowercase")]
 pub enum ShapeKind {
     /// Circular cylinders (radius or porosity).
@@ -324,7 +332,9 @@ fn default_h_over_dx() -> f64 {
     2.0
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, schemars::JsonSchema)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, schemars::JsonSchema,
+)]
 #[serde(rename_all = "lowercase")]
 pub enum AcrossLength {
     /// The cell: L, L1 or the plate spacing.
@@ -434,7 +444,9 @@ pub struct NumericsSpec {
 }
 
 /// How a flow scene is solved (see [`NumericsSpec::flow_solver`]).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, schemars::JsonSchema)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, schemars::JsonSchema,
+)]
 #[serde(rename_all = "lowercase")]
 pub enum FlowSolver {
     /// Weakly compressible SPH stepped in time to steady state (chapter 3): particles move, the
@@ -448,7 +460,9 @@ pub enum FlowSolver {
 }
 
 /// What carries tracers and concentration (see [`NumericsSpec::transport_flow`]).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, schemars::JsonSchema)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, schemars::JsonSchema,
+)]
 #[serde(rename_all = "lowercase")]
 pub enum CarrierFlow {
     /// The full SPH flow goes on and carries them.
@@ -581,7 +595,9 @@ impl Default for RecordSpec {
 }
 
 /// When tracers are tagged (section 5.1).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, schemars::JsonSchema)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, schemars::JsonSchema,
+)]
 #[serde(rename_all = "lowercase")]
 pub enum TagWhen {
     /// When the flow passes the steady-state test.
@@ -592,7 +608,9 @@ pub enum TagWhen {
 }
 
 /// Which fluid particles become tracers.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, schemars::JsonSchema)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, schemars::JsonSchema,
+)]
 #[serde(rename_all = "lowercase")]
 pub enum TagSelect {
     /// Every fluid particle.
@@ -632,8 +650,10 @@ pub fn load_text(name_or_path: &str) -> Result<String, SceneError> {
     }
     let path = std::path::Path::new(name_or_path);
     if path.extension().is_some_and(|e| e == "toml") || path.exists() {
-        return std::fs::read_to_string(path)
-            .map_err(|source| SceneError::Io { path: name_or_path.to_string(), source });
+        return std::fs::read_to_string(path).map_err(|source| SceneError::Io {
+            path: name_or_path.to_string(),
+            source,
+        });
     }
     Err(SceneError::UnknownScene(name_or_path.to_string()))
 }
@@ -647,8 +667,14 @@ pub fn parse_scene(text: &str, overrides: &[String]) -> Result<Resolved, SceneEr
 /// relative to the file, one given by an override relative to the working directory; both are
 /// stored absolute, so that the resolved scene (and a recording's copy) finds the picture from
 /// anywhere. Compiled-in sample media keep their names.
-pub fn parse_scene_in(text: &str, overrides: &[String], base: Option<&std::path::Path>) -> Result<Resolved, SceneError> {
-    let mut value: toml::Table = text.parse().map_err(|e: toml::de::Error| SceneError::Parse(e.to_string()))?;
+pub fn parse_scene_in(
+    text: &str,
+    overrides: &[String],
+    base: Option<&std::path::Path>,
+) -> Result<Resolved, SceneError> {
+    let mut value: toml::Table = text
+        .parse()
+        .map_err(|e: toml::de::Error| SceneError::Parse(e.to_string()))?;
     if let Some(base) = base {
         absolute_image_path(&mut value, base);
     }
@@ -663,14 +689,23 @@ pub fn parse_scene_in(text: &str, overrides: &[String], base: Option<&std::path:
 
 /// Loads a built-in scene or file and resolves it with overrides.
 pub fn load_scene(name_or_path: &str, overrides: &[String]) -> Result<Resolved, SceneError> {
-    let base = builtin_text(name_or_path).is_none().then(|| std::path::Path::new(name_or_path).parent()).flatten();
+    let base = builtin_text(name_or_path)
+        .is_none()
+        .then(|| std::path::Path::new(name_or_path).parent())
+        .flatten();
     parse_scene_in(&load_text(name_or_path)?, overrides, base)
 }
 
 /// geometry.image made absolute against `base` when it names a file there (and is neither
 /// absolute already nor a compiled-in sample).
 fn absolute_image_path(value: &mut toml::Table, base: &std::path::Path) {
-    let Some(toml::Value::String(path)) = value.get_mut("geometry").and_then(|g| g.as_table_mut()).and_then(|g| g.get_mut("image")) else { return };
+    let Some(toml::Value::String(path)) = value
+        .get_mut("geometry")
+        .and_then(|g| g.as_table_mut())
+        .and_then(|g| g.get_mut("image"))
+    else {
+        return;
+    };
     if std::path::Path::new(path.as_str()).is_absolute() || media::is_registered(path) {
         return;
     }
@@ -678,4 +713,3 @@ fn absolute_image_path(value: &mut toml::Table, base: &std::path::Path) {
         *path = abs.display().to_string();
     }
 }
-

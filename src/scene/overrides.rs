@@ -5,13 +5,19 @@ use crate::error::SceneError;
 
 /// Keys that exclude each other: setting one removes the others of its group.
 const EXCLUSIVE: &[&[&str]] = &[
-    &["geometry.radius", "geometry.porosity", "geometry.semi_major"],
+    &[
+        "geometry.radius",
+        "geometry.porosity",
+        "geometry.semi_major",
+    ],
     &["resolution.across", "resolution.dx"],
 ];
 
 pub fn apply_overrides(table: &mut toml::Table, overrides: &[String]) -> Result<(), SceneError> {
     for item in overrides {
-        let (key, raw) = item.split_once('=').ok_or_else(|| SceneError::BadOverride(item.clone()))?;
+        let (key, raw) = item
+            .split_once('=')
+            .ok_or_else(|| SceneError::BadOverride(item.clone()))?;
         let key = key.trim();
         if key.is_empty() || key.split('.').any(str::is_empty) {
             return Err(SceneError::BadOverride(item.clone()));
@@ -33,7 +39,9 @@ pub fn apply_overrides(table: &mut toml::Table, overrides: &[String]) -> Result<
 fn parse_value(raw: &str) -> toml::Value {
     let doc = format!("v = {raw}");
     match doc.parse::<toml::Table>() {
-        Ok(mut t) => t.remove("v").unwrap_or_else(|| toml::Value::String(raw.to_string())),
+        Ok(mut t) => t
+            .remove("v")
+            .unwrap_or_else(|| toml::Value::String(raw.to_string())),
         Err(_) => toml::Value::String(raw.to_string()),
     }
 }
@@ -43,7 +51,9 @@ fn set_path(table: &mut toml::Table, key: &str, value: toml::Value) -> Result<()
     let last = parts.pop().ok_or(())?;
     let mut cur = table;
     for p in parts {
-        let entry = cur.entry(p.to_string()).or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        let entry = cur
+            .entry(p.to_string())
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
         cur = entry.as_table_mut().ok_or(())?;
     }
     cur.insert(last.to_string(), value);
@@ -69,8 +79,17 @@ mod tests {
 
     #[test]
     fn sets_nested_values_and_clears_exclusive_keys() {
-        let mut t: toml::Table = "[geometry]\nradius = 1.0\n[resolution]\ndx = 0.1\n".parse().unwrap();
-        apply_overrides(&mut t, &["geometry.porosity=0.4".into(), "resolution.across=20".into()]).unwrap();
+        let mut t: toml::Table = "[geometry]\nradius = 1.0\n[resolution]\ndx = 0.1\n"
+            .parse()
+            .unwrap();
+        apply_overrides(
+            &mut t,
+            &[
+                "geometry.porosity=0.4".into(),
+                "resolution.across=20".into(),
+            ],
+        )
+        .unwrap();
         assert!(t["geometry"].get("radius").is_none());
         assert_eq!(t["geometry"]["porosity"].as_float(), Some(0.4));
         assert_eq!(t["resolution"]["across"].as_integer(), Some(20));

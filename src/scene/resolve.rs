@@ -134,7 +134,9 @@ pub fn prerun_scene(file: &SceneFile, across: u32) -> Result<Resolved, SceneErro
 /// that the density varies by about lambda (eq 3.21). `force_length` is F L' : F times the
 /// cell length for eq 3.20 itself, F times the measured Delta L for eq 3.22.
 pub fn sound_speed_eq_3_20(u: f64, nu: f64, length: f64, force_length: f64, lambda: f64) -> f64 {
-    let c2 = (u * u / lambda).max(nu * u / (length * lambda)).max(force_length / lambda);
+    let c2 = (u * u / lambda)
+        .max(nu * u / (length * lambda))
+        .max(force_length / lambda);
     c2.sqrt()
 }
 
@@ -143,11 +145,17 @@ fn positive(field: &str, v: f64, unit: &str) -> Result<f64, SceneError> {
     // squares overflow the arithmetic that sizes a run
     let length = unit == "m" || unit.starts_with("m (");
     if length && v.is_finite() && v > 0.0 && !(LENGTH_MIN..=LENGTH_MAX).contains(&v) {
-        Err(SceneError::invalid(field, format!("must lie in [{LENGTH_MIN:e}, {LENGTH_MAX:e}] {unit}; got {v}")))
+        Err(SceneError::invalid(
+            field,
+            format!("must lie in [{LENGTH_MIN:e}, {LENGTH_MAX:e}] {unit}; got {v}"),
+        ))
     } else if v.is_finite() && v > 0.0 {
         Ok(v)
     } else {
-        Err(SceneError::invalid(field, format!("must be a finite number > 0 {unit}; got {v}")))
+        Err(SceneError::invalid(
+            field,
+            format!("must be a finite number > 0 {unit}; got {v}"),
+        ))
     }
 }
 
@@ -159,7 +167,10 @@ fn in_range(field: &str, v: f64, lo: f64, hi: f64, why: &str) -> Result<f64, Sce
     if v.is_finite() && v > lo && v <= hi {
         Ok(v)
     } else {
-        Err(SceneError::invalid(field, format!("must lie in ({lo}, {hi}]{why}; got {v}")))
+        Err(SceneError::invalid(
+            field,
+            format!("must lie in ({lo}, {hi}]{why}; got {v}"),
+        ))
     }
 }
 
@@ -176,29 +187,66 @@ impl Resolved {
     pub fn from_file(mut file: SceneFile) -> Result<Self, SceneError> {
         // a flow scene given a cell problem (`--set transport.problem=cell`) becomes a
         // dispersion scene: the cell problem is solved in its steady flow
-        if file.physics == Physics::Flow && file.transport.as_ref().is_some_and(|t| t.problem == TransportProblem::Cell) {
+        if file.physics == Physics::Flow
+            && file
+                .transport
+                .as_ref()
+                .is_some_and(|t| t.problem == TransportProblem::Cell)
+        {
             file.physics = Physics::Dispersion;
         }
         let diffusion = file.physics == Physics::Diffusion;
         let dispersion = file.physics == Physics::Dispersion;
         let image = image_cell(&file)?;
         let g_sized = match &image {
-            Some(m) => GeometrySpec { cell: Some(m.raster.nx as f64 * m.raster.pixel), ..file.geometry.clone() },
+            Some(m) => GeometrySpec {
+                cell: Some(m.raster.nx as f64 * m.raster.pixel),
+                ..file.geometry.clone()
+            },
             None => size_by_specific_surface(&file.geometry)?,
         };
         let g = &g_sized;
         let cell = positive("geometry.cell", g.cell.unwrap_or(f64::NAN), "m")?;
-        let fluid = match (&file.fluid, diffusion) {
-            (Some(f), _) => f.clone(),
-            (None, true) => FluidSpec { rho0: 1000.0, nu: 0.0, sound_speed: None, velocity_scale: None, lambda: None, initial_density: None, prerun_across: None },
-            (None, false) => return Err(SceneError::invalid("fluid", "missing: a flow scene needs a [fluid] table with rho0 (kg/m^3) and nu (m^2/s)")),
-        };
+        let fluid =
+            match (&file.fluid, diffusion) {
+                (Some(f), _) => f.clone(),
+                (None, true) => FluidSpec {
+                    rho0: 1000.0,
+                    nu: 0.0,
+                    sound_speed: None,
+                    velocity_scale: None,
+                    lambda: None,
+                    initial_density: None,
+                    prerun_across: None,
+                },
+                (None, false) => return Err(SceneError::invalid(
+                    "fluid",
+                    "missing: a flow scene needs a [fluid] table with rho0 (kg/m^3) and nu (m^2/s)",
+                )),
+            };
         let rho0 = positive("fluid.rho0", fluid.rho0, "kg/m^3")?;
-        let nu = if diffusion { fluid.nu } else { positive("fluid.nu", fluid.nu, "m^2/s")? };
+        let nu = if diffusion {
+            fluid.nu
+        } else {
+            positive("fluid.nu", fluid.nu, "m^2/s")?
+        };
         if g.height.is_some() && g.lattice != Lattice::Free {
-            return Err(SceneError::invalid("geometry.height", "only for lattice = \"free\" (the other cells have fixed shapes)"));
+            return Err(SceneError::invalid(
+                "geometry.height",
+                "only for lattice = \"free\" (the other cells have fixed shapes)",
+            ));
         }
-        let (CellGeometry { lx, ly, shape, inclusions, nominal_porosity, throat }, medium) = match image {
+        let (
+            CellGeometry {
+                lx,
+                ly,
+                shape,
+                inclusions,
+                nominal_porosity,
+                throat,
+            },
+            medium,
+        ) = match image {
             Some(m) => image_geometry(&file, m)?,
             None => (resolve_cell(g, cell)?, None),
         };
@@ -207,11 +255,15 @@ impl Resolved {
             Some(Shape::Ellipse { a, b, .. }) => throat.min(b * b / a),
             None => throat,
         };
-        let Spacing { lx, dx, h } = resolve_spacing(&file, g.lattice, cell, throat, feature, lx, ly)?;
+        let Spacing { lx, dx, h } =
+            resolve_spacing(&file, g.lattice, cell, throat, feature, lx, ly)?;
         // solid islands smaller than a particle are dropped now that the particle is known
         let (nominal_porosity, throat, medium) = match medium {
             Some(m) if m.report.smallest_solid < dx * dx => {
-                let spec = MediumSpec { min_island: dx * dx, ..medium_spec(&file)? };
+                let spec = MediumSpec {
+                    min_island: dx * dx,
+                    ..medium_spec(&file)?
+                };
                 let (c, m) = image_geometry(&file, media::load_medium_cached(&spec)?)?;
                 (c.nominal_porosity, c.throat, m)
             }
@@ -225,7 +277,15 @@ impl Resolved {
             _ => tensor_requested(&file),
         };
         let length_scale = cell;
-        let (c, sound_speed_source, lambda) = resolve_sound_speed(&file, &fluid, diffusion, nu, throat, wall_velocity, length_scale)?;
+        let (c, sound_speed_source, lambda) = resolve_sound_speed(
+            &file,
+            &fluid,
+            diffusion,
+            nu,
+            throat,
+            wall_velocity,
+            length_scale,
+        )?;
         check_numerics(&file, dispersion)?;
         let n = &file.numerics;
         // Concentration transport (chapter 4).
@@ -244,12 +304,16 @@ impl Resolved {
         if let Some(tr) = transport.as_ref().filter(|_| dispersion) {
             check_slab_follows_the_flow(tr, force)?;
             if tr.start_at.is_none() && file.time.steady_tol.is_none() {
-                return Err(SceneError::invalid("transport.start_at", "missing: give the release time, or time.steady_tol to release at steady state"));
+                return Err(SceneError::invalid(
+                    "transport.start_at",
+                    "missing: give the release time, or time.steady_tol to release at steady state",
+                ));
             }
         }
 
         let t = &file.time;
-        let (end_time, steady_window) = resolve_time(&file, transport.as_ref(), diffusion, nu, length_scale)?;
+        let (end_time, steady_window) =
+            resolve_time(&file, transport.as_ref(), diffusion, nu, length_scale)?;
         check_record_and_tracers(&file)?;
         let r = &file.resolution;
 
@@ -311,8 +375,16 @@ impl Resolved {
             wall_velocity: self.wall_velocity,
             inclusions: &self.inclusions,
             raster: self.medium.as_ref().map(|m| m.field.clone()),
-            boundary_depth: if fill { f64::INFINITY } else { 2.0 * self.support() },
-            fluid_only: self.physics == Physics::Diffusion && self.transport.as_ref().is_some_and(|t| t.fluid_fills_pore()),
+            boundary_depth: if fill {
+                f64::INFINITY
+            } else {
+                2.0 * self.support()
+            },
+            fluid_only: self.physics == Physics::Diffusion
+                && self
+                    .transport
+                    .as_ref()
+                    .is_some_and(|t| t.fluid_fills_pore()),
         }
     }
 
@@ -333,24 +405,33 @@ impl Resolved {
             kernel: self.kernel.name().to_string(),
             steady_tol: self.steady_tol,
             steady_window: self.steady_window,
-            plume: self.transport.as_ref().filter(|_| self.physics == crate::scene::Physics::Dispersion).map(|t| crate::data::PlumeSetup {
-                problem: t.problem,
-                d0: t.d0,
-                // eq 5.13 for a channel (the plate spacing), section 5.7's R for cylinders
-                peclet_length: match self.inclusions.first().map(|i| i.shape) {
-                    Some(Shape::Circle { r }) => r,
-                    Some(Shape::Ellipse { a, .. }) => a,
-                    // half the critical throat, as R is half a cylinder's width
-                    None if self.medium.is_some() => 0.5 * self.throat,
-                    None => self.ly,
-                },
-            }),
+            plume: self
+                .transport
+                .as_ref()
+                .filter(|_| self.physics == crate::scene::Physics::Dispersion)
+                .map(|t| crate::data::PlumeSetup {
+                    problem: t.problem,
+                    d0: t.d0,
+                    // eq 5.13 for a channel (the plate spacing), section 5.7's R for cylinders
+                    peclet_length: match self.inclusions.first().map(|i| i.shape) {
+                        Some(Shape::Circle { r }) => r,
+                        Some(Shape::Ellipse { a, .. }) => a,
+                        // half the critical throat, as R is half a cylinder's width
+                        None if self.medium.is_some() => 0.5 * self.throat,
+                        None => self.ly,
+                    },
+                }),
         }
     }
 
     /// The exact channel flow this scene is checked against, for channel scenes.
     pub fn channel(&self) -> Option<crate::exact::Channel> {
-        self.is_channel().then_some(crate::exact::Channel { l: self.ly, nu: self.nu, wall_velocity: self.wall_velocity, force_x: self.force[0] })
+        self.is_channel().then_some(crate::exact::Channel {
+            l: self.ly,
+            nu: self.nu,
+            wall_velocity: self.wall_velocity,
+            force_x: self.force[0],
+        })
     }
 
     /// Unit vector of the drive: along F, or +x for a plate-driven channel.
@@ -379,16 +460,31 @@ impl Resolved {
     /// memory both take, calibrated on measured runs (docs/sweeps.md, "Resources").
     pub fn footprint(&self) -> Footprint {
         let dx2 = self.dx * self.dx;
-        let walls = if self.is_channel() { 2.0 * self.lx * 2.0 * self.support() / dx2 } else { 0.0 };
+        let walls = if self.is_channel() {
+            2.0 * self.lx * 2.0 * self.support() / dx2
+        } else {
+            0.0
+        };
         let particles = self.cell_area() / dx2 + walls;
         let reach = 1.1 * self.support();
         let pairs = 0.5 * particles * std::f64::consts::PI * reach * reach / dx2;
         // concentration carriers of a dispersion domain: one value per carrier and cell
-        let cells = self.transport.as_ref().map_or(1.0, |t| (t.cells[0] as f64 * t.cells[1] as f64).max(1.0));
+        let cells = self
+            .transport
+            .as_ref()
+            .map_or(1.0, |t| (t.cells[0] as f64 * t.cells[1] as f64).max(1.0));
         let steady = self.numerics.flow_solver == super::FlowSolver::Steady;
-        let per_pair = if steady { Footprint::PAIR_BYTES + Footprint::STEADY_PAIR_BYTES } else { Footprint::PAIR_BYTES };
+        let per_pair = if steady {
+            Footprint::PAIR_BYTES + Footprint::STEADY_PAIR_BYTES
+        } else {
+            Footprint::PAIR_BYTES
+        };
         let bytes = particles * (Footprint::PARTICLE_BYTES + 8.0 * cells) + pairs * per_pair;
-        Footprint { particles, pairs, bytes }
+        Footprint {
+            particles,
+            pairs,
+            bytes,
+        }
     }
     /// Which length set the particle spacing, for the start line.
     pub fn resolution_source(&self) -> String {
@@ -464,8 +560,17 @@ struct CellGeometry {
 /// How a lattice = "image" scene's picture is read; errors for image keys on other lattices.
 fn medium_spec(file: &SceneFile) -> Result<MediumSpec, SceneError> {
     let g = &file.geometry;
-    let name = g.image.clone().ok_or_else(|| SceneError::invalid("geometry.image", "missing: lattice = \"image\" needs the picture's path (PNG or TIFF)"))?;
-    let pixel_size = positive("geometry.pixel_size", g.pixel_size.unwrap_or(f64::NAN), "m (the side of one pixel)")?;
+    let name = g.image.clone().ok_or_else(|| {
+        SceneError::invalid(
+            "geometry.image",
+            "missing: lattice = \"image\" needs the picture's path (PNG or TIFF)",
+        )
+    })?;
+    let pixel_size = positive(
+        "geometry.pixel_size",
+        g.pixel_size.unwrap_or(f64::NAN),
+        "m (the side of one pixel)",
+    )?;
     let composite = file.transport.as_ref().is_some_and(|t| t.beta > 0.0);
     Ok(MediumSpec {
         name,
@@ -483,14 +588,29 @@ fn medium_spec(file: &SceneFile) -> Result<MediumSpec, SceneError> {
 fn image_cell(file: &SceneFile) -> Result<Option<std::sync::Arc<media::PixelMedium>>, SceneError> {
     let g = &file.geometry;
     if g.lattice != Lattice::Image {
-        for (k, given) in [("geometry.image", g.image.is_some()), ("geometry.pixel_size", g.pixel_size.is_some()), ("geometry.solid", g.solid.is_some()), ("geometry.threshold", g.threshold.is_some()), ("geometry.periodic", g.periodic.is_some())] {
+        for (k, given) in [
+            ("geometry.image", g.image.is_some()),
+            ("geometry.pixel_size", g.pixel_size.is_some()),
+            ("geometry.solid", g.solid.is_some()),
+            ("geometry.threshold", g.threshold.is_some()),
+            ("geometry.periodic", g.periodic.is_some()),
+        ] {
             if given {
                 return Err(SceneError::invalid(k, "only for lattice = \"image\""));
             }
         }
         return Ok(None);
     }
-    for (k, given) in [("geometry.cell", g.cell.is_some()), ("geometry.radius", g.radius.is_some()), ("geometry.porosity", g.porosity.is_some()), ("geometry.specific_surface", g.specific_surface.is_some()), ("geometry.semi_major", g.semi_major.is_some()), ("geometry.aspect", g.aspect.is_some()), ("geometry.angle_deg", g.angle_deg.is_some()), ("geometry.height", g.height.is_some())] {
+    for (k, given) in [
+        ("geometry.cell", g.cell.is_some()),
+        ("geometry.radius", g.radius.is_some()),
+        ("geometry.porosity", g.porosity.is_some()),
+        ("geometry.specific_surface", g.specific_surface.is_some()),
+        ("geometry.semi_major", g.semi_major.is_some()),
+        ("geometry.aspect", g.aspect.is_some()),
+        ("geometry.angle_deg", g.angle_deg.is_some()),
+        ("geometry.height", g.height.is_some()),
+    ] {
         if given {
             return Err(SceneError::invalid(k, "not used by lattice = \"image\" (the picture and geometry.pixel_size give the cell)"));
         }
@@ -500,15 +620,29 @@ fn image_cell(file: &SceneFile) -> Result<Option<std::sync::Arc<media::PixelMedi
 
 /// A pixel medium's cell: its size, the connected pore and the critical throat along the drive
 /// (for diffusion the narrower of the directions the pore spans).
-fn image_geometry(file: &SceneFile, m: std::sync::Arc<media::PixelMedium>) -> Result<(CellGeometry, Option<std::sync::Arc<media::PixelMedium>>), SceneError> {
+fn image_geometry(
+    file: &SceneFile,
+    m: std::sync::Arc<media::PixelMedium>,
+) -> Result<(CellGeometry, Option<std::sync::Arc<media::PixelMedium>>), SceneError> {
     let r = &m.report;
-    let (lx, ly) = (m.raster.nx as f64 * m.raster.pixel, m.raster.ny as f64 * m.raster.pixel);
+    let (lx, ly) = (
+        m.raster.nx as f64 * m.raster.pixel,
+        m.raster.ny as f64 * m.raster.pixel,
+    );
     let tensor = tensor_requested(file);
     let throat = if file.physics == Physics::Diffusion {
-        r.throat.iter().flatten().copied().fold(f64::INFINITY, f64::min)
+        r.throat
+            .iter()
+            .flatten()
+            .copied()
+            .fold(f64::INFINITY, f64::min)
     } else {
         let gamma = file.drive.angle_deg.to_radians();
-        let axis = if gamma.cos().abs() >= gamma.sin().abs() { 0 } else { 1 };
+        let axis = if gamma.cos().abs() >= gamma.sin().abs() {
+            0
+        } else {
+            1
+        };
         match r.throat[axis] {
             // both loads of a tensor run on the first one's particles: resolved for the
             // narrower of the two directions' throats
@@ -529,22 +663,46 @@ fn image_geometry(file: &SceneFile, m: std::sync::Arc<media::PixelMedium>) -> Re
         }
     };
     if !throat.is_finite() {
-        return Err(SceneError::invalid("geometry.image", format!("{}: the pore space spans the cell in neither x nor y", m.name)));
+        return Err(SceneError::invalid(
+            "geometry.image",
+            format!(
+                "{}: the pore space spans the cell in neither x nor y",
+                m.name
+            ),
+        ));
     }
     let nominal_porosity = r.effective_porosity;
-    Ok((CellGeometry { lx, ly, shape: None, inclusions: vec![], nominal_porosity, throat }, Some(m)))
+    Ok((
+        CellGeometry {
+            lx,
+            ly,
+            shape: None,
+            inclusions: vec![],
+            nominal_porosity,
+            throat,
+        },
+        Some(m),
+    ))
 }
 
 /// Whether a scene runs the tensor's second load: drive.tensor, by default for the flow scenes
 /// of pictures.
 fn tensor_requested(file: &SceneFile) -> bool {
-    file.physics == Physics::Flow && file.drive.tensor.unwrap_or(file.geometry.lattice == Lattice::Image)
+    file.physics == Physics::Flow
+        && file
+            .drive
+            .tensor
+            .unwrap_or(file.geometry.lattice == Lattice::Image)
 }
 
 /// `[geometry]`: the cell, its inclusions, porosity and narrowest throat.
 fn resolve_cell(g: &GeometrySpec, cell: f64) -> Result<CellGeometry, SceneError> {
     let (lx, ly, n_inc) = match g.lattice {
-        Lattice::Free => (cell, positive("geometry.height", g.height.unwrap_or(cell), "m")?, 0usize),
+        Lattice::Free => (
+            cell,
+            positive("geometry.height", g.height.unwrap_or(cell), "m")?,
+            0usize,
+        ),
         Lattice::Channel => (cell, cell, 0usize),
         Lattice::Square => (cell, cell, 1),
         Lattice::Staggered => (cell, cell, 2),
@@ -560,9 +718,16 @@ fn resolve_cell(g: &GeometrySpec, cell: f64) -> Result<CellGeometry, SceneError>
     };
 
     let shape = if matches!(g.lattice, Lattice::Channel | Lattice::Free) {
-        for (k, v) in [("geometry.radius", g.radius), ("geometry.porosity", g.porosity), ("geometry.semi_major", g.semi_major)] {
+        for (k, v) in [
+            ("geometry.radius", g.radius),
+            ("geometry.porosity", g.porosity),
+            ("geometry.semi_major", g.semi_major),
+        ] {
             if v.is_some() {
-                return Err(SceneError::invalid(k, "not used by a channel or a free box (no inclusions)"));
+                return Err(SceneError::invalid(
+                    k,
+                    "not used by a channel or a free box (no inclusions)",
+                ));
             }
         }
         None
@@ -570,7 +735,10 @@ fn resolve_cell(g: &GeometrySpec, cell: f64) -> Result<CellGeometry, SceneError>
         Some(resolve_shape(g, cell_area, n_inc)?)
     };
     let inclusions: Vec<Inclusion> = match shape {
-        Some(shape) => centres.iter().map(|&centre| Inclusion { centre, shape }).collect(),
+        Some(shape) => centres
+            .iter()
+            .map(|&centre| Inclusion { centre, shape })
+            .collect(),
         None => vec![],
     };
     let solid: f64 = inclusions.iter().map(|i| i.shape.area()).sum();
@@ -598,7 +766,14 @@ fn resolve_cell(g: &GeometrySpec, cell: f64) -> Result<CellGeometry, SceneError>
         gap
     };
 
-    Ok(CellGeometry { lx, ly, shape, inclusions, nominal_porosity, throat })
+    Ok(CellGeometry {
+        lx,
+        ly,
+        shape,
+        inclusions,
+        nominal_porosity,
+        throat,
+    })
 }
 
 /// What the resolution section resolves to (a channel's period lx follows from dx).
@@ -610,16 +785,37 @@ struct Spacing {
 
 /// `[resolution]`: particle spacing and smoothing length, checked against the throat and the
 /// cell.
-fn resolve_spacing(file: &SceneFile, lattice: Lattice, cell: f64, throat: f64, feature: f64, lx: f64, ly: f64) -> Result<Spacing, SceneError> {
+fn resolve_spacing(
+    file: &SceneFile,
+    lattice: Lattice,
+    cell: f64,
+    throat: f64,
+    feature: f64,
+    lx: f64,
+    ly: f64,
+) -> Result<Spacing, SceneError> {
     let g_lattice = lattice;
     // Resolution.
     let r = &file.resolution;
     let dx = match (r.across, r.dx) {
-        (Some(_), Some(_)) => return Err(SceneError::invalid("resolution", "give either `across` or `dx`, not both")),
-        (None, None) => return Err(SceneError::invalid("resolution", "missing `across` (particles across a length) or `dx` (m)")),
+        (Some(_), Some(_)) => {
+            return Err(SceneError::invalid(
+                "resolution",
+                "give either `across` or `dx`, not both",
+            ))
+        }
+        (None, None) => {
+            return Err(SceneError::invalid(
+                "resolution",
+                "missing `across` (particles across a length) or `dx` (m)",
+            ))
+        }
         (Some(n), None) => {
             if n < 4 {
-                return Err(SceneError::invalid("resolution.across", format!("must be >= 4; got {n}")));
+                return Err(SceneError::invalid(
+                    "resolution.across",
+                    format!("must be >= 4; got {n}"),
+                ));
             }
             let len = match r.length {
                 AcrossLength::Cell => cell,
@@ -644,12 +840,19 @@ fn resolve_spacing(file: &SceneFile, lattice: Lattice, cell: f64, throat: f64, f
         ));
     }
     if !(file.numerics.skin.is_finite() && (0.0..=1.0).contains(&file.numerics.skin)) {
-        return Err(SceneError::invalid("numerics.skin", format!("must lie in [0, 1]; got {}", file.numerics.skin)));
+        return Err(SceneError::invalid(
+            "numerics.skin",
+            format!("must lie in [0, 1]; got {}", file.numerics.skin),
+        ));
     }
     let min_period = 3.0 * support * (1.0 + file.numerics.skin);
     // A channel is periodic in x over the shortest whole number of spacings that
     // holds three cells of the neighbour grid.
-    let lx = if g_lattice == Lattice::Channel { ((min_period / dx).ceil() + 1.0) * dx } else { lx };
+    let lx = if g_lattice == Lattice::Channel {
+        ((min_period / dx).ceil() + 1.0) * dx
+    } else {
+        lx
+    };
     if g_lattice != Lattice::Channel && (lx < min_period || ly < min_period) {
         return Err(SceneError::invalid(
             "resolution",
@@ -661,41 +864,79 @@ fn resolve_spacing(file: &SceneFile, lattice: Lattice, cell: f64, throat: f64, f
 }
 
 /// `[drive]`: the body force vector and the plate velocity.
-fn resolve_drive(d: &DriveSpec, lattice: Lattice, diffusion: bool) -> Result<([f64; 2], f64), SceneError> {
+fn resolve_drive(
+    d: &DriveSpec,
+    lattice: Lattice,
+    diffusion: bool,
+) -> Result<([f64; 2], f64), SceneError> {
     // Drive.
-        if !(d.force.is_finite() && d.force >= 0.0) {
-        return Err(SceneError::invalid("drive.force", format!("must be a finite number >= 0 m/s^2; got {}", d.force)));
+    if !(d.force.is_finite() && d.force >= 0.0) {
+        return Err(SceneError::invalid(
+            "drive.force",
+            format!("must be a finite number >= 0 m/s^2; got {}", d.force),
+        ));
     }
     if !d.angle_deg.is_finite() {
-        return Err(SceneError::invalid("drive.angle_deg", "must be finite (degrees from +x)"));
+        return Err(SceneError::invalid(
+            "drive.angle_deg",
+            "must be finite (degrees from +x)",
+        ));
     }
     let gamma = d.angle_deg.to_radians();
     let force = [d.force * gamma.cos(), d.force * gamma.sin()];
     let wall_velocity = match d.wall_velocity {
         Some(_) if lattice != Lattice::Channel => {
-            return Err(SceneError::invalid("drive.wall_velocity", "only a channel has a moving wall"))
+            return Err(SceneError::invalid(
+                "drive.wall_velocity",
+                "only a channel has a moving wall",
+            ))
         }
-        Some(u) if !u.is_finite() => return Err(SceneError::invalid("drive.wall_velocity", "must be finite (m/s)")),
+        Some(u) if !u.is_finite() => {
+            return Err(SceneError::invalid(
+                "drive.wall_velocity",
+                "must be finite (m/s)",
+            ))
+        }
         Some(u) => u,
         None => 0.0,
     };
     if diffusion && (d.force != 0.0 || wall_velocity != 0.0) {
-        return Err(SceneError::invalid("drive", "a diffusion scene moves no particle: drop drive.force and drive.wall_velocity"));
+        return Err(SceneError::invalid(
+            "drive",
+            "a diffusion scene moves no particle: drop drive.force and drive.wall_velocity",
+        ));
     }
     if !diffusion && d.force == 0.0 && wall_velocity == 0.0 {
-        return Err(SceneError::invalid("drive", "nothing drives the flow: set drive.force > 0 or drive.wall_velocity"));
+        return Err(SceneError::invalid(
+            "drive",
+            "nothing drives the flow: set drive.force > 0 or drive.wall_velocity",
+        ));
     }
 
     Ok((force, wall_velocity))
 }
 
 /// `[fluid]` sound speed: given, or eq 3.20 with lambda (eq 3.21); and the pre-run of eq 3.22.
-fn resolve_sound_speed(file: &SceneFile, fluid: &FluidSpec, diffusion: bool, nu: f64, throat: f64, wall_velocity: f64, length_scale: f64) -> Result<(f64, SoundSpeedSource, f64), SceneError> {
+fn resolve_sound_speed(
+    file: &SceneFile,
+    fluid: &FluidSpec,
+    diffusion: bool,
+    nu: f64,
+    throat: f64,
+    wall_velocity: f64,
+    length_scale: f64,
+) -> Result<(f64, SoundSpeedSource, f64), SceneError> {
     let d = &file.drive;
     // Sound speed: given, or eq 3.20 with lambda (eq 3.21).
     let lambda = in_range("fluid.lambda", fluid.lambda.unwrap_or(0.01), 0.0, 0.1, "")?;
     if let Some(r) = fluid.initial_density {
-        in_range("fluid.initial_density", r, 0.5 * fluid.rho0, 1.5 * fluid.rho0, " kg/m^3 (half to 1.5 times rho0)")?;
+        in_range(
+            "fluid.initial_density",
+            r,
+            0.5 * fluid.rho0,
+            1.5 * fluid.rho0,
+            " kg/m^3 (half to 1.5 times rho0)",
+        )?;
     }
     let u_scale = match fluid.velocity_scale {
         Some(u) => positive("fluid.velocity_scale", u, "m/s")?,
@@ -710,18 +951,28 @@ fn resolve_sound_speed(file: &SceneFile, fluid: &FluidSpec, diffusion: bool, nu:
             if fluid.prerun_across.is_some() {
                 return Err(SceneError::invalid("fluid.prerun_across", "refines a sound speed that is not given: drop fluid.sound_speed or fluid.prerun_across"));
             }
-            (positive("fluid.sound_speed", c, "m/s")?, SoundSpeedSource::Given)
+            (
+                positive("fluid.sound_speed", c, "m/s")?,
+                SoundSpeedSource::Given,
+            )
         }
-        None => {
-            (sound_speed_eq_3_20(u_scale, nu, length_scale, d.force * length_scale, lambda), SoundSpeedSource::Eq3_20)
-        }
+        None => (
+            sound_speed_eq_3_20(u_scale, nu, length_scale, d.force * length_scale, lambda),
+            SoundSpeedSource::Eq3_20,
+        ),
     };
     if let Some(n) = fluid.prerun_across {
         if !(8..=400).contains(&n) {
-            return Err(SceneError::invalid("fluid.prerun_across", format!("must lie in [8, 400] particles across; got {n}")));
+            return Err(SceneError::invalid(
+                "fluid.prerun_across",
+                format!("must lie in [8, 400] particles across; got {n}"),
+            ));
         }
         if let Err(e) = prerun_scene(&file, n) {
-            return Err(SceneError::invalid("fluid.prerun_across", format!("the pre-run at {n} across is not a valid scene: {e}")));
+            return Err(SceneError::invalid(
+                "fluid.prerun_across",
+                format!("the pre-run at {n} across is not a valid scene: {e}"),
+            ));
         }
     }
 
@@ -731,42 +982,112 @@ fn resolve_sound_speed(file: &SceneFile, fluid: &FluidSpec, diffusion: bool, nu:
 /// `[numerics]`: every coefficient within its range.
 fn check_numerics(file: &SceneFile, dispersion: bool) -> Result<(), SceneError> {
     let n = &file.numerics;
-    let (cfl_max, force_max, visc_max) = if n.unchecked_coefficients { (10.0, 10.0, 10.0) } else { (0.25, 0.25, 0.125) };
-    let why = if n.unchecked_coefficients { "" } else { " (the report's stability limit; set numerics.unchecked_coefficients = true to study beyond it)" };
-    in_range("numerics.cfl", n.cfl, 0.0, cfl_max, &format!("{why} (eq 3.45)"))?;
-    in_range("numerics.force_coeff", n.force_coeff, 0.0, force_max, &format!("{why} (eq 3.46)"))?;
-    in_range("numerics.viscous_coeff", n.viscous_coeff, 0.0, visc_max, &format!("{why} (eq 3.47)"))?;
-    in_range("numerics.max_density_deviation", n.max_density_deviation, 0.0, 1.0, "")?;
+    let (cfl_max, force_max, visc_max) = if n.unchecked_coefficients {
+        (10.0, 10.0, 10.0)
+    } else {
+        (0.25, 0.25, 0.125)
+    };
+    let why = if n.unchecked_coefficients {
+        ""
+    } else {
+        " (the report's stability limit; set numerics.unchecked_coefficients = true to study beyond it)"
+    };
+    in_range(
+        "numerics.cfl",
+        n.cfl,
+        0.0,
+        cfl_max,
+        &format!("{why} (eq 3.45)"),
+    )?;
+    in_range(
+        "numerics.force_coeff",
+        n.force_coeff,
+        0.0,
+        force_max,
+        &format!("{why} (eq 3.46)"),
+    )?;
+    in_range(
+        "numerics.viscous_coeff",
+        n.viscous_coeff,
+        0.0,
+        visc_max,
+        &format!("{why} (eq 3.47)"),
+    )?;
+    in_range(
+        "numerics.max_density_deviation",
+        n.max_density_deviation,
+        0.0,
+        1.0,
+        "",
+    )?;
     if !(n.skin.is_finite() && (0.0..=1.0).contains(&n.skin)) {
-        return Err(SceneError::invalid("numerics.skin", format!("must lie in [0, 1]; got {}", n.skin)));
+        return Err(SceneError::invalid(
+            "numerics.skin",
+            format!("must lie in [0, 1]; got {}", n.skin),
+        ));
     }
-    in_range("numerics.background_pressure", n.background_pressure, 0.0, 1.0, " (fraction of c^2 rho0)")?;
+    in_range(
+        "numerics.background_pressure",
+        n.background_pressure,
+        0.0,
+        1.0,
+        " (fraction of c^2 rho0)",
+    )?;
     if let Some(t) = n.remap_every {
         if !(t.is_finite() && t >= 0.0) {
-            return Err(SceneError::invalid("numerics.remap_every", format!("must be >= 0 s (0: never remap); got {t}")));
+            return Err(SceneError::invalid(
+                "numerics.remap_every",
+                format!("must be >= 0 s (0: never remap); got {t}"),
+            ));
         }
     }
     if n.eos == EosKind::Tait {
         in_range("numerics.tait_gamma", n.tait_gamma, 0.0, 20.0, "")?;
     }
     in_range("numerics.max_mach", n.max_mach, 0.0, 10.0, "")?;
-    in_range("numerics.max_velocity_noise", n.max_velocity_noise, 0.0, 100.0, "")?;
-    in_range("numerics.advection_coeff", n.advection_coeff, 0.0, 1.0, " (tau <= advection_coeff / max |grad u| in frozen flow)")?;
+    in_range(
+        "numerics.max_velocity_noise",
+        n.max_velocity_noise,
+        0.0,
+        100.0,
+        "",
+    )?;
+    in_range(
+        "numerics.advection_coeff",
+        n.advection_coeff,
+        0.0,
+        1.0,
+        " (tau <= advection_coeff / max |grad u| in frozen flow)",
+    )?;
     if !(n.shifting.is_finite() && (0.0..=100.0).contains(&n.shifting)) {
-        return Err(SceneError::invalid("numerics.shifting", format!("must lie in [0, 100] (0: off); got {}", n.shifting)));
+        return Err(SceneError::invalid(
+            "numerics.shifting",
+            format!("must lie in [0, 100] (0: off); got {}", n.shifting),
+        ));
     }
     if n.flow_solver == crate::scene::FlowSolver::Steady && (dispersion || file.tracers.is_some()) {
         return Err(SceneError::invalid("numerics.flow_solver", "\"steady\" solves the steady flow alone (physics = \"flow\" without [tracers]); tracers and plumes need \"explicit\""));
     }
-    if n.transport_flow == crate::scene::CarrierFlow::Frozen && !(dispersion || file.tracers.is_some()) {
-        return Err(SceneError::invalid("numerics.transport_flow", "\"frozen\" needs something to carry: a [tracers] table or physics = \"dispersion\""));
+    if n.transport_flow == crate::scene::CarrierFlow::Frozen
+        && !(dispersion || file.tracers.is_some())
+    {
+        return Err(SceneError::invalid(
+            "numerics.transport_flow",
+            "\"frozen\" needs something to carry: a [tracers] table or physics = \"dispersion\"",
+        ));
     }
 
     Ok(())
 }
 
 /// `[time]`: the end time and the steady-state window.
-fn resolve_time(file: &SceneFile, transport: Option<&Solute>, diffusion: bool, nu: f64, length_scale: f64) -> Result<(Option<f64>, f64), SceneError> {
+fn resolve_time(
+    file: &SceneFile,
+    transport: Option<&Solute>,
+    diffusion: bool,
+    nu: f64,
+    length_scale: f64,
+) -> Result<(Option<f64>, f64), SceneError> {
     let t = &file.time;
     if let Some(e) = t.end {
         positive("time.end", e, "s")?;
@@ -778,9 +1099,13 @@ fn resolve_time(file: &SceneFile, transport: Option<&Solute>, diffusion: bool, n
         return Err(SceneError::invalid("time.max_steps", "must be >= 1"));
     }
     // a slab or disk run ends at its last comparison time unless told otherwise
-    let end_time = t.end.or(transport.and_then(|tr| tr.compare_times.last().copied()));
+    let end_time = t
+        .end
+        .or(transport.and_then(|tr| tr.compare_times.last().copied()));
     // a direct solve of the steady state takes no steps
-    let direct = transport.is_some_and(|tr| diffusion && tr.problem == TransportProblem::Diffusivity && tr.method == SolveMethod::Direct);
+    let direct = transport.is_some_and(|tr| {
+        diffusion && tr.problem == TransportProblem::Diffusivity && tr.method == SolveMethod::Direct
+    });
     if end_time.is_none() && t.max_steps.is_none() && t.steady_tol.is_none() && !direct {
         return Err(SceneError::invalid("time", "give at least one stop condition: time.end, time.max_steps or time.steady_tol in the scene, or --max-steps on the command line"));
     }
@@ -797,7 +1122,10 @@ fn resolve_time(file: &SceneFile, transport: Option<&Solute>, diffusion: bool, n
 fn check_record_and_tracers(file: &SceneFile) -> Result<(), SceneError> {
     let t = &file.time;
     if file.record.diagnostics_every == 0 {
-        return Err(SceneError::invalid("record.diagnostics_every", "must be >= 1"));
+        return Err(SceneError::invalid(
+            "record.diagnostics_every",
+            "must be >= 1",
+        ));
     }
     if file.record.tracers_every == 0 {
         return Err(SceneError::invalid("record.tracers_every", "must be >= 1"));
@@ -806,28 +1134,49 @@ fn check_record_and_tracers(file: &SceneFile) -> Result<(), SceneError> {
         positive("tracers.duration", tr.duration, "s")?;
         match tr.when {
             TagWhen::Time => {
-                let at = tr.at.ok_or_else(|| SceneError::invalid("tracers.at", "missing: the tagging time for when = \"time\" (s)"))?;
+                let at = tr.at.ok_or_else(|| {
+                    SceneError::invalid(
+                        "tracers.at",
+                        "missing: the tagging time for when = \"time\" (s)",
+                    )
+                })?;
                 if !(at.is_finite() && at >= 0.0) {
-                    return Err(SceneError::invalid("tracers.at", format!("must be >= 0 s; got {at}")));
+                    return Err(SceneError::invalid(
+                        "tracers.at",
+                        format!("must be >= 0 s; got {at}"),
+                    ));
                 }
             }
             TagWhen::Steady => {
                 if t.steady_tol.is_none() {
-                    return Err(SceneError::invalid("tracers.when", "\"steady\" needs time.steady_tol (or use when = \"time\")"));
+                    return Err(SceneError::invalid(
+                        "tracers.when",
+                        "\"steady\" needs time.steady_tol (or use when = \"time\")",
+                    ));
                 }
             }
         }
         match tr.select {
             TagSelect::Count => {
-                let n = tr.count.ok_or_else(|| SceneError::invalid("tracers.count", "missing for select = \"count\""))?;
+                let n = tr.count.ok_or_else(|| {
+                    SceneError::invalid("tracers.count", "missing for select = \"count\"")
+                })?;
                 if n == 0 {
                     return Err(SceneError::invalid("tracers.count", "must be >= 1"));
                 }
             }
             TagSelect::Region => {
-                let r = tr.region.ok_or_else(|| SceneError::invalid("tracers.region", "missing [x0, y0, x1, y1] for select = \"region\""))?;
+                let r = tr.region.ok_or_else(|| {
+                    SceneError::invalid(
+                        "tracers.region",
+                        "missing [x0, y0, x1, y1] for select = \"region\"",
+                    )
+                })?;
                 if !(r[0] < r[2] && r[1] < r[3]) {
-                    return Err(SceneError::invalid("tracers.region", "needs x0 < x1 and y0 < y1"));
+                    return Err(SceneError::invalid(
+                        "tracers.region",
+                        "needs x0 < x1 and y0 < y1",
+                    ));
                 }
             }
             TagSelect::All => {}
@@ -841,7 +1190,10 @@ fn size_by_specific_surface(g: &GeometrySpec) -> Result<GeometrySpec, SceneError
     let mut out = g.clone();
     let Some(s0) = g.specific_surface else {
         if g.cell.is_none() {
-            return Err(SceneError::invalid("geometry.cell", "missing: the cell size in m (or give specific_surface and porosity)"));
+            return Err(SceneError::invalid(
+                "geometry.cell",
+                "missing: the cell size in m (or give specific_surface and porosity)",
+            ));
         }
         return Ok(out);
     };
@@ -849,11 +1201,22 @@ fn size_by_specific_surface(g: &GeometrySpec) -> Result<GeometrySpec, SceneError
     let n_inc = match g.lattice {
         Lattice::Square => 1.0,
         Lattice::Staggered | Lattice::Hexagonal => 2.0,
-        Lattice::Channel | Lattice::Free | Lattice::Image => return Err(SceneError::invalid("geometry.specific_surface", "needs inclusions (square, staggered or hexagonal lattice)")),
+        Lattice::Channel | Lattice::Free | Lattice::Image => {
+            return Err(SceneError::invalid(
+                "geometry.specific_surface",
+                "needs inclusions (square, staggered or hexagonal lattice)",
+            ))
+        }
     };
-    for (k, v) in [("geometry.radius", g.radius), ("geometry.semi_major", g.semi_major)] {
+    for (k, v) in [
+        ("geometry.radius", g.radius),
+        ("geometry.semi_major", g.semi_major),
+    ] {
         if v.is_some() {
-            return Err(SceneError::invalid(k, "give either the size or specific_surface, not both"));
+            return Err(SceneError::invalid(
+                k,
+                "give either the size or specific_surface, not both",
+            ));
         }
     }
     let area = match g.shape {
@@ -863,9 +1226,14 @@ fn size_by_specific_surface(g: &GeometrySpec) -> Result<GeometrySpec, SceneError
             PI * r * r
         }
         ShapeKind::Ellipse => {
-            let aspect = g.aspect.ok_or_else(|| SceneError::invalid("geometry.aspect", "missing (a/b >= 1)"))?;
+            let aspect = g
+                .aspect
+                .ok_or_else(|| SceneError::invalid("geometry.aspect", "missing (a/b >= 1)"))?;
             if !(aspect.is_finite() && aspect >= 1.0) {
-                return Err(SceneError::invalid("geometry.aspect", format!("must be >= 1 (a/b); got {aspect}")));
+                return Err(SceneError::invalid(
+                    "geometry.aspect",
+                    format!("must be >= 1 (a/b); got {aspect}"),
+                ));
             }
             // eq 4.28 for a = 1: S0 scales as 1/a
             let b = 1.0 / aspect;
@@ -886,16 +1254,28 @@ fn size_by_specific_surface(g: &GeometrySpec) -> Result<GeometrySpec, SceneError
     };
     match (g.cell, g.porosity) {
         (Some(_), Some(_)) => {
-            return Err(SceneError::invalid("geometry", "with specific_surface give either cell or porosity, not both"))
+            return Err(SceneError::invalid(
+                "geometry",
+                "with specific_surface give either cell or porosity, not both",
+            ))
         }
         (Some(_), None) => {}
         (None, Some(p)) => {
             let p = porosity_in_range(p)?;
             let cell_area = n_inc * area / (1.0 - p);
-            out.cell = Some(if g.lattice == Lattice::Hexagonal { (cell_area / 3f64.sqrt()).sqrt() } else { cell_area.sqrt() });
+            out.cell = Some(if g.lattice == Lattice::Hexagonal {
+                (cell_area / 3f64.sqrt()).sqrt()
+            } else {
+                cell_area.sqrt()
+            });
             out.porosity = None;
         }
-        (None, None) => return Err(SceneError::invalid("geometry", "with specific_surface give cell or porosity")),
+        (None, None) => {
+            return Err(SceneError::invalid(
+                "geometry",
+                "with specific_surface give cell or porosity",
+            ))
+        }
     }
     Ok(out)
 }
@@ -904,11 +1284,19 @@ fn size_by_specific_surface(g: &GeometrySpec) -> Result<GeometrySpec, SceneError
 // with its own message; split further, the checks of one table would scatter.
 /// A disk source wholly inside an inclusion holds no solute in a medium with impermeable
 /// solids: the plume's moments would be 0 / 0.
-fn check_source_holds_fluid(tr: &Solute, inclusions: &[Inclusion], lx: f64, ly: f64) -> Result<(), SceneError> {
+fn check_source_holds_fluid(
+    tr: &Solute,
+    inclusions: &[Inclusion],
+    lx: f64,
+    ly: f64,
+) -> Result<(), SceneError> {
     if tr.problem != TransportProblem::Disk || tr.beta != 0.0 {
         return Ok(());
     }
-    let c = [0.5 * lx + tr.source_offset[0], 0.5 * ly + tr.source_offset[1]];
+    let c = [
+        0.5 * lx + tr.source_offset[0],
+        0.5 * ly + tr.source_offset[1],
+    ];
     for inc in inclusions {
         let inner = match inc.shape {
             Shape::Circle { r } => r,
@@ -951,28 +1339,57 @@ fn check_slab_follows_the_flow(tr: &Solute, force: [f64; 2]) -> Result<(), Scene
     Ok(())
 }
 
-fn resolve_transport(tr: &SoluteSpec, lattice: Lattice, lx: f64, ly: f64, unchecked: bool, dispersion: bool) -> Result<Solute, SceneError> {
+fn resolve_transport(
+    tr: &SoluteSpec,
+    lattice: Lattice,
+    lx: f64,
+    ly: f64,
+    unchecked: bool,
+    dispersion: bool,
+) -> Result<Solute, SceneError> {
     let d0 = positive("transport.d0", tr.d0, "m^2/s")?;
     if !(tr.beta.is_finite() && (0.0..=1000.0).contains(&tr.beta)) {
-        return Err(SceneError::invalid("transport.beta", format!("must lie in [0, 1000] (solid diffusivity over d0; 0 = impermeable solids); got {}", tr.beta)));
+        return Err(SceneError::invalid(
+            "transport.beta",
+            format!(
+                "must lie in [0, 1000] (solid diffusivity over d0; 0 = impermeable solids); got {}",
+                tr.beta
+            ),
+        ));
     }
     if tr.beta > 0.0 && matches!(lattice, Lattice::Channel | Lattice::Free) {
-        return Err(SceneError::invalid("transport.beta", "composite media (beta > 0) need inclusions: a square, staggered or hexagonal lattice"));
+        return Err(SceneError::invalid(
+            "transport.beta",
+            "composite media (beta > 0) need inclusions: a square, staggered or hexagonal lattice",
+        ));
     }
     let coeff_max = if unchecked { 10.0 } else { 0.125 };
-    let why = if unchecked { "" } else { " (eq 4.4, the report's stability limit; set numerics.unchecked_coefficients = true to study beyond it)" };
+    let why = if unchecked {
+        ""
+    } else {
+        " (eq 4.4, the report's stability limit; set numerics.unchecked_coefficients = true to study beyond it)"
+    };
     let coeff = in_range("transport.coeff", tr.coeff, 0.0, coeff_max, why)?;
     let free = lattice == Lattice::Free;
     for (k, &c) in tr.cells.iter().enumerate() {
         if !(1..=1000).contains(&c) {
-            return Err(SceneError::invalid(&format!("transport.cells[{k}]"), format!("must lie in [1, 1000] (unit cells of the concentration domain); got {c}")));
+            return Err(SceneError::invalid(
+                &format!("transport.cells[{k}]"),
+                format!("must lie in [1, 1000] (unit cells of the concentration domain); got {c}"),
+            ));
         }
     }
     let multi = tr.cells != [1, 1];
     let source_cell = tr.source_cell.unwrap_or([tr.cells[0] / 2, tr.cells[1] / 2]);
     for k in 0..2 {
         if source_cell[k] >= tr.cells[k] {
-            return Err(SceneError::invalid(&format!("transport.source_cell[{k}]"), format!("must lie in [0, {}) (a cell of the domain); got {}", tr.cells[k], source_cell[k])));
+            return Err(SceneError::invalid(
+                &format!("transport.source_cell[{k}]"),
+                format!(
+                    "must lie in [0, {}) (a cell of the domain); got {}",
+                    tr.cells[k], source_cell[k]
+                ),
+            ));
         }
     }
     let source_offset = tr.source_offset.unwrap_or([0.0; 2]);
@@ -984,7 +1401,10 @@ fn resolve_transport(tr: &SoluteSpec, lattice: Lattice, lx: f64, ly: f64, unchec
     let (mut start_at, mut duration) = (None, 0.0);
     if dispersion {
         if tr.beta != 0.0 {
-            return Err(SceneError::invalid("transport.beta", "dispersion runs with impermeable solids: must be 0"));
+            return Err(SceneError::invalid(
+                "transport.beta",
+                "dispersion runs with impermeable solids: must be 0",
+            ));
         }
         if tr.problem == TransportProblem::Diffusivity {
             return Err(SceneError::invalid("transport.problem", "dispersion releases a \"slab\" or \"disk\" source, or solves the \"cell\" problem (the long-time dispersion tensor)"));
@@ -992,23 +1412,36 @@ fn resolve_transport(tr: &SoluteSpec, lattice: Lattice, lx: f64, ly: f64, unchec
         // the cell problem follows no plume: a plume scene's duration, source and domain
         // (transport.duration, half_width, radius, cells, source_*) are left unused
         if tr.problem != TransportProblem::Cell {
-            duration = positive("transport.duration", tr.duration.unwrap_or(f64::NAN), "s (how long to follow the plume)")?;
+            duration = positive(
+                "transport.duration",
+                tr.duration.unwrap_or(f64::NAN),
+                "s (how long to follow the plume)",
+            )?;
         }
         if let Some(t) = tr.start_at {
             if !(t.is_finite() && t >= 0.0) {
-                return Err(SceneError::invalid("transport.start_at", format!("must be >= 0 s; got {t}")));
+                return Err(SceneError::invalid(
+                    "transport.start_at",
+                    format!("must be >= 0 s; got {t}"),
+                ));
             }
             start_at = Some(t);
         }
     } else {
-        for (k, v) in [("transport.duration", tr.duration), ("transport.start_at", tr.start_at)] {
+        for (k, v) in [
+            ("transport.duration", tr.duration),
+            ("transport.start_at", tr.start_at),
+        ] {
             if v.is_some() {
                 return Err(SceneError::invalid(k, "only for physics = \"dispersion\""));
             }
         }
     }
     if multi && lattice == Lattice::Channel && tr.cells[1] != 1 {
-        return Err(SceneError::invalid("transport.cells[1]", "a channel is one cell high: must be 1"));
+        return Err(SceneError::invalid(
+            "transport.cells[1]",
+            "a channel is one cell high: must be 1",
+        ));
     }
     // the domain the plume spreads in
     let (dlx, dly) = (lx * tr.cells[0] as f64, ly * tr.cells[1] as f64);
@@ -1019,7 +1452,10 @@ fn resolve_transport(tr: &SoluteSpec, lattice: Lattice, lx: f64, ly: f64, unchec
                 return Err(SceneError::invalid("transport.problem", "\"cell\" is the dispersion tensor of a flow: it needs physics = \"dispersion\" (use \"diffusivity\" for d* without flow)"));
             }
             if lattice == Lattice::Free {
-                return Err(SceneError::invalid("geometry.lattice", "the cell problem needs a flow through a lattice or a channel"));
+                return Err(SceneError::invalid(
+                    "geometry.lattice",
+                    "the cell problem needs a flow through a lattice or a channel",
+                ));
             }
         }
         TransportProblem::Diffusivity => {
@@ -1027,43 +1463,114 @@ fn resolve_transport(tr: &SoluteSpec, lattice: Lattice, lx: f64, ly: f64, unchec
                 return Err(SceneError::invalid("transport.problem", "\"diffusivity\" needs a cell periodic in x and y (square, staggered, hexagonal or free)"));
             }
             if multi {
-                return Err(SceneError::invalid("transport.cells", "a diffusivity problem is solved in one unit cell: must be [1, 1]"));
+                return Err(SceneError::invalid(
+                    "transport.cells",
+                    "a diffusivity problem is solved in one unit cell: must be [1, 1]",
+                ));
             }
         }
         TransportProblem::Slab => {
             if !free && !multi && !dispersion {
                 return Err(SceneError::invalid("transport.problem", "\"slab\" in a lattice needs a concentration domain of several cells (transport.cells), or use lattice = \"free\" for eq 4.22"));
             }
-            let w = tr.half_width.ok_or_else(|| SceneError::invalid("transport.half_width", "missing: the slab's half width h of eq 4.22 (m)"))?;
-            let (hi, why) = if free { (0.125 * dlx, "1/8 of the domain") } else { (0.5 * lx, "half the unit cell: the source must fit in the middle cell") };
-            half_width = in_range("transport.half_width", w, 0.0, hi, &format!(" m (at most {why}, {hi:.3e} m, so the plume has room to spread)"))?;
+            let w = tr.half_width.ok_or_else(|| {
+                SceneError::invalid(
+                    "transport.half_width",
+                    "missing: the slab's half width h of eq 4.22 (m)",
+                )
+            })?;
+            let (hi, why) = if free {
+                (0.125 * dlx, "1/8 of the domain")
+            } else {
+                (
+                    0.5 * lx,
+                    "half the unit cell: the source must fit in the middle cell",
+                )
+            };
+            half_width = in_range(
+                "transport.half_width",
+                w,
+                0.0,
+                hi,
+                &format!(" m (at most {why}, {hi:.3e} m, so the plume has room to spread)"),
+            )?;
         }
         TransportProblem::Disk => {
             if lattice == Lattice::Channel {
-                return Err(SceneError::invalid("transport.problem", "a channel takes a \"slab\" source"));
+                return Err(SceneError::invalid(
+                    "transport.problem",
+                    "a channel takes a \"slab\" source",
+                ));
             }
             if !free && !multi && !dispersion {
                 return Err(SceneError::invalid("transport.problem", "\"disk\" in a lattice needs a concentration domain of several cells (transport.cells), or use lattice = \"free\" for eq 4.24"));
             }
-            let r = tr.radius.ok_or_else(|| SceneError::invalid("transport.radius", "missing: the source radius R of eq 4.24 (m)"))?;
-            let (hi, why) = if free { (0.125 * dlx.min(dly), "1/8 of the domain side") } else { (0.5 * lx.min(ly), "half the unit cell: the source must fit in the middle cell") };
-            radius = in_range("transport.radius", r, 0.0, hi, &format!(" m (at most {why}, {hi:.3e} m, so the plume has room to spread)"))?;
+            let r = tr.radius.ok_or_else(|| {
+                SceneError::invalid(
+                    "transport.radius",
+                    "missing: the source radius R of eq 4.24 (m)",
+                )
+            })?;
+            let (hi, why) = if free {
+                (0.125 * dlx.min(dly), "1/8 of the domain side")
+            } else {
+                (
+                    0.5 * lx.min(ly),
+                    "half the unit cell: the source must fit in the middle cell",
+                )
+            };
+            radius = in_range(
+                "transport.radius",
+                r,
+                0.0,
+                hi,
+                &format!(" m (at most {why}, {hi:.3e} m, so the plume has room to spread)"),
+            )?;
         }
     }
     let mut last = 0.0;
     for (k, &t) in tr.compare_times.iter().enumerate() {
         if !(t.is_finite() && t > last) {
-            return Err(SceneError::invalid(&format!("transport.compare_times[{k}]"), format!("times must be finite, > 0 s and increasing; got {t}")));
+            return Err(SceneError::invalid(
+                &format!("transport.compare_times[{k}]"),
+                format!("times must be finite, > 0 s and increasing; got {t}"),
+            ));
         }
         last = t;
     }
     if tr.problem != TransportProblem::Diffusivity && tr.compare_times.is_empty() && !dispersion {
-        return Err(SceneError::invalid("transport.compare_times", "missing: the times (s) at which to compare with the exact solution"));
+        return Err(SceneError::invalid(
+            "transport.compare_times",
+            "missing: the times (s) at which to compare with the exact solution",
+        ));
     }
-    let cells = if tr.problem == TransportProblem::Cell { [1, 1] } else { tr.cells };
+    let cells = if tr.problem == TransportProblem::Cell {
+        [1, 1]
+    } else {
+        tr.cells
+    };
     // a plume's asymptote needs a flow through a lattice or between plates
-    let cell_problem = dispersion && (tr.problem == TransportProblem::Cell || (tr.asymptote && lattice != Lattice::Free));
-    Ok(Solute { d0, beta: tr.beta, problem: tr.problem, half_width, radius, method: tr.method, coeff, interface: tr.interface, compare_times: tr.compare_times.clone(), cells, wall: tr.wall, source_cell, source_offset, start_at, duration, cell_problem, follow: tr.follow && dispersion })
+    let cell_problem = dispersion
+        && (tr.problem == TransportProblem::Cell || (tr.asymptote && lattice != Lattice::Free));
+    Ok(Solute {
+        d0,
+        beta: tr.beta,
+        problem: tr.problem,
+        half_width,
+        radius,
+        method: tr.method,
+        coeff,
+        interface: tr.interface,
+        compare_times: tr.compare_times.clone(),
+        cells,
+        wall: tr.wall,
+        source_cell,
+        source_offset,
+        start_at,
+        duration,
+        cell_problem,
+        follow: tr.follow && dispersion,
+    })
 }
 
 fn resolve_shape(g: &GeometrySpec, cell_area: f64, n_inc: usize) -> Result<Shape, SceneError> {
@@ -1073,7 +1580,11 @@ fn resolve_shape(g: &GeometrySpec, cell_area: f64, n_inc: usize) -> Result<Shape
     };
     match g.shape {
         ShapeKind::Circle => {
-            for k in [("geometry.semi_major", g.semi_major), ("geometry.aspect", g.aspect), ("geometry.angle_deg", g.angle_deg)] {
+            for k in [
+                ("geometry.semi_major", g.semi_major),
+                ("geometry.aspect", g.aspect),
+                ("geometry.angle_deg", g.angle_deg),
+            ] {
                 if k.1.is_some() {
                     return Err(SceneError::invalid(k.0, "only for shape = \"ellipse\""));
                 }
@@ -1081,17 +1592,30 @@ fn resolve_shape(g: &GeometrySpec, cell_area: f64, n_inc: usize) -> Result<Shape
             let r = match (g.radius, g.porosity) {
                 (Some(r), None) => positive("geometry.radius", r, "m")?,
                 (None, Some(p)) => (target_solid(p)? / PI).sqrt(),
-                _ => return Err(SceneError::invalid("geometry", "give exactly one of radius or porosity")),
+                _ => {
+                    return Err(SceneError::invalid(
+                        "geometry",
+                        "give exactly one of radius or porosity",
+                    ))
+                }
             };
             Ok(Shape::Circle { r })
         }
         ShapeKind::Ellipse => {
             if g.radius.is_some() {
-                return Err(SceneError::invalid("geometry.radius", "an ellipse takes semi_major and aspect"));
+                return Err(SceneError::invalid(
+                    "geometry.radius",
+                    "an ellipse takes semi_major and aspect",
+                ));
             }
-            let aspect = g.aspect.ok_or_else(|| SceneError::invalid("geometry.aspect", "missing (a/b >= 1)"))?;
+            let aspect = g
+                .aspect
+                .ok_or_else(|| SceneError::invalid("geometry.aspect", "missing (a/b >= 1)"))?;
             if !(aspect.is_finite() && aspect >= 1.0) {
-                return Err(SceneError::invalid("geometry.aspect", format!("must be >= 1 (a/b); got {aspect}")));
+                return Err(SceneError::invalid(
+                    "geometry.aspect",
+                    format!("must be >= 1 (a/b); got {aspect}"),
+                ));
             }
             let angle = g.angle_deg.unwrap_or(0.0);
             if !angle.is_finite() {
@@ -1100,9 +1624,18 @@ fn resolve_shape(g: &GeometrySpec, cell_area: f64, n_inc: usize) -> Result<Shape
             let a = match (g.semi_major, g.porosity) {
                 (Some(a), None) => positive("geometry.semi_major", a, "m")?,
                 (None, Some(p)) => (target_solid(p)? * aspect / PI).sqrt(),
-                _ => return Err(SceneError::invalid("geometry", "give exactly one of semi_major or porosity")),
+                _ => {
+                    return Err(SceneError::invalid(
+                        "geometry",
+                        "give exactly one of semi_major or porosity",
+                    ))
+                }
             };
-            Ok(Shape::Ellipse { a, b: a / aspect, angle: angle.to_radians() })
+            Ok(Shape::Ellipse {
+                a,
+                b: a / aspect,
+                angle: angle.to_radians(),
+            })
         }
     }
 }
@@ -1145,7 +1678,8 @@ fn min_gap(incs: &[Inclusion], lx: f64, ly: f64) -> (f64, bool) {
                     }
                     for p in &pts[i] {
                         for q in &pts[j] {
-                            let d = (p[0] - q[0] - sx as f64 * lx).hypot(p[1] - q[1] - sy as f64 * ly);
+                            let d =
+                                (p[0] - q[0] - sx as f64 * lx).hypot(p[1] - q[1] - sy as f64 * ly);
                             gap = gap.min(d);
                         }
                         let local = [p[0] - cb[0], p[1] - cb[1]];

@@ -102,7 +102,12 @@ impl CellProblem {
         let p = &nodes.particles;
         let velocity: Vec<[f64; 2]> = (0..n).map(|a| velocity_at(p.x[a], p.y[a])).collect();
         let vol: f64 = nodes.volume[..n].iter().sum();
-        let mean_velocity = [0, 1].map(|k| (0..n).map(|a| nodes.volume[a] * velocity[a][k]).sum::<f64>() / vol);
+        let mean_velocity = [0, 1].map(|k| {
+            (0..n)
+                .map(|a| nodes.volume[a] * velocity[a][k])
+                .sum::<f64>()
+                / vol
+        });
         let op = nodes.operator();
         let mut advection = vec![0.0; op.j.len()];
         for a in 0..n {
@@ -119,13 +124,18 @@ impl CellProblem {
             }
             // w = B^-1 u (B symmetric): the coefficient of pair q is gw_q (w . r_ab)
             let u = velocity[a];
-            let w = [(byy * u[0] - bxy * u[1]) / det, (bxx * u[1] - bxy * u[0]) / det];
+            let w = [
+                (byy * u[0] - bxy * u[1]) / det,
+                (bxx * u[1] - bxy * u[0]) / det,
+            ];
             for q in op.row(a) {
                 advection[q] = op.gw[q] * (w[0] * op.rx[q] + w[1] * op.ry[q]);
             }
         }
         let mut reverse = vec![usize::MAX; op.j.len()];
-        let mut by_row: Vec<Vec<(u32, usize)>> = (0..n).map(|a| op.row(a).map(|q| (op.j[q], q)).collect()).collect();
+        let mut by_row: Vec<Vec<(u32, usize)>> = (0..n)
+            .map(|a| op.row(a).map(|q| (op.j[q], q)).collect())
+            .collect();
         by_row.iter_mut().for_each(|r| r.sort_unstable());
         for a in 0..n {
             for q in op.row(a) {
@@ -136,7 +146,14 @@ impl CellProblem {
             }
         }
         let d0_scene = nodes.transport.d0;
-        CellProblem { nodes, velocity, mean_velocity, advection, reverse, d0_scene }
+        CellProblem {
+            nodes,
+            velocity,
+            mean_velocity,
+            advection,
+            reverse,
+            d0_scene,
+        }
     }
 
     /// The carriers' count.
@@ -168,7 +185,11 @@ impl CellProblem {
                         let b = op.j[q] as usize;
                         let back = self.reverse[q];
                         let ab = mass[a] * self.advection[q] - w;
-                        let ba = if back == usize::MAX { 0.0 } else { mass[b] * self.advection[back] - w };
+                        let ba = if back == usize::MAX {
+                            0.0
+                        } else {
+                            mass[b] * self.advection[back] - w
+                        };
                         w + ab.max(ba).max(0.0)
                     }
                 }
@@ -187,19 +208,30 @@ impl CellProblem {
             triplets.push(Triplet::new(a, n, mass[a]));
             triplets.push(Triplet::new(n, a, vol[a]));
         }
-        let matrix = SparseColMat::<usize, f64>::try_new_from_triplets(n + 1, n + 1, &triplets).map_err(|e| CellError::Factorisation(format!("{e:?}")))?;
-        let lu = matrix.sp_lu().map_err(|e| CellError::Factorisation(format!("{e:?}")))?;
+        let matrix = SparseColMat::<usize, f64>::try_new_from_triplets(n + 1, n + 1, &triplets)
+            .map_err(|e| CellError::Factorisation(format!("{e:?}")))?;
+        let lu = matrix
+            .sp_lu()
+            .map_err(|e| CellError::Factorisation(format!("{e:?}")))?;
         // right sides: m_a <u_j> - m_a u_a,j (the u_a . grad x_j the corrected gradient gives
         // exactly) - sum_b W_ab r_ab,j (diffusion of x_j)
         let mut rhs = Mat::<f64>::zeros(n + 1, 2);
         for a in 0..n {
             for j in 0..2 {
-                let diffusion: f64 = op.row(a).map(|q| weights[q] * if j == 0 { op.rx[q] } else { op.ry[q] }).sum();
-                let advected: f64 = op.row(a).map(|q| -self.advection[q] * if j == 0 { op.rx[q] } else { op.ry[q] }).sum();
+                let diffusion: f64 = op
+                    .row(a)
+                    .map(|q| weights[q] * if j == 0 { op.rx[q] } else { op.ry[q] })
+                    .sum();
+                let advected: f64 = op
+                    .row(a)
+                    .map(|q| -self.advection[q] * if j == 0 { op.rx[q] } else { op.ry[q] })
+                    .sum();
                 rhs[(a, j)] = mass[a] * (self.mean_velocity[j] - advected) - diffusion;
             }
         }
-        let largest = (0..n).map(|a| rhs[(a, 0)].abs().max(rhs[(a, 1)].abs()) / mass[a]).fold(0.0f64, f64::max);
+        let largest = (0..n)
+            .map(|a| rhs[(a, 0)].abs().max(rhs[(a, 1)].abs()) / mass[a])
+            .fold(0.0f64, f64::max);
         let x = lu.solve(&rhs);
         let b: [Vec<f64>; 2] = [0, 1].map(|j| (0..n).map(|a| x[(a, j)]).collect::<Vec<f64>>());
         let lambda = x[(n, 0)].abs().max(x[(n, 1)].abs());
@@ -208,7 +240,11 @@ impl CellProblem {
         }
         let tensor = self.tensor(&weights, &b);
         let dx = self.nodes.scene.dx;
-        let u_max = self.velocity.iter().map(|u| u[0].hypot(u[1])).fold(0.0, f64::max);
+        let u_max = self
+            .velocity
+            .iter()
+            .map(|u| u[0].hypot(u[1]))
+            .fold(0.0, f64::max);
         Ok(CellSolution {
             d0,
             scheme,
@@ -251,10 +287,18 @@ impl CellProblem {
             // as `DiffusionSim::d_star_flux` (there over d0 G): D_ij = -J_i / (2 n A)
             let diffusive = [-jx / (2.0 * area), -jy / (2.0 * area)];
             for i in 0..2 {
-                let convective: f64 = (0..n).map(|a| vol[a] * (self.velocity[a][i] - self.mean_velocity[i]) * c[a]).sum::<f64>() / fluid;
+                let convective: f64 = (0..n)
+                    .map(|a| vol[a] * (self.velocity[a][i] - self.mean_velocity[i]) * c[a])
+                    .sum::<f64>()
+                    / fluid;
                 t[i][j] = diffusive[i] - convective;
             }
         }
-        DStar { xx: t[0][0], xy: t[0][1], yx: t[1][0], yy: t[1][1] }
+        DStar {
+            xx: t[0][0],
+            xy: t[0][1],
+            yx: t[1][0],
+            yy: t[1][1],
+        }
     }
 }

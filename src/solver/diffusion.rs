@@ -13,10 +13,10 @@
 //! particle across the cell edge carries C~_b + G.(R_b + shift) automatically: the pair
 //! difference is C~_a - C~_b + G.r_ab with r_ab the minimum-image separation.
 
+use crate::data::{DStar, DiffusionDiagnostics, PlumeMoments, TransportProblem};
 use crate::geometry::place_particles;
 use crate::neighbors::{Domain, NeighborList};
 use crate::particles::{Particles, FLUID};
-use crate::data::{DStar, DiffusionDiagnostics, PlumeMoments, TransportProblem};
 use crate::scene::{InterfaceMean, Resolved, Solute};
 use rayon::prelude::*;
 
@@ -92,10 +92,17 @@ fn diffusivity(t: &Solute, surface: u32) -> f64 {
 
 impl DiffusionSim {
     pub fn new(scene: Resolved) -> Self {
-        let transport = scene.transport.clone().expect("a diffusion scene has a [transport] table");
+        let transport = scene
+            .transport
+            .clone()
+            .expect("a diffusion scene has a [transport] table");
         let placement = place_particles(&scene.placement());
         let mut particles = placement.particles;
-        let domain = Domain { lx: scene.lx, ly: scene.ly, periodic_y: !scene.is_channel() };
+        let domain = Domain {
+            lx: scene.lx,
+            ly: scene.ly,
+            periodic_y: !scene.is_channel(),
+        };
         let support = scene.support();
         let mut neighbors = NeighborList::default();
         neighbors.rebuild(&mut particles, &domain, support);
@@ -107,19 +114,38 @@ impl DiffusionSim {
             // the fluid lattice tiles the pore: each particle holds its lattice volume
             particles.rho.iter_mut().for_each(|r| *r = scene.rho0);
         }
-        let n_active = if transport.composite() { particles.len() } else { particles.n_fluid };
-        let volume: Vec<f64> = particles.mass.iter().zip(&particles.rho).map(|(m, r)| m / r).collect();
-        let op = build_operator(&scene, &transport, &particles, &neighbors, &domain, &volume, n_active);
+        let n_active = if transport.composite() {
+            particles.len()
+        } else {
+            particles.n_fluid
+        };
+        let volume: Vec<f64> = particles
+            .mass
+            .iter()
+            .zip(&particles.rho)
+            .map(|(m, r)| m / r)
+            .collect();
+        let op = build_operator(
+            &scene, &transport, &particles, &neighbors, &domain, &volume, n_active,
+        );
         let cells = [transport.cells[0] as usize, transport.cells[1] as usize];
         let (fields, gradients) = match transport.problem {
             // unit gradients in x and in y, started from C~ = 0, i.e. C = G.R (section 4.3.1)
-            TransportProblem::Diffusivity | TransportProblem::Cell => (vec![vec![0.0; n_active]; 2], vec![[1.0, 0.0], [0.0, 1.0]]),
+            TransportProblem::Diffusivity | TransportProblem::Cell => {
+                (vec![vec![0.0; n_active]; 2], vec![[1.0, 0.0], [0.0, 1.0]])
+            }
             TransportProblem::Slab | TransportProblem::Disk => {
                 let mut c0 = vec![0.0; n_active * cells[0] * cells[1]];
                 for c in 0..cells[0] * cells[1] {
                     let (i, j) = ((c % cells[0]) as f64, (c / cells[0]) as f64);
                     for a in 0..n_active {
-                        c0[c * n_active + a] = initial_source(&scene, &transport, particles.x[a] + i * scene.lx, particles.y[a] + j * scene.ly, volume[a]);
+                        c0[c * n_active + a] = initial_source(
+                            &scene,
+                            &transport,
+                            particles.x[a] + i * scene.lx,
+                            particles.y[a] + j * scene.ly,
+                            volume[a],
+                        );
                     }
                 }
                 (vec![c0], vec![[0.0, 0.0]])
@@ -150,8 +176,15 @@ impl DiffusionSim {
         sim.m0_initial = sim.m0();
         // the largest stored value a stable run can reach: the initial values, or the
         // imposed gradient across the cell (C~ = C - G.R)
-        let extent = sim.fields.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
-        let g = sim.gradients.iter().fold(0.0f64, |m, g| m.max(g[0].hypot(g[1])));
+        let extent = sim
+            .fields
+            .iter()
+            .flatten()
+            .fold(0.0f64, |m, v| m.max(v.abs()));
+        let g = sim
+            .gradients
+            .iter()
+            .fold(0.0f64, |m, g| m.max(g[0].hypot(g[1])));
         sim.bound = 1.5 * extent.max(g * (sim.scene.lx + sim.scene.ly));
         for k in 0..nf {
             let mut r = std::mem::take(&mut sim.rates[k]);
@@ -167,20 +200,29 @@ impl DiffusionSim {
         let g = self.gradients[k];
         let p = &self.particles;
         let n = self.n_active;
-        (0..self.fields[k].len()).map(|q| self.fields[k][q] + g[0] * p.x[q % n] + g[1] * p.y[q % n]).collect()
+        (0..self.fields[k].len())
+            .map(|q| self.fields[k][q] + g[0] * p.x[q % n] + g[1] * p.y[q % n])
+            .collect()
     }
 
     /// Position of carrier a in cell c of the concentration domain.
     fn domain_position(&self, c: usize, a: usize) -> [f64; 2] {
         let (i, j) = ((c % self.cells[0]) as f64, (c / self.cells[0]) as f64);
-        [self.particles.x[a] + i * self.scene.lx, self.particles.y[a] + j * self.scene.ly]
+        [
+            self.particles.x[a] + i * self.scene.lx,
+            self.particles.y[a] + j * self.scene.ly,
+        ]
     }
 
     /// Moments of field 0 over the whole concentration domain (eqs 5.7-5.9): M0 (solute over
     /// the initial solute), M1 [x, y] and the centred M2 [x, y], with weights m C / rho0.
     pub fn moments(&self, m0_initial: f64) -> (f64, [f64; 2], [f64; 2]) {
         let m = self.concentration_moments();
-        (m.total / self.scene.rho0 / m0_initial, m.m1, [m.m2[0], m.m2[1]])
+        (
+            m.total / self.scene.rho0 / m0_initial,
+            m.m1,
+            [m.m2[0], m.m2[1]],
+        )
     }
 
     /// Share of the solute in the outermost cells of the domain (columns i = 0 and I - 1,
@@ -198,7 +240,12 @@ impl DiffusionSim {
             let cell = q / n;
             crate::data::is_edge_cell(cell % self.cells[0], cell / self.cells[0], self.cells)
         };
-        crate::data::concentration_moments(c.len(), |q| p.mass[q % n] * c[q], |q| self.domain_position(q / n, q % n), edge)
+        crate::data::concentration_moments(
+            c.len(),
+            |q| p.mass[q % n] * c[q],
+            |q| self.domain_position(q / n, q % n),
+            edge,
+        )
     }
 
     pub fn pairs(&self) -> usize {
@@ -222,25 +269,31 @@ impl DiffusionSim {
         let mass = &self.particles.mass;
         let n = self.n_active;
         let [ni, nj] = self.cells;
-        out.par_iter_mut().enumerate().with_min_len(256).for_each(|(q, o)| {
-            let (cell, a) = (q / n, q % n);
-            let (i, j) = ((cell % ni) as i64, (cell / ni) as i64);
-            let ca = c[q];
-            let mut s = 0.0;
-            for p in op.row(a) {
-                let b = op.j[p] as usize;
-                // b's value in the cell its image lies in (figure 5.5); the domain is periodic
-                let sh = op.shift[p];
-                let cb = if ni == 1 && nj == 1 {
-                    b
-                } else {
-                    let (ib, jb) = ((i + sh[0] as i64).rem_euclid(ni as i64), (j + sh[1] as i64).rem_euclid(nj as i64));
-                    (ib as usize + ni * jb as usize) * n + b
-                };
-                s += op.w[p] * (ca - c[cb] + g[0] * op.rx[p] + g[1] * op.ry[p]);
-            }
-            *o = -s / mass[a];
-        });
+        out.par_iter_mut()
+            .enumerate()
+            .with_min_len(256)
+            .for_each(|(q, o)| {
+                let (cell, a) = (q / n, q % n);
+                let (i, j) = ((cell % ni) as i64, (cell / ni) as i64);
+                let ca = c[q];
+                let mut s = 0.0;
+                for p in op.row(a) {
+                    let b = op.j[p] as usize;
+                    // b's value in the cell its image lies in (figure 5.5); the domain is periodic
+                    let sh = op.shift[p];
+                    let cb = if ni == 1 && nj == 1 {
+                        b
+                    } else {
+                        let (ib, jb) = (
+                            (i + sh[0] as i64).rem_euclid(ni as i64),
+                            (j + sh[1] as i64).rem_euclid(nj as i64),
+                        );
+                        (ib as usize + ni * jb as usize) * n + b
+                    };
+                    s += op.w[p] * (ca - c[cb] + g[0] * op.rx[p] + g[1] * op.ry[p]);
+                }
+                *o = -s / mass[a];
+            });
     }
 
     /// One predictor-corrector step (eqs 4.5-4.8), no longer than `max_tau`.
@@ -251,11 +304,17 @@ impl DiffusionSim {
         for k in 0..self.fields.len() {
             let mut pred = std::mem::take(&mut self.scratch);
             // predictor with the previous midpoint rate (eq 4.5)
-            pred.iter_mut().zip(&self.fields[k]).zip(&self.rates[k]).for_each(|((p, c), f)| *p = c + half * f);
+            pred.iter_mut()
+                .zip(&self.fields[k])
+                .zip(&self.rates[k])
+                .for_each(|((p, c), f)| *p = c + half * f);
             let mut f = std::mem::take(&mut self.rates[k]);
             self.rate(k, &pred, &mut f); // eq 4.6
-            // eqs 4.7-4.8: C1 = 2 (C0 + tau/2 f) - C0
-            self.fields[k].iter_mut().zip(&f).for_each(|(c, f)| *c += tau * f);
+                                         // eqs 4.7-4.8: C1 = 2 (C0 + tau/2 f) - C0
+            self.fields[k]
+                .iter_mut()
+                .zip(&f)
+                .for_each(|(c, f)| *c += tau * f);
             self.rates[k] = f;
             self.scratch = pred;
             self.pair_evaluations += (self.op.j.len() * self.cells[0] * self.cells[1]) as u64;
@@ -267,7 +326,13 @@ impl DiffusionSim {
     /// Stops a run whose concentration left what a stable scheme allows: non-finite, or beyond
     /// 1.5 times the initial values (eq 4.2 keeps values within their initial range).
     pub fn check(&self) -> Result<(), crate::RunError> {
-        let extent = self.fields.iter().flatten().fold(0.0f64, |m, v| if v.is_finite() { m.max(v.abs()) } else { f64::INFINITY });
+        let extent = self.fields.iter().flatten().fold(0.0f64, |m, v| {
+            if v.is_finite() {
+                m.max(v.abs())
+            } else {
+                f64::INFINITY
+            }
+        });
         if extent > self.bound {
             let h = self.scene.step_length();
             return Err(crate::RunError::Unstable {
@@ -290,7 +355,10 @@ impl DiffusionSim {
         let g = self.gradients[0];
         let p = &self.particles;
         let n = self.n_active;
-        (0..self.fields[0].len()).map(|q| p.mass[q % n] * (self.fields[0][q] + g[0] * p.x[q % n] + g[1] * p.y[q % n])).sum::<f64>() / self.scene.rho0
+        (0..self.fields[0].len())
+            .map(|q| p.mass[q % n] * (self.fields[0][q] + g[0] * p.x[q % n] + g[1] * p.y[q % n]))
+            .sum::<f64>()
+            / self.scene.rho0
     }
 
     /// Whether `d_star` is the exchanged flux (else eq 4.16): the flux is the d* the
@@ -336,11 +404,20 @@ impl DiffusionSim {
                 vol += self.volume[a];
             }
             // impermeable: pore average (eq 4.16); composite: whole-cell average flux
-            let norm = if t.composite() { self.scene.cell_area() } else { vol };
+            let norm = if t.composite() {
+                self.scene.cell_area()
+            } else {
+                vol
+            };
             [sx / norm / gmag, sy / norm / gmag]
         };
         let (cx, cy) = (col(0), col(1));
-        DStar { xx: cx[0], yx: cx[1], xy: cy[0], yy: cy[1] }
+        DStar {
+            xx: cx[0],
+            yx: cx[1],
+            xy: cy[0],
+            yy: cy[1],
+        }
     }
 
     /// The same tensor from the solute exchanged between particles: the cell-averaged flux
@@ -348,7 +425,11 @@ impl DiffusionSim {
     pub fn d_star_flux(&self) -> DStar {
         let t = &self.transport;
         let area = self.scene.cell_area();
-        let scale = if t.composite() { 1.0 } else { self.scene.nominal_porosity };
+        let scale = if t.composite() {
+            1.0
+        } else {
+            self.scene.nominal_porosity
+        };
         let col = |k: usize| -> [f64; 2] {
             let g = self.gradients[k];
             let gmag = g[0].hypot(g[1]);
@@ -359,7 +440,8 @@ impl DiffusionSim {
                 for p in op.row(a) {
                     let b = op.j[p] as usize;
                     // q_ab = w_ab (C_a - C_b) / rho0 leaves a for b, along r_ba = -r_ab
-                    let q = op.w[p] * (c[a] - c[b] + g[0] * op.rx[p] + g[1] * op.ry[p]) / self.scene.rho0;
+                    let q = op.w[p] * (c[a] - c[b] + g[0] * op.rx[p] + g[1] * op.ry[p])
+                        / self.scene.rho0;
                     jx -= q * op.rx[p];
                     jy -= q * op.ry[p];
                 }
@@ -368,7 +450,12 @@ impl DiffusionSim {
             [jx * d, jy * d]
         };
         let (cx, cy) = (col(0), col(1));
-        DStar { xx: cx[0], yx: cx[1], xy: cy[0], yy: cy[1] }
+        DStar {
+            xx: cx[0],
+            yx: cx[1],
+            xy: cy[0],
+            yy: cy[1],
+        }
     }
 
     /// Solves the steady state of every field directly: sum_b w_ab (C~_a - C~_b) =
@@ -384,23 +471,34 @@ impl DiffusionSim {
             let mut b: Vec<f64> = (0..n)
                 .into_par_iter()
                 .with_min_len(256)
-                .map(|a| -op.row(a).map(|p| op.w[p] * (g[0] * op.rx[p] + g[1] * op.ry[p])).sum::<f64>())
+                .map(|a| {
+                    -op.row(a)
+                        .map(|p| op.w[p] * (g[0] * op.rx[p] + g[1] * op.ry[p]))
+                        .sum::<f64>()
+                })
                 .collect();
             let mean = b.iter().sum::<f64>() / n as f64;
             b.iter_mut().for_each(|v| *v -= mean);
             let apply = |x: &[f64], out: &mut [f64]| {
-                out.par_iter_mut().enumerate().with_min_len(256).for_each(|(a, o)| {
-                    let mut s = 0.0;
-                    for p in op.row(a) {
-                        s += op.w[p] * (x[a] - x[op.j[p] as usize]);
-                    }
-                    *o = s;
-                });
+                out.par_iter_mut()
+                    .enumerate()
+                    .with_min_len(256)
+                    .for_each(|(a, o)| {
+                        let mut s = 0.0;
+                        for p in op.row(a) {
+                            s += op.w[p] * (x[a] - x[op.j[p] as usize]);
+                        }
+                        *o = s;
+                    });
             };
             // fixed chunks summed in order: the same bits at any thread count (a rayon sum
             // would split where the threads steal work)
             let dot = |u: &[f64], v: &[f64]| -> f64 {
-                let partial: Vec<f64> = u.par_chunks(4096).zip(v.par_chunks(4096)).map(|(a, b)| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>()).collect();
+                let partial: Vec<f64> = u
+                    .par_chunks(4096)
+                    .zip(v.par_chunks(4096))
+                    .map(|(a, b)| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>())
+                    .collect();
                 partial.iter().sum()
             };
             let x = &mut self.fields[k];
@@ -417,7 +515,10 @@ impl DiffusionSim {
                 let alpha = rz / dot(&p, &ax);
                 x.iter_mut().zip(&p).for_each(|(x, p)| *x += alpha * p);
                 r.iter_mut().zip(&ax).for_each(|(r, a)| *r -= alpha * a);
-                z.iter_mut().zip(&r).zip(&op.diag).for_each(|((z, r), d)| *z = r / d);
+                z.iter_mut()
+                    .zip(&r)
+                    .zip(&op.diag)
+                    .for_each(|((z, r), d)| *z = r / d);
                 let rz_new = dot(&r, &z);
                 let beta = rz_new / rz;
                 rz = rz_new;
@@ -442,23 +543,31 @@ impl DiffusionSim {
         }
         let (cxm, cym) = source_centre(&self.scene, &self.transport);
         // periods of the concentration domain
-        let (dlx, dly) = (self.cells[0] as f64 * self.scene.lx, self.cells[1] as f64 * self.scene.ly);
+        let (dlx, dly) = (
+            self.cells[0] as f64 * self.scene.lx,
+            self.cells[1] as f64 * self.scene.ly,
+        );
         let exact: Box<dyn Fn(f64, f64) -> f64 + Sync> = match tr.problem {
             TransportProblem::Diffusivity | TransportProblem::Cell => return None,
             TransportProblem::Slab => {
                 let (w, s, lx) = (tr.half_width, 2.0 * (tr.d0 * t).sqrt(), dlx);
                 // eq 4.22 summed over the periodic images of the slab
                 Box::new(move |x, _y| {
-                    (-2..=2).map(|k| {
-                        let u = x - cxm + k as f64 * lx;
-                        crate::exact::slab_source(u, w, s)
-                    }).sum()
+                    (-2..=2)
+                        .map(|k| {
+                            let u = x - cxm + k as f64 * lx;
+                            crate::exact::slab_source(u, w, s)
+                        })
+                        .sum()
                 })
             }
             TransportProblem::Disk => {
                 if self.disk_table.as_ref().is_none_or(|(tt, _)| *tt != t) {
                     let rmax = 2.5 * dlx.hypot(dly);
-                    self.disk_table = Some((t, crate::exact::RadialTable::disk(tr.radius, tr.d0 * t, rmax)));
+                    self.disk_table = Some((
+                        t,
+                        crate::exact::RadialTable::disk(tr.radius, tr.d0 * t, rmax),
+                    ));
                 }
                 let table = &self.disk_table.as_ref().unwrap().1;
                 let (lx, ly) = (dlx, dly);
@@ -492,13 +601,27 @@ impl DiffusionSim {
         let diffusivity = self.transport.problem == TransportProblem::Diffusivity;
         let d_star_gradient = diffusivity.then(|| self.d_star_gradient());
         let d_star_flux = diffusivity.then(|| self.d_star_flux());
-        let d_star = if self.d_star_is_flux() { d_star_flux } else { d_star_gradient };
+        let d_star = if self.d_star_is_flux() {
+            d_star_flux
+        } else {
+            d_star_gradient
+        };
         let profile_error = if compare { self.profile_error() } else { None };
         let moments = (!diffusivity).then(|| {
             let (m0, m1, m2) = self.moments(self.m0_initial);
             PlumeMoments { m0, m1, m2 }
         });
-        DiffusionDiagnostics { time: self.time, step: self.step, tau: self.tau, m0: self.m0(), d_star, d_star_gradient, d_star_flux, profile_error, moments }
+        DiffusionDiagnostics {
+            time: self.time,
+            step: self.step,
+            tau: self.tau,
+            m0: self.m0(),
+            d_star,
+            d_star_gradient,
+            d_star_flux,
+            profile_error,
+            moments,
+        }
     }
 
     /// Has d* changed by less than `tol` (relative to its largest diagonal entry) between
@@ -521,17 +644,35 @@ pub(crate) fn initial_source(scene: &Resolved, t: &Solute, x: f64, y: f64, volum
     };
     let side = volume.sqrt();
     let n = 16;
-    let hits = (0..n * n).filter(|k| inside(x + side * ((k % n) as f64 + 0.5 - 0.5 * n as f64) / n as f64, y + side * ((k / n) as f64 + 0.5 - 0.5 * n as f64) / n as f64)).count();
+    let hits = (0..n * n)
+        .filter(|k| {
+            inside(
+                x + side * ((k % n) as f64 + 0.5 - 0.5 * n as f64) / n as f64,
+                y + side * ((k / n) as f64 + 0.5 - 0.5 * n as f64) / n as f64,
+            )
+        })
+        .count();
     hits as f64 / (n * n) as f64
 }
 
 /// Centre of the initial source: the middle of its cell of the domain (`transport.source_cell`)
 /// moved by `transport.source_offset`.
 fn source_centre(scene: &Resolved, t: &Solute) -> (f64, f64) {
-    ((t.source_cell[0] as f64 + 0.5) * scene.lx + t.source_offset[0], (t.source_cell[1] as f64 + 0.5) * scene.ly + t.source_offset[1])
+    (
+        (t.source_cell[0] as f64 + 0.5) * scene.lx + t.source_offset[0],
+        (t.source_cell[1] as f64 + 0.5) * scene.ly + t.source_offset[1],
+    )
 }
 
-fn build_operator(scene: &Resolved, t: &Solute, p: &Particles, nl: &NeighborList, d: &Domain, vol: &[f64], n_active: usize) -> Operator {
+fn build_operator(
+    scene: &Resolved,
+    t: &Solute,
+    p: &Particles,
+    nl: &NeighborList,
+    d: &Domain,
+    vol: &[f64],
+    n_active: usize,
+) -> Operator {
     let h = scene.h;
     let eta2 = 0.01 * h * h;
     let kernel = scene.kernel;
@@ -549,7 +690,14 @@ fn build_operator(scene: &Resolved, t: &Solute, p: &Particles, nl: &NeighborList
                 let (raw_x, raw_y) = (p.x[a] - p.x[bu], p.y[a] - p.y[bu]);
                 let (rx, ry) = d.delta(raw_x, raw_y);
                 // the image of b sits at x_b + k L: k = (raw - r) / L
-                let shift = [((raw_x - rx) / d.lx).round() as i8, if d.periodic_y { ((raw_y - ry) / d.ly).round() as i8 } else { 0 }];
+                let shift = [
+                    ((raw_x - rx) / d.lx).round() as i8,
+                    if d.periodic_y {
+                        ((raw_y - ry) / d.ly).round() as i8
+                    } else {
+                        0
+                    },
+                ];
                 let r2 = rx * rx + ry * ry;
                 let r = r2.sqrt();
                 let dw = kernel.dw_dr(r, h);
@@ -568,13 +716,17 @@ fn build_operator(scene: &Resolved, t: &Solute, p: &Particles, nl: &NeighborList
                     InterfaceMean::Arithmetic => (da * ra + db * rb) / (ra + rb),
                 };
                 // k_ab = m_b (rho_a + rho_b) D_ab F_ab / (rho_a rho_b (r^2 + eta^2)), F_ab = r dW/dr
-                let w = -(p.mass[lo] * p.mass[hi]) * (ra + rb) * dab * (r * dw) / ((ra * rb) * (r2 + eta2));
+                let w = -(p.mass[lo] * p.mass[hi]) * (ra + rb) * dab * (r * dw)
+                    / ((ra * rb) * (r2 + eta2));
                 row.push((b, w, rx, ry, vol[bu] * dw / r.max(1e-300), shift));
             }
             row
         })
         .collect();
-    let mut op = Operator { start: vec![0], ..Default::default() };
+    let mut op = Operator {
+        start: vec![0],
+        ..Default::default()
+    };
     for (a, row) in rows.iter().enumerate() {
         let mut shepard = vol[a] * w0;
         let mut diag = 0.0;
@@ -639,8 +791,15 @@ mod tests {
     fn principal_values_of_a_rotated_tensor() {
         let (d1, d2, th) = (0.9f64, 0.6f64, 30f64.to_radians());
         let (c, s) = (th.cos(), th.sin());
-        let d = DStar { xx: d1 * c * c + d2 * s * s, yy: d1 * s * s + d2 * c * c, xy: (d1 - d2) * s * c, yx: (d1 - d2) * s * c };
+        let d = DStar {
+            xx: d1 * c * c + d2 * s * s,
+            yy: d1 * s * s + d2 * c * c,
+            xy: (d1 - d2) * s * c,
+            yx: (d1 - d2) * s * c,
+        };
         let (p, theta) = d.principal();
-        assert!((p[0] - d1).abs() < 1e-14 && (p[1] - d2).abs() < 1e-14 && (theta - 30.0).abs() < 1e-12);
+        assert!(
+            (p[0] - d1).abs() < 1e-14 && (p[1] - d2).abs() < 1e-14 && (theta - 30.0).abs() < 1e-12
+        );
     }
 }

@@ -11,7 +11,6 @@ use crate::physics::{compute_rates, density_summation, Eos, RateInputs, Rates};
 use crate::scene::Resolved;
 use crate::with_kernel;
 
-
 /// The concentration a dispersion run carries once its source is released (section 5.2).
 pub struct Dispersal {
     pub values: crate::physics::CellValues,
@@ -115,7 +114,11 @@ pub struct SteadyState {
 impl Simulation {
     pub fn new(scene: Resolved) -> Self {
         let placement = place_particles(&scene.placement());
-        let domain = Domain { lx: scene.lx, ly: scene.ly, periodic_y: !scene.is_channel() };
+        let domain = Domain {
+            lx: scene.lx,
+            ly: scene.ly,
+            periodic_y: !scene.is_channel(),
+        };
         let support = scene.support();
         let skin = scene.numerics.skin * support;
         let eos = Eos {
@@ -198,14 +201,34 @@ impl Simulation {
         let Some(r) = msg.resume.as_ref() else {
             return Err(format!("the snapshot (schema {}) lacks the resume state; only recordings of schema 1.1 or later resume", msg.schema_version));
         };
-        if scene.numerics.transport_flow == crate::scene::CarrierFlow::Frozen && r.tag_time.is_some() {
+        if scene.numerics.transport_flow == crate::scene::CarrierFlow::Frozen
+            && r.tag_time.is_some()
+        {
             return Err("the snapshot is in the frozen-flow phase, which does not resume (the frozen field is not recorded); rerun the scene, or resume from a snapshot before the tagging".into());
         }
         // placement again, for what the snapshot does not hold (surfaces, the initial deviation)
         let mut sim = Simulation::new(scene);
         let n = msg.id.len();
-        let lens = [msg.x.len(), msg.y.len(), msg.vx.len(), msg.vy.len(), msg.rho.len(), msg.mass.len(), msg.surface.len(), msg.kind.len(), msg.cross_x.len(), msg.cross_y.len()];
-        let rlens = [r.ax.len(), r.ay.len(), r.drho.len(), r.path.len(), r.x0.len(), r.y0.len()];
+        let lens = [
+            msg.x.len(),
+            msg.y.len(),
+            msg.vx.len(),
+            msg.vy.len(),
+            msg.rho.len(),
+            msg.mass.len(),
+            msg.surface.len(),
+            msg.kind.len(),
+            msg.cross_x.len(),
+            msg.cross_y.len(),
+        ];
+        let rlens = [
+            r.ax.len(),
+            r.ay.len(),
+            r.drho.len(),
+            r.path.len(),
+            r.x0.len(),
+            r.y0.len(),
+        ];
         if n != sim.particles.len() || lens.iter().chain(&rlens).any(|&l| l != n) {
             return Err(format!("the snapshot holds {n} particles (arrays of lengths {lens:?}, {rlens:?}); the scene places {}", sim.particles.len()));
         }
@@ -224,8 +247,19 @@ impl Simulation {
         p.path = r.path.clone();
         p.x0 = r.x0.clone();
         p.y0 = r.y0.clone();
-        p.n_fluid = msg.surface.iter().take_while(|&&s| s == crate::particles::FLUID).count();
-        sim.neighbors.restore(&mut sim.particles, &sim.domain, sim.search_radius, &r.x_ref, &r.y_ref, r.neighbor_builds)?;
+        p.n_fluid = msg
+            .surface
+            .iter()
+            .take_while(|&&s| s == crate::particles::FLUID)
+            .count();
+        sim.neighbors.restore(
+            &mut sim.particles,
+            &sim.domain,
+            sim.search_radius,
+            &r.x_ref,
+            &r.y_ref,
+            r.neighbor_builds,
+        )?;
         sim.rates.resize(n);
         sim.rates.ax = r.ax.clone();
         sim.rates.ay = r.ay.clone();
@@ -239,7 +273,12 @@ impl Simulation {
 
     fn rebuild_neighbors(&mut self) {
         // frozen carriers exchange with fluid particles only
-        let perm = self.neighbors.rebuild_with(&mut self.particles, &self.domain, self.search_radius, self.frozen.is_some());
+        let perm = self.neighbors.rebuild_with(
+            &mut self.particles,
+            &self.domain,
+            self.search_radius,
+            self.frozen.is_some(),
+        );
         self.rates.permute(&perm);
         if let Some(d) = self.dispersal.as_mut() {
             let nf = self.particles.n_fluid;
@@ -251,7 +290,11 @@ impl Simulation {
     /// Releases the concentration source of a dispersion scene (section 5.2): C0 = 1 in the
     /// slab or disk of `[transport]` in its cell of the domain, 0 elsewhere.
     pub fn release_source(&mut self) -> f64 {
-        let t = self.scene.transport.clone().expect("a dispersion scene has a [transport] table");
+        let t = self
+            .scene
+            .transport
+            .clone()
+            .expect("a dispersion scene has a [transport] table");
         let cells = [t.cells[0] as usize, t.cells[1] as usize];
         let nc = cells[0] * cells[1];
         let p = &self.particles;
@@ -261,16 +304,35 @@ impl Simulation {
             let vol = p.mass[a] / p.rho[a];
             for c in 0..nc {
                 let (i, j) = ((c % cells[0]) as f64, (c / cells[0]) as f64);
-                values[a * nc + c] = crate::solver::diffusion::initial_source(&self.scene, &t, p.x[a] + i * self.scene.lx, p.y[a] + j * self.scene.ly, vol);
+                values[a * nc + c] = crate::solver::diffusion::initial_source(
+                    &self.scene,
+                    &t,
+                    p.x[a] + i * self.scene.lx,
+                    p.y[a] + j * self.scene.ly,
+                    vol,
+                );
             }
         }
         let values = crate::physics::CellValues { cells, values };
-        let m0: f64 = (0..nf * nc).map(|q| p.mass[q / nc] * values.values[q]).sum::<f64>() / self.scene.rho0;
+        let m0: f64 = (0..nf * nc)
+            .map(|q| p.mass[q / nc] * values.values[q])
+            .sum::<f64>()
+            / self.scene.rho0;
         let pred = values.clone();
         let mut rates = pred.clone();
         self.concentration_rates(&values, &mut rates.values);
-        let centre = t.follow.then(|| t.source_cell.map(|c| std::sync::atomic::AtomicI64::new(c as i64)));
-        let d = Dispersal { rates, values, pred, released_at: self.time, m0_initial: m0, centre };
+        let centre = t.follow.then(|| {
+            t.source_cell
+                .map(|c| std::sync::atomic::AtomicI64::new(c as i64))
+        });
+        let d = Dispersal {
+            rates,
+            values,
+            pred,
+            released_at: self.time,
+            m0_initial: m0,
+            centre,
+        };
         self.dispersal = Some(d);
         m0
     }
@@ -291,24 +353,54 @@ impl Simulation {
         let nc = ni * nj;
         let (lx, ly) = (self.domain.lx, self.domain.ly);
         // cells in the window's order: the domain's own, or about the plume's centre
-        let (ui, uj): (Vec<i64>, Vec<i64>) = ((0..ni).map(|i| d.unwrapped(0, i, ni)).collect(), (0..nj).map(|j| d.unwrapped(1, j, nj)).collect());
-        let (lo_i, lo_j) = (ui.iter().min().copied().unwrap_or(0), uj.iter().min().copied().unwrap_or(0));
+        let (ui, uj): (Vec<i64>, Vec<i64>) = (
+            (0..ni).map(|i| d.unwrapped(0, i, ni)).collect(),
+            (0..nj).map(|j| d.unwrapped(1, j, nj)).collect(),
+        );
+        let (lo_i, lo_j) = (
+            ui.iter().min().copied().unwrap_or(0),
+            uj.iter().min().copied().unwrap_or(0),
+        );
         let pos = |q: usize| {
             let (a, c) = (q / nc, q % nc);
-            [p.x[a] + ui[c % ni] as f64 * lx, p.y[a] + uj[c / ni] as f64 * ly]
+            [
+                p.x[a] + ui[c % ni] as f64 * lx,
+                p.y[a] + uj[c / ni] as f64 * ly,
+            ]
         };
         let w = |q: usize| p.mass[q / nc] / p.rho[q / nc] * d.values.values[q];
         let n = d.values.values.len();
-        let edge = |q: usize| crate::data::is_edge_cell((ui[(q % nc) % ni] - lo_i) as usize, (uj[(q % nc) / ni] - lo_j) as usize, [ni, nj]);
+        let edge = |q: usize| {
+            crate::data::is_edge_cell(
+                (ui[(q % nc) % ni] - lo_i) as usize,
+                (uj[(q % nc) / ni] - lo_j) as usize,
+                [ni, nj],
+            )
+        };
         let m = crate::data::concentration_moments(n, w, pos, edge);
         if let Some(centre) = &d.centre {
             // recentre the window on the plume for the next moments
-            centre[0].store((m.m1[0] / lx).floor() as i64, std::sync::atomic::Ordering::Relaxed);
-            centre[1].store((m.m1[1] / ly).floor() as i64, std::sync::atomic::Ordering::Relaxed);
+            centre[0].store(
+                (m.m1[0] / lx).floor() as i64,
+                std::sync::atomic::Ordering::Relaxed,
+            );
+            centre[1].store(
+                (m.m1[1] / ly).floor() as i64,
+                std::sync::atomic::Ordering::Relaxed,
+            );
         }
         let released: f64 = d.m0_initial * self.scene.rho0;
-        let m0: f64 = (0..n).map(|q| p.mass[q / nc] * d.values.values[q]).sum::<f64>() / released;
-        Some(Plume { released_at: d.released_at, m0, m1: m.m1, m2: m.m2, edge_share: m.edge_share })
+        let m0: f64 = (0..n)
+            .map(|q| p.mass[q / nc] * d.values.values[q])
+            .sum::<f64>()
+            / released;
+        Some(Plume {
+            released_at: d.released_at,
+            m0,
+            m1: m.m1,
+            m2: m.m2,
+            edge_share: m.edge_share,
+        })
     }
 
     /// The neighbour lists of the last build.
@@ -379,7 +471,9 @@ impl Simulation {
         let state = match self.steady_preset.take() {
             Some(preset) => preset,
             None => {
-                let fail = |e: crate::solver::stokes::StokesError| RunError::SteadySolve { message: e.to_string() };
+                let fail = |e: crate::solver::stokes::StokesError| RunError::SteadySolve {
+                    message: e.to_string(),
+                };
                 let problem = crate::solver::stokes::StokesProblem::new(self).map_err(fail)?;
                 let f = self.scene.force;
                 let mut forces = vec![f];
@@ -403,10 +497,20 @@ impl Simulation {
             }
         };
         let nf = self.particles.n_fluid;
-        let index: std::collections::HashMap<u32, usize> = state.ids.iter().enumerate().map(|(k, &id)| (id, k)).collect();
+        let index: std::collections::HashMap<u32, usize> = state
+            .ids
+            .iter()
+            .enumerate()
+            .map(|(k, &id)| (id, k))
+            .collect();
         for a in 0..nf {
             let Some(&k) = index.get(&self.particles.id[a]) else {
-                return Err(RunError::SteadySolve { message: format!("the preset field does not hold particle {}", self.particles.id[a]) });
+                return Err(RunError::SteadySolve {
+                    message: format!(
+                        "the preset field does not hold particle {}",
+                        self.particles.id[a]
+                    ),
+                });
             };
             self.particles.vx[a] = state.field.velocity[0][k];
             self.particles.vy[a] = state.field.velocity[1][k];
@@ -419,7 +523,10 @@ impl Simulation {
         let n_s = self.scene.solid_parts();
         let m: f64 = self.particles.mass[..nf].iter().sum();
         let f = state.field.force;
-        self.drag_pairs = vec![[m * f[0] / n_s.max(1) as f64, m * f[1] / n_s.max(1) as f64]; self.surfaces.list.len().max(n_s)];
+        self.drag_pairs = vec![
+            [m * f[0] / n_s.max(1) as f64, m * f[1] / n_s.max(1) as f64];
+            self.surfaces.list.len().max(n_s)
+        ];
         Ok(self.steady.insert(state))
     }
 
@@ -430,10 +537,22 @@ impl Simulation {
         let s = &self.scene;
         let n = &s.numerics;
         let h = s.step_length();
-        let diffusion_limit = s.transport.as_ref().filter(|_| s.physics == crate::scene::Physics::Dispersion).map_or(f64::INFINITY, |t| t.coeff * h * h / t.d0);
+        let diffusion_limit = s
+            .transport
+            .as_ref()
+            .filter(|_| s.physics == crate::scene::Physics::Dispersion)
+            .map_or(f64::INFINITY, |t| t.coeff * h * h / t.d0);
         if let Some(f) = self.frozen.as_ref() {
-            let advection = if f.grad_max > 0.0 { n.advection_coeff / f.grad_max } else { f64::INFINITY };
-            return advection.min(if self.dispersal.is_some() { diffusion_limit } else { f64::INFINITY });
+            let advection = if f.grad_max > 0.0 {
+                n.advection_coeff / f.grad_max
+            } else {
+                f64::INFINITY
+            };
+            return advection.min(if self.dispersal.is_some() {
+                diffusion_limit
+            } else {
+                f64::INFINITY
+            });
         }
         let nf = self.particles.n_fluid;
         let fmax = (0..nf)
@@ -451,7 +570,10 @@ impl Simulation {
         if self.frozen.is_some() {
             return self.frozen_step(max_tau);
         }
-        if self.neighbors.stale(&self.particles, &self.domain, self.skin) {
+        if self
+            .neighbors
+            .stale(&self.particles, &self.domain, self.skin)
+        {
             self.rebuild_neighbors();
         }
         let tau = self.stable_time_step().min(max_tau);
@@ -461,7 +583,13 @@ impl Simulation {
         {
             let p = &mut self.particles;
             let [x0, y0, vx0, vy0, r0] = &mut self.scratch;
-            for (dst, src) in [(&mut *x0, &p.x), (&mut *y0, &p.y), (&mut *vx0, &p.vx), (&mut *vy0, &p.vy), (&mut *r0, &p.rho)] {
+            for (dst, src) in [
+                (&mut *x0, &p.x),
+                (&mut *y0, &p.y),
+                (&mut *vx0, &p.vx),
+                (&mut *vy0, &p.vy),
+                (&mut *r0, &p.rho),
+            ] {
                 dst.clear();
                 dst.extend_from_slice(src);
             }
@@ -508,7 +636,10 @@ impl Simulation {
         self.step += 1;
         let every = self.scene.numerics.density_reset_every as u64;
         if every > 0 && self.step % every == 0 {
-            if self.neighbors.stale(&self.particles, &self.domain, self.skin) {
+            if self
+                .neighbors
+                .stale(&self.particles, &self.domain, self.skin)
+            {
                 self.rebuild_neighbors();
             }
             self.density_reset();
@@ -540,9 +671,18 @@ impl Simulation {
     fn advance_concentration(&mut self, tau: f64) {
         if let Some(mut d) = self.dispersal.take() {
             let half = 0.5 * tau;
-            d.pred.values.iter_mut().zip(&d.values.values).zip(&d.rates.values).for_each(|((p, c), f)| *p = c + half * f);
+            d.pred
+                .values
+                .iter_mut()
+                .zip(&d.values.values)
+                .zip(&d.rates.values)
+                .for_each(|((p, c), f)| *p = c + half * f);
             self.concentration_rates(&d.pred, &mut d.rates.values);
-            d.values.values.iter_mut().zip(&d.rates.values).for_each(|(c, f)| *c += tau * f);
+            d.values
+                .values
+                .iter_mut()
+                .zip(&d.rates.values)
+                .for_each(|(c, f)| *c += tau * f);
             self.dispersal = Some(d);
         }
     }
@@ -574,9 +714,23 @@ impl Simulation {
     /// is evolved, and the drag and densities stay as they are.
     pub fn freeze(&mut self) {
         let p = &self.particles;
-        self.frozen = Some(crate::solver::frozen::FrozenField::new(&p.x, &p.y, &p.vx, &p.vy, p.n_fluid, self.domain, self.scene.dx));
+        self.frozen = Some(crate::solver::frozen::FrozenField::new(
+            &p.x,
+            &p.y,
+            &p.vx,
+            &p.vy,
+            p.n_fluid,
+            self.domain,
+            self.scene.dx,
+        ));
         let nf = p.n_fluid;
-        self.remap_targets = Some(crate::solver::remap::Targets { x: p.x[..nf].to_vec(), y: p.y[..nf].to_vec(), rho: p.rho[..nf].to_vec(), vx: p.vx[..nf].to_vec(), vy: p.vy[..nf].to_vec() });
+        self.remap_targets = Some(crate::solver::remap::Targets {
+            x: p.x[..nf].to_vec(),
+            y: p.y[..nf].to_vec(),
+            rho: p.rho[..nf].to_vec(),
+            vx: p.vx[..nf].to_vec(),
+            vy: p.vy[..nf].to_vec(),
+        });
         self.last_remap = self.time;
     }
 
@@ -602,11 +756,25 @@ impl Simulation {
     /// Puts the carriers back on the field's nodes and remaps the concentration onto them
     /// (see [`crate::solver::remap`]): total solute is kept exactly.
     fn remap_carriers(&mut self) {
-        let (Some(targets), Some(mut d)) = (self.remap_targets.clone(), self.dispersal.take()) else { return };
+        let (Some(targets), Some(mut d)) = (self.remap_targets.clone(), self.dispersal.take())
+        else {
+            return;
+        };
         let nf = self.particles.n_fluid;
         let p = &mut self.particles;
         let masses = p.mass[..nf].to_vec();
-        let values = crate::solver::remap::remap(self.scene.kernel, self.scene.dx, &self.domain, &p.x[..nf], &p.y[..nf], &masses, &d.values.values, d.values.cells, &targets, &masses);
+        let values = crate::solver::remap::remap(
+            self.scene.kernel,
+            self.scene.dx,
+            &self.domain,
+            &p.x[..nf],
+            &p.y[..nf],
+            &masses,
+            &d.values.values,
+            d.values.cells,
+            &targets,
+            &masses,
+        );
         p.x[..nf].copy_from_slice(&targets.x);
         p.y[..nf].copy_from_slice(&targets.y);
         p.rho[..nf].copy_from_slice(&targets.rho);
@@ -629,19 +797,42 @@ impl Simulation {
     /// particles (for this solve only: a live flow goes on) and carried onto the fixed
     /// carriers of [`crate::solver::cell`].
     pub fn solve_cell_problem(&mut self) -> Result<&crate::solver::cell::CellOutcome, RunError> {
-        let t = self.scene.transport.as_ref().expect("a dispersion scene has a [transport] table");
+        let t = self
+            .scene
+            .transport
+            .as_ref()
+            .expect("a dispersion scene has a [transport] table");
         let p = &self.particles;
         let held;
         let field = match self.frozen.as_ref() {
             Some(f) => f,
             None => {
-                held = crate::solver::frozen::FrozenField::new(&p.x, &p.y, &p.vx, &p.vy, p.n_fluid, self.domain, self.scene.dx);
+                held = crate::solver::frozen::FrozenField::new(
+                    &p.x,
+                    &p.y,
+                    &p.vx,
+                    &p.vy,
+                    p.n_fluid,
+                    self.domain,
+                    self.scene.dx,
+                );
                 &held
             }
         };
         let problem = crate::solver::cell::CellProblem::new(&self.scene, field);
-        let solution = problem.solve(t.d0, self.scene.numerics.cell_advection).map_err(|e| RunError::CellProblem { step: self.step, time: self.time, message: e.to_string() })?;
-        self.cell = Some(Box::new(crate::solver::cell::CellOutcome { problem, solution, time: self.time, step: self.step }));
+        let solution = problem
+            .solve(t.d0, self.scene.numerics.cell_advection)
+            .map_err(|e| RunError::CellProblem {
+                step: self.step,
+                time: self.time,
+                message: e.to_string(),
+            })?;
+        self.cell = Some(Box::new(crate::solver::cell::CellOutcome {
+            problem,
+            solution,
+            time: self.time,
+            step: self.step,
+        }));
         Ok(self.cell.as_deref().unwrap())
     }
 
@@ -649,13 +840,20 @@ impl Simulation {
     /// predictor-corrector shape as eqs 3.48-3.58), the concentration at the midpoint.
     fn frozen_step(&mut self, max_tau: f64) -> Result<(), RunError> {
         let carries = self.dispersal.is_some();
-        if carries && self.neighbors.stale(&self.particles, &self.domain, self.skin) {
+        if carries
+            && self
+                .neighbors
+                .stale(&self.particles, &self.domain, self.skin)
+        {
             self.rebuild_neighbors();
         }
         let tau = self.stable_time_step().min(max_tau);
         self.tau = tau;
         let half = 0.5 * tau;
-        let field = self.frozen.take().expect("frozen_step needs a frozen field");
+        let field = self
+            .frozen
+            .take()
+            .expect("frozen_step needs a frozen field");
         let nf = self.particles.n_fluid;
         let [x0, y0, ..] = &mut self.scratch;
         {
@@ -694,7 +892,11 @@ impl Simulation {
         self.frozen = Some(field);
         self.time += tau;
         self.step += 1;
-        if self.dispersal.is_some() && self.remap_interval().is_some_and(|t| self.time - self.last_remap >= t * (1.0 - 1e-12)) {
+        if self.dispersal.is_some()
+            && self
+                .remap_interval()
+                .is_some_and(|t| self.time - self.last_remap >= t * (1.0 - 1e-12))
+        {
             self.remap_carriers();
         }
         self.check_stability()
@@ -712,7 +914,9 @@ impl Simulation {
     fn check_stability(&self) -> Result<(), RunError> {
         let p = &self.particles;
         let nf = p.n_fluid;
-        let bad = (0..nf).find(|&i| !(p.vx[i].is_finite() && p.vy[i].is_finite() && p.rho[i].is_finite() && p.rho[i] > 0.0));
+        let bad = (0..nf).find(|&i| {
+            !(p.vx[i].is_finite() && p.vy[i].is_finite() && p.rho[i].is_finite() && p.rho[i] > 0.0)
+        });
         if let Some(i) = bad {
             return Err(RunError::Unstable {
                 step: self.step,
@@ -728,12 +932,18 @@ impl Simulation {
                 ),
             });
         }
-        let umax = (0..nf).map(|i| p.vx[i].hypot(p.vy[i])).fold(0.0f64, f64::max);
+        let umax = (0..nf)
+            .map(|i| p.vx[i].hypot(p.vy[i]))
+            .fold(0.0f64, f64::max);
         if umax > self.scene.numerics.max_mach * self.scene.c {
             return Err(RunError::Unstable {
                 step: self.step,
                 time: self.time,
-                diagnostic: format!("u_max = {umax:.3e} m/s is Ma = {:.2} (numerics.max_mach = {})", umax / self.scene.c, self.scene.numerics.max_mach),
+                diagnostic: format!(
+                    "u_max = {umax:.3e} m/s is Ma = {:.2} (numerics.max_mach = {})",
+                    umax / self.scene.c,
+                    self.scene.numerics.max_mach
+                ),
                 cause: self.mach_cause(),
             });
         }
@@ -742,7 +952,11 @@ impl Simulation {
         // bound applies from step 50 on, and is never tighter than the starting deviation:
         // what stops a run is growth.
         let dev = self.max_density_deviation();
-        let bound = self.scene.numerics.max_density_deviation.max(self.initial_density_deviation);
+        let bound = self
+            .scene
+            .numerics
+            .max_density_deviation
+            .max(self.initial_density_deviation);
         if self.step >= 50 && dev > bound {
             return Err(RunError::Unstable {
                 step: self.step,
@@ -784,7 +998,10 @@ impl Simulation {
     /// Why the density strays: attraction under negative pressure, or too low a sound speed.
     fn density_cause(&self) -> String {
         let p = &self.particles;
-        let pmin = p.rho[..p.n_fluid].iter().map(|&r| self.eos.pressure(r)).fold(f64::INFINITY, f64::min);
+        let pmin = p.rho[..p.n_fluid]
+            .iter()
+            .map(|&r| self.eos.pressure(r))
+            .fold(f64::INFINITY, f64::min);
         let n = &self.scene.numerics;
         if n.cfl > 0.25 || n.force_coeff > 0.25 || n.viscous_coeff > 0.125 {
             format!(
@@ -813,7 +1030,10 @@ impl Simulation {
     pub fn max_density_deviation(&self) -> f64 {
         let p = &self.particles;
         let r0 = self.scene.rho0;
-        p.rho[..p.n_fluid].iter().map(|&r| ((r - r0) / r0).abs()).fold(0.0, f64::max)
+        p.rho[..p.n_fluid]
+            .iter()
+            .map(|&r| ((r - r0) / r0).abs())
+            .fold(0.0, f64::max)
     }
 
     /// Unit vector of the drive: along F, or +x for a plate-driven channel.
@@ -858,7 +1078,12 @@ impl Simulation {
             let solid = (s.cell_area() - mass / s.rho0) / n_s as f64;
             let d: Vec<[f64; 2]> = self.drag_pairs[..n_s]
                 .iter()
-                .map(|f| [f[0] + s.rho0 * s.force[0] * solid, f[1] + s.rho0 * s.force[1] * solid])
+                .map(|f| {
+                    [
+                        f[0] + s.rho0 * s.force[0] * solid,
+                        f[1] + s.rho0 * s.force[1] * solid,
+                    ]
+                })
                 .collect();
             let fd = d.iter().map(|f| f[0] * e[0] + f[1] * e[1]).sum::<f64>() / n_s as f64;
             let mu = s.rho0 * s.nu;
@@ -867,7 +1092,14 @@ impl Simulation {
             (vec![], None)
         };
         // (the carriers of frozen flow have no up-to-date neighbour lists without a concentration)
-        let health = if self.frozen.is_some() { crate::physics::Health { velocity_noise: f64::NAN, min_separation: f64::NAN } } else { self.health() };
+        let health = if self.frozen.is_some() {
+            crate::physics::Health {
+                velocity_noise: f64::NAN,
+                min_separation: f64::NAN,
+            }
+        } else {
+            self.health()
+        };
         let (reynolds, mach) = if s.is_channel() {
             (umax * s.reynolds_length / s.nu, umax / s.c)
         } else {
@@ -904,7 +1136,10 @@ impl Simulation {
     #[inline]
     pub fn unwrapped(&self, i: usize) -> [f64; 2] {
         let p = &self.particles;
-        [p.x[i] + p.cross_x[i] as f64 * self.domain.lx, p.y[i] + p.cross_y[i] as f64 * self.domain.ly]
+        [
+            p.x[i] + p.cross_x[i] as f64 * self.domain.lx,
+            p.y[i] + p.cross_y[i] as f64 * self.domain.ly,
+        ]
     }
 
     /// Tags fluid particles as tracers (section 5.1) and starts their trajectories.
@@ -916,7 +1151,8 @@ impl Simulation {
             TagSelect::Count => {
                 let n = (spec.count.unwrap_or(1) as usize).min(nf).max(1);
                 // evenly spread in particle id, so the choice does not depend on storage order
-                let mut ids: Vec<(u32, usize)> = (0..nf).map(|i| (self.particles.id[i], i)).collect();
+                let mut ids: Vec<(u32, usize)> =
+                    (0..nf).map(|i| (self.particles.id[i], i)).collect();
                 ids.sort_unstable();
                 let mut c = vec![false; nf];
                 for k in 0..n {
@@ -927,7 +1163,9 @@ impl Simulation {
             TagSelect::Region => {
                 let r = spec.region.unwrap_or([0.0, 0.0, 0.0, 0.0]);
                 let p = &self.particles;
-                (0..nf).map(|i| p.x[i] >= r[0] && p.x[i] < r[2] && p.y[i] >= r[1] && p.y[i] < r[3]).collect()
+                (0..nf)
+                    .map(|i| p.x[i] >= r[0] && p.x[i] < r[2] && p.y[i] >= r[1] && p.y[i] < r[3])
+                    .collect()
             }
         };
         let mut count = 0;
@@ -962,7 +1200,13 @@ impl Simulation {
     pub fn profile_error(&self) -> Option<f64> {
         let p = &self.particles;
         // a steady solve has the t -> infinity profile
-        let t = if self.steady.is_some() { f64::INFINITY } else { self.time };
-        self.scene.channel().map(|c| crate::exact::channel_profile_error(c, t, &p.y[..p.n_fluid], &p.vx[..p.n_fluid]))
+        let t = if self.steady.is_some() {
+            f64::INFINITY
+        } else {
+            self.time
+        };
+        self.scene.channel().map(|c| {
+            crate::exact::channel_profile_error(c, t, &p.y[..p.n_fluid], &p.vx[..p.n_fluid])
+        })
     }
 }

@@ -43,7 +43,15 @@ impl FrozenField {
     /// Freezes the field of `n_fluid` fluid particles (first) and the wall particles after
     /// them. `spacing` is the particle spacing dx; gradients use the fluid nodes within
     /// `2 spacing`.
-    pub fn new(x: &[f64], y: &[f64], vx: &[f64], vy: &[f64], n_fluid: usize, domain: Domain, spacing: f64) -> Self {
+    pub fn new(
+        x: &[f64],
+        y: &[f64],
+        vx: &[f64],
+        vy: &[f64],
+        n_fluid: usize,
+        domain: Domain,
+        spacing: f64,
+    ) -> Self {
         let n = x.len();
         let nx = ((domain.lx / spacing).floor() as usize).max(1);
         let ny = ((domain.ly / spacing).floor() as usize).max(1);
@@ -71,7 +79,15 @@ impl FrozenField {
         let mut field = FrozenField {
             x: x.to_vec(),
             y: y.to_vec(),
-            u: (0..n).map(|i| if i < n_fluid { [vx[i], vy[i]] } else { [0.0, 0.0] }).collect(),
+            u: (0..n)
+                .map(|i| {
+                    if i < n_fluid {
+                        [vx[i], vy[i]]
+                    } else {
+                        [0.0, 0.0]
+                    }
+                })
+                .collect(),
             grad: vec![[0.0; 4]; n],
             domain,
             nx,
@@ -83,9 +99,14 @@ impl FrozenField {
             grad_max: 0.0,
         };
         let radius = 2.0 * spacing;
-        let grads: Vec<[f64; 4]> = (0..n_fluid).map(|a| field.least_squares_gradient(a, n_fluid, radius)).collect();
+        let grads: Vec<[f64; 4]> = (0..n_fluid)
+            .map(|a| field.least_squares_gradient(a, n_fluid, radius))
+            .collect();
         field.grad[..n_fluid].copy_from_slice(&grads);
-        field.grad_max = grads.iter().map(|g| g.iter().map(|v| v * v).sum::<f64>().sqrt()).fold(0.0, f64::max);
+        field.grad_max = grads
+            .iter()
+            .map(|g| g.iter().map(|v| v * v).sum::<f64>().sqrt())
+            .fold(0.0, f64::max);
         field
     }
 
@@ -118,13 +139,21 @@ impl FrozenField {
         }
         // G = B M^-1 with M symmetric
         let (ixx, ixy, iyy) = (myy / det, -mxy / det, mxx / det);
-        [b[0] * ixx + b[1] * ixy, b[0] * ixy + b[1] * iyy, b[2] * ixx + b[3] * ixy, b[2] * ixy + b[3] * iyy]
+        [
+            b[0] * ixx + b[1] * ixy,
+            b[0] * ixy + b[1] * iyy,
+            b[2] * ixx + b[3] * ixy,
+            b[2] * ixy + b[3] * iyy,
+        ]
     }
 
     /// Calls `f(node, dx, dy)` (minimum-image separation from the point to the node) for the
     /// nodes in the grid cells within `radius` of (px, py), in a fixed order.
     fn for_nodes_near(&self, px: f64, py: f64, radius: f64, mut f: impl FnMut(usize, f64, f64)) {
-        let reach = [(radius / self.cell[0]).ceil() as i64, (radius / self.cell[1]).ceil() as i64];
+        let reach = [
+            (radius / self.cell[0]).ceil() as i64,
+            (radius / self.cell[1]).ceil() as i64,
+        ];
         let ci = (px / self.cell[0]).floor() as i64;
         let cj = (py / self.cell[1]).floor() as i64;
         let (nx, ny) = (self.nx as i64, self.ny as i64);
@@ -177,7 +206,11 @@ mod tests {
     /// A linear shear field on a jittered lattice is reproduced exactly between the nodes.
     #[test]
     fn linear_fields_are_exact_between_nodes() {
-        let domain = Domain { lx: 1.0, ly: 1.0, periodic_y: false };
+        let domain = Domain {
+            lx: 1.0,
+            ly: 1.0,
+            periodic_y: false,
+        };
         let n = 20;
         let (mut x, mut y) = (vec![], vec![]);
         for j in 0..n {
@@ -192,7 +225,10 @@ mod tests {
         let f = FrozenField::new(&x, &y, &vx, &vy, x.len(), domain, 1.0 / n as f64);
         for (px, py) in [(0.5, 0.5), (0.33, 0.71), (0.12, 0.27)] {
             let u = f.velocity(px, py);
-            assert!((u[0] - 2.0 * py).abs() < 1e-12 && u[1].abs() < 1e-12, "{u:?} at ({px}, {py})");
+            assert!(
+                (u[0] - 2.0 * py).abs() < 1e-12 && u[1].abs() < 1e-12,
+                "{u:?} at ({px}, {py})"
+            );
         }
         // and node values are kept
         assert!((f.velocity(x[57], y[57])[0] - vx[57]).abs() < 1e-12);

@@ -32,7 +32,10 @@ struct Grid {
 
 impl Grid {
     fn new(x: &[f64], y: &[f64], d: &Domain, reach: f64) -> Self {
-        let n = [((d.lx / reach).floor() as usize).max(1), ((d.ly / reach).floor() as usize).max(1)];
+        let n = [
+            ((d.lx / reach).floor() as usize).max(1),
+            ((d.ly / reach).floor() as usize).max(1),
+        ];
         let cell = [d.lx / n[0] as f64, d.ly / n[1] as f64];
         let of = |i: usize| {
             let cx = ((x[i] / cell[0]).floor() as i64).rem_euclid(n[0] as i64) as usize;
@@ -53,17 +56,31 @@ impl Grid {
             items[fill[c] as usize] = i as u32;
             fill[c] += 1;
         }
-        Grid { n, cell, start, items }
+        Grid {
+            n,
+            cell,
+            start,
+            items,
+        }
     }
 
     /// Calls f(k) for every point in the 3 x 3 cells around (px, py), each once.
     fn near(&self, px: f64, py: f64, periodic_y: bool, mut f: impl FnMut(usize)) {
         let (nx, ny) = (self.n[0] as i64, self.n[1] as i64);
-        let (ci, cj) = ((px / self.cell[0]).floor() as i64, (py / self.cell[1]).floor() as i64);
+        let (ci, cj) = (
+            (px / self.cell[0]).floor() as i64,
+            (py / self.cell[1]).floor() as i64,
+        );
         let mut seen = Vec::with_capacity(9);
         for dj in -1..=1 {
             let j = cj + dj;
-            let j = if periodic_y { j.rem_euclid(ny) } else if (0..ny).contains(&j) { j } else { continue };
+            let j = if periodic_y {
+                j.rem_euclid(ny)
+            } else if (0..ny).contains(&j) {
+                j
+            } else {
+                continue;
+            };
             for di in -1..=1 {
                 let c = (j * nx + (ci + di).rem_euclid(nx)) as usize;
                 if seen.contains(&c) {
@@ -85,40 +102,61 @@ impl Grid {
 /// uniform however the carriers cluster), and the whole is scaled so that the total solute
 /// sum m C is kept exactly.
 #[allow(clippy::too_many_arguments)]
-pub fn remap(kernel: KernelKind, spacing: f64, domain: &Domain, x: &[f64], y: &[f64], m: &[f64], values: &[f64], cells: [usize; 2], targets: &Targets, m_t: &[f64]) -> Vec<f64> {
+pub fn remap(
+    kernel: KernelKind,
+    spacing: f64,
+    domain: &Domain,
+    x: &[f64],
+    y: &[f64],
+    m: &[f64],
+    values: &[f64],
+    cells: [usize; 2],
+    targets: &Targets,
+    m_t: &[f64],
+) -> Vec<f64> {
     let h = spacing;
     let reach = kernel.support() * h;
     let nc = cells[0] * cells[1];
     let source_grid = Grid::new(x, y, domain, reach);
     let (lx, ly) = (domain.lx, domain.ly);
     let mut out = vec![0.0; targets.x.len() * nc];
-    out.par_chunks_mut(nc).enumerate().with_min_len(64).for_each(|(t, row)| {
-        let (tx, ty) = (targets.x[t], targets.y[t]);
-        let mut norm = 0.0;
-        let mut nearest = (f64::INFINITY, usize::MAX, [0i64; 2]);
-        source_grid.near(tx, ty, domain.periodic_y, |b| {
-            let (raw_x, raw_y) = (x[b] - tx, y[b] - ty);
-            let (dx, dy) = domain.delta(raw_x, raw_y);
-            let r = dx.hypot(dy);
-            // the image of b next to t lies s cells over: its values for cell c + s
-            let s = [((dx - raw_x) / lx).round() as i64, if domain.periodic_y { ((dy - raw_y) / ly).round() as i64 } else { 0 }];
-            if r < nearest.0 {
-                nearest = (r, b, s);
+    out.par_chunks_mut(nc)
+        .enumerate()
+        .with_min_len(64)
+        .for_each(|(t, row)| {
+            let (tx, ty) = (targets.x[t], targets.y[t]);
+            let mut norm = 0.0;
+            let mut nearest = (f64::INFINITY, usize::MAX, [0i64; 2]);
+            source_grid.near(tx, ty, domain.periodic_y, |b| {
+                let (raw_x, raw_y) = (x[b] - tx, y[b] - ty);
+                let (dx, dy) = domain.delta(raw_x, raw_y);
+                let r = dx.hypot(dy);
+                // the image of b next to t lies s cells over: its values for cell c + s
+                let s = [
+                    ((dx - raw_x) / lx).round() as i64,
+                    if domain.periodic_y {
+                        ((dy - raw_y) / ly).round() as i64
+                    } else {
+                        0
+                    },
+                ];
+                if r < nearest.0 {
+                    nearest = (r, b, s);
+                }
+                let w = kernel.w(r, h);
+                if w == 0.0 {
+                    return;
+                }
+                norm += w;
+                add(row, w, values, b, s, cells);
+            });
+            if norm > 0.0 {
+                row.iter_mut().for_each(|v| *v /= norm);
+            } else if nearest.1 != usize::MAX {
+                // no carrier within the support: the nearest one's values
+                add(row, 1.0, values, nearest.1, nearest.2, cells);
             }
-            let w = kernel.w(r, h);
-            if w == 0.0 {
-                return;
-            }
-            norm += w;
-            add(row, w, values, b, s, cells);
         });
-        if norm > 0.0 {
-            row.iter_mut().for_each(|v| *v /= norm);
-        } else if nearest.1 != usize::MAX {
-            // no carrier within the support: the nearest one's values
-            add(row, 1.0, values, nearest.1, nearest.2, cells);
-        }
-    });
     let before: f64 = values.iter().enumerate().map(|(q, c)| m[q / nc] * c).sum();
     let after: f64 = out.iter().enumerate().map(|(q, c)| m_t[q / nc] * c).sum();
     if after != 0.0 && before.is_finite() {
@@ -133,7 +171,10 @@ fn add(row: &mut [f64], w: f64, values: &[f64], b: usize, s: [i64; 2], cells: [u
     let nc = cells[0] * cells[1];
     for (c, v) in row.iter_mut().enumerate() {
         let (i, j) = ((c % cells[0]) as i64, (c / cells[0]) as i64);
-        let (si, sj) = ((i + s[0]).rem_euclid(cells[0] as i64) as usize, (j + s[1]).rem_euclid(cells[1] as i64) as usize);
+        let (si, sj) = (
+            (i + s[0]).rem_euclid(cells[0] as i64) as usize,
+            (j + s[1]).rem_euclid(cells[1] as i64) as usize,
+        );
         *v += w * values[b * nc + si + cells[0] * sj];
     }
 }
@@ -146,7 +187,11 @@ mod tests {
     /// concentration stays uniform, and a smooth one moves by little.
     #[test]
     fn remapping_keeps_solute_and_a_uniform_field() {
-        let domain = Domain { lx: 1.0, ly: 1.0, periodic_y: true };
+        let domain = Domain {
+            lx: 1.0,
+            ly: 1.0,
+            periodic_y: true,
+        };
         let n = 24;
         let dx = 1.0 / n as f64;
         let (mut tx, mut ty) = (vec![], vec![]);
@@ -157,19 +202,62 @@ mod tests {
             }
         }
         // the carriers: the lattice moved by a smooth, clustering displacement
-        let x: Vec<f64> = tx.iter().zip(&ty).map(|(x, y)| (x + 0.3 * dx * (6.283 * y).sin()).rem_euclid(1.0)).collect();
-        let y: Vec<f64> = tx.iter().zip(&ty).map(|(x, y)| (y + 0.3 * dx * (6.283 * x).cos()).rem_euclid(1.0)).collect();
+        let x: Vec<f64> = tx
+            .iter()
+            .zip(&ty)
+            .map(|(x, y)| (x + 0.3 * dx * (6.283 * y).sin()).rem_euclid(1.0))
+            .collect();
+        let y: Vec<f64> = tx
+            .iter()
+            .zip(&ty)
+            .map(|(x, y)| (y + 0.3 * dx * (6.283 * x).cos()).rem_euclid(1.0))
+            .collect();
         let cells = [3, 1];
         let m = vec![1.0 / (n * n) as f64; x.len()];
         // a smooth field over the domain of three cells (X = x + i), and a uniform one
         let g = |x: f64, c: usize| 1.0 + 0.5 * (6.283 * (x + c as f64) / 3.0).sin();
         let smooth: Vec<f64> = (0..x.len() * 3).map(|q| g(x[q / 3], q % 3)).collect();
-        let targets = Targets { x: tx.clone(), y: ty.clone(), rho: vec![1.0; tx.len()], vx: vec![0.0; tx.len()], vy: vec![0.0; tx.len()] };
+        let targets = Targets {
+            x: tx.clone(),
+            y: ty.clone(),
+            rho: vec![1.0; tx.len()],
+            vx: vec![0.0; tx.len()],
+            vy: vec![0.0; tx.len()],
+        };
         let total = |v: &[f64]| v.iter().enumerate().map(|(q, c)| m[q / 3] * c).sum::<f64>();
-        let out = remap(KernelKind::Quintic, dx, &domain, &x, &y, &m, &smooth, cells, &targets, &m);
-        assert!((total(&out) - total(&smooth)).abs() < 1e-13 * total(&smooth), "{} vs {}", total(&out), total(&smooth));
-        let err = (0..tx.len() * 3).map(|q| (out[q] - g(tx[q / 3], q % 3)).abs()).fold(0.0, f64::max);
-        let uniform = remap(KernelKind::Quintic, dx, &domain, &x, &y, &m, &vec![2.0; x.len() * 3], cells, &targets, &m);
+        let out = remap(
+            KernelKind::Quintic,
+            dx,
+            &domain,
+            &x,
+            &y,
+            &m,
+            &smooth,
+            cells,
+            &targets,
+            &m,
+        );
+        assert!(
+            (total(&out) - total(&smooth)).abs() < 1e-13 * total(&smooth),
+            "{} vs {}",
+            total(&out),
+            total(&smooth)
+        );
+        let err = (0..tx.len() * 3)
+            .map(|q| (out[q] - g(tx[q / 3], q % 3)).abs())
+            .fold(0.0, f64::max);
+        let uniform = remap(
+            KernelKind::Quintic,
+            dx,
+            &domain,
+            &x,
+            &y,
+            &m,
+            &vec![2.0; x.len() * 3],
+            cells,
+            &targets,
+            &m,
+        );
         let off = uniform.iter().map(|v| (v - 2.0).abs()).fold(0.0, f64::max);
         eprintln!("uniform field off by {off:.2e}, smooth field by {err:.2e}");
         assert!(off < 1e-12 && err < 0.01, "{off} {err}");

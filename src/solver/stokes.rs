@@ -148,7 +148,9 @@ impl StokesProblem {
                 r[1] += wt * dy;
             }
             if sum > 0.0 {
-                wall_weights[first..].iter_mut().for_each(|(_, wt)| *wt /= sum);
+                wall_weights[first..]
+                    .iter_mut()
+                    .for_each(|(_, wt)| *wt /= sum);
                 wall_offset[k] = [r[0] / sum, r[1] / sum];
             }
             wall_start[k + 1] = wall_weights.len();
@@ -158,7 +160,10 @@ impl StokesProblem {
         let mut grad: [Vec<Triplet<usize, usize, f64>>; 2] = [vec![], vec![]];
         let mut div: [Vec<Triplet<usize, usize, f64>>; 2] = [vec![], vec![]];
         let mut stab = vec![];
-        let mut load = [[vec![0.0; nf], vec![0.0; nf]], [vec![0.0; nf], vec![0.0; nf]]];
+        let mut load = [
+            [vec![0.0; nf], vec![0.0; nf]],
+            [vec![0.0; nf], vec![0.0; nf]],
+        ];
         let mut wall_momentum = [vec![0.0; nf], vec![0.0; nf]];
         let mut wall_continuity = vec![0.0; nf];
         for a in 0..nf {
@@ -235,7 +240,10 @@ impl StokesProblem {
             }
             stab.push(Triplet::new(a, a, sdiag));
         }
-        let build = |t: &[Triplet<usize, usize, f64>]| SparseColMat::<usize, f64>::try_new_from_triplets(nf, nf, t).map_err(|e| StokesError::Factorisation(format!("{e:?}")));
+        let build = |t: &[Triplet<usize, usize, f64>]| {
+            SparseColMat::<usize, f64>::try_new_from_triplets(nf, nf, t)
+                .map_err(|e| StokesError::Factorisation(format!("{e:?}")))
+        };
         let nonzeros = visc.len() + grad[0].len();
         let viscous = build(&visc)?;
         let grad = [build(&grad[0])?, build(&grad[1])?];
@@ -243,7 +251,9 @@ impl StokesProblem {
         let stab = build(&stab)?;
         let assemble_seconds = start.elapsed().as_secs_f64();
         let start = std::time::Instant::now();
-        let viscous = viscous.sp_cholesky(Side::Lower).map_err(|e| StokesError::Factorisation(format!("{e:?}")))?;
+        let viscous = viscous
+            .sp_cholesky(Side::Lower)
+            .map_err(|e| StokesError::Factorisation(format!("{e:?}")))?;
         let factor_seconds = start.elapsed().as_secs_f64();
         let mut problem = StokesProblem {
             nf,
@@ -284,7 +294,10 @@ impl StokesProblem {
         both.as_mut().subcols_mut(0, k).copy_from(momentum[0]);
         both.as_mut().subcols_mut(k, k).copy_from(momentum[1]);
         self.viscous.solve_in_place(both.as_mut());
-        [both.as_ref().subcols(0, k).to_owned(), both.as_ref().subcols(k, k).to_owned()]
+        [
+            both.as_ref().subcols(0, k).to_owned(),
+            both.as_ref().subcols(k, k).to_owned(),
+        ]
     }
 
     /// out = C q - D A^-1 G q (+ the pin), column by column.
@@ -292,13 +305,30 @@ impl StokesProblem {
         let k = q.ncols();
         let g = [self.apply(&self.grad[0], q), self.apply(&self.grad[1], q)];
         let u = self.velocity_of([&g[0], &g[1]]);
-        faer::sparse::linalg::matmul::sparse_dense_matmul(out.rb_mut(), Accum::Replace, self.stab.as_ref(), q, 1.0, Par::Seq);
+        faer::sparse::linalg::matmul::sparse_dense_matmul(
+            out.rb_mut(),
+            Accum::Replace,
+            self.stab.as_ref(),
+            q,
+            1.0,
+            Par::Seq,
+        );
         for c in 0..2 {
-            faer::sparse::linalg::matmul::sparse_dense_matmul(out.rb_mut(), Accum::Add, self.div[c].as_ref(), u[c].as_ref(), -1.0, Par::Seq);
+            faer::sparse::linalg::matmul::sparse_dense_matmul(
+                out.rb_mut(),
+                Accum::Add,
+                self.div[c].as_ref(),
+                u[c].as_ref(),
+                -1.0,
+                Par::Seq,
+            );
         }
         let total: f64 = self.volume.iter().sum();
         for j in 0..k {
-            let mean: f64 = (0..self.nf).map(|i| self.volume[i] * q[(i, j)]).sum::<f64>() / total;
+            let mean: f64 = (0..self.nf)
+                .map(|i| self.volume[i] * q[(i, j)])
+                .sum::<f64>()
+                / total;
             for i in 0..self.nf {
                 out[(i, j)] += self.pin * mean;
             }
@@ -307,7 +337,14 @@ impl StokesProblem {
 
     fn apply(&self, m: &SparseColMat<usize, f64>, x: MatRef<'_, f64>) -> Mat<f64> {
         let mut y = Mat::<f64>::zeros(m.nrows(), x.ncols());
-        faer::sparse::linalg::matmul::sparse_dense_matmul(y.as_mut(), Accum::Replace, m.as_ref(), x, 1.0, Par::Seq);
+        faer::sparse::linalg::matmul::sparse_dense_matmul(
+            y.as_mut(),
+            Accum::Replace,
+            m.as_ref(),
+            x,
+            1.0,
+            Par::Seq,
+        );
         y
     }
 
@@ -316,17 +353,33 @@ impl StokesProblem {
     pub fn solve(&self, forces: &[[f64; 2]]) -> Result<StokesSolution, StokesError> {
         let start = std::time::Instant::now();
         let (nf, k) = (self.nf, forces.len());
-        let momentum: [Mat<f64>; 2] = std::array::from_fn(|c| Mat::from_fn(nf, k, |i, j| forces[j][0] * self.load[0][c][i] + forces[j][1] * self.load[1][c][i] + self.wall_momentum[c][i]));
+        let momentum: [Mat<f64>; 2] = std::array::from_fn(|c| {
+            Mat::from_fn(nf, k, |i, j| {
+                forces[j][0] * self.load[0][c][i]
+                    + forces[j][1] * self.load[1][c][i]
+                    + self.wall_momentum[c][i]
+            })
+        });
         // S q = w - D A^-1 f
         let u0 = self.velocity_of([&momentum[0], &momentum[1]]);
         let mut rhs = Mat::<f64>::from_fn(nf, k, |i, _| self.wall_continuity[i]);
         for c in 0..2 {
-            faer::sparse::linalg::matmul::sparse_dense_matmul(rhs.as_mut(), Accum::Add, self.div[c].as_ref(), u0[c].as_ref(), -1.0, Par::Seq);
+            faer::sparse::linalg::matmul::sparse_dense_matmul(
+                rhs.as_mut(),
+                Accum::Add,
+                self.div[c].as_ref(),
+                u0[c].as_ref(),
+                -1.0,
+                Par::Seq,
+            );
         }
         // each load's pressure on its own thread (each solve is sequential in itself, so the
         // numbers do not depend on the thread count)
         use rayon::prelude::*;
-        let columns: Vec<Result<(Mat<f64>, usize, f64), StokesError>> = (0..k).into_par_iter().map(|j| self.pressure(rhs.as_ref().subcols(j, 1))).collect();
+        let columns: Vec<Result<(Mat<f64>, usize, f64), StokesError>> = (0..k)
+            .into_par_iter()
+            .map(|j| self.pressure(rhs.as_ref().subcols(j, 1)))
+            .collect();
         let mut q = Mat::<f64>::zeros(nf, k);
         let (mut iterations, mut residual) = (0, 0.0f64);
         for (j, c) in columns.into_iter().enumerate() {
@@ -336,22 +389,46 @@ impl StokesProblem {
             residual = residual.max(res);
         }
         // u = A^-1 (f - G q)
-        let gq = [self.apply(&self.grad[0], q.as_ref()), self.apply(&self.grad[1], q.as_ref())];
+        let gq = [
+            self.apply(&self.grad[0], q.as_ref()),
+            self.apply(&self.grad[1], q.as_ref()),
+        ];
         let rest: [Mat<f64>; 2] = std::array::from_fn(|c| &momentum[c] - &gq[c]);
         let u = self.velocity_of([&rest[0], &rest[1]]);
         let total: f64 = self.volume.iter().sum();
         let mut fields = vec![];
         for (j, &force) in forces.iter().enumerate() {
-            let velocity: [Vec<f64>; 2] = std::array::from_fn(|c| (0..nf).map(|i| u[c][(i, j)]).collect());
+            let velocity: [Vec<f64>; 2] =
+                std::array::from_fn(|c| (0..nf).map(|i| u[c][(i, j)]).collect());
             let mean: f64 = (0..nf).map(|i| self.volume[i] * q[(i, j)]).sum::<f64>() / total;
             let pressure: Vec<f64> = (0..nf).map(|i| q[(i, j)] - mean).collect();
-            let darcy_velocity: [f64; 2] = std::array::from_fn(|c| (0..nf).map(|i| self.volume[i] * velocity[c][i]).sum::<f64>() / self.cell_area);
-            if !velocity.iter().flatten().chain(&pressure).all(|v| v.is_finite()) {
+            let darcy_velocity: [f64; 2] = std::array::from_fn(|c| {
+                (0..nf)
+                    .map(|i| self.volume[i] * velocity[c][i])
+                    .sum::<f64>()
+                    / self.cell_area
+            });
+            if !velocity
+                .iter()
+                .flatten()
+                .chain(&pressure)
+                .all(|v| v.is_finite())
+            {
                 return Err(StokesError::NotFinite);
             }
-            fields.push(StokesField { force, velocity, pressure, darcy_velocity });
+            fields.push(StokesField {
+                force,
+                velocity,
+                pressure,
+                darcy_velocity,
+            });
         }
-        Ok(StokesSolution { fields, iterations, residual, solve_seconds: start.elapsed().as_secs_f64() })
+        Ok(StokesSolution {
+            fields,
+            iterations,
+            residual,
+            solve_seconds: start.elapsed().as_secs_f64(),
+        })
     }
 }
 
@@ -362,11 +439,38 @@ impl StokesProblem {
         let precond = IdentityPrecond { dim: self.nf };
         let mut q = Mat::<f64>::zeros(self.nf, rhs.ncols());
         // (MaybeNonZero with q = 0: faer 0.24's Zero branch leaves its first residual unset)
-        let params = BicgParams { initial_guess: faer::matrix_free::InitialGuessStatus::MaybeNonZero, abs_tolerance: 0.0, rel_tolerance: PRESSURE_TOLERANCE, max_iters: MAX_ITERATIONS, ..Default::default() };
-        let mut buf = MemBuffer::new(bicgstab_scratch(precond, precond, &op, rhs.ncols(), Par::Seq));
-        match bicgstab(q.as_mut(), precond, precond, &op, rhs, params, |_| {}, Par::Seq, MemStack::new(&mut buf)) {
+        let params = BicgParams {
+            initial_guess: faer::matrix_free::InitialGuessStatus::MaybeNonZero,
+            abs_tolerance: 0.0,
+            rel_tolerance: PRESSURE_TOLERANCE,
+            max_iters: MAX_ITERATIONS,
+            ..Default::default()
+        };
+        let mut buf = MemBuffer::new(bicgstab_scratch(
+            precond,
+            precond,
+            &op,
+            rhs.ncols(),
+            Par::Seq,
+        ));
+        match bicgstab(
+            q.as_mut(),
+            precond,
+            precond,
+            &op,
+            rhs,
+            params,
+            |_| {},
+            Par::Seq,
+            MemStack::new(&mut buf),
+        ) {
             Ok(i) => Ok((q, i.iter_count, i.rel_residual)),
-            Err(faer::matrix_free::bicgstab::BicgError::NoConvergence { rel_residual, .. }) => Err(StokesError::NoConvergence { iterations: MAX_ITERATIONS, residual: rel_residual }),
+            Err(faer::matrix_free::bicgstab::BicgError::NoConvergence { rel_residual, .. }) => {
+                Err(StokesError::NoConvergence {
+                    iterations: MAX_ITERATIONS,
+                    residual: rel_residual,
+                })
+            }
         }
     }
 }
@@ -394,7 +498,13 @@ impl LinOp<f64> for SchurOperator<'_> {
     fn apply(&self, out: MatMut<'_, f64>, rhs: MatRef<'_, f64>, _par: Par, _stack: &mut MemStack) {
         self.0.schur(out, rhs)
     }
-    fn conj_apply(&self, out: MatMut<'_, f64>, rhs: MatRef<'_, f64>, _par: Par, _stack: &mut MemStack) {
+    fn conj_apply(
+        &self,
+        out: MatMut<'_, f64>,
+        rhs: MatRef<'_, f64>,
+        _par: Par,
+        _stack: &mut MemStack,
+    ) {
         self.0.schur(out, rhs)
     }
 }
@@ -409,7 +519,10 @@ mod tests {
     /// determined), and BiCGSTAB's pressure satisfies the dense system.
     #[test]
     fn schur_complement_is_pinned_and_well_posed() {
-        let o: Vec<String> = vec!["resolution.length=\"cell\"".into(), "resolution.across=26".into()];
+        let o: Vec<String> = vec![
+            "resolution.length=\"cell\"".into(),
+            "resolution.across=26".into(),
+        ];
         let sim = Simulation::new(crate::load_scene("square-lattice", &o).unwrap());
         let pr = StokesProblem::new(&sim).unwrap();
         let n = pr.nf;
@@ -418,8 +531,14 @@ mod tests {
         pr.schur(s.as_mut(), id.as_ref());
         let ones = Mat::<f64>::from_fn(n, 1, |_, _| 1.0);
         let s1 = &s * &ones;
-        let off = (0..n).map(|i| (s1[(i, 0)] - pr.pin).abs()).fold(0.0, f64::max);
-        assert!(off < 1e-9 * pr.pin, "S 1 departs from the pin by {off:e} (pin {:e})", pr.pin);
+        let off = (0..n)
+            .map(|i| (s1[(i, 0)] - pr.pin).abs())
+            .fold(0.0, f64::max);
+        assert!(
+            off < 1e-9 * pr.pin,
+            "S 1 departs from the pin by {off:e} (pin {:e})",
+            pr.pin
+        );
         let ev = s.eigenvalues().unwrap();
         let min_re = ev.iter().map(|c| c.re).fold(f64::INFINITY, f64::min);
         assert!(min_re > 0.0, "an eigenvalue of S has real part {min_re:e}");

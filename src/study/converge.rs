@@ -34,12 +34,19 @@ pub struct Ladder {
 /// k without a tensor), d*, D_L, D_T and the seepage velocity along the drive.
 pub fn ladder_values(results: &serde_json::Value) -> BTreeMap<String, f64> {
     let named = crate::data::results_by_name(results);
-    let tensor = named.iter().any(|(k, _)| k.starts_with("permeability_tensor."));
+    let tensor = named
+        .iter()
+        .any(|(k, _)| k.starts_with("permeability_tensor."));
     named
         .into_iter()
         .filter(|(k, _)| {
-            let of_tensor = k.starts_with("permeability_tensor.") && !k.ends_with("theta_deg") && !k.ends_with("asymmetry");
-            of_tensor || (k == "permeability" && !tensor) || k.starts_with("d_star.") || matches!(k.as_str(), "D_L" | "D_T" | "seepage_velocity.L")
+            let of_tensor = k.starts_with("permeability_tensor.")
+                && !k.ends_with("theta_deg")
+                && !k.ends_with("asymmetry");
+            of_tensor
+                || (k == "permeability" && !tensor)
+                || k.starts_with("d_star.")
+                || matches!(k.as_str(), "D_L" | "D_T" | "seepage_velocity.L")
         })
         .filter_map(|(k, v)| Some((k, v.as_f64()?)))
         .collect()
@@ -49,21 +56,48 @@ pub fn ladder_values(results: &serde_json::Value) -> BTreeMap<String, f64> {
 /// particles across it, and at least half the scene's own resolution) up by sqrt 2, stopping
 /// once three rungs or more put every result's estimated error within `target` (relative), or
 /// after `max_rungs`. Each rung is recorded in `out_dir` when given.
-pub fn converge(scene_name: &str, sets: &[String], target: f64, max_rungs: usize, out_dir: Option<&Path>, progress: &mut dyn Progress) -> Result<Ladder, SessionError> {
+pub fn converge(
+    scene_name: &str,
+    sets: &[String],
+    target: f64,
+    max_rungs: usize,
+    out_dir: Option<&Path>,
+    progress: &mut dyn Progress,
+) -> Result<Ladder, SessionError> {
     if !(target.is_finite() && target > 0.0 && target < 1.0) {
-        return Err(SceneError::invalid("--target-error", format!("must lie in (0, 100%); got {}%", 100.0 * target)).into());
+        return Err(SceneError::invalid(
+            "--target-error",
+            format!("must lie in (0, 100%); got {}%", 100.0 * target),
+        )
+        .into());
     }
     if !(3..=8).contains(&max_rungs) {
-        return Err(SceneError::invalid("--max-rungs", format!("must lie in [3, 8]; got {max_rungs}")).into());
+        return Err(SceneError::invalid(
+            "--max-rungs",
+            format!("must lie in [3, 8]; got {max_rungs}"),
+        )
+        .into());
     }
     let base = crate::load_scene(scene_name, sets)?;
     let r = &base.file.resolution;
-    let across = r.across.ok_or_else(|| SceneError::invalid("resolution.across", "a ladder steps resolution.across: give it instead of resolution.dx"))? as f64;
+    let across = r.across.ok_or_else(|| {
+        SceneError::invalid(
+            "resolution.across",
+            "a ladder steps resolution.across: give it instead of resolution.dx",
+        )
+    })? as f64;
     let length = base.across_length();
-    let lowest = (MIN_THROAT_ACROSS * length / base.throat).max(0.5 * across).ceil();
-    let ns: Vec<u32> = (0..max_rungs).map(|k| (lowest * RUNG_RATIO.powi(k as i32)).round() as u32).collect();
+    let lowest = (MIN_THROAT_ACROSS * length / base.throat)
+        .max(0.5 * across)
+        .ceil();
+    let ns: Vec<u32> = (0..max_rungs)
+        .map(|k| (lowest * RUNG_RATIO.powi(k as i32)).round() as u32)
+        .collect();
     if let Some(dir) = out_dir {
-        std::fs::create_dir_all(dir).map_err(|source| SceneError::Io { path: dir.display().to_string(), source })?;
+        std::fs::create_dir_all(dir).map_err(|source| SceneError::Io {
+            path: dir.display().to_string(),
+            source,
+        })?;
     }
     let mut rungs = Vec::new();
     let mut result = extrapolate_ladder(&rungs, target);
@@ -71,7 +105,12 @@ pub fn converge(scene_name: &str, sets: &[String], target: f64, max_rungs: usize
         let mut s = sets.to_vec();
         s.push(format!("resolution.across={n}"));
         let scene = crate::load_scene(scene_name, &s)?;
-        progress.line(&format!("{}: rung {} of at most {max_rungs}, {n} particles across the {}", scene.name, k + 1, length_word(r.length)));
+        progress.line(&format!(
+            "{}: rung {} of at most {max_rungs}, {n} particles across the {}",
+            scene.name,
+            k + 1,
+            length_word(r.length)
+        ));
         let out: Option<PathBuf> = out_dir.map(|d| d.join(format!("rung-{}-{n}.mcap", k + 1)));
         let start = std::time::Instant::now();
         let summary = execute(Start::Fresh(scene.clone()), None, out.as_deref(), progress)?;
@@ -79,13 +118,25 @@ pub fn converge(scene_name: &str, sets: &[String], target: f64, max_rungs: usize
             Summary::Flow(f) => f.particles.fluid + f.particles.boundary,
             Summary::Diffusion(d) => d.particles.fluid + d.particles.boundary,
         };
-        rungs.push(LadderRung { across: n as f64, dx: scene.dx, particles, wall_seconds: start.elapsed().as_secs_f64(), values: ladder_values(&serde_json::to_value(&summary).unwrap_or_default()), recording: out.map(|p| p.display().to_string()) });
+        rungs.push(LadderRung {
+            across: n as f64,
+            dx: scene.dx,
+            particles,
+            wall_seconds: start.elapsed().as_secs_f64(),
+            values: ladder_values(&serde_json::to_value(&summary).unwrap_or_default()),
+            recording: out.map(|p| p.display().to_string()),
+        });
         result = extrapolate_ladder(&rungs, target);
         if rungs.len() >= 3 && result.met {
             break;
         }
     }
-    Ok(Ladder { scene: base.name.clone(), length: length_word(r.length), rungs, result })
+    Ok(Ladder {
+        scene: base.name.clone(),
+        length: length_word(r.length),
+        rungs,
+        result,
+    })
 }
 
 fn length_word(l: AcrossLength) -> &'static str {

@@ -59,14 +59,20 @@ pub fn log_range(lo: f64, hi: f64, points: usize) -> Vec<f64> {
         return vec![lo];
     }
     let (a, b) = (lo.ln(), hi.ln());
-    (0..points).map(|k| (a + (b - a) * k as f64 / (points - 1) as f64).exp()).collect()
+    (0..points)
+        .map(|k| (a + (b - a) * k as f64 / (points - 1) as f64).exp())
+        .collect()
 }
 
 /// A scene with a cell problem: a dispersion scene with `transport.problem = "cell"`, or any
 /// flow or plume scene given one (the plume's keys are left unused).
 pub fn cell_scene(name_or_path: &str, sets: &[String]) -> Result<crate::Resolved, SceneError> {
     let first = crate::load_scene(name_or_path, sets)?;
-    if first.transport.as_ref().is_some_and(|t| t.problem == crate::data::TransportProblem::Cell) {
+    if first
+        .transport
+        .as_ref()
+        .is_some_and(|t| t.problem == crate::data::TransportProblem::Cell)
+    {
         return Ok(first);
     }
     if first.physics == crate::scene::Physics::Diffusion {
@@ -81,19 +87,36 @@ pub fn cell_scene(name_or_path: &str, sets: &[String]) -> Result<crate::Resolved
 }
 
 /// Runs the flow of `scene` to steady state and solves its cell problem at each Pe.
-pub fn run(scene: crate::Resolved, pes: &[f64], scheme: AdvectionScheme, progress: &dyn Fn(&str)) -> Result<PeSweep, PeError> {
+pub fn run(
+    scene: crate::Resolved,
+    pes: &[f64],
+    scheme: AdvectionScheme,
+    progress: &dyn Fn(&str),
+) -> Result<PeSweep, PeError> {
     let name = scene.name.clone();
     let start = std::time::Instant::now();
     let mut sim = crate::Simulation::new(scene);
-    progress(&format!("{name}: flow to steady state ({} fluid particles)", sim.particles.n_fluid));
+    progress(&format!(
+        "{name}: flow to steady state ({} fluid particles)",
+        sim.particles.n_fluid
+    ));
     crate::run::run(&mut sim, None, &mut crate::run::Quiet)?;
     let flow_seconds = start.elapsed().as_secs_f64();
-    let out = sim.cell.as_deref().ok_or_else(|| SceneError::invalid("transport.problem", "the flow never became steady (time.steady_tol), so no cell problem was solved"))?;
+    let out = sim.cell.as_deref().ok_or_else(|| {
+        SceneError::invalid(
+            "transport.problem",
+            "the flow never became steady (time.steady_tol), so no cell problem was solved",
+        )
+    })?;
     let problem = &out.problem;
     let u = problem.mean_velocity;
     let v = u[0].hypot(u[1]);
     let e = crate::data::drive_direction(u);
-    let peclet_length = sim.scene.flow_setup().plume.map_or(sim.scene.lx, |p| p.peclet_length);
+    let peclet_length = sim
+        .scene
+        .flow_setup()
+        .plume
+        .map_or(sim.scene.lx, |p| p.peclet_length);
     let still = CellProblem::with_velocity(&sim.scene, |_, _| [0.0, 0.0]).solve(1.0, scheme)?;
     let (d_star_l, d_star_t) = still.tensor.along_and_across(e);
     let mut rows = vec![];
@@ -101,11 +124,35 @@ pub fn run(scene: crate::Resolved, pes: &[f64], scheme: AdvectionScheme, progres
         let d0 = v * peclet_length / pe;
         let s = problem.solve(d0, scheme)?;
         let (l, t) = s.tensor.along_and_across(e);
-        progress(&format!("Pe = {pe:.4}: D_L = {:.4} d0, D_T = {:.4} d0 ({:.2} s)", l / d0, t / d0, s.seconds));
+        progress(&format!(
+            "Pe = {pe:.4}: D_L = {:.4} d0, D_T = {:.4} d0 ({:.2} s)",
+            l / d0,
+            t / d0,
+            s.seconds
+        ));
         let reliable = s.grid_peclet <= crate::run::GRID_PECLET_UNRELIABLE && l > 0.0 && t > 0.0;
-        rows.push(PeRow { peclet: pe, d0, d_l_over_d0: l / d0, d_t_over_d0: t / d0, tensor: s.tensor, grid_peclet: s.grid_peclet, solve_seconds: s.seconds, reliable });
+        rows.push(PeRow {
+            peclet: pe,
+            d0,
+            d_l_over_d0: l / d0,
+            d_t_over_d0: t / d0,
+            tensor: s.tensor,
+            grid_peclet: s.grid_peclet,
+            solve_seconds: s.seconds,
+            reliable,
+        });
     }
-    Ok(PeSweep { scene: name, advection: scheme, peclet_length, seepage_velocity: v, d_star_l, d_star_t, carriers: problem.len(), flow_seconds, rows })
+    Ok(PeSweep {
+        scene: name,
+        advection: scheme,
+        peclet_length,
+        seepage_velocity: v,
+        d_star_l,
+        d_star_t,
+        carriers: problem.len(),
+        flow_seconds,
+        rows,
+    })
 }
 
 /// The sweep as a table, one row per Pe.

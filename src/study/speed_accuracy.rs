@@ -54,7 +54,11 @@ pub struct Series {
 }
 
 fn series(name: &str, overrides: &[&str], resolutions: &[u32]) -> Series {
-    Series { name: name.to_string(), overrides: overrides.iter().map(|s| s.to_string()).collect(), resolutions: resolutions.to_vec() }
+    Series {
+        name: name.to_string(),
+        overrides: overrides.iter().map(|s| s.to_string()).collect(),
+        resolutions: resolutions.to_vec(),
+    }
 }
 
 /// The flow cases' series: the baseline at `baseline` resolutions, then kernel, h/dx, the two
@@ -64,14 +68,26 @@ fn flow_series(baseline: &[u32], r: &[u32], half_and_double_c: [(&str, &str); 2]
     let [(half, half_set), (double, double_set)] = half_and_double_c;
     vec![
         series("quintic h = 2 dx (built-in)", &[], baseline),
-        series("the report's scheme (eq 3.18, no shifting)", &crate::study::stability::REPORT_SCHEME, r),
+        series(
+            "the report's scheme (eq 3.18, no shifting)",
+            &crate::study::stability::REPORT_SCHEME,
+            r,
+        ),
         series("cubic spline", &["resolution.kernel=cubic"], r),
         series("Wendland C2", &["resolution.kernel=wendland"], r),
         series("quintic h = 1.5 dx", &["resolution.h_over_dx=1.5"], r),
         series(half, &[half_set], r),
         series(double, &[double_set], r),
         series("no density reset", &["numerics.density_reset_every=0"], r),
-        series("tau / 2 (all of eqs 3.45-3.47)", &["numerics.cfl=0.125", "numerics.force_coeff=0.125", "numerics.viscous_coeff=0.0625"], r),
+        series(
+            "tau / 2 (all of eqs 3.45-3.47)",
+            &[
+                "numerics.cfl=0.125",
+                "numerics.force_coeff=0.125",
+                "numerics.viscous_coeff=0.0625",
+            ],
+            r,
+        ),
     ]
 }
 
@@ -82,14 +98,26 @@ pub fn plan(case: Case, quick: bool) -> Vec<Series> {
         Case::Poiseuille => flow_series(
             &[10, 20, 40, 80],
             &[10, 20, 40],
-            [("c from eq 3.20 with lambda = 4% (c / 2)", "fluid.lambda=0.04"), ("c from eq 3.20 with lambda = 0.25% (2 c)", "fluid.lambda=0.0025")],
+            [
+                (
+                    "c from eq 3.20 with lambda = 4% (c / 2)",
+                    "fluid.lambda=0.04",
+                ),
+                (
+                    "c from eq 3.20 with lambda = 0.25% (2 c)",
+                    "fluid.lambda=0.0025",
+                ),
+            ],
         ),
         // (from 42 across: at 30 the step-to-step jitter of the Darcy velocity, 0.2-0.6%, keeps
         // the whole-window steady test from passing)
         Case::SquarePermeability => flow_series(
             &[42, 84, 168],
             &[42, 84],
-            [("c = 0.0225 m/s (c / 2)", "fluid.sound_speed=0.0225"), ("c = 0.09 m/s (2 c)", "fluid.sound_speed=0.09")],
+            [
+                ("c = 0.0225 m/s (c / 2)", "fluid.sound_speed=0.0225"),
+                ("c = 0.09 m/s (2 c)", "fluid.sound_speed=0.09"),
+            ],
         ),
         Case::SquareDiffusivity => {
             let r: &[u32] = &[10, 20];
@@ -98,8 +126,16 @@ pub fn plan(case: Case, quick: bool) -> Vec<Series> {
                 series("time stepping (eqs 4.5-4.8)", &["transport.method=time"], r),
                 series("direct cubic spline", &["resolution.kernel=cubic"], r),
                 series("direct Wendland C2", &["resolution.kernel=wendland"], r),
-                series("direct quintic h = 1.5 dx", &["resolution.h_over_dx=1.5"], r),
-                series("direct with the report's wall set-up", &["transport.wall=report"], r),
+                series(
+                    "direct quintic h = 1.5 dx",
+                    &["resolution.h_over_dx=1.5"],
+                    r,
+                ),
+                series(
+                    "direct with the report's wall set-up",
+                    &["transport.wall=report"],
+                    r,
+                ),
             ]
         }
     };
@@ -150,19 +186,22 @@ fn run_one(case: Case, s: &Series, across: u32) -> Result<(f64, usize, u64, f64)
     let mut o = case.base();
     o.extend(s.overrides.iter().cloned());
     o.push(format!("resolution.across={across}"));
-    let scene = crate::scene::load_scene(case.scene(), &o).map_err(|e: SceneError| e.to_string())?;
+    let scene =
+        crate::scene::load_scene(case.scene(), &o).map_err(|e: SceneError| e.to_string())?;
     match case {
         Case::SquareDiffusivity => {
             let mut sim = crate::solver::diffusion::DiffusionSim::new(scene);
             let n = sim.particles.len();
-            let r = crate::run::run_diffusion(&mut sim, None, &mut crate::run::Quiet).map_err(|e| e.to_string())?;
+            let r = crate::run::run_diffusion(&mut sim, None, &mut crate::run::Quiet)
+                .map_err(|e| e.to_string())?;
             let d = r.d_star.ok_or("no d* computed")?;
             Ok((d.xx, n, r.steps, r.wall_seconds))
         }
         Case::Poiseuille | Case::SquarePermeability => {
             let mut sim = crate::Simulation::new(scene);
             let n = sim.particles.len();
-            let out = crate::run::run(&mut sim, None, &mut crate::run::Quiet).map_err(|e| e.to_string())?;
+            let out = crate::run::run(&mut sim, None, &mut crate::run::Quiet)
+                .map_err(|e| e.to_string())?;
             let summary = crate::run::summarise(&sim, &out);
             let v = match case {
                 Case::Poiseuille => summary.profile_error.ok_or("no profile error")?,
@@ -191,11 +230,22 @@ pub fn self_reference(values: &[f64]) -> Option<(f64, f64, String)> {
     if n >= 3 {
         let e = richardson([1.0, 2.0, 4.0], [values[n - 3], f2, f3], 1.0);
         if e.observed {
-            return Some((e.limit, (e.limit - f3).abs(), format!("Richardson from the three finest baseline runs, observed order {:.2}", e.order)));
+            return Some((
+                e.limit,
+                (e.limit - f3).abs(),
+                format!(
+                    "Richardson from the three finest baseline runs, observed order {:.2}",
+                    e.order
+                ),
+            ));
         }
     }
     let ext = richardson_at_order(1.0, f2, 2.0, f3, 1.0);
-    Some((ext, (ext - f3).abs(), "first-order Richardson from the two finest baseline runs".into()))
+    Some((
+        ext,
+        (ext - f3).abs(),
+        "first-order Richardson from the two finest baseline runs".into(),
+    ))
 }
 
 /// Marks the runs no other run beats in both wall time and error.
@@ -203,41 +253,82 @@ pub fn mark_pareto(rows: &mut [Row]) {
     let pts: Vec<(f64, f64)> = rows.iter().map(|r| (r.wall_seconds, r.error)).collect();
     for (i, r) in rows.iter_mut().enumerate() {
         let (t, e) = pts[i];
-        r.pareto = t.is_finite() && e.is_finite() && !pts.iter().enumerate().any(|(j, &(tj, ej))| j != i && tj <= t && ej <= e && (tj < t || ej < e));
+        r.pareto = t.is_finite()
+            && e.is_finite()
+            && !pts
+                .iter()
+                .enumerate()
+                .any(|(j, &(tj, ej))| j != i && tj <= t && ej <= e && (tj < t || ej < e));
     }
 }
 
 /// Runs the sweep, `jobs` runs at a time (each on one thread, so timings compare).
 pub fn run(case: Case, series: &[Series], jobs: usize, progress: &(dyn Fn(&str) + Sync)) -> Sweep {
     use rayon::prelude::*;
-    let work: Vec<(usize, u32)> = series.iter().enumerate().flat_map(|(k, s)| s.resolutions.iter().map(move |&r| (k, r))).collect();
-    let outer = rayon::ThreadPoolBuilder::new().num_threads(jobs.max(1)).build().expect("thread pool");
+    let work: Vec<(usize, u32)> = series
+        .iter()
+        .enumerate()
+        .flat_map(|(k, s)| s.resolutions.iter().map(move |&r| (k, r)))
+        .collect();
+    let outer = rayon::ThreadPoolBuilder::new()
+        .num_threads(jobs.max(1))
+        .build()
+        .expect("thread pool");
     let results: Vec<Result<(f64, usize, u64, f64), String>> = outer.install(|| {
         work.par_iter()
             .map(|&(k, r)| {
-                let single = rayon::ThreadPoolBuilder::new().num_threads(1).build().expect("thread pool");
+                let single = rayon::ThreadPoolBuilder::new()
+                    .num_threads(1)
+                    .build()
+                    .expect("thread pool");
                 let res = single.install(|| run_one(case, &series[k], r));
                 let what = match &res {
-                    Ok((v, n, steps, w)) => format!("{v:.6e} ({n} particles, {steps} steps, {w:.1} s)"),
+                    Ok((v, n, steps, w)) => {
+                        format!("{v:.6e} ({n} particles, {steps} steps, {w:.1} s)")
+                    }
                     Err(e) => format!("failed: {e}"),
                 };
-                progress(&format!("{}: {} at {r} across: {what}", case.name(), series[k].name));
+                progress(&format!(
+                    "{}: {} at {r} across: {what}",
+                    case.name(),
+                    series[k].name
+                ));
                 res
             })
             .collect()
     });
     // the reference
     let (reference, uncertainty, kind) = match case {
-        Case::Poiseuille => (f64::NAN, 0.0, "eq 3.66 (series solution) at t = 0.5 s; error = max |u - u_exact| / u_peak".to_string()),
+        Case::Poiseuille => (
+            f64::NAN,
+            0.0,
+            "eq 3.66 (series solution) at t = 0.5 s; error = max |u - u_exact| / u_peak"
+                .to_string(),
+        ),
         Case::SquareDiffusivity => {
-            let n = crate::scene::load_scene(case.scene(), &[]).map(|s| s.nominal_porosity).unwrap_or(0.6);
-            (crate::exact::rayleigh_square_d_star(n), 0.0, format!("Rayleigh's formula at n = {n}"))
+            let n = crate::scene::load_scene(case.scene(), &[])
+                .map(|s| s.nominal_porosity)
+                .unwrap_or(0.6);
+            (
+                crate::exact::rayleigh_square_d_star(n),
+                0.0,
+                format!("Rayleigh's formula at n = {n}"),
+            )
         }
         Case::SquarePermeability => {
-            let base: Vec<f64> = work.iter().zip(&results).filter(|((k, _), _)| *k == 0).filter_map(|(_, r)| r.as_ref().ok().map(|x| x.0)).collect();
+            let base: Vec<f64> = work
+                .iter()
+                .zip(&results)
+                .filter(|((k, _), _)| *k == 0)
+                .filter_map(|(_, r)| r.as_ref().ok().map(|x| x.0))
+                .collect();
             match self_reference(&base) {
                 Some((v, u, d)) => (v, u, d),
-                None => (f64::NAN, f64::NAN, "no self-reference: the baseline needs two finished runs".into()),
+                None => (
+                    f64::NAN,
+                    f64::NAN,
+                    "no self-reference: the baseline needs two finished runs".into(),
+                ),
             }
         }
     };
@@ -249,16 +340,41 @@ pub fn run(case: Case, series: &[Series], jobs: usize, progress: &(dyn Fn(&str) 
                 Ok((v, n, s, w)) => (v, n, s, w, String::new()),
                 Err(e) => (f64::NAN, 0, 0, f64::NAN, e),
             };
-            let error = if case == Case::Poiseuille { value } else { (value / reference - 1.0).abs() };
-            Row { case: case.name(), series: series[k].name.clone(), across, particles, steps, particle_steps: particles as f64 * steps as f64, wall_seconds: wall, value, reference, error, pareto: false, failure }
+            let error = if case == Case::Poiseuille {
+                value
+            } else {
+                (value / reference - 1.0).abs()
+            };
+            Row {
+                case: case.name(),
+                series: series[k].name.clone(),
+                across,
+                particles,
+                steps,
+                particle_steps: particles as f64 * steps as f64,
+                wall_seconds: wall,
+                value,
+                reference,
+                error,
+                pareto: false,
+                failure,
+            }
         })
         .collect();
     mark_pareto(&mut rows);
-    Sweep { case: case.name(), reference, reference_uncertainty: uncertainty, reference_kind: kind, rows }
+    Sweep {
+        case: case.name(),
+        reference,
+        reference_uncertainty: uncertainty,
+        reference_kind: kind,
+        rows,
+    }
 }
 
 /// The runs of a speed-accuracy sweep, one row each.
-pub fn speed_accuracy_frame(rows: &[Row]) -> polars::prelude::PolarsResult<polars::prelude::DataFrame> {
+pub fn speed_accuracy_frame(
+    rows: &[Row],
+) -> polars::prelude::PolarsResult<polars::prelude::DataFrame> {
     use polars::prelude::*;
     let f = |g: &dyn Fn(&Row) -> f64| rows.iter().map(g).collect::<Vec<f64>>();
     df!(
@@ -282,12 +398,32 @@ mod tests {
     use super::*;
 
     fn row(t: f64, e: f64) -> Row {
-        Row { case: "x", series: String::new(), across: 0, particles: 0, steps: 0, particle_steps: 0.0, wall_seconds: t, value: 0.0, reference: 0.0, error: e, pareto: false, failure: String::new() }
+        Row {
+            case: "x",
+            series: String::new(),
+            across: 0,
+            particles: 0,
+            steps: 0,
+            particle_steps: 0.0,
+            wall_seconds: t,
+            value: 0.0,
+            reference: 0.0,
+            error: e,
+            pareto: false,
+            failure: String::new(),
+        }
     }
 
     #[test]
     fn pareto_front_keeps_only_undominated_runs() {
-        let mut rows = vec![row(1.0, 0.1), row(2.0, 0.05), row(2.5, 0.08), row(4.0, 0.01), row(5.0, 0.01), row(f64::NAN, f64::NAN)];
+        let mut rows = vec![
+            row(1.0, 0.1),
+            row(2.0, 0.05),
+            row(2.5, 0.08),
+            row(4.0, 0.01),
+            row(5.0, 0.01),
+            row(f64::NAN, f64::NAN),
+        ];
         mark_pareto(&mut rows);
         let front: Vec<bool> = rows.iter().map(|r| r.pareto).collect();
         assert_eq!(front, vec![true, true, false, true, false, false]);
@@ -299,7 +435,10 @@ mod tests {
         let v = [1.3, 1.075, 1.01875];
         let (ext, unc, kind) = self_reference(&v).unwrap();
         assert!((ext - 1.0).abs() < 1e-12, "{ext}");
-        assert!((unc - 0.01875).abs() < 1e-12 && kind.contains("2.00"), "{unc} {kind}");
+        assert!(
+            (unc - 0.01875).abs() < 1e-12 && kind.contains("2.00"),
+            "{unc} {kind}"
+        );
         // non-monotone differences fall back to first order
         let (ext, _, kind) = self_reference(&[1.0, 1.2, 1.1]).unwrap();
         assert!((ext - 1.0).abs() < 1e-12 && kind.contains("first-order"));

@@ -54,9 +54,29 @@ pub struct CaseResult {
 /// without particle shifting (the built-in numerics differ; see docs/numerics.md, Long runs).
 pub const REPORT_SCHEME: [&str; 2] = ["numerics.background_pressure=1", "numerics.shifting=0"];
 
-fn case(mode: &'static str, scene: &'static str, overrides: &[&str], max_steps: u64, expected: Outcome) -> Case {
-    let report = if scene.starts_with("diffusion") { &[][..] } else { &REPORT_SCHEME[..] };
-    Case { mode, scene, overrides: report.iter().chain(overrides).map(|s| s.to_string()).collect(), max_steps, expected }
+fn case(
+    mode: &'static str,
+    scene: &'static str,
+    overrides: &[&str],
+    max_steps: u64,
+    expected: Outcome,
+) -> Case {
+    let report = if scene.starts_with("diffusion") {
+        &[][..]
+    } else {
+        &REPORT_SCHEME[..]
+    };
+    Case {
+        mode,
+        scene,
+        overrides: report
+            .iter()
+            .chain(overrides)
+            .map(|s| s.to_string())
+            .collect(),
+        max_steps,
+        expected,
+    }
 }
 
 /// The failure modes of sections 3.2.1, 3.2.6, 3.3 and 4.2, each with a control that differs
@@ -64,8 +84,14 @@ fn case(mode: &'static str, scene: &'static str, overrides: &[&str], max_steps: 
 pub fn failure_modes() -> Vec<Case> {
     use Outcome::*;
     // the square lattice of Table 3.1 (n = 0.5, Re ~ 0.1) at 42 across, past any steady test
-    let sq: &[&str] = &["resolution.length=\"cell\"", "resolution.across=42", "time.steady_window=100"];
-    let with = |extra: &[&'static str]| -> Vec<&'static str> { sq.iter().copied().chain(extra.iter().copied()).collect() };
+    let sq: &[&str] = &[
+        "resolution.length=\"cell\"",
+        "resolution.across=42",
+        "time.steady_window=100",
+    ];
+    let with = |extra: &[&'static str]| -> Vec<&'static str> {
+        sq.iter().copied().chain(extra.iter().copied()).collect()
+    };
     vec![
         case("control: quintic spline, eq 3.18 (the square lattice of Table 3.1)", "square-lattice", &with(&[]), 1500, Stable),
         case("cubic spline at low Re (section 3.2.6)", "square-lattice", &with(&["resolution.kernel=cubic"]), 1500, Noisy),
@@ -101,10 +127,32 @@ pub fn coefficient_grid() -> Vec<GridCase> {
     let mut v = vec![];
     for (kernel, name) in GRID_KERNELS.iter().enumerate() {
         for coeff in [0.0625, 0.125, 0.1875, 0.25, 0.5] {
-            let o = vec![REPORT_SCHEME[0].into(), REPORT_SCHEME[1].into(), format!("resolution.kernel={name}"), format!("numerics.viscous_coeff={coeff}"), "numerics.unchecked_coefficients=true".into(), "resolution.across=20".into(), "time.end=0.5".into()];
-            let expected = if coeff <= 0.125 { Outcome::Stable } else { Outcome::Unstable };
-            let case = Case { mode: "eq 3.47 coefficient against kernel (Poiseuille, 20 across)", scene: "poiseuille", overrides: o, max_steps: 5000, expected };
-            v.push(GridCase { kernel, coeff, case });
+            let o = vec![
+                REPORT_SCHEME[0].into(),
+                REPORT_SCHEME[1].into(),
+                format!("resolution.kernel={name}"),
+                format!("numerics.viscous_coeff={coeff}"),
+                "numerics.unchecked_coefficients=true".into(),
+                "resolution.across=20".into(),
+                "time.end=0.5".into(),
+            ];
+            let expected = if coeff <= 0.125 {
+                Outcome::Stable
+            } else {
+                Outcome::Unstable
+            };
+            let case = Case {
+                mode: "eq 3.47 coefficient against kernel (Poiseuille, 20 across)",
+                scene: "poiseuille",
+                overrides: o,
+                max_steps: 5000,
+                expected,
+            };
+            v.push(GridCase {
+                kernel,
+                coeff,
+                case,
+            });
         }
     }
     v
@@ -114,7 +162,16 @@ pub fn coefficient_grid() -> Vec<GridCase> {
 pub fn run_case(c: &Case) -> CaseResult {
     let t0 = std::time::Instant::now();
     let (outcome, step, diagnostic) = classify(c);
-    CaseResult { mode: c.mode, scene: c.scene, overrides: c.overrides.join(" "), expected: c.expected, outcome, step, diagnostic, wall_seconds: t0.elapsed().as_secs_f64() }
+    CaseResult {
+        mode: c.mode,
+        scene: c.scene,
+        overrides: c.overrides.join(" "),
+        expected: c.expected,
+        outcome,
+        step,
+        diagnostic,
+        wall_seconds: t0.elapsed().as_secs_f64(),
+    }
 }
 
 /// Collects the warnings a run emits.
@@ -134,14 +191,19 @@ fn classify(c: &Case) -> (Outcome, u64, String) {
     };
     let unstable = |e: crate::RunError| {
         let step = match &e {
-            crate::RunError::Unstable { step, .. } | crate::RunError::PlumeAtEdge { step, .. } | crate::RunError::CellProblem { step, .. } | crate::RunError::Interrupted { step, .. } | crate::RunError::RecordingFailed { step, .. } => *step,
+            crate::RunError::Unstable { step, .. }
+            | crate::RunError::PlumeAtEdge { step, .. }
+            | crate::RunError::CellProblem { step, .. }
+            | crate::RunError::Interrupted { step, .. }
+            | crate::RunError::RecordingFailed { step, .. } => *step,
             crate::RunError::SteadySolve { .. } => 0,
         };
         (Outcome::Unstable, step, e.to_string())
     };
     if scene.physics == crate::scene::Physics::Diffusion {
         let mut sim = crate::solver::diffusion::DiffusionSim::new(scene);
-        return match crate::run::run_diffusion(&mut sim, Some(c.max_steps), &mut crate::run::Quiet) {
+        return match crate::run::run_diffusion(&mut sim, Some(c.max_steps), &mut crate::run::Quiet)
+        {
             Ok(r) => (Outcome::Stable, r.steps, String::new()),
             Err(e) => unstable(e),
         };
@@ -156,14 +218,24 @@ fn classify(c: &Case) -> (Outcome, u64, String) {
 }
 
 /// Runs the cases `jobs` at a time, in order.
-pub fn run(cases: &[Case], jobs: usize, progress: &(dyn Fn(&CaseResult) + Sync)) -> Vec<CaseResult> {
+pub fn run(
+    cases: &[Case],
+    jobs: usize,
+    progress: &(dyn Fn(&CaseResult) + Sync),
+) -> Vec<CaseResult> {
     use rayon::prelude::*;
-    let outer = rayon::ThreadPoolBuilder::new().num_threads(jobs.max(1)).build().expect("thread pool");
+    let outer = rayon::ThreadPoolBuilder::new()
+        .num_threads(jobs.max(1))
+        .build()
+        .expect("thread pool");
     outer.install(|| {
         cases
             .par_iter()
             .map(|c| {
-                let single = rayon::ThreadPoolBuilder::new().num_threads(1).build().expect("thread pool");
+                let single = rayon::ThreadPoolBuilder::new()
+                    .num_threads(1)
+                    .build()
+                    .expect("thread pool");
                 let r = single.install(|| run_case(c));
                 progress(&r);
                 r
@@ -173,7 +245,9 @@ pub fn run(cases: &[Case], jobs: usize, progress: &(dyn Fn(&CaseResult) + Sync))
 }
 
 /// The cases of a stability study, one row each.
-pub fn stability_frame(rows: &[CaseResult]) -> polars::prelude::PolarsResult<polars::prelude::DataFrame> {
+pub fn stability_frame(
+    rows: &[CaseResult],
+) -> polars::prelude::PolarsResult<polars::prelude::DataFrame> {
     use polars::prelude::*;
     df!(
         "mode" => rows.iter().map(|r| r.mode).collect::<Vec<&str>>(),

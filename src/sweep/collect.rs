@@ -32,10 +32,14 @@ pub fn replay(path: &Path) -> Result<Value, ReplayError> {
     let scene = rec.scene()?;
     if !rec.transport.is_empty() {
         let frame = analysis::transport_frame(&rec.transport)?;
-        let direct = scene.transport.as_ref().is_some_and(|t| t.method == SolveMethod::Direct);
+        let direct = scene
+            .transport
+            .as_ref()
+            .is_some_and(|t| t.method == SolveMethod::Direct);
         let finished = rec.events.iter().any(|e| e.kind == EventKind::Finished);
         let steady = rec.events.iter().any(|e| e.kind == EventKind::Steady);
-        let d = analysis::diffusivity(&frame, steady || (direct && finished), scene.steady_window)?.ok_or_else(|| ReplayError::Empty(format!("{}: no d* records", path.display())))?;
+        let d = analysis::diffusivity(&frame, steady || (direct && finished), scene.steady_window)?
+            .ok_or_else(|| ReplayError::Empty(format!("{}: no d* records", path.display())))?;
         let (nf, nb) = rec.particle_counts();
         let mut v = serde_json::json!({
             "scene": scene.name,
@@ -49,8 +53,12 @@ pub fn replay(path: &Path) -> Result<Value, ReplayError> {
         });
         if !scene.transport.as_ref().is_some_and(|t| t.beta > 0.0) {
             // impermeable solids: F = 1 / (n d*) along each principal direction
-            let n = scene.medium.as_ref().map_or(scene.nominal_porosity, |m| m.report.effective_porosity);
-            v["formation_factor"] = serde_json::json!([1.0 / (n * d.principal[0]), 1.0 / (n * d.principal[1])]);
+            let n = scene
+                .medium
+                .as_ref()
+                .map_or(scene.nominal_porosity, |m| m.report.effective_porosity);
+            v["formation_factor"] =
+                serde_json::json!([1.0 / (n * d.principal[0]), 1.0 / (n * d.principal[1])]);
         }
         return Ok(v);
     }
@@ -60,13 +68,29 @@ pub fn replay(path: &Path) -> Result<Value, ReplayError> {
         (Some(p), Some(d), Some(c)) => analysis::snapshot_profile_error(p, c, d.time),
         _ => None,
     };
-    let mut s = analysis::flow(&rec.diagnostics, &setup, rec.particle_counts(), profile_error).ok_or_else(|| ReplayError::Empty(format!("{}: no /diagnostics records", path.display())))?;
+    let mut s = analysis::flow(
+        &rec.diagnostics,
+        &setup,
+        rec.particle_counts(),
+        profile_error,
+    )
+    .ok_or_else(|| ReplayError::Empty(format!("{}: no /diagnostics records", path.display())))?;
     let second = crate::run::session::second_load_path(path);
     if scene.tensor && second.exists() {
         let rec2 = Recording::open(&second)?;
         let scene2 = rec2.scene()?;
-        if let Some(s2) = analysis::flow(&rec2.diagnostics, &scene2.flow_setup(), rec2.particle_counts(), None) {
-            s.permeability_tensor = Some(crate::data::PermeabilityTensor::from_loads(scene.nu, scene.force_magnitude(), (scene.drive_direction(), s.darcy_velocity), (scene2.drive_direction(), s2.darcy_velocity)));
+        if let Some(s2) = analysis::flow(
+            &rec2.diagnostics,
+            &scene2.flow_setup(),
+            rec2.particle_counts(),
+            None,
+        ) {
+            s.permeability_tensor = Some(crate::data::PermeabilityTensor::from_loads(
+                scene.nu,
+                scene.force_magnitude(),
+                (scene.drive_direction(), s.darcy_velocity),
+                (scene2.drive_direction(), s2.darcy_velocity),
+            ));
         }
     }
     if let Some(m) = rec.cell_problem.as_ref() {
@@ -83,7 +107,8 @@ pub fn replay(path: &Path) -> Result<Value, ReplayError> {
         }
         let diag = analysis::diagnostics_frame(&rec.diagnostics)?;
         if let Some(sp) = analysis::seepage(&mom, &diag, scene.drive_direction())? {
-            v["seepage_velocity"] = serde_json::to_value(&sp.seepage_velocity).unwrap_or(Value::Null);
+            v["seepage_velocity"] =
+                serde_json::to_value(&sp.seepage_velocity).unwrap_or(Value::Null);
             v["effective_porosity"] = sp.effective_porosity.into();
         }
     }
@@ -119,12 +144,24 @@ fn row(dir: &Path, m: &Manifest, t: &Task) -> Row {
     cells.push(("status".into(), status.into()));
     cells.push(("message".into(), message.into()));
     for k in &m.axes {
-        cells.push((k.clone(), t.overrides.get(k).cloned().unwrap_or(Value::Null)));
+        cells.push((
+            k.clone(),
+            t.overrides.get(k).cloned().unwrap_or(Value::Null),
+        ));
     }
     if let Some(v) = results {
-        cells.extend(crate::data::results_by_name(&v).into_iter().filter(|(k, _)| k != "wall_seconds"));
+        cells.extend(
+            crate::data::results_by_name(&v)
+                .into_iter()
+                .filter(|(k, _)| k != "wall_seconds"),
+        );
     }
-    cells.push(("wall_seconds".into(), outcome.as_ref().map_or(Value::Null, |o| o.wall_seconds.into())));
+    cells.push((
+        "wall_seconds".into(),
+        outcome
+            .as_ref()
+            .map_or(Value::Null, |o| o.wall_seconds.into()),
+    ));
     Row { cells }
 }
 
@@ -132,7 +169,10 @@ fn row(dir: &Path, m: &Manifest, t: &Task) -> Row {
 pub fn collect(dir: &Path) -> Result<DataFrame, SweepError> {
     let m = read_manifest(dir)?;
     let rows: Vec<Row> = m.tasks.iter().map(|t| row(dir, &m, t)).collect();
-    frame(&rows).map_err(|e| SweepError::Invalid { field: "collect".into(), message: e.to_string() })
+    frame(&rows).map_err(|e| SweepError::Invalid {
+        field: "collect".into(),
+        message: e.to_string(),
+    })
 }
 
 /// Columns in the order they first appear; numbers as f64, true/false as booleans, anything
@@ -146,18 +186,44 @@ fn frame(rows: &[Row]) -> PolarsResult<DataFrame> {
             }
         }
     }
-    let maps: Vec<Map<String, Value>> = rows.iter().map(|r| r.cells.iter().cloned().collect()).collect();
+    let maps: Vec<Map<String, Value>> = rows
+        .iter()
+        .map(|r| r.cells.iter().cloned().collect())
+        .collect();
     let mut columns = vec![];
     for name in &names {
-        let vals: Vec<Option<&Value>> = maps.iter().map(|m| m.get(name).filter(|v| !v.is_null())).collect();
+        let vals: Vec<Option<&Value>> = maps
+            .iter()
+            .map(|m| m.get(name).filter(|v| !v.is_null()))
+            .collect();
         let col = if name == "task" {
-            Column::new(name.into(), vals.iter().map(|v| v.and_then(Value::as_u64)).collect::<Vec<_>>())
+            Column::new(
+                name.into(),
+                vals.iter()
+                    .map(|v| v.and_then(Value::as_u64))
+                    .collect::<Vec<_>>(),
+            )
         } else if vals.iter().flatten().all(|v| v.is_number()) {
-            Column::new(name.into(), vals.iter().map(|v| v.and_then(Value::as_f64)).collect::<Vec<_>>())
+            Column::new(
+                name.into(),
+                vals.iter()
+                    .map(|v| v.and_then(Value::as_f64))
+                    .collect::<Vec<_>>(),
+            )
         } else if vals.iter().flatten().all(|v| v.is_boolean()) {
-            Column::new(name.into(), vals.iter().map(|v| v.and_then(Value::as_bool)).collect::<Vec<_>>())
+            Column::new(
+                name.into(),
+                vals.iter()
+                    .map(|v| v.and_then(Value::as_bool))
+                    .collect::<Vec<_>>(),
+            )
         } else {
-            Column::new(name.into(), vals.iter().map(|v| v.map(|x| x.as_str().map_or_else(|| x.to_string(), str::to_string))).collect::<Vec<_>>())
+            Column::new(
+                name.into(),
+                vals.iter()
+                    .map(|v| v.map(|x| x.as_str().map_or_else(|| x.to_string(), str::to_string)))
+                    .collect::<Vec<_>>(),
+            )
         };
         columns.push(col);
     }

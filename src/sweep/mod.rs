@@ -44,10 +44,17 @@ pub enum SweepError {
 
 impl SweepError {
     fn invalid(field: &str, message: impl Into<String>) -> Self {
-        SweepError::Invalid { field: field.to_string(), message: message.into() }
+        SweepError::Invalid {
+            field: field.to_string(),
+            message: message.into(),
+        }
     }
     fn io<'a>(action: &'static str, path: &'a Path) -> impl FnOnce(std::io::Error) -> Self + 'a {
-        move |source| SweepError::Io { action, path: path.display().to_string(), source }
+        move |source| SweepError::Io {
+            action,
+            path: path.display().to_string(),
+            source,
+        }
     }
 }
 
@@ -156,23 +163,40 @@ pub struct Outcome {
 }
 
 /// A sweep by built-in name or path: its text and the folder its relative paths start from.
-pub fn load_sweep_text(name_or_path: &str) -> Result<(String, String, Option<PathBuf>), SweepError> {
+pub fn load_sweep_text(
+    name_or_path: &str,
+) -> Result<(String, String, Option<PathBuf>), SweepError> {
     if let Some(text) = builtin_text(name_or_path) {
         return Ok((name_or_path.to_string(), text.to_string(), None));
     }
     let path = Path::new(name_or_path);
     if !path.exists() {
-        return Err(SweepError::invalid("sweep", format!("'{name_or_path}' is neither a built-in sweep ({}) nor a file", builtin_names().collect::<Vec<_>>().join(", "))));
+        return Err(SweepError::invalid(
+            "sweep",
+            format!(
+                "'{name_or_path}' is neither a built-in sweep ({}) nor a file",
+                builtin_names().collect::<Vec<_>>().join(", ")
+            ),
+        ));
     }
     let text = std::fs::read_to_string(path).map_err(SweepError::io("read", path))?;
-    let name = path.file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_else(|| "sweep".into());
+    let name = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().to_string())
+        .unwrap_or_else(|| "sweep".into());
     Ok((name, text, path.parent().map(Path::to_path_buf)))
 }
 
 const BUILTIN: &[(&str, &str)] = &[
     ("darcy-law", include_str!("../../sweeps/darcy-law.toml")),
-    ("diffusivity-arrays", include_str!("../../sweeps/diffusivity-arrays.toml")),
-    ("taylor-forces", include_str!("../../sweeps/taylor-forces.toml")),
+    (
+        "diffusivity-arrays",
+        include_str!("../../sweeps/diffusivity-arrays.toml"),
+    ),
+    (
+        "taylor-forces",
+        include_str!("../../sweeps/taylor-forces.toml"),
+    ),
 ];
 
 pub fn builtin_names() -> impl Iterator<Item = &'static str> {
@@ -187,7 +211,11 @@ pub fn builtin_text(name: &str) -> Option<&'static str> {
 /// `"geometry.porosity" = ...` are the same key).
 fn dotted(table: &toml::Table, prefix: &str, out: &mut Vec<(String, toml::Value)>) {
     for (k, v) in table {
-        let key = if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") };
+        let key = if prefix.is_empty() {
+            k.clone()
+        } else {
+            format!("{prefix}.{k}")
+        };
         match v {
             toml::Value::Table(t) => dotted(t, &key, out),
             v => out.push((key, v.clone())),
@@ -198,7 +226,10 @@ fn dotted(table: &toml::Table, prefix: &str, out: &mut Vec<(String, toml::Value)
 /// A value as `--set` takes it; a picture path relative to the sweep file made absolute.
 fn set_value(key: &str, v: &toml::Value, base: Option<&Path>) -> String {
     if let (toml::Value::String(s), Some(base)) = (v, base) {
-        if key == "geometry.image" && !Path::new(s).is_absolute() && !crate::scene::media::is_registered(s) {
+        if key == "geometry.image"
+            && !Path::new(s).is_absolute()
+            && !crate::scene::media::is_registered(s)
+        {
             if let Ok(abs) = std::fs::canonicalize(base.join(s)) {
                 return format!("{key}={}", toml::Value::String(abs.display().to_string()));
             }
@@ -213,15 +244,22 @@ fn scene_ref(scene: &str, base: Option<&Path>) -> String {
         return scene.to_string();
     }
     match base {
-        Some(b) => std::fs::canonicalize(b.join(scene)).map(|p| p.display().to_string()).unwrap_or_else(|_| b.join(scene).display().to_string()),
+        Some(b) => std::fs::canonicalize(b.join(scene))
+            .map(|p| p.display().to_string())
+            .unwrap_or_else(|_| b.join(scene).display().to_string()),
         None => scene.to_string(),
     }
 }
 
 /// The tasks of a sweep file, each resolved (so that every bad value is found before any task
 /// runs), with the resolved scene's TOML.
-pub fn expand(name: &str, text: &str, base: Option<&Path>) -> Result<(Manifest, Vec<String>), SweepError> {
-    let file: SweepFile = toml::from_str(text).map_err(|e| SweepError::invalid("sweep file", e.message().to_string()))?;
+pub fn expand(
+    name: &str,
+    text: &str,
+    base: Option<&Path>,
+) -> Result<(Manifest, Vec<String>), SweepError> {
+    let file: SweepFile = toml::from_str(text)
+        .map_err(|e| SweepError::invalid("sweep file", e.message().to_string()))?;
     let mut fixed = vec![];
     dotted(&file.set, "", &mut fixed);
     let mut axes = vec![];
@@ -232,22 +270,41 @@ pub fn expand(name: &str, text: &str, base: Option<&Path>) -> Result<(Manifest, 
     let mut lists = vec![];
     for (k, v) in &axes {
         let toml::Value::Array(values) = v else {
-            return Err(SweepError::invalid(&format!("axes.{k}"), format!("must be a list of values, got {v}")));
+            return Err(SweepError::invalid(
+                &format!("axes.{k}"),
+                format!("must be a list of values, got {v}"),
+            ));
         };
         if values.is_empty() {
-            return Err(SweepError::invalid(&format!("axes.{k}"), "is empty: give at least one value"));
+            return Err(SweepError::invalid(
+                &format!("axes.{k}"),
+                "is empty: give at least one value",
+            ));
         }
         if fixed.iter().any(|(f, _)| f == k) {
-            return Err(SweepError::invalid(&format!("axes.{k}"), "is also in [set]: a key is either fixed or swept"));
+            return Err(SweepError::invalid(
+                &format!("axes.{k}"),
+                "is also in [set]: a key is either fixed or swept",
+            ));
         }
         lists.push((k.clone(), values.clone()));
     }
     if let Some((k, _)) = fixed.iter().find(|(k, _)| k == SCENE_AXIS) {
-        return Err(SweepError::invalid(&format!("set.{k}"), "the scene is the top-level `scene` key (or an axis)"));
+        return Err(SweepError::invalid(
+            &format!("set.{k}"),
+            "the scene is the top-level `scene` key (or an axis)",
+        ));
     }
     let scene_axis = lists.iter().any(|(k, _)| k == SCENE_AXIS);
     if scene_axis == file.scene.is_some() {
-        return Err(SweepError::invalid("scene", if scene_axis { "given both as `scene` and as an axis: keep one" } else { "missing: name a built-in scene or a .toml file (or make `scene` an axis)" }));
+        return Err(SweepError::invalid(
+            "scene",
+            if scene_axis {
+                "given both as `scene` and as an axis: keep one"
+            } else {
+                "missing: name a built-in scene or a .toml file (or make `scene` an axis)"
+            },
+        ));
     }
     let combos: Vec<Vec<toml::Value>> = match file.mode {
         Mode::Zip => {
@@ -255,22 +312,35 @@ pub fn expand(name: &str, text: &str, base: Option<&Path>) -> Result<(Manifest, 
             if let Some((k, l)) = lists.iter().find(|(_, l)| l.len() != n) {
                 return Err(SweepError::invalid(&format!("axes.{k}"), format!("has {} values but axes.{} has {n}: zip pairs the i-th values, so every axis needs as many", l.len(), lists[0].0)));
             }
-            (0..n).map(|i| lists.iter().map(|(_, l)| l[i].clone()).collect()).collect()
+            (0..n)
+                .map(|i| lists.iter().map(|(_, l)| l[i].clone()).collect())
+                .collect()
         }
         Mode::Product => {
-            let total = lists.iter().try_fold(1usize, |acc, (_, l)| acc.checked_mul(l.len()));
+            let total = lists
+                .iter()
+                .try_fold(1usize, |acc, (_, l)| acc.checked_mul(l.len()));
             if total.is_none_or(|t| t > MAX_TASKS) {
-                return Err(SweepError::invalid("axes", format!("the product of the axes is more than {MAX_TASKS} tasks")));
+                return Err(SweepError::invalid(
+                    "axes",
+                    format!("the product of the axes is more than {MAX_TASKS} tasks"),
+                ));
             }
             let mut combos: Vec<Vec<toml::Value>> = vec![vec![]];
             for (_, l) in &lists {
-                combos = combos.into_iter().flat_map(|c| l.iter().map(move |v| [c.clone(), vec![v.clone()]].concat())).collect();
+                combos = combos
+                    .into_iter()
+                    .flat_map(|c| l.iter().map(move |v| [c.clone(), vec![v.clone()]].concat()))
+                    .collect();
             }
             combos
         }
     };
     if combos.len() > MAX_TASKS {
-        return Err(SweepError::invalid("axes", format!("{} tasks, more than {MAX_TASKS}", combos.len())));
+        return Err(SweepError::invalid(
+            "axes",
+            format!("{} tasks, more than {MAX_TASKS}", combos.len()),
+        ));
     }
     let mut tasks = vec![];
     let mut scenes = vec![];
@@ -282,20 +352,41 @@ pub fn expand(name: &str, text: &str, base: Option<&Path>) -> Result<(Manifest, 
         for ((k, _), v) in lists.iter().zip(&values) {
             if k == SCENE_AXIS {
                 let toml::Value::String(s) = v else {
-                    return Err(SweepError::invalid("axes.scene", format!("values must be scene names or paths (strings), got {v}")));
+                    return Err(SweepError::invalid(
+                        "axes.scene",
+                        format!("values must be scene names or paths (strings), got {v}"),
+                    ));
                 };
                 scene = s.clone();
             } else {
                 set.push(set_value(k, v, base));
             }
-            overrides.insert(k.clone(), serde_json::to_value(v).unwrap_or(serde_json::Value::Null));
+            overrides.insert(
+                k.clone(),
+                serde_json::to_value(v).unwrap_or(serde_json::Value::Null),
+            );
         }
         let scene = scene_ref(&scene, base);
-        let label = values.iter().zip(&lists).map(|(v, (k, _))| format!("{k}={v}")).collect::<Vec<_>>().join(", ");
+        let label = values
+            .iter()
+            .zip(&lists)
+            .map(|(v, (k, _))| format!("{k}={v}"))
+            .collect::<Vec<_>>()
+            .join(", ");
         if let Some(first) = seen.insert(label.clone(), id) {
-            return Err(SweepError::invalid("axes", format!("tasks {first} and {id} are the same run ({label}): remove the repeated value")));
+            return Err(SweepError::invalid(
+                "axes",
+                format!(
+                    "tasks {first} and {id} are the same run ({label}): remove the repeated value"
+                ),
+            ));
         }
-        let resolved = crate::scene::load_scene(&scene, &set).map_err(|source| SweepError::Scene { task: id, overrides: label.clone(), source })?;
+        let resolved =
+            crate::scene::load_scene(&scene, &set).map_err(|source| SweepError::Scene {
+                task: id,
+                overrides: label.clone(),
+                source,
+            })?;
         let dir = format!("tasks/{id:04}");
         scenes.push(resolved.to_toml());
         tasks.push(Task {
@@ -309,7 +400,14 @@ pub fn expand(name: &str, text: &str, base: Option<&Path>) -> Result<(Manifest, 
             log: format!("{dir}/log.txt"),
         });
     }
-    let manifest = Manifest { name: name.to_string(), description: file.description, mode: file.mode, axes: lists.into_iter().map(|(k, _)| k).collect(), max_steps: file.max_steps, tasks };
+    let manifest = Manifest {
+        name: name.to_string(),
+        description: file.description,
+        mode: file.mode,
+        axes: lists.into_iter().map(|(k, _)| k).collect(),
+        max_steps: file.max_steps,
+        tasks,
+    };
     Ok((manifest, scenes))
 }
 
@@ -324,15 +422,27 @@ pub fn plan(name_or_path: &str, dir: &Path) -> Result<Manifest, SweepError> {
         if old == manifest {
             return Ok(old);
         }
-        return Err(SweepError::invalid("--out", format!("{} holds another sweep ({}, {} tasks): plan into a new folder, or delete it first", dir.display(), old.name, old.tasks.len())));
+        return Err(SweepError::invalid(
+            "--out",
+            format!(
+                "{} holds another sweep ({}, {} tasks): plan into a new folder, or delete it first",
+                dir.display(),
+                old.name,
+                old.tasks.len()
+            ),
+        ));
     }
     for (t, scene) in manifest.tasks.iter().zip(&scenes) {
         let p = dir.join(&t.scene_file);
-        std::fs::create_dir_all(p.parent().unwrap_or(dir)).map_err(SweepError::io("create", dir))?;
+        std::fs::create_dir_all(p.parent().unwrap_or(dir))
+            .map_err(SweepError::io("create", dir))?;
         std::fs::write(&p, scene).map_err(SweepError::io("write", &p))?;
     }
     std::fs::write(dir.join("sweep.toml"), &text).map_err(SweepError::io("write", dir))?;
-    write_atomic(&path, &serde_json::to_string_pretty(&manifest).unwrap_or_default())?;
+    write_atomic(
+        &path,
+        &serde_json::to_string_pretty(&manifest).unwrap_or_default(),
+    )?;
     Ok(manifest)
 }
 
@@ -340,10 +450,22 @@ pub fn plan(name_or_path: &str, dir: &Path) -> Result<Manifest, SweepError> {
 pub fn read_manifest(dir: &Path) -> Result<Manifest, SweepError> {
     let path = dir.join(MANIFEST);
     let text = std::fs::read_to_string(&path).map_err(|e| match e.kind() {
-        std::io::ErrorKind::NotFound => SweepError::invalid("DIR", format!("{} has no {MANIFEST}: plan it first with `poresph sweep plan SWEEP.toml --out {}`", dir.display(), dir.display())),
-        _ => SweepError::Io { action: "read", path: path.display().to_string(), source: e },
+        std::io::ErrorKind::NotFound => SweepError::invalid(
+            "DIR",
+            format!(
+                "{} has no {MANIFEST}: plan it first with `poresph sweep plan SWEEP.toml --out {}`",
+                dir.display(),
+                dir.display()
+            ),
+        ),
+        _ => SweepError::Io {
+            action: "read",
+            path: path.display().to_string(),
+            source: e,
+        },
     })?;
-    serde_json::from_str(&text).map_err(|e| SweepError::invalid(MANIFEST, format!("{}: {e}", path.display())))
+    serde_json::from_str(&text)
+        .map_err(|e| SweepError::invalid(MANIFEST, format!("{}: {e}", path.display())))
 }
 
 /// A task's outcome, if it has one.
@@ -361,5 +483,9 @@ pub fn write_atomic(path: &Path, text: &str) -> Result<(), SweepError> {
 
 /// The tasks that are not done (no `ok` outcome with a complete recording).
 pub fn pending(dir: &Path, m: &Manifest) -> Vec<usize> {
-    m.tasks.iter().filter(|t| !task::is_done(dir, t)).map(|t| t.id).collect()
+    m.tasks
+        .iter()
+        .filter(|t| !task::is_done(dir, t))
+        .map(|t| t.id)
+        .collect()
 }

@@ -24,7 +24,11 @@ pub fn id_ranges(ids: &[usize]) -> String {
         while j + 1 < ids.len() && ids[j + 1] == ids[j] + 1 {
             j += 1;
         }
-        out.push(if j > i { format!("{}-{}", ids[i], ids[j]) } else { ids[i].to_string() });
+        out.push(if j > i {
+            format!("{}-{}", ids[i], ids[j])
+        } else {
+            ids[i].to_string()
+        });
         i = j + 1;
     }
     out.join(",")
@@ -34,7 +38,11 @@ pub fn id_ranges(ids: &[usize]) -> String {
 pub fn script(dir: &Path, name: &str, ids: &[usize], exe: &Path, o: &ArrayOptions) -> String {
     let q = |p: &Path| shell_quote(&p.display().to_string());
     let mut s = String::from("#!/bin/bash\n");
-    s += &format!("# poresph sweep '{name}': {} tasks not done of the plan in {}\n", ids.len(), dir.display());
+    s += &format!(
+        "# poresph sweep '{name}': {} tasks not done of the plan in {}\n",
+        ids.len(),
+        dir.display()
+    );
     s += &format!("#SBATCH --job-name=poresph-{name}\n");
     let limit = o.max_running.map(|m| format!("%{m}")).unwrap_or_default();
     s += &format!("#SBATCH --array={}{limit}\n", id_ranges(ids));
@@ -54,7 +62,9 @@ pub fn script(dir: &Path, name: &str, ids: &[usize], exe: &Path, o: &ArrayOption
 }
 
 fn shell_quote(s: &str) -> String {
-    if s.chars().all(|c| c.is_ascii_alphanumeric() || "/._-+=:,".contains(c)) {
+    if s.chars()
+        .all(|c| c.is_ascii_alphanumeric() || "/._-+=:,".contains(c))
+    {
         s.to_string()
     } else {
         format!("'{}'", s.replace('\'', "'\\''"))

@@ -2,7 +2,9 @@
 //! done task is skipped; a flow run cut short resumes from its recording (`run --resume`); any
 //! other cut run starts again. The outcome file says how it ended.
 
-use super::{read_manifest, read_outcome, write_atomic, Manifest, Outcome, Status, SweepError, Task};
+use super::{
+    read_manifest, read_outcome, write_atomic, Manifest, Outcome, Status, SweepError, Task,
+};
 use crate::data::EventKind;
 use crate::record::Recording;
 use crate::run::session::{execute, resume_point, second_load_path, Progress, SessionError, Start};
@@ -31,7 +33,8 @@ impl Progress for LogLines {
 
 /// A task is done when its outcome says ok and its recording is complete.
 pub fn is_done(dir: &Path, t: &Task) -> bool {
-    read_outcome(dir, t).is_some_and(|o| o.status == Status::Ok) && Recording::open(&dir.join(&t.recording)).is_ok_and(|r| r.complete)
+    read_outcome(dir, t).is_some_and(|o| o.status == Status::Ok)
+        && Recording::open(&dir.join(&t.recording)).is_ok_and(|r| r.complete)
 }
 
 /// What a task run did.
@@ -45,13 +48,30 @@ pub enum Ran {
 }
 
 fn host() -> String {
-    std::fs::read_to_string("/proc/sys/kernel/hostname").map(|h| h.trim().to_string()).unwrap_or_default()
+    std::fs::read_to_string("/proc/sys/kernel/hostname")
+        .map(|h| h.trim().to_string())
+        .unwrap_or_default()
 }
 
 /// Writes a task's outcome.
-pub fn write_outcome(dir: &Path, t: &Task, status: Status, message: String, wall_seconds: f64) -> Result<Outcome, SweepError> {
-    let o = Outcome { status, message, wall_seconds, host: host(), at: chrono::Utc::now().to_rfc3339_opts(chrono::SecondsFormat::Secs, true) };
-    write_atomic(&dir.join(&t.outcome), &serde_json::to_string_pretty(&o).unwrap_or_default())?;
+pub fn write_outcome(
+    dir: &Path,
+    t: &Task,
+    status: Status,
+    message: String,
+    wall_seconds: f64,
+) -> Result<Outcome, SweepError> {
+    let o = Outcome {
+        status,
+        message,
+        wall_seconds,
+        host: host(),
+        at: chrono::Utc::now().to_rfc3339_opts(chrono::SecondsFormat::Secs, true),
+    };
+    write_atomic(
+        &dir.join(&t.outcome),
+        &serde_json::to_string_pretty(&o).unwrap_or_default(),
+    )?;
     Ok(o)
 }
 
@@ -74,7 +94,18 @@ fn resumable(dir: &Path, t: &Task, physics: Physics, tensor: bool) -> Option<Pat
 /// Runs task `id` of the sweep planned in `dir` (skipping it when done).
 pub fn run_task(dir: &Path, id: usize) -> Result<Ran, SweepError> {
     let m: Manifest = read_manifest(dir)?;
-    let t = m.tasks.get(id).ok_or_else(|| SweepError::Invalid { field: "ID".into(), message: format!("task {id} is not in {} (tasks 0 to {})", dir.display(), m.tasks.len().saturating_sub(1)) })?.clone();
+    let t = m
+        .tasks
+        .get(id)
+        .ok_or_else(|| SweepError::Invalid {
+            field: "ID".into(),
+            message: format!(
+                "task {id} is not in {} (tasks 0 to {})",
+                dir.display(),
+                m.tasks.len().saturating_sub(1)
+            ),
+        })?
+        .clone();
     if is_done(dir, &t) {
         return Ok(Ran::Skipped);
     }
@@ -87,19 +118,50 @@ pub fn run_task(dir: &Path, id: usize) -> Result<Ran, SweepError> {
     let rec = dir.join(&t.recording);
     if finished(&rec) {
         // the run ended and only its outcome was lost (a kill in between)
-        return Ok(Ran::Ran(write_outcome(dir, &t, Status::Ok, String::new(), 0.0)?));
+        return Ok(Ran::Ran(write_outcome(
+            dir,
+            &t,
+            Status::Ok,
+            String::new(),
+            0.0,
+        )?));
     }
     let scene_path = dir.join(&t.scene_file);
-    let text = std::fs::read_to_string(&scene_path).map_err(|source| SweepError::Io { action: "read", path: scene_path.display().to_string(), source })?;
+    let text = std::fs::read_to_string(&scene_path).map_err(|source| SweepError::Io {
+        action: "read",
+        path: scene_path.display().to_string(),
+        source,
+    })?;
     let scene = match crate::scene::parse_scene(&text, &[]) {
         Ok(s) => s,
-        Err(e) => return Ok(Ran::Ran(write_outcome(dir, &t, Status::BadInput, e.to_string(), 0.0)?)),
+        Err(e) => {
+            return Ok(Ran::Ran(write_outcome(
+                dir,
+                &t,
+                Status::BadInput,
+                e.to_string(),
+                0.0,
+            )?))
+        }
     };
-    write_outcome(dir, &t, Status::Running, format!("started (pid {})", std::process::id()), 0.0)?;
+    write_outcome(
+        dir,
+        &t,
+        Status::Running,
+        format!("started (pid {})", std::process::id()),
+        0.0,
+    )?;
     let from = resumable(dir, &t, scene.physics, scene.tensor);
-    let start = match from.as_deref().map(|p| Recording::open(p).map_err(SessionError::from).and_then(|r| resume_point(&r))) {
+    let start = match from.as_deref().map(|p| {
+        Recording::open(p)
+            .map_err(SessionError::from)
+            .and_then(|r| resume_point(&r))
+    }) {
         Some(Ok(start)) => {
-            eprintln!("task {id}: resuming from {}", from.as_deref().unwrap_or(&rec).display());
+            eprintln!(
+                "task {id}: resuming from {}",
+                from.as_deref().unwrap_or(&rec).display()
+            );
             start
         }
         other => {
@@ -128,11 +190,15 @@ pub fn run_task(dir: &Path, id: usize) -> Result<Ran, SweepError> {
 /// A recording (and its second load, for a tensor) that was closed after its run finished.
 fn finished(rec: &Path) -> bool {
     let done = |r: &Recording| r.complete && r.events.iter().any(|e| e.kind == EventKind::Finished);
-    let Ok(first) = Recording::open(rec) else { return false };
+    let Ok(first) = Recording::open(rec) else {
+        return false;
+    };
     if !done(&first) {
         return false;
     }
-    let tensor = first.scene().is_ok_and(|s| s.tensor && s.second_load().is_ok());
+    let tensor = first
+        .scene()
+        .is_ok_and(|s| s.tensor && s.second_load().is_ok());
     !tensor || Recording::open(&second_load_path(rec)).is_ok_and(|r| done(&r))
 }
 
@@ -142,7 +208,16 @@ struct TaskLock(#[allow(dead_code)] std::fs::File);
 impl TaskLock {
     /// The lock, or None when another process holds it.
     fn take(path: &Path) -> Result<Option<TaskLock>, SweepError> {
-        let f = std::fs::OpenOptions::new().create(true).truncate(false).write(true).open(path).map_err(|source| SweepError::Io { action: "open", path: path.display().to_string(), source })?;
+        let f = std::fs::OpenOptions::new()
+            .create(true)
+            .truncate(false)
+            .write(true)
+            .open(path)
+            .map_err(|source| SweepError::Io {
+                action: "open",
+                path: path.display().to_string(),
+                source,
+            })?;
         #[cfg(unix)]
         {
             use std::os::unix::io::AsRawFd;
@@ -158,7 +233,9 @@ impl TaskLock {
 /// The outcome a failed run gets.
 pub fn classify(e: &SessionError) -> Status {
     match e {
-        SessionError::Scene(_) | SessionError::Record(_) | SessionError::Resume(_) => Status::BadInput,
+        SessionError::Scene(_) | SessionError::Record(_) | SessionError::Resume(_) => {
+            Status::BadInput
+        }
         SessionError::Run(crate::RunError::Interrupted { .. }) => Status::Killed,
         SessionError::Run(crate::RunError::RecordingFailed { .. }) => Status::Failed,
         SessionError::Run(_) => Status::Unstable,
