@@ -81,12 +81,20 @@ pub fn flow(
     scene: &FlowSetup,
     particles: (usize, usize),
     profile_error: Option<f64>,
+    steady_at: Option<f64>,
 ) -> Option<RunSummary> {
     let e = scene.drive_direction();
-    let steady_time = scene.steady_tol.and_then(|tol| {
-        (1..=diag.len())
-            .find(|&n| is_steady(&diag[..n], e, scene.steady_window, tol))
-            .map(|n| diag[n - 1].time)
+    // the run's own word (its `steady` event: the steady solve has one record, the explicit
+    // run declares it by this same test), else the test over the records
+    let within = |t: f64| {
+        diag.first().is_some_and(|f| t >= f.time) && diag.last().is_some_and(|l| t <= l.time)
+    };
+    let steady_time = steady_at.filter(|&t| within(t)).or_else(|| {
+        scene.steady_tol.and_then(|tol| {
+            (1..=diag.len())
+                .find(|&n| is_steady(&diag[..n], e, scene.steady_window, tol))
+                .map(|n| diag[n - 1].time)
+        })
     });
     let mut s = flow_summary(
         scene,
@@ -98,6 +106,14 @@ pub fn flow(
     (s.steps, s.time) = (diag.last()?.step, diag.last()?.time);
     add_plume_results(&mut s, diag, scene);
     Some(s)
+}
+
+/// When the run declared its flow steady: the time of its recorded `steady` event.
+pub fn steady_event(events: &[crate::data::EventMsg]) -> Option<f64> {
+    events
+        .iter()
+        .find(|e| e.kind == crate::data::EventKind::Steady)
+        .map(|e| e.time)
 }
 
 /// The diagnostics record the flow results belong to: the one at which steady state was
@@ -192,6 +208,8 @@ pub fn flow_summary(
         d_l: None,
         d_t: None,
         seepage_velocity: None,
+        tortuosity: None,
+        effective_porosity: None,
         plume_m0: None,
         plume_scales: None,
         dispersion_tensor: None,
@@ -654,38 +672,183 @@ pub fn cell_problem_frame(m: &crate::data::CellProblemMsg) -> PolarsResult<DataF
     )
 }
 
-/// D_L and D_T of a recorded cell problem along its mean velocity, and the pore variance of
-/// b along it: what `analyze cell` prints.
+/// Grid Peclet number max |u| dx / d0 above which a cell problem's coefficients are
+/// resolution-limited (the section 5.7 cell at 30 and 54 across agree within 1% up to 24 and
+/// 5% at 56, docs/numerics.md) and above which the central scheme is not to be trusted (at 130
+/// they differ by 50%; at 300 D_L comes out negative).
+pub const GRID_PECLET_LIMITED: f64 = 20.0;
+pub const GRID_PECLET_UNRELIABLE: f64 = 100.0;
+
+/// A cell problem whose concentration boundary layers are thinner than the particle spacing.
+pub fn grid_peclet_warning(grid_peclet: f64) -> Option<String> {
+    if grid_peclet > GRID_PECLET_UNRELIABLE {
+        Some(format!("UNRELIABLE: grid Peclet number max |u| dx / d0 = {grid_peclet:.1} > {GRID_PECLET_UNRELIABLE}: the concentration boundary layers are far thinner than the particle spacing and the dispersion coefficients can be wrong by tens of percent or of the wrong sign; raise resolution.across (or d0), or use numerics.cell_advection = \"positive\" for a bounded but over-diffusive value"))
+    } else if grid_peclet > GRID_PECLET_LIMITED {
+        Some(format!("grid Peclet number max |u| dx / d0 = {grid_peclet:.1} > {GRID_PECLET_LIMITED}: the concentration boundary layers are a few particle spacings thin and the dispersion coefficients are resolution-limited (several percent); check with a second resolution.across"))
+    } else {
+        None
+    }
+}
+
+/// A run's summary with its cell problem: under `cell_problem`, and for a cell-problem run
+/// (`cell_only`) as the run's D_L, D_T and tensor too; for a plume, a note comparing the
+/// plume's D_L with the long-time value; warnings on the grid Peclet number and on a
+/// coefficient that is not physical. `run` and the replay of a recording both call this.
+pub fn add_cell_problem(
+    s: &mut RunSummary,
+    c: crate::data::CellDispersion,
+    cell_only: bool,
+    channel: bool,
+) {
+    if cell_only {
+        s.d_l = Some(c.d_l);
+        s.d_t = Some(c.d_t);
+        s.dispersion_tensor = Some(c.dispersion_tensor);
+        if channel {
+            s.notes.push("a channel: D_T is the coefficient along the plates normal to the flow, d0 (Taylor-Aris; nothing varies along it); across the gap the plates bound the spread, and the tensor's yy, 0, says so".into());
+        }
+    } else if let Some(d_l) = s.d_l {
+        s.notes.push(format!(
+            "the plume's D_L over its last half is {:+.2}% from the cell problem's long-time value {:.4e} m^2/s ({:.4} d0); `analyze dispersion` shows the running coefficient's approach",
+            100.0 * (d_l / c.d_l - 1.0),
+            c.d_l,
+            c.d_l_over_d0
+        ));
+    }
+    if let Some(w) = grid_peclet_warning(c.grid_peclet) {
+        s.notes.push(w);
+    }
+    if c.d_l <= 0.0 || c.d_t <= 0.0 {
+        s.notes.push(format!("not physical: the cell problem gives D_L = {:.4e}, D_T = {:.4e} m^2/s (a long-time coefficient is positive); the discretisation failed at this grid Peclet number ({:.1})", c.d_l, c.d_t, c.grid_peclet));
+    }
+    s.cell_problem = Some(c);
+}
+
+/// A tracer run's summary with its tracers' results over the whole tracer phase: the
+/// tortuosity (eq 5.16), the seepage velocity (eq 5.4) and the effective porosity (eq 5.17).
+/// `run` (from the recording it just wrote) and the replay both call this.
+pub fn add_tracer_results(
+    s: &mut RunSummary,
+    tracers: &[TracerRecord],
+    diagnostics: &[Diagnostics],
+    e: [f64; 2],
+) -> PolarsResult<()> {
+    if tracers.is_empty() {
+        return Ok(());
+    }
+    let mom = moments_frame(tracers)?;
+    if let Some(t) = tortuosity(&mom)? {
+        s.tortuosity = Some(t.tortuosity);
+    }
+    if let Some(sp) = seepage(&mom, &diagnostics_frame(diagnostics)?, e)? {
+        s.seepage_velocity = Some(sp.seepage_velocity);
+        s.effective_porosity = Some(sp.effective_porosity);
+    }
+    Ok(())
+}
+
+/// A recorded cell problem: its long-time dispersion (D_L, D_T by the one rule of
+/// `CellDispersion::new`), and the pore variance of b: what `analyze cell` prints.
 #[derive(Debug, Clone, Serialize)]
 pub struct CellSummary {
-    pub d0: f64,
-    pub dispersion_tensor: crate::data::DStar,
-    #[serde(rename = "D_L")]
-    pub d_l: f64,
-    #[serde(rename = "D_T")]
-    pub d_t: f64,
-    pub mean_velocity: [f64; 2],
-    pub grid_peclet: f64,
+    #[serde(flatten)]
+    pub dispersion: crate::data::CellDispersion,
     pub carriers: usize,
     /// rms of b_x and b_y over the pore (volume-weighted), m
     pub b_rms: [f64; 2],
 }
 
-pub fn cell_summary(m: &crate::data::CellProblemMsg) -> CellSummary {
-    let e = crate::data::drive_direction(m.mean_velocity);
-    let (d_l, d_t) = m.dispersion_tensor.along_and_across(e);
+/// The long-time dispersion of a recorded cell problem. `peclet_length` and `channel` come
+/// from the recording's scene (`FlowSetup`); the solve time is not recorded (NaN).
+pub fn cell_dispersion(
+    m: &crate::data::CellProblemMsg,
+    peclet_length: f64,
+    channel: bool,
+) -> crate::data::CellDispersion {
+    crate::data::CellDispersion::new(
+        m.dispersion_tensor,
+        m.d0,
+        m.mean_velocity,
+        peclet_length,
+        m.lx,
+        channel,
+        m.grid_peclet,
+        m.advection,
+        m.solvability,
+        f64::NAN,
+    )
+}
+
+pub fn cell_summary(
+    m: &crate::data::CellProblemMsg,
+    peclet_length: f64,
+    channel: bool,
+) -> CellSummary {
     let vol: f64 = m.volume.iter().sum();
     let rms =
         |b: &[f64]| (b.iter().zip(&m.volume).map(|(b, v)| v * b * b).sum::<f64>() / vol).sqrt();
     CellSummary {
-        d0: m.d0,
-        dispersion_tensor: m.dispersion_tensor,
-        d_l,
-        d_t,
-        mean_velocity: m.mean_velocity,
-        grid_peclet: m.grid_peclet,
+        dispersion: cell_dispersion(m, peclet_length, channel),
         carriers: m.x.len(),
         b_rms: [rms(&m.b_x), rms(&m.b_y)],
+    }
+}
+
+/// What a diffusion run's /transport records say beyond d*: the comparisons with the exact
+/// source (eqs 4.22, 4.24: the records that carry a profile error), the largest of them, D
+/// from the growth of the plume's M2 over the second half of the records (eq 5.6), and the
+/// change of the total solute from the first record to the last. The run computes its
+/// summary from the records it keeps with this, and the replay of a recording from the
+/// records it holds: one function, one answer.
+#[derive(Debug, Clone)]
+pub struct DiffusionRecords {
+    pub profile_checks: Vec<crate::data::ProfileCheck>,
+    pub max_profile_error: Option<f64>,
+    pub moments: Option<crate::data::MomentsFit>,
+    pub m0_change: f64,
+}
+
+pub fn diffusion_records(
+    history: &[crate::data::DiffusionDiagnostics],
+    d0: f64,
+) -> DiffusionRecords {
+    let profile_checks: Vec<crate::data::ProfileCheck> = history
+        .iter()
+        .filter_map(|d| {
+            d.profile_error.map(|e| crate::data::ProfileCheck {
+                time: d.time,
+                error: e,
+            })
+        })
+        .collect();
+    let moments = (|| {
+        let end = history.last()?.time;
+        let rows: Vec<_> = history
+            .iter()
+            .filter(|d| d.time >= 0.5 * end)
+            .filter_map(|d| d.moments.map(|m| (d.time, m)))
+            .collect();
+        let t: Vec<f64> = rows.iter().map(|r| r.0).collect();
+        let fit = |k: usize| d_from_m2(&t, &rows.iter().map(|r| r.1.m2[k]).collect::<Vec<_>>());
+        let (dx, r) = fit(0)?;
+        let (dy, _) = fit(1)?;
+        Some(crate::data::MomentsFit {
+            d: [dx, dy],
+            d_star: [dx / d0, dy / d0],
+            r,
+            from: t[0],
+            to: *t.last()?,
+        })
+    })();
+    let m0_change = match (history.first(), history.last()) {
+        (Some(a), Some(b)) if a.m0 != 0.0 => (b.m0 - a.m0) / a.m0,
+        _ => 0.0,
+    };
+    DiffusionRecords {
+        max_profile_error: profile_checks.iter().map(|c| c.error).reduce(f64::max),
+        profile_checks,
+        moments,
+        m0_change,
     }
 }
 

@@ -51,7 +51,7 @@ pub fn vtk(
     out: &Path,
 ) -> Result<VtkExport, ExportError> {
     // the unit cell, which the concentration snapshots do not carry, from the recorded scene
-    let scene = crate::record::Recording::open(recording)?
+    let scene = crate::record::Recording::open_metadata(recording)?
         .scene()
         .map_err(|e| RecordError::NotARecording {
             path: recording.display().to_string(),

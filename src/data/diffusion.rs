@@ -90,6 +90,14 @@ impl DStar {
     }
 }
 
+/// The formation factor F = 1 / (n d*) along each principal direction of d* (impermeable
+/// solids), `porosity` the resolved scene's (for a picture, its connected pore fraction): the
+/// one place it is computed, for `run`, `sweep collect`, `verify` and the text report.
+pub fn formation_factor(d_star: &DStar, porosity: f64) -> [f64; 2] {
+    let [d1, d2] = d_star.principal().0;
+    [1.0 / (porosity * d1), 1.0 / (porosity * d2)]
+}
+
 /// One comparison with the exact solution (eqs 4.22, 4.24).
 #[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct ProfileCheck {

@@ -11,7 +11,9 @@ pub use diagnostics::{
     concentration_moments, f64_or_nan, f64s_or_nan, is_edge_cell, tracer_moments,
     ConcentrationMoments, Diagnostics, Plume, TracerMoments, TracerRecord,
 };
-pub use diffusion::{DStar, DiffusionDiagnostics, MomentsFit, PlumeMoments, ProfileCheck};
+pub use diffusion::{
+    formation_factor, DStar, DiffusionDiagnostics, MomentsFit, PlumeMoments, ProfileCheck,
+};
 pub use messages::{
     CellProblemMsg, ConcentrationMsg, EventKind, EventMsg, ParticleKind, ParticlesMsg, ResumeState,
     TracersMsg,

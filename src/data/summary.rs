@@ -57,9 +57,16 @@ pub struct RunSummary {
     pub d_l: Option<f64>,
     #[serde(rename = "D_T", skip_serializing_if = "Option::is_none")]
     pub d_t: Option<f64>,
-    /// Dispersion runs: v_s from dM1/dt (eq 5.4) over the same window, m/s.
+    /// Dispersion runs: v_s from dM1/dt (eq 5.4) over the same window; tracer runs: over the
+    /// tracer phase, m/s.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub seepage_velocity: Option<crate::data::Directional>,
+    /// Tracer runs (recorded): the tortuosity of eq 5.16 at the end of the tracer phase.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tortuosity: Option<f64>,
+    /// Tracer runs (recorded): n_eff = v / v_s (eq 5.17).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub effective_porosity: Option<f64>,
     /// Dispersion runs: M0 at the end (eq 5.7; 1 when solute is conserved).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub plume_m0: Option<f64>,
@@ -269,6 +276,51 @@ pub struct CellDispersion {
     pub solvability: f64,
     /// Seconds to assemble and solve (both directions).
     pub solve_seconds: f64,
+}
+
+impl CellDispersion {
+    /// The one place D_L and D_T come from a long-time dispersion tensor: along and across
+    /// the mean pore velocity, except between plates, where D_T is the coefficient along the
+    /// plates normal to the flow, d0 (Taylor-Aris: nothing varies along it; the tensor's yy
+    /// is the bounded spread across the gap). `peclet_length` is the inclusion radius (a
+    /// channel's plate spacing), `lx` the cell length along x. Every command that reports a
+    /// cell problem (`run`, `analyze cell`, `sweep collect`, `verify`) calls this.
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        tensor: super::DStar,
+        d0: f64,
+        mean_velocity: [f64; 2],
+        peclet_length: f64,
+        lx: f64,
+        channel: bool,
+        grid_peclet: f64,
+        advection: AdvectionScheme,
+        solvability: f64,
+        solve_seconds: f64,
+    ) -> Self {
+        let e = super::drive_direction(mean_velocity);
+        let (d_l, mut d_t) = tensor.along_and_across(e);
+        if channel {
+            d_t = d0;
+        }
+        let v = mean_velocity[0].hypot(mean_velocity[1]);
+        CellDispersion {
+            d0,
+            dispersion_tensor: tensor,
+            d_l,
+            d_t,
+            d_l_over_d0: d_l / d0,
+            d_t_over_d0: d_t / d0,
+            mean_velocity,
+            peclet: v * peclet_length / d0,
+            peclet_length,
+            peclet_cell: v * if channel { peclet_length } else { lx } / d0,
+            grid_peclet,
+            advection,
+            solvability,
+            solve_seconds,
+        }
+    }
 }
 
 /// How a steady diffusivity problem is solved.

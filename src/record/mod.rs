@@ -62,6 +62,10 @@ pub enum RecordError {
         topic: String,
         message: String,
     },
+    /// A visitor ended the stream early on purpose (never returned by a public function).
+    #[error("the stream was stopped by its reader")]
+    #[doc(hidden)]
+    Stopped,
 }
 
 /// Simulated seconds to MCAP log time (nanoseconds).

@@ -39,8 +39,19 @@ pub struct Recording {
 }
 
 impl Recording {
-    // About 80 lines: one streaming pass over the file with one arm per record kind.
+    /// The whole recording: metadata, diagnostics, events and the last snapshots.
     pub fn open(path: &std::path::Path) -> Result<Self, RecordError> {
+        Self::read(path, false)
+    }
+
+    /// The recording's metadata alone (its scene, the picture of its medium): the stream
+    /// stops at the first message, which the writer puts after both metadata records.
+    pub fn open_metadata(path: &std::path::Path) -> Result<Self, RecordError> {
+        Self::read(path, true)
+    }
+
+    // About 80 lines: one streaming pass over the file with one arm per record kind.
+    fn read(path: &std::path::Path, metadata_only: bool) -> Result<Self, RecordError> {
         let p = path.display().to_string();
         let mut rec = Recording {
             path: p.clone(),
@@ -111,6 +122,7 @@ impl Recording {
                     }
                 }
                 Item::Metadata(_) => {}
+                Item::Message { .. } if metadata_only => return Err(RecordError::Stopped),
                 Item::Message {
                     channel_id,
                     log_time,
@@ -175,7 +187,11 @@ impl Recording {
                 }
             }
             Ok(())
-        })?;
+        });
+        let end = match end {
+            Err(RecordError::Stopped) => stream::End { complete: false },
+            other => other?,
+        };
         if rec.metadata.is_empty() {
             return Err(RecordError::NotARecording {
                 path: p,

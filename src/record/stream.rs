@@ -128,3 +128,42 @@ pub fn for_each(
     }
     Ok(End { complete })
 }
+
+/// Whether the file at `path` ends as a closed MCAP file does: a footer record (opcode 0x02,
+/// length 20) followed by the magic. It reads the last 37 bytes only, where `for_each` reads
+/// the whole file (a sweep asks this of every task at each `run`, `slurm` and `plan`).
+pub fn ends_closed(path: &Path) -> bool {
+    use std::io::{Seek, SeekFrom};
+    const FOOTER: usize = 1 + 8 + 20;
+    let tail = || -> std::io::Result<[u8; FOOTER + 8]> {
+        let mut f = std::fs::File::open(path)?;
+        f.seek(SeekFrom::End(-((FOOTER + 8) as i64)))?;
+        let mut buf = [0u8; FOOTER + 8];
+        f.read_exact(&mut buf)?;
+        Ok(buf)
+    };
+    tail().is_ok_and(|b| {
+        b[0] == 0x02 && b[1..9] == 20u64.to_le_bytes() && b[FOOTER..] == *mcap::MAGIC
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_closed_recording_ends_closed_and_a_cut_one_does_not() {
+        let sample =
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("recordings/sample-diffusivity-square.mcap");
+        assert!(ends_closed(&sample));
+        assert!(for_each(&sample, |_| Ok(())).unwrap().complete);
+        let bytes = std::fs::read(&sample).unwrap();
+        let cut = std::env::temp_dir().join(format!("poresph-cut-{}.mcap", std::process::id()));
+        for keep in [bytes.len() - 1, bytes.len() - 8, bytes.len() / 2, 10] {
+            std::fs::write(&cut, &bytes[..keep]).unwrap();
+            assert!(!ends_closed(&cut), "cut to {keep} bytes");
+        }
+        let _ = std::fs::remove_file(&cut);
+        assert!(!ends_closed(Path::new("/nonexistent/poresph.mcap")));
+    }
+}

@@ -3,8 +3,7 @@
 
 use super::engine::{drive, Observer, Schedule, Solver};
 use crate::data::{
-    DiffusionDiagnostics, DiffusionSummary, EventKind, MomentsFit, ProfileCheck, SolveMethod,
-    TransportProblem,
+    DiffusionDiagnostics, DiffusionSummary, EventKind, SolveMethod, TransportProblem,
 };
 use crate::error::RunError;
 use crate::solver::DiffusionSim;
@@ -38,7 +37,6 @@ pub fn run_diffusion(
     obs: &mut dyn Observer<DiffusionSim>,
 ) -> Result<DiffusionSummary, RunError> {
     let start = std::time::Instant::now();
-    let m0_start = sim.m0();
     let tr = sim.transport.clone();
     let mut schedule = DiffusionSchedule {
         every: sim.scene.diagnostics_every as u64,
@@ -49,11 +47,10 @@ pub fn run_diffusion(
         history: vec![],
         converged: false,
         iterations: None,
-        checks: vec![],
     };
     drive(sim, &mut schedule, max_steps, obs)?;
     let d_star = (tr.problem == TransportProblem::Diffusivity).then(|| sim.d_star());
-    let moments_fit = fit_moments(sim, &schedule.history);
+    let records = crate::analysis::diffusion_records(&schedule.history, tr.d0);
     let p = &sim.particles;
     let represented: f64 = sim.volume[..p.n_fluid].iter().sum::<f64>() / sim.scene.cell_area();
     Ok(DiffusionSummary {
@@ -73,11 +70,9 @@ pub fn run_diffusion(
         beta: tr.beta,
         principal: d_star.map(|d| d.principal().0),
         theta_deg: d_star.map(|d| d.principal().1),
-        formation_factor: d_star.filter(|_| !tr.composite()).map(|d| {
-            let n = sim.scene.nominal_porosity;
-            let [d1, d2] = d.principal().0;
-            [1.0 / (n * d1), 1.0 / (n * d2)]
-        }),
+        formation_factor: d_star
+            .filter(|_| !tr.composite())
+            .map(|d| crate::data::formation_factor(&d, sim.scene.nominal_porosity)),
         d_star,
         d_star_estimator: d_star.map(|_| {
             if sim.d_star_is_flux() {
@@ -91,14 +86,10 @@ pub fn run_diffusion(
         d_star_flux: (tr.problem == TransportProblem::Diffusivity).then(|| sim.d_star_flux()),
         converged: schedule.converged,
         iterations: schedule.iterations,
-        m0_change: if m0_start != 0.0 {
-            (sim.m0() - m0_start) / m0_start
-        } else {
-            0.0
-        },
-        moments: moments_fit,
-        max_profile_error: schedule.checks.iter().map(|c| c.error).reduce(f64::max),
-        profile_checks: schedule.checks,
+        m0_change: records.m0_change,
+        moments: records.moments,
+        max_profile_error: records.max_profile_error,
+        profile_checks: records.profile_checks,
         porosity: crate::data::Porosity {
             nominal: sim.scene.nominal_porosity,
             represented,
@@ -121,7 +112,6 @@ struct DiffusionSchedule {
     history: Vec<DiffusionDiagnostics>,
     converged: bool,
     iterations: Option<Vec<usize>>,
-    checks: Vec<ProfileCheck>,
 }
 
 impl DiffusionSchedule {
@@ -184,12 +174,6 @@ impl Schedule<DiffusionSim> for DiffusionSchedule {
                 }
                 // at a comparison time (or stopped short of it): compare with the exact solution
                 let d = sim.diagnostics(true);
-                if let Some(e) = d.profile_error {
-                    self.checks.push(ProfileCheck {
-                        time: sim.time,
-                        error: e,
-                    });
-                }
                 obs.step(sim, Some(&d));
                 self.history.push(d);
                 self.next_compare += 1;
@@ -264,30 +248,8 @@ impl Schedule<DiffusionSim> for DiffusionSchedule {
         if self.history.len() < 2 || self.history.last().is_some_and(|d| d.step != sim.step) {
             let d = sim.diagnostics(false);
             obs.step(sim, Some(&d));
+            // the records kept are the records written: the summary is their function
+            self.history.push(d);
         }
     }
-}
-
-/// D from the growth of M2 over the second half of the records (eq 5.6).
-fn fit_moments(sim: &DiffusionSim, history: &[DiffusionDiagnostics]) -> Option<MomentsFit> {
-    let end = history.last()?.time;
-    let rows: Vec<_> = history
-        .iter()
-        .filter(|d| d.time >= 0.5 * end)
-        .filter_map(|d| d.moments.map(|m| (d.time, m)))
-        .collect();
-    let t: Vec<f64> = rows.iter().map(|r| r.0).collect();
-    let fit = |k: usize| {
-        crate::analysis::d_from_m2(&t, &rows.iter().map(|r| r.1.m2[k]).collect::<Vec<_>>())
-    };
-    let (dx, r) = fit(0)?;
-    let (dy, _) = fit(1)?;
-    let d0 = sim.transport.d0;
-    Some(MomentsFit {
-        d: [dx, dy],
-        d_star: [dx / d0, dy / d0],
-        r,
-        from: t[0],
-        to: *t.last()?,
-    })
 }

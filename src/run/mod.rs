@@ -65,23 +65,7 @@ pub fn medium_notes(s: &crate::Resolved) -> Vec<String> {
 /// A cell-problem run that ended before its flow was steady.
 pub const NO_CELL_PROBLEM: &str = "no cell problem was solved: the flow did not pass the steady-state test (time.steady_tol over time.steady_window) before the run ended; raise time.end or time.max_steps, or loosen time.steady_tol";
 
-/// Grid Peclet number max |u| dx / d0 above which a cell problem's coefficients are
-/// resolution-limited (the section 5.7 cell at 30 and 54 across agree within 1% up to 24 and
-/// 5% at 56, docs/numerics.md) and above which the central scheme is not to be trusted (at 130
-/// they differ by 50%; at 300 D_L comes out negative).
-pub const GRID_PECLET_LIMITED: f64 = 20.0;
-pub const GRID_PECLET_UNRELIABLE: f64 = 100.0;
-
-/// A cell problem whose concentration boundary layers are thinner than the particle spacing.
-pub fn grid_peclet_warning(grid_peclet: f64) -> Option<String> {
-    if grid_peclet > GRID_PECLET_UNRELIABLE {
-        Some(format!("UNRELIABLE: grid Peclet number max |u| dx / d0 = {grid_peclet:.1} > {GRID_PECLET_UNRELIABLE}: the concentration boundary layers are far thinner than the particle spacing and the dispersion coefficients can be wrong by tens of percent or of the wrong sign; raise resolution.across (or d0), or use numerics.cell_advection = \"positive\" for a bounded but over-diffusive value"))
-    } else if grid_peclet > GRID_PECLET_LIMITED {
-        Some(format!("grid Peclet number max |u| dx / d0 = {grid_peclet:.1} > {GRID_PECLET_LIMITED}: the concentration boundary layers are a few particle spacings thin and the dispersion coefficients are resolution-limited (several percent); check with a second resolution.across"))
-    } else {
-        None
-    }
-}
+pub use crate::analysis::{grid_peclet_warning, GRID_PECLET_LIMITED, GRID_PECLET_UNRELIABLE};
 
 /// What makes a finished flow run noisy rather than clean, from its last record: density
 /// variation above the lambda of eq 3.21 (pressure errors, section 3.2.1) and particle
@@ -149,28 +133,7 @@ pub fn summarise(sim: &Simulation, outcome: &RunOutcome) -> RunSummary {
             .transport
             .as_ref()
             .is_some_and(|t| t.problem == crate::data::TransportProblem::Cell);
-        if only {
-            s.d_l = Some(c.d_l);
-            s.d_t = Some(c.d_t);
-            s.dispersion_tensor = Some(c.dispersion_tensor);
-            if sim.scene.is_channel() {
-                s.notes.push("a channel: D_T is the coefficient along the plates normal to the flow, d0 (Taylor-Aris; nothing varies along it); across the gap the plates bound the spread, and the tensor's yy, 0, says so".into());
-            }
-        } else if let Some(d_l) = s.d_l {
-            s.notes.push(format!(
-                "the plume's D_L over its last half is {:+.2}% from the cell problem's long-time value {:.4e} m^2/s ({:.4} d0); `analyze dispersion` shows the running coefficient's approach",
-                100.0 * (d_l / c.d_l - 1.0),
-                c.d_l,
-                c.d_l_over_d0
-            ));
-        }
-        if let Some(w) = grid_peclet_warning(c.grid_peclet) {
-            s.notes.push(w);
-        }
-        if c.d_l <= 0.0 || c.d_t <= 0.0 {
-            s.notes.push(format!("not physical: the cell problem gives D_L = {:.4e}, D_T = {:.4e} m^2/s (a long-time coefficient is positive); the discretisation failed at this grid Peclet number ({:.1})", c.d_l, c.d_t, c.grid_peclet));
-        }
-        s.cell_problem = Some(c);
+        crate::analysis::add_cell_problem(&mut s, c, only, sim.scene.is_channel());
     }
     s.wall_seconds = outcome.wall_seconds;
     s
@@ -179,12 +142,10 @@ pub fn summarise(sim: &Simulation, outcome: &RunOutcome) -> RunSummary {
 /// The long-time dispersion of a run that solved its cell problem.
 pub fn cell_dispersion(sim: &Simulation) -> Option<crate::data::CellDispersion> {
     let out = sim.cell.as_deref()?;
-    let setup = sim.scene.flow_setup();
-    let l = setup.plume.map_or(sim.scene.lx, |p| p.peclet_length);
     Some(cell_dispersion_of(
         &out.solution,
         out.problem.mean_velocity,
-        l,
+        sim.scene.cell_peclet_length(),
         sim.scene.lx,
         sim.scene.is_channel(),
     ))
@@ -198,26 +159,16 @@ pub fn cell_dispersion_of(
     lx: f64,
     channel: bool,
 ) -> crate::data::CellDispersion {
-    let e = crate::data::drive_direction(mean_velocity);
-    let (d_l, mut d_t) = s.tensor.along_and_across(e);
-    if channel {
-        d_t = s.d0;
-    }
-    let v = mean_velocity[0].hypot(mean_velocity[1]);
-    crate::data::CellDispersion {
-        d0: s.d0,
-        dispersion_tensor: s.tensor,
-        d_l,
-        d_t,
-        d_l_over_d0: d_l / s.d0,
-        d_t_over_d0: d_t / s.d0,
+    crate::data::CellDispersion::new(
+        s.tensor,
+        s.d0,
         mean_velocity,
-        peclet: v * peclet_length / s.d0,
         peclet_length,
-        peclet_cell: v * if channel { peclet_length } else { lx } / s.d0,
-        grid_peclet: s.grid_peclet,
-        advection: s.scheme,
-        solvability: s.solvability,
-        solve_seconds: s.seconds,
-    }
+        lx,
+        channel,
+        s.grid_peclet,
+        s.scheme,
+        s.solvability,
+        s.seconds,
+    )
 }

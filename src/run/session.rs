@@ -271,6 +271,26 @@ fn execute_flow_with(
     closed?;
     let mut summary = summarise(&sim, &outcome);
     summary.recording = out.map(|p| p.display().to_string());
+    if sim.tag_time.is_some() {
+        // the tracers' results come from their recorded moments, as a replay reads them
+        match out {
+            Some(p) => {
+                let rec = crate::record::Recording::open(p)?;
+                crate::analysis::add_tracer_results(
+                    &mut summary,
+                    &rec.tracers,
+                    &rec.diagnostics,
+                    sim.scene.drive_direction(),
+                )
+                .map_err(|e| RecordError::Decode {
+                    path: p.display().to_string(),
+                    topic: "/tracers".into(),
+                    message: e.to_string(),
+                })?;
+            }
+            None => summary.notes.push("tortuosity, seepage velocity and effective porosity come from the recorded tracers: run without --no-record (or analyze the recording)".into()),
+        }
+    }
     if sim.scene.tensor && !resuming {
         summary.permeability_tensor = second_load(&sim, &summary, max_steps, out, tee.progress)?;
     }

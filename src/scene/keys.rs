@@ -210,8 +210,10 @@ fn as_toml(v: &Value) -> Option<String> {
 
 /// Refuses a key the scene does not take, naming the nearest one it does.
 pub fn check_keys(table: &toml::Table) -> Result<(), SceneError> {
-    let keys = scene_keys();
-    check_table(table, "", &keys)
+    // the listing comes from the JSON Schema of the scene structs: built once per process
+    // (a sweep plan or the property tests check thousands of scenes)
+    static KEYS: std::sync::OnceLock<Vec<KeyDoc>> = std::sync::OnceLock::new();
+    check_table(table, "", KEYS.get_or_init(scene_keys))
 }
 
 fn check_table(table: &toml::Table, prefix: &str, keys: &[KeyDoc]) -> Result<(), SceneError> {

@@ -31,6 +31,14 @@ pub struct Solute {
 }
 
 impl Solute {
+    /// Whether d* comes from the solute the particles exchange (composite media, and the
+    /// renormalised wall model) rather than the corrected gradient of eqs 4.19-4.21.
+    pub fn d_star_is_flux(&self) -> bool {
+        self.composite() || self.wall == WallModel::Renormalised
+    }
+}
+
+impl Solute {
     /// Impermeable solids with the renormalised wall model: no boundary particles.
     pub fn fluid_fills_pore(&self) -> bool {
         !self.composite() && self.wall == WallModel::Renormalised
@@ -432,6 +440,12 @@ impl Resolved {
             wall_velocity: self.wall_velocity,
             force_x: self.force[0],
         })
+    }
+
+    /// The length of a cell problem's Peclet number: the inclusion radius (semi-major axis),
+    /// a channel's plate spacing, or the cell length along x where there is neither.
+    pub fn cell_peclet_length(&self) -> f64 {
+        self.flow_setup().plume.map_or(self.lx, |p| p.peclet_length)
     }
 
     /// Unit vector of the drive: along F, or +x for a plate-driven channel.

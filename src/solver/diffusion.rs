@@ -366,7 +366,7 @@ impl DiffusionSim {
     /// 1e-5), and with the renormalised walls it converges to the exact value; eq 4.16 is kept
     /// for the report's wall model, where the flux runs 8% low at 20 across a throat.
     pub fn d_star_is_flux(&self) -> bool {
-        self.transport.composite() || self.transport.wall == crate::scene::WallModel::Renormalised
+        self.transport.d_star_is_flux()
     }
 
     /// The nondimensional diffusivity tensor by the estimator of [`Self::d_star_is_flux`].

@@ -408,6 +408,17 @@ impl Simulation {
         &self.neighbors
     }
 
+    /// The particles as placed, as the steady solve reads them.
+    pub fn fixed_particles(&self) -> crate::solver::stokes::FixedParticles<'_> {
+        crate::solver::stokes::FixedParticles {
+            scene: &self.scene,
+            particles: &self.particles,
+            neighbors: &self.neighbors,
+            domain: &self.domain,
+            surfaces: &self.surfaces,
+        }
+    }
+
     pub fn neighbor_builds(&self) -> u64 {
         self.neighbors.builds
     }
@@ -474,7 +485,8 @@ impl Simulation {
                 let fail = |e: crate::solver::stokes::StokesError| RunError::SteadySolve {
                     message: e.to_string(),
                 };
-                let problem = crate::solver::stokes::StokesProblem::new(self).map_err(fail)?;
+                let problem = crate::solver::stokes::StokesProblem::new(self.fixed_particles())
+                    .map_err(fail)?;
                 let f = self.scene.force;
                 let mut forces = vec![f];
                 if both_loads {

@@ -23,7 +23,6 @@
 //! by faer's BiCGSTAB; constants span its null space (G 1 = 0, C 1 = 0), which a rank-one term pins
 //! (the mean pressure is arbitrary and is set to zero afterwards).
 
-use super::flow::Simulation;
 use crate::kernels::Kernel;
 use crate::with_kernel;
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
@@ -105,17 +104,28 @@ pub struct StokesSolution {
     pub solve_seconds: f64,
 }
 
+/// What the steady solve reads of a flow's particles, as placed: the scene, the particles,
+/// their neighbour lists, the periodic domain and the solid surfaces (eq 3.40).
+#[derive(Clone, Copy)]
+pub struct FixedParticles<'a> {
+    pub scene: &'a crate::scene::Resolved,
+    pub particles: &'a crate::particles::Particles,
+    pub neighbors: &'a crate::neighbors::NeighborList,
+    pub domain: &'a crate::neighbors::Domain,
+    pub surfaces: &'a crate::geometry::Surfaces,
+}
+
 impl StokesProblem {
-    /// The steady problem of `sim`'s particles as placed.
-    pub fn new(sim: &Simulation) -> Result<Self, StokesError> {
+    /// The steady problem of the particles as placed.
+    pub fn new(sim: FixedParticles) -> Result<Self, StokesError> {
         with_kernel!(sim.scene.kernel, K => Self::assemble::<K>(sim))
     }
 
-    fn assemble<K: Kernel>(sim: &Simulation) -> Result<Self, StokesError> {
+    fn assemble<K: Kernel>(sim: FixedParticles) -> Result<Self, StokesError> {
         let start = std::time::Instant::now();
-        let s = &sim.scene;
-        let p = &sim.particles;
-        let nl = sim.neighbors();
+        let s = sim.scene;
+        let p = sim.particles;
+        let nl = sim.neighbors;
         let nf = p.n_fluid;
         let (h, nu, rho0) = (s.h, s.nu, s.rho0);
         let support2 = (K::SUPPORT * h).powi(2);
@@ -512,6 +522,7 @@ impl LinOp<f64> for SchurOperator<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::solver::flow::Simulation;
 
     /// On a small square-array cell: the pressure Schur complement has the constants as its
     /// null space (a constant pressure exerts nothing and the stabilisation ignores it, so S 1
@@ -524,7 +535,7 @@ mod tests {
             "resolution.across=26".into(),
         ];
         let sim = Simulation::new(crate::load_scene("square-lattice", &o).unwrap());
-        let pr = StokesProblem::new(&sim).unwrap();
+        let pr = StokesProblem::new(sim.fixed_particles()).unwrap();
         let n = pr.nf;
         let id = Mat::<f64>::identity(n, n);
         let mut s = Mat::<f64>::zeros(n, n);

@@ -31,36 +31,7 @@ pub fn replay(path: &Path) -> Result<Value, ReplayError> {
     let rec = Recording::open(path)?;
     let scene = rec.scene()?;
     if !rec.transport.is_empty() {
-        let frame = analysis::transport_frame(&rec.transport)?;
-        let direct = scene
-            .transport
-            .as_ref()
-            .is_some_and(|t| t.method == SolveMethod::Direct);
-        let finished = rec.events.iter().any(|e| e.kind == EventKind::Finished);
-        let steady = rec.events.iter().any(|e| e.kind == EventKind::Steady);
-        let d = analysis::diffusivity(&frame, steady || (direct && finished), scene.steady_window)?
-            .ok_or_else(|| ReplayError::Empty(format!("{}: no d* records", path.display())))?;
-        let (nf, nb) = rec.particle_counts();
-        let mut v = serde_json::json!({
-            "scene": scene.name,
-            "d_star": d.d_star,
-            "principal": d.principal,
-            "theta_deg": d.theta_deg,
-            "converged": d.converged,
-            "steps": d.step,
-            "time": d.time,
-            "particles": {"fluid": nf, "boundary": nb},
-        });
-        if !scene.transport.as_ref().is_some_and(|t| t.beta > 0.0) {
-            // impermeable solids: F = 1 / (n d*) along each principal direction
-            let n = scene
-                .medium
-                .as_ref()
-                .map_or(scene.nominal_porosity, |m| m.report.effective_porosity);
-            v["formation_factor"] =
-                serde_json::json!([1.0 / (n * d.principal[0]), 1.0 / (n * d.principal[1])]);
-        }
-        return Ok(v);
+        return diffusion_results(&rec, &scene, path);
     }
     let setup = scene.flow_setup();
     let last = rec.last_particles()?;
@@ -73,6 +44,7 @@ pub fn replay(path: &Path) -> Result<Value, ReplayError> {
         &setup,
         rec.particle_counts(),
         profile_error,
+        analysis::steady_event(&rec.events),
     )
     .ok_or_else(|| ReplayError::Empty(format!("{}: no /diagnostics records", path.display())))?;
     let second = crate::run::session::second_load_path(path);
@@ -84,6 +56,7 @@ pub fn replay(path: &Path) -> Result<Value, ReplayError> {
             &scene2.flow_setup(),
             rec2.particle_counts(),
             None,
+            analysis::steady_event(&rec2.events),
         ) {
             s.permeability_tensor = Some(crate::data::PermeabilityTensor::from_loads(
                 scene.nu,
@@ -94,23 +67,88 @@ pub fn replay(path: &Path) -> Result<Value, ReplayError> {
         }
     }
     if let Some(m) = rec.cell_problem.as_ref() {
-        s.dispersion_tensor = Some(m.dispersion_tensor);
+        let c = analysis::cell_dispersion(m, scene.cell_peclet_length(), scene.is_channel());
+        let only = scene
+            .transport
+            .as_ref()
+            .is_some_and(|t| t.problem == crate::data::TransportProblem::Cell);
+        analysis::add_cell_problem(&mut s, c, only, scene.is_channel());
     }
-    let mut v = serde_json::to_value(&s).unwrap_or(Value::Null);
-    if let Some(m) = rec.cell_problem.as_ref() {
-        v["cell_problem"] = serde_json::to_value(analysis::cell_summary(m)).unwrap_or(Value::Null);
+    analysis::add_tracer_results(
+        &mut s,
+        &rec.tracers,
+        &rec.diagnostics,
+        scene.drive_direction(),
+    )?;
+    Ok(serde_json::to_value(&s).unwrap_or(Value::Null))
+}
+
+/// A diffusion run's results from its /transport records: d* (diffusivity problems), the
+/// source's comparisons with the exact solution and its moments (slab, disk), the solute's
+/// conservation, and what the scene says of the run.
+fn diffusion_results(
+    rec: &Recording,
+    scene: &crate::Resolved,
+    path: &Path,
+) -> Result<Value, ReplayError> {
+    let tr = scene.transport.as_ref().ok_or_else(|| {
+        ReplayError::Empty(format!(
+            "{}: a diffusion recording whose scene has no transport",
+            path.display()
+        ))
+    })?;
+    let (nf, nb) = rec.particle_counts();
+    let records = analysis::diffusion_records(&rec.transport, tr.d0);
+    let mut v = serde_json::json!({
+        "scene": scene.name,
+        "problem": tr.problem,
+        "d0": tr.d0,
+        "beta": tr.beta,
+        "particles": {"fluid": nf, "boundary": nb},
+        "porosity": {"nominal": scene.nominal_porosity},
+        "m0_change": records.m0_change,
+        "steps": rec.transport.last().map(|d| d.step),
+        "time": rec.transport.last().map(|d| d.time),
+    });
+    if let Some(m) = scene.medium.as_ref() {
+        v["medium"] = serde_json::to_value(&m.report).unwrap_or(Value::Null);
     }
-    if !rec.tracers.is_empty() {
-        let mom = analysis::moments_frame(&rec.tracers)?;
-        if let Some(t) = analysis::tortuosity(&mom)? {
-            v["tortuosity"] = t.tortuosity.into();
+    if tr.problem == crate::data::TransportProblem::Diffusivity {
+        let frame = analysis::transport_frame(&rec.transport)?;
+        let direct = tr.method == SolveMethod::Direct;
+        let finished = rec.events.iter().any(|e| e.kind == EventKind::Finished);
+        let steady = rec.events.iter().any(|e| e.kind == EventKind::Steady);
+        let d = analysis::diffusivity(&frame, steady || (direct && finished), scene.steady_window)?
+            .ok_or_else(|| ReplayError::Empty(format!("{}: no d* records", path.display())))?;
+        v["d_star"] = serde_json::to_value(d.d_star).unwrap_or(Value::Null);
+        v["principal"] = serde_json::to_value(d.principal).unwrap_or(Value::Null);
+        v["theta_deg"] = d.theta_deg.into();
+        v["converged"] = d.converged.into();
+        v["d_star_estimator"] = if tr.d_star_is_flux() {
+            "flux"
+        } else {
+            "gradient"
         }
-        let diag = analysis::diagnostics_frame(&rec.diagnostics)?;
-        if let Some(sp) = analysis::seepage(&mom, &diag, scene.drive_direction())? {
-            v["seepage_velocity"] =
-                serde_json::to_value(&sp.seepage_velocity).unwrap_or(Value::Null);
-            v["effective_porosity"] = sp.effective_porosity.into();
+        .into();
+        if let Some(last) = rec.transport.last() {
+            v["d_star_flux"] = serde_json::to_value(last.d_star_flux).unwrap_or(Value::Null);
+            v["d_star_gradient"] =
+                serde_json::to_value(last.d_star_gradient).unwrap_or(Value::Null);
         }
+        if !tr.composite() {
+            // impermeable solids
+            v["formation_factor"] = serde_json::json!(crate::data::formation_factor(
+                &d.d_star,
+                scene.nominal_porosity
+            ));
+        }
+    } else {
+        // a source: converged once every comparison time was reached
+        v["converged"] = (records.profile_checks.len() >= tr.compare_times.len()).into();
+        v["profile_checks"] = serde_json::to_value(&records.profile_checks).unwrap_or(Value::Null);
+        v["max_profile_error"] =
+            serde_json::to_value(records.max_profile_error).unwrap_or(Value::Null);
+        v["moments"] = serde_json::to_value(&records.moments).unwrap_or(Value::Null);
     }
     Ok(v)
 }

@@ -381,24 +381,9 @@ pub fn expand(
                 ),
             ));
         }
-        let resolved =
-            crate::scene::load_scene(&scene, &set).map_err(|source| SweepError::Scene {
-                task: id,
-                overrides: label.clone(),
-                source,
-            })?;
-        let dir = format!("tasks/{id:04}");
-        scenes.push(resolved.to_toml());
-        tasks.push(Task {
-            id,
-            scene,
-            overrides,
-            set,
-            scene_file: format!("{dir}/scene.toml"),
-            recording: format!("{dir}/run.mcap"),
-            outcome: format!("{dir}/outcome.json"),
-            log: format!("{dir}/log.txt"),
-        });
+        let (task, resolved) = resolve_task(id, scene, set, overrides, &label)?;
+        scenes.push(resolved);
+        tasks.push(task);
     }
     let manifest = Manifest {
         name: name.to_string(),
@@ -411,11 +396,43 @@ pub fn expand(
     Ok((manifest, scenes))
 }
 
-/// Plans a sweep into `dir`: the manifest and one resolved scene per task. A folder that
-/// holds the same plan already is left as it is; one holding another sweep is refused.
-pub fn plan(name_or_path: &str, dir: &Path) -> Result<Manifest, SweepError> {
-    let (name, text, base) = load_sweep_text(name_or_path)?;
-    let (manifest, scenes) = expand(&name, &text, base.as_deref())?;
+/// One task: its scene resolved with every `--set` (so that a bad value is found before any
+/// task runs), and the resolved scene's TOML. `label` names the task in an error.
+pub fn resolve_task(
+    id: usize,
+    scene: String,
+    set: Vec<String>,
+    overrides: BTreeMap<String, serde_json::Value>,
+    label: &str,
+) -> Result<(Task, String), SweepError> {
+    let resolved = crate::scene::load_scene(&scene, &set).map_err(|source| SweepError::Scene {
+        task: id,
+        overrides: label.to_string(),
+        source,
+    })?;
+    let dir = format!("tasks/{id:04}");
+    let task = Task {
+        id,
+        scene,
+        overrides,
+        set,
+        scene_file: format!("{dir}/scene.toml"),
+        recording: format!("{dir}/run.mcap"),
+        outcome: format!("{dir}/outcome.json"),
+        log: format!("{dir}/log.txt"),
+    };
+    Ok((task, resolved.to_toml()))
+}
+
+/// Writes a planned sweep into `dir`: one resolved scene per task, the text it was planned
+/// from (`sweep.toml`) and the manifest, last. A folder that holds the same plan already is
+/// left as it is; one holding another plan is refused.
+pub fn write_plan(
+    dir: &Path,
+    manifest: Manifest,
+    scenes: &[String],
+    text: &str,
+) -> Result<Manifest, SweepError> {
     let path = dir.join(MANIFEST);
     if path.exists() {
         let old = read_manifest(dir)?;
@@ -432,18 +449,26 @@ pub fn plan(name_or_path: &str, dir: &Path) -> Result<Manifest, SweepError> {
             ),
         ));
     }
-    for (t, scene) in manifest.tasks.iter().zip(&scenes) {
+    for (t, scene) in manifest.tasks.iter().zip(scenes) {
         let p = dir.join(&t.scene_file);
         std::fs::create_dir_all(p.parent().unwrap_or(dir))
             .map_err(SweepError::io("create", dir))?;
         std::fs::write(&p, scene).map_err(SweepError::io("write", &p))?;
     }
-    std::fs::write(dir.join("sweep.toml"), &text).map_err(SweepError::io("write", dir))?;
+    std::fs::write(dir.join("sweep.toml"), text).map_err(SweepError::io("write", dir))?;
     write_atomic(
         &path,
         &serde_json::to_string_pretty(&manifest).unwrap_or_default(),
     )?;
     Ok(manifest)
+}
+
+/// Plans a sweep into `dir`: the manifest and one resolved scene per task. A folder that
+/// holds the same plan already is left as it is; one holding another sweep is refused.
+pub fn plan(name_or_path: &str, dir: &Path) -> Result<Manifest, SweepError> {
+    let (name, text, base) = load_sweep_text(name_or_path)?;
+    let (manifest, scenes) = expand(&name, &text, base.as_deref())?;
+    write_plan(dir, manifest, &scenes, &text)
 }
 
 /// The manifest of a planned sweep folder.

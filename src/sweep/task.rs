@@ -31,10 +31,11 @@ impl Progress for LogLines {
     }
 }
 
-/// A task is done when its outcome says ok and its recording is complete.
+/// A task is done when its outcome says ok and its recording was closed (its footer is
+/// there: read from the file's end, not the whole file).
 pub fn is_done(dir: &Path, t: &Task) -> bool {
     read_outcome(dir, t).is_some_and(|o| o.status == Status::Ok)
-        && Recording::open(&dir.join(&t.recording)).is_ok_and(|r| r.complete)
+        && crate::record::stream::ends_closed(&dir.join(&t.recording))
 }
 
 /// What a task run did.

@@ -6,11 +6,13 @@
 //! output, regenerate them with
 //!
 //! ```sh
-//! PORESPH_BLESS=1 cargo test --release --test golden
+//! PORESPH_BLESS=1 cargo test --release --test suite golden::
 //! ```
 //!
-//! and say in the commit which figures moved and why. Every case runs on one thread (the
-//! outputs are bitwise equal at 1 and 2 threads, which `tests/invariants.rs` holds).
+//! which also writes what moved (file, key, old value, new value) into
+//! `tests/data/golden/MOVED.md` (anew at each bless): commit it with the files and say in the
+//! commit why each figure moved. CI refuses to bless. Every case runs on one thread (the outputs are bitwise
+//! equal at 1 and 2 threads, which `invariants` holds).
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -20,7 +22,104 @@ fn golden_dir() -> PathBuf {
 }
 
 fn bless() -> bool {
-    std::env::var_os("PORESPH_BLESS").is_some_and(|v| v == "1")
+    let asked = std::env::var_os("PORESPH_BLESS").is_some_and(|v| v == "1");
+    assert!(
+        !(asked && std::env::var_os("CI").is_some()),
+        "CI refuses PORESPH_BLESS=1: golden files are blessed by a person, who reviews MOVED.md"
+    );
+    asked
+}
+
+/// What a bless moved, appended to tests/data/golden/MOVED.md: per file, each JSON key whose
+/// value changed (old -> new), or for text files the lines that differ.
+fn record_moves(name: &str, old: &str, new: &str) {
+    use std::io::Write;
+    static LOCK: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    let mut lines = vec![];
+    if old.is_empty() {
+        lines.push("- a new golden file".to_string());
+    }
+    match (
+        serde_json::from_str::<serde_json::Value>(old),
+        serde_json::from_str::<serde_json::Value>(new),
+    ) {
+        (Ok(a), Ok(b)) => {
+            let (fa, fb) = (flatten(&a), flatten(&b));
+            for (k, va) in &fa {
+                match fb.get(k) {
+                    Some(vb) if vb == va => {}
+                    Some(vb) => lines.push(format!("- `{k}`: {va} -> {vb}")),
+                    None => lines.push(format!("- `{k}`: {va} -> (gone)")),
+                }
+            }
+            for (k, vb) in &fb {
+                if !fa.contains_key(k) {
+                    lines.push(format!("- `{k}`: (new) -> {vb}"));
+                }
+            }
+        }
+        _ => {
+            let (a, b): (Vec<&str>, Vec<&str>) = (old.lines().collect(), new.lines().collect());
+            for i in 0..a.len().max(b.len()) {
+                let (x, y) = (a.get(i).copied(), b.get(i).copied());
+                if x != y {
+                    lines.push(format!(
+                        "- line {}: `{}` -> `{}`",
+                        i + 1,
+                        x.unwrap_or("(none)"),
+                        y.unwrap_or("(none)")
+                    ));
+                }
+            }
+        }
+    }
+    // the first move of a bless run starts the file anew: it holds the last bless, and the
+    // commit that blesses carries it
+    static STARTED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+    let _guard = LOCK.lock().unwrap_or_else(|e| e.into_inner());
+    let path = golden_dir().join("MOVED.md");
+    let fresh = !STARTED.swap(true, std::sync::atomic::Ordering::SeqCst);
+    let mut f = std::fs::OpenOptions::new()
+        .create(true)
+        .write(true)
+        .append(!fresh)
+        .truncate(fresh)
+        .open(&path)
+        .unwrap();
+    if fresh {
+        writeln!(f, "# What the last bless moved\n\nWritten by `PORESPH_BLESS=1 cargo test --release --test suite golden::` (each bless starts it anew); commit it with the golden files it describes and say in the commit why each figure moved.\n").unwrap();
+    }
+    writeln!(f, "## {name}\n\n{}\n", lines.join("\n")).unwrap();
+}
+
+/// Dotted key -> value of every leaf of a JSON value.
+fn flatten(v: &serde_json::Value) -> std::collections::BTreeMap<String, serde_json::Value> {
+    fn walk(
+        prefix: &str,
+        v: &serde_json::Value,
+        out: &mut std::collections::BTreeMap<String, serde_json::Value>,
+    ) {
+        let join = |k: &str| {
+            if prefix.is_empty() {
+                k.to_string()
+            } else {
+                format!("{prefix}.{k}")
+            }
+        };
+        match v {
+            serde_json::Value::Object(m) => m.iter().for_each(|(k, x)| walk(&join(k), x, out)),
+            serde_json::Value::Array(a) => a
+                .iter()
+                .enumerate()
+                .for_each(|(i, x)| walk(&join(&i.to_string()), x, out)),
+            x => {
+                out.insert(prefix.to_string(), x.clone());
+            }
+        }
+    }
+    let mut out = std::collections::BTreeMap::new();
+    walk("", v, &mut out);
+    out
 }
 
 fn poresph(args: &[&str]) -> String {
@@ -57,6 +156,11 @@ fn check(name: &str, text: &str) -> Option<String> {
     let path = golden_dir().join(name);
     if bless() {
         std::fs::create_dir_all(golden_dir()).unwrap();
+        match std::fs::read_to_string(&path) {
+            Ok(old) if old == text => {}
+            Ok(old) => record_moves(name, &old, text),
+            Err(_) => record_moves(name, "", ""),
+        }
         std::fs::write(&path, text).unwrap();
         return None;
     }
@@ -80,8 +184,12 @@ fn check(name: &str, text: &str) -> Option<String> {
 
 fn json_case(name: &str, args: &[&str]) -> Option<String> {
     let out = poresph(args);
-    let mut v: serde_json::Value =
+    let v: serde_json::Value =
         serde_json::from_str(&out).unwrap_or_else(|e| panic!("{args:?}: not JSON ({e}):\n{out}"));
+    json_value_case(name, v)
+}
+
+fn json_value_case(name: &str, mut v: serde_json::Value) -> Option<String> {
     strip(&mut v);
     check(
         &format!("{name}.json"),
@@ -146,6 +254,45 @@ fn run_outputs_of_every_built_in_scene() {
         }
         let a: Vec<&str> = args.iter().map(|s| s.as_str()).collect();
         failures.push(json_case(&format!("run-{name}"), &a));
+    }
+    report(failures);
+}
+
+/// Flows to their steady state at a small resolution (the run goldens above stop after 30
+/// steps): the explicit run of a lattice and of a channel, and the steady solve's tensor.
+#[test]
+fn flows_at_steady_state() {
+    let base = ["--threads", "1", "--no-record", "--json"];
+    let cases: [(&str, &str, &[&str]); 3] = [
+        (
+            "steady-square-lattice",
+            "square-lattice",
+            &["resolution.across=10"],
+        ),
+        ("steady-poiseuille", "poiseuille", &["resolution.across=20"]),
+        (
+            "steady-solve-square-tensor",
+            "square-lattice",
+            &[
+                "resolution.across=10",
+                "numerics.flow_solver=\"steady\"",
+                "drive.tensor=true",
+            ],
+        ),
+    ];
+    let mut failures = vec![];
+    for (name, scene, set) in cases {
+        let mut args = vec!["run", scene];
+        args.extend(base);
+        for kv in set {
+            args.extend(["--set", kv]);
+        }
+        let out = poresph(&args);
+        let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+        // a lattice stops at its steady-state test; a channel runs to its end, 1.5 s (t/t_nu = 1.5)
+        let ended = v["time"].as_f64().is_some_and(|t| t >= 1.49);
+        assert!(v["steady"] == true || ended, "{name}: not steady: {out}");
+        failures.push(json_value_case(name, v));
     }
     report(failures);
 }
@@ -339,4 +486,71 @@ fn diffusion_by_time_stepping_and_a_fresh_diffusion_recording() {
     ));
     std::fs::remove_dir_all(&dir).ok();
     report(failures);
+}
+
+/// Every golden file is one a test here writes: a run of a built-in scene, or a name this file
+/// spells out (a file no test reads would pass for a check it no longer is).
+#[test]
+fn every_golden_file_is_read_by_a_test() {
+    let source = include_str!("golden.rs");
+    let scenes = poresph(&["scenes"]);
+    let names: Vec<&str> = scenes
+        .lines()
+        .skip(1)
+        .filter_map(|l| l.split_whitespace().next())
+        .collect();
+    let patterns = literal_patterns(source);
+    let mut unread = vec![];
+    for e in std::fs::read_dir(golden_dir()).unwrap() {
+        let file = e.unwrap().file_name().to_string_lossy().to_string();
+        if file == "MOVED.md" {
+            continue;
+        }
+        let stem = file.trim_end_matches(".json").trim_end_matches(".txt");
+        let by_scene = stem
+            .strip_prefix("run-")
+            .is_some_and(|s| names.contains(&s));
+        if !by_scene && !patterns.iter().any(|p| matches(p, stem)) {
+            unread.push(file);
+        }
+    }
+    assert!(unread.is_empty(), "golden files no test reads: {unread:?}");
+}
+
+/// The string literals of a source whose text could name a golden file, `{...}` kept as
+/// placeholders.
+fn literal_patterns(source: &str) -> Vec<String> {
+    source
+        .split('"')
+        .skip(1)
+        .step_by(2)
+        .filter(|l| !l.is_empty() && !l.contains(' ') && !l.contains('\\'))
+        .map(|l| {
+            l.trim_end_matches(".json")
+                .trim_end_matches(".txt")
+                .to_string()
+        })
+        .collect()
+}
+
+/// Whether `name` is `pattern` with each `{...}` standing for a non-empty run of characters.
+fn matches(pattern: &str, name: &str) -> bool {
+    let mut parts = vec![];
+    let mut rest = pattern;
+    while let Some(i) = rest.find('{') {
+        parts.push(&rest[..i]);
+        rest = rest[i..].find('}').map_or("", |j| &rest[i + j + 1..]);
+        parts.push("\u{0}");
+    }
+    parts.push(rest);
+    fn go(parts: &[&str], name: &str) -> bool {
+        match parts.split_first() {
+            None => name.is_empty(),
+            Some((&"\u{0}", tail)) => (1..=name.len())
+                .filter(|&k| name.is_char_boundary(k))
+                .any(|k| go(tail, &name[k..])),
+            Some((p, tail)) => name.strip_prefix(p).is_some_and(|r| go(tail, r)),
+        }
+    }
+    go(&parts, name)
 }

@@ -6,11 +6,12 @@
 use anyhow::Result;
 use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
-mod cli;
+mod commands;
 mod image_cli;
 mod plot;
 mod report;
 mod sweep_cli;
+mod verify_cli;
 
 use poresph::data::EventKind;
 use poresph::run::session::{execute, resume_point, Progress, SessionError, Start, Summary};
@@ -77,7 +78,7 @@ enum Command {
     /// Compute results from a recording (reads only the file).
     Analyze {
         #[command(subcommand)]
-        what: cli::Analysis,
+        what: commands::Analysis,
     },
     /// Write a recording's snapshots in another tool's format.
     Export {
@@ -127,7 +128,7 @@ enum Command {
     /// Studies over many runs: speed against accuracy, stability where methods fail.
     Study {
         #[command(subcommand)]
-        what: cli::Study,
+        what: commands::Study,
     },
     /// List the built-in sweeps (parameter studies of the report's tables).
     Sweeps,
@@ -137,6 +138,10 @@ enum Command {
         #[command(subcommand)]
         action: sweep_cli::SweepAction,
     },
+    /// Check the program against exact solutions and the report's tables: the quick tier
+    /// (every physics, minutes), or --full (every published figure); exit status 1 when a case
+    /// fails.
+    Verify(verify_cli::VerifyArgs),
     /// Measure pair interactions and particle-steps per second.
     Bench {
         /// A built-in scene name or a path to a .toml file (default: square-lattice).
@@ -215,7 +220,7 @@ fn main() {
         let session = e.downcast_ref::<SessionError>();
         let bad_input = e.downcast_ref::<SceneError>().is_some()
             || e.downcast_ref::<poresph::record::RecordError>().is_some()
-            || e.downcast_ref::<cli::BadInput>().is_some()
+            || e.downcast_ref::<commands::BadInput>().is_some()
             || e.downcast_ref::<poresph::export::ExportError>().is_some()
             || e.downcast_ref::<poresph::sweep::collect::ReplayError>()
                 .is_some()
@@ -352,9 +357,10 @@ fn dispatch(cli: Cli) -> Result<()> {
             );
             Ok(())
         }
-        Command::Info { recording, json } => cli::info(&recording, json),
+        Command::Info { recording, json } => commands::info(&recording, json),
         Command::Sweeps => sweep_cli::sweeps(),
         Command::Sweep { action } => sweep_cli::sweep(action),
+        Command::Verify(a) => verify_cli::verify(a),
         Command::Converge {
             scene,
             set,
@@ -368,7 +374,7 @@ fn dispatch(cli: Cli) -> Result<()> {
             let name = scene.as_deref().unwrap_or(DEFAULT_SCENE);
             let out_dir = (!no_record).then(|| {
                 out_dir.unwrap_or_else(|| {
-                    cli::default_recording_path(&format!(
+                    commands::default_recording_path(&format!(
                         "converge-{}",
                         load_scene(name, &set).map(|s| s.name).unwrap_or_default()
                     ))
@@ -401,8 +407,8 @@ fn dispatch(cli: Cli) -> Result<()> {
             Ok(())
         }
         Command::Image { action } => image_cli::image(action),
-        Command::Analyze { what } => cli::analyze(what),
-        Command::Study { what } => cli::study(what),
+        Command::Analyze { what } => commands::analyze(what),
+        Command::Study { what } => commands::study(what),
         Command::Recover { recording, out } => {
             let r = poresph::record::recover(&recording, &out)?;
             eprintln!(
@@ -429,7 +435,7 @@ fn dispatch(cli: Cli) -> Result<()> {
             resume,
         } => {
             let start = match resume {
-                Some(rec) => resume_point(&cli::open(&rec)?)?,
+                Some(rec) => resume_point(&commands::open(&rec)?)?,
                 None => {
                     let name = scene.as_deref().unwrap_or(DEFAULT_SCENE);
                     match (load_scene(name, &set), max_steps) {
@@ -447,8 +453,9 @@ fn dispatch(cli: Cli) -> Result<()> {
                 }
             };
             let pool = pool(threads)?;
-            let out = (!no_record)
-                .then(|| out.unwrap_or_else(|| cli::default_recording_path(&start.scene().name)));
+            let out = (!no_record).then(|| {
+                out.unwrap_or_else(|| commands::default_recording_path(&start.scene().name))
+            });
             let bar = ProgressBar::new_spinner();
             bar.set_style(
                 ProgressStyle::with_template("{spinner} [{elapsed_precise}] {msg}").unwrap(),

@@ -1,7 +1,7 @@
 //! Flow through periodic lattices of cylinders (section 3.4.2) at reduced resolution;
 //! the full-resolution study sits behind `--ignored` (see docs/verification.md).
 
-mod common;
+use crate::common;
 use common::{flow_table, run_scene, sangani_acrivos_drag};
 
 fn rel(a: f64, b: f64) -> f64 {
@@ -42,39 +42,6 @@ fn square_lattice_permeability_within_6_percent_of_table_3_1() {
     );
     // the flow follows the force: no transverse Darcy velocity to speak of
     assert!(s.darcy_velocity[1].abs() < 1e-3 * s.darcy_velocity[0]);
-}
-
-#[test]
-fn hexagonal_lattice_permeability_within_1_percent_of_converged_fem() {
-    let table = flow_table("flow_hexagonal_lattice.csv");
-    let row = &table[1];
-    let s = run_scene(
-        "hexagonal-lattice",
-        &["resolution.length=\"cell\"", "resolution.across=84"],
-    );
-    let k = s.permeability.unwrap();
-    // converged Taylor-Hood finite elements (tools/fem/stokes_cells.py), the same method that
-    // reproduces Sangani-Acrivos's square table to its digits
-    let exact = 1.2e-3f64.powi(2)
-        * poresph::exact::fem_cylinder_array_permeability("hexagonal", 0.5).unwrap();
-    eprintln!(
-        "hexagonal n=0.5: k = {k:.4e}, {:+.2}% vs FEM {exact:.4e} (report {:.3e}, {:+.2}%), Fbar_d = {:?} (table {})",
-        100.0 * rel(k, exact),
-        row.k,
-        100.0 * rel(row.k, exact),
-        s.drag_dimensionless,
-        row.fbar_d
-    );
-    assert!(s.steady);
-    assert!(rel(k, exact).abs() < 0.01);
-    // and so within the report's own band (its SPH runs 4.1% below the converged value)
-    assert!(rel(k, row.k).abs() < 0.06);
-    assert!(rel(s.drag_dimensionless.unwrap(), row.fbar_d).abs() < 0.06);
-    assert!(
-        s.darcy_check_error.unwrap().abs() < 0.02,
-        "darcy check {:?}",
-        s.darcy_check_error
-    );
 }
 
 #[test]
@@ -338,60 +305,6 @@ fn square_lattice_drag_from_the_stress_field_matches_sangani_acrivos() {
         errors[1].abs() < 0.025 && errors[1].abs() < errors[0].abs(),
         "{errors:?}"
     );
-}
-
-/// k of a lattice at its default resolution (20 particles across the smallest feature: the
-/// throat, or the radius at high porosity) against the converged reference, at porosity `n`.
-fn default_resolution_error(scene: &str, lattice: &str, n: f64) -> f64 {
-    let s = run_scene(scene, &[&format!("geometry.porosity={n}")]);
-    let exact = match poresph::exact::fem_cylinder_array_permeability(lattice, n) {
-        Some(k) => k * 1.2e-3f64.powi(2),
-        None => 1.2e-3f64.powi(2) / sangani_acrivos_drag(1.0 - n),
-    };
-    let e = rel(s.permeability.unwrap(), exact);
-    eprintln!("{scene} n = {n} at its default resolution: dx = {:.3e} m, {} fluid particles, {} steps, k {:+.2}% vs converged ({:.1} s)", s.dx, s.particles.fluid, s.steps, 100.0 * e, s.wall_seconds);
-    e
-}
-
-/// Item 7 of issue 15: the built-in flow scenes, moved only in porosity, stay within 1% of
-/// the converged permeability (FEM, Sangani-Acrivos). Measured +0.69 / +0.76% (square n = 0.6
-/// / 0.5), +0.75 / +0.78% (hexagonal); n = 0.4 in the full check below.
-#[test]
-fn default_flow_resolution_holds_at_any_porosity() {
-    for (scene, lattice, n) in [
-        ("square-lattice", "square", 0.6),
-        ("square-lattice", "square", 0.5),
-        ("hexagonal-lattice", "hexagonal", 0.6),
-    ] {
-        let e = default_resolution_error(scene, lattice, n);
-        // the error is positive and second order in dx: a sign change would mean another regime
-        assert!(
-            e > 0.0 && e < 0.01,
-            "{scene} n = {n}: {:+.2}% at the default resolution",
-            100.0 * e
-        );
-    }
-}
-
-/// The same over the whole range the FEM and Sangani-Acrivos tables cover, n = 0.4 to 0.9
-/// (about 8 minutes, n = 0.9 alone 5.5): `cargo test --release --test lattices -- --ignored default_flow`.
-#[test]
-#[ignore]
-fn default_flow_resolution_holds_at_any_porosity_full() {
-    let mut cases = vec![
-        ("hexagonal-lattice", "hexagonal", 0.5),
-        ("hexagonal-lattice", "hexagonal", 0.4),
-        ("square-lattice", "square", 0.4),
-    ];
-    cases.extend([0.8, 0.9].map(|n| ("square-lattice", "square", n)));
-    for (scene, lattice, n) in cases {
-        let e = default_resolution_error(scene, lattice, n);
-        assert!(
-            e.abs() < 0.01,
-            "{scene} n = {n}: {:+.2}% at the default resolution",
-            100.0 * e
-        );
-    }
 }
 
 /// `converge` on a flow (issue 15 item 6): square n = 0.6, four rungs from 10 to 28 across the

@@ -216,16 +216,13 @@ fn slurm_up() -> Result<(), String> {
 /// The scheduler test: 8 tasks through `sweep slurm --submit` on a real Slurm (.ci/slurm-up
 /// starts a single-node cluster), collected equal, value for value, to `sweep run --jobs 2`.
 #[test]
+#[cfg_attr(
+    not(poresph_slurm),
+    ignore = "SKIPPED: no Slurm cluster answered sinfo when the tests were built; run .ci/slurm-up (as root), then touch build.rs"
+)]
 fn slurm_array_equals_a_local_run() {
     if let Err(why) = slurm_up() {
-        assert!(
-            std::env::var_os("CI").is_none(),
-            "CI must run the Slurm test, but {why} (did .ci/slurm-up run?)"
-        );
-        eprintln!(
-            "SKIPPED: no Slurm cluster reachable: {why}; run .ci/slurm-up (as root) to start one"
-        );
-        return;
+        panic!("the cluster found when the tests were built is gone: {why} (.ci/slurm-up)");
     }
     let d = scratch("slurm");
     let f = write(&d, "s.toml", SMALL_DIFFUSIVITY);
@@ -344,18 +341,31 @@ max_steps = 600
             unsafe { libc::killpg(child.id() as i32, libc::SIGKILL) };
             let _ = child.wait();
         }
-        let logs: String = (0..4)
-            .map(|i| {
-                std::fs::read_to_string(dir.join(format!("tasks/{i:04}/log.txt")))
-                    .unwrap_or_default()
-            })
-            .collect();
-        resumed += logs.matches("resuming from").count();
+        // each task run writes its log anew: count the resumes of the killed runs, then of the
+        // final one
+        let resumes = || -> usize {
+            (0..4)
+                .map(|i| {
+                    std::fs::read_to_string(dir.join(format!("tasks/{i:04}/log.txt")))
+                        .unwrap_or_default()
+                        .matches("resuming from")
+                        .count()
+                })
+                .sum()
+        };
+        resumed += resumes();
         let (code, msg) = poresph(&["sweep", "run", dir.to_str().unwrap(), "--jobs", "2"]);
         assert_eq!(code, 0, "seed {seed}: {msg}");
+        resumed += resumes();
         assert_eq!(without_wall_time(&table(&dir)), reference, "seed {seed}");
     }
     eprintln!("uninterrupted sweep {full} ms; {resumed} task runs resumed from a cut recording");
+    // the kills fall inside the uninterrupted sweep's duration, after its first snapshots: the
+    // re-runs must have resumed some task rather than started every one again
+    assert!(
+        resumed > 0,
+        "no task resumed from its cut recording over three seeds"
+    );
 }
 
 /// Table 4.2 by its built-in sweep at the scenes' default resolution: d* of every row within

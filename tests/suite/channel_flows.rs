@@ -43,45 +43,39 @@ fn couette_within_two_percent_at_20_across() {
     }
 }
 
+/// Poiseuille flow at 50 across within 0.5% of the peak of eq 3.66 at every time of the
+/// transient and at steady state; the error falls with resolution (20, 30, 50 across) in the
+/// transient and, at steady state, halves from 20 to 50 across. One run per resolution.
 #[test]
-fn poiseuille_transient_and_steady_within_half_a_percent_at_50_across() {
-    let e = errors("poiseuille", 50, &TIMES);
-    eprintln!("poiseuille 50 across: {e:?}");
-    for (t, e) in TIMES.iter().zip(&e) {
+fn poiseuille_within_half_a_percent_at_50_across_and_converging() {
+    let coarse = errors("poiseuille", 20, &TIMES);
+    let mid = errors("poiseuille", 30, &TIMES);
+    let fine = errors("poiseuille", 50, &TIMES);
+    eprintln!("poiseuille errors at t = {TIMES:?}: 20 across {coarse:?}, 30 across {mid:?}, 50 across {fine:?}");
+    for (t, e) in TIMES.iter().zip(&fine) {
         assert!(
             *e < 0.005,
             "poiseuille at t = {t}: error {:.3}% of the peak",
             100.0 * e
         );
     }
-}
-
-#[test]
-fn poiseuille_error_falls_with_resolution() {
-    // During the transient the error falls steadily with resolution; at steady state it
-    // falls from 20 to 30 across and then levels off near 0.35% of the peak (measured:
-    // 0.80%, 0.35%, 0.35% at 20, 30, 50 across), inside the report's 0.7% at 50 across.
-    let at = [0.1, 1.5];
-    let coarse = errors("poiseuille", 20, &at);
-    let mid = errors("poiseuille", 30, &at);
-    let fine = errors("poiseuille", 50, &at);
-    eprintln!("poiseuille errors at t = {at:?}: 20 across {coarse:?}, 30 across {mid:?}, 50 across {fine:?}");
+    // t = 0.1 s (the transient) and t = 1.5 s (steady)
+    let (transient, steady) = (2, 4);
     assert!(
-        coarse[0] < 0.02 && coarse[1] < 0.02,
+        coarse[transient] < 0.02 && coarse[steady] < 0.02,
         "20 across: {coarse:?}"
     );
     assert!(
-        mid[0] < coarse[0] && fine[0] < mid[0],
+        mid[transient] < coarse[transient] && fine[transient] < mid[transient],
         "no convergence in the transient: {} {} {}",
-        coarse[0],
-        mid[0],
-        fine[0]
+        coarse[transient],
+        mid[transient],
+        fine[transient]
     );
     assert!(
-        fine[1] < 0.5 * coarse[1],
+        fine[steady] < 0.5 * coarse[steady],
         "steady error at 50 across {} not below half that at 20 across {}",
-        fine[1],
-        coarse[1]
+        fine[steady],
+        coarse[steady]
     );
-    assert!(fine[1] < 0.005);
 }

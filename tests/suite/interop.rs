@@ -4,7 +4,7 @@
 //! /viz/particles message valid against the foxglove.PointCloud JSON Schema published in the
 //! npm package @foxglove/schemas (fetched from the npm registry by .ci/run).
 
-mod common;
+use crate::common;
 use common::json;
 use std::path::PathBuf;
 use std::process::Command;
@@ -265,15 +265,26 @@ fn vtk_reader_reads_our_export_back_equal() {
     let _ = std::fs::remove_file(&rec);
 }
 
-/// CI installs what the interop tests need: there they must not be ignored.
+/// CI installs and starts what the environment tests need: there none of them may be
+/// ignored (build.rs probes for each; `.ci/run` provides them).
 #[test]
-fn ci_runs_the_interop_test() {
-    if std::env::var("CI").is_ok() {
-        assert!(cfg!(poresph_interop), "CI needs {} with mcap, msgpack and jsonschema, and the published PointCloud schema (see .ci/run and build.rs)", python());
-        assert!(
-            cfg!(poresph_vtk),
-            "CI needs {} with numpy and vtk for the VTK export test (see .ci/run and build.rs)",
-            python()
-        );
-    }
+#[cfg_attr(
+    not(poresph_ci),
+    ignore = "SKIPPED: not under CI (CI unset when the tests were built): nothing to require"
+)]
+fn ci_runs_every_environment_test() {
+    assert!(cfg!(poresph_interop), "CI needs {} with mcap, msgpack and jsonschema, and the published PointCloud schema (see .ci/run and build.rs)", python());
+    assert!(
+        cfg!(poresph_vtk),
+        "CI needs {} with numpy and vtk for the VTK export test (see .ci/run and build.rs)",
+        python()
+    );
+    assert!(
+        cfg!(poresph_slurm),
+        "CI needs a Slurm cluster answering sinfo for the scheduler test (.ci/slurm-up)"
+    );
+    assert!(
+        cfg!(poresph_root),
+        "CI runs as root: the full-disk test mounts a tmpfs"
+    );
 }

@@ -1,7 +1,7 @@
 //! Full-resolution verification runs (minutes each). Run with
 //! `cargo test --release --test verification -- --ignored --nocapture --test-threads 1`.
 
-mod common;
+use crate::common;
 use common::{
     csv_rows, flow_table, json, num, perrins_hexagonal_d_star, rayleigh_square_d_star,
     run_diffusion, run_scene, sangani_acrivos_drag, transport_table,

@@ -1,7 +1,8 @@
 //! Tracer convection through the five arrays of Table 5.2 (section 5.6), shortened: a coarse
-//! resolution and 8 s of tracer travel. The full 200 s runs are in tests/verification.rs.
+//! resolution and 8 s of tracer travel through the frozen steady flow. The full 200 s runs in
+//! the live flow are the verify cases `table-5.3/...`.
 
-mod common;
+use crate::common;
 use common::{json, sangani_acrivos_drag, transport_table};
 use std::path::PathBuf;
 
@@ -25,6 +26,8 @@ fn five_arrays_seepage_and_effective_porosity_near_table_5_3() {
             "resolution.across=15",
             "--set",
             "tracers.duration=8",
+            "--set",
+            "numerics.transport_flow=frozen",
             "--out",
             r,
             "--json",
@@ -82,9 +85,10 @@ fn five_arrays_seepage_and_effective_porosity_near_table_5_3() {
 
 #[test]
 fn section_5_6_3_spread_is_ballistic_along_a_symmetry_line_and_not_at_30_degrees() {
-    // reduced (12 across the throat, 60 s of tracer travel; tests/verification.rs runs 15
-    // across for 200 s): the log-log slope of the growth of M2_L (eq 5.18) is near 2 for a force
-    // along a line of symmetry (measured 1.99) and falls towards 1 at 30 degrees (1.30 at 60 s)
+    // reduced (12 across the throat, 60 s of tracer travel through the frozen steady flow, the
+    // field the slope is a property of; tests/verification.rs runs 15 across for 200 s in the
+    // live flow): the log-log slope of the growth of M2_L (eq 5.18) is near 2 for a force along
+    // a line of symmetry and falls towards 1 at 30 degrees
     let slope = |scene: &str| {
         let rec = tmp(&format!("slope-{scene}.mcap"));
         let r = rec.to_str().unwrap();
@@ -97,6 +101,8 @@ fn section_5_6_3_spread_is_ballistic_along_a_symmetry_line_and_not_at_30_degrees
             "resolution.across=12",
             "--set",
             "tracers.duration=60",
+            "--set",
+            "numerics.transport_flow=frozen",
             "--set",
             "record.tracers_every=200",
             "--set",

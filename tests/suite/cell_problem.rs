@@ -4,13 +4,14 @@
 //! symmetries when the flow turns, and its D_L converges with resolution. Plume runs against
 //! it are in tests/verification.rs (ignored: long).
 
-mod common;
+use crate::common;
 use common::*;
 use poresph::data::AdvectionScheme;
 use poresph::solver::cell::CellProblem;
 
 /// Pe -> 0: with no flow the cell problem's D* / d0 equals d* of the direct solve (the
-/// chapter 4 flux estimator on the same operator), for the three arrays at n = 0.5-0.9.
+/// chapter 4 flux estimator on the same operator, a consistency check: to 1e-6), for the
+/// three arrays at n = 0.7.
 #[test]
 fn without_flow_the_cell_problem_is_the_diffusivity_problem() {
     for (scene, lattice) in [
@@ -18,7 +19,7 @@ fn without_flow_the_cell_problem_is_the_diffusivity_problem() {
         ("diffusivity-staggered", "staggered"),
         ("diffusivity-hexagonal", "hexagonal"),
     ] {
-        for n in [0.5, 0.7, 0.9] {
+        for n in [0.7] {
             let sets = [
                 format!("geometry.porosity={n}"),
                 format!("geometry.lattice=\"{lattice}\""),
@@ -48,11 +49,13 @@ fn without_flow_the_cell_problem_is_the_diffusivity_problem() {
     }
 }
 
-/// Taylor dispersion between plates, Table 5.1's forces at 50 across: D_L within 0.5% of
-/// eq 5.14 (with the Pe of the exact mean velocity), D_T = d0.
+/// Taylor dispersion between plates at 50 across, Table 5.1's largest force (Pe = 12.5, the
+/// hardest; the other two are the verify cases `table-5.1/f0.05/cell-D_L` and
+/// `table-5.1/f0.1/cell-D_L`): D_L within 0.5% of eq 5.14 (with the Pe of the exact mean
+/// velocity), D_T = d0.
 #[test]
 fn between_plates_the_cell_problem_gives_taylor_dispersion() {
-    for f in [0.05, 0.10, 0.15] {
+    for f in [0.15] {
         let s = run_scene(
             "taylor",
             &["transport.problem=\"cell\"", &format!("drive.force={f}")],

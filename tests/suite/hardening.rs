@@ -310,6 +310,10 @@ fn sigterm_closes_the_recording_and_resume_keeps_the_step_cap() {
 /// A recording onto a file system that fills up (a 2 MiB tmpfs): the run stops with exit 4
 /// and a message that says so; the part written reads, and `recover` completes it.
 #[test]
+#[cfg_attr(
+    not(poresph_root),
+    ignore = "SKIPPED: mounting the small tmpfs takes root (CI runs as root)"
+)]
 fn a_full_disk_stops_the_run_with_a_readable_recording() {
     let d = scratch("full");
     let mnt = d.join("small");
@@ -325,14 +329,10 @@ fn a_full_disk_stops_the_run_with_a_readable_recording() {
         ])
         .status()
         .is_ok_and(|s| s.success());
-    if !mounted {
-        assert!(
-            std::env::var_os("CI").is_none(),
-            "CI must run the full-disk test, but mount -t tmpfs failed (CI runs as root)"
-        );
-        eprintln!("SKIPPED: cannot mount a tmpfs here (not root?)");
-        return;
-    }
+    assert!(
+        mounted,
+        "mount -t tmpfs failed although the tests run as root"
+    );
     let rec = mnt.join("run.mcap");
     let out = Command::new(EXE)
         .args([

@@ -123,7 +123,13 @@ pub fn sweep(action: SweepAction) -> Result<()> {
             );
             Ok(())
         }
-        SweepAction::Run { dir, jobs } => run(&dir, jobs),
+        SweepAction::Run { dir, jobs } => {
+            if !run(&dir, jobs)? {
+                eprintln!("see each task's log (tasks/NNNN/log.txt); run `poresph sweep run {}` again to resume the unfinished", dir.display());
+                std::process::exit(3);
+            }
+            Ok(())
+        }
         SweepAction::Task { dir, id, threads } => {
             let pool = crate::pool(threads)?;
             crate::stop_on_signals()?;
@@ -163,10 +169,12 @@ pub fn sweep(action: SweepAction) -> Result<()> {
             submit,
         } => {
             if cpus_per_task == 0 {
-                return Err(crate::cli::BadInput("--cpus-per-task must be >= 1".into()).into());
+                return Err(
+                    crate::commands::BadInput("--cpus-per-task must be >= 1".into()).into(),
+                );
             }
             if max_running == Some(0) {
-                return Err(crate::cli::BadInput("--max-running must be >= 1".into()).into());
+                return Err(crate::commands::BadInput("--max-running must be >= 1".into()).into());
             }
             let dir = std::fs::canonicalize(&dir)
                 .with_context(|| format!("no sweep folder {}", dir.display()))?;
@@ -201,7 +209,7 @@ pub fn sweep(action: SweepAction) -> Result<()> {
             if submit {
                 let jobs_file = dir.join("slurm-jobs.txt");
                 if let Some(active) = active_jobs(&jobs_file) {
-                    return Err(crate::cli::BadInput(format!("job {active} of this sweep is still queued or running: wait for it (squeue -j {active}) or cancel it (scancel {active}) before submitting again")).into());
+                    return Err(crate::commands::BadInput(format!("job {active} of this sweep is still queued or running: wait for it (squeue -j {active}) or cancel it (scancel {active}) before submitting again")).into());
                 }
                 let out = std::process::Command::new("sbatch")
                     .arg("--parsable")
@@ -322,9 +330,10 @@ fn active_jobs(jobs_file: &Path) -> Option<String> {
 
 /// The tasks not done, --jobs at a time, each a `poresph sweep task` process writing its log;
 /// SIGINT/SIGTERM stop the children cleanly (their recordings closed) and end the sweep.
-fn run(dir: &Path, jobs: usize) -> Result<()> {
+/// True when every task ended ok.
+pub fn run(dir: &Path, jobs: usize) -> Result<bool> {
     if jobs == 0 {
-        return Err(crate::cli::BadInput("--jobs must be >= 1".into()).into());
+        return Err(crate::commands::BadInput("--jobs must be >= 1".into()).into());
     }
     let m = sweep::read_manifest(dir)?;
     let pending = sweep::pending(dir, &m);
@@ -429,11 +438,7 @@ fn run(dir: &Path, jobs: usize) -> Result<()> {
             .join(", "),
         m.tasks.len()
     );
-    if not_ok > 0 || left > 0 {
-        eprintln!("see each task's log (tasks/NNNN/log.txt); run `poresph sweep run {}` again to resume the unfinished", dir.display());
-        std::process::exit(3);
-    }
-    Ok(())
+    Ok(not_ok == 0 && left == 0)
 }
 
 fn spawn_task(
@@ -520,7 +525,9 @@ fn panel(
     let x = match x {
         Some(k) => k.to_string(),
         None => m.axes.iter().find(|k| numeric(k)).cloned().ok_or_else(|| {
-            crate::cli::BadInput("--plot: no numeric axis to draw against; give --x KEY".into())
+            crate::commands::BadInput(
+                "--plot: no numeric axis to draw against; give --x KEY".into(),
+            )
         })?,
     };
     let y = match y {
@@ -530,7 +537,9 @@ fn panel(
             .find(|k| has(k))
             .map(String::from)
             .ok_or_else(|| {
-                crate::cli::BadInput("--plot: give --y KEY (a numeric column of the table)".into())
+                crate::commands::BadInput(
+                    "--plot: give --y KEY (a numeric column of the table)".into(),
+                )
             })?,
     };
     for k in [&x, &y] {
@@ -541,7 +550,7 @@ fn panel(
                 .filter(|c| numeric(c))
                 .map(|c| c.to_string())
                 .collect();
-            return Err(crate::cli::BadInput(format!(
+            return Err(crate::commands::BadInput(format!(
                 "--plot: '{k}' is not a numeric column of the table; numeric columns: {}",
                 cols.join(", ")
             ))

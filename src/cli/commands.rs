@@ -75,19 +75,20 @@ fn parse_size(s: &str) -> std::result::Result<(u32, u32), String> {
     Ok((w, h))
 }
 
+/// The charts' style from --size and --font-scale, the scale checked.
+fn chart_style(size: (u32, u32), font_scale: f64) -> Result<crate::plot::Style> {
+    if !(font_scale.is_finite() && (0.25..=8.0).contains(&font_scale)) {
+        return Err(BadInput(format!(
+            "--font-scale must lie in [0.25, 8]; got {font_scale}"
+        ))
+        .into());
+    }
+    Ok(crate::plot::Style { size, font_scale })
+}
+
 impl Common {
     fn style(&self) -> Result<crate::plot::Style> {
-        if !(self.font_scale.is_finite() && (0.25..=8.0).contains(&self.font_scale)) {
-            return Err(BadInput(format!(
-                "--font-scale must lie in [0.25, 8]; got {}",
-                self.font_scale
-            ))
-            .into());
-        }
-        Ok(crate::plot::Style {
-            size: self.size,
-            font_scale: self.font_scale,
-        })
+        chart_style(self.size, self.font_scale)
     }
 }
 
@@ -313,6 +314,7 @@ pub fn analyze(what: Analysis) -> Result<()> {
                 &scene.flow_setup(),
                 rec.particle_counts(),
                 profile_error,
+                analysis::steady_event(&rec.events),
             ) else {
                 return Err(window_error(&c, "/diagnostics records"));
             };
@@ -424,7 +426,9 @@ pub fn analyze(what: Analysis) -> Result<()> {
             let rec = open(&c.recording)?;
             let m = rec.cell_problem.as_ref().ok_or_else(|| BadInput(format!("{} has no /cell_problem record: run a scene with transport.problem = \"cell\", or a plume with transport.asymptote = true", c.recording.display())))?;
             write_outputs(&mut analysis::cell_problem_frame(m)?, &c)?;
-            print(&analysis::cell_summary(m), c.json, crate::report::cell)
+            let scene = rec.scene()?;
+            let summary = analysis::cell_summary(m, scene.cell_peclet_length(), scene.is_channel());
+            print(&summary, c.json, crate::report::cell)
         }
         Analysis::Carriers(c) => {
             let rec = open(&c.recording)?;
@@ -556,22 +560,23 @@ fn tracer_analysis(kind: TracerAnalysis, c: Common) -> Result<()> {
             let source = setup.plume.filter(|_| plume);
             d.notes = analysis::dispersion_notes(&d, source.as_ref());
             let d_t = analysis::measured_d_t(&d, source.as_ref());
+            // a withheld result is null in the JSON (NaN), with its note, as in the text
+            d.d_t = d_t.unwrap_or(f64::NAN);
             // the running coefficient over the whole phase (to --to), against the cell problem
             let running = analysis::running_dispersion(
                 &analysis::window(&mom, None, c.to)?,
                 c.windows as usize,
             )?;
-            let cell = rec
-                .cell_problem
-                .as_ref()
-                .map(|m| m.dispersion_tensor.along_and_across(e));
-            let approach = analysis::approach(&running, cell.map(|c| c.0), LEVELLED);
+            let cell = rec.cell_problem.as_ref().map(|m| {
+                analysis::cell_dispersion(m, scene.cell_peclet_length(), scene.is_channel()).d_l
+            });
+            let approach = analysis::approach(&running, cell, LEVELLED);
             if let Some(a) = &approach {
                 d.notes.push(analysis::approach_note(a, LEVELLED));
             }
             if let Some(p) = &c.plot {
                 let mut panels = dispersion_panels(&w, &d, d_t, plume)?;
-                panels.push(running_panel(&running, cell.map(|c| c.0)));
+                panels.push(running_panel(&running, cell));
                 crate::plot::figure(p, &c.style()?, &panels)?;
             }
             // a plume's Pe, D/d0 and dispersivity, with v_s over the same window
@@ -824,17 +829,7 @@ pub struct StudyOpts {
 
 impl StudyOpts {
     fn style(&self) -> Result<crate::plot::Style> {
-        if !(self.font_scale.is_finite() && (0.25..=8.0).contains(&self.font_scale)) {
-            return Err(BadInput(format!(
-                "--font-scale must lie in [0.25, 8]; got {}",
-                self.font_scale
-            ))
-            .into());
-        }
-        Ok(crate::plot::Style {
-            size: self.size,
-            font_scale: self.font_scale,
-        })
+        chart_style(self.size, self.font_scale)
     }
     fn jobs(&self) -> usize {
         self.jobs

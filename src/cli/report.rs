@@ -239,7 +239,7 @@ pub fn flow(s: &RunSummary) -> Report {
         r.row_with(
             "dispersion D_T",
             qty(c.d_t, "m^2/s"),
-            "long-time, across it",
+            "long-time, across it (between plates: d0, along the plates normal to the flow)",
         );
         r.row_with(
             "D_L / d0, D_T / d0",
@@ -614,18 +614,6 @@ pub fn diffusion(s: &DiffusionSummary) -> Report {
             format!("[[{:.5}, {:.5}], [{:.5}, {:.5}]]", d.xx, d.xy, d.yx, d.yy),
             "effective over molecular diffusivity, eq 4.16",
         );
-        if s.beta == 0.0 {
-            let n = s.porosity.nominal;
-            r.row_with(
-                "formation factor",
-                format!(
-                    "{:.4} along x, {:.4} along y",
-                    1.0 / (n * d.xx),
-                    1.0 / (n * d.yy)
-                ),
-                "1 / (n d*): the bulk resistivity over the fluid's, n the nominal porosity",
-            );
-        }
     }
     if let (Some(p), Some(t)) = (s.principal, s.theta_deg) {
         r.row_with(
@@ -752,8 +740,9 @@ pub fn short(x: f64) -> String {
 }
 
 /// `analyze cell`.
-pub fn cell(c: &poresph::analysis::CellSummary) -> Report {
+pub fn cell(summary: &poresph::analysis::CellSummary) -> Report {
     let mut r = Report::default();
+    let c = &summary.dispersion;
     let t = &c.dispersion_tensor;
     r.row_with(
         "dispersion D_L",
@@ -763,7 +752,7 @@ pub fn cell(c: &poresph::analysis::CellSummary) -> Report {
     r.row_with(
         "dispersion D_T",
         qty(c.d_t, "m^2/s"),
-        "long-time, across it",
+        "long-time, across it (between plates: d0, along the plates normal to the flow)",
     );
     r.row_with(
         "D_L / d0, D_T / d0",
@@ -797,8 +786,11 @@ pub fn cell(c: &poresph::analysis::CellSummary) -> Report {
     );
     r.row_with(
         "rms of b_x, b_y",
-        format!("{}, {} m", sci(c.b_rms[0]), sci(c.b_rms[1])),
-        &format!("over {} carriers; --csv FILE writes the fields", c.carriers),
+        format!("{}, {} m", sci(summary.b_rms[0]), sci(summary.b_rms[1])),
+        &format!(
+            "over {} carriers; --csv FILE writes the fields",
+            summary.carriers
+        ),
     );
     r
 }

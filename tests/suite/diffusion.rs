@@ -4,7 +4,7 @@
 //! symmetries of elliptical arrays, composite media against Perrins et al. (1979), replay and
 //! bad input. Full resolutions are in tests/verification.rs (ignored).
 
-mod common;
+use crate::common;
 use common::*;
 
 #[test]

@@ -3,7 +3,7 @@
 //! reaches the edge of its domain, and replay of the plume's moments. Table 5.1 at the
 //! report's resolution is in tests/verification.rs (ignored).
 
-mod common;
+use crate::common;
 use common::json;
 
 const COARSE: [&str; 8] = [
@@ -126,11 +126,14 @@ fn dispersion_scenes_refuse_what_they_cannot_do() {
 #[test]
 fn frozen_flow_agrees_with_full_sph_and_takes_far_fewer_steps_at_sc_1000() {
     let run = |flow: &str, extra: &[&str]| {
-        let mut args = vec!["run", "taylor", "--no-record", "--json", "--set"];
+        let mut args = vec!["run", "taylor", "--json", "--set"];
         let f = format!("numerics.transport_flow={flow}");
         args.push(&f);
         args.extend(COARSE);
         args.extend(extra);
+        if !extra.contains(&"--out") {
+            args.push("--no-record");
+        }
         json(&args)
     };
     let (live, frozen) = (run("live", &[]), run("frozen", &[]));
@@ -147,22 +150,36 @@ fn frozen_flow_agrees_with_full_sph_and_takes_far_fewer_steps_at_sc_1000() {
         "frozen {dfz}, live {dl}, eq 5.14 {taylor}"
     );
     assert!((frozen["plume_m0"].as_f64().unwrap() - 1.0).abs() < 1e-9);
-    // Sc = 1000: steps per second of plume, from runs 1 s apart
+    // Sc = 1000: steps per second of plume, one second after the release (the flow before it
+    // is the same live run in both)
     let per_second = |flow: &str| {
-        let steps = |dur: &str| {
-            run(
-                flow,
-                &[
-                    "--set",
-                    "transport.d0=1e-9",
-                    "--set",
-                    &format!("transport.duration={dur}"),
-                ],
-            )["steps"]
-                .as_u64()
-                .unwrap()
-        };
-        steps("2") - steps("1")
+        let rec =
+            std::env::temp_dir().join(format!("poresph-sc1000-{flow}-{}.mcap", std::process::id()));
+        let r = rec.to_str().unwrap();
+        let total = run(
+            flow,
+            &[
+                "--set",
+                "transport.d0=1e-9",
+                "--set",
+                "transport.duration=1",
+                "--out",
+                r,
+            ],
+        )["steps"]
+            .as_u64()
+            .unwrap();
+        let info = json(&["info", r, "--json"]);
+        let released = info["events"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|e| e["kind"] == "source_released")
+            .unwrap()["step"]
+            .as_u64()
+            .unwrap();
+        let _ = std::fs::remove_file(&rec);
+        total - released
     };
     let (sl, sf) = (per_second("live"), per_second("frozen"));
     eprintln!(
@@ -253,8 +270,9 @@ fn eqs_5_11_and_5_14_reproduce_the_analytic_columns_of_table_5_1() {
 
 #[test]
 fn dispersion_through_the_square_array_levels_off_after_t_c_at_reduced_resolution() {
-    // section 5.7 reduced (10 across the throat, 60 s of plume; the 15-across, 100 s run is
-    // section_5_7_dispersion_reaches_a_plateau in tests/verification.rs, plateau 3.96e-8 m^2/s)
+    // section 5.7 reduced (10 across the throat, 60 s of plume through the frozen steady flow;
+    // the 15-across, 100 s run in the live flow is section_5_7_dispersion_reaches_a_plateau in
+    // tests/suite/verification.rs)
     let rec = std::env::temp_dir().join(format!("poresph-disp-square-{}.mcap", std::process::id()));
     let r = rec.to_str().unwrap();
     let run = json(&[
@@ -266,6 +284,8 @@ fn dispersion_through_the_square_array_levels_off_after_t_c_at_reduced_resolutio
         "resolution.across=10",
         "--set",
         "transport.duration=60",
+        "--set",
+        "numerics.transport_flow=frozen",
         "--out",
         r,
         "--json",
@@ -295,14 +315,22 @@ fn dispersion_through_the_square_array_levels_off_after_t_c_at_reduced_resolutio
     };
     let (early, late) = (window(5.0), [window(35.0), window(45.0)]);
     eprintln!("dispersion-square at 10 across: D_L {early:.3e} (5-15 s), {:.3e}, {:.3e} (35-45, 45-55 s); run D_L {:.3e}", late[0], late[1], run["D_L"].as_f64().unwrap());
-    // measured 2.39e-8, then 4.07e-8, 4.09e-8: growth before t_c = 25 s, a plateau after it
+    // growth before t_c = 25 s, a plateau after it
     assert!(early < 0.7 * late[0], "{early} vs {late:?}");
     assert!(
         (late[1] / late[0] - 1.0).abs() < 0.02,
         "no plateau: {late:?}"
     );
-    // within 5% of the finer run's plateau (+3% measured)
-    assert!((late[1] / 3.96e-8 - 1.0).abs() < 0.05, "{late:?}");
+    // the plateau is the long-time coefficient: within 5% of the cell problem of the same
+    // flow (an independent method: the steady closure problem, solved at the release)
+    let cell = json(&["analyze", "dispersion", r, "--json"])["approach"]["D_L_cell"]
+        .as_f64()
+        .unwrap();
+    eprintln!(
+        "cell problem {cell:.3e}: plateau {:+.2}%",
+        100.0 * (late[1] / cell - 1.0)
+    );
+    assert!((late[1] / cell - 1.0).abs() < 0.05, "{late:?} vs {cell}");
     assert!((run["plume_m0"].as_f64().unwrap() - 1.0).abs() < 1e-6);
     let _ = std::fs::remove_file(&rec);
 }

@@ -280,3 +280,90 @@ fn the_layering_table_itself_has_no_cycle() {
         }
     }
 }
+
+/// Edges between the files of one folder module (`solver/flow.rs` -> `solver/stokes.rs`),
+/// made by `super::name` or `crate::folder::name` in non-test code. The folder's own `mod.rs`
+/// is left out: it declares and re-exports its children, which is not an import between them.
+fn sibling_edges() -> BTreeMap<String, BTreeMap<String, BTreeSet<String>>> {
+    let mut files = vec![];
+    rust_files(&root().join("src"), &mut files);
+    let mut folders: BTreeMap<String, BTreeMap<String, BTreeSet<String>>> = BTreeMap::new();
+    for f in &files {
+        let rel = f.strip_prefix(root().join("src")).unwrap();
+        let parts: Vec<String> = rel
+            .components()
+            .map(|c| c.as_os_str().to_string_lossy().to_string())
+            .collect();
+        if parts.len() != 2 || module_of(f).is_none() {
+            continue;
+        }
+        let (folder, file) = (&parts[0], parts[1].trim_end_matches(".rs").to_string());
+        if file == "mod" {
+            continue;
+        }
+        let siblings: BTreeSet<String> = std::fs::read_dir(root().join("src").join(folder))
+            .unwrap()
+            .filter_map(|e| {
+                let n = e.unwrap().file_name().to_string_lossy().to_string();
+                let n = n.strip_suffix(".rs").unwrap_or(&n).to_string();
+                (n != "mod").then_some(n)
+            })
+            .collect();
+        let code = without_test_modules(&std::fs::read_to_string(f).unwrap());
+        let code: String = code
+            .lines()
+            .filter(|l| !l.trim_start().starts_with("//"))
+            .collect::<Vec<_>>()
+            .join("\n");
+        let mut to = BTreeSet::new();
+        for prefix in ["super::".to_string(), format!("crate::{folder}::")] {
+            let mut rest = code.as_str();
+            while let Some(i) = rest.find(&prefix) {
+                let after = &rest[i + prefix.len()..];
+                let idents: Vec<String> = if let Some(group) = after.strip_prefix('{') {
+                    group
+                        .split('}')
+                        .next()
+                        .unwrap()
+                        .split(',')
+                        .map(|s| s.trim().split("::").next().unwrap().to_string())
+                        .collect()
+                } else {
+                    vec![after
+                        .chars()
+                        .take_while(|c| c.is_alphanumeric() || *c == '_')
+                        .collect()]
+                };
+                to.extend(
+                    idents
+                        .into_iter()
+                        .filter(|id| siblings.contains(id) && *id != file),
+                );
+                rest = after;
+            }
+        }
+        folders.entry(folder.clone()).or_default().insert(file, to);
+    }
+    folders
+}
+
+#[test]
+fn the_files_of_a_folder_import_one_another_without_cycles() {
+    for (folder, graph) in sibling_edges() {
+        for (a, uses) in &graph {
+            for b in uses {
+                // a two-file circle, or longer ones through a third file
+                let mut seen = BTreeSet::new();
+                let mut stack = vec![b.clone()];
+                while let Some(n) = stack.pop() {
+                    if &n == a {
+                        panic!("import cycle inside src/{folder}/: {a} -> {b} -> ... -> {a}");
+                    }
+                    if seen.insert(n.clone()) {
+                        stack.extend(graph.get(&n).into_iter().flatten().cloned());
+                    }
+                }
+            }
+        }
+    }
+}

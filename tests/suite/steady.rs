@@ -1,13 +1,11 @@
 //! The steady Stokes solve (`numerics.flow_solver = "steady"`) against converged finite
 //! elements, the exact channel profiles, the explicit run, and its own symmetry.
-//! `explore` (ignored) is the tool the resolution figures in docs/numerics.md came from.
 
-mod common;
+use crate::common;
 use common::{json, run_scene};
 use poresph::geometry::raster::circle_array;
+use poresph::load_scene;
 use poresph::scene::media::encode_png;
-use poresph::solver::stokes::StokesProblem;
-use poresph::{load_scene, Simulation};
 
 fn rel(a: f64, b: f64) -> f64 {
     (a - b) / b
@@ -141,74 +139,4 @@ fn steady_solver_refuses_tracers() {
     .err()
     .expect("refused");
     assert!(e.to_string().contains("numerics.flow_solver"), "{e}");
-}
-
-/// k_xx and k_yy of a scene by the steady solve, with timings printed.
-fn steady_k(name: &str, overrides: &[String]) -> ([f64; 2], usize) {
-    let scene = load_scene(name, overrides).unwrap();
-    let t = std::time::Instant::now();
-    let sim = Simulation::new(scene);
-    let placed = t.elapsed().as_secs_f64();
-    let problem = StokesProblem::new(&sim).unwrap();
-    let f = sim.scene.force_magnitude();
-    let sol = problem.solve(&[[f, 0.0], [0.0, f]]).unwrap();
-    let nu = sim.scene.nu;
-    let k = [
-        nu * sol.fields[0].darcy_velocity[0] / f,
-        nu * sol.fields[1].darcy_velocity[1] / f,
-    ];
-    eprintln!(
-        "{name} {overrides:?}: {} fluid, nnz {}, place {placed:.2} s, assemble {:.2} s, factor {:.2} s, solve {:.2} s ({} iterations, residual {:.1e}); k = {:.5e} {:.5e}",
-        problem.fluid_particles(), problem.nonzeros, problem.assemble_seconds, problem.factor_seconds, sol.solve_seconds, sol.iterations, sol.residual, k[0], k[1]
-    );
-    (k, problem.fluid_particles())
-}
-
-#[test]
-#[ignore]
-fn explore() {
-    let cases = std::env::var("STOKES_CASES").unwrap_or("square-lattice:0.5".into());
-    let across: Vec<String> = std::env::var("STOKES_ACROSS")
-        .unwrap_or("20".into())
-        .split(',')
-        .map(String::from)
-        .collect();
-    let extra: Vec<String> = std::env::var("STOKES_SET")
-        .map(|s| s.split(';').map(String::from).collect())
-        .unwrap_or_default();
-    for case in cases.split(',') {
-        // "scene:n" (a lattice at porosity n) or "image:lattice:n" (a picture of it, STOKES_SET names it)
-        let parts: Vec<&str> = case.split(':').collect();
-        let (name, lattice, n) = match parts[..] {
-            [name, n] => (
-                name,
-                if name.starts_with("square") {
-                    "square"
-                } else {
-                    "hexagonal"
-                },
-                n,
-            ),
-            [name, lattice, n] => (name, lattice, n),
-            _ => panic!("STOKES_CASES: {case}"),
-        };
-        let exact = poresph::exact::fem_cylinder_array_permeability(lattice, n.parse().unwrap());
-        for a in &across {
-            let mut o = vec![format!("resolution.across={a}")];
-            if parts.len() == 2 {
-                o.push(format!("geometry.porosity={n}"));
-            }
-            o.extend(extra.iter().cloned());
-            let (k, _) = steady_k(name, &o);
-            let scene = load_scene(name, &o).unwrap();
-            if let Some(e) = exact {
-                let e = e * scene.lx * scene.lx;
-                eprintln!(
-                    "   vs FEM {e:.5e}: {:+.3}% {:+.3}%",
-                    100.0 * rel(k[0], e),
-                    100.0 * rel(k[1], e)
-                );
-            }
-        }
-    }
 }

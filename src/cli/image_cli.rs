@@ -1,7 +1,7 @@
 //! `poresph image check` and `poresph image make`: a picture of a medium looked at before any
 //! run, and sample media for tests and for users without a picture of their own.
 
-use crate::cli::BadInput;
+use crate::commands::BadInput;
 use anyhow::Result;
 use clap::Subcommand;
 use poresph::geometry::raster;

@@ -3,7 +3,7 @@
 //! mirrored is the periodic cell; pictures that cannot make a medium are refused with a named
 //! reason; a recording carries its picture.
 
-mod common;
+use crate::common;
 use common::*;
 use poresph::geometry::raster::{circle_array, Raster};
 use poresph::scene::media::encode_png;

@@ -168,7 +168,7 @@ fn run_json_reports_the_documented_keys() {
 #[test]
 fn max_steps_on_the_command_line_is_a_stop_condition() {
     // a scene with no stop condition of its own
-    let text: String = include_str!("../scenes/square-lattice.toml")
+    let text: String = include_str!("../../scenes/square-lattice.toml")
         .lines()
         .filter(|l| {
             !(l.starts_with("steady_tol") || l.starts_with("steady_window") || l.starts_with("end"))

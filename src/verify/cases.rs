@@ -1,0 +1,724 @@
+//! The verification cases. Each reference is computed here from the exact solution (or read
+//! from the table it comes from) at the parameters of the case's resolved scene, so a scene
+//! whose defaults change keeps an honest reference. Every tolerance is the figure the docs
+//! claim for that case, not a value fitted to what the code gives.
+
+use super::{Case, Check, RunSpec, Source, Tier};
+use crate::exact;
+use crate::scene::Resolved;
+
+/// Every case, quick tier first. `verify` runs the quick ones, `verify --full` all.
+pub fn cases() -> Vec<Case> {
+    let mut b = Builder::default();
+    quick(&mut b);
+    full(&mut b);
+    b.cases
+}
+
+#[derive(Default)]
+struct Builder {
+    cases: Vec<Case>,
+}
+
+/// The reference of a case: its value from the resolved scene, its kind and a note.
+struct Ref {
+    value: f64,
+    source: Source,
+    note: String,
+}
+
+impl Builder {
+    #[allow(clippy::too_many_arguments)]
+    fn add(
+        &mut self,
+        tier: Tier,
+        name: &str,
+        physics: &str,
+        claim: &str,
+        run: &RunSpec,
+        quantity: &str,
+        reference: impl FnOnce(&Resolved) -> Option<Ref>,
+        check: Check,
+    ) {
+        let r = crate::scene::load_scene(&run.scene, &run.set)
+            .map_err(|e| e.to_string())
+            .and_then(|s| {
+                reference(&s).ok_or_else(|| "no reference at these parameters".to_string())
+            });
+        let (value, source, note) = match r {
+            Ok(r) => (r.value, r.source, r.note),
+            // a case whose scene no longer resolves fails with the reason (a unit test keeps
+            // every case resolvable)
+            Err(e) => (f64::NAN, Source::Exact, format!("unavailable: {e}")),
+        };
+        self.cases.push(Case {
+            name: name.to_string(),
+            tier,
+            physics: physics.to_string(),
+            claim: claim.to_string(),
+            run: run.clone(),
+            quantity: quantity.to_string(),
+            reference: value,
+            source,
+            reference_note: note,
+            check,
+        });
+    }
+}
+
+fn exact_ref(value: f64, note: impl Into<String>) -> Option<Ref> {
+    Some(Ref {
+        value,
+        source: Source::Exact,
+        note: note.into(),
+    })
+}
+
+/// k of a square or hexagonal array of circular cylinders: converged FEM (n = 0.3-0.6) or
+/// Sangani and Acrivos (square, outside the FEM rows), in m^2.
+fn cylinder_array_k(s: &Resolved) -> Option<Ref> {
+    let n = s.nominal_porosity;
+    let lattice = match s.lattice {
+        crate::scene::Lattice::Square => "square",
+        crate::scene::Lattice::Hexagonal => "hexagonal",
+        _ => return None,
+    };
+    let l1 = s.lx.min(s.ly);
+    if let Some(k) = exact::fem_cylinder_array_permeability(lattice, n) {
+        return Some(Ref {
+            value: k * l1 * l1,
+            source: Source::Fem,
+            note: format!("tools/fem, {lattice} n = {n}"),
+        });
+    }
+    let drag = (lattice == "square").then(|| exact::sangani_acrivos_square_drag(1.0 - n))??;
+    Some(Ref {
+        value: s.lx * s.ly / drag,
+        source: Source::Published,
+        note: format!("Sangani-Acrivos 1982, c = {:.2}", 1.0 - n),
+    })
+}
+
+/// The seepage velocity v / n of a square or staggered array of cylinders (one cylinder per
+/// pi R^2 / c of area) from Sangani and Acrivos's drag, in the Stokes limit.
+fn array_seepage(s: &Resolved) -> Option<Ref> {
+    let n = s.nominal_porosity;
+    let r = s.file.geometry.radius?;
+    let drag = exact::sangani_acrivos_square_drag(1.0 - n)?;
+    let k = std::f64::consts::PI * r * r / (1.0 - n) / drag;
+    Some(Ref {
+        value: k * s.force_magnitude() / (s.nu * n),
+        source: Source::Published,
+        note: format!("Sangani-Acrivos k F / (nu n), c = {:.2}", 1.0 - n),
+    })
+}
+
+fn rayleigh(s: &Resolved) -> Option<Ref> {
+    let n = s.nominal_porosity;
+    exact_ref(
+        exact::rayleigh_square_d_star(n),
+        format!("Rayleigh, n = {n}"),
+    )
+}
+
+fn perrins(s: &Resolved) -> Option<Ref> {
+    let n = s.nominal_porosity;
+    exact_ref(
+        exact::perrins_hexagonal_d_star(n),
+        format!("Perrins 1979, n = {n}"),
+    )
+}
+
+/// Eq 5.11: the mean velocity between plates.
+fn plates_v_s(s: &Resolved) -> Option<Ref> {
+    exact_ref(
+        exact::plates_mean_velocity(s.force_magnitude(), s.ly, s.nu),
+        "eq 5.11",
+    )
+}
+
+/// Eq 5.14 at eq 5.11's velocity, D_L / d0.
+fn taylor_over_d0(s: &Resolved) -> Option<Ref> {
+    let d0 = s.transport.as_ref()?.d0;
+    let pe = s.ly * exact::plates_mean_velocity(s.force_magnitude(), s.ly, s.nu) / d0;
+    exact_ref(
+        exact::taylor_dispersion(pe),
+        format!("eq 5.14, Pe = {pe:.4}"),
+    )
+}
+
+fn taylor_d_l(s: &Resolved) -> Option<Ref> {
+    let d0 = s.transport.as_ref()?.d0;
+    let r = taylor_over_d0(s)?;
+    exact_ref(r.value * d0, r.note)
+}
+
+fn zero(note: &str) -> impl Fn(&Resolved) -> Option<Ref> + '_ {
+    move |_| exact_ref(0.0, note)
+}
+
+fn consistency(note: &str) -> impl Fn(&Resolved) -> Option<Ref> + '_ {
+    move |_| {
+        Some(Ref {
+            value: 0.0,
+            source: Source::Consistency,
+            note: note.to_string(),
+        })
+    }
+}
+
+/// A row of a reference CSV under tests/data, by column name.
+fn table_value(
+    csv: &str,
+    select: impl Fn(&dyn Fn(&str) -> String) -> bool,
+    column: &str,
+) -> Option<f64> {
+    let mut lines = csv
+        .lines()
+        .filter(|l| !l.starts_with('#') && !l.trim().is_empty());
+    let header: Vec<&str> = lines.next()?.split(',').collect();
+    lines.find_map(|l| {
+        let f: Vec<&str> = l.split(',').map(str::trim).collect();
+        let get = |c: &str| {
+            header
+                .iter()
+                .position(|h| *h == c)
+                .and_then(|i| f.get(i))
+                .map_or(String::new(), |s| s.to_string())
+        };
+        select(&get).then(|| get(column).parse().ok()).flatten()
+    })
+}
+
+const COMPOSITE: &str = include_str!("../../tests/data/diffusion_composite.csv");
+const TRANSPORT: &str = include_str!("../../tests/data/transport.csv");
+
+fn perrins_composite(s: &Resolved) -> Option<Ref> {
+    let (n, beta) = (s.nominal_porosity, s.transport.as_ref()?.beta);
+    let v = table_value(
+        COMPOSITE,
+        |g| {
+            g("n").parse::<f64>().is_ok_and(|x| (x - n).abs() < 1e-9)
+                && g("beta")
+                    .parse::<f64>()
+                    .is_ok_and(|x| (x - beta).abs() < 1e-9)
+        },
+        "d_star_perrins_1979",
+    )?;
+    Some(Ref {
+        value: v,
+        source: Source::Published,
+        note: format!("Perrins 1979, n = {n}, beta = {beta}"),
+    })
+}
+
+/// Table 5.3's value of `column` for the report's case `case`.
+fn table_5_3(case: &'static str, column: &'static str) -> impl Fn(&Resolved) -> Option<Ref> {
+    move |_| {
+        Some(Ref {
+            value: table_value(TRANSPORT, |g| g("case") == case, column)?,
+            source: Source::Report,
+            note: format!("Table 5.3 {case}"),
+        })
+    }
+}
+
+/// The quick tier: every physics at a resolution that runs in seconds to a minute, the
+/// tolerance the docs claim at that resolution.
+fn quick(b: &mut Builder) {
+    use Check::{Absolute, AtMost, Relative};
+    use Tier::Quick;
+    let square = RunSpec::new("square-lattice", &[]);
+    let k_claim = "at the default 20 across the smallest feature: k within 1% of converged FEM";
+    b.add(
+        Quick,
+        "flow/square-n0.5/k",
+        "flow",
+        &format!("square array n = 0.5 {k_claim}"),
+        &square,
+        "permeability",
+        cylinder_array_k,
+        Relative(0.01),
+    );
+    b.add(
+        Quick,
+        "flow/square-n0.5/darcy-check",
+        "flow",
+        "eq 3.70: n_s k Fbar_d = A_cell to 0.5% (the momentum balance, a consistency check)",
+        &square,
+        "darcy_check_error",
+        consistency("eq 3.70 holds at steady state by the momentum balance"),
+        Absolute(0.005),
+    );
+    let square6 = RunSpec::new("square-lattice", &["geometry.porosity=0.6"]);
+    b.add(
+        Quick,
+        "flow/square-n0.6/k",
+        "flow",
+        &format!("square array n = 0.6 {k_claim}"),
+        &square6,
+        "permeability",
+        cylinder_array_k,
+        Relative(0.01),
+    );
+    let hex = RunSpec::new("hexagonal-lattice", &["geometry.porosity=0.6"]);
+    b.add(
+        Quick,
+        "flow/hexagonal-n0.6/k",
+        "flow",
+        &format!("hexagonal array n = 0.6 {k_claim}"),
+        &hex,
+        "permeability",
+        cylinder_array_k,
+        Relative(0.01),
+    );
+    let poiseuille = RunSpec::new("poiseuille", &["resolution.across=20"]);
+    b.add(
+        Quick,
+        "channel/poiseuille-20/profile",
+        "channel",
+        "Poiseuille flow at 20 across: the steady profile within 2% of the peak of eq 3.66",
+        &poiseuille,
+        "profile_error",
+        zero("eq 3.66"),
+        AtMost(0.02),
+    );
+    let couette = RunSpec::new("couette", &["resolution.across=20"]);
+    b.add(
+        Quick,
+        "channel/couette-20/profile",
+        "channel",
+        "Couette flow at 20 across: the steady profile within 2% of u0 of eq 3.64",
+        &couette,
+        "profile_error",
+        zero("eq 3.64"),
+        AtMost(0.02),
+    );
+    let steady = RunSpec::new(
+        "square-lattice",
+        &["numerics.flow_solver=\"steady\"", "drive.tensor=true"],
+    );
+    let steady_claim = "the steady Stokes solve on the ring lattice (its fixed junction of ring and lattice: issue 26)";
+    b.add(
+        Quick,
+        "steady/square-n0.5/k_xx",
+        "steady",
+        &format!("{steady_claim}: k_xx within 2% of converged FEM"),
+        &steady,
+        "permeability_tensor.xx",
+        cylinder_array_k,
+        Relative(0.02),
+    );
+    b.add(
+        Quick,
+        "steady/square-n0.5/k_yy",
+        "tensor",
+        &format!("{steady_claim}, the second load: k_yy within 2% of converged FEM"),
+        &steady,
+        "permeability_tensor.yy",
+        cylinder_array_k,
+        Relative(0.02),
+    );
+    for (scene, reference) in [
+        (
+            "diffusivity-square",
+            rayleigh as fn(&Resolved) -> Option<Ref>,
+        ),
+        ("diffusivity-staggered", rayleigh),
+        ("diffusivity-hexagonal", perrins),
+    ] {
+        let run = RunSpec::new(scene, &[]);
+        let array = scene.trim_start_matches("diffusivity-");
+        b.add(
+            Quick,
+            &format!("diffusivity/{array}-n0.6/d_xx"),
+            "diffusivity",
+            "d* at the default 30 across the smallest feature within 0.5% of the exact value",
+            &run,
+            "d_star.xx",
+            reference,
+            Relative(0.005),
+        );
+    }
+    let composite = RunSpec::new("diffusivity-composite", &[]);
+    b.add(
+        Quick,
+        "composite/n0.6-beta2/d_xx",
+        "composite",
+        "a conducting medium (beta = 2) at 100 across the cell: d* within 1% of Perrins et al.",
+        &composite,
+        "d_star.xx",
+        perrins_composite,
+        Relative(0.01),
+    );
+    let slab = RunSpec::new("diffusion-slab", &[]);
+    b.add(
+        Quick,
+        "source/slab/profile",
+        "source",
+        "a slab source: C within 0.5% of C0 of eq 4.22 at every comparison time",
+        &slab,
+        "max_profile_error",
+        zero("eq 4.22 over the periodic images"),
+        AtMost(0.005),
+    );
+    let disk = RunSpec::new("diffusion-cylinder-source", &["resolution.across=50"]);
+    b.add(
+        Quick,
+        "source/disk-12.5-across-R/profile",
+        "source",
+        "a disk source at half the scene's resolution: C within 0.5% of C0 of eq 4.24",
+        &disk,
+        "max_profile_error",
+        zero("eq 4.24 over the periodic images"),
+        AtMost(0.005),
+    );
+    let cell = RunSpec::new(
+        "taylor",
+        &["transport.problem=\"cell\"", "resolution.across=30"],
+    );
+    b.add(
+        Quick,
+        "cell/taylor-30-across/D_L",
+        "cell",
+        "the cell problem between plates at 30 across: D_L / d0 within 0.5% of eq 5.14",
+        &cell,
+        "cell_problem.D_L_over_d0",
+        taylor_over_d0,
+        Relative(0.005),
+    );
+    b.add(
+        Quick,
+        "cell/taylor-30-across/D_T",
+        "cell",
+        "between plates D_T is d0 (Taylor-Aris: along the plates, normal to the flow)",
+        &cell,
+        "cell_problem.D_T_over_d0",
+        |_| exact_ref(1.0, "Taylor-Aris"),
+        Absolute(1e-12),
+    );
+    let plume = RunSpec::new(
+        "taylor",
+        &[
+            "resolution.across=20",
+            "transport.cells=[24,1]",
+            "transport.source_cell=[4,0]",
+        ],
+    );
+    b.add(
+        Quick,
+        "plume/taylor-20-across/D_L",
+        "plume",
+        "a plume between plates at 20 across: D_L within 1.5% of eq 5.14",
+        &plume,
+        "D_L",
+        taylor_d_l,
+        Relative(0.015),
+    );
+    b.add(Quick, "plume/taylor-20-across/v_s", "plume", "the plume's seepage velocity within 3% of eq 5.11 (the flow itself is 1-2% fast at 20 across)", &plume, "seepage_velocity.L", plates_v_s, Relative(0.03));
+    b.add(
+        Quick,
+        "plume/taylor-20-across/m0",
+        "plume",
+        "solute conserved: M0 = 1 to 1e-6",
+        &plume,
+        "plume_m0",
+        |_| exact_ref(1.0, "conservation"),
+        Absolute(1e-6),
+    );
+    let tracers = RunSpec::new(
+        "convection-square",
+        &[
+            "resolution.length=\"throat\"",
+            "resolution.across=12",
+            "tracers.duration=10",
+            "numerics.transport_flow=\"frozen\"",
+        ],
+    );
+    b.add(Quick, "tracers/square-12-across/v_s", "tracers", "tracers through the square array at 12 across the throat (frozen flow): v_s within 3% of Sangani-Acrivos's", &tracers, "seepage_velocity.L", array_seepage, Relative(0.03));
+    b.add(
+        Quick,
+        "tracers/square-12-across/n_eff",
+        "tracers",
+        "effective porosity (eq 5.17) within 2% of Table 5.3",
+        &tracers,
+        "effective_porosity",
+        table_5_3("convection1", "n_eff"),
+        Relative(0.02),
+    );
+}
+
+/// The full tier: the published figures at the resolution the docs state.
+fn full(b: &mut Builder) {
+    use Tier::Full;
+    // Tables 3.1 and 3.2: the default flow resolution at every tabulated porosity
+    for (scene, lattice) in [
+        ("square-lattice", "square"),
+        ("hexagonal-lattice", "hexagonal"),
+    ] {
+        for n in [0.3, 0.4, 0.5, 0.6] {
+            let p = format!("geometry.porosity={n}");
+            let (run, tol, how) = if n < 0.35 {
+                // 20 across its 68 um throat would be ~220k particles (an hour): 13 across
+                (
+                    RunSpec::new(scene, &[&p, "resolution.across=13"]),
+                    0.02,
+                    "13 across the throat",
+                )
+            } else {
+                (
+                    RunSpec::new(scene, &[&p]),
+                    0.01,
+                    "the default 20 across the smallest feature",
+                )
+            };
+            let table = if lattice == "square" { "3.1" } else { "3.2" };
+            b.add(
+                Full,
+                &format!("table-{table}/{lattice}-n{n}/k"),
+                "flow",
+                &format!(
+                    "{lattice} array n = {n} at {how}: k within {}% of converged FEM",
+                    100.0 * tol
+                ),
+                &run,
+                "permeability",
+                cylinder_array_k,
+                Check::Relative(tol),
+            );
+        }
+    }
+    for n in [0.8, 0.9] {
+        let run = RunSpec::new("square-lattice", &[&format!("geometry.porosity={n}")]);
+        b.add(
+            Full,
+            &format!("flow/square-n{n}/k"),
+            "flow",
+            &format!(
+                "square array n = {n} at the default resolution: k within 1% of Sangani-Acrivos"
+            ),
+            &run,
+            "permeability",
+            cylinder_array_k,
+            Check::Relative(0.01),
+        );
+    }
+    // Table 3.1 simulations 2-6: Darcy's law over the forces (and sound speeds) of the table
+    for (f, c) in [
+        (0.049, 0.045),
+        (0.0392, 0.04),
+        (0.0245, 0.032),
+        (0.0098, 0.02),
+        (0.0049, 0.014),
+    ] {
+        let run = RunSpec::new(
+            "square-lattice",
+            &[
+                &format!("drive.force={f}"),
+                &format!("fluid.sound_speed={c}"),
+            ],
+        );
+        b.add(Full, &format!("table-3.1/darcy-f{f}/k"), "flow", "k does not depend on the force (Darcy's law): within 1% of FEM at every force of Table 3.1", &run, "permeability", cylinder_array_k, Check::Relative(0.01));
+    }
+    // Table 4.2: the default diffusivity resolution at every porosity of the table
+    for (array, ns) in [
+        ("square", &[0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9][..]),
+        ("staggered", &[0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9]),
+        ("hexagonal", &[0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9]),
+    ] {
+        for &n in ns {
+            let run = RunSpec::new(
+                &format!("diffusivity-{array}"),
+                &[&format!("geometry.porosity={n}")],
+            );
+            let tol = if n < 0.35 && array != "hexagonal" {
+                0.01
+            } else {
+                0.005
+            };
+            let reference = if array == "hexagonal" {
+                perrins
+            } else {
+                rayleigh
+            };
+            b.add(Full, &format!("table-4.2/{array}-n{n}/d_xx"), "diffusivity", &format!("d* at the default 30 across the smallest feature within {}% of the exact value", 100.0 * tol), &run, "d_star.xx", reference, Check::Relative(tol));
+        }
+    }
+    // Table 4.1: composite media at 200 across the cell (the report's 46k particles)
+    for n in [0.6, 0.4] {
+        for beta in [2.0, 5.0, 10.0] {
+            let run = RunSpec::new(
+                "diffusivity-composite",
+                &[
+                    &format!("geometry.porosity={n}"),
+                    &format!("transport.beta={beta}"),
+                    "resolution.across=200",
+                ],
+            );
+            b.add(
+                Full,
+                &format!("table-4.1/n{n}-beta{beta}/d_xx"),
+                "composite",
+                "composite media at 200 across the cell: d* within 1.5% of Perrins et al.",
+                &run,
+                "d_star.xx",
+                perrins_composite,
+                Check::Relative(0.015),
+            );
+        }
+    }
+    // Couette and Poiseuille at 50 across (section 3.4.1)
+    let poiseuille = RunSpec::new("poiseuille", &[]);
+    b.add(
+        Full,
+        "channel/poiseuille-50/profile",
+        "channel",
+        "Poiseuille flow at 50 across: the steady profile within 0.5% of the peak of eq 3.66",
+        &poiseuille,
+        "profile_error",
+        zero("eq 3.66"),
+        Check::AtMost(0.005),
+    );
+    let couette = RunSpec::new("couette", &[]);
+    b.add(
+        Full,
+        "channel/couette-50/profile",
+        "channel",
+        "Couette flow at 50 across: the steady profile within 0.5% of u0 of eq 3.64",
+        &couette,
+        "profile_error",
+        zero("eq 3.64"),
+        Check::AtMost(0.005),
+    );
+    // the disk source at the scene's resolution (25 across R)
+    let disk = RunSpec::new("diffusion-cylinder-source", &[]);
+    b.add(
+        Full,
+        "source/disk-25-across-R/profile",
+        "source",
+        "a disk source at 25 across R: C within 0.5% of C0 of eq 4.24",
+        &disk,
+        "max_profile_error",
+        zero("eq 4.24 over the periodic images"),
+        Check::AtMost(0.005),
+    );
+    // Table 5.1: Taylor dispersion at the report's 50 across, the plume and the cell problem
+    for f in [0.05, 0.10, 0.15] {
+        let force = format!("drive.force={f}");
+        let plume = RunSpec::new("taylor", &[&force]);
+        b.add(
+            Full,
+            &format!("table-5.1/f{f}/D_L"),
+            "plume",
+            "Taylor dispersion at 50 across: D_L within 1.5% of eq 5.14",
+            &plume,
+            "D_L",
+            taylor_d_l,
+            Check::Relative(0.015),
+        );
+        b.add(
+            Full,
+            &format!("table-5.1/f{f}/v_s"),
+            "plume",
+            "the plume's seepage velocity within 0.5% of eq 5.11",
+            &plume,
+            "seepage_velocity.L",
+            plates_v_s,
+            Check::Relative(0.005),
+        );
+        let cell = RunSpec::new("taylor", &[&force, "transport.problem=\"cell\""]);
+        b.add(
+            Full,
+            &format!("table-5.1/f{f}/cell-D_L"),
+            "cell",
+            "the cell problem at 50 across: D_L / d0 within 0.5% of eq 5.14",
+            &cell,
+            "cell_problem.D_L_over_d0",
+            taylor_over_d0,
+            Check::Relative(0.005),
+        );
+    }
+    // Table 5.3: tracer convection through the five arrays of Table 5.2, 200 s of travel
+    for (scene, case) in [
+        ("convection-square", "convection1"),
+        ("convection-staggered", "convection2"),
+        ("convection-staggered-30", "convection3"),
+        ("convection-hexagonal", "convection4"),
+        ("convection-hexagonal-45", "convection5"),
+    ] {
+        let run = RunSpec::new(scene, &[]);
+        let short = scene.trim_start_matches("convection-");
+        b.add(
+            Full,
+            &format!("table-5.3/{short}/tortuosity"),
+            "tracers",
+            "tortuosity (eq 5.16) within 3% of Table 5.3",
+            &run,
+            "tortuosity",
+            table_5_3(case, "tortuosity"),
+            Check::Relative(0.03),
+        );
+        b.add(
+            Full,
+            &format!("table-5.3/{short}/n_eff"),
+            "tracers",
+            "effective porosity (eq 5.17) within 2% of Table 5.3",
+            &run,
+            "effective_porosity",
+            table_5_3(case, "n_eff"),
+            Check::Relative(0.02),
+        );
+        if matches!(short, "square" | "staggered") {
+            b.add(
+                Full,
+                &format!("table-5.3/{short}/v_s"),
+                "tracers",
+                "seepage velocity within 1% of Sangani-Acrivos's k F / (nu n)",
+                &run,
+                "seepage_velocity.L",
+                array_seepage,
+                Check::Relative(0.01),
+            );
+        } else {
+            b.add(
+                Full,
+                &format!("table-5.3/{short}/v_s"),
+                "tracers",
+                "seepage velocity within 6% of Table 5.3 (no exact k for this array here)",
+                &run,
+                "seepage_velocity.L",
+                table_5_3(case, "v_s_m_s"),
+                Check::Relative(0.06),
+            );
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_case_resolves_with_a_finite_reference_and_a_unique_name() {
+        let all = cases();
+        let mut names = std::collections::BTreeSet::new();
+        for c in &all {
+            assert!(names.insert(c.name.clone()), "two cases named {}", c.name);
+            assert!(c.reference.is_finite(), "{}: {}", c.name, c.reference_note);
+            assert!(c.check.limit() > 0.0, "{}", c.name);
+        }
+        assert!(all.iter().any(|c| c.tier == Tier::Quick));
+        assert!(all.iter().any(|c| c.tier == Tier::Full));
+    }
+
+    #[test]
+    fn references_are_the_exact_values() {
+        let all = cases();
+        let get = |n: &str| all.iter().find(|c| c.name == n).unwrap().reference;
+        // Rayleigh at n = 0.6 and eq 5.14 at F = 0.05 (Pe = 4.1667): the values the docs quote
+        assert!((get("diffusivity/square-n0.6/d_xx") - 0.7089).abs() < 5e-5);
+        assert!((get("cell/taylor-30-across/D_L") - 1.08267).abs() < 1e-5);
+        // FEM square n = 0.5 over L = 1.2 mm
+        assert!((get("flow/square-n0.5/k") / (1.8777654e-3 * 1.44e-6) - 1.0).abs() < 1e-12);
+    }
+}
