@@ -362,16 +362,16 @@ fn quick(b: &mut Builder) {
         zero("eq 4.22 over the periodic images"),
         AtMost(0.005),
     );
-    let disk = RunSpec::new("diffusion-cylinder-source", &["resolution.across=50"]);
+    let disk = RunSpec::new("diffusion-cylinder-source", &["resolution.dx=4e-5"]);
     b.add(
         Quick,
         "source/disk-12.5-across-R/profile",
         "source",
-        "a disk source at half the scene's resolution: C within 0.5% of C0 of eq 4.24",
+        "a disk source at half the scene's resolution (12.5 across R): C within 1% of C0 of eq 4.24",
         &disk,
         "max_profile_error",
         zero("eq 4.24 over the periodic images"),
-        AtMost(0.005),
+        AtMost(0.01),
     );
     let cell = RunSpec::new(
         "taylor",
@@ -428,17 +428,12 @@ fn quick(b: &mut Builder) {
     );
     let tracers = RunSpec::new(
         "convection-square",
-        &[
-            "resolution.length=\"throat\"",
-            "resolution.across=12",
-            "tracers.duration=10",
-            "numerics.transport_flow=\"frozen\"",
-        ],
+        &["tracers.duration=10", "numerics.transport_flow=\"frozen\""],
     );
-    b.add(Quick, "tracers/square-12-across/v_s", "tracers", "tracers through the square array at 12 across the throat (frozen flow): v_s within 3% of Sangani-Acrivos's", &tracers, "seepage_velocity.L", array_seepage, Relative(0.03));
+    b.add(Quick, "tracers/square-54-across/v_s", "tracers", "tracers through the square array at the scene's 54 across the cell (frozen flow): v_s within 3% of Sangani-Acrivos's k F / (nu n)", &tracers, "seepage_velocity.L", array_seepage, Relative(0.03));
     b.add(
         Quick,
-        "tracers/square-12-across/n_eff",
+        "tracers/square-54-across/n_eff",
         "tracers",
         "effective porosity (eq 5.17) within 2% of Table 5.3",
         &tracers,

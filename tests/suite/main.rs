@@ -24,3 +24,4 @@ mod steady;
 mod studies;
 mod sweep;
 mod verification;
+mod verify;
