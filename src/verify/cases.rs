@@ -66,6 +66,14 @@ impl Builder {
     }
 }
 
+/// A porosity as printed: 0.6, not 0.6000000000000001.
+fn short(x: f64) -> String {
+    format!("{:.4}", x)
+        .trim_end_matches('0')
+        .trim_end_matches('.')
+        .to_string()
+}
+
 fn exact_ref(value: f64, note: impl Into<String>) -> Option<Ref> {
     Some(Ref {
         value,
@@ -88,7 +96,7 @@ fn cylinder_array_k(s: &Resolved) -> Option<Ref> {
         return Some(Ref {
             value: k * l1 * l1,
             source: Source::Fem,
-            note: format!("tools/fem, {lattice} n = {n}"),
+            note: format!("tools/fem, {lattice} n = {}", short(n)),
         });
     }
     let drag = (lattice == "square").then(|| exact::sangani_acrivos_square_drag(1.0 - n))??;
@@ -117,7 +125,7 @@ fn rayleigh(s: &Resolved) -> Option<Ref> {
     let n = s.nominal_porosity;
     exact_ref(
         exact::rayleigh_square_d_star(n),
-        format!("Rayleigh, n = {n}"),
+        format!("Rayleigh, n = {}", short(n)),
     )
 }
 
@@ -125,7 +133,7 @@ fn perrins(s: &Resolved) -> Option<Ref> {
     let n = s.nominal_porosity;
     exact_ref(
         exact::perrins_hexagonal_d_star(n),
-        format!("Perrins 1979, n = {n}"),
+        format!("Perrins 1979, n = {}", short(n)),
     )
 }
 
@@ -208,7 +216,7 @@ fn perrins_composite(s: &Resolved) -> Option<Ref> {
     Some(Ref {
         value: v,
         source: Source::Published,
-        note: format!("Perrins 1979, n = {n}, beta = {beta}"),
+        note: format!("Perrins 1979, n = {}, beta = {beta}", short(n)),
     })
 }
 
