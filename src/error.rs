@@ -3,6 +3,17 @@
 
 use thiserror::Error;
 
+/// A file that cannot be read or written: what was being done, to which path, and why. The
+/// one I/O error of the recording, export and sweep errors.
+#[derive(Debug, Error)]
+#[error("cannot {action} {path}: {source}")]
+pub struct IoError {
+    pub action: &'static str,
+    pub path: String,
+    #[source]
+    pub source: std::io::Error,
+}
+
 /// Bad input: a scene that cannot be parsed or that asks for something out of range.
 #[derive(Debug, Error)]
 pub enum SceneError {

@@ -13,13 +13,8 @@ use std::path::{Path, PathBuf};
 pub enum ExportError {
     #[error(transparent)]
     Record(#[from] RecordError),
-    #[error("cannot {action} {path}: {source}")]
-    Io {
-        action: &'static str,
-        path: String,
-        #[source]
-        source: std::io::Error,
-    },
+    #[error(transparent)]
+    Io(#[from] crate::error::IoError),
     #[error("{path} has no /particles or /concentration snapshot{window}: record some with record.particles_every, or widen --from / --to")]
     NothingToExport { path: String, window: String },
 }
@@ -58,10 +53,12 @@ pub fn vtk(
             message: format!("its stored scene does not resolve: {e}"),
         })?;
     let cell = (scene.lx, scene.ly);
-    std::fs::create_dir_all(out).map_err(|source| ExportError::Io {
-        action: "create the folder",
-        path: out.display().to_string(),
-        source,
+    std::fs::create_dir_all(out).map_err(|source| {
+        ExportError::Io(crate::error::IoError {
+            action: "create the folder",
+            path: out.display().to_string(),
+            source,
+        })
     })?;
     let mut result = VtkExport {
         particles: vec![],
@@ -239,10 +236,12 @@ fn ascii(values: &Values) -> String {
 /// a Glyph filter), the arrays as point data.
 fn write_piece(out: &Path, name: &str, step: u64, piece: Piece) -> Result<PathBuf, ExportError> {
     let path = out.join(format!("{name}-{step:09}.vtp"));
-    let io = |source: std::io::Error| ExportError::Io {
-        action: "write",
-        path: path.display().to_string(),
-        source,
+    let io = |source: std::io::Error| {
+        ExportError::Io(crate::error::IoError {
+            action: "write",
+            path: path.display().to_string(),
+            source,
+        })
     };
     let n = piece.x.len();
     let file = std::fs::File::create(&path).map_err(io)?;
@@ -333,10 +332,12 @@ fn write_piece(out: &Path, name: &str, step: u64, piece: Piece) -> Result<PathBu
 
 /// The ParaView collection: one DataSet per file with its simulated time.
 fn write_collection(path: &Path, series: &[Exported]) -> Result<(), ExportError> {
-    let io = |source: std::io::Error| ExportError::Io {
-        action: "write",
-        path: path.display().to_string(),
-        source,
+    let io = |source: std::io::Error| {
+        ExportError::Io(crate::error::IoError {
+            action: "write",
+            path: path.display().to_string(),
+            source,
+        })
     };
     let file = std::fs::File::create(path).map_err(io)?;
     let mut w = quick_xml::Writer::new_with_indent(std::io::BufWriter::new(file), b' ', 2);

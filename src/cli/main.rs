@@ -225,7 +225,7 @@ fn main() {
             || e.downcast_ref::<poresph::sweep::collect::ReplayError>()
                 .is_some()
             || e.downcast_ref::<poresph::sweep::SweepError>()
-                .is_some_and(|s| !matches!(s, poresph::sweep::SweepError::Io { .. }))
+                .is_some_and(|s| !matches!(s, poresph::sweep::SweepError::Io(_)))
             || session.is_some_and(|s| !matches!(s, SessionError::Run(_)));
         let code = if let Some(c) = run_error(&e).and_then(RunError::exit_code) {
             c

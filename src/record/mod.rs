@@ -39,13 +39,8 @@ pub(crate) const SCHEMA_POINTCLOUD: &str = include_str!("../../schemas/foxglove.
 
 #[derive(Debug, Error)]
 pub enum RecordError {
-    #[error("cannot {action} {path}: {source}")]
-    Io {
-        action: &'static str,
-        path: String,
-        #[source]
-        source: std::io::Error,
-    },
+    #[error(transparent)]
+    Io(#[from] crate::error::IoError),
     #[error("MCAP error in {path}: {message}")]
     Mcap { path: String, message: String },
     #[error("{path} is not a poresph recording: {message}")]

@@ -23,19 +23,21 @@ pub fn recover(src: &Path, dst: &Path) -> Result<Recovered, RecordError> {
         .ok()
         .is_some_and(|s| dst.canonicalize().ok().is_some_and(|t| s == t))
     {
-        return Err(RecordError::Io {
+        return Err(RecordError::Io(crate::error::IoError {
             action: "write the recovered file over its source",
             path: d,
             source: std::io::Error::new(
                 std::io::ErrorKind::InvalidInput,
                 "give a different output path",
             ),
-        });
+        }));
     }
-    let file = std::fs::File::create(dst).map_err(|source| RecordError::Io {
-        action: "create",
-        path: d.clone(),
-        source,
+    let file = std::fs::File::create(dst).map_err(|source| {
+        RecordError::Io(crate::error::IoError {
+            action: "create",
+            path: d.clone(),
+            source,
+        })
     })?;
     let mcap_err = |e: mcap::McapError| RecordError::Mcap {
         path: d.clone(),

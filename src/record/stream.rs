@@ -46,16 +46,20 @@ pub fn for_each(
     mut visit: impl FnMut(Item<'_>) -> Result<(), RecordError>,
 ) -> Result<End, RecordError> {
     let p = path.display().to_string();
-    let mut file = std::fs::File::open(path).map_err(|source| RecordError::Io {
-        action: "open",
-        path: p.clone(),
-        source,
+    let mut file = std::fs::File::open(path).map_err(|source| {
+        RecordError::Io(crate::error::IoError {
+            action: "open",
+            path: p.clone(),
+            source,
+        })
     })?;
     let mut magic = [0u8; 8];
-    let got = file.read(&mut magic).map_err(|source| RecordError::Io {
-        action: "read",
-        path: p.clone(),
-        source,
+    let got = file.read(&mut magic).map_err(|source| {
+        RecordError::Io(crate::error::IoError {
+            action: "read",
+            path: p.clone(),
+            source,
+        })
     })?;
     if got < 8 || magic != *mcap::MAGIC {
         return Err(RecordError::NotARecording {
@@ -63,10 +67,12 @@ pub fn for_each(
             message: "no MCAP magic at the start".into(),
         });
     }
-    file.rewind().map_err(|source| RecordError::Io {
-        action: "read",
-        path: p.clone(),
-        source,
+    file.rewind().map_err(|source| {
+        RecordError::Io(crate::error::IoError {
+            action: "read",
+            path: p.clone(),
+            source,
+        })
     })?;
     // a chunk whose CRC fails is not read (a byte flipped on disk ends the stream at the last
     // good chunk), and no record may claim more than 1 GiB (a corrupt length must not ask for
@@ -87,10 +93,12 @@ pub fn for_each(
                 }
                 let n = file
                     .read(reader.insert(need.max(1 << 16)))
-                    .map_err(|source| RecordError::Io {
-                        action: "read",
-                        path: p.clone(),
-                        source,
+                    .map_err(|source| {
+                        RecordError::Io(crate::error::IoError {
+                            action: "read",
+                            path: p.clone(),
+                            source,
+                        })
                     })?;
                 at_eof = n == 0;
                 reader.notify_read(n);

@@ -45,16 +45,20 @@ impl Recorder {
     ) -> Result<Self, RecordError> {
         let p = path.display().to_string();
         if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-            std::fs::create_dir_all(dir).map_err(|source| RecordError::Io {
-                action: "create the folder of",
-                path: p.clone(),
-                source,
+            std::fs::create_dir_all(dir).map_err(|source| {
+                RecordError::Io(crate::error::IoError {
+                    action: "create the folder of",
+                    path: p.clone(),
+                    source,
+                })
             })?;
         }
-        let file = File::create(path).map_err(|source| RecordError::Io {
-            action: "create",
-            path: p.clone(),
-            source,
+        let file = File::create(path).map_err(|source| {
+            RecordError::Io(crate::error::IoError {
+                action: "create",
+                path: p.clone(),
+                source,
+            })
         })?;
         let mcap_err = |e: mcap::McapError| RecordError::Mcap {
             path: p.clone(),

@@ -33,13 +33,8 @@ pub enum SweepError {
         source: SceneError,
     },
     /// A file of the sweep cannot be read or written.
-    #[error("cannot {action} {path}: {source}")]
-    Io {
-        action: &'static str,
-        path: String,
-        #[source]
-        source: std::io::Error,
-    },
+    #[error(transparent)]
+    Io(#[from] crate::error::IoError),
 }
 
 impl SweepError {
@@ -50,10 +45,12 @@ impl SweepError {
         }
     }
     fn io<'a>(action: &'static str, path: &'a Path) -> impl FnOnce(std::io::Error) -> Self + 'a {
-        move |source| SweepError::Io {
-            action,
-            path: path.display().to_string(),
-            source,
+        move |source| {
+            SweepError::Io(crate::error::IoError {
+                action,
+                path: path.display().to_string(),
+                source,
+            })
         }
     }
 }
@@ -483,11 +480,11 @@ pub fn read_manifest(dir: &Path) -> Result<Manifest, SweepError> {
                 dir.display()
             ),
         ),
-        _ => SweepError::Io {
+        _ => SweepError::Io(crate::error::IoError {
             action: "read",
             path: path.display().to_string(),
             source: e,
-        },
+        }),
     })?;
     serde_json::from_str(&text)
         .map_err(|e| SweepError::invalid(MANIFEST, format!("{}: {e}", path.display())))

@@ -128,10 +128,12 @@ pub fn run_task(dir: &Path, id: usize) -> Result<Ran, SweepError> {
         )?));
     }
     let scene_path = dir.join(&t.scene_file);
-    let text = std::fs::read_to_string(&scene_path).map_err(|source| SweepError::Io {
-        action: "read",
-        path: scene_path.display().to_string(),
-        source,
+    let text = std::fs::read_to_string(&scene_path).map_err(|source| {
+        SweepError::Io(crate::error::IoError {
+            action: "read",
+            path: scene_path.display().to_string(),
+            source,
+        })
     })?;
     let scene = match crate::scene::parse_scene(&text, &[]) {
         Ok(s) => s,
@@ -214,10 +216,12 @@ impl TaskLock {
             .truncate(false)
             .write(true)
             .open(path)
-            .map_err(|source| SweepError::Io {
-                action: "open",
-                path: path.display().to_string(),
-                source,
+            .map_err(|source| {
+                SweepError::Io(crate::error::IoError {
+                    action: "open",
+                    path: path.display().to_string(),
+                    source,
+                })
             })?;
         #[cfg(unix)]
         {

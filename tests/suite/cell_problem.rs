@@ -49,13 +49,13 @@ fn without_flow_the_cell_problem_is_the_diffusivity_problem() {
     }
 }
 
-/// Taylor dispersion between plates at 50 across, Table 5.1's largest force (Pe = 12.5, the
-/// hardest; the other two are the verify cases `table-5.1/f0.05/cell-D_L` and
-/// `table-5.1/f0.1/cell-D_L`): D_L within 0.5% of eq 5.14 (with the Pe of the exact mean
+/// Taylor dispersion between plates at the report's 50 across, Table 5.1's first force (the
+/// other two, 2.5 times the steps at F = 0.15, are the verify cases `table-5.1/f0.1/cell-D_L`
+/// and `table-5.1/f0.15/cell-D_L`): D_L within 0.5% of eq 5.14 (with the Pe of the exact mean
 /// velocity), D_T = d0.
 #[test]
 fn between_plates_the_cell_problem_gives_taylor_dispersion() {
-    for f in [0.15] {
+    for f in [0.05] {
         let s = run_scene(
             "taylor",
             &["transport.problem=\"cell\"", &format!("drive.force={f}")],

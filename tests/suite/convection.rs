@@ -104,7 +104,7 @@ fn section_5_6_3_spread_is_ballistic_along_a_symmetry_line_and_not_at_30_degrees
             "--set",
             "numerics.transport_flow=frozen",
             "--set",
-            "record.tracers_every=200",
+            "record.tracers_every=5",
             "--set",
             "record.viz_every=0",
             "--out",

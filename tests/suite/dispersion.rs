@@ -286,6 +286,9 @@ fn dispersion_through_the_square_array_levels_off_after_t_c_at_reduced_resolutio
         "transport.duration=60",
         "--set",
         "numerics.transport_flow=frozen",
+        // the frozen flow takes long steps: record the plume's moments every other one
+        "--set",
+        "record.diagnostics_every=2",
         "--out",
         r,
         "--json",
@@ -322,7 +325,8 @@ fn dispersion_through_the_square_array_levels_off_after_t_c_at_reduced_resolutio
         "no plateau: {late:?}"
     );
     // the plateau is the long-time coefficient: within 5% of the cell problem of the same
-    // flow (an independent method: the steady closure problem, solved at the release)
+    // flow (an independent method: the steady closure problem, solved at the release;
+    // measured -4.0% at this resolution)
     let cell = json(&["analyze", "dispersion", r, "--json"])["approach"]["D_L_cell"]
         .as_f64()
         .unwrap();
