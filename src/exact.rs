@@ -215,6 +215,31 @@ fn gauss_legendre_32() -> (Vec<f64>, Vec<f64>) {
     (xs, ws)
 }
 
+/// Rayleigh's formula for the effective conductivity of a square array of impermeable
+/// cylinders at solid fraction phi, sigma/sigma0, and d* = (sigma/sigma0) / n.
+pub fn rayleigh_square_d_star(n: f64) -> f64 {
+    let phi = 1.0 - n;
+    let s = 1.0
+        - 2.0 * phi
+            / (1.0 + phi
+                - 0.305827 * phi.powi(4) / (1.0 - 1.402958 * phi.powi(8))
+                - 0.013362 * phi.powi(8));
+    s / n
+}
+
+/// Perrins, McKenzie and McPhedran (1979) for the hexagonal array of impermeable cylinders:
+/// sigma/sigma0 = 1 - 2 phi / (1 + phi - 0.075422 phi^6 / (1 - 1.060283 phi^12) - 0.000076 phi^12),
+/// and d* = (sigma/sigma0) / n.
+pub fn perrins_hexagonal_d_star(n: f64) -> f64 {
+    let phi = 1.0 - n;
+    let s = 1.0
+        - 2.0 * phi
+            / (1.0 + phi
+                - 0.075422 * phi.powi(6) / (1.0 - 1.060283 * phi.powi(12))
+                - 0.000076 * phi.powi(12));
+    s / n
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -267,29 +292,4 @@ mod tests {
         assert!(poiseuille(0.3e-3, 0.0, 1e-4, l, nu).abs() < 1e-9 * peak.max(1.0));
         assert!(couette(0.5e-3, 1e-9, 1.0, l, nu).abs() < 1e-3);
     }
-}
-
-/// Rayleigh's formula for the effective conductivity of a square array of impermeable
-/// cylinders at solid fraction phi, sigma/sigma0, and d* = (sigma/sigma0) / n.
-pub fn rayleigh_square_d_star(n: f64) -> f64 {
-    let phi = 1.0 - n;
-    let s = 1.0
-        - 2.0 * phi
-            / (1.0 + phi
-                - 0.305827 * phi.powi(4) / (1.0 - 1.402958 * phi.powi(8))
-                - 0.013362 * phi.powi(8));
-    s / n
-}
-
-/// Perrins, McKenzie and McPhedran (1979) for the hexagonal array of impermeable cylinders:
-/// sigma/sigma0 = 1 - 2 phi / (1 + phi - 0.075422 phi^6 / (1 - 1.060283 phi^12) - 0.000076 phi^12),
-/// and d* = (sigma/sigma0) / n.
-pub fn perrins_hexagonal_d_star(n: f64) -> f64 {
-    let phi = 1.0 - n;
-    let s = 1.0
-        - 2.0 * phi
-            / (1.0 + phi
-                - 0.075422 * phi.powi(6) / (1.0 - 1.060283 * phi.powi(12))
-                - 0.000076 * phi.powi(12));
-    s / n
 }

@@ -85,9 +85,9 @@ pub fn vtk(
             }
         })
     })
-    .or_else(|e| match failure.take() {
-        Some(f) => Err(f),
-        None => Err(ExportError::Record(e)),
+    .map_err(|e| match failure.take() {
+        Some(f) => f,
+        None => ExportError::Record(e),
     })?;
     if result.particles.is_empty() && result.concentration.is_empty() {
         let window = match (from, to) {

@@ -178,7 +178,8 @@ pub fn image(action: ImageAction) -> Result<()> {
                     out,
                 } => {
                     check_make(porosity, size)?;
-                    if !(aspect.is_finite() && (1.0..=20.0).contains(&aspect))
+                    if !aspect.is_finite()
+                        || !(1.0..=20.0).contains(&aspect)
                         || !angle_deg.is_finite()
                     {
                         return Err(BadInput(format!("--aspect must lie in [1, 20] and --angle-deg be finite; got {aspect}, {angle_deg}")).into());

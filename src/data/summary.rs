@@ -490,33 +490,6 @@ impl PermeabilityTensor {
     }
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// Loads along any two perpendicular directions recover an anisotropic K: U_j = (F / nu) K e_j.
-    #[test]
-    fn permeability_tensor_from_two_loads_at_any_angle() {
-        let k = [[3.0, 0.7], [0.7, 1.5]];
-        let (nu, f) = (1e-6, 0.05);
-        for gamma in [0.0f64, 0.4, 1.2, 2.9] {
-            let e1 = [gamma.cos(), gamma.sin()];
-            let e2 = [-gamma.sin(), gamma.cos()];
-            let u = |e: [f64; 2]| {
-                [
-                    f / nu * (k[0][0] * e[0] + k[0][1] * e[1]),
-                    f / nu * (k[1][0] * e[0] + k[1][1] * e[1]),
-                ]
-            };
-            let t = PermeabilityTensor::from_loads(nu, f, (e1, u(e1)), (e2, u(e2)));
-            for (a, b) in [(t.xx, 3.0), (t.xy, 0.7), (t.yx, 0.7), (t.yy, 1.5)] {
-                assert!((a - b).abs() < 1e-12, "gamma {gamma}: {a} vs {b}");
-            }
-            assert!(t.asymmetry < 1e-12);
-        }
-    }
-}
-
 /// Results (a `run --json` object) by dotted name, as a table's columns take them: nested
 /// keys joined by dots (`d_star.xx`, `permeability_tensor.principal.0`), arrays of up to eight
 /// entries by index; longer arrays, nulls, notes and the run's bookkeeping (scene name,
@@ -555,4 +528,31 @@ pub fn results_by_name(v: &serde_json::Value) -> Vec<(String, serde_json::Value)
     let mut out = vec![];
     walk("", v, &mut out);
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Loads along any two perpendicular directions recover an anisotropic K: U_j = (F / nu) K e_j.
+    #[test]
+    fn permeability_tensor_from_two_loads_at_any_angle() {
+        let k = [[3.0, 0.7], [0.7, 1.5]];
+        let (nu, f) = (1e-6, 0.05);
+        for gamma in [0.0f64, 0.4, 1.2, 2.9] {
+            let e1 = [gamma.cos(), gamma.sin()];
+            let e2 = [-gamma.sin(), gamma.cos()];
+            let u = |e: [f64; 2]| {
+                [
+                    f / nu * (k[0][0] * e[0] + k[0][1] * e[1]),
+                    f / nu * (k[1][0] * e[0] + k[1][1] * e[1]),
+                ]
+            };
+            let t = PermeabilityTensor::from_loads(nu, f, (e1, u(e1)), (e2, u(e2)));
+            for (a, b) in [(t.xx, 3.0), (t.xy, 0.7), (t.yx, 0.7), (t.yy, 1.5)] {
+                assert!((a - b).abs() < 1e-12, "gamma {gamma}: {a} vs {b}");
+            }
+            assert!(t.asymmetry < 1e-12);
+        }
+    }
 }

@@ -251,11 +251,9 @@ fn curve_layers(shape: &Shape, dx: f64, layer: f64, depth: f64) -> Vec<([f64; 2]
             let q = [a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1])];
             let (foot, _) = super::closest_on_shape(shape, q);
             let d = (q[0] - foot[0]).hypot(q[1] - foot[1]);
-            if shape_inside(shape, q) || k == 0 {
-                if (d - off).abs() < 0.25 * layer {
-                    out.push((q, spacing * layer));
-                    kept += 1;
-                }
+            if (shape_inside(shape, q) || k == 0) && (d - off).abs() < 0.25 * layer {
+                out.push((q, spacing * layer));
+                kept += 1;
             }
         }
         if kept == 0 {

@@ -169,7 +169,7 @@ impl Schedule<DiffusionSim> for DiffusionSchedule {
                     self.converged = true;
                     return Ok(None);
                 };
-                if sim.time < t * (1.0 - 1e-12) && !cap.is_some_and(|c| sim.step >= c) {
+                if sim.time < t * (1.0 - 1e-12) && cap.is_none_or(|c| sim.step < c) {
                     return Ok(Some(t - sim.time));
                 }
                 // at a comparison time (or stopped short of it): compare with the exact solution
@@ -182,7 +182,7 @@ impl Schedule<DiffusionSim> for DiffusionSchedule {
     }
 
     fn records(&self, sim: &DiffusionSim, _max_tau: f64, _cap: Option<u64>) -> bool {
-        (sim.step + 1) % self.every == 0
+        (sim.step + 1).is_multiple_of(self.every)
     }
 
     fn record(&mut self, sim: &mut DiffusionSim) -> Option<DiffusionDiagnostics> {

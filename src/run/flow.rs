@@ -368,7 +368,7 @@ impl Schedule<Simulation> for FlowSchedule {
     fn records(&self, sim: &Simulation, max_tau: f64, cap: Option<u64>) -> bool {
         // the last step also records
         let last = cap == Some(sim.step + 1) || max_tau <= sim.stable_time_step();
-        last || (sim.step + 1) % self.every == 0
+        last || (sim.step + 1).is_multiple_of(self.every)
     }
 
     fn record(&mut self, sim: &mut Simulation) -> Option<Diagnostics> {

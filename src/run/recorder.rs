@@ -74,16 +74,16 @@ impl Observer<Simulation> for FlowRecorder {
         if let Some(d) = diagnostics {
             self.recorder.diagnostics(d);
         }
-        if self.particles_every > 0 && sim.step % self.particles_every == 0 {
+        if self.particles_every > 0 && sim.step.is_multiple_of(self.particles_every) {
             self.recorder.particles(&ParticlesMsg::from_sim(sim));
             if let Some(m) = ConcentrationMsg::from_dispersal(sim) {
                 self.recorder.concentration(&m);
             }
         }
-        if sim.tag_time.is_some() && sim.step % self.tracers_every == 0 {
+        if sim.tag_time.is_some() && sim.step.is_multiple_of(self.tracers_every) {
             self.tracers(sim);
         }
-        if self.viz_every > 0 && sim.step % self.viz_every == 0 {
+        if self.viz_every > 0 && sim.step.is_multiple_of(self.viz_every) {
             self.recorder.point_cloud(sim.time, &flow_point_cloud(sim));
         }
     }
@@ -104,10 +104,10 @@ impl Observer<Simulation> for FlowRecorder {
             }
             // an interrupted run ends with the state a resume picks up from
             EventKind::Finished | EventKind::Interrupted => {
-                if sim.tag_time.is_some() && sim.step % self.tracers_every != 0 {
+                if sim.tag_time.is_some() && !sim.step.is_multiple_of(self.tracers_every) {
                     self.tracers(sim);
                 }
-                if self.particles_every == 0 || sim.step % self.particles_every != 0 {
+                if self.particles_every == 0 || !sim.step.is_multiple_of(self.particles_every) {
                     self.recorder.particles(&ParticlesMsg::from_sim(sim));
                     if let Some(m) = ConcentrationMsg::from_dispersal(sim) {
                         self.recorder.concentration(&m);
@@ -168,10 +168,10 @@ impl Observer<DiffusionSim> for DiffusionRecorder {
     fn step(&mut self, sim: &DiffusionSim, d: Option<&DiffusionDiagnostics>) {
         let Some(d) = d else { return };
         self.recorder.transport(d);
-        if self.particles_every > 0 && sim.step % self.particles_every == 0 {
+        if self.particles_every > 0 && sim.step.is_multiple_of(self.particles_every) {
             self.snapshot(sim);
         }
-        if self.viz_every > 0 && sim.step % self.viz_every == 0 {
+        if self.viz_every > 0 && sim.step.is_multiple_of(self.viz_every) {
             self.viz(sim);
         }
     }

@@ -414,7 +414,7 @@ mod tests {
     fn tiff_and_png_pictures_read_alike_under_every_rule() {
         let (w, h) = (6u32, 4u32);
         let value = |x: u32, y: u32| {
-            if (x + y) % 3 == 0 {
+            if (x + y).is_multiple_of(3) {
                 0u16
             } else if x == 5 {
                 7

@@ -982,7 +982,7 @@ fn resolve_sound_speed(
                 format!("must lie in [8, 400] particles across; got {n}"),
             ));
         }
-        if let Err(e) = prerun_scene(&file, n) {
+        if let Err(e) = prerun_scene(file, n) {
             return Err(SceneError::invalid(
                 "fluid.prerun_across",
                 format!("the pre-run at {n} across is not a valid scene: {e}"),

@@ -647,7 +647,7 @@ impl Simulation {
         self.time += tau;
         self.step += 1;
         let every = self.scene.numerics.density_reset_every as u64;
-        if every > 0 && self.step % every == 0 {
+        if every > 0 && self.step.is_multiple_of(every) {
             if self
                 .neighbors
                 .stale(&self.particles, &self.domain, self.skin)

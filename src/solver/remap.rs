@@ -205,17 +205,17 @@ mod tests {
         let x: Vec<f64> = tx
             .iter()
             .zip(&ty)
-            .map(|(x, y)| (x + 0.3 * dx * (6.283 * y).sin()).rem_euclid(1.0))
+            .map(|(x, y)| (x + 0.3 * dx * (std::f64::consts::TAU * y).sin()).rem_euclid(1.0))
             .collect();
         let y: Vec<f64> = tx
             .iter()
             .zip(&ty)
-            .map(|(x, y)| (y + 0.3 * dx * (6.283 * x).cos()).rem_euclid(1.0))
+            .map(|(x, y)| (y + 0.3 * dx * (std::f64::consts::TAU * x).cos()).rem_euclid(1.0))
             .collect();
         let cells = [3, 1];
         let m = vec![1.0 / (n * n) as f64; x.len()];
         // a smooth field over the domain of three cells (X = x + i), and a uniform one
-        let g = |x: f64, c: usize| 1.0 + 0.5 * (6.283 * (x + c as f64) / 3.0).sin();
+        let g = |x: f64, c: usize| 1.0 + 0.5 * (std::f64::consts::TAU * (x + c as f64) / 3.0).sin();
         let smooth: Vec<f64> = (0..x.len() * 3).map(|q| g(x[q / 3], q % 3)).collect();
         let targets = Targets {
             x: tx.clone(),

@@ -19,7 +19,8 @@ fn without_flow_the_cell_problem_is_the_diffusivity_problem() {
         ("diffusivity-staggered", "staggered"),
         ("diffusivity-hexagonal", "hexagonal"),
     ] {
-        for n in [0.7] {
+        {
+            let n = 0.7;
             let sets = [
                 format!("geometry.porosity={n}"),
                 format!("geometry.lattice=\"{lattice}\""),
@@ -55,7 +56,8 @@ fn without_flow_the_cell_problem_is_the_diffusivity_problem() {
 /// velocity), D_T = d0.
 #[test]
 fn between_plates_the_cell_problem_gives_taylor_dispersion() {
-    for f in [0.05] {
+    {
+        let f = 0.05;
         let s = run_scene(
             "taylor",
             &["transport.problem=\"cell\"", &format!("drive.force={f}")],

@@ -60,7 +60,8 @@ const BAD_VALUES: &[&str] = &[
 fn try_value(key: &str, value: &str) -> Result<(), String> {
     let set = format!("{key}={value}");
     let scene = scene_for(key);
-    let got = std::panic::catch_unwind(|| poresph::scene::load_scene(scene, &[set.clone()]));
+    let got =
+        std::panic::catch_unwind(|| poresph::scene::load_scene(scene, std::slice::from_ref(&set)));
     match got {
         Err(_) => Err(format!("{scene} --set {set}: panicked")),
         Ok(Err(e)) => {
@@ -124,7 +125,7 @@ proptest! {
         let keys = poresph::scene::scene_keys();
         let key = &keys[index % keys.len()].key;
         let value = match pick {
-            0 => format!("{x:e}").replace("NaN", "nan").replace("inf", "inf"),
+            0 => format!("{x:e}").replace("NaN", "nan"),
             1 => format!("{:?}", s),
             _ => format!("{}", (x as i64)),
         };

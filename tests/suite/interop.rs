@@ -272,6 +272,7 @@ fn vtk_reader_reads_our_export_back_equal() {
     not(poresph_ci),
     ignore = "SKIPPED: not under CI (CI unset when the tests were built): nothing to require"
 )]
+#[allow(clippy::assertions_on_constants)] // the constants are build.rs's findings
 fn ci_runs_every_environment_test() {
     assert!(cfg!(poresph_interop), "CI needs {} with mcap, msgpack and jsonschema, and the published PointCloud schema (see .ci/run and build.rs)", python());
     assert!(

@@ -70,7 +70,7 @@ fn run_and_replay_agree_on_every_flow_number() {
     };
     let steps = live["steps"].as_u64().unwrap();
     // one record at t = 0, one every 20 steps, and the last step
-    let expected = 1 + steps / 20 + (steps % 20 != 0) as u64;
+    let expected = 1 + steps / 20 + !steps.is_multiple_of(20) as u64;
     assert_eq!(count("/diagnostics"), expected);
     assert!(count("/particles") >= 2 && count("/events") >= 3 && count("/viz/particles") >= 1);
 }
@@ -132,7 +132,7 @@ fn channel_replay_reproduces_the_profile_error() {
         text.lines().count() as u64,
         1 + 1
             + live["steps"].as_u64().unwrap() / 50
-            + (live["steps"].as_u64().unwrap() % 50 != 0) as u64
+            + !live["steps"].as_u64().unwrap().is_multiple_of(50) as u64
     );
     assert_eq!(&std::fs::read(&pq).unwrap()[..4], b"PAR1");
 }

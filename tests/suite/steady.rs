@@ -136,7 +136,6 @@ fn steady_solver_refuses_tracers() {
         "convection-square",
         &["numerics.flow_solver=\"steady\"".into()],
     )
-    .err()
-    .expect("refused");
+    .expect_err("refused");
     assert!(e.to_string().contains("numerics.flow_solver"), "{e}");
 }

@@ -64,7 +64,7 @@ fn study(scene: &str, table_file: &str, row: usize, extra: &[&str], across: [u32
     // So does the finest run, except where the table itself lies more than 5% below the exact
     // solution (square n = 0.3: 5.2%): 6% then leaves under 1% above the exact value, and the
     // finest run is held to 1% of the exact value instead (below).
-    if exact.map_or(true, |(_, e)| t.k / e > 0.95) {
+    if exact.is_none_or(|(_, e)| t.k / e > 0.95) {
         assert!(
             (ks[2] / t.k - 1.0).abs() < 0.06,
             "finest run outside 6% of the table"
