@@ -230,56 +230,7 @@ pub fn flow(s: &RunSummary) -> Report {
     }
     let cell_only = s.dispersion_tensor.is_some();
     if let (Some(c), true) = (&s.cell_problem, cell_only) {
-        let t = &c.dispersion_tensor;
-        r.row_with(
-            "dispersion D_L",
-            qty(c.d_l, "m^2/s"),
-            "long-time, along the mean pore velocity: the cell problem (Brenner 1980)",
-        );
-        r.row_with(
-            "dispersion D_T",
-            qty(c.d_t, "m^2/s"),
-            "long-time, across it (between plates: d0, along the plates normal to the flow)",
-        );
-        r.row_with(
-            "D_L / d0, D_T / d0",
-            format!("{:.5}, {:.5}", c.d_l_over_d0, c.d_t_over_d0),
-            &format!("d0 = {} m^2/s", sci(c.d0)),
-        );
-        r.row_with(
-            "tensor D*",
-            format!(
-                "[[{}, {}], [{}, {}]] m^2/s",
-                sci(t.xx),
-                sci(t.xy),
-                sci(t.yx),
-                sci(t.yy)
-            ),
-            "flux along i per unit mean gradient along j",
-        );
-        r.row_with(
-            "Peclet number Pe",
-            format!("{:.4}", c.peclet),
-            &format!(
-                "v_s l / d0, l = {} m; v_s L / d0 = {:.4}",
-                sci(c.peclet_length),
-                c.peclet_cell
-            ),
-        );
-        r.row_with(
-            "grid Peclet number",
-            format!("{:.3}", c.grid_peclet),
-            "max |u| dx / d0: above 20 resolution-limited, above 100 unreliable",
-        );
-        r.row_with(
-            "cell problem",
-            format!(
-                "{} advection, solved in {:.2} s",
-                c.advection.name(),
-                c.solve_seconds
-            ),
-            &format!("solvability {:.1e}", c.solvability),
-        );
+        cell_rows(&mut r, c);
     } else if let Some(d_l) = s.d_l {
         r.row_with(
             "dispersion D_L",
@@ -739,15 +690,14 @@ pub fn short(x: f64) -> String {
     poresph::data::short_number(x)
 }
 
-/// `analyze cell`.
-pub fn cell(summary: &poresph::analysis::CellSummary) -> Report {
-    let mut r = Report::default();
-    let c = &summary.dispersion;
+/// The rows of a cell problem's long-time dispersion, as `run` and `analyze cell` print it
+/// (the solve time where it is known: a recording does not hold it).
+fn cell_rows(r: &mut Report, c: &poresph::data::CellDispersion) {
     let t = &c.dispersion_tensor;
     r.row_with(
         "dispersion D_L",
         qty(c.d_l, "m^2/s"),
-        "long-time, along the mean pore velocity (cell problem)",
+        "long-time, along the mean pore velocity: the cell problem (Brenner 1980)",
     );
     r.row_with(
         "dispersion D_T",
@@ -756,7 +706,7 @@ pub fn cell(summary: &poresph::analysis::CellSummary) -> Report {
     );
     r.row_with(
         "D_L / d0, D_T / d0",
-        format!("{:.5}, {:.5}", c.d_l / c.d0, c.d_t / c.d0),
+        format!("{:.5}, {:.5}", c.d_l_over_d0, c.d_t_over_d0),
         &format!("d0 = {} m^2/s", sci(c.d0)),
     );
     r.row_with(
@@ -771,6 +721,37 @@ pub fn cell(summary: &poresph::analysis::CellSummary) -> Report {
         "flux along i per unit mean gradient along j",
     );
     r.row_with(
+        "Peclet number Pe",
+        format!("{:.4}", c.peclet),
+        &format!(
+            "v_s l / d0, l = {} m; v_s L / d0 = {:.4}",
+            sci(c.peclet_length),
+            c.peclet_cell
+        ),
+    );
+    r.row_with(
+        "grid Peclet number",
+        format!("{:.3}", c.grid_peclet),
+        "max |u| dx / d0: above 20 resolution-limited, above 100 unreliable",
+    );
+    let solved = if c.solve_seconds.is_finite() {
+        format!(", solved in {:.2} s", c.solve_seconds)
+    } else {
+        String::new()
+    };
+    r.row_with(
+        "cell problem",
+        format!("{} advection{solved}", c.advection.name()),
+        &format!("solvability {:.1e}", c.solvability),
+    );
+}
+
+/// `analyze cell`.
+pub fn cell(summary: &poresph::analysis::CellSummary) -> Report {
+    let mut r = Report::default();
+    let c = &summary.dispersion;
+    cell_rows(&mut r, c);
+    r.row_with(
         "mean pore velocity",
         format!(
             "[{}, {}] m/s",
@@ -778,11 +759,6 @@ pub fn cell(summary: &poresph::analysis::CellSummary) -> Report {
             sci(c.mean_velocity[1])
         ),
         "v_s, over the carriers",
-    );
-    r.row_with(
-        "grid Peclet number",
-        format!("{:.3}", c.grid_peclet),
-        "max |u| dx / d0: above 20 resolution-limited, above 100 unreliable",
     );
     r.row_with(
         "rms of b_x, b_y",
