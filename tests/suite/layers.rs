@@ -122,6 +122,25 @@ fn without_test_modules(text: &str) -> String {
     out
 }
 
+/// The names a path prefix such as `crate::` is followed by: one identifier, or each first
+/// identifier of a `{a, b::c}` group.
+fn idents_after(after: &str) -> Vec<String> {
+    if let Some(group) = after.strip_prefix('{') {
+        group
+            .split('}')
+            .next()
+            .unwrap()
+            .split(',')
+            .map(|s| s.trim().split("::").next().unwrap().to_string())
+            .collect()
+    } else {
+        vec![after
+            .chars()
+            .take_while(|c| c.is_alphanumeric() || *c == '_')
+            .collect()]
+    }
+}
+
 /// The modules a file's non-test code refers to by `crate::name`.
 fn references(
     text: &str,
@@ -138,21 +157,7 @@ fn references(
     let mut rest = code.as_str();
     while let Some(i) = rest.find("crate::") {
         let after = &rest[i + 7..];
-        let idents: Vec<String> = if let Some(group) = after.strip_prefix('{') {
-            group
-                .split('}')
-                .next()
-                .unwrap()
-                .split(',')
-                .map(|s| s.trim().split("::").next().unwrap().to_string())
-                .collect()
-        } else {
-            vec![after
-                .chars()
-                .take_while(|c| c.is_alphanumeric() || *c == '_')
-                .collect()]
-        };
-        for id in idents {
+        for id in idents_after(after) {
             if modules.contains(&id) {
                 out.insert(id);
             } else if let Some(m) = names.get(&id) {
@@ -320,22 +325,8 @@ fn sibling_edges() -> BTreeMap<String, BTreeMap<String, BTreeSet<String>>> {
             let mut rest = code.as_str();
             while let Some(i) = rest.find(&prefix) {
                 let after = &rest[i + prefix.len()..];
-                let idents: Vec<String> = if let Some(group) = after.strip_prefix('{') {
-                    group
-                        .split('}')
-                        .next()
-                        .unwrap()
-                        .split(',')
-                        .map(|s| s.trim().split("::").next().unwrap().to_string())
-                        .collect()
-                } else {
-                    vec![after
-                        .chars()
-                        .take_while(|c| c.is_alphanumeric() || *c == '_')
-                        .collect()]
-                };
                 to.extend(
-                    idents
+                    idents_after(after)
                         .into_iter()
                         .filter(|id| siblings.contains(id) && *id != file),
                 );
