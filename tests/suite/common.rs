@@ -157,3 +157,14 @@ pub fn csv_rows(file: &str) -> Vec<std::collections::BTreeMap<String, String>> {
 pub fn num(row: &std::collections::BTreeMap<String, String>, k: &str) -> f64 {
     row[k].trim_end_matches('%').parse().unwrap()
 }
+
+/// The `source_released` event of a recording (its `time` and `step`), from `info --json`.
+pub fn release_event(recording: &str) -> serde_json::Value {
+    json(&["info", recording, "--json"])["events"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|e| e["kind"] == "source_released")
+        .unwrap_or_else(|| panic!("{recording}: no source_released event"))
+        .clone()
+}

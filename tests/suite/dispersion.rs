@@ -169,15 +169,7 @@ fn frozen_flow_agrees_with_full_sph_and_takes_far_fewer_steps_at_sc_1000() {
         )["steps"]
             .as_u64()
             .unwrap();
-        let info = json(&["info", r, "--json"]);
-        let released = info["events"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .find(|e| e["kind"] == "source_released")
-            .unwrap()["step"]
-            .as_u64()
-            .unwrap();
+        let released = common::release_event(r)["step"].as_u64().unwrap();
         let _ = std::fs::remove_file(&rec);
         total - released
     };
@@ -293,15 +285,7 @@ fn dispersion_through_the_square_array_levels_off_after_t_c_at_reduced_resolutio
         r,
         "--json",
     ]);
-    let info = json(&["info", r, "--json"]);
-    let released = info["events"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .find(|e| e["kind"] == "source_released")
-        .unwrap()["time"]
-        .as_f64()
-        .unwrap();
+    let released = common::release_event(r)["time"].as_f64().unwrap();
     let window = |a: f64| {
         json(&[
             "analyze",

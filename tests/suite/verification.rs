@@ -570,15 +570,7 @@ fn section_5_7_dispersion_reaches_a_plateau() {
         r,
         "--json",
     ]);
-    let info = json(&["info", r, "--json"]);
-    let released = info["events"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .find(|e| e["kind"] == "source_released")
-        .unwrap()["time"]
-        .as_f64()
-        .unwrap();
+    let released = common::release_event(r)["time"].as_f64().unwrap();
     let window = |a: f64, b: f64| {
         json(&[
             "analyze",
