@@ -227,40 +227,6 @@ impl Surfaces {
         self.pair_distances(s, &f, pa, pb, da_min)
     }
 
-    /// The artificial velocity of a boundary particle at `pb` of surface `s` seen by a fluid
-    /// particle at `pa` moving at `ua` (eq 3.40, relative to the wall velocity for moving
-    /// walls), with d_a bounded below by `da_min` (eq 3.41: sqrt(3)/4 dx).
-    #[inline(always)]
-    pub fn boundary_velocity(
-        &self,
-        s: usize,
-        pa: [f64; 2],
-        pb: [f64; 2],
-        ua: [f64; 2],
-        da_min: f64,
-    ) -> [f64; 2] {
-        let (da, db) = self.tangent_distances(s, pa, pb, da_min);
-        self.extrapolated_velocity(s, da, db, ua, da_min)
-    }
-
-    /// Eq 3.40 from the tangent-line distances: u_B = u_w - (d_B / max(d_a, da_min)) (u_a - u_w).
-    #[inline(always)]
-    pub fn extrapolated_velocity(
-        &self,
-        s: usize,
-        da: f64,
-        db: f64,
-        ua: [f64; 2],
-        da_min: f64,
-    ) -> [f64; 2] {
-        let ratio = db / da.max(da_min);
-        let uw = self.velocity(s);
-        [
-            uw[0] - ratio * (ua[0] - uw[0]),
-            uw[1] - ratio * (ua[1] - uw[1]),
-        ]
-    }
-
     /// Signed distance from `p` to the nearest solid (positive in the fluid).
     pub fn signed_distance(&self, p: [f64; 2]) -> f64 {
         let mut best = f64::INFINITY;

@@ -7,6 +7,7 @@
 pub mod concentration;
 mod eos;
 mod health;
+pub mod pair;
 mod rates;
 mod shifting;
 

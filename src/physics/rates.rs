@@ -1,5 +1,6 @@
+use super::pair::{pressure_coefficient, viscous_coefficient, NoSlip};
 use super::Eos;
-use crate::geometry::{Surfaces, TangentFrame};
+use crate::geometry::Surfaces;
 use crate::kernels::Kernel;
 use crate::neighbors::{Domain, NeighborList};
 use rayon::prelude::*;
@@ -148,9 +149,7 @@ fn compute_rates_with<K: Kernel, const SHIFT: bool>(
             let ua = [inp.vx[a], inp.vy[a]];
             let (inv_ra, pa) = (pack[a][5], pack[a][6]);
             let (mut acx, mut acy, mut dr) = (0.0, 0.0, 0.0);
-            // The tangent line depends only on the surface image, so it is computed once per
-            // run of boundary neighbours on the same image (they come in runs: index order).
-            let mut frame: Option<(u32, [i32; 2], TangentFrame)> = None;
+            let mut no_slip = NoSlip::new(inp.surfaces, inp.da_min);
             for &b in inp.neighbors.of(a) {
                 let b = b as usize;
                 let q = &pack[b];
@@ -165,29 +164,15 @@ fn compute_rates_with<K: Kernel, const SHIFT: bool>(
                 let fab = c3 * dfq / r;
                 let (ubx, uby, mb, inv_rb, pb) = (q[2], q[3], q[4], q[5], q[6]);
                 dr += mb * ((ua[0] - ubx) * dx + (ua[1] - uby) * dy) * fab;
-                let pc = -mb * (pa + pb) * inv_ra * inv_rb * fab;
+                let pc = pressure_coefficient(mb, pa, pb, inv_ra, inv_rb, fab);
                 let vb = if b < nf {
                     [ubx, uby]
                 } else {
-                    let s = inp.surface[b];
-                    let pb = [xa - dx, ya - dy];
-                    let image = inp.surfaces.image_of(s as usize, pb);
-                    let f = match frame {
-                        Some((fs, fi, f)) if fs == s && fi == image => f,
-                        _ => {
-                            let f = inp.surfaces.tangent_frame(s as usize, image, [xa, ya]);
-                            frame = Some((s, image, f));
-                            f
-                        }
-                    };
-                    let (da, db) =
-                        inp.surfaces
-                            .pair_distances(s as usize, &f, [xa, ya], pb, inp.da_min);
-                    inp.surfaces
-                        .extrapolated_velocity(s as usize, da, db, ua, inp.da_min)
+                    no_slip
+                        .image(inp.surface[b], [xa, ya], [xa - dx, ya - dy])
+                        .velocity(ua)
                 };
-                // (mu_a + mu_b) / (rho_a rho_b) with mu = rho nu
-                let vc = mb * inp.nu * (inv_ra + inv_rb) * fab;
+                let vc = viscous_coefficient(mb, inp.nu, inv_ra, inv_rb, fab);
                 acx += pc * dx + vc * (ua[0] - vb[0]);
                 acy += pc * dy + vc * (ua[1] - vb[1]);
                 if SHIFT {
@@ -225,7 +210,6 @@ fn compute_rates_with<K: Kernel, const SHIFT: bool>(
             let bi = nf + k;
             let (xb, yb) = (inp.x[bi], inp.y[bi]);
             let ub = [inp.vx[bi], inp.vy[bi]];
-            let rb = inp.rho[bi];
             let pb = pack[bi][6];
             let s = inp.surface[bi] as usize;
             let (mut dr, mut fx, mut fy) = (0.0, 0.0, 0.0);
@@ -250,14 +234,15 @@ fn compute_rates_with<K: Kernel, const SHIFT: bool>(
                 let ua = [inp.vx[a], inp.vy[a]];
                 dr += ma * ((ub[0] - ua[0]) * dx + (ub[1] - ua[1]) * dy) * fab;
                 if want_drag && a < nf {
-                    let ra = inp.rho[a];
                     let pa_pos = [xb - dx, yb - dy];
-                    let vb = inp
-                        .surfaces
-                        .boundary_velocity(s, pa_pos, [xb, yb], ua, inp.da_min);
+                    let vb = NoSlip::new(inp.surfaces, inp.da_min)
+                        .image(s as u32, pa_pos, [xb, yb])
+                        .velocity(ua);
                     // Acceleration of a due to b, with r_ab = -(dx, dy).
-                    let pc = -inp.mass[bi] * (pack[a][6] + pb) / (ra * rb) * fab;
-                    let vc = inp.mass[bi] * inp.nu * (ra + rb) / (ra * rb) * fab;
+                    let (inv_ra, inv_rb) = (pack[a][5], pack[bi][5]);
+                    let pc =
+                        pressure_coefficient(inp.mass[bi], pack[a][6], pb, inv_ra, inv_rb, fab);
+                    let vc = viscous_coefficient(inp.mass[bi], inp.nu, inv_ra, inv_rb, fab);
                     let acc_x = pc * (-dx) + vc * (ua[0] - vb[0]);
                     let acc_y = pc * (-dy) + vc * (ua[1] - vb[1]);
                     fx -= ma * acc_x;

@@ -15,7 +15,7 @@
 //! kernel-smoothed interpolation would add. A point nearer to a boundary particle than to
 //! any fluid node is in the wall layer and gets the wall's velocity, zero.
 
-use crate::neighbors::Domain;
+use crate::neighbors::{Domain, GridLayout, PointGrid};
 
 /// The steady velocity field of a flow, frozen on its particles.
 #[derive(Debug, Clone)]
@@ -26,12 +26,8 @@ pub struct FrozenField {
     u: Vec<[f64; 2]>,
     grad: Vec<[f64; 4]>,
     domain: Domain,
-    /// Uniform grid of nodes: cell (i, j) holds `items[start[c]..start[c + 1]]`.
-    nx: usize,
-    ny: usize,
-    cell: [f64; 2],
-    start: Vec<u32>,
-    items: Vec<u32>,
+    /// The nodes filed by cell, cells about one spacing wide.
+    grid: PointGrid,
     /// Largest node speed.
     pub u_max: f64,
     /// Largest velocity-gradient norm |grad u| over the nodes, 1/s: the advection limit of
@@ -53,29 +49,7 @@ impl FrozenField {
         spacing: f64,
     ) -> Self {
         let n = x.len();
-        let nx = ((domain.lx / spacing).floor() as usize).max(1);
-        let ny = ((domain.ly / spacing).floor() as usize).max(1);
-        let cell = [domain.lx / nx as f64, domain.ly / ny as f64];
-        let cell_of = |i: usize| -> usize {
-            let ci = ((x[i] / cell[0]).floor().max(0.0) as usize).min(nx - 1);
-            let cj = ((y[i] / cell[1]).floor().max(0.0) as usize).min(ny - 1);
-            cj * nx + ci
-        };
-        // counting sort of the nodes into cells (fixed order: by index within a cell)
-        let mut start = vec![0u32; nx * ny + 1];
-        for i in 0..n {
-            start[cell_of(i) + 1] += 1;
-        }
-        for c in 0..nx * ny {
-            start[c + 1] += start[c];
-        }
-        let mut fill = start.clone();
-        let mut items = vec![0u32; n];
-        for i in 0..n {
-            let c = cell_of(i);
-            items[fill[c] as usize] = i as u32;
-            fill[c] += 1;
-        }
+        let grid = PointGrid::new(GridLayout::over_domain(&domain, spacing), x, y);
         let mut field = FrozenField {
             x: x.to_vec(),
             y: y.to_vec(),
@@ -90,11 +64,7 @@ impl FrozenField {
                 .collect(),
             grad: vec![[0.0; 4]; n],
             domain,
-            nx,
-            ny,
-            cell,
-            start,
-            items,
+            grid,
             u_max: (0..n_fluid).map(|i| vx[i].hypot(vy[i])).fold(0.0, f64::max),
             grad_max: 0.0,
         };
@@ -150,39 +120,22 @@ impl FrozenField {
     /// Calls `f(node, dx, dy)` (minimum-image separation from the point to the node) for the
     /// nodes in the grid cells within `radius` of (px, py), in a fixed order.
     fn for_nodes_near(&self, px: f64, py: f64, radius: f64, mut f: impl FnMut(usize, f64, f64)) {
+        let w = self.grid.layout.width;
         let reach = [
-            (radius / self.cell[0]).ceil() as i64,
-            (radius / self.cell[1]).ceil() as i64,
+            (radius / w[0]).ceil() as usize,
+            (radius / w[1]).ceil() as usize,
         ];
-        let ci = (px / self.cell[0]).floor() as i64;
-        let cj = (py / self.cell[1]).floor() as i64;
-        let (nx, ny) = (self.nx as i64, self.ny as i64);
-        // never visit a periodic cell twice when the reach spans the whole period
-        let span_x = (2 * reach[0] + 1).min(nx);
-        let span_y = (2 * reach[1] + 1).min(ny);
-        for oj in 0..span_y {
-            let mut j = cj - reach[1].min((ny - 1) / 2) + oj;
-            if self.domain.periodic_y {
-                j = j.rem_euclid(ny);
-            } else if !(0..ny).contains(&j) {
-                continue;
-            }
-            for oi in 0..span_x {
-                let i = (ci - reach[0].min((nx - 1) / 2) + oi).rem_euclid(nx);
-                let c = (j * nx + i) as usize;
-                for &k in &self.items[self.start[c] as usize..self.start[c + 1] as usize] {
-                    let k = k as usize;
-                    let (dx, dy) = self.domain.delta(self.x[k] - px, self.y[k] - py);
-                    f(k, dx, dy);
-                }
-            }
-        }
+        self.grid.for_each_near(px, py, reach, |k| {
+            let (dx, dy) = self.domain.delta(self.x[k] - px, self.y[k] - py);
+            f(k, dx, dy);
+        });
     }
 
     /// The frozen velocity at (px, py) (a point of the cell [0, lx) x [0, ly)).
     pub fn velocity(&self, px: f64, py: f64) -> [f64; 2] {
         let mut best = (f64::INFINITY, usize::MAX, 0.0, 0.0);
-        let radius = 2.0 * self.cell[0].max(self.cell[1]);
+        let w = self.grid.layout.width;
+        let radius = 2.0 * w[0].max(w[1]);
         self.for_nodes_near(px, py, radius, |k, dx, dy| {
             let d2 = dx * dx + dy * dy;
             if d2 < best.0 {

@@ -9,7 +9,7 @@
 //! is of the order dx^2 per remap.
 
 use crate::kernels::KernelKind;
-use crate::neighbors::Domain;
+use crate::neighbors::{Domain, GridLayout, PointGrid};
 use rayon::prelude::*;
 
 /// The targets of a remap: where the carriers go, with their density and velocity there.
@@ -20,79 +20,6 @@ pub struct Targets {
     pub rho: Vec<f64>,
     pub vx: Vec<f64>,
     pub vy: Vec<f64>,
-}
-
-/// Uniform periodic grid of points for the searches of a remap.
-struct Grid {
-    n: [usize; 2],
-    cell: [f64; 2],
-    start: Vec<u32>,
-    items: Vec<u32>,
-}
-
-impl Grid {
-    fn new(x: &[f64], y: &[f64], d: &Domain, reach: f64) -> Self {
-        let n = [
-            ((d.lx / reach).floor() as usize).max(1),
-            ((d.ly / reach).floor() as usize).max(1),
-        ];
-        let cell = [d.lx / n[0] as f64, d.ly / n[1] as f64];
-        let of = |i: usize| {
-            let cx = ((x[i] / cell[0]).floor() as i64).rem_euclid(n[0] as i64) as usize;
-            let cy = ((y[i] / cell[1]).floor() as i64).clamp(0, n[1] as i64 - 1) as usize;
-            cy * n[0] + cx
-        };
-        let mut start = vec![0u32; n[0] * n[1] + 1];
-        for i in 0..x.len() {
-            start[of(i) + 1] += 1;
-        }
-        for c in 0..n[0] * n[1] {
-            start[c + 1] += start[c];
-        }
-        let mut fill = start.clone();
-        let mut items = vec![0u32; x.len()];
-        for i in 0..x.len() {
-            let c = of(i);
-            items[fill[c] as usize] = i as u32;
-            fill[c] += 1;
-        }
-        Grid {
-            n,
-            cell,
-            start,
-            items,
-        }
-    }
-
-    /// Calls f(k) for every point in the 3 x 3 cells around (px, py), each once.
-    fn near(&self, px: f64, py: f64, periodic_y: bool, mut f: impl FnMut(usize)) {
-        let (nx, ny) = (self.n[0] as i64, self.n[1] as i64);
-        let (ci, cj) = (
-            (px / self.cell[0]).floor() as i64,
-            (py / self.cell[1]).floor() as i64,
-        );
-        let mut seen = Vec::with_capacity(9);
-        for dj in -1..=1 {
-            let j = cj + dj;
-            let j = if periodic_y {
-                j.rem_euclid(ny)
-            } else if (0..ny).contains(&j) {
-                j
-            } else {
-                continue;
-            };
-            for di in -1..=1 {
-                let c = (j * nx + (ci + di).rem_euclid(nx)) as usize;
-                if seen.contains(&c) {
-                    continue;
-                }
-                seen.push(c);
-                for &k in &self.items[self.start[c] as usize..self.start[c + 1] as usize] {
-                    f(k as usize);
-                }
-            }
-        }
-    }
 }
 
 /// The new values, target-major (target t, domain cell c at t * nc + c), of carriers at
@@ -117,7 +44,7 @@ pub fn remap(
     let h = spacing;
     let reach = kernel.support() * h;
     let nc = cells[0] * cells[1];
-    let source_grid = Grid::new(x, y, domain, reach);
+    let source_grid = PointGrid::new(GridLayout::over_domain(domain, reach), x, y);
     let (lx, ly) = (domain.lx, domain.ly);
     let mut out = vec![0.0; targets.x.len() * nc];
     out.par_chunks_mut(nc)
@@ -127,7 +54,7 @@ pub fn remap(
             let (tx, ty) = (targets.x[t], targets.y[t]);
             let mut norm = 0.0;
             let mut nearest = (f64::INFINITY, usize::MAX, [0i64; 2]);
-            source_grid.near(tx, ty, domain.periodic_y, |b| {
+            source_grid.for_each_near(tx, ty, [1, 1], |b| {
                 let (raw_x, raw_y) = (x[b] - tx, y[b] - ty);
                 let (dx, dy) = domain.delta(raw_x, raw_y);
                 let r = dx.hypot(dy);

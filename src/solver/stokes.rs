@@ -24,6 +24,7 @@
 //! (the mean pressure is arbitrary and is set to zero afterwards).
 
 use crate::kernels::Kernel;
+use crate::physics::pair::{viscous_coefficient, NoSlip, WallImage};
 use crate::with_kernel;
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::matrix_free::bicgstab::{bicgstab, bicgstab_scratch, BicgParams};
@@ -131,6 +132,7 @@ impl StokesProblem {
         let support2 = (K::SUPPORT * h).powi(2);
         let da_min = 3f64.sqrt() / 4.0 * s.dx;
         let eps = STABILISATION * s.dx * s.dx / (rho0 * nu);
+        let inv_rho0 = 1.0 / rho0;
         let vol: Vec<f64> = p.mass.iter().map(|m| m / rho0).collect();
         let delta = |a: usize, b: usize| sim.domain.delta(p.x[a] - p.x[b], p.y[a] - p.y[b]);
 
@@ -183,7 +185,7 @@ impl StokesProblem {
             for j in 0..2 {
                 load[j][j][a] = p.mass[a];
             }
-            let mut frame = None;
+            let mut no_slip = NoSlip::new(sim.surfaces, da_min);
             for &b in nl.of(a) {
                 let b = b as usize;
                 let (dx, dy) = delta(a, b);
@@ -194,7 +196,7 @@ impl StokesProblem {
                 let r = r2.sqrt().max(1e-12 * h);
                 let fab = K::dw_dr(r, h) / r;
                 // viscous coefficient of (u_a - v_b) in -m_a (momentum rate), > 0
-                let vc = -p.mass[a] * p.mass[b] * nu * 2.0 / rho0 * fab;
+                let vc = -p.mass[a] * viscous_coefficient(p.mass[b], nu, inv_rho0, inv_rho0, fab);
                 // pressure-difference coefficient V_a V_b F_ab r_ab
                 let pc = [vol[a] * vol[b] * fab * dx, vol[a] * vol[b] * fab * dy];
                 if b < nf {
@@ -210,21 +212,9 @@ impl StokesProblem {
                     stab.push(Triplet::new(a, b, -sc));
                     sdiag += sc;
                 } else {
-                    let sf = p.surface[b] as usize;
-                    let pb = [xa - dx, ya - dy];
-                    let image = sim.surfaces.image_of(sf, pb);
-                    let f = match frame {
-                        Some((fs, fi, f)) if fs == sf && fi == image => f,
-                        _ => {
-                            let f = sim.surfaces.tangent_frame(sf, image, [xa, ya]);
-                            frame = Some((sf, image, f));
-                            f
-                        }
-                    };
-                    let (da, db) = sim.surfaces.pair_distances(sf, &f, [xa, ya], pb, da_min);
                     // eq 3.40: v_b = u_w - ratio (u_a - u_w)
-                    let ratio = db / da.max(da_min);
-                    let uw = sim.surfaces.velocity(sf);
+                    let WallImage { ratio, wall: uw } =
+                        no_slip.image(p.surface[b], [xa, ya], [xa - dx, ya - dy]);
                     diag += vc * (1.0 + ratio);
                     let k = b - nf;
                     for c in 0..2 {

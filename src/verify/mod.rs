@@ -183,6 +183,8 @@ pub fn select(tier: Tier, names: &[String]) -> Result<Vec<Case>, SweepError> {
     if !names.is_empty() {
         let mut out = vec![];
         for n in names {
+            // `table-4.2/` names the same prefix as `table-4.2`
+            let n = &n.trim_end_matches('/').to_string();
             let found: Vec<&Case> = all
                 .iter()
                 .filter(|c| &c.name == n || c.name.starts_with(&format!("{n}/")))

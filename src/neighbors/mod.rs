@@ -7,6 +7,9 @@
 use crate::particles::Particles;
 use rayon::prelude::*;
 
+mod grid;
+pub use grid::{GridLayout, PointGrid};
+
 /// Periodic lengths and the minimum-image convention.
 #[derive(Debug, Clone, Copy)]
 pub struct Domain {
@@ -134,31 +137,17 @@ impl NeighborList {
         radius: f64,
         fluid_only: bool,
     ) -> Vec<u32> {
-        let grid = Grid::new(p, domain, radius);
-        let cells: Vec<u32> = (0..p.len()).map(|i| grid.cell_of(p.x[i], p.y[i])).collect();
+        let layout = GridLayout::over_points(&p.y, domain, radius);
+        let cells: Vec<u32> = (0..p.len())
+            .map(|i| layout.cell_of(p.x[i], p.y[i]))
+            .collect();
         let n_fluid = p.n_fluid;
         let mut perm: Vec<u32> = (0..p.len() as u32).collect();
         perm.sort_by_key(|&i| ((i as usize >= n_fluid) as u32, cells[i as usize]));
         p.permute(&perm);
-        let cells: Vec<u32> = perm.iter().map(|&i| cells[i as usize]).collect();
 
-        // Counting sort of the (already ordered) particles into cells.
-        let nc = grid.ncx * grid.ncy;
         let listed = if fluid_only { n_fluid } else { p.len() };
-        let mut cell_start = vec![0u32; nc + 1];
-        for &c in &cells[..listed] {
-            cell_start[c as usize + 1] += 1;
-        }
-        for c in 0..nc {
-            cell_start[c + 1] += cell_start[c];
-        }
-        let mut fill = cell_start.clone();
-        let mut members = vec![0u32; listed];
-        for (i, &c) in cells[..listed].iter().enumerate() {
-            members[fill[c as usize] as usize] = i as u32;
-            fill[c as usize] += 1;
-        }
-
+        let grid = PointGrid::new(layout, &p.x[..listed], &p.y[..listed]);
         let r2 = radius * radius;
         let (x, y) = (&p.x, &p.y);
         let lists: Vec<Vec<u32>> = (0..p.len())
@@ -168,30 +157,15 @@ impl NeighborList {
                 if i >= listed {
                     return vec![];
                 }
-                let c = cells[i] as usize;
-                let (cx, cy) = ((c % grid.ncx) as i64, (c / grid.ncx) as i64);
                 let mut out = Vec::with_capacity(160);
-                for oy in -1..=1 {
-                    let mut ny = cy + oy;
-                    if grid.periodic_y {
-                        ny = ny.rem_euclid(grid.ncy as i64);
-                    } else if ny < 0 || ny >= grid.ncy as i64 {
-                        continue;
-                    }
-                    for ox in -1..=1 {
-                        let nx = (cx + ox).rem_euclid(grid.ncx as i64);
-                        let nc = ny as usize * grid.ncx + nx as usize;
-                        for &j in &members[cell_start[nc] as usize..cell_start[nc + 1] as usize] {
-                            if j as usize == i {
-                                continue;
-                            }
-                            let (dx, dy) = domain.delta(x[i] - x[j as usize], y[i] - y[j as usize]);
-                            if dx * dx + dy * dy < r2 {
-                                out.push(j);
-                            }
+                grid.for_each_near(x[i], y[i], [1, 1], |j| {
+                    if j != i {
+                        let (dx, dy) = domain.delta(x[i] - x[j], y[i] - y[j]);
+                        if dx * dx + dy * dy < r2 {
+                            out.push(j as u32);
                         }
                     }
-                }
+                });
                 // Index order puts fluid neighbours first (fluid particles come first), and
                 // keeps memory access ascending.
                 out.sort_unstable();
@@ -211,47 +185,6 @@ impl NeighborList {
         self.y_ref = p.y.clone();
         self.builds += 1;
         perm
-    }
-}
-
-struct Grid {
-    ncx: usize,
-    ncy: usize,
-    wx: f64,
-    wy: f64,
-    y0: f64,
-    periodic_y: bool,
-}
-
-impl Grid {
-    fn new(p: &Particles, d: &Domain, radius: f64) -> Self {
-        let ncx = ((d.lx / radius).floor() as usize).max(1);
-        let (ncy, y0, wy) = if d.periodic_y {
-            let n = ((d.ly / radius).floor() as usize).max(1);
-            (n, 0.0, d.ly / n as f64)
-        } else {
-            let lo = p.y.iter().cloned().fold(f64::INFINITY, f64::min);
-            let hi = p.y.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
-            let n = (((hi - lo) / radius).floor() as usize).max(1);
-            (n, lo, (hi - lo) / n as f64 * (1.0 + 1e-12))
-        };
-        Grid {
-            ncx,
-            ncy,
-            wx: d.lx / ncx as f64,
-            wy,
-            y0,
-            periodic_y: d.periodic_y,
-        }
-    }
-    fn cell_of(&self, x: f64, y: f64) -> u32 {
-        let cx = ((x / self.wx).floor() as i64).rem_euclid(self.ncx as i64) as usize;
-        let cy = if self.periodic_y {
-            ((y / self.wy).floor() as i64).rem_euclid(self.ncy as i64) as usize
-        } else {
-            (((y - self.y0) / self.wy).floor().max(0.0) as usize).min(self.ncy - 1)
-        };
-        (cy * self.ncx + cx) as u32
     }
 }
 
