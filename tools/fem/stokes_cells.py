@@ -7,7 +7,8 @@ pressure level (x = const, by fore-aft symmetry of Stokes flow). No-slip on the 
 k = <u_x> / f with mu = 1 and f = 1: the superficial velocity over the driving force per unit
 mass, as `analysis::flow_summary` defines it (k = nu U / F).
 
-Usage: python stokes_cells.py   (prints a CSV of k / L^2 by lattice, porosity and mesh size)
+Usage: python stokes_cells.py [--porosity N ...] [SIZE ...]
+(prints a CSV of k / L^2 by lattice, porosity and mesh size; default porosities 0.3-0.6)
 """
 import math
 import sys
@@ -93,8 +94,12 @@ def permeability(lattice, porosity, size):
 
 
 if __name__ == "__main__":
-    cases = [(lat, n) for lat in ("square", "hexagonal") for n in (0.3, 0.4, 0.5, 0.6)]
-    sizes = [float(s) for s in sys.argv[1:]] or [0.02, 0.01, 0.005]
+    args, porosities = sys.argv[1:], []
+    while args and args[0] == "--porosity":
+        porosities.append(float(args[1]))
+        args = args[2:]
+    cases = [(lat, n) for lat in ("square", "hexagonal") for n in (porosities or (0.3, 0.4, 0.5, 0.6))]
+    sizes = [float(s) for s in args] or [0.02, 0.01, 0.005]
     print("lattice,porosity,mesh_size,triangles,k_over_L1sq")
     for lat, n in cases:
         for s in sizes:
