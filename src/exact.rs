@@ -106,9 +106,11 @@ pub fn sangani_acrivos_square_drag(phi: f64) -> Option<f64> {
 /// Permeability over L1^2 of a square or hexagonal array of circular cylinders at porosity `n`,
 /// from converged Taylor-Hood finite elements (`tools/fem/stokes_cells.py`, Richardson limit of
 /// its two finest meshes; the table is `tests/data/fem_permeability.csv`). L1 is the square
-/// cell's side or the hexagonal cell's short side. Only the tabulated porosities (0.3 to 0.6):
-/// the hexagonal array has no Sangani-Acrivos table here, and interpolating k across porosity
-/// would add an error larger than the one being measured.
+/// cell's side or the hexagonal cell's short side. Only the tabulated porosities (0.3 to 0.6,
+/// and hexagonal 0.8 for Table 5.2): the hexagonal array has no Sangani-Acrivos table here, and
+/// interpolating k across porosity would add an error larger than the one being measured. A
+/// porosity within 1e-6 of a row is that row (scenes give their cell to 7 digits; k moves by
+/// less than 1e-5 of itself over that).
 pub fn fem_cylinder_array_permeability(lattice: &str, n: f64) -> Option<f64> {
     include_str!("../tests/data/fem_permeability.csv")
         .lines()
@@ -116,7 +118,7 @@ pub fn fem_cylinder_array_permeability(lattice: &str, n: f64) -> Option<f64> {
         .find_map(|l| {
             let f: Vec<&str> = l.split(',').map(str::trim).collect();
             let porosity: f64 = f.get(1)?.parse().ok()?;
-            (f[0] == lattice && (porosity - n).abs() < 1e-9)
+            (f[0] == lattice && (porosity - n).abs() < 1e-6)
                 .then(|| f.get(3)?.parse().ok())
                 .flatten()
         })

@@ -12,7 +12,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 /// Fewest particles across the narrowest throat on any rung: below about 8 the error is not yet
-/// a power of the spacing (the square array at 5-8 across the throat, docs/verification.md).
+/// a power of the spacing (the square array at 5-8 across the throat, docs/measurements.md).
 pub const MIN_THROAT_ACROSS: f64 = 8.0;
 
 /// Resolution ratio between rungs.

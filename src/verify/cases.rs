@@ -82,42 +82,42 @@ fn exact_ref(value: f64, note: impl Into<String>) -> Option<Ref> {
     })
 }
 
-/// k of a square or hexagonal array of circular cylinders: converged FEM (n = 0.3-0.6) or
-/// Sangani and Acrivos (square, outside the FEM rows), in m^2.
+/// k of a square, staggered (the square array turned by 45 degrees: isotropic, the same k) or
+/// hexagonal array of circular cylinders: converged FEM where tabulated, else Sangani and
+/// Acrivos (square and staggered), in m^2.
 fn cylinder_array_k(s: &Resolved) -> Option<Ref> {
+    use crate::scene::Lattice;
     let n = s.nominal_porosity;
-    let lattice = match s.lattice {
-        crate::scene::Lattice::Square => "square",
-        crate::scene::Lattice::Hexagonal => "hexagonal",
+    // L1^2: the square array's cell per cylinder, or the hexagonal cell's short side squared
+    let (lattice, l1_squared) = match s.lattice {
+        Lattice::Square => ("square", s.lx * s.ly),
+        Lattice::Staggered => ("square", 0.5 * s.lx * s.ly),
+        Lattice::Hexagonal => ("hexagonal", s.lx.min(s.ly).powi(2)),
         _ => return None,
     };
-    let l1 = s.lx.min(s.ly);
     if let Some(k) = exact::fem_cylinder_array_permeability(lattice, n) {
         return Some(Ref {
-            value: k * l1 * l1,
+            value: k * l1_squared,
             source: Source::Fem,
             note: format!("tools/fem, {lattice} n = {}", short(n)),
         });
     }
     let drag = (lattice == "square").then(|| exact::sangani_acrivos_square_drag(1.0 - n))??;
     Some(Ref {
-        value: s.lx * s.ly / drag,
+        value: l1_squared / drag,
         source: Source::Published,
         note: format!("Sangani-Acrivos 1982, c = {:.2}", 1.0 - n),
     })
 }
 
-/// The seepage velocity v / n of a square or staggered array of cylinders (one cylinder per
-/// pi R^2 / c of area) from Sangani and Acrivos's drag, in the Stokes limit.
+/// The seepage velocity q / n = k F / (nu n) of an array of cylinders, k from
+/// [`cylinder_array_k`] (the arrays of Table 5.2 are isotropic: any drive angle).
 fn array_seepage(s: &Resolved) -> Option<Ref> {
-    let n = s.nominal_porosity;
-    let r = s.file.geometry.radius?;
-    let drag = exact::sangani_acrivos_square_drag(1.0 - n)?;
-    let k = std::f64::consts::PI * r * r / (1.0 - n) / drag;
+    let k = cylinder_array_k(s)?;
     Some(Ref {
-        value: k * s.force_magnitude() / (s.nu * n),
-        source: Source::Published,
-        note: format!("Sangani-Acrivos k F / (nu n), c = {:.2}", 1.0 - n),
+        value: k.value * s.force_magnitude() / (s.nu * s.nominal_porosity),
+        source: k.source,
+        note: format!("k F / (nu n), k: {}", k.note),
     })
 }
 
@@ -438,7 +438,7 @@ fn quick(b: &mut Builder) {
         "convection-square",
         &["tracers.duration=10", "numerics.transport_flow=\"frozen\""],
     );
-    b.add(Quick, "tracers/square-54-across/v_s", "tracers", "tracers through the square array at the scene's 54 across the cell (frozen flow): v_s within 3% of Sangani-Acrivos's k F / (nu n)", &tracers, "seepage_velocity.L", array_seepage, Relative(0.03));
+    b.add(Quick, "tracers/square-54-across/v_s", "tracers", "tracers through the square array at the scene's 54 across the cell (frozen flow): v_s within 3% of k F / (nu n), k of Sangani-Acrivos", &tracers, "seepage_velocity.L", array_seepage, Relative(0.03));
     b.add(
         Quick,
         "tracers/square-54-across/n_eff",
@@ -641,7 +641,9 @@ fn full(b: &mut Builder) {
             Check::Relative(0.005),
         );
     }
-    // Table 5.3: tracer convection through the five arrays of Table 5.2, 200 s of travel
+    // Table 5.3: tracer convection through the five arrays of Table 5.2, 200 s of travel in
+    // the frozen steady flow (a live flow takes 30-80 min per array on 2 cores, the frozen one
+    // about a minute; the flow is steady either way)
     for (scene, case) in [
         ("convection-square", "convection1"),
         ("convection-staggered", "convection2"),
@@ -649,7 +651,7 @@ fn full(b: &mut Builder) {
         ("convection-hexagonal", "convection4"),
         ("convection-hexagonal-45", "convection5"),
     ] {
-        let run = RunSpec::new(scene, &[]);
+        let run = RunSpec::new(scene, &["numerics.transport_flow=\"frozen\""]);
         let short = scene.trim_start_matches("convection-");
         b.add(
             Full,
@@ -671,29 +673,16 @@ fn full(b: &mut Builder) {
             table_5_3(case, "n_eff"),
             Check::Relative(0.02),
         );
-        if matches!(short, "square" | "staggered") {
-            b.add(
-                Full,
-                &format!("table-5.3/{short}/v_s"),
-                "tracers",
-                "seepage velocity within 1% of Sangani-Acrivos's k F / (nu n)",
-                &run,
-                "seepage_velocity.L",
-                array_seepage,
-                Check::Relative(0.01),
-            );
-        } else {
-            b.add(
-                Full,
-                &format!("table-5.3/{short}/v_s"),
-                "tracers",
-                "seepage velocity within 6% of Table 5.3 (no exact k for this array here)",
-                &run,
-                "seepage_velocity.L",
-                table_5_3(case, "v_s_m_s"),
-                Check::Relative(0.06),
-            );
-        }
+        b.add(
+            Full,
+            &format!("table-5.3/{short}/v_s"),
+            "tracers",
+            "the tracers' seepage velocity within 3% of k F / (nu n) (the particles fill about 98.5% of the pore, and v_s is q over their share)",
+            &run,
+            "seepage_velocity.L",
+            array_seepage,
+            Check::Relative(0.03),
+        );
     }
 }
 
@@ -723,5 +712,10 @@ mod tests {
         assert!((get("cell/taylor-30-across/D_L") - 1.08267).abs() < 1e-5);
         // FEM square n = 0.5 over L = 1.2 mm
         assert!((get("flow/square-n0.5/k") / (1.8777654e-3 * 1.44e-6) - 1.0).abs() < 1e-12);
+        // the staggered array is the square one turned by 45 degrees: the same k, the same v_s
+        // at any drive angle (the two cells of Table 5.2 agree to their 7 digits)
+        let (sq, st) = (get("table-5.3/square/v_s"), get("table-5.3/staggered/v_s"));
+        assert!((st / sq - 1.0).abs() < 1e-6, "{st} against {sq}");
+        assert_eq!(get("table-5.3/staggered-30/v_s"), st);
     }
 }

@@ -74,7 +74,7 @@ fn square_array_d_star_matches_rayleigh() {
             100.0 * (d[2] / exact - 1.0),
             runs[2].d_star_gradient.unwrap().xx
         );
-        // docs/verification.md: within 0.5% at 20 and 0.3% at 40 across the throat
+        // docs/measurements.md: within 0.5% at 20 and 0.3% at 40 across the throat
         for (v, tol) in [(d[1], 0.005), (d[2], 0.003)] {
             assert!(
                 (v / exact - 1.0).abs() < tol,
@@ -115,7 +115,7 @@ fn method_of_moments_gives_the_steady_state_d_star() {
     .unwrap()
     .xx;
     eprintln!("moments: d*_x = {:.7} (r {:.6}, t = {:.0} .. {:.0} s), steady state {steady:.7}: {:+.1e}; M0 change {:.1e}", fit.d_star[0], fit.r, fit.from, fit.to, fit.d_star[0] / steady - 1.0, m.m0_change);
-    // docs/verification.md: the same d* to 1e-5
+    // docs/measurements.md: the same d* to 1e-5
     assert!((fit.d_star[0] / steady - 1.0).abs() < 1e-5);
     assert!(m.m0_change.abs() < 1e-12);
 }
@@ -161,7 +161,7 @@ fn direct_solve_agrees_with_time_stepping() {
     );
     assert!(time.converged && direct.converged);
     for (x, y) in [(a.xx, b.xx), (a.yy, b.yy), (a.xy, b.xy), (a.yx, b.yx)] {
-        // docs/verification.md: better than 1e-7
+        // docs/measurements.md: better than 1e-7
         assert!((x - y).abs() < 1e-7, "{x} vs {y}");
     }
 }
@@ -390,7 +390,7 @@ fn default_diffusivity_resolution_holds_at_any_porosity() {
 }
 
 /// Table 4.3's sq8 ellipse at its default resolution against the limit of its resolution study
-/// (Richardson from 20 / 40 / 80 across the throat: d1 0.9188, d2 0.6932, docs/verification.md):
+/// (Richardson from 20 / 40 / 80 across the throat: d1 0.9188, d2 0.6932, docs/measurements.md):
 /// within 0.5% (measured -0.09 / -0.48%), the principal axis within 1 deg of 45.
 #[test]
 fn default_ellipse_resolution_is_within_half_a_percent_of_its_limit() {

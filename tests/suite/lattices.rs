@@ -1,5 +1,5 @@
 //! Flow through periodic lattices of cylinders (section 3.4.2) at reduced resolution;
-//! the full-resolution study sits behind `--ignored` (see docs/verification.md).
+//! the full-resolution study sits behind `--ignored` (see docs/measurements.md).
 
 use crate::common;
 use common::{flow_table, run_scene, sangani_acrivos_drag};
@@ -107,7 +107,7 @@ fn staggered_array_matches_the_square_array_turned_by_45_degrees() {
             k_over_r2(&sq, r_sq),
             100.0 * d
         );
-        // docs/verification.md: -0.13 / -0.10%
+        // docs/measurements.md: -0.13 / -0.10%
         assert!(d.abs() < 0.003);
         // isotropy: the Darcy velocity points along the force
         let v = st.darcy_velocity;
@@ -134,7 +134,7 @@ fn cylinder_re1_reaches_steady_state_near_the_dilute_stokes_drag() {
     eprintln!("cylinder-re1: steady {} after {} steps, R v/nu = {re_r:.3}, Fbar_d = {fd:.2} vs Stokes (Sangani-Acrivos) {sa:.2} ({:+.2}%)", s.steady, s.steps, 100.0 * rel(fd, sa));
     assert!(s.steady && s.steps < 3000);
     assert!((re_r - 1.0).abs() < 0.1);
-    // docs/verification.md: +1.1% (the dilute Stokes value; inertia at Re = 1 adds a little)
+    // docs/measurements.md: +1.1% (the dilute Stokes value; inertia at Re = 1 adds a little)
     assert!(rel(fd, sa).abs() < 0.02);
 }
 

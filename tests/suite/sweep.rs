@@ -370,7 +370,7 @@ max_steps = 600
 
 /// Table 4.2 by its built-in sweep at the scenes' default resolution: d* of every row within
 /// the tolerance the diffusion tests hold the default resolution to (0.5% of Rayleigh or
-/// Perrins at n >= 0.4; 1% at n = 0.2-0.3, where docs/verification.md shows the reference
+/// Perrins at n >= 0.4; 1% at n = 0.2-0.3, where docs/measurements.md shows the reference
 /// formulas, not the runs, limit the agreement).
 ///
 /// Slow (behind `--ignored`): the n = 0.3 and 0.2 rows hold 100k-200k carriers each; the

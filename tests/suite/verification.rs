@@ -299,7 +299,7 @@ fn table_5_3_tracer_convection() {
 /// Section 5.6.3 at coarse resolution (15 particles across the throat, 200 s of tracer travel,
 /// about 3 minutes a case on one core): the log-log slope of the growth of M2_L over the tracer
 /// phase is near 2 for a force along a line of symmetry and near 1 at 30 and 45 degrees. (Over
-/// shorter windows M2_L oscillates with the period of the lattice, see docs/verification.md.)
+/// shorter windows M2_L oscillates with the period of the lattice, see docs/measurements.md.)
 #[test]
 #[ignore]
 fn section_5_6_3_slopes_at_coarse_resolution() {

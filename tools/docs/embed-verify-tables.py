@@ -1,16 +1,14 @@
 #!/usr/bin/env python3
-"""Copies the generated verify tables (docs/verify/TIER.md, the output of
+"""Copies the generated verify tables (docs/verify/NAME.md, the output of
 `poresph verify [--full] --markdown`) into docs/verification.md between its
-<!-- verify:TIER --> markers. tests/suite/docs.rs fails when they differ."""
+<!-- verify:NAME --> markers. tests/suite/docs.rs fails when they differ."""
 import pathlib, re, sys
 
 root = pathlib.Path(__file__).resolve().parents[2]
 doc = root / "docs/verification.md"
 text = doc.read_text()
-for tier in ("quick", "full"):
-    src = root / f"docs/verify/{tier}.md"
-    if not src.exists():
-        continue
+for src in sorted((root / "docs/verify").glob("*.md")):
+    tier = src.stem
     body = src.read_text()
     pattern = re.compile(rf"(<!-- verify:{tier} -->\n).*?(<!-- /verify:{tier} -->)", re.S)
     if not pattern.search(text):
