@@ -338,6 +338,8 @@ pub fn run(dir: &Path, jobs: usize) -> Result<bool> {
     let m = sweep::read_manifest(dir)?;
     let pending = sweep::pending(dir, &m);
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    // fewer tasks than jobs: the cores go to the tasks there are (results do not depend on it)
+    let jobs = jobs.min(pending.len().max(1));
     let threads = (cores / jobs).max(1);
     let exe = std::env::current_exe()?;
     let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));

@@ -121,6 +121,33 @@ fn array_seepage(s: &Resolved) -> Option<Ref> {
     })
 }
 
+/// A principal value (0: along the major axis, 1: across) of a square array of ellipses.
+fn ellipse_d_star(s: &Resolved, which: usize) -> Option<Ref> {
+    use crate::geometry::Shape;
+    let [inc] = s.inclusions.as_slice() else {
+        return None;
+    };
+    let Shape::Ellipse { a, b, angle } = inc.shape else {
+        return None;
+    };
+    if s.lattice != crate::scene::Lattice::Square {
+        return None;
+    }
+    let (aspect, deg) = (a / b, angle.to_degrees());
+    let (aspect, deg) = ((aspect * 1e6).round() / 1e6, (deg * 1e6).round() / 1e6);
+    let (d1, d2) = exact::fem_ellipse_d_star(s.nominal_porosity, aspect, deg)?;
+    Some(Ref {
+        value: if which == 0 { d1 } else { d2 },
+        source: Source::Fem,
+        note: format!(
+            "tools/fem, square n = {}, a/b = {}, {} deg",
+            short(s.nominal_porosity),
+            short(aspect),
+            short(deg)
+        ),
+    })
+}
+
 fn rayleigh(s: &Resolved) -> Option<Ref> {
     let n = s.nominal_porosity;
     exact_ref(
@@ -358,6 +385,30 @@ fn quick(b: &mut Builder) {
         "d_star.xx",
         perrins_composite,
         Relative(0.01),
+    );
+    // Table 4.3's sq8: elliptical cylinders at 45 degrees, the tensor's principal values
+    let ellipse = RunSpec::new("diffusivity-ellipse", &[]);
+    for (i, which) in [(0, "d1"), (1, "d2")] {
+        b.add(
+            Quick,
+            &format!("diffusivity/ellipse-sq8/{which}"),
+            "diffusivity",
+            &format!("Table 4.3's sq8 ellipse (n = 0.8, a/b = 2, 45 degrees) at the default resolution: the principal {which} within 0.5% of converged FEM"),
+            &ellipse,
+            &format!("principal.{i}"),
+            move |s: &Resolved| ellipse_d_star(s, i),
+            Relative(0.005),
+        );
+    }
+    b.add(
+        Quick,
+        "diffusivity/ellipse-sq8/theta",
+        "diffusivity",
+        "the principal axis of the sq8 ellipse within 1 degree of its major axis (45 degrees, by symmetry)",
+        &ellipse,
+        "theta_deg",
+        |_: &Resolved| exact_ref(45.0, "symmetry: the major axis"),
+        Absolute(1.0),
     );
     let slab = RunSpec::new("diffusion-slab", &[]);
     b.add(

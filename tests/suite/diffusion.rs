@@ -388,25 +388,3 @@ fn default_diffusivity_resolution_holds_at_any_porosity() {
         }
     }
 }
-
-/// Table 4.3's sq8 ellipse at its default resolution against the limit of its resolution study
-/// (Richardson from 20 / 40 / 80 across the throat: d1 0.9188, d2 0.6932, docs/measurements.md):
-/// within 0.5% (measured -0.09 / -0.48%), the principal axis within 1 deg of 45.
-#[test]
-fn default_ellipse_resolution_is_within_half_a_percent_of_its_limit() {
-    let s = run_diffusion("diffusivity-ellipse", &[]);
-    let p = s.principal.unwrap();
-    eprintln!(
-        "sq8 default: d1 {:.5} ({:+.3}%), d2 {:.5} ({:+.3}%), theta {:.3}",
-        p[0],
-        100.0 * (p[0] / 0.9188 - 1.0),
-        p[1],
-        100.0 * (p[1] / 0.6932 - 1.0),
-        s.theta_deg.unwrap()
-    );
-    assert!(
-        (p[0] / 0.9188 - 1.0).abs() < 0.005 && (p[1] / 0.6932 - 1.0).abs() < 0.005,
-        "{p:?}"
-    );
-    assert!((s.theta_deg.unwrap() - 45.0).abs() < 1.0);
-}
