@@ -18,31 +18,11 @@ Usage: python diffusion_cells.py [SIZE ...]   (prints a CSV; about 2 minutes on 
 import math
 import sys
 
-import gmsh
 import numpy as np
-from skfem import Basis, BilinearForm, ElementTriP2, Functional, LinearForm, MeshTri, condense, solve
+from skfem import Basis, BilinearForm, ElementTriP2, Functional, LinearForm, condense, solve
 from skfem.helpers import dot, grad
 
-
-def mesh(w, h, inclusions, size):
-    """Quarter cell [0, w] x [0, h] minus ellipses (cx, cy, a, b), a >= b along x."""
-    gmsh.initialize()
-    gmsh.option.setNumber("General.Terminal", 0)
-    gmsh.model.add("cell")
-    rect = gmsh.model.occ.addRectangle(0, 0, 0, w, h)
-    holes = [(2, gmsh.model.occ.addDisk(cx, cy, 0, a, b)) for cx, cy, a, b in inclusions]
-    gmsh.model.occ.cut([(2, rect)], holes)
-    gmsh.model.occ.synchronize()
-    gmsh.option.setNumber("Mesh.MeshSizeMax", size)
-    gmsh.option.setNumber("Mesh.MeshSizeMin", size)
-    gmsh.model.mesh.generate(2)
-    tags, coords, _ = gmsh.model.mesh.getNodes()
-    index = {t: i for i, t in enumerate(tags)}
-    _, elems = gmsh.model.mesh.getElementsByType(2)
-    gmsh.finalize()
-    p = coords.reshape(-1, 3)[:, :2].T
-    t = np.array([index[e] for e in elems]).reshape(-1, 3).T
-    return MeshTri(p, t)
+from stokes_cells import mesh
 
 
 def d_star(w, h, inclusions, size):
@@ -55,7 +35,6 @@ def d_star(w, h, inclusions, size):
     n = 1.0 - solid / (w * h)
     out = []
     for axis, length in ((0, w), (1, h)):
-        x = basis.doflocs[axis]
         low = basis.get_dofs(lambda p: np.abs(p[axis]) < 1e-12).all()
         high = basis.get_dofs(lambda p: np.abs(p[axis] - length) < 1e-12).all()
         phi = np.zeros(basis.N)
@@ -64,7 +43,6 @@ def d_star(w, h, inclusions, size):
         phi = solve(*condense(a, zero, x=phi, D=fixed))
         flux = Functional(lambda wf: wf["phi"].grad[axis]).assemble(basis, phi=basis.interpolate(phi))
         out.append(flux / (w * h) / n)
-        del x
     return out[0], out[1], m.t.shape[1]
 
 

@@ -34,13 +34,15 @@ def cell(lattice, porosity):
     raise ValueError(lattice)
 
 
-def mesh(w, h, r, centres, size):
+def mesh(w, h, inclusions, size):
+    """The cell [0, w] x [0, h] minus the ellipses (cx, cy, a, b), a >= b along x (a = b: a
+    circle), meshed with triangles of `size` (shared with diffusion_cells.py)."""
     gmsh.initialize()
     gmsh.option.setNumber("General.Terminal", 0)
     gmsh.model.add("cell")
     rect = gmsh.model.occ.addRectangle(0, 0, 0, w, h)
-    discs = [(2, gmsh.model.occ.addDisk(x, y, 0, r, r)) for x, y in centres]
-    gmsh.model.occ.cut([(2, rect)], discs)
+    holes = [(2, gmsh.model.occ.addDisk(cx, cy, 0, a, b)) for cx, cy, a, b in inclusions]
+    gmsh.model.occ.cut([(2, rect)], holes)
     gmsh.model.occ.synchronize()
     gmsh.option.setNumber("Mesh.MeshSizeMax", size)
     gmsh.option.setNumber("Mesh.MeshSizeMin", size)
@@ -56,7 +58,7 @@ def mesh(w, h, r, centres, size):
 
 def permeability(lattice, porosity, size):
     w, h, r, centres = cell(lattice, porosity)
-    m = mesh(w, h, r, centres, size)
+    m = mesh(w, h, [(x, y, r, r) for x, y in centres], size)
     ev, ep = ElementVector(ElementTriP2()), ElementTriP1()
     bu, bp = Basis(m, ev, intorder=4), Basis(m, ep, intorder=4)
 
