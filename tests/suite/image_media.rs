@@ -441,7 +441,9 @@ fn converge_meets_its_own_error_estimate() {
 
 /// d* of Table 4.3's sq8 ellipse (n = 0.8, a/b = 2, 45 deg) and of the staggered array
 /// (n = 0.6) as 512-pixel pictures against the exact-geometry runs at the same spacing:
-/// principal values within 1.5%, the ellipse's principal angle within 1 deg.
+/// principal values within 1.5%, the ellipse's principal angle within 1 deg; and against the
+/// independent values (FEM, Rayleigh) within 1.5% at this coarse 60-70 across the cell
+/// (measured -0.26 / -1.23% and -0.28 / -1.36%).
 #[test]
 fn rasterised_ellipse_and_staggered_arrays_have_the_exact_diffusivity() {
     use poresph::geometry::raster::ellipse_array;
@@ -493,6 +495,17 @@ fn rasterised_ellipse_and_staggered_arrays_have_the_exact_diffusivity() {
         );
         if scene == "diffusivity-ellipse" {
             assert!((tb - ta).abs() < 1.0, "angle {tb} vs {ta}");
+        }
+        // and against the independent values: converged FEM for the ellipse
+        // (tools/fem/diffusion_cells.py), Rayleigh for the staggered (isotropic) array
+        let exact = if scene == "diffusivity-ellipse" {
+            poresph::exact::fem_ellipse_d_star(0.8, 2.0, 45.0).unwrap()
+        } else {
+            let r = rayleigh_square_d_star(0.6);
+            (r, r)
+        };
+        for (v, e) in [(b[0], exact.0), (b[1], exact.1)] {
+            assert!((v / e - 1.0).abs() < 0.015, "{scene}: picture {v} vs {e}");
         }
     }
 }
