@@ -131,8 +131,7 @@ pub enum Analysis {
 fn ladder_rung(path: &Path) -> Result<analysis::LadderRung> {
     let rec = open(path)?;
     let scene = rec.scene()?;
-    let r = &scene.file.resolution;
-    let across = match r.across {
+    let across = match scene.across {
         Some(n) => n as f64,
         None => scene.across_length() / scene.dx,
     };
@@ -160,7 +159,7 @@ fn ladder(recordings: &[PathBuf], target: f64, json: bool) -> Result<()> {
         .collect::<Result<Vec<_>>>()?;
     rungs.sort_by(|a, b| a.across.total_cmp(&b.across));
     let scene = open(&recordings[0])?.scene()?;
-    let length = scene.file.resolution.length.name();
+    let length = scene.across_kind.name();
     let result = analysis::extrapolate_ladder(&rungs, target);
     let l = poresph::study::converge::Ladder {
         scene: scene.name.clone(),
@@ -233,7 +232,7 @@ pub fn info(path: &Path, json: bool) -> Result<()> {
             .map(String::as_str)
             .unwrap_or("?")
     );
-    println!("scene       {}: {}", scene.name, scene.file.description);
+    println!("scene       {}: {}", scene.name, scene.description);
     println!("            {} cell {:.4e} x {:.4e} m, porosity {:.4}, dx {:.3e} m, {} fluid + {} boundary particles", scene.lattice, scene.lx, scene.ly, scene.nominal_porosity, scene.dx, nf, nb);
     println!("channels:");
     for c in &rec.channels {

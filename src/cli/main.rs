@@ -325,7 +325,7 @@ fn dispatch(cli: Cli) -> Result<()> {
             for name in builtin_names() {
                 let s = load_scene(name, &[])?;
                 let physics = format!("{:?}", s.physics).to_lowercase();
-                println!("{name:<w$}  {physics:<10}  {}", s.file.description);
+                println!("{name:<w$}  {physics:<10}  {}", s.description);
             }
             Ok(())
         }

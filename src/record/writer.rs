@@ -150,7 +150,7 @@ impl Recorder {
         for &(topic, schema, name, enc) in &topics {
             ch.insert(topic, chan(&mut w, topic, schema, name, enc)?);
         }
-        let scene_json = serde_json::to_string(&scene.file).unwrap_or_default();
+        let scene_json = scene.to_json();
         let mut meta = BTreeMap::new();
         meta.insert("schema_version".to_string(), SCHEMA_VERSION.to_string());
         meta.insert("program".to_string(), "poresph".to_string());

@@ -7,7 +7,8 @@ use super::engine::{drive, Observer, Schedule, Solver};
 use crate::data::TransportProblem;
 use crate::data::{Diagnostics, EventKind};
 use crate::error::RunError;
-use crate::scene::{CarrierFlow, Physics, Solute, TagWhen, TracerSpec};
+use crate::scene::{CarrierFlow, FlowSolver, Physics, Solute, TagWhen, TracerSpec};
+use crate::solver::flow::SteadyState;
 use crate::solver::Simulation;
 
 impl Solver for Simulation {
@@ -48,24 +49,51 @@ pub fn run(
     max_steps: Option<u64>,
     observer: &mut dyn Observer<Simulation>,
 ) -> Result<RunOutcome, RunError> {
-    run_from(sim, max_steps, observer, None)
+    run_from(sim, max_steps, observer, FlowStart::Fresh)
 }
 
-/// [`run`], or its continuation from a restored snapshot (`resumed`).
+/// Where a flow run starts.
+pub enum FlowStart {
+    /// At t = 0 with the particles as placed.
+    Fresh,
+    /// At t = 0, with the steady field a first load solved for this one on the same particles
+    /// (the tensor's two loads share one factorisation) installed instead of solving again.
+    Preset(SteadyState),
+    /// From a restored snapshot.
+    Resumed(Resumed),
+}
+
+/// [`run`] from a chosen start: fresh, with a preset steady field, or resumed.
 pub fn run_from(
     sim: &mut Simulation,
     max_steps: Option<u64>,
     observer: &mut dyn Observer<Simulation>,
-    resumed: Option<Resumed>,
+    start: FlowStart,
 ) -> Result<RunOutcome, RunError> {
-    let start = std::time::Instant::now();
+    let clock = std::time::Instant::now();
+    let (preset, resumed) = match start {
+        FlowStart::Fresh => (None, None),
+        FlowStart::Preset(p) => (Some(p), None),
+        FlowStart::Resumed(r) => (None, Some(r)),
+    };
+    let approach = match sim.scene.numerics.flow_solver {
+        FlowSolver::Steady => Approach::Solve { preset },
+        FlowSolver::Explicit => Approach::Explicit,
+    };
+    let then = match (&sim.scene.tracers, &sim.scene.transport) {
+        (Some(t), _) => Then::Tracers(t.clone()),
+        (None, Some(t)) if sim.scene.physics == Physics::Dispersion => {
+            if t.problem == TransportProblem::Cell {
+                Then::Cell(t.clone())
+            } else {
+                Then::Plume(t.clone())
+            }
+        }
+        _ => Then::End,
+    };
     let mut schedule = FlowSchedule {
-        tracers: sim.scene.file.tracers.clone(),
-        dispersion: sim
-            .scene
-            .transport
-            .clone()
-            .filter(|_| sim.scene.physics == Physics::Dispersion),
+        approach,
+        then,
         every: sim.scene.diagnostics_every as u64,
         history: vec![],
         steady_time: None,
@@ -75,14 +103,36 @@ pub fn run_from(
     Ok(RunOutcome {
         history: schedule.history,
         steady_time: schedule.steady_time,
-        wall_seconds: start.elapsed().as_secs_f64(),
+        wall_seconds: clock.elapsed().as_secs_f64(),
     })
 }
 
+/// How the flow reaches its steady state.
+enum Approach {
+    /// Time stepping (eqs 3.48-3.58) until the steady-state test passes.
+    Explicit,
+    /// One steady Stokes solve before the first step (`numerics.flow_solver = "steady"`), or
+    /// the `preset` field another run solved on the same particles.
+    Solve { preset: Option<SteadyState> },
+}
+
+/// What the flow carries once steady (or at the time the scene names).
+enum Then {
+    /// Nothing: a flow run ends at steady state.
+    End,
+    /// Tracers tagged (section 5.1) and followed for `tracers.duration`.
+    Tracers(TracerSpec),
+    /// A plume released (section 5.2) and followed for `transport.duration`, with the cell
+    /// problem as its asymptote when the scene asks for it.
+    Plume(Solute),
+    /// The cell problem solved in the steady flow (`transport.problem = "cell"`, at
+    /// `transport.start_at` when given); the run ends once it is solved.
+    Cell(Solute),
+}
+
 struct FlowSchedule {
-    tracers: Option<TracerSpec>,
-    /// The concentration of a dispersion run.
-    dispersion: Option<Solute>,
+    approach: Approach,
+    then: Then,
     /// Steps between records.
     every: u64,
     history: Vec<Diagnostics>,
@@ -98,7 +148,7 @@ impl FlowSchedule {
             let (u, g) = sim
                 .frozen
                 .as_ref()
-                .map_or((0.0, 0.0), |f| (f.u_max, f.grad_max));
+                .map_or((0.0, 0.0), |f| (f.field.u_max, f.field.grad_max));
             obs.event(sim, EventKind::FlowFrozen, &format!("the velocity field is held as it is (u_max = {u:.4e} m/s, max |grad u| = {g:.4e} 1/s); carriers move through it with tau <= {} / max |grad u|", sim.scene.numerics.advection_coeff));
         }
     }
@@ -116,33 +166,46 @@ impl FlowSchedule {
         );
     }
 
-    fn release(sim: &mut Simulation, obs: &mut dyn Observer<Simulation>) -> Result<(), RunError> {
-        if sim
-            .scene
-            .transport
-            .as_ref()
-            .is_some_and(|t| t.problem == TransportProblem::Cell)
-        {
-            return Self::solve_cell(sim, obs, true);
+    /// What follows steady state (or the scene's time for it): tracers tagged, a plume
+    /// released, the cell problem solved.
+    fn begin_transport(
+        &mut self,
+        sim: &mut Simulation,
+        obs: &mut dyn Observer<Simulation>,
+    ) -> Result<(), RunError> {
+        match &self.then {
+            Then::End => Ok(()),
+            Then::Tracers(spec) => {
+                if sim.tag_time.is_none() {
+                    let spec = spec.clone();
+                    Self::tag(sim, obs, &spec);
+                }
+                Ok(())
+            }
+            Then::Cell(_) => Self::solve_cell(sim, obs, true),
+            Then::Plume(t) => {
+                if sim.dispersal.is_some() {
+                    return Ok(());
+                }
+                // the plume's asymptote, in the flow it is released into
+                if t.cell_problem {
+                    Self::solve_cell(sim, obs, false)?;
+                }
+                Self::freeze(sim, obs);
+                let m0 = sim.release_source();
+                obs.event(
+                    sim,
+                    EventKind::SourceReleased,
+                    &format!(
+                        "solute {m0:.4e}, followed for {} s over {} x {} cells",
+                        crate::data::short_number(t.duration),
+                        t.cells[0],
+                        t.cells[1]
+                    ),
+                );
+                Ok(())
+            }
         }
-        // the plume's asymptote, in the flow it is released into
-        if sim.scene.transport.as_ref().is_some_and(|t| t.cell_problem) {
-            Self::solve_cell(sim, obs, false)?;
-        }
-        Self::freeze(sim, obs);
-        let m0 = sim.release_source();
-        let t = sim.scene.transport.as_ref().unwrap();
-        obs.event(
-            sim,
-            EventKind::SourceReleased,
-            &format!(
-                "solute {m0:.4e}, followed for {} s over {} x {} cells",
-                crate::data::short_number(t.duration),
-                t.cells[0],
-                t.cells[1]
-            ),
-        );
-        Ok(())
     }
 
     /// The cell problem in the steady flow: the whole job (`fatal`: a failure ends the run) or
@@ -188,16 +251,18 @@ impl FlowSchedule {
         Ok(())
     }
 
-    /// The steady Stokes solve in place of time stepping (`numerics.flow_solver = "steady"`).
+    /// The steady Stokes solve in place of time stepping (`numerics.flow_solver = "steady"`),
+    /// or the preset field installed.
     fn solve_steady(
         sim: &mut Simulation,
         obs: &mut dyn Observer<Simulation>,
+        preset: Option<SteadyState>,
     ) -> Result<(), RunError> {
-        let both = sim.scene.tensor && sim.steady_preset.is_none();
-        let preset = sim.steady_preset.is_some();
-        match sim.solve_steady(both) {
+        let installed = preset.is_some();
+        let both = sim.scene.tensor && !installed;
+        match sim.solve_steady(both, preset) {
             Ok(st) => {
-                let message = if preset {
+                let message = if installed {
                     "steady Stokes field installed: solved with the first load (one factorisation for both)".to_string()
                 } else {
                     format!(
@@ -221,50 +286,36 @@ impl FlowSchedule {
         }
     }
 
-    /// Tracers still to be tagged at a given time.
-    fn tag_at(&self, sim: &Simulation) -> Option<&TracerSpec> {
-        self.tracers
-            .as_ref()
-            .filter(|t| t.when == TagWhen::Time && sim.tag_time.is_none())
-    }
-
-    /// A source still to be released at a given time.
-    fn release_at(&self, sim: &Simulation) -> Option<f64> {
-        self.dispersion
-            .as_ref()
-            .and_then(|t| t.start_at)
-            .filter(|_| sim.dispersal.is_none())
+    /// The time the transport phase starts at when the scene names one (`tracers.at`,
+    /// `transport.start_at`) and it has not started yet; None: it starts at steady state.
+    fn transport_at(&self, sim: &Simulation) -> Option<f64> {
+        match &self.then {
+            Then::Tracers(t) if t.when == TagWhen::Time && sim.tag_time.is_none() => {
+                Some(t.at.unwrap_or(0.0))
+            }
+            Then::Plume(t) if sim.dispersal.is_none() => t.start_at,
+            Then::Cell(t) if sim.cell.is_none() => t.start_at,
+            _ => None,
+        }
     }
 
     /// The time left before the next event of the schedule (end, tagging, release).
     fn remaining(&self, sim: &Simulation) -> Option<f64> {
         // the end: the scene's end time, or the end of the tracer or plume phase
-        let end = match (
-            &self.tracers,
-            sim.tag_time,
-            &self.dispersion,
-            sim.dispersal.as_ref(),
-        ) {
-            (Some(t), Some(t0), _, _) => Some(
-                sim.scene
-                    .end_time
-                    .map_or(t0 + t.duration, |e| e.min(t0 + t.duration)),
-            ),
-            (_, _, Some(t), Some(d)) => {
-                Some(sim.scene.end_time.map_or(d.released_at + t.duration, |e| {
-                    e.min(d.released_at + t.duration)
-                }))
-            }
-            _ => sim.scene.end_time,
+        let phase_end = match (&self.then, sim.tag_time, sim.dispersal.as_ref()) {
+            (Then::Tracers(t), Some(t0), _) => Some(t0 + t.duration),
+            (Then::Plume(t), _, Some(d)) => Some(d.released_at + t.duration),
+            _ => None,
+        };
+        let end = match (sim.scene.end_time, phase_end) {
+            (Some(e), Some(p)) => Some(e.min(p)),
+            (e, p) => e.or(p),
         };
         if end.is_some_and(|e| sim.time >= e * (1.0 - 1e-12)) {
             return None;
         }
         let mut remaining = end.map(|e| e - sim.time).unwrap_or(f64::INFINITY);
-        if let Some(t) = self.tag_at(sim) {
-            remaining = remaining.min(t.at.unwrap_or(0.0) - sim.time);
-        }
-        if let Some(at) = self.release_at(sim) {
+        if let Some(at) = self.transport_at(sim) {
             remaining = remaining.min(at - sim.time);
         }
         Some(remaining)
@@ -302,8 +353,8 @@ impl Schedule<Simulation> for FlowSchedule {
                 }
                 obs.step(sim, Some(&first));
                 self.history = vec![first];
-                if sim.scene.numerics.flow_solver == crate::scene::FlowSolver::Steady {
-                    Self::solve_steady(sim, obs)?;
+                if let Approach::Solve { preset } = &mut self.approach {
+                    Self::solve_steady(sim, obs, preset.take())?;
                     let d = sim.diagnostics();
                     obs.step(sim, Some(&d));
                     self.history.push(d);
@@ -311,30 +362,19 @@ impl Schedule<Simulation> for FlowSchedule {
                 }
             }
         }
-        if sim.tag_time.is_none() {
-            if let Some(spec) = self
-                .tracers
-                .clone()
-                .filter(|t| t.when == TagWhen::Time && t.at == Some(0.0))
-            {
-                Self::tag(sim, obs, &spec);
-            }
-            // a snapshot taken between the steady-state test and the tagging it triggers
-            if let Some(spec) = self
-                .tracers
-                .clone()
-                .filter(|t| t.when == TagWhen::Steady && self.steady_time.is_some())
-            {
-                Self::tag(sim, obs, &spec);
-            }
-        }
-        if self
-            .dispersion
-            .as_ref()
-            .is_some_and(|t| t.start_at == Some(0.0))
-            && sim.dispersal.is_none()
-        {
-            Self::release(sim, obs)?;
+        // a transport phase due at t = 0, or a snapshot taken between the steady-state test
+        // and the tagging it triggers
+        let due = match &self.then {
+            Then::Tracers(t) if sim.tag_time.is_none() => match t.when {
+                TagWhen::Time => t.at == Some(0.0),
+                TagWhen::Steady => self.steady_time.is_some(),
+            },
+            Then::Plume(t) if sim.dispersal.is_none() => t.start_at == Some(0.0),
+            Then::Cell(t) => t.start_at == Some(0.0),
+            _ => false,
+        };
+        if due {
+            self.begin_transport(sim, obs)?;
         }
         Ok(())
     }
@@ -345,19 +385,12 @@ impl Schedule<Simulation> for FlowSchedule {
         cap: Option<u64>,
         _obs: &mut dyn Observer<Simulation>,
     ) -> Result<Option<f64>, RunError> {
-        // a flow-only run ends at steady state (a resumed one may already be there)
-        if self.steady_time.is_some() && self.tracers.is_none() && self.dispersion.is_none() {
-            return Ok(None);
-        }
-        // a cell problem ends the run once solved
-        if sim.cell.is_some()
-            && sim.dispersal.is_none()
-            && self
-                .dispersion
-                .as_ref()
-                .is_some_and(|t| t.problem == TransportProblem::Cell)
-        {
-            return Ok(None);
+        // a flow-only run ends at steady state (a resumed one may already be there); a cell
+        // problem ends the run once solved
+        match self.then {
+            Then::End if self.steady_time.is_some() => return Ok(None),
+            Then::Cell(_) if sim.cell.is_some() => return Ok(None),
+            _ => {}
         }
         if cap.is_some_and(|c| sim.step >= c) {
             return Ok(None);
@@ -381,20 +414,17 @@ impl Schedule<Simulation> for FlowSchedule {
         d: Option<Diagnostics>,
         obs: &mut dyn Observer<Simulation>,
     ) -> Result<(), RunError> {
-        if let Some(t) = self.tag_at(sim).cloned() {
-            if sim.time >= t.at.unwrap_or(0.0) * (1.0 - 1e-12) {
-                Self::tag(sim, obs, &t);
-            }
-        }
-        if let Some(at) = self.release_at(sim) {
+        if let Some(at) = self.transport_at(sim) {
             if sim.time >= at * (1.0 - 1e-12) {
-                Self::release(sim, obs)?;
+                self.begin_transport(sim, obs)?;
             }
         }
         if let Some(plume) = d.as_ref().and_then(|d| d.plume) {
             // the domain is periodic: stop before the plume meets its own image
-            if plume.edge_share > crate::solver::PLUME_EDGE_SHARE {
-                let t = self.dispersion.as_ref().unwrap();
+            if let (true, Then::Plume(t)) = (
+                plume.edge_share > crate::solver::PLUME_EDGE_SHARE,
+                &self.then,
+            ) {
                 let e = RunError::PlumeAtEdge {
                     step: sim.step,
                     time: sim.time,
@@ -424,17 +454,14 @@ impl Schedule<Simulation> for FlowSchedule {
                                 crate::data::short_number(sim.scene.steady_window)
                             ),
                         );
-                        if let Some(t) = self.tracers.clone().filter(|t| t.when == TagWhen::Steady)
-                        {
-                            Self::tag(sim, obs, &t);
-                        }
-                        if self
-                            .dispersion
-                            .as_ref()
-                            .is_some_and(|t| t.start_at.is_none())
-                            && sim.dispersal.is_none()
-                        {
-                            Self::release(sim, obs)?;
+                        // unless the scene names a time for it
+                        let at_steady = match &self.then {
+                            Then::Tracers(t) => t.when == TagWhen::Steady,
+                            Then::Plume(t) | Then::Cell(t) => t.start_at.is_none(),
+                            Then::End => false,
+                        };
+                        if at_steady {
+                            self.begin_transport(sim, obs)?;
                         }
                     }
                 }
@@ -444,12 +471,7 @@ impl Schedule<Simulation> for FlowSchedule {
     }
 
     fn end(&mut self, sim: &mut Simulation, obs: &mut dyn Observer<Simulation>) {
-        if self
-            .dispersion
-            .as_ref()
-            .is_some_and(|t| t.problem == TransportProblem::Cell)
-            && sim.cell.is_none()
-        {
+        if matches!(self.then, Then::Cell(_)) && sim.cell.is_none() {
             obs.event(sim, EventKind::Warning, super::NO_CELL_PROBLEM);
         }
         if let Some(last) = self.history.last() {

@@ -14,7 +14,7 @@ use crate::solver::Simulation;
 
 pub use diffusion::run_diffusion;
 pub use engine::{drive, request_stop, stop_flag, Observer, Quiet, Schedule, Solver};
-pub use flow::{run, run_from, Resumed, RunOutcome};
+pub use flow::{run, run_from, FlowStart, Resumed, RunOutcome};
 
 /// Fewer particles across the narrowest throat than a few-percent permeability needs.
 pub fn resolution_warning(s: &crate::Resolved) -> Option<String> {

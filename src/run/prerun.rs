@@ -14,11 +14,11 @@ use crate::{Resolved, RunError, Simulation};
 /// The scene with its sound speed refined by eq 3.22 when it asks for a pre-run
 /// (`fluid.prerun_across`), else unchanged.
 pub fn refine_sound_speed(mut scene: Resolved) -> Result<Resolved, RunError> {
-    let Some(across) = scene.file.fluid.as_ref().and_then(|f| f.prerun_across) else {
+    let (Some(across), Some(low)) = (scene.prerun_across, scene.prerun()) else {
         return Ok(scene);
     };
     // (validated when the scene was resolved, so this does not fail in practice)
-    let low = crate::scene::prerun_scene(&scene.file, across).map_err(|e| RunError::Unstable {
+    let low = low.map_err(|e| RunError::Unstable {
         step: 0,
         time: 0.0,
         diagnostic: format!("pre-run at {across} across: {e}"),

@@ -30,7 +30,7 @@ impl FlowRecorder {
             (sim.particles.n_fluid, sim.particles.n_boundary()),
             extra,
         )?;
-        let r = &sim.scene.file.record;
+        let r = &sim.scene.record;
         Ok(FlowRecorder {
             recorder,
             particles_every: r.particles_every as u64,
@@ -139,7 +139,7 @@ impl DiffusionRecorder {
             (sim.particles.n_fluid, sim.particles.n_boundary()),
             Default::default(),
         )?;
-        let r = &sim.scene.file.record;
+        let r = &sim.scene.record;
         Ok(DiffusionRecorder {
             recorder,
             particles_every: r.particles_every as u64,

@@ -3,7 +3,7 @@
 
 use super::engine::Observer;
 use super::recorder::{DiffusionRecorder, FlowRecorder};
-use super::{run_diffusion, run_from, summarise, Resumed};
+use super::{run_diffusion, run_from, summarise, FlowStart, Resumed};
 use crate::data::{DiffusionSummary, EventKind, ParticlesMsg, RunSummary};
 use crate::error::{RunError, SceneError};
 use crate::record::{RecordError, Recording};
@@ -150,13 +150,7 @@ pub fn execute(
 
 /// The scene with its sound speed refined by a pre-run when it asks for one (eq 3.22).
 fn refined(scene: Resolved, progress: &mut dyn Progress) -> Result<Resolved, RunError> {
-    if scene
-        .file
-        .fluid
-        .as_ref()
-        .and_then(|f| f.prerun_across)
-        .is_some()
-    {
+    if scene.prerun_across.is_some() {
         progress.line(&format!(
             "{}: pre-run for the sound speed (eq 3.22)",
             scene.name
@@ -213,14 +207,17 @@ fn execute_flow_with(
     preset: Option<crate::solver::flow::SteadyState>,
 ) -> Result<RunSummary, SessionError> {
     let resuming = matches!(start, Start::Resume { .. });
-    let (mut sim, recorder, resumed) = match start {
+    let (mut sim, recorder, flow_start) = match start {
         Start::Fresh(scene) => {
-            let mut sim = Simulation::new(refined(scene, progress)?);
-            sim.steady_preset = preset;
+            let sim = Simulation::new(refined(scene, progress)?);
             let recorder = out
                 .map(|p| FlowRecorder::create(p, &sim, cap_metadata(max_steps)))
                 .transpose()?;
-            (sim, recorder, None)
+            let start = match preset {
+                Some(p) => FlowStart::Preset(p),
+                None => FlowStart::Fresh,
+            };
+            (sim, recorder, start)
         }
         Start::Resume {
             from,
@@ -244,7 +241,7 @@ fn execute_flow_with(
                 }
                 None => None,
             };
-            (sim, recorder, Some(resumed))
+            (sim, recorder, FlowStart::Resumed(resumed))
         }
     };
     let s = &sim.scene;
@@ -264,7 +261,7 @@ fn execute_flow_with(
         progress.line(&medium_line(m));
     }
     let mut tee = Tee { recorder, progress };
-    let outcome = run_from(&mut sim, max_steps, &mut tee, resumed);
+    let outcome = run_from(&mut sim, max_steps, &mut tee, flow_start);
     let closed = close(tee.recorder.take().map(|r| r.recorder), out, tee.progress);
     // the run's own error first: a recording that failed stopped the run, and says so there
     let outcome = outcome?;
@@ -350,7 +347,7 @@ fn second_load(
     let out2 = out.map(second_load_path);
     progress.line(&format!(
         "{}: second load at {} deg from +x for the permeability tensor",
-        first.scene.name, scene.file.drive.angle_deg
+        first.scene.name, scene.drive_angle_deg
     ));
     // a steady solve of the first load solved this one too
     let preset = first.steady.as_ref().and_then(|st| {
@@ -467,8 +464,7 @@ pub fn check_footprint(
     progress: &mut dyn Progress,
 ) -> Result<(), SceneError> {
     let f = scene.footprint();
-    let r = &scene.file.resolution;
-    let key = if r.across.is_some() {
+    let key = if scene.across.is_some() {
         "resolution.across"
     } else {
         "resolution.dx"

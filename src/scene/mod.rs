@@ -12,7 +12,7 @@ pub use crate::geometry::{Inclusion, Shape};
 pub use builtin::{builtin_names, builtin_text, DEFAULT_SCENE};
 pub use keys::{check_keys, scene_keys, KeyDoc};
 pub use overrides::apply_overrides;
-pub use resolve::{prerun_scene, sound_speed_eq_3_20, Footprint, Resolved, Solute};
+pub use resolve::{sound_speed_eq_3_20, Footprint, Resolved, Solute};
 
 use crate::error::SceneError;
 use crate::kernels::KernelKind;

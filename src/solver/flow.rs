@@ -80,20 +80,22 @@ pub struct Simulation {
     /// Concentration over the domain of cells (dispersion), once released.
     pub dispersal: Option<Dispersal>,
     /// The steady flow, once frozen (`numerics.transport_flow = "frozen"`).
-    pub frozen: Option<crate::solver::frozen::FrozenField>,
+    pub frozen: Option<FrozenFlow>,
     /// The cell problem of a dispersion scene, once solved (`transport.problem = "cell"`).
     pub cell: Option<Box<crate::solver::cell::CellOutcome>>,
-    /// Frozen flow: where the carriers were at freezing (the field's nodes), the targets of
-    /// a remap, and the time of the last remap.
-    remap_targets: Option<crate::solver::remap::Targets>,
-    last_remap: f64,
-    /// Remaps of the carried concentration so far.
-    pub remaps: u64,
     /// The steady solve, once done (`numerics.flow_solver = "steady"`).
     pub steady: Option<SteadyState>,
-    /// A steady field solved by another run on the same particles (the tensor's first load
-    /// solves both), installed instead of solving again.
-    pub steady_preset: Option<SteadyState>,
+}
+
+/// The frozen-flow phase (`numerics.transport_flow = "frozen"`): the field the carriers move
+/// through, where they were at freezing (the field's nodes, the targets of a remap), the
+/// time of the last remap and the remaps so far.
+#[derive(Debug, Clone)]
+pub struct FrozenFlow {
+    pub field: crate::solver::frozen::FrozenField,
+    targets: crate::solver::remap::Targets,
+    last_remap: f64,
+    pub remaps: u64,
 }
 
 /// What a steady solve left: how it went, and the field under the load at right angles when
@@ -129,7 +131,7 @@ impl Simulation {
             p_zero_density: (1.0 - scene.numerics.background_pressure) * scene.rho0,
         };
         let mut particles = placement.particles;
-        if let Some(r) = scene.file.fluid.as_ref().and_then(|f| f.initial_density) {
+        if let Some(r) = scene.initial_density {
             let scale = r / scene.rho0;
             particles.mass.iter_mut().for_each(|m| *m *= scale);
         }
@@ -160,11 +162,7 @@ impl Simulation {
             dispersal: None,
             frozen: None,
             cell: None,
-            remap_targets: None,
-            last_remap: 0.0,
-            remaps: 0,
             steady: None,
-            steady_preset: None,
             scene,
         };
         sim.rates.resize(n);
@@ -478,8 +476,14 @@ impl Simulation {
     /// Solves the steady Stokes flow on the particles as placed (`numerics.flow_solver =
     /// "steady"`; [`crate::solver::stokes`]), under the scene's force and, with `both_loads`,
     /// the force turned by +90 degrees too (one factorisation serves both); installs the first.
-    pub fn solve_steady(&mut self, both_loads: bool) -> Result<&SteadyState, RunError> {
-        let state = match self.steady_preset.take() {
+    /// `preset`: a field solved by another run on the same particles (the tensor's first load
+    /// solves both), installed instead of solving again.
+    pub fn solve_steady(
+        &mut self,
+        both_loads: bool,
+        preset: Option<SteadyState>,
+    ) -> Result<&SteadyState, RunError> {
+        let state = match preset {
             Some(preset) => preset,
             None => {
                 let fail = |e: crate::solver::stokes::StokesError| RunError::SteadySolve {
@@ -554,7 +558,7 @@ impl Simulation {
             .as_ref()
             .filter(|_| s.physics == crate::scene::Physics::Dispersion)
             .map_or(f64::INFINITY, |t| t.coeff * h * h / t.d0);
-        if let Some(f) = self.frozen.as_ref() {
+        if let Some(f) = self.frozen.as_ref().map(|f| &f.field) {
             let advection = if f.grad_max > 0.0 {
                 n.advection_coeff / f.grad_max
             } else {
@@ -726,24 +730,27 @@ impl Simulation {
     /// is evolved, and the drag and densities stay as they are.
     pub fn freeze(&mut self) {
         let p = &self.particles;
-        self.frozen = Some(crate::solver::frozen::FrozenField::new(
-            &p.x,
-            &p.y,
-            &p.vx,
-            &p.vy,
-            p.n_fluid,
-            self.domain,
-            self.scene.dx,
-        ));
         let nf = p.n_fluid;
-        self.remap_targets = Some(crate::solver::remap::Targets {
-            x: p.x[..nf].to_vec(),
-            y: p.y[..nf].to_vec(),
-            rho: p.rho[..nf].to_vec(),
-            vx: p.vx[..nf].to_vec(),
-            vy: p.vy[..nf].to_vec(),
+        self.frozen = Some(FrozenFlow {
+            field: crate::solver::frozen::FrozenField::new(
+                &p.x,
+                &p.y,
+                &p.vx,
+                &p.vy,
+                nf,
+                self.domain,
+                self.scene.dx,
+            ),
+            targets: crate::solver::remap::Targets {
+                x: p.x[..nf].to_vec(),
+                y: p.y[..nf].to_vec(),
+                rho: p.rho[..nf].to_vec(),
+                vx: p.vx[..nf].to_vec(),
+                vy: p.vy[..nf].to_vec(),
+            },
+            last_remap: self.time,
+            remaps: 0,
         });
-        self.last_remap = self.time;
     }
 
     /// Seconds between remaps of a frozen flow's carried concentration: `numerics.remap_every`,
@@ -756,7 +763,7 @@ impl Simulation {
             Some(_) => None,
             None if self.scene.is_channel() => None,
             None => {
-                let t = self.remap_targets.as_ref()?;
+                let t = &self.frozen.as_ref()?.targets;
                 let n = t.vx.len().max(1) as f64;
                 let (u, v) = (t.vx.iter().sum::<f64>() / n, t.vy.iter().sum::<f64>() / n);
                 let speed = u.hypot(v);
@@ -768,8 +775,10 @@ impl Simulation {
     /// Puts the carriers back on the field's nodes and remaps the concentration onto them
     /// (see [`crate::solver::remap`]): total solute is kept exactly.
     fn remap_carriers(&mut self) {
-        let (Some(targets), Some(mut d)) = (self.remap_targets.clone(), self.dispersal.take())
-        else {
+        let (Some(targets), Some(mut d)) = (
+            self.frozen.as_ref().map(|f| f.targets.clone()),
+            self.dispersal.take(),
+        ) else {
             return;
         };
         let nf = self.particles.n_fluid;
@@ -801,8 +810,10 @@ impl Simulation {
             self.concentration_rates(&d.values, &mut d.rates.values);
             self.dispersal = Some(d);
         }
-        self.last_remap = self.time;
-        self.remaps += 1;
+        if let Some(f) = self.frozen.as_mut() {
+            f.last_remap = self.time;
+            f.remaps += 1;
+        }
     }
 
     /// Solves the cell problem in the flow as it is now (steady): the field is frozen on the
@@ -817,7 +828,7 @@ impl Simulation {
         let p = &self.particles;
         let held;
         let field = match self.frozen.as_ref() {
-            Some(f) => f,
+            Some(f) => &f.field,
             None => {
                 held = crate::solver::frozen::FrozenField::new(
                     &p.x,
@@ -862,10 +873,11 @@ impl Simulation {
         let tau = self.stable_time_step().min(max_tau);
         self.tau = tau;
         let half = 0.5 * tau;
-        let field = self
+        let frozen = self
             .frozen
             .take()
             .expect("frozen_step needs a frozen field");
+        let field = &frozen.field;
         let nf = self.particles.n_fluid;
         let [x0, y0, ..] = &mut self.scratch;
         {
@@ -901,13 +913,14 @@ impl Simulation {
             p.vx[i] = u[0];
             p.vy[i] = u[1];
         }
-        self.frozen = Some(field);
+        let last_remap = frozen.last_remap;
+        self.frozen = Some(frozen);
         self.time += tau;
         self.step += 1;
         if self.dispersal.is_some()
             && self
                 .remap_interval()
-                .is_some_and(|t| self.time - self.last_remap >= t * (1.0 - 1e-12))
+                .is_some_and(|t| self.time - last_remap >= t * (1.0 - 1e-12))
         {
             self.remap_carriers();
         }

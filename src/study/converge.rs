@@ -79,8 +79,7 @@ pub fn converge(
         .into());
     }
     let base = crate::load_scene(scene_name, sets)?;
-    let r = &base.file.resolution;
-    let across = r.across.ok_or_else(|| {
+    let across = base.across.ok_or_else(|| {
         SceneError::invalid(
             "resolution.across",
             "a ladder steps resolution.across: give it instead of resolution.dx",
@@ -109,7 +108,7 @@ pub fn converge(
             "{}: rung {} of at most {max_rungs}, {n} particles across the {}",
             scene.name,
             k + 1,
-            length_word(r.length)
+            length_word(base.across_kind)
         ));
         let out: Option<PathBuf> = out_dir.map(|d| d.join(format!("rung-{}-{n}.mcap", k + 1)));
         let start = std::time::Instant::now();
@@ -133,7 +132,7 @@ pub fn converge(
     }
     Ok(Ladder {
         scene: base.name.clone(),
-        length: length_word(r.length),
+        length: length_word(base.across_kind),
         rungs,
         result,
     })

@@ -138,7 +138,7 @@ fn permeability_with_tracers_equals_permeability_without() {
     .map(|s| s.to_string())
     .collect();
     let with = poresph::load_scene("convection-square", &o).unwrap();
-    let mut file = with.file.clone();
+    let mut file = with.to_file();
     file.tracers = None;
     let without = poresph::Resolved::from_file(file).unwrap();
     let summary = |scene: poresph::Resolved| {

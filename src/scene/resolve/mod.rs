@@ -64,9 +64,12 @@ impl Solute {
 /// A validated scene with all derived quantities.
 #[derive(Debug, Clone)]
 pub struct Resolved {
-    /// The scene after overrides, as it would be written back to TOML.
-    pub file: SceneFile,
+    /// The scene after overrides, as it would be written back to TOML (`to_toml`,
+    /// `to_json`, `to_file`); what the rest of the program needs of it is resolved below.
+    file: SceneFile,
     pub name: String,
+    /// A line on what the scene is (`description`).
+    pub description: String,
     pub physics: Physics,
     /// Concentration transport, for physics = "diffusion".
     pub transport: Option<Solute>,
@@ -112,10 +115,23 @@ pub struct Resolved {
     pub tensor: bool,
     /// Length in the Reynolds number: 2R (eq 3.68), a for ellipses, L for channels (eq 3.65).
     pub reynolds_length: f64,
+    /// The drive's direction, degrees from +x (`drive.angle_deg`).
+    pub drive_angle_deg: f64,
+    /// Particles across `across_length` when the scene gave `resolution.across` (None: it gave
+    /// `resolution.dx`).
+    pub across: Option<u32>,
+    /// The length `resolution.across` counts particles across.
+    pub across_kind: AcrossLength,
+    /// The density the fluid starts at (`fluid.initial_density`; None: rho0).
+    pub initial_density: Option<f64>,
+    /// Particles across the cell of the eq 3.22 pre-run (`fluid.prerun_across`), if asked for.
+    pub prerun_across: Option<u32>,
+    /// Steps between records of each topic.
+    pub record: crate::scene::RecordSpec,
+    /// The tracers of a flow scene (section 5.1).
+    pub tracers: Option<crate::scene::TracerSpec>,
 }
 
-/// The low-resolution flow scene of a pre-run for eq 3.22: `across` particles across, no
-/// tracers or concentration, the sound speed of eq 3.20.
 /// A run's size estimated before it starts ([`Resolved::footprint`]).
 #[derive(Debug, Clone, Copy, serde::Serialize)]
 pub struct Footprint {
@@ -133,7 +149,9 @@ impl Footprint {
     pub const STEADY_PAIR_BYTES: f64 = 400.0;
 }
 
-pub fn prerun_scene(file: &SceneFile, across: u32) -> Result<Resolved, SceneError> {
+/// The low-resolution flow scene of a pre-run for eq 3.22: `across` particles across, no
+/// tracers or concentration, the sound speed of eq 3.20.
+pub(super) fn prerun_scene(file: &SceneFile, across: u32) -> Result<Resolved, SceneError> {
     let mut file = file.clone();
     file.resolution.across = Some(across);
     file.resolution.dx = None;
@@ -371,6 +389,14 @@ impl Resolved {
             medium,
             tensor,
             feature,
+            description: file.description.clone(),
+            drive_angle_deg: file.drive.angle_deg,
+            across: file.resolution.across,
+            across_kind: file.resolution.length,
+            initial_density: file.fluid.as_ref().and_then(|f| f.initial_density),
+            prerun_across: file.fluid.as_ref().and_then(|f| f.prerun_across),
+            record: file.record.clone(),
+            tracers: file.tracers.clone(),
             file,
         })
     }
@@ -510,8 +536,7 @@ impl Resolved {
     }
     /// Which length set the particle spacing, for the start line.
     pub fn resolution_source(&self) -> String {
-        let r = &self.file.resolution;
-        match (r.across, r.length) {
+        match (self.across, self.across_kind) {
             (Some(n), AcrossLength::Throat) if self.medium.is_some() => format!("{n} across the critical throat"),
             (Some(n), AcrossLength::Throat) => format!("{n} across the narrowest throat"),
             (Some(n), AcrossLength::Feature) if self.feature < self.throat => format!("{n} across the smallest feature: the inclusions' radius of curvature, {:.3e} m (the throat is {:.3e} m)", self.feature, self.throat),
@@ -523,7 +548,7 @@ impl Resolved {
 
     /// The length `resolution.across` counts particles across, m.
     pub fn across_length(&self) -> f64 {
-        match self.file.resolution.length {
+        match self.across_kind {
             AcrossLength::Cell => self.length_scale,
             AcrossLength::Throat => self.throat,
             AcrossLength::Feature => self.feature,
@@ -562,5 +587,19 @@ impl Resolved {
     /// The scene after overrides as TOML.
     pub fn to_toml(&self) -> String {
         toml::to_string_pretty(&self.file).unwrap_or_default()
+    }
+    /// The scene after overrides as JSON (a recording's `scene_json`).
+    pub fn to_json(&self) -> String {
+        serde_json::to_string(&self.file).unwrap_or_default()
+    }
+    /// The scene after overrides as a file, to derive a variant from and resolve again.
+    pub fn to_file(&self) -> SceneFile {
+        self.file.clone()
+    }
+    /// The low-resolution flow scene of this scene's eq 3.22 pre-run (`fluid.prerun_across`),
+    /// or None when it asks for none.
+    pub fn prerun(&self) -> Option<Result<Resolved, SceneError>> {
+        self.prerun_across
+            .map(|across| prerun_scene(&self.file, across))
     }
 }
