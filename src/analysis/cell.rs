@@ -46,13 +46,13 @@ pub fn add_cell_problem(
     channel: bool,
 ) {
     if cell_only {
-        s.d_l = Some(c.d_l);
-        s.d_t = Some(c.d_t);
-        s.dispersion_tensor = Some(c.dispersion_tensor);
+        s.transport.d_l = Some(c.d_l);
+        s.transport.d_t = Some(c.d_t);
+        s.transport.dispersion_tensor = Some(c.dispersion_tensor);
         if channel {
             s.notes.push("a channel: D_T is the coefficient along the plates normal to the flow, d0 (Taylor-Aris; nothing varies along it); across the gap the plates bound the spread, and the tensor's yy, 0, says so".into());
         }
-    } else if let Some(d_l) = s.d_l {
+    } else if let Some(d_l) = s.transport.d_l {
         s.notes.push(format!(
             "the plume's D_L over its last half is {:+.2}% from the cell problem's long-time value {:.4e} m^2/s ({:.4} d0); `analyze dispersion` shows the running coefficient's approach",
             100.0 * (d_l / c.d_l - 1.0),
@@ -66,7 +66,7 @@ pub fn add_cell_problem(
     if c.d_l <= 0.0 || c.d_t <= 0.0 {
         s.notes.push(format!("not physical: the cell problem gives D_L = {:.4e}, D_T = {:.4e} m^2/s (a long-time coefficient is positive); the discretisation failed at this grid Peclet number ({:.1})", c.d_l, c.d_t, c.grid_peclet));
     }
-    s.cell_problem = Some(c);
+    s.transport.cell_problem = Some(c);
 }
 
 /// A recorded cell problem: its long-time dispersion (D_L, D_T by the one rule of

@@ -27,12 +27,12 @@ pub fn moments_frame(tracers: &[TracerRecord]) -> PolarsResult<DataFrame> {
 /// D_L, D_T, v_s and M0 of a dispersion run (same function for the run and the replay).
 pub fn add_plume_results(s: &mut RunSummary, history: &[Diagnostics], setup: &FlowSetup) {
     if let Some((d, v)) = plume_results(history, setup.drive_direction()) {
-        s.d_l = Some(d.d_l);
-        s.d_t = measured_d_t(&d, setup.plume.as_ref());
-        s.seepage_velocity = Some(v.seepage_velocity.clone());
-        s.plume_m0 = Some(d.m0);
+        s.transport.d_l = Some(d.d_l);
+        s.transport.d_t = measured_d_t(&d, setup.plume.as_ref());
+        s.transport.seepage_velocity = Some(v.seepage_velocity.clone());
+        s.transport.plume_m0 = Some(d.m0);
         if let Some(p) = setup.plume {
-            s.plume_scales = plume_scales(&d, &v, &p);
+            s.transport.plume_scales = plume_scales(&d, &v, &p);
             s.notes.extend(dispersion_notes(&d, Some(&p)));
         }
     }
@@ -396,11 +396,11 @@ pub fn add_tracer_results(
     }
     let mom = moments_frame(tracers)?;
     if let Some(t) = tortuosity(&mom)? {
-        s.tortuosity = Some(t.tortuosity);
+        s.transport.tortuosity = Some(t.tortuosity);
     }
     if let Some(sp) = seepage(&mom, &diagnostics_frame(diagnostics)?, e)? {
-        s.seepage_velocity = Some(sp.seepage_velocity);
-        s.effective_porosity = Some(sp.effective_porosity);
+        s.transport.seepage_velocity = Some(sp.seepage_velocity);
+        s.transport.effective_porosity = Some(sp.effective_porosity);
     }
     Ok(())
 }

@@ -228,16 +228,16 @@ pub fn flow(s: &RunSummary) -> Report {
             "of the peak velocity, against the series of eqs 3.64 / 3.66",
         );
     }
-    let cell_only = s.dispersion_tensor.is_some();
-    if let (Some(c), true) = (&s.cell_problem, cell_only) {
+    let cell_only = s.transport.dispersion_tensor.is_some();
+    if let (Some(c), true) = (&s.transport.cell_problem, cell_only) {
         cell_rows(&mut r, c);
-    } else if let Some(d_l) = s.d_l {
+    } else if let Some(d_l) = s.transport.d_l {
         r.row_with(
             "dispersion D_L",
             qty(d_l, "m^2/s"),
             "along the drive, eq 5.6 over the second half of the plume phase",
         );
-        match s.d_t {
+        match s.transport.d_t {
             Some(d_t) => r.row_with("dispersion D_T", qty(d_t, "m^2/s"), "across the drive"),
             None => r.row_with(
                 "dispersion D_T",
@@ -246,24 +246,24 @@ pub fn flow(s: &RunSummary) -> Report {
             ),
         };
     }
-    if let Some(v) = &s.seepage_velocity {
+    if let Some(v) = &s.transport.seepage_velocity {
         r.row_with(
             "seepage velocity v_s",
             qty(v.l, "m/s"),
             "of the plume: dM1/dt along the drive, eq 5.4",
         );
     }
-    if let Some(p) = &s.plume_scales {
+    if let Some(p) = &s.transport.plume_scales {
         scales(&mut r, p);
     }
-    if let Some(m0) = s.plume_m0 {
+    if let Some(m0) = s.transport.plume_m0 {
         r.row_with(
             "solute M0",
             format!("{m0:.6}"),
             "of the released solute at the end: 1 when conserved",
         );
     }
-    if let (Some(c), false) = (&s.cell_problem, cell_only) {
+    if let (Some(c), false) = (&s.transport.cell_problem, cell_only) {
         r.row_with(
             "long-time D_L",
             qty(c.d_l, "m^2/s"),

@@ -51,6 +51,28 @@ pub struct RunSummary {
     pub dx: f64,
     pub h: f64,
     pub kernel: String,
+    /// What the flow carried: tracers, a plume, the cell problem (keys at the top level of
+    /// `run --json`; each absent when its feature did not run).
+    #[serde(flatten)]
+    pub transport: TransportResults,
+    /// The permeability tensor from two loads (drive.tensor), m^2.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub permeability_tensor: Option<PermeabilityTensor>,
+    /// The picture of a pixel medium as checked (lattice = "image").
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub medium: Option<MediumReport>,
+    /// Why a printed result cannot be taken at face value (a negative D, D_T of a slab).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub notes: Vec<String>,
+    /// The recording written, if any.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub recording: Option<String>,
+}
+
+/// The results of what a flow carried (chapter 5): a tracer run's tortuosity, seepage
+/// velocity and effective porosity, a plume's D_L, D_T and moments, the cell problem's tensor.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct TransportResults {
     /// Dispersion runs: D along and across the drive (eq 5.6) over the second half of the
     /// plume phase, m^2/s.
     #[serde(rename = "D_L", skip_serializing_if = "Option::is_none")]
@@ -79,18 +101,6 @@ pub struct RunSummary {
     /// Cell-problem runs: the long-time dispersion of the cell.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub cell_problem: Option<CellDispersion>,
-    /// Why a printed result cannot be taken at face value (a negative D, D_T of a slab).
-    /// The permeability tensor from two loads (drive.tensor), m^2.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub permeability_tensor: Option<PermeabilityTensor>,
-    /// The picture of a pixel medium as checked (lattice = "image").
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub medium: Option<MediumReport>,
-    #[serde(skip_serializing_if = "Vec::is_empty")]
-    pub notes: Vec<String>,
-    /// The recording written, if any.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub recording: Option<String>,
 }
 
 /// Final results of a diffusion run, as printed by `run --json` (SI units).

@@ -62,7 +62,7 @@ fn between_plates_the_cell_problem_gives_taylor_dispersion() {
             "taylor",
             &["transport.problem=\"cell\"", &format!("drive.force={f}")],
         );
-        let c = s.cell_problem.as_ref().unwrap();
+        let c = s.transport.cell_problem.as_ref().unwrap();
         let (l, nu, d0) = (1e-3, 1e-6, 1e-6);
         let vs = poresph::exact::plates_mean_velocity(f, l, nu);
         let taylor = poresph::exact::taylor_dispersion(l * vs / d0);
@@ -94,7 +94,7 @@ fn the_square_array_tensor_is_symmetric_and_turns_with_the_flow() {
             "dispersion-tensor-square",
             &["resolution.across=30", &format!("drive.angle_deg={angle}")],
         );
-        s.cell_problem.unwrap()
+        s.transport.cell_problem.unwrap()
     };
     let (d0, d30, d45, d60, d90) = (
         tensor(0.0),
@@ -142,6 +142,7 @@ fn the_cell_problem_converges_with_resolution() {
             "dispersion-tensor-square",
             &[&format!("resolution.across={across}")],
         )
+        .transport
         .cell_problem
         .unwrap()
         .d_l_over_d0
