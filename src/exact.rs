@@ -127,7 +127,8 @@ pub fn fem_cylinder_array_permeability(lattice: &str, n: f64) -> Option<f64> {
 /// Principal diffusivities (d1 along the major axis, d2 across it) of a square array of
 /// impermeable elliptical cylinders at porosity `n`, aspect a/b and angle (degrees), from
 /// converged finite elements (`tools/fem/diffusion_cells.py`, Richardson limit of its two finest
-/// meshes; `tests/data/fem_diffusivity.csv`). Only the tabulated rows (Table 4.3's sq8).
+/// meshes; `tests/data/fem_diffusivity.csv`). Only the tabulated rows (Table 4.3's sq8), each
+/// parameter matched to 1e-6.
 pub fn fem_ellipse_d_star(n: f64, aspect: f64, angle_deg: f64) -> Option<(f64, f64)> {
     include_str!("../tests/data/fem_diffusivity.csv")
         .lines()
@@ -137,8 +138,8 @@ pub fn fem_ellipse_d_star(n: f64, aspect: f64, angle_deg: f64) -> Option<(f64, f
             let num = |i: usize| f.get(i)?.parse::<f64>().ok();
             let matches = f.get(1) == Some(&"square")
                 && (num(2)? - n).abs() < 1e-6
-                && (num(3)? - aspect).abs() < 1e-9
-                && (num(4)? - angle_deg).abs() < 1e-9;
+                && (num(3)? - aspect).abs() < 1e-6
+                && (num(4)? - angle_deg).abs() < 1e-6;
             matches.then(|| Some((num(6)?, num(8)?))).flatten()
         })
 }

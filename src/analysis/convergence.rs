@@ -224,3 +224,42 @@ pub fn extrapolate_ladder(rungs: &[LadderRung], target: f64) -> LadderResult {
         notes,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn linear_fit_of_a_straight_line() {
+        let (s, c, r) = linear_fit(&[0.0, 1.0, 2.0], &[1.0, 3.0, 5.0]).unwrap();
+        assert!((s - 2.0).abs() < 1e-15 && (c - 1.0).abs() < 1e-15 && (r - 1.0).abs() < 1e-15);
+    }
+
+    #[test]
+    fn richardson_recovers_the_limit_and_order_at_unequal_ratios() {
+        // f = 1 + 0.3 N^-2 at N = 10, 14, 20 (ratios 1.4 and 1.43)
+        let n = [10.0, 14.0, 20.0];
+        let f = n.map(|x: f64| 1.0 + 0.3 * x.powi(-2));
+        let e = richardson(n, f, 1.0);
+        assert!(e.observed && (e.order - 2.0).abs() < 1e-9, "{e:?}");
+        assert!((e.limit - 1.0).abs() < 1e-12, "{e:?}");
+        // and at order 1.3 with equal ratios
+        let n = [10.0, 20.0, 40.0];
+        let f = n.map(|x: f64| 2.0 - 0.7 * x.powf(-1.3));
+        let e = richardson(n, f, 2.0);
+        assert!(
+            e.observed && (e.order - 1.3).abs() < 1e-9 && (e.limit - 2.0).abs() < 1e-12,
+            "{e:?}"
+        );
+    }
+
+    #[test]
+    fn richardson_falls_back_to_the_assumed_order_when_differences_do_not_shrink() {
+        // non-monotone: the two finest at order 2
+        let e = richardson([10.0, 20.0, 40.0], [1.0, 1.2, 1.1], 2.0);
+        assert!(!e.observed && e.order == 2.0);
+        assert!((e.limit - (1.1 - 0.1 / 3.0)).abs() < 1e-12, "{e:?}");
+        // growing differences
+        assert!(!richardson([10.0, 20.0, 40.0], [1.0, 1.1, 1.4], 2.0).observed);
+    }
+}

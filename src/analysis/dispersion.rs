@@ -455,3 +455,68 @@ pub fn plume_results(diag: &[Diagnostics], e: [f64; 2]) -> Option<(Dispersion, S
     let s = seepage(&w, &diagnostics_frame(diag).ok()?, e).ok()??;
     Some((d, s))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use polars::df;
+
+    /// M2 growing as 2 D(t) t with D rising to a plateau: the windows see the rise, the
+    /// approach calls the plateau levelled and compares its last window with a given value.
+    #[test]
+    fn the_running_coefficient_finds_its_plateau() {
+        let t: Vec<f64> = (0..=400).map(|k| k as f64).collect();
+        // dM2/dt = 2 D(t), D(t) = 1 - exp(-t / 20): M2 = 2 (t - 20 (1 - exp(-t / 20)))
+        let m2: Vec<f64> = t
+            .iter()
+            .map(|&t| 2.0 * (t - 20.0 * (1.0 - (-t / 20.0f64).exp())))
+            .collect();
+        let mom =
+            df!("time" => t.clone(), "t_rel" => t.clone(), "m2_L" => m2.clone(), "m2_T" => m2)
+                .unwrap();
+        let w = running_dispersion(&mom, 8).unwrap();
+        assert_eq!(w.len(), 8);
+        assert!(w[0].d_l < 0.7 && (w[7].d_l - 1.0).abs() < 1e-6, "{w:?}");
+        let a = approach(&w, Some(1.02), 0.02).unwrap();
+        assert!(
+            a.levelled_off && (a.last_over_cell.unwrap() - 1.0 / 1.02).abs() < 1e-6,
+            "{a:?}"
+        );
+        // cut short while still rising: not levelled
+        let early = running_dispersion(&window(&mom, None, Some(60.0)).unwrap(), 6).unwrap();
+        let b = approach(&early, None, 0.02).unwrap();
+        assert!(!b.levelled_off && b.last_change > 0.02, "{b:?}");
+        assert!(approach_note(&b, 0.02).contains("NOT levelled off"));
+    }
+
+    #[test]
+    fn non_physical_dispersion_results_are_flagged() {
+        let d = |d_l: f64, d_t: f64| Dispersion {
+            d_l,
+            d_t,
+            slope: 1.0,
+            r: 1.0,
+            slope_t: 1.0,
+            r_t: 1.0,
+            slope_m2: 1.0,
+            r_m2: 1.0,
+            m0: 1.0,
+            from: 1.0,
+            to: 2.0,
+            notes: Vec::new(),
+        };
+        assert!(dispersion_notes(&d(1e-9, 1e-10), None).is_empty());
+        let n = dispersion_notes(&d(1e-9, -1e-10), None);
+        assert!(n.len() == 1 && n[0].starts_with("D_T is negative"), "{n:?}");
+        let n = dispersion_notes(&d(-1e-9, 1e-10), None);
+        assert!(n.len() == 1 && n[0].starts_with("D_L is negative"), "{n:?}");
+        let slab = PlumeSetup {
+            problem: crate::data::TransportProblem::Slab,
+            d0: 1e-9,
+            peclet_length: 1e-3,
+        };
+        let n = dispersion_notes(&d(1e-9, -1e-10), Some(&slab));
+        assert!(n.len() == 1 && n[0].contains("slab"), "{n:?}");
+        assert_eq!(measured_d_t(&d(1e-9, -1e-10), Some(&slab)), None);
+    }
+}

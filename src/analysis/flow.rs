@@ -220,3 +220,28 @@ pub fn drag_from_stress(
         total[1] + rho0 * force[1] * annulus,
     ])
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn series(v: &[f64]) -> Vec<Diagnostics> {
+        v.iter()
+            .enumerate()
+            .map(|(i, &v)| {
+                let mut d: Diagnostics = serde_json::from_str(&format!("{{\"time\":{},\"step\":{i},\"tau\":0,\"darcy_velocity\":[{v},0],\"u_max\":0,\"drag\":[],\"drag_dimensionless\":null,\"reynolds\":0,\"mach\":0,\"max_density_deviation\":0,\"kinetic_energy\":0,\"mass\":0,\"porosity_represented\":0,\"velocity_noise\":0,\"min_separation\":0,\"tracers\":null,\"plume\":null}}", i as f64 * 0.01)).unwrap();
+                d.step = i as u64;
+                d
+            })
+            .collect()
+    }
+
+    #[test]
+    fn an_oscillation_crossing_its_earlier_value_is_not_steady() {
+        // the two ends of the 0.02 s window agree, the middle does not
+        let osc = series(&[1.0, 1.3, 1.36, 1.33, 1.36]);
+        assert!(!is_steady(&osc, [1.0, 0.0], 0.02, 1e-3));
+        let flat = series(&[1.0, 1.3, 1.36, 1.3600, 1.3601]);
+        assert!(is_steady(&flat, [1.0, 0.0], 0.02, 1e-3));
+    }
+}

@@ -134,7 +134,6 @@ fn ellipse_d_star(s: &Resolved, which: usize) -> Option<Ref> {
         return None;
     }
     let (aspect, deg) = (a / b, angle.to_degrees());
-    let (aspect, deg) = ((aspect * 1e6).round() / 1e6, (deg * 1e6).round() / 1e6);
     let (d1, d2) = exact::fem_ellipse_d_star(s.nominal_porosity, aspect, deg)?;
     Some(Ref {
         value: if which == 0 { d1 } else { d2 },

@@ -184,10 +184,10 @@ pub fn select(tier: Tier, names: &[String]) -> Result<Vec<Case>, SweepError> {
         let mut out = vec![];
         for n in names {
             // `table-4.2/` names the same prefix as `table-4.2`
-            let n = &n.trim_end_matches('/').to_string();
+            let n = n.trim_end_matches('/');
             let found: Vec<&Case> = all
                 .iter()
-                .filter(|c| &c.name == n || c.name.starts_with(&format!("{n}/")))
+                .filter(|c| c.name == n || c.name.starts_with(&format!("{n}/")))
                 .collect();
             if found.is_empty() {
                 let near = all
