@@ -15,4 +15,4 @@ pub use concentration::{concentration_rates, CellValues};
 pub use eos::Eos;
 pub use health::{health, Health};
 pub use rates::{compute_rates, density_summation, RateInputs, Rates};
-pub use shifting::{Shift, ShiftSums};
+pub use shifting::{relaxation_shifts, Shift, ShiftSums, RELAX_TOLERANCE};

@@ -18,8 +18,18 @@
 //! the same neighbours (boundary particles with the extrapolated velocities of eq 3.40). The
 //! sums are taken in the midpoint pass of the step (the pairs are there already) and the
 //! shift is applied after the corrector.
+//!
+//! The same gradient relaxes the particles as placed before a steady solve: a lattice cut by
+//! a curved surface leaves the fluid particles next to it between half a layer and a layer
+//! and a half from the boundary ring, unevenly, and a solve on them keeps that noise (on
+//! `square-lattice` k_xx and k_yy differed by 0.4-1.1% and did not converge monotonically).
+//! Sweeps of dr_a = -RELAX_COEFF h^2 grad C_a with the solids' boundary particles held move
+//! them to an even spread (SPHinXsys relaxes its bodies the same way before a run).
 
 use crate::kernels::Kernel;
+use crate::neighbors::{Domain, NeighborList};
+use crate::particles::Particles;
+use rayon::prelude::*;
 
 /// Lind et al.'s anti-clumping weight R (with exponent 4).
 const ANTI_CLUMPING: f64 = 0.2;
@@ -96,6 +106,60 @@ impl ShiftSums {
             drho: self.grad_rho[0] * sx + self.grad_rho[1] * sy,
         }
     }
+}
+
+/// Relaxation before a steady solve: shift = -RELAX_COEFF h^2 grad C per sweep (a pseudo-time
+/// of shifting with no flow; stable below about 0.5 for the quintic at h = 2 dx).
+pub const RELAX_COEFF: f64 = 0.2;
+/// Relaxation stops once no particle moves more than this share of dx in a sweep.
+pub const RELAX_TOLERANCE: f64 = 5e-4;
+
+impl ShiftSums {
+    /// The relaxation shift of a particle at rest (grad C alone, each sweep at most
+    /// `MAX_SHIFT` dx): what the sweeps of a relaxation move it by.
+    pub fn relax(&self, h: f64, dx: f64) -> [f64; 2] {
+        let d = RELAX_COEFF * h * h;
+        let (mut sx, mut sy) = (-d * self.grad_c[0], -d * self.grad_c[1]);
+        let len = sx.hypot(sy);
+        if len > MAX_SHIFT * dx {
+            let s = MAX_SHIFT * dx / len;
+            sx *= s;
+            sy *= s;
+        }
+        [sx, sy]
+    }
+}
+
+/// One relaxation sweep: the shift of every fluid particle (boundary particles are held),
+/// from its neighbours in `nl` within the kernel's reach.
+pub fn relaxation_shifts<K: Kernel>(
+    p: &Particles,
+    nl: &NeighborList,
+    domain: &Domain,
+    h: f64,
+    dx: f64,
+    rho0: f64,
+) -> Vec<[f64; 2]> {
+    let clump = AntiClumping::new::<K>(h, dx);
+    let reach2 = (K::SUPPORT * h).powi(2);
+    (0..p.n_fluid)
+        .into_par_iter()
+        .map(|a| {
+            let mut sums = ShiftSums::default();
+            for &b in nl.of(a) {
+                let b = b as usize;
+                let (rx, ry) = domain.delta(p.x[a] - p.x[b], p.y[a] - p.y[b]);
+                let r2 = rx * rx + ry * ry;
+                if b == a || r2 >= reach2 || r2 == 0.0 {
+                    continue;
+                }
+                let r = r2.sqrt();
+                let vol_f = p.mass[b] / rho0 * K::dw_dr(r, h) / r;
+                sums.add(&clump, K::w(r, h), vol_f, rx, ry, [0.0, 0.0], 0.0);
+            }
+            sums.relax(h, dx)
+        })
+        .collect()
 }
 
 /// What shifting does to one fluid particle in one step: the shift and the Taylor

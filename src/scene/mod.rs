@@ -281,7 +281,9 @@ pub struct FluidSpec {
     /// Velocity scale U for eq 3.20, m/s, > 0 (default: a Poiseuille estimate F w^2 / 8 nu across
     /// the narrowest throat w, or the wall velocity).
     pub velocity_scale: Option<f64>,
-    /// Density variation lambda of eq 3.21 for eq 3.20, in (0, 0.1] (default 0.01).
+    /// Density variation lambda of eq 3.21 for eq 3.20, in (0, 0.1] (default 0.01; with a
+    /// given sound_speed, the lambda eq 3.20 gives back for it, at most 0.1). A run warns when
+    /// the density varies by more.
     pub lambda: Option<f64>,
     /// Refine the sound speed by eq 3.22 from a pre-run of the scene at this many particles across,
     /// in [8, 400] (only without sound_speed).
@@ -441,6 +443,12 @@ pub struct NumericsSpec {
     /// How a flow reaches its steady state.
     #[serde(default)]
     pub flow_solver: FlowSolver,
+    /// Steady solve: at most this many relaxation sweeps of the fluid particles as placed
+    /// towards an even spread against the solids' boundary particles before the solve (the
+    /// lattice cut by a curved surface leaves the particles next to it unevenly spaced), in
+    /// [0, 10000]; 0 solves on the particles as placed.
+    #[serde(default = "d_relax_sweeps")]
+    pub relax_sweeps: u32,
 }
 
 /// How a flow scene is solved (see [`NumericsSpec::flow_solver`]).
@@ -489,6 +497,9 @@ fn d_gamma() -> f64 {
 fn d_background() -> f64 {
     0.02
 }
+fn d_relax_sweeps() -> u32 {
+    300
+}
 fn d_shifting() -> f64 {
     8.0
 }
@@ -532,6 +543,7 @@ impl Default for NumericsSpec {
             cell_advection: Default::default(),
             remap_every: None,
             flow_solver: FlowSolver::Explicit,
+            relax_sweeps: d_relax_sweeps(),
         }
     }
 }

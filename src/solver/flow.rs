@@ -7,7 +7,9 @@ use crate::error::RunError;
 use crate::geometry::{place_particles, Surfaces};
 use crate::neighbors::{Domain, NeighborList};
 use crate::particles::Particles;
-use crate::physics::{compute_rates, density_summation, Eos, RateInputs, Rates};
+use crate::physics::{
+    compute_rates, density_summation, relaxation_shifts, Eos, RateInputs, Rates, RELAX_TOLERANCE,
+};
 use crate::scene::Resolved;
 use crate::with_kernel;
 
@@ -111,6 +113,9 @@ pub struct SteadyState {
     pub field: crate::solver::stokes::StokesField,
     pub ids: Vec<u32>,
     pub other_load: Option<crate::solver::stokes::StokesField>,
+    /// The relaxation of the particles before the solve: sweeps, and the largest move of the
+    /// last over dx.
+    pub relaxation: (u32, f64),
 }
 
 impl Simulation {
@@ -473,6 +478,47 @@ impl Simulation {
         }
     }
 
+    /// Relaxes the fluid particles as placed towards an even spread against the fixed
+    /// boundary particles (see [`crate::physics::shifting`]): sweeps down the gradient of the
+    /// particle concentration until a sweep would move no particle more than `RELAX_TOLERANCE`
+    /// dx, at most `max_sweeps`. Returns the sweeps taken and the largest move the next would
+    /// make, over dx.
+    pub fn relax_placement(&mut self, max_sweeps: u32) -> (u32, f64) {
+        let (h, dx, rho0) = (self.scene.h, self.scene.dx, self.scene.rho0);
+        let mut last = 0.0;
+        let mut sweeps = 0;
+        while sweeps < max_sweeps {
+            if self
+                .neighbors
+                .stale(&self.particles, &self.domain, self.skin)
+            {
+                self.rebuild_neighbors();
+            }
+            let (p, nl, domain) = (&self.particles, &self.neighbors, &self.domain);
+            let shifts = with_kernel!(self.scene.kernel, K => relaxation_shifts::<K>(p, nl, domain, h, dx, rho0));
+            last = shifts.iter().map(|d| d[0].hypot(d[1])).fold(0.0, f64::max) / dx;
+            if last < RELAX_TOLERANCE {
+                // even already: the particles stay where they are
+                break;
+            }
+            let p = &mut self.particles;
+            for (a, d) in shifts.iter().enumerate() {
+                p.x[a] += d[0];
+                p.y[a] += d[1];
+            }
+            self.wrap_particles();
+            sweeps += 1;
+        }
+        // the solve reads the neighbour lists at the relaxed positions
+        if self
+            .neighbors
+            .stale(&self.particles, &self.domain, self.skin)
+        {
+            self.rebuild_neighbors();
+        }
+        (sweeps, last)
+    }
+
     /// Solves the steady Stokes flow on the particles as placed (`numerics.flow_solver =
     /// "steady"`; [`crate::solver::stokes`]), under the scene's force and, with `both_loads`,
     /// the force turned by +90 degrees too (one factorisation serves both); installs the first.
@@ -483,6 +529,8 @@ impl Simulation {
         both_loads: bool,
         preset: Option<SteadyState>,
     ) -> Result<&SteadyState, RunError> {
+        // (a preset's particles relax to the same places: the sweeps are deterministic)
+        let relaxation = self.relax_placement(self.scene.numerics.relax_sweeps);
         let state = match preset {
             Some(preset) => preset,
             None => {
@@ -509,6 +557,7 @@ impl Simulation {
                     field: sol.fields.remove(0),
                     ids: self.particles.id[..nf].to_vec(),
                     other_load,
+                    relaxation,
                 }
             }
         };

@@ -332,26 +332,26 @@ fn quick(b: &mut Builder) {
         "square-lattice",
         &["numerics.flow_solver=\"steady\"", "drive.tensor=true"],
     );
-    let steady_claim = "the steady Stokes solve on the ring lattice (its fixed junction of ring and lattice: issue 26)";
+    let steady_claim = "the steady Stokes solve on the ring lattice relaxed against its boundary rings (`numerics.relax_sweeps`)";
     b.add(
         Quick,
         "steady/square-n0.5/k_xx",
         "steady",
-        &format!("{steady_claim}: k_xx within 2% of converged FEM"),
+        &format!("{steady_claim}: k_xx within 1.5% of converged FEM"),
         &steady,
         "permeability_tensor.xx",
         cylinder_array_k,
-        Relative(0.02),
+        Relative(0.015),
     );
     b.add(
         Quick,
         "steady/square-n0.5/k_yy",
         "tensor",
-        &format!("{steady_claim}, the second load: k_yy within 2% of converged FEM"),
+        &format!("{steady_claim}, the second load: k_yy within 1.5% of converged FEM"),
         &steady,
         "permeability_tensor.yy",
         cylinder_array_k,
-        Relative(0.02),
+        Relative(0.015),
     );
     for (scene, reference) in [
         (

@@ -203,6 +203,16 @@ pub(super) fn resolve_sound_speed(
         }
     }
 
+    // a given c is held to the density variation eq 3.20 gives back for it, unless the scene
+    // states its own lambda
+    let lambda = match (fluid.lambda, sound_speed_source) {
+        (None, SoundSpeedSource::Given) if c > 0.0 => {
+            let at_one =
+                sound_speed_eq_3_20(u_scale, nu, length_scale, d.force * length_scale, 1.0);
+            (at_one * at_one / (c * c)).clamp(f64::MIN_POSITIVE, 0.1)
+        }
+        _ => lambda,
+    };
     Ok((c, sound_speed_source, lambda))
 }
 
@@ -290,6 +300,12 @@ pub(super) fn check_numerics(file: &SceneFile, dispersion: bool) -> Result<(), S
         return Err(SceneError::invalid(
             "numerics.shifting",
             format!("must lie in [0, 100] (0: off); got {}", n.shifting),
+        ));
+    }
+    if n.relax_sweeps > 10_000 {
+        return Err(SceneError::invalid(
+            "numerics.relax_sweeps",
+            format!("must lie in [0, 10000] (0: off); got {}", n.relax_sweeps),
         ));
     }
     if n.flow_solver == crate::scene::FlowSolver::Steady && (dispersion || file.tracers.is_some()) {
