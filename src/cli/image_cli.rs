@@ -281,8 +281,12 @@ fn check(
     let w = 2.0 * m.field.phi.iter().copied().fold(0.0, f64::max);
     let steps = (1e4f64.ln() * w * w / (std::f64::consts::PI.powi(2) * 0.5 * dx * dx)).ceil();
     let minutes = steps * (fluid + boundary) / PARTICLE_STEPS_PER_SECOND / 60.0;
+    let thinnest = m.ridges.first().map(|r| r.0);
+    let thin = m.thin_solid(2.0 * dx);
     let v = serde_json::json!({
         "image": name,
+        "thinnest_solid": thinnest,
+        "thin_solid": thin.map(|t| serde_json::json!({"below": 2.0 * dx, "walls": t.walls, "thickness": t.thickness, "length": t.length, "column": t.column, "row_from_top": t.row_from_top})),
         "axes": "x along the columns, y up the rows (row 0 is the top)",
         "solid": solid,
         "medium": r,
@@ -321,6 +325,18 @@ fn check(
         }
     }
     println!("resolution   {THROAT_ACROSS} particles across the throat: dx = {dx:.4e} m ({:.2} pixels); --set resolution.length=throat --set resolution.across={THROAT_ACROSS}", dx / pixel_size);
+    if let Some(t) = thinnest {
+        println!(
+            "thinnest     solid {t:.4e} m = {:.1} pixels across (on its medial axis)",
+            t / pixel_size
+        );
+    }
+    if let Some(t) = thin {
+        println!(
+            "WARNING      {}",
+            poresph::run::thin_solid_note(&t, dx, pixel_size)
+        );
+    }
     println!("particles    about {fluid:.0} fluid + {boundary:.0} boundary");
     println!("cost         about {steps:.0} steps to steady state, {minutes:.1} min per load on 2 cores at {PARTICLE_STEPS_PER_SECOND:.0e} particle-steps/s (two loads for the tensor)");
     Ok(())

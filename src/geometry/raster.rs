@@ -175,6 +175,46 @@ impl Raster {
             .collect()
     }
 
+    /// The ridges of the solid: the pixels where the distance to the pore (-`phi`, `phi` from
+    /// [`Raster::pixel_distance`]) is a local maximum along its own gradient (the medial axis,
+    /// where the solid is thinnest across), each with the solid's thickness there (twice that
+    /// distance, m), thinnest first. A one-pixel wall is a ridge one pixel thick; a disk's only
+    /// ridge is its centre.
+    pub fn solid_ridges(&self, phi: &[f64]) -> Vec<(f64, usize)> {
+        let (nx, ny) = (self.nx as i64, self.ny as i64);
+        let at = |i: i64, j: i64| -phi[(j.rem_euclid(ny) * nx + i.rem_euclid(nx)) as usize];
+        let mut out = vec![];
+        for j in 0..ny {
+            for i in 0..nx {
+                let k = (j * nx + i) as usize;
+                if !self.solid[k] {
+                    continue;
+                }
+                let d = at(i, j);
+                let g = [
+                    0.5 * (at(i + 1, j) - at(i - 1, j)),
+                    0.5 * (at(i, j + 1) - at(i, j - 1)),
+                ];
+                let norm = g[0].hypot(g[1]);
+                let (ridge, flat) = if norm < 1e-9 * self.pixel {
+                    (true, false)
+                } else {
+                    let s = [(g[0] / norm).round() as i64, (g[1] / norm).round() as i64];
+                    let (a, b) = (at(i + s[0], j + s[1]), at(i - s[0], j - s[1]));
+                    let tie = 1e-9 * self.pixel;
+                    (d >= a && d >= b, (d - a).abs() < tie || (d - b).abs() < tie)
+                };
+                if ridge {
+                    // a ridge two pixels wide (an even thickness) is a pixel thicker than
+                    // either pixel's distance says
+                    out.push((2.0 * d + if flat { self.pixel } else { 0.0 }, k));
+                }
+            }
+        }
+        out.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        out
+    }
+
     /// The signed distance the particles are placed by and the wall model reads. The distance
     /// to the nearest pixel centre bends at every step of a staircase, and its gradient (the
     /// wall normal of eq 3.40) turns by up to 27 degrees between steps of a rasterised circle:
@@ -597,6 +637,38 @@ mod tests {
             }
         }
         eprintln!("normal off by up to {worst_angle} rad, worst distance error {worst}");
+    }
+
+    #[test]
+    fn a_one_pixel_wall_is_the_thinnest_ridge_and_a_disk_has_none_thin() {
+        let mut r = disk(64, 12.0);
+        let thickest_disk = r.solid_ridges(&r.pixel_distance());
+        let px = r.pixel;
+        // the disk alone: no ridge thinner than most of its diameter
+        assert!(
+            thickest_disk[0].0 > 16.0 * px,
+            "thinnest ridge of a disk of diameter 24 px: {} px",
+            thickest_disk[0].0 / px
+        );
+        // a one-pixel wall across the pore at row 50, columns 5..20
+        for i in 5..20 {
+            r.solid[50 * 64 + i] = true;
+        }
+        let ridges = r.solid_ridges(&r.pixel_distance());
+        let (t, k) = ridges[0];
+        assert!((t - px).abs() < 1e-12, "{} px", t / px);
+        assert!(k / 64 == 50 && (5..20).contains(&(k % 64)), "at {k}");
+        assert_eq!(ridges.iter().filter(|r| r.0 < 2.5 * px).count(), 15);
+        // two pixels thick: both rows are the ridge, 2 px thick
+        for i in 5..20 {
+            r.solid[51 * 64 + i] = true;
+        }
+        let ridges = r.solid_ridges(&r.pixel_distance());
+        assert!(
+            (ridges[0].0 - 2.0 * px).abs() < 1e-12,
+            "{} px",
+            ridges[0].0 / px
+        );
     }
 
     #[test]

@@ -28,6 +28,13 @@ pub fn resolution_warning(s: &crate::Resolved) -> Option<String> {
 /// recommends for the arrays; fewer than 5 are refused when the scene resolves).
 pub const THROAT_ACROSS_WARN: f64 = 15.0;
 
+/// Solid thinner than two particle spacings: the particles step over it (a one-pixel wall
+/// holds one row of boundary particles, which the fluid reaches through), so the medium the
+/// flow sees is more open than the picture.
+pub fn thin_solid_note(t: &crate::scene::media::ThinSolid, dx: f64, pixel: f64) -> String {
+    format!("{} solid walls are thinner than two particle spacings (2 dx = {:.3e} m = {:.1} pixels) over at least twice that length; the thinnest, {:.3e} m = {:.1} pixels across and {:.1} pixels long, at column {}, row {} from the top: the particles may step over such walls, so results are of a more open medium; refine to dx <= {:.3e} m (resolution.dx, or raise resolution.across by {:.1}x) or thicken them in the picture", t.walls, 2.0 * dx, 2.0 * dx / pixel, t.thickness, t.thickness / pixel, t.length / pixel, t.column, t.row_from_top, 0.5 * t.thickness, 2.0 * dx / t.thickness)
+}
+
 /// What a run says of its pixel medium: the cell mirrored, closed pores filled, islands dropped,
 /// a critical throat spanned by fewer than 15 particles.
 pub fn medium_notes(s: &crate::Resolved) -> Vec<String> {
@@ -54,6 +61,9 @@ pub fn medium_notes(s: &crate::Resolved) -> Vec<String> {
             "{} solid islands smaller than a particle ({:.3e} m^2 in all) were dropped (made pore)",
             r.islands_dropped, r.islands_area
         ));
+    }
+    if let Some(t) = m.thin_solid(2.0 * s.dx) {
+        notes.push(thin_solid_note(&t, s.dx, m.raster.pixel));
     }
     let across = s.throat / s.dx;
     if across < THROAT_ACROSS_WARN {

@@ -241,8 +241,85 @@ pub struct PixelMedium {
     pub raster: Raster,
     pub field: Arc<DistanceField>,
     pub report: MediumReport,
+    /// The solid's ridges (its medial axis) with the thickness there, m, thinnest first
+    /// ([`Raster::solid_ridges`]): what `thin_solid` reads.
+    pub ridges: Vec<(f64, usize)>,
     /// The source picture's bytes (recordings carry them).
     pub bytes: Arc<Vec<u8>>,
+}
+
+/// Solid walls thinner than a limit in a picture: how many, and the thinnest (its thickness,
+/// m, its length along the ridge, m, and where: column and row from the top, as the picture
+/// shows it).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ThinSolid {
+    pub walls: usize,
+    pub thickness: f64,
+    pub length: f64,
+    pub column: usize,
+    pub row_from_top: usize,
+}
+
+impl PixelMedium {
+    /// The solid walls thinner than `limit`, m, over a length of at least twice the limit
+    /// (None: none is). A corner's ridge also thins to nothing at its tip, but over a length
+    /// of about the limit at a right angle: only slivers sharper than about 28 degrees and
+    /// walls count.
+    pub fn thin_solid(&self, limit: f64) -> Option<ThinSolid> {
+        let (nx, ny) = (self.raster.nx, self.raster.ny);
+        let thin: std::collections::HashMap<usize, f64> = self
+            .ridges
+            .iter()
+            .take_while(|r| r.0 < limit)
+            .map(|&(t, k)| (k, t))
+            .collect();
+        // walls: the thin ridge pixels joined by 8-connection (with the periodic wrap)
+        let mut seen = std::collections::HashSet::new();
+        let mut walls = vec![];
+        for &(t0, k0) in self.ridges.iter().take_while(|r| r.0 < limit) {
+            if !seen.insert(k0) {
+                continue;
+            }
+            let (mut stack, mut count, mut thinnest) = (vec![k0], 0usize, (t0, k0));
+            while let Some(k) = stack.pop() {
+                count += 1;
+                let (i, j) = ((k % nx) as i64, (k / nx) as i64);
+                for (di, dj) in [
+                    (-1, -1),
+                    (0, -1),
+                    (1, -1),
+                    (-1, 0),
+                    (1, 0),
+                    (-1, 1),
+                    (0, 1),
+                    (1, 1),
+                ] {
+                    let n = ((j + dj).rem_euclid(ny as i64) as usize) * nx
+                        + (i + di).rem_euclid(nx as i64) as usize;
+                    if let Some(&t) = thin.get(&n) {
+                        if seen.insert(n) {
+                            if t < thinnest.0 {
+                                thinnest = (t, n);
+                            }
+                            stack.push(n);
+                        }
+                    }
+                }
+            }
+            let length = count as f64 * self.raster.pixel;
+            if length >= 2.0 * limit {
+                walls.push((thinnest, length));
+            }
+        }
+        let &((thickness, k), length) = walls.iter().min_by(|a, b| a.0 .0.total_cmp(&b.0 .0))?;
+        Some(ThinSolid {
+            walls: walls.len(),
+            thickness,
+            length,
+            column: k % nx,
+            row_from_top: ny - 1 - k / nx,
+        })
+    }
 }
 
 /// How to read and clean a picture.
@@ -359,8 +436,10 @@ pub fn load_medium(spec: &MediumSpec) -> Result<PixelMedium, SceneError> {
         throat,
         smallest_solid,
     };
+    let ridges = raster.solid_ridges(&raw);
     Ok(PixelMedium {
         name: spec.name.clone(),
+        ridges,
         raster,
         field: field.shared(),
         report,
