@@ -89,14 +89,7 @@ impl ShiftSums {
 
     /// The shift of a particle moving at `u` over a step `tau` with coefficient `coeff` (A).
     pub fn shift(&self, u: [f64; 2], h: f64, dx: f64, coeff: f64, tau: f64) -> Shift {
-        let d = coeff * h * u[0].hypot(u[1]) * tau;
-        let (mut sx, mut sy) = (-d * self.grad_c[0], -d * self.grad_c[1]);
-        let len = sx.hypot(sy);
-        if len > MAX_SHIFT * dx {
-            let s = MAX_SHIFT * dx / len;
-            sx *= s;
-            sy *= s;
-        }
+        let [sx, sy] = self.down_gradient(coeff * h * u[0].hypot(u[1]) * tau, dx);
         let g = &self.grad_u;
         Shift {
             dx: sx,
@@ -106,19 +99,9 @@ impl ShiftSums {
             drho: self.grad_rho[0] * sx + self.grad_rho[1] * sy,
         }
     }
-}
 
-/// Relaxation before a steady solve: shift = -RELAX_COEFF h^2 grad C per sweep (a pseudo-time
-/// of shifting with no flow; stable below about 0.5 for the quintic at h = 2 dx).
-pub const RELAX_COEFF: f64 = 0.2;
-/// Relaxation stops once no particle moves more than this share of dx in a sweep.
-pub const RELAX_TOLERANCE: f64 = 5e-4;
-
-impl ShiftSums {
-    /// The relaxation shift of a particle at rest (grad C alone, each sweep at most
-    /// `MAX_SHIFT` dx): what the sweeps of a relaxation move it by.
-    pub fn relax(&self, h: f64, dx: f64) -> [f64; 2] {
-        let d = RELAX_COEFF * h * h;
+    /// -d grad C, at most `MAX_SHIFT` dx long.
+    fn down_gradient(&self, d: f64, dx: f64) -> [f64; 2] {
         let (mut sx, mut sy) = (-d * self.grad_c[0], -d * self.grad_c[1]);
         let len = sx.hypot(sy);
         if len > MAX_SHIFT * dx {
@@ -127,6 +110,20 @@ impl ShiftSums {
             sy *= s;
         }
         [sx, sy]
+    }
+}
+
+/// Relaxation before a steady solve: shift = -RELAX_COEFF h^2 grad C per sweep (a pseudo-time
+/// of shifting with no flow).
+pub const RELAX_COEFF: f64 = 0.2;
+/// Relaxation stops once no particle moves more than this share of dx in a sweep.
+pub const RELAX_TOLERANCE: f64 = 5e-4;
+
+impl ShiftSums {
+    /// The relaxation shift of a particle at rest (grad C alone, each sweep at most
+    /// `MAX_SHIFT` dx): what the sweeps of a relaxation move it by.
+    pub fn relax(&self, h: f64, dx: f64) -> [f64; 2] {
+        self.down_gradient(RELAX_COEFF * h * h, dx)
     }
 }
 

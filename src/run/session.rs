@@ -345,6 +345,8 @@ fn second_load(
         }
     };
     let out2 = out.map(second_load_path);
+    // the second load's direction as its scene resolves it, as the replay reads it
+    let e2 = scene.drive_direction();
     progress.line(&format!(
         "{}: second load at {} deg from +x for the permeability tensor",
         first.scene.name, scene.drive_angle_deg
@@ -367,10 +369,7 @@ fn second_load(
         preset,
     )?;
     let f = first.scene.force_magnitude();
-    let (e1, e2) = (
-        first.scene.drive_direction(),
-        crate::data::drive_direction([-first.scene.force[1], first.scene.force[0]]),
-    );
+    let e1 = first.scene.drive_direction();
     let mut k = crate::data::PermeabilityTensor::from_loads(
         first.scene.nu,
         f,

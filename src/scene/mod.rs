@@ -281,9 +281,7 @@ pub struct FluidSpec {
     /// Velocity scale U for eq 3.20, m/s, > 0 (default: a Poiseuille estimate F w^2 / 8 nu across
     /// the narrowest throat w, or the wall velocity).
     pub velocity_scale: Option<f64>,
-    /// Density variation lambda of eq 3.21 for eq 3.20, in (0, 0.1] (default 0.01; with a
-    /// given sound_speed, the lambda eq 3.20 gives back for it, at most 0.1). A run warns when
-    /// the density varies by more.
+    /// Density variation lambda of eq 3.21 for eq 3.20, in (0, 0.1] (default 0.01).
     pub lambda: Option<f64>,
     /// Refine the sound speed by eq 3.22 from a pre-run of the scene at this many particles across,
     /// in [8, 400] (only without sound_speed).

@@ -203,16 +203,6 @@ pub(super) fn resolve_sound_speed(
         }
     }
 
-    // a given c is held to the density variation eq 3.20 gives back for it, unless the scene
-    // states its own lambda
-    let lambda = match (fluid.lambda, sound_speed_source) {
-        (None, SoundSpeedSource::Given) if c > 0.0 => {
-            let at_one =
-                sound_speed_eq_3_20(u_scale, nu, length_scale, d.force * length_scale, 1.0);
-            (at_one * at_one / (c * c)).clamp(f64::MIN_POSITIVE, 0.1)
-        }
-        _ => lambda,
-    };
     Ok((c, sound_speed_source, lambda))
 }
 

@@ -85,8 +85,7 @@ pub struct Resolved {
     pub sound_speed_source: SoundSpeedSource,
     /// Length scale L of eq 3.20 (the cell length, or the plate spacing).
     pub length_scale: f64,
-    /// Density variation lambda of eq 3.21 the sound speed aims at (fluid.lambda; default 1%,
-    /// or for a given sound speed the lambda eq 3.20 gives back for it).
+    /// Density variation lambda of eq 3.21 the sound speed aims at (fluid.lambda, default 1%).
     pub lambda: f64,
     /// Body force vector, m/s^2.
     pub force: [f64; 2],
