@@ -87,7 +87,9 @@ impl Raster {
         self.components_of(|k| self.solid[k] == solid, solid)
     }
 
-    fn components_of(&self, member: impl Fn(usize) -> bool, eight: bool) -> Components {
+    /// Connected parts of the pixels `member` accepts (8- or 4-connected, with the periodic
+    /// wrap).
+    pub fn components_of(&self, member: impl Fn(usize) -> bool, eight: bool) -> Components {
         let (nx, ny) = (self.nx as i64, self.ny as i64);
         let n = self.solid.len();
         let mut label = vec![u32::MAX; n];

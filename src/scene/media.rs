@@ -267,48 +267,21 @@ impl PixelMedium {
     /// walls count.
     pub fn thin_solid(&self, limit: f64) -> Option<ThinSolid> {
         let (nx, ny) = (self.raster.nx, self.raster.ny);
-        let thin: std::collections::HashMap<usize, f64> = self
-            .ridges
-            .iter()
-            .take_while(|r| r.0 < limit)
-            .map(|&(t, k)| (k, t))
-            .collect();
-        // walls: the thin ridge pixels joined by 8-connection (with the periodic wrap)
-        let mut seen = std::collections::HashSet::new();
+        let thin = || self.ridges.iter().take_while(|r| r.0 < limit);
+        let mut thickness = vec![f64::INFINITY; nx * ny];
+        for &(t, k) in thin() {
+            thickness[k] = t;
+        }
+        // walls: the thin ridge pixels joined by 8-connection (with the periodic wrap), each
+        // named by its thinnest pixel (the ridges come thinnest first)
+        let parts = self.raster.components_of(|k| thickness[k] < limit, true);
+        let mut named = vec![false; parts.size.len()];
         let mut walls = vec![];
-        for &(t0, k0) in self.ridges.iter().take_while(|r| r.0 < limit) {
-            if !seen.insert(k0) {
-                continue;
-            }
-            let (mut stack, mut count, mut thinnest) = (vec![k0], 0usize, (t0, k0));
-            while let Some(k) = stack.pop() {
-                count += 1;
-                let (i, j) = ((k % nx) as i64, (k / nx) as i64);
-                for (di, dj) in [
-                    (-1, -1),
-                    (0, -1),
-                    (1, -1),
-                    (-1, 0),
-                    (1, 0),
-                    (-1, 1),
-                    (0, 1),
-                    (1, 1),
-                ] {
-                    let n = ((j + dj).rem_euclid(ny as i64) as usize) * nx
-                        + (i + di).rem_euclid(nx as i64) as usize;
-                    if let Some(&t) = thin.get(&n) {
-                        if seen.insert(n) {
-                            if t < thinnest.0 {
-                                thinnest = (t, n);
-                            }
-                            stack.push(n);
-                        }
-                    }
-                }
-            }
-            let length = count as f64 * self.raster.pixel;
-            if length >= 2.0 * limit {
-                walls.push((thinnest, length));
+        for &(t, k) in thin() {
+            let l = parts.label[k] as usize;
+            let length = parts.size[l] as f64 * self.raster.pixel;
+            if !std::mem::replace(&mut named[l], true) && length >= 2.0 * limit {
+                walls.push(((t, k), length));
             }
         }
         let &((thickness, k), length) = walls.iter().min_by(|a, b| a.0 .0.total_cmp(&b.0 .0))?;
