@@ -78,7 +78,8 @@ pub fn run_from(
     };
     let approach = match sim.scene.numerics.flow_solver {
         FlowSolver::Steady => Approach::Solve { preset },
-        FlowSolver::Explicit => Approach::Explicit,
+        // (the resolved scene never leaves Auto)
+        FlowSolver::Explicit | FlowSolver::Auto => Approach::Explicit,
     };
     let then = match (&sim.scene.tracers, &sim.scene.transport) {
         (Some(t), _) => Then::Tracers(t.clone()),
@@ -288,6 +289,12 @@ impl FlowSchedule {
         }
     }
 
+    /// Whether a plume or the cell problem starts when the run does: at t = 0 by name, or at
+    /// steady state when the steady solve has the flow steady from the start.
+    fn due_at_start(&self, t: &Solute) -> bool {
+        t.start_at == Some(0.0) || (t.start_at.is_none() && self.steady_time.is_some())
+    }
+
     /// The time the transport phase starts at when the scene names one (`tracers.at`,
     /// `transport.start_at`) and it has not started yet; None: it starts at steady state.
     fn transport_at(&self, sim: &Simulation) -> Option<f64> {
@@ -353,15 +360,18 @@ impl Schedule<Simulation> for FlowSchedule {
                 for note in super::medium_notes(&sim.scene) {
                     obs.event(sim, EventKind::Warning, &note);
                 }
+                // the steady solve's record replaces the state as placed (at rest): both sit at
+                // t = 0, and a window starting there would average the two
+                let first = match &mut self.approach {
+                    Approach::Solve { preset } => {
+                        Self::solve_steady(sim, obs, preset.take())?;
+                        self.steady_time = Some(sim.time);
+                        sim.diagnostics()
+                    }
+                    Approach::Explicit => first,
+                };
                 obs.step(sim, Some(&first));
                 self.history = vec![first];
-                if let Approach::Solve { preset } = &mut self.approach {
-                    Self::solve_steady(sim, obs, preset.take())?;
-                    let d = sim.diagnostics();
-                    obs.step(sim, Some(&d));
-                    self.history.push(d);
-                    self.steady_time = Some(sim.time);
-                }
             }
         }
         // a transport phase due at t = 0, or a snapshot taken between the steady-state test
@@ -371,8 +381,8 @@ impl Schedule<Simulation> for FlowSchedule {
                 TagWhen::Time => t.at == Some(0.0),
                 TagWhen::Steady => self.steady_time.is_some(),
             },
-            Then::Plume(t) if sim.dispersal.is_none() => t.start_at == Some(0.0),
-            Then::Cell(t) => t.start_at == Some(0.0),
+            Then::Plume(t) if sim.dispersal.is_none() => self.due_at_start(t),
+            Then::Cell(t) if sim.cell.is_none() => self.due_at_start(t),
             _ => false,
         };
         if due {

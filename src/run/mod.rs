@@ -108,8 +108,19 @@ pub fn quality_warnings(s: &crate::Resolved, d: &Diagnostics) -> Vec<String> {
             s.kernel.name()
         ));
     }
+    if s.numerics.flow_solver == crate::scene::FlowSolver::Steady
+        && d.reynolds > STEADY_MAX_REYNOLDS
+    {
+        w.push(format!(
+            "Reynolds number {:.2} of the steady Stokes field: the steady solve is the creeping-flow (Darcy) limit, and at this Re inertia would change the flow itself; numerics.flow_solver = \"explicit\" includes it",
+            d.reynolds
+        ));
+    }
     w
 }
+
+/// Above this Reynolds number (eq 3.68) a steady Stokes solve warns that inertia is left out.
+pub const STEADY_MAX_REYNOLDS: f64 = 1.0;
 
 pub fn summarise(sim: &Simulation, outcome: &RunOutcome) -> RunSummary {
     let d = crate::analysis::flow_record(&outcome.history, outcome.steady_time)

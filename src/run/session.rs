@@ -246,8 +246,13 @@ fn execute_flow_with(
     };
     let s = &sim.scene;
     progress.line(&format!(
-        "{}: {} fluid + {} boundary particles, dx = {:.3e} m ({}), h = {:.3e} m, c = {:.3e} m/s{}, kernel {}",
+        "{}: {} ({}); {} fluid + {} boundary particles, dx = {:.3e} m ({}), h = {:.3e} m, c = {:.3e} m/s{}, kernel {}",
         s.name,
+        match s.numerics.flow_solver {
+            crate::scene::FlowSolver::Steady => "steady Stokes solve",
+            _ => "explicit time stepping",
+        },
+        s.flow_solver_why,
         sim.particles.n_fluid,
         sim.particles.n_boundary(),
         s.dx,

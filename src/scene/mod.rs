@@ -455,13 +455,19 @@ pub struct NumericsSpec {
 )]
 #[serde(rename_all = "lowercase")]
 pub enum FlowSolver {
-    /// Weakly compressible SPH stepped in time to steady state (chapter 3): particles move, the
-    /// start-up transient is resolved; tracers, plumes and moving walls' start-up need it.
+    /// The steady solve wherever the geometry is fixed and the result is a steady field (the
+    /// arrays and pictures: permeability, the cell problem's flow, tracers and plumes in the
+    /// frozen flow), the explicit run otherwise (channels, live tracers and plumes, transport
+    /// at a named time); the run's first line says which and why.
     #[default]
+    Auto,
+    /// Weakly compressible SPH stepped in time to steady state (chapter 3): particles move, the
+    /// start-up transient is resolved, inertia included; tracers and plumes in the live flow
+    /// need it.
     Explicit,
     /// The steady Stokes equations of the same SPH operators on the particles as placed, solved
-    /// at once (Re -> 0: no inertia; docs/numerics.md, Steady solve): for permeability, far
-    /// faster at fine resolution; physics = "flow" without tracers only.
+    /// at once (Re -> 0: no inertia; docs/numerics.md, Steady solve): permeability, the cell
+    /// problem's flow, tracers and plumes in the frozen flow (`transport_flow = "frozen"`).
     Steady,
 }
 
@@ -540,7 +546,7 @@ impl Default for NumericsSpec {
             shifting: d_shifting(),
             cell_advection: Default::default(),
             remap_every: None,
-            flow_solver: FlowSolver::Explicit,
+            flow_solver: FlowSolver::Auto,
             relax_sweeps: d_relax_sweeps(),
         }
     }

@@ -226,6 +226,9 @@ fn the_recorded_cell_problem_is_replayed() {
         "dispersion-tensor-square",
         "--set",
         "resolution.across=24",
+        // (the explicit flow, cut before its steady state)
+        "--set",
+        "numerics.flow_solver=\"explicit\"",
         "--max-steps",
         "50",
         "--no-record",

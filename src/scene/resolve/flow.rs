@@ -298,9 +298,6 @@ pub(super) fn check_numerics(file: &SceneFile, dispersion: bool) -> Result<(), S
             format!("must lie in [0, 10000] (0: off); got {}", n.relax_sweeps),
         ));
     }
-    if n.flow_solver == crate::scene::FlowSolver::Steady && (dispersion || file.tracers.is_some()) {
-        return Err(SceneError::invalid("numerics.flow_solver", "\"steady\" solves the steady flow alone (physics = \"flow\" without [tracers]); tracers and plumes need \"explicit\""));
-    }
     if n.transport_flow == crate::scene::CarrierFlow::Frozen
         && !(dispersion || file.tracers.is_some())
     {
@@ -349,4 +346,68 @@ pub(super) fn resolve_time(
         (None, _) => 0.05 * length_scale * length_scale / nu,
     };
     Ok((end_time, steady_window))
+}
+
+/// Which solver reaches the flow's steady state (`numerics.flow_solver`), and why: the steady
+/// solve wherever the geometry is fixed and what the run needs of the flow is its steady field;
+/// the explicit run where time matters (a channel's start-up transient, tracers and plumes in
+/// the live flow, transport at a named time).
+pub(super) fn choose_flow_solver(
+    file: &SceneFile,
+    lattice: Lattice,
+    transport: Option<&Solute>,
+    dispersion: bool,
+    diffusion: bool,
+) -> Result<(FlowSolver, &'static str), SceneError> {
+    if diffusion {
+        // (a diffusion scene has no flow to solve)
+        return Ok((FlowSolver::Explicit, "no flow"));
+    }
+    let frozen = file.numerics.transport_flow == crate::scene::CarrierFlow::Frozen;
+    let plume =
+        dispersion && transport.is_some_and(|t| t.problem != crate::data::TransportProblem::Cell);
+    let carried = file.tracers.is_some() || plume;
+    let named_time = file
+        .tracers
+        .as_ref()
+        .is_some_and(|t| t.when == crate::scene::TagWhen::Time && t.at.unwrap_or(0.0) > 0.0)
+        || transport.is_some_and(|t| dispersion && t.start_at.is_some_and(|s| s > 0.0));
+    match file.numerics.flow_solver {
+        FlowSolver::Explicit => Ok((FlowSolver::Explicit, "as the scene asks")),
+        FlowSolver::Steady if carried && !frozen => Err(SceneError::invalid(
+            "numerics.flow_solver",
+            "\"steady\" solves the flow once on fixed particles: tracers and plumes ride it with numerics.transport_flow = \"frozen\"; in the live flow they need \"explicit\"",
+        )),
+        FlowSolver::Steady if named_time => Err(SceneError::invalid(
+            "numerics.flow_solver",
+            "\"steady\" has the flow steady from t = 0: tracers.at / transport.start_at name a time in the start-up, which needs \"explicit\" (or drop the time: transport starts at once)",
+        )),
+        FlowSolver::Steady => Ok((FlowSolver::Steady, "as the scene asks")),
+        FlowSolver::Auto if matches!(lattice, Lattice::Channel | Lattice::Free) => Ok((
+            FlowSolver::Explicit,
+            "a channel's flow is stepped in time, start-up transient included",
+        )),
+        FlowSolver::Auto if carried && !frozen => Ok((
+            FlowSolver::Explicit,
+            "tracers and plumes in the live flow (numerics.transport_flow = \"frozen\" would ride the steady solve)",
+        )),
+        FlowSolver::Auto if named_time => Ok((
+            FlowSolver::Explicit,
+            "transport starts at a named time of the start-up",
+        )),
+        FlowSolver::Auto if lattice == Lattice::Image => Ok((
+            FlowSolver::Steady,
+            "a picture's steady field; numerics.flow_solver = \"explicit\" steps in time, inertia included",
+        )),
+        FlowSolver::Auto if dispersion && !plume => Ok((
+            FlowSolver::Steady,
+            "the cell problem needs the steady field alone; numerics.flow_solver = \"explicit\" steps in time, inertia included",
+        )),
+        // the steady solve's pressure stabilisation adds about +0.4% to an array's k at 20
+        // across, where the explicit run is within 0.8% (docs/numerics.md, Steady solve)
+        FlowSolver::Auto => Ok((
+            FlowSolver::Explicit,
+            "an analytic array, most accurate stepped in time at the default resolutions; numerics.flow_solver = \"steady\" solves in a tenth of the time",
+        )),
+    }
 }

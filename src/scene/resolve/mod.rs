@@ -94,7 +94,10 @@ pub struct Resolved {
     pub dx: f64,
     pub h: f64,
     pub kernel: KernelKind,
+    /// The scene's numerics, with `flow_solver` resolved (never `Auto`).
     pub numerics: NumericsSpec,
+    /// Why `numerics.flow_solver` is what it is (for the run's first line).
+    pub flow_solver_why: &'static str,
     pub end_time: Option<f64>,
     pub max_steps: Option<u64>,
     pub steady_tol: Option<f64>,
@@ -345,6 +348,12 @@ impl Resolved {
             }
         }
 
+        let (flow_solver, flow_solver_why) =
+            choose_flow_solver(&file, g.lattice, transport.as_ref(), dispersion, diffusion)?;
+        let numerics = NumericsSpec {
+            flow_solver,
+            ..n.clone()
+        };
         let t = &file.time;
         let (end_time, steady_window) =
             resolve_time(&file, transport.as_ref(), diffusion, nu, length_scale)?;
@@ -377,7 +386,8 @@ impl Resolved {
             dx,
             h,
             kernel: r.kernel,
-            numerics: n.clone(),
+            numerics,
+            flow_solver_why,
             end_time,
             max_steps: t.max_steps,
             steady_tol: t.steady_tol,
