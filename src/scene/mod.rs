@@ -455,10 +455,11 @@ pub struct NumericsSpec {
 )]
 #[serde(rename_all = "lowercase")]
 pub enum FlowSolver {
-    /// The steady solve wherever the geometry is fixed and the result is a steady field (the
-    /// arrays and pictures: permeability, the cell problem's flow, tracers and plumes in the
-    /// frozen flow), the explicit run otherwise (channels, live tracers and plumes, transport
-    /// at a named time); the run's first line says which and why.
+    /// The steady solve where the result needs the steady field alone and the steady solve is
+    /// the more accurate at the default resolution: a picture's flow (permeability, tensor,
+    /// frozen tracers and plumes) and the cell problem's flow; the explicit run otherwise
+    /// (analytic arrays, channels, tracers and plumes in the live flow, transport at a named
+    /// time). The run's first line says which and why.
     #[default]
     Auto,
     /// Weakly compressible SPH stepped in time to steady state (chapter 3): particles move, the

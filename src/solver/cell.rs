@@ -195,8 +195,10 @@ impl CellProblem {
                 }
             })
             .collect();
-        // rows scaled by m_a: sum_b (m_a alpha_ab - W_ab) C~_b + (sum_b W_ab - m_a alpha_ab) C~_a + m_a lambda
-        let mut triplets = Vec::with_capacity(op.j.len() + 3 * n + 1);
+        // rows scaled by m_a: sum_b (m_a alpha_ab - W_ab) C~_b + (sum_b W_ab - m_a alpha_ab) C~_a
+        // (+ m_a lambda, the bordering, below)
+        let mut triplets = Vec::with_capacity(op.j.len() + n);
+        let mut pin = 0.0f64;
         for a in 0..n {
             let mut diag = 0.0;
             for q in op.row(a) {
@@ -204,18 +206,25 @@ impl CellProblem {
                 triplets.push(Triplet::new(a, op.j[q] as usize, off));
                 diag -= off;
             }
+            if a == 0 {
+                pin = diag.abs().max(f64::MIN_POSITIVE);
+                diag += pin;
+            }
             triplets.push(Triplet::new(a, a, diag));
-            triplets.push(Triplet::new(a, n, mass[a]));
-            triplets.push(Triplet::new(n, a, vol[a]));
         }
-        let matrix = SparseColMat::<usize, f64>::try_new_from_triplets(n + 1, n + 1, &triplets)
+        // The bordered system [K m; V^T 0] [b; lambda] = [r; 0] (constants span the null space
+        // of K) through the sparse K' = K + pin e0 e0^T, which is regular: a dense bordering row
+        // and column would fill the whole LU. With K' y = r, K' z = m, K' g = e0,
+        // b = y - lambda z + pin b0 g, where lambda and b0 = e0 . b solve the 2 x 2 system of
+        // b0's definition and V . b = 0.
+        let matrix = SparseColMat::<usize, f64>::try_new_from_triplets(n, n, &triplets)
             .map_err(|e| CellError::Factorisation(format!("{e:?}")))?;
         let lu = matrix
             .sp_lu()
             .map_err(|e| CellError::Factorisation(format!("{e:?}")))?;
         // right sides: m_a <u_j> - m_a u_a,j (the u_a . grad x_j the corrected gradient gives
-        // exactly) - sum_b W_ab r_ab,j (diffusion of x_j)
-        let mut rhs = Mat::<f64>::zeros(n + 1, 2);
+        // exactly) - sum_b W_ab r_ab,j (diffusion of x_j); then m and e0
+        let mut rhs = Mat::<f64>::zeros(n, 4);
         for a in 0..n {
             for j in 0..2 {
                 let diffusion: f64 = op
@@ -228,13 +237,30 @@ impl CellProblem {
                     .sum();
                 rhs[(a, j)] = mass[a] * (self.mean_velocity[j] - advected) - diffusion;
             }
+            rhs[(a, 2)] = mass[a];
         }
+        rhs[(0, 3)] = 1.0;
         let largest = (0..n)
             .map(|a| rhs[(a, 0)].abs().max(rhs[(a, 1)].abs()) / mass[a])
             .fold(0.0f64, f64::max);
         let x = lu.solve(&rhs);
-        let b: [Vec<f64>; 2] = [0, 1].map(|j| (0..n).map(|a| x[(a, j)]).collect::<Vec<f64>>());
-        let lambda = x[(n, 0)].abs().max(x[(n, 1)].abs());
+        let dot = |c: usize| (0..n).map(|a| vol[a] * x[(a, c)]).sum::<f64>();
+        let (vz, vg) = (dot(2), dot(3));
+        let (z0, g0) = (x[(0, 2)], x[(0, 3)]);
+        let mut lambdas = [0.0; 2];
+        let b: [Vec<f64>; 2] = [0, 1].map(|j| {
+            // lambda z0 + b0 (1 - pin g0) = y0;  lambda V.z - b0 pin V.g = V.y
+            let (y0, vy) = (x[(0, j)], dot(j));
+            let (a11, a12, a21, a22) = (z0, 1.0 - pin * g0, vz, -pin * vg);
+            let det = a11 * a22 - a12 * a21;
+            let lambda = (y0 * a22 - a12 * vy) / det;
+            let b0 = (a11 * vy - a21 * y0) / det;
+            lambdas[j] = lambda;
+            (0..n)
+                .map(|a| x[(a, j)] - lambda * x[(a, 2)] + pin * b0 * x[(a, 3)])
+                .collect::<Vec<f64>>()
+        });
+        let lambda = lambdas[0].abs().max(lambdas[1].abs());
         if let Some(bad) = b.iter().flatten().find(|v| !v.is_finite()) {
             return Err(CellError::NotFinite(format!("b = {bad}")));
         }

@@ -131,11 +131,79 @@ fn steady_poiseuille_profile_is_exact_and_converges() {
 
 /// A steady scene that asks for what only time stepping gives is refused, naming the key.
 #[test]
-fn steady_solver_refuses_tracers() {
+fn steady_solver_refuses_tracers_in_the_live_flow() {
     let e = load_scene(
         "convection-square",
         &["numerics.flow_solver=\"steady\"".into()],
     )
     .expect_err("refused");
-    assert!(e.to_string().contains("numerics.flow_solver"), "{e}");
+    assert!(
+        e.to_string().contains("numerics.flow_solver") && e.to_string().contains("frozen"),
+        "{e}"
+    );
+}
+
+/// `numerics.flow_solver = "auto"` (the default) resolves to the steady solve for a picture
+/// and for the cell problem, to the explicit run for an analytic array's flow, a channel and
+/// tracers in the live flow, and says why.
+#[test]
+fn the_default_solver_is_chosen_by_what_the_scene_needs() {
+    use poresph::scene::FlowSolver;
+    for (scene, sets, want) in [
+        ("image", vec![], FlowSolver::Steady),
+        ("dispersion-tensor-square", vec![], FlowSolver::Steady),
+        ("square-lattice", vec![], FlowSolver::Explicit),
+        ("poiseuille", vec![], FlowSolver::Explicit),
+        ("convection-square", vec![], FlowSolver::Explicit),
+        (
+            "image",
+            vec!["numerics.flow_solver=\"explicit\"".to_string()],
+            FlowSolver::Explicit,
+        ),
+    ] {
+        let s = load_scene(scene, &sets).unwrap();
+        assert_eq!(s.numerics.flow_solver, want, "{scene} {sets:?}");
+        assert!(!s.flow_solver_why.is_empty(), "{scene}");
+    }
+}
+
+/// Tracers in the frozen flow ride the steady solve's field as they ride the explicit run's
+/// (convection-square at its 54 across): measured v_s +0.31%, n_eff +0.004%, T -0.06%.
+#[test]
+fn frozen_tracers_ride_the_steady_field_as_they_ride_the_explicit_one() {
+    let run = |solver: &str| {
+        // (the tracers' results come from their recording)
+        let rec = std::env::temp_dir().join(format!(
+            "poresph-steady-{}-tracers-{solver}.mcap",
+            std::process::id()
+        ));
+        let out = json(&[
+            "run",
+            "convection-square",
+            "--set",
+            "numerics.transport_flow=\"frozen\"",
+            "--set",
+            "tracers.duration=20",
+            "--set",
+            &format!("numerics.flow_solver=\"{solver}\""),
+            "--out",
+            rec.to_str().unwrap(),
+            "--json",
+        ]);
+        let _ = std::fs::remove_file(&rec);
+        out
+    };
+    let (e, s) = (run("explicit"), run("steady"));
+    let f = |j: &serde_json::Value, k: &str| j[k].as_f64().unwrap_or(f64::NAN);
+    let v = |j: &serde_json::Value| j["seepage_velocity"]["L"].as_f64().unwrap_or(f64::NAN);
+    eprintln!(
+        "frozen tracers, steady against explicit: v_s {:+.3}%, n_eff {:+.3}%, T {:+.3}%",
+        100.0 * rel(v(&s), v(&e)),
+        100.0 * rel(f(&s, "effective_porosity"), f(&e, "effective_porosity")),
+        100.0 * rel(f(&s, "tortuosity"), f(&e, "tortuosity"))
+    );
+    assert!(rel(v(&s), v(&e)).abs() < 0.006);
+    assert!(rel(f(&s, "effective_porosity"), f(&e, "effective_porosity")).abs() < 0.001);
+    assert!(rel(f(&s, "tortuosity"), f(&e, "tortuosity")).abs() < 0.003);
+    assert_eq!(s["steady_time"].as_f64(), Some(0.0));
 }
