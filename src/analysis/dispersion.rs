@@ -26,7 +26,7 @@ pub fn moments_frame(tracers: &[TracerRecord]) -> PolarsResult<DataFrame> {
 
 /// D_L, D_T, v_s and M0 of a dispersion run (same function for the run and the replay).
 pub fn add_plume_results(s: &mut RunSummary, history: &[Diagnostics], setup: &FlowSetup) {
-    if let Some((d, v)) = plume_results(history, setup.drive_direction()) {
+    if let Some((d, v)) = plume_results(history, setup.drive_direction(), setup.nominal_porosity) {
         s.transport.d_l = Some(d.d_l);
         s.transport.d_t = measured_d_t(&d, setup.plume.as_ref());
         s.transport.seepage_velocity = Some(v.seepage_velocity.clone());
@@ -108,8 +108,15 @@ pub fn tortuosity(mom: &DataFrame) -> PolarsResult<Option<Tortuosity>> {
 
 #[derive(Debug, Clone, Serialize)]
 pub struct Seepage {
-    /// v_s = dM1/dt by least squares over the window (eq 5.4), m/s
+    /// v_s = dM1/dt by least squares over the window (eq 5.4), scaled by
+    /// `represented_share`, m/s
     pub seepage_velocity: Directional,
+    /// The share of the pore the fluid particles fill (represented over nominal porosity,
+    /// mean over the window). The carriers' mean velocity is the Darcy flux over the share of
+    /// the pore they fill; the rest is the layer of half a spacing along the walls, where the
+    /// fluid is at rest to first order and carries a flux of second order: v_s = q / n is the
+    /// particles' mean velocity times this share.
+    pub represented_share: f64,
     /// mean Darcy velocity over the window along L and T (eqs 3.62-3.63), m/s
     pub darcy_velocity: Directional,
     /// n_eff = v / v_s along L (eq 5.17)
@@ -118,12 +125,17 @@ pub struct Seepage {
     pub to: f64,
 }
 
-pub fn seepage(mom: &DataFrame, diag: &DataFrame, e: [f64; 2]) -> PolarsResult<Option<Seepage>> {
+pub fn seepage(
+    mom: &DataFrame,
+    diag: &DataFrame,
+    e: [f64; 2],
+    nominal_porosity: f64,
+) -> PolarsResult<Option<Seepage>> {
     let t = values(mom, "time")?;
     if t.len() < 2 {
         return Ok(None);
     }
-    let (Some((vl, _, _)), Some((vt, _, _))) = (
+    let (Some((ml, _, _)), Some((mt, _, _))) = (
         linear_fit(&t, &values(mom, "m1_L")?),
         linear_fit(&t, &values(mom, "m1_T")?),
     ) else {
@@ -134,6 +146,12 @@ pub fn seepage(mom: &DataFrame, diag: &DataFrame, e: [f64; 2]) -> PolarsResult<O
     let (vx, vy) = (values(&d, "v_x")?, values(&d, "v_y")?);
     let n = vx.len().max(1) as f64;
     let (mx, my) = (vx.iter().sum::<f64>() / n, vy.iter().sum::<f64>() / n);
+    let represented = values(&d, "porosity_represented")?;
+    let share = match represented.len() {
+        0 => 1.0,
+        k => represented.iter().sum::<f64>() / k as f64 / nominal_porosity,
+    };
+    let (vl, vt) = (ml * share, mt * share);
     let darcy = Directional {
         l: mx * e[0] + my * e[1],
         t: -mx * e[1] + my * e[0],
@@ -141,6 +159,7 @@ pub fn seepage(mom: &DataFrame, diag: &DataFrame, e: [f64; 2]) -> PolarsResult<O
     Ok(Some(Seepage {
         effective_porosity: darcy.l / vl,
         seepage_velocity: Directional { l: vl, t: vt },
+        represented_share: share,
         darcy_velocity: darcy,
         from,
         to,
@@ -390,6 +409,7 @@ pub fn add_tracer_results(
     tracers: &[TracerRecord],
     diagnostics: &[Diagnostics],
     e: [f64; 2],
+    nominal_porosity: f64,
 ) -> PolarsResult<()> {
     if tracers.is_empty() {
         return Ok(());
@@ -398,7 +418,7 @@ pub fn add_tracer_results(
     if let Some(t) = tortuosity(&mom)? {
         s.transport.tortuosity = Some(t.tortuosity);
     }
-    if let Some(sp) = seepage(&mom, &diagnostics_frame(diagnostics)?, e)? {
+    if let Some(sp) = seepage(&mom, &diagnostics_frame(diagnostics)?, e, nominal_porosity)? {
         s.transport.seepage_velocity = Some(sp.seepage_velocity);
         s.transport.effective_porosity = Some(sp.effective_porosity);
     }
@@ -447,12 +467,16 @@ pub fn plume_default_from(frame: &DataFrame) -> PolarsResult<Option<f64>> {
 /// D_L, D_T and the seepage velocity of a dispersion run from its diagnostics, over the
 /// second half of the plume phase: what `run --json` reports and `analyze dispersion` /
 /// `analyze seepage` give by default on its recording.
-pub fn plume_results(diag: &[Diagnostics], e: [f64; 2]) -> Option<(Dispersion, Seepage)> {
+pub fn plume_results(
+    diag: &[Diagnostics],
+    e: [f64; 2],
+    nominal_porosity: f64,
+) -> Option<(Dispersion, Seepage)> {
     let frame = plume_frame(diag, e).ok()?;
     let from = plume_default_from(&frame).ok()??;
     let w = window(&frame, Some(from), None).ok()?;
     let d = dispersion(&w).ok()??;
-    let s = seepage(&w, &diagnostics_frame(diag).ok()?, e).ok()??;
+    let s = seepage(&w, &diagnostics_frame(diag).ok()?, e, nominal_porosity).ok()??;
     Some((d, s))
 }
 

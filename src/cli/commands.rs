@@ -548,7 +548,8 @@ fn tracer_analysis(kind: TracerAnalysis, c: Common) -> Result<()> {
             }
             let diag = analysis::diagnostics_frame(&rec.diagnostics)?;
             print(
-                &analysis::seepage(&w, &diag, e)?.ok_or_else(|| window_error(&c, TOO_FEW))?,
+                &analysis::seepage(&w, &diag, e, scene.nominal_porosity)?
+                    .ok_or_else(|| window_error(&c, TOO_FEW))?,
                 c.json,
                 crate::report::seepage,
             )
@@ -580,7 +581,10 @@ fn tracer_analysis(kind: TracerAnalysis, c: Common) -> Result<()> {
             }
             // a plume's Pe, D/d0 and dispersivity, with v_s over the same window
             let diag = analysis::diagnostics_frame(&rec.diagnostics)?;
-            let scales = match (source, analysis::seepage(&w, &diag, e)?) {
+            let scales = match (
+                source,
+                analysis::seepage(&w, &diag, e, scene.nominal_porosity)?,
+            ) {
                 (Some(p), Some(v)) => analysis::plume_scales(&d, &v, &p),
                 _ => None,
             };

@@ -316,7 +316,12 @@ pub fn seepage(s: &Seepage) -> Report {
     r.row_with(
         "seepage velocity v_s",
         qty(s.seepage_velocity.l, "m/s"),
-        "dM1/dt along the drive by least squares, eq 5.4",
+        "dM1/dt along the drive by least squares (eq 5.4), times the particles' share of the pore",
+    );
+    r.row_with(
+        "  share of the pore",
+        format!("{:.4}", s.represented_share),
+        "represented over nominal porosity: the rest is the wall layer, at rest to first order",
     );
     r.row_with(
         "  across the drive",

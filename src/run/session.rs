@@ -283,6 +283,7 @@ fn execute_flow_with(
                     &rec.tracers,
                     &rec.diagnostics,
                     sim.scene.drive_direction(),
+                    sim.scene.nominal_porosity,
                 )
                 .map_err(|e| RecordError::Decode {
                     path: p.display().to_string(),

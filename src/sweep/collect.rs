@@ -79,6 +79,7 @@ pub fn replay(path: &Path) -> Result<Value, ReplayError> {
         &rec.tracers,
         &rec.diagnostics,
         scene.drive_direction(),
+        scene.nominal_porosity,
     )?;
     Ok(serde_json::to_value(&s).unwrap_or(Value::Null))
 }

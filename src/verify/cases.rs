@@ -488,7 +488,7 @@ fn quick(b: &mut Builder) {
         "convection-square",
         &["tracers.duration=10", "numerics.transport_flow=\"frozen\""],
     );
-    b.add(Quick, "tracers/square-54-across/v_s", "tracers", "tracers through the square array at the scene's 54 across the cell (frozen flow): v_s within 3% of k F / (nu n), k of Sangani-Acrivos", &tracers, "seepage_velocity.L", array_seepage, Relative(0.03));
+    b.add(Quick, "tracers/square-54-across/v_s", "tracers", "tracers through the square array at the scene's 54 across the cell (frozen flow): v_s within 1% of k F / (nu n), k of Sangani-Acrivos", &tracers, "seepage_velocity.L", array_seepage, Relative(0.01));
     b.add(
         Quick,
         "tracers/square-54-across/n_eff",
@@ -727,7 +727,7 @@ fn full(b: &mut Builder) {
             Full,
             &format!("table-5.3/{short}/v_s"),
             "tracers",
-            "the tracers' seepage velocity within 3% of k F / (nu n) (the particles fill about 98.5% of the pore, and v_s is q over their share)",
+            "the tracers' seepage velocity within 3% of k F / (nu n)",
             &run,
             "seepage_velocity.L",
             array_seepage,

@@ -181,8 +181,8 @@ fn frozen_flow_agrees_with_full_sph_and_takes_far_fewer_steps_at_sc_1000() {
     assert!(sl >= 40 * sf, "live {sl} vs frozen {sf} steps per second");
 }
 
-/// A frozen-flow tracer run: tracers keep the steady flow's seepage velocity (v_s = v / n_p,
-/// n_p the porosity the particles represent) and the frozen field reproduces each particle's
+/// A frozen-flow tracer run: tracers keep the steady flow's seepage velocity (v_s = v / n, the
+/// particles' mean velocity v / n_p times their share n_p / n of the pore) and the frozen field reproduces each particle's
 /// own velocity where it starts.
 #[test]
 fn tracers_in_frozen_flow_move_at_the_seepage_velocity() {
@@ -211,7 +211,8 @@ fn tracers_in_frozen_flow_move_at_the_seepage_velocity() {
     );
     let run: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let v = run["darcy_velocity"][0].as_f64().unwrap();
-    let n = run["porosity"]["represented"].as_f64().unwrap();
+    // v_s = q / n: the particles' mean velocity times their share of the pore
+    let n = run["porosity"]["nominal"].as_f64().unwrap();
     let rec = std::env::temp_dir().join(format!(
         "poresph-frozen-tracers-{}.mcap",
         std::process::id()
@@ -227,7 +228,7 @@ fn tracers_in_frozen_flow_move_at_the_seepage_velocity() {
     let seep = json(&["analyze", "seepage", r, "--json"]);
     let vs = seep["seepage_velocity"]["L"].as_f64().unwrap();
     eprintln!(
-        "frozen tracers: v_s = {vs:.5e}, v / n_p = {:.5e} ({:+.2}%), {} steps",
+        "frozen tracers: v_s = {vs:.5e}, v / n = {:.5e} ({:+.2}%), {} steps",
         v / n,
         100.0 * (vs / (v / n) - 1.0),
         run["steps"]
