@@ -245,3 +245,87 @@ fn the_recorded_cell_problem_is_replayed() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Issue 26 item 3: the cell problem of a picture, on its steady flow, is the cell problem of
+/// the geometry it shows. `dispersion-tensor-square` (n = 0.8, 54 across the cell) against the
+/// same array as a 1024-pixel picture at the same dx, at Pe = v_s R / d0 = 10 and 50:
+/// measured D_L/d0 -0.20 / -0.32%, D_T/d0 -0.06 / -0.01%.
+#[test]
+fn a_pictured_square_array_has_the_cell_problem_of_the_analytic_one() {
+    let dir = std::env::temp_dir().join(format!("poresph-cell-picture-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let png = dir.join("square-0.8.png");
+    let made = std::process::Command::new(env!("CARGO_BIN_EXE_poresph"))
+        .args([
+            "image",
+            "make",
+            "square-array",
+            "--porosity",
+            "0.8",
+            "--size",
+            "1024",
+        ])
+        .arg("--out")
+        .arg(&png)
+        .output()
+        .unwrap();
+    assert!(
+        made.status.success(),
+        "{}",
+        String::from_utf8_lossy(&made.stderr)
+    );
+    let analytic = poresph::load_scene("dispersion-tensor-square", &[]).unwrap();
+    let cell = analytic.lx;
+    let scene = dir.join("picture.toml");
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/scenes/dispersion-tensor-square.toml"
+    ))
+    .unwrap()
+    .replace("lattice = \"square\"", "lattice = \"image\"")
+    .replace(
+        "specific_surface = 4000.0   # R = 2 / S0 = 0.5 mm\nporosity = 0.8",
+        &format!(
+            "image = \"{}\"\npixel_size = {:e}",
+            png.display(),
+            cell / 1024.0
+        ),
+    )
+    .replace(
+        "across = 54              # as dispersion-square",
+        &format!("dx = {:e}", analytic.dx),
+    );
+    std::fs::write(&scene, text).unwrap();
+    let v_s = 9.609401736285336e-5; // the analytic cell's mean pore velocity
+    for pe in [10.0, 50.0] {
+        let d0 = format!("transport.d0={:e}", v_s * 0.5e-3 / pe);
+        let a = json(&[
+            "run",
+            "dispersion-tensor-square",
+            "--set",
+            &d0,
+            "--no-record",
+            "--json",
+        ]);
+        let p = json(&[
+            "run",
+            scene.to_str().unwrap(),
+            "--set",
+            &d0,
+            "--no-record",
+            "--json",
+        ]);
+        for key in ["D_L_over_d0", "D_T_over_d0"] {
+            let (x, y) = (
+                a["cell_problem"][key].as_f64().unwrap(),
+                p["cell_problem"][key].as_f64().unwrap(),
+            );
+            eprintln!(
+                "Pe {pe}: {key} analytic {x:.5}, picture {y:.5} ({:+.2}%)",
+                100.0 * (y / x - 1.0)
+            );
+            assert!((y / x - 1.0).abs() < 0.01, "Pe {pe} {key}: {y} vs {x}");
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
