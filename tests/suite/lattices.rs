@@ -352,3 +352,34 @@ fn converge_on_a_flow_meets_its_own_error_estimate() {
         "40 across: {finer} outside {limit} +- {err}"
     );
 }
+
+/// Issue 26 item 6: the README's first command (`poresph run`, the default scene) ends at
+/// steady state without a warning, its density within the lambda its sound speed is held to
+/// (eq 3.21), and k within 1% of converged finite elements (measured +0.76%).
+#[test]
+fn the_default_job_runs_clean() {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_poresph"))
+        .args(["run", "--no-record", "--json"])
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    let warnings: Vec<&str> = stderr.lines().filter(|l| l.contains("warning")).collect();
+    assert!(warnings.is_empty(), "{warnings:?}");
+    let s: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(s["scene"], "square-lattice");
+    assert_eq!(s["steady"], true);
+    let scene = poresph::load_scene("square-lattice", &[]).unwrap();
+    assert!(s["max_density_deviation"].as_f64().unwrap() < scene.lambda);
+    // FEM k / L^2 of the square array at n = 0.5 (tests/data/fem_permeability.csv)
+    let k_fem = 1.8777654e-3 * scene.lx * scene.lx;
+    let k = s["permeability"].as_f64().unwrap();
+    assert!((k / k_fem - 1.0).abs() < 0.01, "k {k} vs FEM {k_fem}");
+    assert!(notes_are_empty(&s), "{}", s["notes"]);
+}
+
+fn notes_are_empty(s: &serde_json::Value) -> bool {
+    s.get("notes")
+        .and_then(|n| n.as_array())
+        .is_none_or(|n| n.is_empty())
+}
