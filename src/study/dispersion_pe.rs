@@ -117,12 +117,23 @@ pub fn run(
         .flow_setup()
         .plume
         .map_or(sim.scene.lx, |p| p.peclet_length);
-    let still = CellProblem::with_velocity(&sim.scene, |_, _| [0.0, 0.0]).solve(1.0, scheme)?;
-    let (d_star_l, d_star_t) = still.tensor.along_and_across(e);
+    // the pure-diffusion limit and one cell problem per Pe, side by side on the cores (each
+    // solve is sequential in itself: the numbers do not depend on the thread count)
+    use rayon::prelude::*;
+    let still_problem = CellProblem::with_velocity(&sim.scene, |_, _| [0.0, 0.0]);
+    let (still, solved) = rayon::join(
+        || still_problem.solve(1.0, scheme),
+        || {
+            pes.par_iter()
+                .map(|&pe| problem.solve(v * peclet_length / pe, scheme))
+                .collect::<Vec<_>>()
+        },
+    );
+    let (d_star_l, d_star_t) = still?.tensor.along_and_across(e);
     let mut rows = vec![];
-    for &pe in pes {
+    for (&pe, s) in pes.iter().zip(solved) {
         let d0 = v * peclet_length / pe;
-        let s = problem.solve(d0, scheme)?;
+        let s = s?;
         let (l, t) = s.tensor.along_and_across(e);
         progress(&format!(
             "Pe = {pe:.4}: D_L = {:.4} d0, D_T = {:.4} d0 ({:.2} s)",
