@@ -76,11 +76,49 @@ pub struct StokesProblem {
     wall_continuity: Vec<f64>,
     /// Weight of the rank-one term that pins the mean pressure.
     pin: f64,
-    /// Triplets assembled for the velocity block and the x pressure coupling, duplicates
-    /// included (for reports).
+    /// Entries assembled for the velocity block and the x pressure coupling (for reports).
     pub nonzeros: usize,
     pub assemble_seconds: f64,
     pub factor_seconds: f64,
+}
+
+/// One matrix row of both pressure-coupling components, summed per column in the order the
+/// contributions come (as the duplicates of a triplet list would be), then written once.
+struct RowAccumulator {
+    sums: Vec<[f64; 2]>,
+    seen: Vec<bool>,
+    columns: Vec<usize>,
+}
+
+impl RowAccumulator {
+    fn new(n: usize) -> Self {
+        RowAccumulator {
+            sums: vec![[0.0; 2]; n],
+            seen: vec![false; n],
+            columns: vec![],
+        }
+    }
+
+    fn add(&mut self, column: usize, v: [f64; 2]) {
+        if !self.seen[column] {
+            self.seen[column] = true;
+            self.columns.push(column);
+        }
+        self.sums[column][0] += v[0];
+        self.sums[column][1] += v[1];
+    }
+
+    /// Writes the row as triplets of `row` and clears it.
+    fn drain(&mut self, row: usize, out: &mut [Vec<Triplet<usize, usize, f64>>; 2]) {
+        for &col in &self.columns {
+            for (c, list) in out.iter_mut().enumerate() {
+                list.push(Triplet::new(row, col, self.sums[col][c]));
+            }
+            self.sums[col] = [0.0; 2];
+            self.seen[col] = false;
+        }
+        self.columns.clear();
+    }
 }
 
 /// The steady field under one load.
@@ -178,6 +216,9 @@ impl StokesProblem {
         ];
         let mut wall_momentum = [vec![0.0; nf], vec![0.0; nf]];
         let mut wall_continuity = vec![0.0; nf];
+        // one row of the pressure coupling, summed before it becomes triplets: each boundary
+        // neighbour's extrapolated pressure reaches a's fluid neighbours again and again
+        let mut grad_row = RowAccumulator::new(nf);
         for a in 0..nf {
             let (xa, ya) = (p.x[a], p.y[a]);
             let (mut diag, mut pdiag, mut sdiag) = (0.0, [0.0; 2], 0.0);
@@ -202,8 +243,8 @@ impl StokesProblem {
                 if b < nf {
                     diag += vc;
                     visc.push(Triplet::new(a, b, -vc));
+                    grad_row.add(b, pc);
                     for c in 0..2 {
-                        grad[c].push(Triplet::new(a, b, pc[c]));
                         pdiag[c] -= pc[c];
                         div[c].push(Triplet::new(a, b, pc[c]));
                         ddiag[c] -= pc[c];
@@ -217,13 +258,13 @@ impl StokesProblem {
                         no_slip.image(p.surface[b], [xa, ya], [xa - dx, ya - dy]);
                     diag += vc * (1.0 + ratio);
                     let k = b - nf;
+                    // p_w - p_a with p_w = sum_f c_wf p_f + rho0 F . offset
+                    for &(fl, wt) in &wall_weights[wall_start[k]..wall_start[k + 1]] {
+                        grad_row.add(fl as usize, [pc[0] * wt, pc[1] * wt]);
+                    }
                     for c in 0..2 {
                         wall_momentum[c][a] += vc * (1.0 + ratio) * uw[c];
-                        // p_w - p_a with p_w = sum_f c_wf p_f + rho0 F . offset
                         pdiag[c] -= pc[c];
-                        for &(fl, wt) in &wall_weights[wall_start[k]..wall_start[k + 1]] {
-                            grad[c].push(Triplet::new(a, fl as usize, pc[c] * wt));
-                        }
                         for j in 0..2 {
                             load[j][c][a] -= pc[c] * rho0 * wall_offset[k][j];
                         }
@@ -234,8 +275,9 @@ impl StokesProblem {
                 }
             }
             visc.push(Triplet::new(a, a, diag));
+            grad_row.add(a, pdiag);
+            grad_row.drain(a, &mut grad);
             for c in 0..2 {
-                grad[c].push(Triplet::new(a, a, pdiag[c]));
                 div[c].push(Triplet::new(a, a, ddiag[c]));
             }
             stab.push(Triplet::new(a, a, sdiag));

@@ -193,7 +193,8 @@ fn sound_speed_from_a_prerun_holds_the_density_variation_near_lambda() {
     // particles; c^2 = F Delta L / lambda then gives a density variation of about lambda = 1%.
     let text = poresph::scene::builtin_text("square-lattice")
         .unwrap()
-        .replace("sound_speed = 0.045", "prerun_across = 30");
+        .replace("sound_speed = 0.045", "prerun_across = 30")
+        .replace("lambda = 0.0125", "lambda = 0.01");
     let scene = poresph::scene::parse_scene(
         &text,
         &[

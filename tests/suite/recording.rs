@@ -267,21 +267,26 @@ fn tracer_results_do_not_depend_on_the_recording_interval() {
 }
 
 #[test]
-fn seepage_velocity_equals_darcy_velocity_over_represented_porosity() {
-    // eqs 3.62, 5.4 and 5.17: with every fluid particle a tracer, dM1/dt = v / n and n_eff = n.
+fn seepage_velocity_equals_darcy_velocity_over_porosity() {
+    // eqs 3.62, 5.4 and 5.17: with every fluid particle a tracer, dM1/dt = v / n_p (n_p the
+    // porosity the particles represent), so v_s = dM1/dt n_p / n = v / n and n_eff = n; the
+    // share the JSON reports is n_p / n.
     let rec = tmp("conv-neff.mcap");
     let live = convection(&rec, 50);
     let s = json(&["analyze", "seepage", rec.to_str().unwrap(), "--json"]);
     let n_rep = live["porosity"]["represented"].as_f64().unwrap();
+    let n = live["porosity"]["nominal"].as_f64().unwrap();
     let v_s = s["seepage_velocity"]["L"].as_f64().unwrap();
     let v = s["darcy_velocity"]["L"].as_f64().unwrap();
     let n_eff = s["effective_porosity"].as_f64().unwrap();
+    let share = s["represented_share"].as_f64().unwrap();
     eprintln!(
-        "v_s = {v_s:.5e}, v/n = {:.5e}, n_eff = {n_eff:.5}, n represented = {n_rep:.5}",
-        v / n_rep
+        "v_s = {v_s:.5e}, v/n = {:.5e}, n_eff = {n_eff:.5}, n = {n:.5}, n represented = {n_rep:.5}, share {share:.5}",
+        v / n
     );
-    assert!((v_s / (v / n_rep) - 1.0).abs() < 0.005);
-    assert!((n_eff / n_rep - 1.0).abs() < 0.005);
+    assert!((v_s / (v / n) - 1.0).abs() < 0.005);
+    assert!((n_eff / n - 1.0).abs() < 0.005);
+    assert!((share / (n_rep / n) - 1.0).abs() < 0.005);
     // transverse drift is small for a force along a symmetry line
     assert!(s["seepage_velocity"]["T"].as_f64().unwrap().abs() < 0.01 * v_s);
     let d = json(&["analyze", "dispersion", rec.to_str().unwrap(), "--json"]);
