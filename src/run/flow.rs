@@ -348,7 +348,6 @@ impl Schedule<Simulation> for FlowSchedule {
                 self.steady_time = r.steady_time;
             }
             None => {
-                let first = sim.diagnostics();
                 obs.event(
                     sim,
                     EventKind::Started,
@@ -368,7 +367,7 @@ impl Schedule<Simulation> for FlowSchedule {
                         self.steady_time = Some(sim.time);
                         sim.diagnostics()
                     }
-                    Approach::Explicit => first,
+                    Approach::Explicit => sim.diagnostics(),
                 };
                 obs.step(sim, Some(&first));
                 self.history = vec![first];

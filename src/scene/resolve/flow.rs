@@ -385,7 +385,7 @@ pub(super) fn choose_flow_solver(
         FlowSolver::Steady => Ok((FlowSolver::Steady, "as the scene asks")),
         FlowSolver::Auto if matches!(lattice, Lattice::Channel | Lattice::Free) => Ok((
             FlowSolver::Explicit,
-            "a channel's flow is stepped in time, start-up transient included",
+            "a channel or an open box: its flow is stepped in time, start-up transient included",
         )),
         FlowSolver::Auto if carried && !frozen => Ok((
             FlowSolver::Explicit,
