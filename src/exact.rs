@@ -124,6 +124,44 @@ pub fn fem_cylinder_array_permeability(lattice: &str, n: f64) -> Option<f64> {
         })
 }
 
+/// Converged finite-element tensors of a random periodic medium of disks, the exact geometry
+/// of one of the pictures in `media/` (`tools/fem/periodic_disks.py`, Richardson limit of its
+/// two finest meshes; `tests/data/fem_random_media.csv`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FemMedium {
+    /// Pore share of the exact disks.
+    pub porosity: f64,
+    /// k / L^2 (L the cell side): xx, xy, yy.
+    pub k: [f64; 3],
+    /// Principal axis of the larger k, degrees from x in (-90, 90].
+    pub k_angle_deg: f64,
+    /// d* = D / (n d0): xx, xy, yy.
+    pub d: [f64; 3],
+    /// Principal axis of the larger d*, degrees from x in (-90, 90].
+    pub d_angle_deg: f64,
+}
+
+/// The FEM tensors of the picture `name` (as a scene names it, e.g.
+/// `media/overlapping-disks-1024.png`), if it is one of the tabulated media.
+pub fn fem_random_medium(name: &str) -> Option<FemMedium> {
+    include_str!("../tests/data/fem_random_media.csv")
+        .lines()
+        .filter(|l| !l.starts_with('#') && !l.starts_with("picture") && !l.trim().is_empty())
+        .find_map(|l| {
+            let f: Vec<&str> = l.split(',').map(str::trim).collect();
+            let num = |i: usize| f.get(i)?.parse::<f64>().ok();
+            (f[0] == name).then(|| {
+                Some(FemMedium {
+                    porosity: num(1)?,
+                    k: [num(2)?, num(3)?, num(4)?],
+                    k_angle_deg: num(5)?,
+                    d: [num(6)?, num(7)?, num(8)?],
+                    d_angle_deg: num(9)?,
+                })
+            })?
+        })
+}
+
 /// Principal diffusivities (d1 along the major axis, d2 across it) of a square array of
 /// impermeable elliptical cylinders at porosity `n`, aspect a/b and angle (degrees), from
 /// converged finite elements (`tools/fem/diffusion_cells.py`, Richardson limit of its two finest

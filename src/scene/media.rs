@@ -76,10 +76,21 @@ fn registry() -> &'static Mutex<HashMap<String, Arc<Vec<u8>>>> {
 }
 
 /// The sample media shipped in the repository (`media/`), compiled in.
-const SAMPLES: &[(&str, &[u8])] = &[(
-    "media/random-disks-256.png",
-    include_bytes!("../../media/random-disks-256.png"),
-)];
+const SAMPLES: &[(&str, &[u8])] = &[
+    (
+        "media/random-disks-256.png",
+        include_bytes!("../../media/random-disks-256.png"),
+    ),
+    // the random media of the verify cases against finite elements (tools/fem/periodic_disks.py)
+    (
+        "media/spaced-disks-1024.png",
+        include_bytes!("../../media/spaced-disks-1024.png"),
+    ),
+    (
+        "media/overlapping-disks-1024.png",
+        include_bytes!("../../media/overlapping-disks-1024.png"),
+    ),
+];
 
 /// Makes a picture's bytes known under `name` (the recording reader does this before it
 /// resolves a recording's scene).

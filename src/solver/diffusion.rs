@@ -79,6 +79,41 @@ pub struct DiffusionSim {
     disk_table: Option<(f64, crate::exact::RadialTable)>,
     /// Total solute at t = 0.
     m0_initial: f64,
+    /// The connected pieces of the operator's graph (the steady solve's null space).
+    pieces: Pieces,
+}
+
+/// Connected pieces of the carriers under the operator's pairs: which piece each is in.
+#[derive(Debug, Default)]
+struct Pieces {
+    of: Vec<u32>,
+    count: usize,
+}
+
+impl Pieces {
+    fn of_operator(op: &Operator, n: usize) -> Self {
+        let mut of = vec![u32::MAX; n];
+        let mut count = 0;
+        let mut stack = Vec::new();
+        for seed in 0..n {
+            if of[seed] != u32::MAX {
+                continue;
+            }
+            of[seed] = count as u32;
+            stack.push(seed);
+            while let Some(a) = stack.pop() {
+                for p in op.row(a) {
+                    let b = op.j[p] as usize;
+                    if op.w[p] != 0.0 && of[b] == u32::MAX {
+                        of[b] = count as u32;
+                        stack.push(b);
+                    }
+                }
+            }
+            count += 1;
+        }
+        Pieces { of, count }
+    }
 }
 
 /// Diffusivity of a particle: d0 in the fluid, beta d0 in a composite solid.
@@ -152,6 +187,7 @@ impl DiffusionSim {
             }
         };
         let nf = fields.len();
+        let pieces = Pieces::of_operator(&op, n_active);
         let mut sim = DiffusionSim {
             scene,
             transport,
@@ -172,6 +208,7 @@ impl DiffusionSim {
             disk_table: None,
             m0_initial: 1.0,
             bound: 0.0,
+            pieces,
         };
         sim.m0_initial = sim.m0();
         // the largest stored value a stable run can reach: the initial values, or the
@@ -477,8 +514,32 @@ impl DiffusionSim {
                         .sum::<f64>()
                 })
                 .collect();
-            let mean = b.iter().sum::<f64>() / n as f64;
-            b.iter_mut().for_each(|v| *v -= mean);
+            // Each connected piece of the pore has its own constant in the null space: b must
+            // sum to zero over every piece, not only over all (it does but for rounding, which
+            // the solve of an inconsistent system turns into garbage: stripes that span one
+            // axis only gave d*_yx = 1.74 after 169,000 iterations).
+            let mut sums = vec![(0.0, 0usize); self.pieces.count];
+            for (a, v) in b.iter().enumerate() {
+                let s = &mut sums[self.pieces.of[a] as usize];
+                s.0 += v;
+                s.1 += 1;
+            }
+            b.iter_mut().enumerate().for_each(|(a, v)| {
+                let s = sums[self.pieces.of[a] as usize];
+                *v -= s.0 / s.1 as f64;
+            });
+            // The size b would have if the pairs' G.r_ab did not cancel: where a gradient
+            // drives nothing, b is rounding noise and a residual relative to it alone is
+            // never reached.
+            let scale = (0..n)
+                .map(|a| {
+                    op.row(a)
+                        .map(|p| op.w[p] * (g[0] * op.rx[p] + g[1] * op.ry[p]).abs())
+                        .sum::<f64>()
+                        .powi(2)
+                })
+                .sum::<f64>()
+                .sqrt();
             let apply = |x: &[f64], out: &mut [f64]| {
                 out.par_iter_mut()
                     .enumerate()
@@ -505,7 +566,7 @@ impl DiffusionSim {
             let mut ax = vec![0.0; n];
             apply(x, &mut ax);
             let mut r: Vec<f64> = b.iter().zip(&ax).map(|(b, a)| b - a).collect();
-            let bnorm = dot(&b, &b).sqrt().max(1e-300);
+            let bnorm = dot(&b, &b).sqrt().max(1e-6 * scale).max(1e-300);
             let mut z: Vec<f64> = r.iter().zip(&op.diag).map(|(r, d)| r / d).collect();
             let mut p = z.clone();
             let mut rz = dot(&r, &z);

@@ -11,6 +11,7 @@ use crate::scene::Resolved;
 pub fn cases() -> Vec<Case> {
     let mut b = Builder::default();
     quick(&mut b);
+    pictures(&mut b);
     full(&mut b);
     b.cases
 }
@@ -502,6 +503,108 @@ fn quick(b: &mut Builder) {
 }
 
 /// The full tier: the published figures at the resolution the docs state.
+/// Pictures of random media nobody tuned on at the image scenes' own defaults, against
+/// converged finite elements of the disks they were drawn from: the tensor within 1%, d*
+/// within 0.5%, principal axes within 0.5 degree (both media are anisotropic by 10-50%).
+fn pictures(b: &mut Builder) {
+    use Check::{Absolute, Relative};
+    use Tier::{Full, Quick};
+    for (tier, slug, picture) in [
+        (
+            Quick,
+            "overlapping-disks",
+            "media/overlapping-disks-1024.png",
+        ),
+        (Full, "spaced-disks", "media/spaced-disks-1024.png"),
+    ] {
+        let image = format!("geometry.image=\"{picture}\"");
+        let sets = [image.as_str(), "geometry.pixel_size=1e-6"];
+        let flow = RunSpec::new("image", &[&sets[..], &["drive.tensor=true"]].concat());
+        let diffusion = RunSpec::new("image-diffusivity", &sets);
+        let fem = move |s: &Resolved, pick: fn(&exact::FemMedium) -> f64, area: bool| {
+            let m = exact::fem_random_medium(picture)?;
+            Some(Ref {
+                value: pick(&m) * if area { s.lx * s.ly } else { 1.0 },
+                source: Source::Fem,
+                note: format!("tools/fem/periodic_disks.py, {picture}"),
+            })
+        };
+        let what = format!("the {slug} picture (random disks, 1024 pixels)");
+        for (i, name, pick) in [
+            (
+                0,
+                "k_xx",
+                (|m: &exact::FemMedium| m.k[0]) as fn(&exact::FemMedium) -> f64,
+            ),
+            (2, "k_yy", |m| m.k[2]),
+        ] {
+            let key = ["xx", "xy", "yy"][i];
+            b.add(
+                tier,
+                &format!("image/{slug}/{name}"),
+                "tensor",
+                &format!("{what} at the image scene's defaults: {name} within 1% of converged FEM"),
+                &flow,
+                &format!("permeability_tensor.{key}"),
+                move |s: &Resolved| fem(s, pick, true),
+                Relative(0.01),
+            );
+        }
+        // an axis is a result only where the principal values differ by more than 5%
+        let anisotropy = |t: [f64; 3]| {
+            let (m, r) = (
+                0.5 * (t[0] + t[2]),
+                (0.25 * (t[0] - t[2]).powi(2) + t[1] * t[1]).sqrt(),
+            );
+            (m + r) / (m - r) - 1.0
+        };
+        if exact::fem_random_medium(picture).is_some_and(|m| anisotropy(m.k) > 0.05) {
+            b.add(
+            tier,
+            &format!("image/{slug}/k_angle"),
+            "tensor",
+            &format!("{what} at the image scene's defaults: the principal axis of k within 0.5 degree of converged FEM"),
+            &flow,
+            "permeability_tensor.theta_deg",
+            move |s: &Resolved| fem(s, |m| m.k_angle_deg, false),
+            Absolute(0.5),
+        );
+        }
+        for (i, name, pick) in [
+            (
+                0,
+                "d_xx",
+                (|m: &exact::FemMedium| m.d[0]) as fn(&exact::FemMedium) -> f64,
+            ),
+            (2, "d_yy", |m| m.d[2]),
+        ] {
+            let key = ["xx", "xy", "yy"][i];
+            b.add(
+                tier,
+                &format!("image/{slug}/{name}"),
+                "diffusivity",
+                &format!("{what} at the image-diffusivity scene's defaults: {name} within 0.5% of converged FEM"),
+                &diffusion,
+                &format!("d_star.{key}"),
+                move |s: &Resolved| fem(s, pick, false),
+                Relative(0.005),
+            );
+        }
+        if exact::fem_random_medium(picture).is_some_and(|m| anisotropy(m.d) > 0.05) {
+            b.add(
+            tier,
+            &format!("image/{slug}/d_angle"),
+            "diffusivity",
+            &format!("{what} at the image-diffusivity scene's defaults: the principal axis of d* within 0.5 degree of converged FEM"),
+            &diffusion,
+            "theta_deg",
+            move |s: &Resolved| fem(s, |m| m.d_angle_deg, false),
+            Absolute(0.5),
+        );
+        }
+    }
+}
+
 fn full(b: &mut Builder) {
     use Tier::Full;
     // Tables 3.1 and 3.2: the default flow resolution at every tabulated porosity

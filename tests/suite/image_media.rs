@@ -509,3 +509,33 @@ fn rasterised_ellipse_and_staggered_arrays_have_the_exact_diffusivity() {
         }
     }
 }
+
+/// Stripes of pore along x, 30 particles across (issue 26): the gradient along y drives nothing,
+/// the one along x drives the stripes' whole width. d*_xx is the share of the pore the
+/// particles fill over the picture's porosity (a straight channel's flux is exact), and the
+/// other three components vanish to rounding. Each stripe is a piece of the pore of its own
+/// whose constant the steady solve must leave alone: before, rounding made the x-field's
+/// system inconsistent, the solve ran 169,000 iterations and gave d*_yx = 1.74.
+#[test]
+fn stripes_conduct_along_themselves_only() {
+    let dir = scratch("stripes");
+    let r = Raster::from_top_rows(1024, 1024, 1.0, |_, j| (j % 512) >= 256);
+    let path = write_png(&dir, "stripes.png", &r);
+    let image = format!("geometry.image=\"{path}\"");
+    let s = run_diffusion(
+        "image-diffusivity",
+        &[&image, "geometry.pixel_size=1e-6", "resolution.across=30"],
+    );
+    let d = s.d_star.unwrap();
+    let share = s.porosity.represented / s.porosity.nominal;
+    eprintln!(
+        "stripes: d* = {d:?}, share {share}, iterations {:?}",
+        s.iterations
+    );
+    assert!((d.xx / share - 1.0).abs() < 1e-9, "{} vs {share}", d.xx);
+    for v in [d.yy, d.xy, d.yx] {
+        assert!(v.abs() < 1e-9, "{d:?}");
+    }
+    let iterations = s.iterations.clone().unwrap();
+    assert!(iterations.iter().all(|&i| i < 1000), "{iterations:?}");
+}
