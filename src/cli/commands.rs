@@ -742,9 +742,14 @@ pub enum Study {
     /// writes speed-accuracy-CASE.csv, .png and .svg (error against wall time, log-log, the
     /// Pareto front circled).
     SpeedAccuracy {
-        /// Which case; all three by default.
+        /// Which case; poiseuille, square-diffusivity and square-permeability by default.
         #[arg(long, value_enum)]
         case: Option<poresph::study::speed_accuracy::Case>,
+        /// Runs of another code on the same case to chart beside ours, a CSV with columns
+        /// series, across, particles, steps, wall_seconds, value ('#' starts a comment), e.g.
+        /// benches/lbmpy/overlapping-disks.csv for --case image-permeability.
+        #[arg(long, value_name = "CSV")]
+        also: Option<PathBuf>,
         #[command(flatten)]
         opts: StudyOpts,
     },
@@ -811,6 +816,76 @@ fn parse_pe_range(s: &str) -> std::result::Result<(f64, f64), String> {
     Ok((lo, hi))
 }
 
+/// Other codes' runs for `study speed-accuracy --also` (see its help for the columns).
+fn read_other_runs(
+    path: &std::path::Path,
+) -> Result<Vec<poresph::study::speed_accuracy::OtherRun>> {
+    use polars::prelude::{
+        Column, CsvParseOptions, CsvReadOptions, DataType, Float64Chunked, SerReader,
+    };
+    let df = CsvReadOptions::default()
+        .with_has_header(true)
+        .with_parse_options(CsvParseOptions::default().with_comment_prefix(Some("#")))
+        .try_into_reader_with_file_path(Some(path.to_path_buf()))
+        .and_then(|r| r.finish())
+        .map_err(anyhow::Error::from)
+        .with_context(|| format!("--also {}: cannot read it as a CSV", path.display()))?;
+    let col = |name: &str| -> Result<Column> {
+        let c = df.column(name).map_err(anyhow::Error::from).with_context(|| {
+            format!("--also {}: no column {name} (series, across, particles, steps, wall_seconds, value)", path.display())
+        })?;
+        Ok(if name == "series" {
+            c.clone()
+        } else {
+            c.cast(&DataType::Float64)?
+        })
+    };
+    let (series, across, particles, steps, wall, value) = (
+        col("series")?,
+        col("across")?,
+        col("particles")?,
+        col("steps")?,
+        col("wall_seconds")?,
+        col("value")?,
+    );
+    let (series, across, particles, steps, wall, value) = (
+        series.str()?,
+        across.f64()?,
+        particles.f64()?,
+        steps.f64()?,
+        wall.f64()?,
+        value.f64()?,
+    );
+    (0..df.height())
+        .map(|i| {
+            let num = |c: &Float64Chunked, name: &str| {
+                c.get(i)
+                    .filter(|v| v.is_finite() && *v >= 0.0)
+                    .with_context(|| {
+                        format!(
+                            "--also {}: row {}: {name} must be a number >= 0",
+                            path.display(),
+                            i + 1
+                        )
+                    })
+            };
+            Ok(poresph::study::speed_accuracy::OtherRun {
+                series: series
+                    .get(i)
+                    .with_context(|| {
+                        format!("--also {}: row {}: no series", path.display(), i + 1)
+                    })?
+                    .to_string(),
+                across: num(across, "across")? as u32,
+                particles: num(particles, "particles")? as usize,
+                steps: num(steps, "steps")? as u64,
+                wall_seconds: num(wall, "wall_seconds")?,
+                value: num(value, "value")?,
+            })
+        })
+        .collect()
+}
+
 #[derive(Args, Debug)]
 pub struct StudyOpts {
     /// Runs at a time (default: the core count).
@@ -852,7 +927,8 @@ impl StudyOpts {
 pub fn study(s: Study) -> Result<()> {
     use poresph::study::{speed_accuracy as sa, stability as st};
     match s {
-        Study::SpeedAccuracy { case, opts } => {
+        Study::SpeedAccuracy { case, also, opts } => {
+            let others = also.as_deref().map(read_other_runs).transpose()?;
             let cases = case.map_or_else(
                 || {
                     vec![
@@ -865,7 +941,10 @@ pub fn study(s: Study) -> Result<()> {
             );
             for c in cases {
                 let plan = sa::plan(c, opts.quick);
-                let sweep = sa::run(c, &plan, opts.jobs(), &|m| eprintln!("{m}"));
+                let mut sweep = sa::run(c, &plan, opts.jobs(), &|m| eprintln!("{m}"));
+                if let Some(o) = &others {
+                    sa::add_other_runs(&mut sweep, o);
+                }
                 let csv = opts.csv(
                     &format!("speed-accuracy-{}.csv", c.name()),
                     &mut sa::speed_accuracy_frame(&sweep.rows)?,

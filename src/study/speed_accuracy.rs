@@ -17,6 +17,11 @@ pub enum Case {
     SquarePermeability,
     /// Square-array d* (n = 0.6, S0 = 4000 1/m) against Rayleigh's formula.
     SquareDiffusivity,
+    /// k_xx of a 1024-pixel picture of overlapping random disks
+    /// (`media/overlapping-disks-1024.png`) against converged finite elements of the disks,
+    /// resolutions across its critical throat: the steady solve against the explicit run (and
+    /// lattice Boltzmann on the same disks with `--also`).
+    ImagePermeability,
 }
 
 impl Case {
@@ -25,6 +30,7 @@ impl Case {
             Case::Poiseuille => "poiseuille",
             Case::SquarePermeability => "square-permeability",
             Case::SquareDiffusivity => "square-diffusivity",
+            Case::ImagePermeability => "image-permeability",
         }
     }
     fn scene(self) -> &'static str {
@@ -32,6 +38,7 @@ impl Case {
             Case::Poiseuille => "poiseuille",
             Case::SquarePermeability => "square-lattice",
             Case::SquareDiffusivity => "diffusivity-square",
+            Case::ImagePermeability => "image",
         }
     }
     fn base(self) -> Vec<String> {
@@ -40,9 +47,18 @@ impl Case {
             // its resolutions count across the cell, as the report's Table 3.1 does
             Case::SquarePermeability => vec!["resolution.length=\"cell\"".into()],
             Case::SquareDiffusivity => vec![],
+            Case::ImagePermeability => vec![
+                format!("geometry.image=\"{IMAGE_CASE_PICTURE}\""),
+                "geometry.pixel_size=1e-6".into(),
+                "drive.tensor=false".into(),
+            ],
         }
     }
 }
+
+/// The picture of [`Case::ImagePermeability`] (compiled in; its FEM tensors in
+/// `tests/data/fem_random_media.csv`).
+pub const IMAGE_CASE_PICTURE: &str = "media/overlapping-disks-1024.png";
 
 /// One choice swept over resolutions: scene overrides on top of the case's baseline.
 #[derive(Debug, Clone, Serialize)]
@@ -138,6 +154,14 @@ pub fn plan(case: Case, quick: bool) -> Vec<Series> {
                 ),
             ]
         }
+        Case::ImagePermeability => vec![
+            series("steady Stokes solve (built-in)", &[], &[8, 11, 15, 22]),
+            series(
+                "explicit run",
+                &["numerics.flow_solver=\"explicit\""],
+                &[8, 11, 15],
+            ),
+        ],
     };
     if quick {
         s.truncate(3);
@@ -197,7 +221,7 @@ fn run_one(case: Case, s: &Series, across: u32) -> Result<(f64, usize, u64, f64)
             let d = r.d_star.ok_or("no d* computed")?;
             Ok((d.xx, n, r.steps, r.wall_seconds))
         }
-        Case::Poiseuille | Case::SquarePermeability => {
+        Case::Poiseuille | Case::SquarePermeability | Case::ImagePermeability => {
             let mut sim = crate::Simulation::new(scene);
             let n = sim.particles.len();
             let out = crate::run::run(&mut sim, None, &mut crate::run::Quiet)
@@ -315,6 +339,16 @@ pub fn run(case: Case, series: &[Series], jobs: usize, progress: &(dyn Fn(&str) 
                 format!("Rayleigh's formula at n = {n}"),
             )
         }
+        Case::ImagePermeability => match crate::exact::fem_random_medium(IMAGE_CASE_PICTURE)
+            .zip(crate::scene::load_scene(case.scene(), &case.base()).ok())
+        {
+            Some((m, s)) => (
+                m.k[0] * s.lx * s.ly,
+                0.0,
+                format!("converged FEM of the disks of {IMAGE_CASE_PICTURE} (tools/fem/periodic_disks.py)"),
+            ),
+            None => (f64::NAN, f64::NAN, "no FEM reference".into()),
+        },
         Case::SquarePermeability => {
             let base: Vec<f64> = work
                 .iter()
@@ -369,6 +403,40 @@ pub fn run(case: Case, series: &[Series], jobs: usize, progress: &(dyn Fn(&str) 
         reference_kind: kind,
         rows,
     }
+}
+
+/// A run of another code on a sweep's case (lattice Boltzmann on the same picture, say),
+/// charted beside ours and scored against the same reference.
+#[derive(Debug, Clone)]
+pub struct OtherRun {
+    pub series: String,
+    /// Its resolution in its own terms (lattice nodes across the cell, say).
+    pub across: u32,
+    pub particles: usize,
+    pub steps: u64,
+    pub wall_seconds: f64,
+    pub value: f64,
+}
+
+/// Adds other codes' runs to a sweep and marks the Pareto front again over all.
+pub fn add_other_runs(sweep: &mut Sweep, runs: &[OtherRun]) {
+    for r in runs {
+        sweep.rows.push(Row {
+            case: sweep.case,
+            series: r.series.clone(),
+            across: r.across,
+            particles: r.particles,
+            steps: r.steps,
+            particle_steps: r.particles as f64 * r.steps as f64,
+            wall_seconds: r.wall_seconds,
+            value: r.value,
+            reference: sweep.reference,
+            error: (r.value / sweep.reference - 1.0).abs(),
+            pareto: false,
+            failure: String::new(),
+        });
+    }
+    mark_pareto(&mut sweep.rows);
 }
 
 /// The runs of a speed-accuracy sweep, one row each.

@@ -17,7 +17,7 @@ mesh; the degrees of freedom on the right and top sides are those of the left an
   D_ij / d0 = <delta_ij + d chi_j / d x_i> over the cell, d*_ij = D_ij / (n d0) (eq 4.16,
   as `solver::diffusion` defines it).
 
-Usage:
+Usage (--no-fem: the picture and the disks only, e.g. the same disks at other pixel counts):
   python periodic_disks.py --seed 7 --porosity 0.6 --png medium.png --pixels 1024 \
       [--disks 24] [--gap 0.02] [SIZE ...]
 prints a CSV of the tensors at each mesh size (default 0.02 0.01 0.005) and writes the
@@ -253,6 +253,7 @@ if __name__ == "__main__":
                     help="overlapping disks of this radius (fraction of the cell) instead")
     ap.add_argument("--square-array", action="store_true",
                     help="one disk at the centre instead (the check: d* against Rayleigh's series)")
+    ap.add_argument("--no-fem", action="store_true", help="write the picture and the disks only")
     ap.add_argument("sizes", nargs="*", type=float)
     args = ap.parse_args()
     if args.square_array:
@@ -272,6 +273,8 @@ if __name__ == "__main__":
             f.write(f"{cx:.12f},{cy:.12f},{r:.12f}\n")
     print(f"# {len(disks)} disks, porosity {n:.6f} (picture {npx:.6f}), "
           f"narrowest gap (non-overlapping) {min((periodic_gap(np.array(a[:2]), np.array(b[:2])) - a[2] - b[2] for i, a in enumerate(disks) for b in disks[i + 1:]), default=1.0):.4f}")
+    if args.no_fem:
+        raise SystemExit(0)
     print("mesh_size,unknowns,k_xx,k_xy,k_yx,k_yy,k1,k2,k_angle_deg,d_xx,d_xy,d_yx,d_yy,d1,d2,d_angle_deg")
     for s in args.sizes or [0.02, 0.01, 0.005]:
         m = mesh(disks, s)
