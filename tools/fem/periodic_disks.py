@@ -31,8 +31,10 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from PIL import Image
-from skfem import Basis, BilinearForm, ElementTriP1, ElementTriP2, ElementVector, LinearForm, MeshTri
+from skfem import Basis, BilinearForm, ElementTriP1, ElementTriP2, ElementVector, LinearForm
 from skfem.helpers import ddot, div, dot, grad
+
+from stokes_cells import generated_mesh
 
 EPS = 1e-9
 
@@ -151,14 +153,7 @@ def mesh(disks, size):
     gmsh.option.setNumber("Mesh.MeshSizeMax", size)
     # (overlapping disks meet at cusps and leave gaps below the mesh size: finer there)
     gmsh.option.setNumber("Mesh.MeshSizeMin", size / 8)
-    gmsh.model.mesh.generate(2)
-    tags, coords, _ = gmsh.model.mesh.getNodes()
-    index = {t: i for i, t in enumerate(tags)}
-    _, elems = gmsh.model.mesh.getElementsByType(2)
-    gmsh.finalize()
-    p = coords.reshape(-1, 3)[:, :2].T
-    t = np.array([index[e] for e in elems]).reshape(-1, 3).T
-    return MeshTri(p, t)
+    return generated_mesh()
 
 
 def periodic_map(locs, dofs):

@@ -46,6 +46,12 @@ def mesh(w, h, inclusions, size):
     gmsh.model.occ.synchronize()
     gmsh.option.setNumber("Mesh.MeshSizeMax", size)
     gmsh.option.setNumber("Mesh.MeshSizeMin", size)
+    return generated_mesh()
+
+
+def generated_mesh():
+    """Meshes the current gmsh model in 2D, closes gmsh and returns the triangles as scikit-fem's
+    MeshTri (shared with periodic_disks.py)."""
     gmsh.model.mesh.generate(2)
     tags, coords, _ = gmsh.model.mesh.getNodes()
     index = {t: i for i, t in enumerate(tags)}
