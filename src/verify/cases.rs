@@ -521,7 +521,7 @@ fn pictures(b: &mut Builder) {
         let sets = [image.as_str(), "geometry.pixel_size=1e-6"];
         let flow = RunSpec::new("image", &[&sets[..], &["drive.tensor=true"]].concat());
         let diffusion = RunSpec::new("image-diffusivity", &sets);
-        let fem = move |s: &Resolved, pick: fn(&exact::FemMedium) -> f64, area: bool| {
+        let fem = move |s: &Resolved, pick: &dyn Fn(&exact::FemMedium) -> f64, area: bool| {
             let m = exact::fem_random_medium(picture)?;
             Some(Ref {
                 value: pick(&m) * if area { s.lx * s.ly } else { 1.0 },
@@ -530,26 +530,6 @@ fn pictures(b: &mut Builder) {
             })
         };
         let what = format!("the {slug} picture (random disks, 1024 pixels)");
-        for (i, name, pick) in [
-            (
-                0,
-                "k_xx",
-                (|m: &exact::FemMedium| m.k[0]) as fn(&exact::FemMedium) -> f64,
-            ),
-            (2, "k_yy", |m| m.k[2]),
-        ] {
-            let key = ["xx", "xy", "yy"][i];
-            b.add(
-                tier,
-                &format!("image/{slug}/{name}"),
-                "tensor",
-                &format!("{what} at the image scene's defaults: {name} within 1% of converged FEM"),
-                &flow,
-                &format!("permeability_tensor.{key}"),
-                move |s: &Resolved| fem(s, pick, true),
-                Relative(0.01),
-            );
-        }
         // an axis is a result only where the principal values differ by more than 5%
         let anisotropy = |t: [f64; 3]| {
             let (m, r) = (
@@ -558,49 +538,74 @@ fn pictures(b: &mut Builder) {
             );
             (m + r) / (m - r) - 1.0
         };
-        if exact::fem_random_medium(picture).is_some_and(|m| anisotropy(m.k) > 0.05) {
-            b.add(
-            tier,
-            &format!("image/{slug}/k_angle"),
-            "tensor",
-            &format!("{what} at the image scene's defaults: the principal axis of k within 0.5 degree of converged FEM"),
-            &flow,
-            "permeability_tensor.theta_deg",
-            move |s: &Resolved| fem(s, |m| m.k_angle_deg, false),
-            Absolute(0.5),
-        );
-        }
-        for (i, name, pick) in [
+        type Pick = fn(&exact::FemMedium) -> f64;
+        // (run, its scene, physics, symbol, result key, k's cell-area units, tolerance,
+        // the FEM tensor, its axis)
+        let results: [(
+            &RunSpec,
+            &str,
+            &str,
+            &str,
+            &str,
+            bool,
+            f64,
+            fn(&exact::FemMedium) -> [f64; 3],
+            Pick,
+        ); 2] = [
             (
-                0,
-                "d_xx",
-                (|m: &exact::FemMedium| m.d[0]) as fn(&exact::FemMedium) -> f64,
+                &flow,
+                "image",
+                "tensor",
+                "k",
+                "permeability_tensor",
+                true,
+                0.01,
+                |m| m.k,
+                |m| m.k_angle_deg,
             ),
-            (2, "d_yy", |m| m.d[2]),
-        ] {
-            let key = ["xx", "xy", "yy"][i];
-            b.add(
-                tier,
-                &format!("image/{slug}/{name}"),
-                "diffusivity",
-                &format!("{what} at the image-diffusivity scene's defaults: {name} within 0.5% of converged FEM"),
+            (
                 &diffusion,
-                &format!("d_star.{key}"),
-                move |s: &Resolved| fem(s, pick, false),
-                Relative(0.005),
-            );
-        }
-        if exact::fem_random_medium(picture).is_some_and(|m| anisotropy(m.d) > 0.05) {
-            b.add(
-            tier,
-            &format!("image/{slug}/d_angle"),
-            "diffusivity",
-            &format!("{what} at the image-diffusivity scene's defaults: the principal axis of d* within 0.5 degree of converged FEM"),
-            &diffusion,
-            "theta_deg",
-            move |s: &Resolved| fem(s, |m| m.d_angle_deg, false),
-            Absolute(0.5),
-        );
+                "image-diffusivity",
+                "diffusivity",
+                "d",
+                "d_star",
+                false,
+                0.005,
+                |m| m.d,
+                |m| m.d_angle_deg,
+            ),
+        ];
+        for (run, scene, physics, symbol, key, area, tol, tensor, axis) in results {
+            for (i, entry) in [(0, "xx"), (2, "yy")] {
+                let name = format!("{symbol}_{entry}");
+                b.add(
+                    tier,
+                    &format!("image/{slug}/{name}"),
+                    physics,
+                    &format!("{what} at the {scene} scene's defaults: {name} within {}% of converged FEM", 100.0 * tol),
+                    run,
+                    &format!("{key}.{entry}"),
+                    move |s: &Resolved| fem(s, &|m| tensor(m)[i], area),
+                    Relative(tol),
+                );
+            }
+            if exact::fem_random_medium(picture).is_some_and(|m| anisotropy(tensor(&m)) > 0.05) {
+                let (quantity, what_axis) = if area {
+                    (format!("{key}.theta_deg"), "k")
+                } else {
+                    ("theta_deg".to_string(), "d*")
+                };
+                b.add(
+                    tier,
+                    &format!("image/{slug}/{symbol}_angle"),
+                    physics,
+                    &format!("{what} at the {scene} scene's defaults: the principal axis of {what_axis} within 0.5 degree of converged FEM"),
+                    run,
+                    &quantity,
+                    move |s: &Resolved| fem(s, &axis, false),
+                    Absolute(0.5),
+                );
+            }
         }
     }
 }
