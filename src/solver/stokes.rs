@@ -14,8 +14,13 @@
 //! stays one sparse symmetric positive definite matrix per component), p_b of a boundary
 //! particle Adami et al.'s (2012) extrapolation p_w = sum_f W_wf (p_f + rho0 f . r_wf) /
 //! sum_f W_wf, the pressure gradient in difference form (a constant pressure exerts nothing,
-//! next to walls too). eps = `STABILISATION` dx^2 / mu (Brezzi-Pitkaranta) keeps the pressure
-//! free of the checkerboard modes equal-order collocation allows; it vanishes as dx^2.
+//! next to walls too). eps = `STABILISATION` dx^2 / mu keeps the pressure free of the
+//! checkerboard modes equal-order collocation allows. The stabilisation is made consistent
+//! the way delta-SPH's density diffusion is (Antuono et al. 2010): each pair's pressure
+//! difference less what a smooth pressure explains, (p_a - p_b) - (g_a + g_b) . r_ab / 2, g the
+//! gradient of a quadratic fitted to each particle's fluid neighbours. The pair term vanishes
+//! on every quadratic pressure, next to walls too (where Brezzi-Pitkaranta's plain difference
+//! reads the one-sided neighbourhood as a flux through the wall), yet still sees a checkerboard.
 //!
 //! Solution: the velocity block A (scaled by m_a, symmetric) is factored once by sparse
 //! Cholesky and serves both components and every load. The pressure solves the Schur
@@ -34,7 +39,7 @@ use faer::sparse::linalg::solvers::Llt;
 use faer::sparse::{SparseColMat, Triplet};
 use faer::{Accum, Side};
 
-/// Brezzi-Pitkaranta coefficient: eps = STABILISATION dx^2 / mu.
+/// Pressure stabilisation coefficient: eps = STABILISATION dx^2 / mu.
 pub const STABILISATION: f64 = 0.05;
 
 /// Relative residual of the pressure equation at which the iteration stops.
@@ -66,8 +71,13 @@ pub struct StokesProblem {
     grad: [SparseColMat<usize, f64>; 2],
     /// Velocity component to continuity rows: nf x nf per component.
     div: [SparseColMat<usize, f64>; 2],
-    /// The stabilisation C (nf x nf, positive semi-definite).
+    /// The stabilisation's pair differences C (nf x nf, positive semi-definite).
     stab: SparseColMat<usize, f64>,
+    /// Each fluid particle's pressure gradient g from its quadratic fit, per component.
+    stab_gradient: [SparseColMat<usize, f64>; 2],
+    /// What C's pairs see of a smooth pressure, per gradient component: C q + sum_c H_c g_c
+    /// is the consistent stabilisation.
+    stab_smooth: [SparseColMat<usize, f64>; 2],
     /// Momentum right sides per unit body force along x and along y (m_a e_j and the walls'
     /// hydrostatic pressure): `load[j][c]` is component c.
     load: [[Vec<f64>; 2]; 2],
@@ -210,6 +220,9 @@ impl StokesProblem {
         let mut grad: [Vec<Triplet<usize, usize, f64>>; 2] = [vec![], vec![]];
         let mut div: [Vec<Triplet<usize, usize, f64>>; 2] = [vec![], vec![]];
         let mut stab = vec![];
+        let mut stab_gradient: [Vec<Triplet<usize, usize, f64>>; 2] = [vec![], vec![]];
+        let mut stab_smooth: [Vec<Triplet<usize, usize, f64>>; 2] = [vec![], vec![]];
+        let mut fluid_pairs: Vec<FluidPair> = vec![];
         let mut load = [
             [vec![0.0; nf], vec![0.0; nf]],
             [vec![0.0; nf], vec![0.0; nf]],
@@ -227,6 +240,7 @@ impl StokesProblem {
                 load[j][j][a] = p.mass[a];
             }
             let mut no_slip = NoSlip::new(sim.surfaces, da_min);
+            fluid_pairs.clear();
             for &b in nl.of(a) {
                 let b = b as usize;
                 let (dx, dy) = delta(a, b);
@@ -252,6 +266,12 @@ impl StokesProblem {
                     let sc = -2.0 * eps * vol[a] * vol[b] * fab;
                     stab.push(Triplet::new(a, b, -sc));
                     sdiag += sc;
+                    fluid_pairs.push(FluidPair {
+                        b,
+                        r: [dx, dy],
+                        w: K::w(r, h),
+                        fab,
+                    });
                 } else {
                     // eq 3.40: v_b = u_w - ratio (u_a - u_w)
                     let WallImage { ratio, wall: uw } =
@@ -281,6 +301,27 @@ impl StokesProblem {
                 div[c].push(Triplet::new(a, a, ddiag[c]));
             }
             stab.push(Triplet::new(a, a, sdiag));
+            // - sum_b (sc_ab / 2) (g_a + g_b) . r_ab: the smooth part of the pair differences
+            let mut smooth_diag = [0.0; 2];
+            for &FluidPair { b, r, fab, .. } in &fluid_pairs {
+                for c in 0..2 {
+                    let hc = eps * vol[a] * vol[b] * fab * r[c];
+                    stab_smooth[c].push(Triplet::new(a, b, hc));
+                    smooth_diag[c] += hc;
+                }
+            }
+            let gradient = quadratic_gradient(&fluid_pairs, h);
+            let mut gradient_diag = [0.0; 2];
+            for (&FluidPair { b, .. }, g) in fluid_pairs.iter().zip(&gradient) {
+                for c in 0..2 {
+                    stab_gradient[c].push(Triplet::new(a, b, g[c]));
+                    gradient_diag[c] -= g[c];
+                }
+            }
+            for c in 0..2 {
+                stab_smooth[c].push(Triplet::new(a, a, smooth_diag[c]));
+                stab_gradient[c].push(Triplet::new(a, a, gradient_diag[c]));
+            }
         }
         let build = |t: &[Triplet<usize, usize, f64>]| {
             SparseColMat::<usize, f64>::try_new_from_triplets(nf, nf, t)
@@ -291,6 +332,8 @@ impl StokesProblem {
         let grad = [build(&grad[0])?, build(&grad[1])?];
         let div = [build(&div[0])?, build(&div[1])?];
         let stab = build(&stab)?;
+        let stab_gradient = [build(&stab_gradient[0])?, build(&stab_gradient[1])?];
+        let stab_smooth = [build(&stab_smooth[0])?, build(&stab_smooth[1])?];
         let assemble_seconds = start.elapsed().as_secs_f64();
         let start = std::time::Instant::now();
         let viscous = viscous
@@ -305,6 +348,8 @@ impl StokesProblem {
             grad,
             div,
             stab,
+            stab_gradient,
+            stab_smooth,
             load,
             wall_momentum,
             wall_continuity,
@@ -342,7 +387,7 @@ impl StokesProblem {
         ]
     }
 
-    /// out = C q - D A^-1 G q (+ the pin), column by column.
+    /// out = C q + H g(q) - D A^-1 G q (+ the pin), column by column.
     fn schur(&self, mut out: MatMut<'_, f64>, q: MatRef<'_, f64>) {
         let k = q.ncols();
         let g = [self.apply(&self.grad[0], q), self.apply(&self.grad[1], q)];
@@ -356,6 +401,15 @@ impl StokesProblem {
             Par::Seq,
         );
         for c in 0..2 {
+            let g = self.apply(&self.stab_gradient[c], q);
+            faer::sparse::linalg::matmul::sparse_dense_matmul(
+                out.rb_mut(),
+                Accum::Add,
+                self.stab_smooth[c].as_ref(),
+                g.as_ref(),
+                1.0,
+                Par::Seq,
+            );
             faer::sparse::linalg::matmul::sparse_dense_matmul(
                 out.rb_mut(),
                 Accum::Add,
@@ -471,6 +525,60 @@ impl StokesProblem {
             residual,
             solve_seconds: start.elapsed().as_secs_f64(),
         })
+    }
+}
+
+/// A fluid neighbour b of a fluid particle a: r_ab, W_ab and F_ab.
+#[derive(Clone, Copy)]
+struct FluidPair {
+    b: usize,
+    r: [f64; 2],
+    w: f64,
+    fab: f64,
+}
+
+/// The weights e_b of a particle's pressure gradient g_a = sum_b e_b (p_b - p_a) from its
+/// fluid neighbours: the kernel-weighted least-squares quadratic through
+/// p_a, exact for quadratic pressures however one-sided the neighbourhood. Where the
+/// neighbours cannot fix a quadratic (a particle alone in a one-particle slot), the linear
+/// fit; where not even that, no gradient (the plain pair difference).
+fn quadratic_gradient(pairs: &[FluidPair], h: f64) -> Vec<[f64; 2]> {
+    use nalgebra::{Matrix5, Vector2, Vector5};
+    // offsets r_b - r_a in units of h, so that the moments are of order one
+    let basis = |r: [f64; 2]| {
+        let (x, y) = (-r[0] / h, -r[1] / h);
+        Vector5::new(x, y, 0.5 * x * x, x * y, 0.5 * y * y)
+    };
+    let mut moments = Matrix5::<f64>::zeros();
+    for &FluidPair { r, w, .. } in pairs {
+        let e = basis(r);
+        moments += w * e * e.transpose();
+    }
+    // relative to the largest moment, a pivot this small means the fit is not determined
+    let determined = |m: f64, min: f64| min > 1e-10 * m;
+    let eig5 = moments.symmetric_eigenvalues();
+    if determined(eig5.max(), eig5.min()) {
+        if let Some(inv) = moments.try_inverse() {
+            return pairs
+                .iter()
+                .map(|&FluidPair { r, w, .. }| {
+                    let e = inv * basis(r) * w;
+                    [e[0] / h, e[1] / h]
+                })
+                .collect();
+        }
+    }
+    let linear = moments.fixed_view::<2, 2>(0, 0).into_owned();
+    let eig2 = linear.symmetric_eigenvalues();
+    match linear.try_inverse() {
+        Some(inv) if determined(eig2.max(), eig2.min()) => pairs
+            .iter()
+            .map(|&FluidPair { r, w, .. }| {
+                let e: Vector2<f64> = inv * Vector2::new(-r[0] / h, -r[1] / h) * w;
+                [e[0] / h, e[1] / h]
+            })
+            .collect(),
+        _ => vec![[0.0; 2]; pairs.len()],
     }
 }
 

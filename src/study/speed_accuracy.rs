@@ -127,14 +127,28 @@ pub fn plan(case: Case, quick: bool) -> Vec<Series> {
         ),
         // (from 42 across: at 30 the step-to-step jitter of the Darcy velocity, 0.2-0.6%, keeps
         // the whole-window steady test from passing)
-        Case::SquarePermeability => flow_series(
-            &[42, 84, 168],
-            &[42, 84],
-            [
-                ("c = 0.0225 m/s (c / 2)", "fluid.sound_speed=0.0225"),
-                ("c = 0.09 m/s (2 c)", "fluid.sound_speed=0.09"),
-            ],
-        ),
+        Case::SquarePermeability => {
+            let mut explicit = flow_series(
+                &[42, 84, 168],
+                &[42, 84],
+                [
+                    ("c = 0.0225 m/s (c / 2)", "fluid.sound_speed=0.0225"),
+                    ("c = 0.09 m/s (2 c)", "fluid.sound_speed=0.09"),
+                ],
+            );
+            // the explicit series step in time; the built-in solves the steady field
+            explicit[0].name = "explicit run, quintic h = 2 dx".into();
+            for x in &mut explicit {
+                x.overrides.push("numerics.flow_solver=\"explicit\"".into());
+            }
+            let mut all = vec![series(
+                "steady Stokes solve (built-in)",
+                &[],
+                &[20, 28, 42, 84],
+            )];
+            all.extend(explicit);
+            all
+        }
         Case::SquareDiffusivity => {
             let r: &[u32] = &[10, 20];
             vec![

@@ -52,7 +52,11 @@ pub struct CaseResult {
 
 /// The failure modes are those of the report's scheme: its flow cases run with eq 3.18 and
 /// without particle shifting (the built-in numerics differ; see docs/numerics.md, Long runs).
-pub const REPORT_SCHEME: [&str; 2] = ["numerics.background_pressure=1", "numerics.shifting=0"];
+pub const REPORT_SCHEME: [&str; 3] = [
+    "numerics.background_pressure=1",
+    "numerics.shifting=0",
+    "numerics.flow_solver=\"explicit\"",
+];
 
 fn case(
     mode: &'static str,
@@ -130,6 +134,7 @@ pub fn coefficient_grid() -> Vec<GridCase> {
             let o = vec![
                 REPORT_SCHEME[0].into(),
                 REPORT_SCHEME[1].into(),
+                REPORT_SCHEME[2].into(),
                 format!("resolution.kernel={name}"),
                 format!("numerics.viscous_coeff={coeff}"),
                 "numerics.unchecked_coefficients=true".into(),

@@ -275,16 +275,6 @@ fn quick(b: &mut Builder) {
         cylinder_array_k,
         Relative(0.01),
     );
-    b.add(
-        Quick,
-        "flow/square-n0.5/darcy-check",
-        "flow",
-        "eq 3.70: n_s k Fbar_d = A_cell to 0.5% (the momentum balance, a consistency check)",
-        &square,
-        "darcy_check_error",
-        consistency("eq 3.70 holds at steady state by the momentum balance"),
-        Absolute(0.005),
-    );
     let square6 = RunSpec::new("square-lattice", &["geometry.porosity=0.6"]);
     b.add(
         Quick,
@@ -329,30 +319,41 @@ fn quick(b: &mut Builder) {
         zero("eq 3.64"),
         AtMost(0.02),
     );
-    let steady = RunSpec::new(
+    // the explicit run, the independent cross-check of the steady solve the arrays default to
+    let explicit = RunSpec::new(
         "square-lattice",
-        &["numerics.flow_solver=\"steady\"", "drive.tensor=true"],
+        &["numerics.flow_solver=\"explicit\"", "drive.tensor=true"],
     );
-    let steady_claim = "the steady Stokes solve on the ring lattice relaxed against its boundary rings (`numerics.relax_sweeps`)";
+    let explicit_claim = "the explicit run (weakly compressible SPH stepped to steady state, the cross-check of the default steady solve)";
     b.add(
         Quick,
-        "steady/square-n0.5/k_xx",
-        "steady",
-        &format!("{steady_claim}: k_xx within 1.5% of converged FEM"),
-        &steady,
+        "explicit/square-n0.5/k_xx",
+        "flow",
+        &format!("{explicit_claim}: k_xx within 1% of converged FEM"),
+        &explicit,
         "permeability_tensor.xx",
         cylinder_array_k,
-        Relative(0.015),
+        Relative(0.01),
     );
     b.add(
         Quick,
-        "steady/square-n0.5/k_yy",
+        "explicit/square-n0.5/k_yy",
         "tensor",
-        &format!("{steady_claim}, the second load: k_yy within 1.5% of converged FEM"),
-        &steady,
+        &format!("{explicit_claim}, the second load: k_yy within 1% of converged FEM"),
+        &explicit,
         "permeability_tensor.yy",
         cylinder_array_k,
-        Relative(0.015),
+        Relative(0.01),
+    );
+    b.add(
+        Quick,
+        "explicit/square-n0.5/darcy-check",
+        "flow",
+        "eq 3.70 in the explicit run: n_s k Fbar_d = A_cell to 0.5% (the momentum balance, a consistency check)",
+        &explicit,
+        "darcy_check_error",
+        consistency("eq 3.70 holds at steady state by the momentum balance"),
+        Absolute(0.005),
     );
     for (scene, reference) in [
         (
@@ -677,6 +678,9 @@ fn full(b: &mut Builder) {
             &[
                 &format!("drive.force={f}"),
                 &format!("fluid.sound_speed={c}"),
+                // (the steady solve is linear in the force: Darcy's law is a test of the
+                // weakly compressible run)
+                "numerics.flow_solver=\"explicit\"",
             ],
         );
         b.add(Full, &format!("table-3.1/darcy-f{f}/k"), "flow", "k does not depend on the force (Darcy's law): within 1% of FEM at every force of Table 3.1", &run, "permeability", cylinder_array_k, Check::Relative(0.01));

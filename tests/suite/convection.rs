@@ -133,6 +133,8 @@ fn permeability_with_tracers_equals_permeability_without() {
         "resolution.length=throat",
         "resolution.across=12",
         "tracers.duration=3",
+        // (both through the explicit run: without tracers an array's flow is solved steady)
+        "numerics.flow_solver=\"explicit\"",
     ]
     .iter()
     .map(|s| s.to_string())

@@ -267,7 +267,8 @@ fn flows_at_steady_state() {
         (
             "steady-square-lattice",
             "square-lattice",
-            &["resolution.across=10"],
+            // (the explicit run to its steady state; the steady solve is the third case)
+            &["resolution.across=10", "numerics.flow_solver=\"explicit\""],
         ),
         ("steady-poiseuille", "poiseuille", &["resolution.across=20"]),
         (

@@ -222,6 +222,8 @@ fn sigterm_closes_the_recording_and_resume_keeps_the_step_cap() {
         "run",
         "square-lattice",
         "--set",
+        "numerics.flow_solver=explicit",
+        "--set",
         "resolution.length=\"cell\"",
         "--set",
         "resolution.across=40",
@@ -339,6 +341,8 @@ fn a_full_disk_stops_the_run_with_a_readable_recording() {
         .args([
             "run",
             "square-lattice",
+            "--set",
+            "numerics.flow_solver=explicit",
             "--set",
             "resolution.length=\"cell\"",
             "--set",

@@ -147,12 +147,17 @@ fn drift_after_lattice_breaks(extra: &[&str], steps: u64, from: f64) -> (f64, f6
         "time.steady_tol=1e-12",
         "time.end=100",
         "record.diagnostics_every=50",
+        "numerics.flow_solver=\"explicit\"",
     ]
     .iter()
     .map(|s| s.to_string())
     .collect();
     o.extend(extra.iter().map(|s| s.to_string()));
-    let mut first: Vec<&str> = vec!["resolution.length=\"cell\"", "resolution.across=42"];
+    let mut first: Vec<&str> = vec![
+        "resolution.length=\"cell\"",
+        "resolution.across=42",
+        "numerics.flow_solver=\"explicit\"",
+    ];
     first.extend_from_slice(extra);
     let steady = run_scene("square-lattice", &first).darcy_velocity[0];
     let mut sim = poresph::Simulation::new(poresph::load_scene("square-lattice", &o).unwrap());
@@ -200,6 +205,7 @@ fn sound_speed_from_a_prerun_holds_the_density_variation_near_lambda() {
         &[
             "resolution.length=\"cell\"".to_string(),
             "resolution.across=42".to_string(),
+            "numerics.flow_solver=\"explicit\"".to_string(),
         ],
     )
     .unwrap();
@@ -257,6 +263,7 @@ fn square_lattice_drag_from_the_stress_field_matches_sangani_acrivos() {
         let o = vec![
             "resolution.length=\"cell\"".to_string(),
             format!("resolution.across={across}"),
+            "numerics.flow_solver=\"explicit\"".to_string(),
         ];
         let mut sim = poresph::Simulation::new(poresph::load_scene("square-lattice", &o).unwrap());
         let out = poresph::run::run(&mut sim, None, &mut poresph::run::Quiet).unwrap();

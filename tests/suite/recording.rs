@@ -42,7 +42,11 @@ fn run_and_replay_agree_on_every_flow_number() {
     let live = run_to(
         &rec,
         "square-lattice",
-        &["resolution.length=\"cell\"", "resolution.across=30"],
+        &[
+            "resolution.length=\"cell\"",
+            "resolution.across=30",
+            "numerics.flow_solver=explicit",
+        ],
     );
     let replay = json(&["analyze", "flow", rec.to_str().unwrap(), "--json"]);
     let live = live.as_object().unwrap();
@@ -144,6 +148,8 @@ fn a_killed_run_leaves_a_readable_recording() {
         .args([
             "run",
             "square-lattice",
+            "--set",
+            "numerics.flow_solver=explicit",
             "--set",
             "resolution.length=\"cell\"",
             "--set",
@@ -374,6 +380,8 @@ fn a_killed_run_resumes_to_the_same_numbers() {
         "time.max_steps=6000",
         "--set",
         "record.particles_every=200",
+        "--set",
+        "numerics.flow_solver=explicit",
     ];
     let (full, killed, cont) = (tmp("k-full.mcap"), tmp("k-killed.mcap"), tmp("k-cont.mcap"));
     let mut args = vec![

@@ -152,9 +152,17 @@ fn the_default_solver_is_chosen_by_what_the_scene_needs() {
     for (scene, sets, want) in [
         ("image", vec![], FlowSolver::Steady),
         ("dispersion-tensor-square", vec![], FlowSolver::Steady),
-        ("square-lattice", vec![], FlowSolver::Explicit),
+        ("square-lattice", vec![], FlowSolver::Steady),
+        ("hexagonal-lattice", vec![], FlowSolver::Steady),
+        // inertia: cylinder-re1 runs at Re = 1
+        ("cylinder-re1", vec![], FlowSolver::Explicit),
         ("poiseuille", vec![], FlowSolver::Explicit),
         ("convection-square", vec![], FlowSolver::Explicit),
+        (
+            "convection-square",
+            vec!["numerics.transport_flow=\"frozen\"".to_string()],
+            FlowSolver::Explicit,
+        ),
         (
             "image",
             vec!["numerics.flow_solver=\"explicit\"".to_string()],

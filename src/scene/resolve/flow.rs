@@ -348,6 +348,11 @@ pub(super) fn resolve_time(
     Ok((end_time, steady_window))
 }
 
+/// At or above this Poiseuille estimate of the Reynolds number (eq 3.68) `"auto"` steps the
+/// flow in time: the estimate runs about twice the measured Re (cylinder-re1: 2.7 for Re = 1),
+/// and below it inertia moves k by well under 1%.
+pub(super) const INERTIAL_REYNOLDS_ESTIMATE: f64 = 1.0;
+
 /// Which solver reaches the flow's steady state (`numerics.flow_solver`), and why: the steady
 /// solve wherever the geometry is fixed and what the run needs of the flow is its steady field;
 /// the explicit run where time matters (a channel's start-up transient, tracers and plumes in
@@ -358,6 +363,7 @@ pub(super) fn choose_flow_solver(
     transport: Option<&Solute>,
     dispersion: bool,
     diffusion: bool,
+    reynolds_estimate: f64,
 ) -> Result<(FlowSolver, &'static str), SceneError> {
     if diffusion {
         // (a diffusion scene has no flow to solve)
@@ -395,6 +401,10 @@ pub(super) fn choose_flow_solver(
             FlowSolver::Explicit,
             "transport starts at a named time of the start-up",
         )),
+        FlowSolver::Auto if reynolds_estimate >= INERTIAL_REYNOLDS_ESTIMATE => Ok((
+            FlowSolver::Explicit,
+            "inertia matters at this drive (Reynolds number about 1 or more: Poiseuille flow through the throat); the steady solve is the creeping-flow limit",
+        )),
         FlowSolver::Auto if lattice == Lattice::Image => Ok((
             FlowSolver::Steady,
             "a picture's steady field; numerics.flow_solver = \"explicit\" steps in time, inertia included",
@@ -403,11 +413,15 @@ pub(super) fn choose_flow_solver(
             FlowSolver::Steady,
             "the cell problem needs the steady field alone; numerics.flow_solver = \"explicit\" steps in time, inertia included",
         )),
-        // the steady solve's pressure stabilisation adds about +0.4% to an array's k at 20
-        // across, where the explicit run is within 0.8% (docs/numerics.md, Steady solve)
-        FlowSolver::Auto => Ok((
+        // frozen carriers in an array ride the explicit field: v_s of convection-square at 54
+        // across is +0.44% from FEM on it, +0.55% on the steady field (docs/numerics.md)
+        FlowSolver::Auto if carried => Ok((
             FlowSolver::Explicit,
-            "an analytic array, most accurate stepped in time at the default resolutions; numerics.flow_solver = \"steady\" solves in a tenth of the time",
+            "tracers or a plume in an array's frozen flow: the explicit run's field carries them most accurately",
+        )),
+        FlowSolver::Auto => Ok((
+            FlowSolver::Steady,
+            "an array's steady field; numerics.flow_solver = \"explicit\" steps in time, inertia included",
         )),
     }
 }

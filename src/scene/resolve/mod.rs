@@ -348,8 +348,24 @@ impl Resolved {
             }
         }
 
-        let (flow_solver, flow_solver_why) =
-            choose_flow_solver(&file, g.lattice, transport.as_ref(), dispersion, diffusion)?;
+        let reynolds_length = match shape {
+            None if medium.is_some() => throat,
+            None => cell,
+            Some(Shape::Circle { r }) => 2.0 * r,
+            Some(Shape::Ellipse { a, .. }) => a,
+        };
+        // Poiseuille flow through the throat (eq 3.66's peak): above 1 about twice the Re the
+        // run will measure
+        let reynolds_estimate =
+            force[0].hypot(force[1]) * throat * throat / (8.0 * nu) * reynolds_length / nu;
+        let (flow_solver, flow_solver_why) = choose_flow_solver(
+            &file,
+            g.lattice,
+            transport.as_ref(),
+            dispersion,
+            diffusion,
+            reynolds_estimate,
+        )?;
         let numerics = NumericsSpec {
             flow_solver,
             ..n.clone()
@@ -359,13 +375,6 @@ impl Resolved {
             resolve_time(&file, transport.as_ref(), diffusion, nu, length_scale)?;
         check_record_and_tracers(&file)?;
         let r = &file.resolution;
-
-        let reynolds_length = match shape {
-            None if medium.is_some() => throat,
-            None => cell,
-            Some(Shape::Circle { r }) => 2.0 * r,
-            Some(Shape::Ellipse { a, .. }) => a,
-        };
 
         Ok(Resolved {
             name: file.name.clone(),
