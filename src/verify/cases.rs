@@ -560,7 +560,7 @@ fn pictures(b: &mut Builder) {
                 "k",
                 "permeability_tensor",
                 true,
-                0.01,
+                0.005,
                 |m| m.k,
                 |m| m.k_angle_deg,
             ),
