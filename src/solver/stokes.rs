@@ -24,9 +24,11 @@
 //!
 //! Solution: the velocity block A (scaled by m_a, symmetric) is factored once by sparse
 //! Cholesky and serves both components and every load. The pressure solves the Schur
-//! complement S q = C q - D A^-1 G q (one operator; each load's pressure on its own thread)
-//! by faer's BiCGSTAB; constants span its null space (G 1 = 0, C 1 = 0), which a rank-one term pins
-//! (the mean pressure is arbitrary and is set to zero afterwards).
+//! complement S q = C q + H R q - D A^-1 G q (C the pair differences, R the fitted gradient,
+//! H the pairs' smooth part; one operator; each load on its own thread) by faer's BiCGSTAB;
+//! constants span its null space (G 1 = 0, C 1 = 0, R 1 = 0), which a rank-one term pins (the
+//! mean pressure is arbitrary and is set to zero afterwards). The operators that share the
+//! fluid pairs' pattern (C, H, R, D) are stored together and read in one pass.
 
 use crate::kernels::Kernel;
 use crate::physics::pair::{viscous_coefficient, NoSlip, WallImage};
@@ -37,7 +39,7 @@ use faer::matrix_free::{IdentityPrecond, LinOp};
 use faer::prelude::*;
 use faer::sparse::linalg::solvers::Llt;
 use faer::sparse::{SparseColMat, Triplet};
-use faer::{Accum, Side};
+use faer::Side;
 
 /// Pressure stabilisation coefficient: eps = STABILISATION dx^2 / mu.
 pub const STABILISATION: f64 = 0.05;
@@ -67,17 +69,14 @@ pub struct StokesProblem {
     cell_area: f64,
     /// Cholesky factor of the velocity block (one component; both use it).
     viscous: Llt<usize, f64>,
-    /// Pressure to momentum rows: nf x nf per component.
-    grad: [SparseColMat<usize, f64>; 2],
-    /// Velocity component to continuity rows: nf x nf per component.
-    div: [SparseColMat<usize, f64>; 2],
-    /// The stabilisation's pair differences C (nf x nf, positive semi-definite).
-    stab: SparseColMat<usize, f64>,
-    /// Each fluid particle's pressure gradient g from its quadratic fit, per component.
-    stab_gradient: [SparseColMat<usize, f64>; 2],
-    /// What C's pairs see of a smooth pressure, per gradient component: C q + sum_c H_c g_c
-    /// is the consistent stabilisation.
-    stab_smooth: [SparseColMat<usize, f64>; 2],
+    /// Pressure to momentum rows G, both components (its pattern reaches through the walls'
+    /// extrapolated pressures).
+    grad: Rows<2>,
+    /// The operators on the fluid pairs' pattern (`PAIR_*`): the stabilisation's pair
+    /// differences C (positive semi-definite), what C's pairs see of a smooth pressure H (C q +
+    /// H g is the consistent stabilisation), each particle's pressure gradient g = R q from its
+    /// quadratic fit, and the velocity-to-continuity rows D.
+    pairs: Rows<7>,
     /// Momentum right sides per unit body force along x and along y (m_a e_j and the walls'
     /// hydrostatic pressure): `load[j][c]` is component c.
     load: [[Vec<f64>; 2]; 2],
@@ -118,18 +117,64 @@ impl RowAccumulator {
         self.sums[column][1] += v[1];
     }
 
-    /// Writes the row as triplets of `row` and clears it.
-    fn drain(&mut self, row: usize, out: &mut [Vec<Triplet<usize, usize, f64>>; 2]) {
+    /// Writes the row as the next row of `out` and clears it.
+    fn drain(&mut self, out: &mut Rows<2>) {
         for &col in &self.columns {
-            for (c, list) in out.iter_mut().enumerate() {
-                list.push(Triplet::new(row, col, self.sums[col][c]));
-            }
+            out.push(col, self.sums[col]);
             self.sums[col] = [0.0; 2];
             self.seen[col] = false;
         }
+        out.end_row();
         self.columns.clear();
     }
 }
+
+/// Compressed sparse rows over the fluid particles with `K` coefficients per entry: the
+/// operators that share a pattern are read in one pass, each row in order, so that a product's
+/// sums do not depend on the thread count.
+struct Rows<const K: usize> {
+    start: Vec<usize>,
+    col: Vec<u32>,
+    val: Vec<[f64; K]>,
+}
+
+impl<const K: usize> Rows<K> {
+    fn new() -> Self {
+        Rows {
+            start: vec![0],
+            col: vec![],
+            val: vec![],
+        }
+    }
+
+    fn push(&mut self, col: usize, v: [f64; K]) {
+        self.col.push(col as u32);
+        self.val.push(v);
+    }
+
+    fn end_row(&mut self) {
+        self.start.push(self.col.len());
+    }
+
+    fn entries(&self) -> usize {
+        self.col.len()
+    }
+
+    /// Row a's entries: (column, coefficients).
+    fn row(&self, a: usize) -> impl Iterator<Item = (usize, &[f64; K])> {
+        let r = self.start[a]..self.start[a + 1];
+        self.col[r.clone()]
+            .iter()
+            .map(|&c| c as usize)
+            .zip(&self.val[r])
+    }
+}
+
+// The coefficients of `StokesProblem::pairs`.
+const PAIR_C: usize = 0;
+const PAIR_H: usize = 1;
+const PAIR_R: usize = 3;
+const PAIR_D: usize = 5;
 
 /// The steady field under one load.
 #[derive(Debug, Clone)]
@@ -217,11 +262,8 @@ impl StokesProblem {
         }
 
         let mut visc = vec![];
-        let mut grad: [Vec<Triplet<usize, usize, f64>>; 2] = [vec![], vec![]];
-        let mut div: [Vec<Triplet<usize, usize, f64>>; 2] = [vec![], vec![]];
-        let mut stab = vec![];
-        let mut stab_gradient: [Vec<Triplet<usize, usize, f64>>; 2] = [vec![], vec![]];
-        let mut stab_smooth: [Vec<Triplet<usize, usize, f64>>; 2] = [vec![], vec![]];
+        let mut grad = Rows::<2>::new();
+        let mut pairs = Rows::<7>::new();
         let mut fluid_pairs: Vec<FluidPair> = vec![];
         let mut load = [
             [vec![0.0; nf], vec![0.0; nf]],
@@ -234,7 +276,7 @@ impl StokesProblem {
         let mut grad_row = RowAccumulator::new(nf);
         for a in 0..nf {
             let (xa, ya) = (p.x[a], p.y[a]);
-            let (mut diag, mut pdiag, mut sdiag) = (0.0, [0.0; 2], 0.0);
+            let (mut diag, mut pdiag) = (0.0, [0.0; 2]);
             let mut ddiag = [0.0; 2];
             for j in 0..2 {
                 load[j][j][a] = p.mass[a];
@@ -260,12 +302,8 @@ impl StokesProblem {
                     grad_row.add(b, pc);
                     for c in 0..2 {
                         pdiag[c] -= pc[c];
-                        div[c].push(Triplet::new(a, b, pc[c]));
                         ddiag[c] -= pc[c];
                     }
-                    let sc = -2.0 * eps * vol[a] * vol[b] * fab;
-                    stab.push(Triplet::new(a, b, -sc));
-                    sdiag += sc;
                     fluid_pairs.push(FluidPair {
                         b,
                         r: [dx, dy],
@@ -296,44 +334,42 @@ impl StokesProblem {
             }
             visc.push(Triplet::new(a, a, diag));
             grad_row.add(a, pdiag);
-            grad_row.drain(a, &mut grad);
-            for c in 0..2 {
-                div[c].push(Triplet::new(a, a, ddiag[c]));
-            }
-            stab.push(Triplet::new(a, a, sdiag));
-            // - sum_b (sc_ab / 2) (g_a + g_b) . r_ab: the smooth part of the pair differences
-            let mut smooth_diag = [0.0; 2];
-            for &FluidPair { b, r, fab, .. } in &fluid_pairs {
-                for c in 0..2 {
-                    let hc = eps * vol[a] * vol[b] * fab * r[c];
-                    stab_smooth[c].push(Triplet::new(a, b, hc));
-                    smooth_diag[c] += hc;
-                }
-            }
+            grad_row.drain(&mut grad);
+            // per fluid pair: C = 2 eps V_a V_b F_ab (sum over the row on the diagonal, negated),
+            // H = eps V_a V_b F_ab r_ab (the smooth part, -(C / 2)(g_a + g_b) . r_ab, on both
+            // ends), R the quadratic fit's gradient weights, D = V_a V_b F_ab r_ab
             let gradient = quadratic_gradient(&fluid_pairs, h);
-            let mut gradient_diag = [0.0; 2];
-            for (&FluidPair { b, .. }, g) in fluid_pairs.iter().zip(&gradient) {
-                for c in 0..2 {
-                    stab_gradient[c].push(Triplet::new(a, b, g[c]));
-                    gradient_diag[c] -= g[c];
+            let mut diagonal = [0.0; 7];
+            for (&FluidPair { b, r, fab, .. }, g) in fluid_pairs.iter().zip(&gradient) {
+                let vv = vol[a] * vol[b] * fab;
+                let c = 2.0 * eps * vv;
+                let e = [
+                    c,
+                    eps * vv * r[0],
+                    eps * vv * r[1],
+                    g[0],
+                    g[1],
+                    vv * r[0],
+                    vv * r[1],
+                ];
+                pairs.push(b, e);
+                diagonal[PAIR_C] -= c;
+                for i in 0..2 {
+                    diagonal[PAIR_H + i] += e[PAIR_H + i];
+                    diagonal[PAIR_R + i] -= g[i];
                 }
             }
-            for c in 0..2 {
-                stab_smooth[c].push(Triplet::new(a, a, smooth_diag[c]));
-                stab_gradient[c].push(Triplet::new(a, a, gradient_diag[c]));
-            }
+            diagonal[PAIR_D] = ddiag[0];
+            diagonal[PAIR_D + 1] = ddiag[1];
+            pairs.push(a, diagonal);
+            pairs.end_row();
         }
         let build = |t: &[Triplet<usize, usize, f64>]| {
             SparseColMat::<usize, f64>::try_new_from_triplets(nf, nf, t)
                 .map_err(|e| StokesError::Factorisation(format!("{e:?}")))
         };
-        let nonzeros = visc.len() + grad[0].len();
+        let nonzeros = visc.len() + grad.entries();
         let viscous = build(&visc)?;
-        let grad = [build(&grad[0])?, build(&grad[1])?];
-        let div = [build(&div[0])?, build(&div[1])?];
-        let stab = build(&stab)?;
-        let stab_gradient = [build(&stab_gradient[0])?, build(&stab_gradient[1])?];
-        let stab_smooth = [build(&stab_smooth[0])?, build(&stab_smooth[1])?];
         let assemble_seconds = start.elapsed().as_secs_f64();
         let start = std::time::Instant::now();
         let viscous = viscous
@@ -346,10 +382,7 @@ impl StokesProblem {
             cell_area: s.cell_area(),
             viscous,
             grad,
-            div,
-            stab,
-            stab_gradient,
-            stab_smooth,
+            pairs,
             load,
             wall_momentum,
             wall_continuity,
@@ -374,150 +407,92 @@ impl StokesProblem {
         self.nf
     }
 
-    /// A^-1 applied to the two momentum components of each column block.
-    fn velocity_of(&self, momentum: [&Mat<f64>; 2]) -> [Mat<f64>; 2] {
-        let k = momentum[0].ncols();
-        let mut both = Mat::<f64>::zeros(self.nf, 2 * k);
-        both.as_mut().subcols_mut(0, k).copy_from(momentum[0]);
-        both.as_mut().subcols_mut(k, k).copy_from(momentum[1]);
+    /// A^-1 applied to both momentum components.
+    fn velocity_of(&self, momentum: &[Vec<f64>; 2]) -> [Vec<f64>; 2] {
+        let mut both = Mat::<f64>::from_fn(self.nf, 2, |i, c| momentum[c][i]);
         self.viscous.solve_in_place(both.as_mut());
-        [
-            both.as_ref().subcols(0, k).to_owned(),
-            both.as_ref().subcols(k, k).to_owned(),
-        ]
+        std::array::from_fn(|c| both.col(c).iter().copied().collect())
     }
 
-    /// out = C q + H g(q) - D A^-1 G q (+ the pin), column by column.
-    fn schur(&self, mut out: MatMut<'_, f64>, q: MatRef<'_, f64>) {
-        let k = q.ncols();
-        let g = [self.apply(&self.grad[0], q), self.apply(&self.grad[1], q)];
-        let u = self.velocity_of([&g[0], &g[1]]);
-        faer::sparse::linalg::matmul::sparse_dense_matmul(
-            out.rb_mut(),
-            Accum::Replace,
-            self.stab.as_ref(),
-            q,
-            1.0,
-            Par::Seq,
-        );
-        for c in 0..2 {
-            let g = self.apply(&self.stab_gradient[c], q);
-            faer::sparse::linalg::matmul::sparse_dense_matmul(
-                out.rb_mut(),
-                Accum::Add,
-                self.stab_smooth[c].as_ref(),
-                g.as_ref(),
-                1.0,
-                Par::Seq,
-            );
-            faer::sparse::linalg::matmul::sparse_dense_matmul(
-                out.rb_mut(),
-                Accum::Add,
-                self.div[c].as_ref(),
-                u[c].as_ref(),
-                -1.0,
-                Par::Seq,
-            );
+    /// G q: the pressure gradient in the momentum rows, both components.
+    fn gradient_of(&self, q: &[f64]) -> [Vec<f64>; 2] {
+        let mut g = [vec![0.0; self.nf], vec![0.0; self.nf]];
+        for a in 0..self.nf {
+            let mut sum = [0.0; 2];
+            for (b, v) in self.grad.row(a) {
+                sum[0] += v[0] * q[b];
+                sum[1] += v[1] * q[b];
+            }
+            g[0][a] = sum[0];
+            g[1][a] = sum[1];
         }
+        g
+    }
+
+    /// D u: the continuity rows of a velocity field.
+    fn divergence_of(&self, u: &[Vec<f64>; 2]) -> Vec<f64> {
+        (0..self.nf)
+            .map(|a| {
+                self.pairs
+                    .row(a)
+                    .map(|(b, v)| v[PAIR_D] * u[0][b] + v[PAIR_D + 1] * u[1][b])
+                    .sum()
+            })
+            .collect()
+    }
+
+    /// S q = C q + H R q - D A^-1 G q + the pin, for one pressure q.
+    fn schur_column(&self, q: &[f64], out: &mut [f64]) {
+        let u = self.velocity_of(&self.gradient_of(q));
+        let fitted: Vec<[f64; 2]> = (0..self.nf)
+            .map(|a| {
+                let mut g = [0.0; 2];
+                for (b, v) in self.pairs.row(a) {
+                    g[0] += v[PAIR_R] * q[b];
+                    g[1] += v[PAIR_R + 1] * q[b];
+                }
+                g
+            })
+            .collect();
         let total: f64 = self.volume.iter().sum();
-        for j in 0..k {
-            let mean: f64 = (0..self.nf)
-                .map(|i| self.volume[i] * q[(i, j)])
-                .sum::<f64>()
-                / total;
-            for i in 0..self.nf {
-                out[(i, j)] += self.pin * mean;
+        let mean = self.volume.iter().zip(q).map(|(v, q)| v * q).sum::<f64>() / total;
+        for (a, o) in out.iter_mut().enumerate() {
+            let mut sum = 0.0;
+            for (b, v) in self.pairs.row(a) {
+                sum += v[PAIR_C] * q[b] + v[PAIR_H] * fitted[b][0] + v[PAIR_H + 1] * fitted[b][1]
+                    - v[PAIR_D] * u[0][b]
+                    - v[PAIR_D + 1] * u[1][b];
+            }
+            *o = sum + self.pin * mean;
+        }
+    }
+
+    /// out = S q, column by column.
+    fn schur(&self, mut out: MatMut<'_, f64>, q: MatRef<'_, f64>) {
+        let mut result = vec![0.0; self.nf];
+        for j in 0..q.ncols() {
+            let column: Vec<f64> = q.col(j).iter().copied().collect();
+            self.schur_column(&column, &mut result);
+            for (i, r) in result.iter().enumerate() {
+                out[(i, j)] = *r;
             }
         }
     }
 
-    fn apply(&self, m: &SparseColMat<usize, f64>, x: MatRef<'_, f64>) -> Mat<f64> {
-        let mut y = Mat::<f64>::zeros(m.nrows(), x.ncols());
-        faer::sparse::linalg::matmul::sparse_dense_matmul(
-            y.as_mut(),
-            Accum::Replace,
-            m.as_ref(),
-            x,
-            1.0,
-            Par::Seq,
-        );
-        y
-    }
-
-    /// The steady fields under each of `forces` (body forces per unit mass, m/s^2), solved
-    /// together.
+    /// The steady fields under each of `forces` (body forces per unit mass, m/s^2), each load
+    /// on its own thread (each solve is sequential in itself, so the numbers do not depend on
+    /// the thread count).
     pub fn solve(&self, forces: &[[f64; 2]]) -> Result<StokesSolution, StokesError> {
         let start = std::time::Instant::now();
-        let (nf, k) = (self.nf, forces.len());
-        let momentum: [Mat<f64>; 2] = std::array::from_fn(|c| {
-            Mat::from_fn(nf, k, |i, j| {
-                forces[j][0] * self.load[0][c][i]
-                    + forces[j][1] * self.load[1][c][i]
-                    + self.wall_momentum[c][i]
-            })
-        });
-        // S q = w - D A^-1 f
-        let u0 = self.velocity_of([&momentum[0], &momentum[1]]);
-        let mut rhs = Mat::<f64>::from_fn(nf, k, |i, _| self.wall_continuity[i]);
-        for c in 0..2 {
-            faer::sparse::linalg::matmul::sparse_dense_matmul(
-                rhs.as_mut(),
-                Accum::Add,
-                self.div[c].as_ref(),
-                u0[c].as_ref(),
-                -1.0,
-                Par::Seq,
-            );
-        }
-        // each load's pressure on its own thread (each solve is sequential in itself, so the
-        // numbers do not depend on the thread count)
         use rayon::prelude::*;
-        let columns: Vec<Result<(Mat<f64>, usize, f64), StokesError>> = (0..k)
-            .into_par_iter()
-            .map(|j| self.pressure(rhs.as_ref().subcols(j, 1)))
-            .collect();
-        let mut q = Mat::<f64>::zeros(nf, k);
-        let (mut iterations, mut residual) = (0, 0.0f64);
-        for (j, c) in columns.into_iter().enumerate() {
-            let (col, it, res) = c?;
-            q.as_mut().subcols_mut(j, 1).copy_from(&col);
+        let loads: Vec<Result<(StokesField, usize, f64), StokesError>> =
+            forces.par_iter().map(|&f| self.solve_load(f)).collect();
+        let (mut fields, mut iterations, mut residual) = (vec![], 0, 0.0f64);
+        for load in loads {
+            let (field, it, res) = load?;
+            fields.push(field);
             iterations = iterations.max(it);
             residual = residual.max(res);
-        }
-        // u = A^-1 (f - G q)
-        let gq = [
-            self.apply(&self.grad[0], q.as_ref()),
-            self.apply(&self.grad[1], q.as_ref()),
-        ];
-        let rest: [Mat<f64>; 2] = std::array::from_fn(|c| &momentum[c] - &gq[c]);
-        let u = self.velocity_of([&rest[0], &rest[1]]);
-        let total: f64 = self.volume.iter().sum();
-        let mut fields = vec![];
-        for (j, &force) in forces.iter().enumerate() {
-            let velocity: [Vec<f64>; 2] =
-                std::array::from_fn(|c| (0..nf).map(|i| u[c][(i, j)]).collect());
-            let mean: f64 = (0..nf).map(|i| self.volume[i] * q[(i, j)]).sum::<f64>() / total;
-            let pressure: Vec<f64> = (0..nf).map(|i| q[(i, j)] - mean).collect();
-            let darcy_velocity: [f64; 2] = std::array::from_fn(|c| {
-                (0..nf)
-                    .map(|i| self.volume[i] * velocity[c][i])
-                    .sum::<f64>()
-                    / self.cell_area
-            });
-            if !velocity
-                .iter()
-                .flatten()
-                .chain(&pressure)
-                .all(|v| v.is_finite())
-            {
-                return Err(StokesError::NotFinite);
-            }
-            fields.push(StokesField {
-                force,
-                velocity,
-                pressure,
-                darcy_velocity,
-            });
         }
         Ok(StokesSolution {
             fields,
@@ -525,6 +500,59 @@ impl StokesProblem {
             residual,
             solve_seconds: start.elapsed().as_secs_f64(),
         })
+    }
+
+    /// One load's field, the pressure iterations and their relative residual.
+    fn solve_load(&self, force: [f64; 2]) -> Result<(StokesField, usize, f64), StokesError> {
+        let nf = self.nf;
+        let momentum: [Vec<f64>; 2] = std::array::from_fn(|c| {
+            (0..nf)
+                .map(|i| {
+                    force[0] * self.load[0][c][i]
+                        + force[1] * self.load[1][c][i]
+                        + self.wall_momentum[c][i]
+                })
+                .collect()
+        });
+        // S q = w - D A^-1 f
+        let div0 = self.divergence_of(&self.velocity_of(&momentum));
+        let rhs = Mat::<f64>::from_fn(nf, 1, |i, _| self.wall_continuity[i] - div0[i]);
+        let (q, iterations, residual) = self.pressure(rhs.as_ref())?;
+        let q: Vec<f64> = q.col(0).iter().copied().collect();
+        // u = A^-1 (f - G q)
+        let gq = self.gradient_of(&q);
+        let rest: [Vec<f64>; 2] =
+            std::array::from_fn(|c| (0..nf).map(|i| momentum[c][i] - gq[c][i]).collect());
+        let velocity = self.velocity_of(&rest);
+        let total: f64 = self.volume.iter().sum();
+        let mean = self.volume.iter().zip(&q).map(|(v, q)| v * q).sum::<f64>() / total;
+        let pressure: Vec<f64> = q.iter().map(|q| q - mean).collect();
+        let darcy_velocity: [f64; 2] = std::array::from_fn(|c| {
+            self.volume
+                .iter()
+                .zip(&velocity[c])
+                .map(|(v, u)| v * u)
+                .sum::<f64>()
+                / self.cell_area
+        });
+        if !velocity
+            .iter()
+            .flatten()
+            .chain(&pressure)
+            .all(|v| v.is_finite())
+        {
+            return Err(StokesError::NotFinite);
+        }
+        Ok((
+            StokesField {
+                force,
+                velocity,
+                pressure,
+                darcy_velocity,
+            },
+            iterations,
+            residual,
+        ))
     }
 }
 
