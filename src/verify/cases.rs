@@ -328,7 +328,7 @@ fn quick(b: &mut Builder) {
     b.add(
         Quick,
         "explicit/square-n0.5/k_xx",
-        "flow",
+        "explicit",
         &format!("{explicit_claim}: k_xx within 1% of converged FEM"),
         &explicit,
         "permeability_tensor.xx",
@@ -348,7 +348,7 @@ fn quick(b: &mut Builder) {
     b.add(
         Quick,
         "explicit/square-n0.5/darcy-check",
-        "flow",
+        "explicit",
         "eq 3.70 in the explicit run: n_s k Fbar_d = A_cell to 0.5% (the momentum balance, a consistency check)",
         &explicit,
         "darcy_check_error",

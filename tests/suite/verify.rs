@@ -42,11 +42,12 @@ fn the_quick_tier_passes_and_collects_to_the_same_table() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    // every physics the issue names is in the quick tier
+    // every physics the issue names is in the quick tier (the arrays' flow is the steady
+    // solve; the explicit run is its cross-check)
     for physics in [
         "flow",
         "channel",
-        "steady",
+        "explicit",
         "tensor",
         "diffusivity",
         "composite",
