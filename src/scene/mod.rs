@@ -455,11 +455,12 @@ pub struct NumericsSpec {
 )]
 #[serde(rename_all = "lowercase")]
 pub enum FlowSolver {
-    /// The steady solve where the result needs the steady field alone and the steady solve is
-    /// the more accurate at the default resolution: a picture's flow (permeability, tensor,
-    /// frozen tracers and plumes) and the cell problem's flow; the explicit run otherwise
-    /// (analytic arrays, channels, tracers and plumes in the live flow, transport at a named
-    /// time). The run's first line says which and why.
+    /// The steady solve where the result needs the steady field alone: the flow and tensor of
+    /// an array or a picture, a picture's frozen tracers and plumes, the cell problem's flow;
+    /// the explicit run otherwise (an inertial drive, whose Poiseuille estimate of the
+    /// Reynolds number is 1 or more; channels; tracers and plumes in the live flow or an
+    /// array's frozen flow; transport at a named time). The run's first line says which and
+    /// why.
     #[default]
     Auto,
     /// Weakly compressible SPH stepped in time to steady state (chapter 3): particles move, the
