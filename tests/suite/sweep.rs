@@ -299,6 +299,8 @@ max_steps = 600
 "resolution.length" = "cell"
 "resolution.across" = 30
 "record.particles_every" = 100
+# the subject is resuming a cut time-stepped recording: the steady solve writes one state
+"numerics.flow_solver" = "explicit"
 [axes]
 "geometry.porosity" = [0.5, 0.6, 0.7, 0.8]
 "#;
@@ -425,7 +427,7 @@ fn table_4_2_sweep_agrees_with_rayleigh_and_perrins() {
 #[test]
 fn a_task_runs_in_one_process_at_a_time() {
     let d = scratch("lock");
-    let text = "scene = \"square-lattice\"\nmax_steps = 800\n[set]\n\"resolution.length\" = \"cell\"\n\"resolution.across\" = 40\n[axes]\n\"geometry.porosity\" = [0.6]\n";
+    let text = "scene = \"square-lattice\"\nmax_steps = 800\n[set]\n\"resolution.length\" = \"cell\"\n\"resolution.across\" = 40\n\"numerics.flow_solver\" = \"explicit\"\n[axes]\n\"geometry.porosity\" = [0.6]\n";
     let f = write(&d, "s.toml", text);
     let dir = d.join("plan");
     assert_eq!(
