@@ -149,6 +149,8 @@ fn sample_recording() -> PathBuf {
                 "resolution.across=40",
                 "--set",
                 "record.particles_every=20",
+                "--set",
+                "numerics.flow_solver=explicit",
                 "--max-steps",
                 "200",
                 "--out",
