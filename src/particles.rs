@@ -1,36 +1,53 @@
-//! Particles as a struct of arrays. Fluid particles come first (`0..n_fluid`), then
-//! boundary particles; both parts are kept in neighbour-cell order.
+//! Particles as a struct of arrays, in D = 2 or 3 dimensions (one array per axis). Fluid
+//! particles come first (`0..n_fluid`), then boundary particles; both parts are kept in
+//! neighbour-cell order.
 
 /// Marks a fluid particle in [`Particles::surface`].
 pub const FLUID: u32 = u32::MAX;
 
-#[derive(Debug, Clone, Default)]
-pub struct Particles {
+#[derive(Debug, Clone)]
+pub struct Particles<const D: usize = 2> {
     /// Stable identity (particles are reordered as they move).
     pub id: Vec<u32>,
-    pub x: Vec<f64>,
-    pub y: Vec<f64>,
-    pub vx: Vec<f64>,
-    pub vy: Vec<f64>,
+    /// Position by axis (`pos[0]` x, `pos[1]` y, `pos[2]` z).
+    pub pos: [Vec<f64>; D],
+    /// Velocity by axis.
+    pub vel: [Vec<f64>; D],
     pub rho: Vec<f64>,
     pub mass: Vec<f64>,
     /// Surface a boundary particle belongs to, or [`FLUID`].
     pub surface: Vec<u32>,
-    /// Cell crossings, so that the position in the infinite periodic medium is
-    /// x + cross_x * lx (figure 5.1).
-    pub cross_x: Vec<i32>,
-    pub cross_y: Vec<i32>,
+    /// Cell crossings by axis, so that the position in the infinite periodic medium is
+    /// x + cross[0] * lx (figure 5.1).
+    pub cross: [Vec<i32>; D],
     /// Tagged as a tracer (section 5.1).
     pub tracer: Vec<bool>,
     /// Trajectory length since tagging (accumulated every step for fluid particles).
     pub path: Vec<f64>,
-    /// Unwrapped position at tagging.
-    pub x0: Vec<f64>,
-    pub y0: Vec<f64>,
+    /// Unwrapped position at tagging, by axis.
+    pub origin: [Vec<f64>; D],
     pub n_fluid: usize,
 }
 
-impl Particles {
+impl<const D: usize> Default for Particles<D> {
+    fn default() -> Self {
+        Particles {
+            id: vec![],
+            pos: std::array::from_fn(|_| vec![]),
+            vel: std::array::from_fn(|_| vec![]),
+            rho: vec![],
+            mass: vec![],
+            surface: vec![],
+            cross: std::array::from_fn(|_| vec![]),
+            tracer: vec![],
+            path: vec![],
+            origin: std::array::from_fn(|_| vec![]),
+            n_fluid: 0,
+        }
+    }
+}
+
+impl<const D: usize> Particles<D> {
     /// What particle i is (the `kind` the recordings store).
     pub fn kind(&self, i: usize) -> crate::data::ParticleKind {
         use crate::data::ParticleKind;
@@ -44,29 +61,37 @@ impl Particles {
     }
 
     pub fn len(&self) -> usize {
-        self.x.len()
+        self.id.len()
     }
     pub fn is_empty(&self) -> bool {
-        self.x.is_empty()
+        self.id.is_empty()
     }
     pub fn n_boundary(&self) -> usize {
         self.len() - self.n_fluid
     }
-    pub fn push(&mut self, x: f64, y: f64, mass: f64, rho: f64, surface: u32) {
-        self.id.push(self.x.len() as u32);
-        self.x.push(x);
-        self.y.push(y);
-        self.vx.push(0.0);
-        self.vy.push(0.0);
+    /// Particle i's position.
+    #[inline(always)]
+    pub fn position(&self, i: usize) -> [f64; D] {
+        std::array::from_fn(|a| self.pos[a][i])
+    }
+    /// Particle i's velocity.
+    #[inline(always)]
+    pub fn velocity(&self, i: usize) -> [f64; D] {
+        std::array::from_fn(|a| self.vel[a][i])
+    }
+    pub fn push(&mut self, at: [f64; D], mass: f64, rho: f64, surface: u32) {
+        self.id.push(self.id.len() as u32);
+        for a in 0..D {
+            self.pos[a].push(at[a]);
+            self.vel[a].push(0.0);
+            self.cross[a].push(0);
+            self.origin[a].push(at[a]);
+        }
         self.rho.push(rho);
         self.mass.push(mass);
         self.surface.push(surface);
-        self.cross_x.push(0);
-        self.cross_y.push(0);
         self.tracer.push(false);
         self.path.push(0.0);
-        self.x0.push(x);
-        self.y0.push(y);
     }
 
     /// Reorders every array so that new index i holds old index perm[i].
@@ -76,18 +101,16 @@ impl Particles {
             *v = out;
         }
         apply(&mut self.id, perm);
-        apply(&mut self.x, perm);
-        apply(&mut self.y, perm);
-        apply(&mut self.vx, perm);
-        apply(&mut self.vy, perm);
+        for a in 0..D {
+            apply(&mut self.pos[a], perm);
+            apply(&mut self.vel[a], perm);
+            apply(&mut self.cross[a], perm);
+            apply(&mut self.origin[a], perm);
+        }
         apply(&mut self.rho, perm);
         apply(&mut self.mass, perm);
         apply(&mut self.surface, perm);
-        apply(&mut self.cross_x, perm);
-        apply(&mut self.cross_y, perm);
         apply(&mut self.tracer, perm);
         apply(&mut self.path, perm);
-        apply(&mut self.x0, perm);
-        apply(&mut self.y0, perm);
     }
 }

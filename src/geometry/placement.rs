@@ -55,7 +55,7 @@ pub fn place_particles(scene: &PlacementSpec) -> Placement {
         let row = |p: &mut Particles, j: i64, y: f64, surface: u32| {
             let off = 0.5 * j.rem_euclid(2) as f64;
             for i in 0..nx {
-                p.push((i as f64 + off) * dxx, y, m, rho0, surface);
+                p.push([(i as f64 + off) * dxx, y], m, rho0, surface);
             }
         };
         // Fluid rows at (j + 1/2) dy tile the channel [0, L] exactly, and the boundary rows
@@ -136,7 +136,7 @@ pub fn place_particles(scene: &PlacementSpec) -> Placement {
                     0.5 * layer
                 }
             {
-                p.push(pos[0], pos[1], m, rho0, FLUID);
+                p.push(pos, m, rho0, FLUID);
             } else if raster && !fluid_only && phi >= -depth {
                 solid_nodes.push(pos);
             }
@@ -144,7 +144,7 @@ pub fn place_particles(scene: &PlacementSpec) -> Placement {
     }
     p.n_fluid = p.len();
     for pos in solid_nodes {
-        p.push(pos[0], pos[1], m, rho0, 0);
+        p.push(pos, m, rho0, 0);
     }
 
     for (s, inc) in scene
@@ -160,7 +160,7 @@ pub fn place_particles(scene: &PlacementSpec) -> Placement {
         for (q, vol) in pts {
             let x = wrap(inc.centre[0] + q[0], lx);
             let y = wrap(inc.centre[1] + q[1], ly);
-            p.push(x, y, rho0 * vol, rho0, s as u32);
+            p.push([x, y], rho0 * vol, rho0, s as u32);
         }
     }
     Placement {
@@ -283,8 +283,8 @@ mod tests {
         let p = &pl.particles;
         assert!(p.n_fluid > 0 && p.n_boundary() > 0);
         // all inside the cell
-        assert!(p.x.iter().all(|&x| (0.0..scene.lx).contains(&x)));
-        assert!(p.y.iter().all(|&y| (0.0..scene.ly).contains(&y)));
+        assert!(p.pos[0].iter().all(|&x| (0.0..scene.lx).contains(&x)));
+        assert!(p.pos[1].iter().all(|&y| (0.0..scene.ly).contains(&y)));
         // fluid volume close to the nominal pore volume, less about half a layer along the perimeter
         let vf: f64 = p.mass[..p.n_fluid].iter().sum::<f64>() / scene.rho0;
         let n_rep = vf / scene.cell_area();

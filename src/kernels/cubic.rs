@@ -7,6 +7,8 @@ pub struct CubicSpline;
 impl Kernel for CubicSpline {
     const SUPPORT: f64 = 2.0;
     const SIGMA: f64 = 10.0 / (7.0 * std::f64::consts::PI);
+    /// 1/pi (Monaghan 1992)
+    const SIGMA_3D: f64 = 1.0 / std::f64::consts::PI;
 
     #[inline(always)]
     fn f(q: f64) -> f64 {

@@ -1,7 +1,8 @@
-//! Smoothing kernels (section 3.2.6), normalised for two dimensions.
+//! Smoothing kernels (section 3.2.6), normalised in two and in three dimensions.
 //!
-//! Each kernel is written as `W(r, h) = sigma / h^2 * f(q)` with `q = r / h` (eq 3.3),
-//! so one small trait covers all of them and the hot loops are monomorphised per kernel.
+//! Each kernel is written as `W(r, h) = sigma_D / h^D * f(q)` with `q = r / h` (eq 3.3) in
+//! D dimensions: one shape function per kernel, one normalisation per dimension, so one small
+//! trait covers all of them and the hot loops are monomorphised per kernel and dimension.
 
 mod cubic;
 mod quintic;
@@ -13,12 +14,14 @@ pub use wendland::WendlandC2;
 
 use serde::{Deserialize, Serialize};
 
-/// A radially symmetric 2D smoothing kernel.
+/// A radially symmetric smoothing kernel.
 pub trait Kernel: Copy + Send + Sync + 'static {
     /// Support radius in units of h (W = 0 for q >= this).
     const SUPPORT: f64;
-    /// 2D normalisation constant sigma (W = sigma / h^2 f(q)).
+    /// 2D normalisation constant (W = sigma / h^2 f(q)).
     const SIGMA: f64;
+    /// 3D normalisation constant (W = sigma / h^3 f(q)).
+    const SIGMA_3D: f64;
     /// Shape function f(q).
     fn f(q: f64) -> f64;
     /// Derivative df/dq.
@@ -29,15 +32,39 @@ pub trait Kernel: Copy + Send + Sync + 'static {
         (Self::f(q), Self::df(q))
     }
 
-    /// W(r, h).
+    /// sigma_D / h^D: W = norm f(q) in D dimensions (D = 2 or 3).
+    #[inline(always)]
+    fn norm<const D: usize>(h: f64) -> f64 {
+        match D {
+            2 => Self::SIGMA / (h * h),
+            3 => Self::SIGMA_3D / (h * h * h),
+            _ => unreachable!("kernels are normalised in two and three dimensions"),
+        }
+    }
+    /// W(r, h) in two dimensions.
     #[inline(always)]
     fn w(r: f64, h: f64) -> f64 {
-        Self::SIGMA / (h * h) * Self::f(r / h)
+        Self::w_in::<2>(r, h)
     }
-    /// dW/dr.
+    /// dW/dr in two dimensions.
     #[inline(always)]
     fn dw_dr(r: f64, h: f64) -> f64 {
-        Self::SIGMA / (h * h * h) * Self::df(r / h)
+        Self::dw_dr_in::<2>(r, h)
+    }
+    /// W(r, h) in D dimensions.
+    #[inline(always)]
+    fn w_in<const D: usize>(r: f64, h: f64) -> f64 {
+        Self::norm::<D>(h) * Self::f(r / h)
+    }
+    /// dW/dr in D dimensions.
+    #[inline(always)]
+    fn dw_dr_in<const D: usize>(r: f64, h: f64) -> f64 {
+        let norm = match D {
+            2 => Self::SIGMA / (h * h * h),
+            3 => Self::SIGMA_3D / (h * h * h * h),
+            _ => unreachable!("kernels are normalised in two and three dimensions"),
+        };
+        norm * Self::df(r / h)
     }
 }
 
@@ -149,6 +176,56 @@ mod tests {
             let i = radial_integral(kind, h, |r| r * kind.dw_dr(r, h));
             assert!((i + 2.0).abs() < 1e-5, "{kind:?}: int r W' dA = {i}");
         }
+    }
+
+    /// Integrates g(r) over the ball of radius support*h with the midpoint rule in r.
+    fn spherical_integral<K: Kernel>(h: f64, g: impl Fn(f64) -> f64) -> f64 {
+        let n = 20_000;
+        let dr = K::SUPPORT * h / n as f64;
+        (0..n)
+            .map(|i| {
+                let r = (i as f64 + 0.5) * dr;
+                g(r) * 4.0 * std::f64::consts::PI * r * r * dr
+            })
+            .sum()
+    }
+
+    /// In 3D: int W dV = 1, int r dW/dr dV = -3 (the first-moment identity per axis), and a
+    /// cubic lattice at h = 1.3 dx sums m/rho W to 1 with a vanishing first moment around an
+    /// off-lattice point.
+    #[test]
+    fn kernels_are_normalised_in_three_dimensions() {
+        fn check<K: Kernel>(name: &str) {
+            let h = 2.3e-4;
+            let i0 = spherical_integral::<K>(h, |r| K::w_in::<3>(r, h));
+            assert!((i0 - 1.0).abs() < 1e-6, "{name}: int W dV = {i0}");
+            let i1 = spherical_integral::<K>(h, |r| r * K::dw_dr_in::<3>(r, h));
+            assert!((i1 + 3.0).abs() < 1e-5, "{name}: int r W' dV = {i1}");
+            let (dx, h) = (1.0, 1.3);
+            let p = [0.31, 0.17, 0.23];
+            let (mut s0, mut s1) = (0.0, [0.0f64; 3]);
+            for i in -8..=8 {
+                for j in -8..=8 {
+                    for k in -8..=8 {
+                        let d = [i as f64 - p[0], j as f64 - p[1], k as f64 - p[2]];
+                        let r = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+                        let w = K::w_in::<3>(r, h) * dx * dx * dx;
+                        s0 += w;
+                        for a in 0..3 {
+                            s1[a] += w * d[a];
+                        }
+                    }
+                }
+            }
+            assert!((s0 - 1.0).abs() < 5e-3, "{name}: partition of unity {s0}");
+            assert!(
+                s1.iter().all(|m| m.abs() < 5e-3),
+                "{name}: first moment {s1:?}"
+            );
+        }
+        check::<QuinticSpline>("quintic");
+        check::<CubicSpline>("cubic");
+        check::<WendlandC2>("wendland");
     }
 
     #[test]

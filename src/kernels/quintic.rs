@@ -7,6 +7,8 @@ pub struct QuinticSpline;
 impl Kernel for QuinticSpline {
     const SUPPORT: f64 = 3.0;
     const SIGMA: f64 = 7.0 / (478.0 * std::f64::consts::PI);
+    /// 1/(120 pi) (Morris, Fox and Zhu 1997)
+    const SIGMA_3D: f64 = 1.0 / (120.0 * std::f64::consts::PI);
 
     #[inline(always)]
     fn f(q: f64) -> f64 {

@@ -7,6 +7,8 @@ pub struct WendlandC2;
 impl Kernel for WendlandC2 {
     const SUPPORT: f64 = 2.0;
     const SIGMA: f64 = 7.0 / (4.0 * std::f64::consts::PI);
+    /// 21/(16 pi) (Wendland 1995, support 2h)
+    const SIGMA_3D: f64 = 21.0 / (16.0 * std::f64::consts::PI);
 
     #[inline(always)]
     fn f(q: f64) -> f64 {

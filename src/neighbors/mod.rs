@@ -10,49 +10,85 @@ use rayon::prelude::*;
 mod grid;
 pub use grid::{GridLayout, PointGrid};
 
-/// Periodic lengths and the minimum-image convention.
+/// Periodic lengths and the minimum-image convention, in D = 2 or 3 dimensions. x is always
+/// periodic; the other axes are periodic in an array's cell and bounded between walls.
 #[derive(Debug, Clone, Copy)]
-pub struct Domain {
-    pub lx: f64,
-    pub ly: f64,
-    pub periodic_y: bool,
+pub struct Domain<const D: usize = 2> {
+    /// The period along each axis (the cell's extent where an axis is bounded).
+    pub length: [f64; D],
+    /// Which axes are periodic.
+    pub periodic: [bool; D],
 }
 
-impl Domain {
+impl<const D: usize> Domain<D> {
     /// Minimum-image separation.
     #[inline(always)]
-    pub fn delta(&self, mut dx: f64, mut dy: f64) -> (f64, f64) {
-        let hx = 0.5 * self.lx;
-        if dx > hx {
-            dx -= self.lx;
-        } else if dx < -hx {
-            dx += self.lx;
-        }
-        if self.periodic_y {
-            let hy = 0.5 * self.ly;
-            if dy > hy {
-                dy -= self.ly;
-            } else if dy < -hy {
-                dy += self.ly;
+    pub fn minimum_image(&self, mut d: [f64; D]) -> [f64; D] {
+        for a in 0..D {
+            if self.periodic[a] {
+                let (l, half) = (self.length[a], 0.5 * self.length[a]);
+                if d[a] > half {
+                    d[a] -= l;
+                } else if d[a] < -half {
+                    d[a] += l;
+                }
             }
         }
+        d
+    }
+}
+
+impl Domain<2> {
+    /// A 2D domain, periodic in x, and in y when `periodic_y`.
+    pub fn plane(lx: f64, ly: f64, periodic_y: bool) -> Self {
+        Domain {
+            length: [lx, ly],
+            periodic: [true, periodic_y],
+        }
+    }
+    /// Minimum-image separation in the plane.
+    #[inline(always)]
+    pub fn delta(&self, dx: f64, dy: f64) -> (f64, f64) {
+        let [dx, dy] = self.minimum_image([dx, dy]);
         (dx, dy)
     }
 }
 
+/// |d|^2, summed from the first axis (the order every pair loop uses).
+#[inline(always)]
+pub fn norm2<const D: usize>(d: [f64; D]) -> f64 {
+    let mut s = d[0] * d[0];
+    for c in &d[1..] {
+        s += c * c;
+    }
+    s
+}
+
 /// Compressed neighbour lists: the neighbours of particle i are `list[start[i]..start[i+1]]`,
 /// in a fixed order (cells in a fixed sweep, particles by index within a cell).
-#[derive(Debug, Clone, Default)]
-pub struct NeighborList {
+#[derive(Debug, Clone)]
+pub struct NeighborList<const D: usize = 2> {
     pub start: Vec<u32>,
     pub list: Vec<u32>,
     pub radius: f64,
-    x_ref: Vec<f64>,
-    y_ref: Vec<f64>,
+    /// Positions at the last build, by axis.
+    reference: [Vec<f64>; D],
     pub builds: u64,
 }
 
-impl NeighborList {
+impl<const D: usize> Default for NeighborList<D> {
+    fn default() -> Self {
+        NeighborList {
+            start: vec![],
+            list: vec![],
+            radius: 0.0,
+            reference: std::array::from_fn(|_| vec![]),
+            builds: 0,
+        }
+    }
+}
+
+impl<const D: usize> NeighborList<D> {
     #[inline(always)]
     pub fn of(&self, i: usize) -> &[u32] {
         &self.list[self.start[i] as usize..self.start[i + 1] as usize]
@@ -70,20 +106,22 @@ impl NeighborList {
     }
 
     /// True when some particle has moved more than half the skin since the last build.
-    pub fn stale(&self, p: &Particles, domain: &Domain, skin: f64) -> bool {
-        if self.x_ref.len() != p.len() {
+    pub fn stale(&self, p: &Particles<D>, domain: &Domain<D>, skin: f64) -> bool {
+        if self.reference[0].len() != p.len() {
             return true;
         }
         let lim2 = (0.5 * skin) * (0.5 * skin);
         (0..p.len()).any(|i| {
-            let (dx, dy) = domain.delta(p.x[i] - self.x_ref[i], p.y[i] - self.y_ref[i]);
-            dx * dx + dy * dy > lim2
+            let d =
+                domain.minimum_image(std::array::from_fn(|a| p.pos[a][i] - self.reference[a][i]));
+            norm2(d) > lim2
         })
     }
 
-    /// Positions of the particles at the last build (what [`NeighborList::stale`] compares to).
-    pub fn reference_positions(&self) -> (&[f64], &[f64]) {
-        (&self.x_ref, &self.y_ref)
+    /// Positions of the particles at the last build, by axis (what [`NeighborList::stale`]
+    /// compares to).
+    pub fn reference_positions(&self) -> &[Vec<f64>; D] {
+        &self.reference
     }
 
     /// Rebuilds the lists of a restored state exactly as its last build made them: from the
@@ -91,31 +129,28 @@ impl NeighborList {
     /// build produced). Fails if the stored order is not that build's order.
     pub fn restore(
         &mut self,
-        p: &mut Particles,
-        domain: &Domain,
+        p: &mut Particles<D>,
+        domain: &Domain<D>,
         radius: f64,
-        x_ref: &[f64],
-        y_ref: &[f64],
+        reference: [&[f64]; D],
         builds: u64,
     ) -> Result<(), String> {
-        if x_ref.len() != p.len() || y_ref.len() != p.len() {
+        if let Some(r) = reference.iter().find(|r| r.len() != p.len()) {
             return Err(format!(
                 "{} reference positions for {} particles",
-                x_ref.len(),
+                r.len(),
                 p.len()
             ));
         }
-        let now = (
-            std::mem::replace(&mut p.x, x_ref.to_vec()),
-            std::mem::replace(&mut p.y, y_ref.to_vec()),
-        );
+        let now: [Vec<f64>; D] =
+            std::array::from_fn(|a| std::mem::replace(&mut p.pos[a], reference[a].to_vec()));
         let perm = self.rebuild(p, domain, radius);
         if perm.iter().enumerate().any(|(i, &j)| j as usize != i) {
             return Err(
                 "the stored particle order is not the order of the last neighbour build".into(),
             );
         }
-        (p.x, p.y) = now;
+        p.pos = now;
         self.builds = builds;
         Ok(())
     }
@@ -123,7 +158,7 @@ impl NeighborList {
     /// Sorts the particles into cell order (fluid first) and builds the lists. Returns the
     /// permutation applied (new index i holds old index perm[i]) so callers can reorder
     /// their own per-particle arrays.
-    pub fn rebuild(&mut self, p: &mut Particles, domain: &Domain, radius: f64) -> Vec<u32> {
+    pub fn rebuild(&mut self, p: &mut Particles<D>, domain: &Domain<D>, radius: f64) -> Vec<u32> {
         self.rebuild_with(p, domain, radius, false)
     }
 
@@ -132,14 +167,15 @@ impl NeighborList {
     /// cost. The fluid lists are the same as the fluid prefixes of the full ones.
     pub fn rebuild_with(
         &mut self,
-        p: &mut Particles,
-        domain: &Domain,
+        p: &mut Particles<D>,
+        domain: &Domain<D>,
         radius: f64,
         fluid_only: bool,
     ) -> Vec<u32> {
-        let layout = GridLayout::over_points(&p.y, domain, radius);
+        let layout =
+            GridLayout::over_points(std::array::from_fn(|a| p.pos[a].as_slice()), domain, radius);
         let cells: Vec<u32> = (0..p.len())
-            .map(|i| layout.cell_of(p.x[i], p.y[i]))
+            .map(|i| layout.cell_of(p.position(i)))
             .collect();
         let n_fluid = p.n_fluid;
         let mut perm: Vec<u32> = (0..p.len() as u32).collect();
@@ -147,9 +183,9 @@ impl NeighborList {
         p.permute(&perm);
 
         let listed = if fluid_only { n_fluid } else { p.len() };
-        let grid = PointGrid::new(layout, &p.x[..listed], &p.y[..listed]);
+        let grid = PointGrid::new(layout, std::array::from_fn(|a| &p.pos[a][..listed]));
         let r2 = radius * radius;
-        let (x, y) = (&p.x, &p.y);
+        let pos = &p.pos;
         let lists: Vec<Vec<u32>> = (0..p.len())
             .into_par_iter()
             .with_min_len(256)
@@ -158,10 +194,11 @@ impl NeighborList {
                     return vec![];
                 }
                 let mut out = Vec::with_capacity(160);
-                grid.for_each_near(x[i], y[i], [1, 1], |j| {
+                let at: [f64; D] = std::array::from_fn(|a| pos[a][i]);
+                grid.for_each_near(at, [1; D], |j| {
                     if j != i {
-                        let (dx, dy) = domain.delta(x[i] - x[j], y[i] - y[j]);
-                        if dx * dx + dy * dy < r2 {
+                        let d = domain.minimum_image(std::array::from_fn(|a| at[a] - pos[a][j]));
+                        if norm2(d) < r2 {
                             out.push(j as u32);
                         }
                     }
@@ -181,8 +218,7 @@ impl NeighborList {
             self.start.push(self.list.len() as u32);
         }
         self.radius = radius;
-        self.x_ref = p.x.clone();
-        self.y_ref = p.y.clone();
+        self.reference = p.pos.clone();
         self.builds += 1;
         perm
     }
@@ -192,9 +228,10 @@ impl NeighborList {
 mod tests {
     use super::*;
 
-    #[test]
-    fn lists_match_brute_force_with_periodic_images() {
-        let mut p = Particles::default();
+    /// Random fluid particles in `domain`: the lists equal a brute-force search over the
+    /// minimum image.
+    fn check_against_brute_force<const D: usize>(domain: Domain<D>, n: usize, radius: f64) {
+        let mut p = Particles::<D>::default();
         let mut s = 12345u64;
         let mut rnd = || {
             s ^= s << 13;
@@ -202,23 +239,19 @@ mod tests {
             s ^= s << 17;
             (s % 1_000_000) as f64 / 1e6
         };
-        for _ in 0..500 {
-            let (x, y) = (rnd(), rnd() * 0.8);
-            p.push(x, y, 1.0, 1.0, crate::particles::FLUID);
+        for _ in 0..n {
+            let at: [f64; D] = std::array::from_fn(|a| rnd() * domain.length[a]);
+            p.push(at, 1.0, 1.0, crate::particles::FLUID);
         }
         p.n_fluid = p.len();
-        let d = Domain {
-            lx: 1.0,
-            ly: 0.8,
-            periodic_y: true,
-        };
         let mut nl = NeighborList::default();
-        nl.rebuild(&mut p, &d, 0.2);
+        nl.rebuild(&mut p, &domain, radius);
         for i in 0..p.len() {
             let mut brute: Vec<u32> = (0..p.len() as u32)
                 .filter(|&j| {
-                    let (dx, dy) = d.delta(p.x[i] - p.x[j as usize], p.y[i] - p.y[j as usize]);
-                    j as usize != i && dx * dx + dy * dy < 0.04
+                    let (pi, pj) = (p.position(i), p.position(j as usize));
+                    let d = domain.minimum_image(std::array::from_fn(|a| pi[a] - pj[a]));
+                    j as usize != i && norm2(d) < radius * radius
                 })
                 .collect();
             let mut got = nl.of(i).to_vec();
@@ -226,5 +259,21 @@ mod tests {
             got.sort();
             assert_eq!(brute, got, "particle {i}");
         }
+    }
+
+    #[test]
+    fn lists_match_brute_force_with_periodic_images() {
+        check_against_brute_force(Domain::plane(1.0, 0.8, true), 500, 0.2);
+        check_against_brute_force(Domain::plane(1.0, 0.8, false), 500, 0.2);
+        let periodic = Domain {
+            length: [1.0, 0.8, 0.6],
+            periodic: [true; 3],
+        };
+        check_against_brute_force(periodic, 1500, 0.2);
+        let between_plates = Domain {
+            length: [0.6, 0.5, 0.7],
+            periodic: [true, false, true],
+        };
+        check_against_brute_force(between_plates, 1500, 0.25);
     }
 }

@@ -129,9 +129,9 @@ pub fn concentration_rates<K: Kernel>(
                 };
                 let k = k * 0.5 * (f[a] + f[b]);
                 // the image of b lies in the cell offset (sx, sy) from a's
-                let sx = ((raw_x - dx) / domain.lx).round() as i64;
-                let sy = if domain.periodic_y {
-                    ((raw_y - dy) / domain.ly).round() as i64
+                let sx = ((raw_x - dx) / domain.length[0]).round() as i64;
+                let sy = if domain.periodic[1] {
+                    ((raw_y - dy) / domain.length[1]).round() as i64
                 } else {
                     0
                 };

@@ -307,8 +307,7 @@ mod tests {
                 let x = (i as f64 + 0.3 * rnd()) * dx;
                 let y = (j as f64 + 0.3 * rnd()) * dx;
                 p.push(
-                    x,
-                    y,
+                    [x, y],
                     dx * dx * (1.0 + 0.2 * rnd()),
                     1.0 + 0.05 * rnd(),
                     FLUID,
@@ -317,14 +316,10 @@ mod tests {
         }
         p.n_fluid = p.len();
         for i in 0..p.len() {
-            p.vx[i] = rnd() - 0.5;
-            p.vy[i] = rnd() - 0.5;
+            p.vel[0][i] = rnd() - 0.5;
+            p.vel[1][i] = rnd() - 0.5;
         }
-        let domain = Domain {
-            lx: 1.0,
-            ly: 1.0,
-            periodic_y: true,
-        };
+        let domain = Domain::plane(1.0, 1.0, true);
         let h = 2.0 * dx;
         let mut nl = NeighborList::default();
         nl.rebuild(&mut p, &domain, 3.0 * h * 1.1);
@@ -336,10 +331,10 @@ mod tests {
             field: None,
         };
         let inp = RateInputs {
-            x: &p.x,
-            y: &p.y,
-            vx: &p.vx,
-            vy: &p.vy,
+            x: &p.pos[0],
+            y: &p.pos[1],
+            vx: &p.vel[0],
+            vy: &p.vel[1],
             rho: &p.rho,
             mass: &p.mass,
             surface: &p.surface,

@@ -145,7 +145,7 @@ pub fn relaxation_shifts<K: Kernel>(
             let mut sums = ShiftSums::default();
             for &b in nl.of(a) {
                 let b = b as usize;
-                let (rx, ry) = domain.delta(p.x[a] - p.x[b], p.y[a] - p.y[b]);
+                let (rx, ry) = domain.delta(p.pos[0][a] - p.pos[0][b], p.pos[1][a] - p.pos[1][b]);
                 let r2 = rx * rx + ry * ry;
                 if b == a || r2 >= reach2 || r2 == 0.0 {
                     continue;

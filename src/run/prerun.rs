@@ -38,7 +38,9 @@ pub fn refine_sound_speed(mut scene: Resolved) -> Result<Resolved, RunError> {
             hi = i;
         }
     }
-    let (dx, dy) = sim.domain.delta(p.x[hi] - p.x[lo], p.y[hi] - p.y[lo]);
+    let (dx, dy) = sim
+        .domain
+        .delta(p.pos[0][hi] - p.pos[0][lo], p.pos[1][hi] - p.pos[1][lo]);
     let delta_l = (dx * e[0] + dy * e[1]).abs();
     let u_max = outcome.history.last().map_or(0.0, |d| d.u_max);
     let s = &scene;

@@ -50,12 +50,12 @@ impl FlowRecorder {
 fn flow_point_cloud(sim: &Simulation) -> Vec<(&'static str, Vec<f32>)> {
     let p = &sim.particles;
     vec![
-        ("x", p.x.iter().map(|&v| v as f32).collect()),
-        ("y", p.y.iter().map(|&v| v as f32).collect()),
+        ("x", p.pos[0].iter().map(|&v| v as f32).collect()),
+        ("y", p.pos[1].iter().map(|&v| v as f32).collect()),
         (
             "speed",
             (0..p.len())
-                .map(|i| p.vx[i].hypot(p.vy[i]) as f32)
+                .map(|i| p.vel[0][i].hypot(p.vel[1][i]) as f32)
                 .collect(),
         ),
         (
@@ -155,8 +155,8 @@ impl DiffusionRecorder {
         let p = &sim.particles;
         let c = sim.concentration(0);
         let cols = vec![
-            ("x", p.x[..n].iter().map(|&v| v as f32).collect()),
-            ("y", p.y[..n].iter().map(|&v| v as f32).collect()),
+            ("x", p.pos[0][..n].iter().map(|&v| v as f32).collect()),
+            ("y", p.pos[1][..n].iter().map(|&v| v as f32).collect()),
             ("concentration", c.iter().map(|&v| v as f32).collect()),
             ("kind", (0..n).map(|i| p.kind(i).code() as f32).collect()),
         ];

@@ -100,7 +100,9 @@ impl CellProblem {
         let nodes = DiffusionSim::new(s);
         let n = nodes.n_active;
         let p = &nodes.particles;
-        let velocity: Vec<[f64; 2]> = (0..n).map(|a| velocity_at(p.x[a], p.y[a])).collect();
+        let velocity: Vec<[f64; 2]> = (0..n)
+            .map(|a| velocity_at(p.pos[0][a], p.pos[1][a]))
+            .collect();
         let vol: f64 = nodes.volume[..n].iter().sum();
         let mean_velocity = [0, 1].map(|k| {
             (0..n)

@@ -133,17 +133,13 @@ impl DiffusionSim {
             .expect("a diffusion scene has a [transport] table");
         let placement = place_particles(&scene.placement());
         let mut particles = placement.particles;
-        let domain = Domain {
-            lx: scene.lx,
-            ly: scene.ly,
-            periodic_y: !scene.is_channel(),
-        };
+        let domain = Domain::plane(scene.lx, scene.ly, !scene.is_channel());
         let support = scene.support();
         let mut neighbors = NeighborList::default();
         neighbors.rebuild(&mut particles, &domain, support);
         // Densities by summation once (eq 3.7); they never change (section 4.3.1).
         let mut rho = particles.rho.clone();
-        crate::with_kernel!(scene.kernel, K => crate::physics::density_summation::<K>(&particles.x, &particles.y, &particles.mass, &neighbors, domain, scene.h, &mut rho));
+        crate::with_kernel!(scene.kernel, K => crate::physics::density_summation::<K>(&particles.pos[0], &particles.pos[1], &particles.mass, &neighbors, domain, scene.h, &mut rho));
         particles.rho = rho;
         if transport.fluid_fills_pore() {
             // the fluid lattice tiles the pore: each particle holds its lattice volume
@@ -177,8 +173,8 @@ impl DiffusionSim {
                         c0[c * n_active + a] = initial_source(
                             &scene,
                             &transport,
-                            particles.x[a] + i * scene.lx,
-                            particles.y[a] + j * scene.ly,
+                            particles.pos[0][a] + i * scene.lx,
+                            particles.pos[1][a] + j * scene.ly,
                             volume[a],
                         );
                     }
@@ -238,7 +234,7 @@ impl DiffusionSim {
         let p = &self.particles;
         let n = self.n_active;
         (0..self.fields[k].len())
-            .map(|q| self.fields[k][q] + g[0] * p.x[q % n] + g[1] * p.y[q % n])
+            .map(|q| self.fields[k][q] + g[0] * p.pos[0][q % n] + g[1] * p.pos[1][q % n])
             .collect()
     }
 
@@ -246,8 +242,8 @@ impl DiffusionSim {
     fn domain_position(&self, c: usize, a: usize) -> [f64; 2] {
         let (i, j) = ((c % self.cells[0]) as f64, (c / self.cells[0]) as f64);
         [
-            self.particles.x[a] + i * self.scene.lx,
-            self.particles.y[a] + j * self.scene.ly,
+            self.particles.pos[0][a] + i * self.scene.lx,
+            self.particles.pos[1][a] + j * self.scene.ly,
         ]
     }
 
@@ -393,7 +389,10 @@ impl DiffusionSim {
         let p = &self.particles;
         let n = self.n_active;
         (0..self.fields[0].len())
-            .map(|q| p.mass[q % n] * (self.fields[0][q] + g[0] * p.x[q % n] + g[1] * p.y[q % n]))
+            .map(|q| {
+                p.mass[q % n]
+                    * (self.fields[0][q] + g[0] * p.pos[0][q % n] + g[1] * p.pos[1][q % n])
+            })
             .sum::<f64>()
             / self.scene.rho0
     }
@@ -748,13 +747,13 @@ fn build_operator(
                 if bu >= n_active {
                     continue;
                 }
-                let (raw_x, raw_y) = (p.x[a] - p.x[bu], p.y[a] - p.y[bu]);
+                let (raw_x, raw_y) = (p.pos[0][a] - p.pos[0][bu], p.pos[1][a] - p.pos[1][bu]);
                 let (rx, ry) = d.delta(raw_x, raw_y);
                 // the image of b sits at x_b + k L: k = (raw - r) / L
                 let shift = [
-                    ((raw_x - rx) / d.lx).round() as i8,
-                    if d.periodic_y {
-                        ((raw_y - ry) / d.ly).round() as i8
+                    ((raw_x - rx) / d.length[0]).round() as i8,
+                    if d.periodic[1] {
+                        ((raw_y - ry) / d.length[1]).round() as i8
                     } else {
                         0
                     },

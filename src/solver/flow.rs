@@ -121,11 +121,7 @@ pub struct SteadyState {
 impl Simulation {
     pub fn new(scene: Resolved) -> Self {
         let placement = place_particles(&scene.placement());
-        let domain = Domain {
-            lx: scene.lx,
-            ly: scene.ly,
-            periodic_y: !scene.is_channel(),
-        };
+        let domain = Domain::plane(scene.lx, scene.ly, !scene.is_channel());
         let support = scene.support();
         let skin = scene.numerics.skin * support;
         let eos = Eos {
@@ -143,8 +139,8 @@ impl Simulation {
         // Boundary particles move with their wall.
         for i in particles.n_fluid..particles.len() {
             let u = placement.surfaces.velocity(particles.surface[i] as usize);
-            particles.vx[i] = u[0];
-            particles.vy[i] = u[1];
+            particles.vel[0][i] = u[0];
+            particles.vel[1][i] = u[1];
         }
         let n = particles.len();
         let mut sim = Simulation {
@@ -182,7 +178,7 @@ impl Simulation {
     /// What a bit-for-bit resume needs beyond the particle state (stored in /particles).
     pub fn resume_state(&self) -> crate::data::ResumeState {
         let p = &self.particles;
-        let (xr, yr) = self.neighbors.reference_positions();
+        let [xr, yr] = self.neighbors.reference_positions();
         crate::data::ResumeState {
             tau: self.tau,
             tag_time: self.tag_time,
@@ -193,8 +189,8 @@ impl Simulation {
             x_ref: xr.to_vec(),
             y_ref: yr.to_vec(),
             path: p.path.clone(),
-            x0: p.x0.clone(),
-            y0: p.y0.clone(),
+            x0: p.origin[0].clone(),
+            y0: p.origin[1].clone(),
         }
     }
 
@@ -237,19 +233,19 @@ impl Simulation {
         }
         let p = &mut sim.particles;
         p.id = msg.id.clone();
-        p.x = msg.x.clone();
-        p.y = msg.y.clone();
-        p.vx = msg.vx.clone();
-        p.vy = msg.vy.clone();
+        p.pos[0] = msg.x.clone();
+        p.pos[1] = msg.y.clone();
+        p.vel[0] = msg.vx.clone();
+        p.vel[1] = msg.vy.clone();
         p.rho = msg.rho.clone();
         p.mass = msg.mass.clone();
         p.surface = msg.surface.clone();
-        p.cross_x = msg.cross_x.clone();
-        p.cross_y = msg.cross_y.clone();
+        p.cross[0] = msg.cross_x.clone();
+        p.cross[1] = msg.cross_y.clone();
         p.tracer = msg.kind.iter().map(|&k| k == 2).collect();
         p.path = r.path.clone();
-        p.x0 = r.x0.clone();
-        p.y0 = r.y0.clone();
+        p.origin[0] = r.x0.clone();
+        p.origin[1] = r.y0.clone();
         p.n_fluid = msg
             .surface
             .iter()
@@ -259,8 +255,7 @@ impl Simulation {
             &mut sim.particles,
             &sim.domain,
             sim.search_radius,
-            &r.x_ref,
-            &r.y_ref,
+            [&r.x_ref, &r.y_ref],
             r.neighbor_builds,
         )?;
         sim.rates.resize(n);
@@ -310,8 +305,8 @@ impl Simulation {
                 values[a * nc + c] = crate::solver::diffusion::initial_source(
                     &self.scene,
                     &t,
-                    p.x[a] + i * self.scene.lx,
-                    p.y[a] + j * self.scene.ly,
+                    p.pos[0][a] + i * self.scene.lx,
+                    p.pos[1][a] + j * self.scene.ly,
                     vol,
                 );
             }
@@ -345,7 +340,7 @@ impl Simulation {
         let t = self.scene.transport.as_ref();
         let d0 = t.map_or(0.0, |t| t.d0);
         let renormalise = t.is_some_and(|t| t.wall == crate::scene::WallModel::Renormalised);
-        with_kernel!(self.scene.kernel, K => crate::physics::concentration_rates::<K>(&p.x, &p.y, &p.mass, &p.rho, p.n_fluid, &self.neighbors, self.domain, self.scene.h, d0, renormalise, c, out));
+        with_kernel!(self.scene.kernel, K => crate::physics::concentration_rates::<K>(&p.pos[0], &p.pos[1], &p.mass, &p.rho, p.n_fluid, &self.neighbors, self.domain, self.scene.h, d0, renormalise, c, out));
     }
 
     /// Moments of the plume over the concentration domain (eqs 5.7-5.9).
@@ -354,7 +349,7 @@ impl Simulation {
         let p = &self.particles;
         let [ni, nj] = d.values.cells;
         let nc = ni * nj;
-        let (lx, ly) = (self.domain.lx, self.domain.ly);
+        let (lx, ly) = (self.domain.length[0], self.domain.length[1]);
         // cells in the window's order: the domain's own, or about the plume's centre
         let (ui, uj): (Vec<i64>, Vec<i64>) = (
             (0..ni).map(|i| d.unwrapped(0, i, ni)).collect(),
@@ -367,8 +362,8 @@ impl Simulation {
         let pos = |q: usize| {
             let (a, c) = (q / nc, q % nc);
             [
-                p.x[a] + ui[c % ni] as f64 * lx,
-                p.y[a] + uj[c / ni] as f64 * ly,
+                p.pos[0][a] + ui[c % ni] as f64 * lx,
+                p.pos[1][a] + uj[c / ni] as f64 * ly,
             ]
         };
         let w = |q: usize| p.mass[q / nc] / p.rho[q / nc] * d.values.values[q];
@@ -433,16 +428,16 @@ impl Simulation {
     pub fn density_reset(&mut self) {
         let p = &mut self.particles;
         let h = self.scene.h;
-        with_kernel!(self.scene.kernel, K => density_summation::<K>(&p.x, &p.y, &p.mass, &self.neighbors, self.domain, h, &mut p.rho));
+        with_kernel!(self.scene.kernel, K => density_summation::<K>(&p.pos[0], &p.pos[1], &p.mass, &self.neighbors, self.domain, h, &mut p.rho));
     }
 
     fn rate_inputs(&self) -> RateInputs<'_> {
         let p = &self.particles;
         RateInputs {
-            x: &p.x,
-            y: &p.y,
-            vx: &p.vx,
-            vy: &p.vy,
+            x: &p.pos[0],
+            y: &p.pos[1],
+            vx: &p.vel[0],
+            vy: &p.vel[1],
             rho: &p.rho,
             mass: &p.mass,
             surface: &p.surface,
@@ -503,8 +498,8 @@ impl Simulation {
             }
             let p = &mut self.particles;
             for (a, d) in shifts.iter().enumerate() {
-                p.x[a] += d[0];
-                p.y[a] += d[1];
+                p.pos[0][a] += d[0];
+                p.pos[1][a] += d[1];
             }
             self.wrap_particles();
             sweeps += 1;
@@ -577,8 +572,8 @@ impl Simulation {
                     ),
                 });
             };
-            self.particles.vx[a] = state.field.velocity[0][k];
-            self.particles.vy[a] = state.field.velocity[1][k];
+            self.particles.vel[0][a] = state.field.velocity[0][k];
+            self.particles.vel[1][a] = state.field.velocity[1][k];
             // incompressible: V = m / rho0, as the solve has it
             self.particles.rho[a] = self.scene.rho0;
         }
@@ -649,10 +644,10 @@ impl Simulation {
             let p = &mut self.particles;
             let [x0, y0, vx0, vy0, r0] = &mut self.scratch;
             for (dst, src) in [
-                (&mut *x0, &p.x),
-                (&mut *y0, &p.y),
-                (&mut *vx0, &p.vx),
-                (&mut *vy0, &p.vy),
+                (&mut *x0, &p.pos[0]),
+                (&mut *y0, &p.pos[1]),
+                (&mut *vx0, &p.vel[0]),
+                (&mut *vy0, &p.vel[1]),
                 (&mut *r0, &p.rho),
             ] {
                 dst.clear();
@@ -661,13 +656,13 @@ impl Simulation {
             // Predictor (eqs 3.48-3.50) with the previous midpoint rates.
             let r = &self.rates;
             for i in 0..p.len() {
-                p.x[i] += half * p.vx[i];
-                p.y[i] += half * p.vy[i];
+                p.pos[0][i] += half * p.vel[0][i];
+                p.pos[1][i] += half * p.vel[1][i];
                 p.rho[i] += half * r.drho[i];
             }
             for i in 0..nf {
-                p.vx[i] += half * r.ax[i];
-                p.vy[i] += half * r.ay[i];
+                p.vel[0][i] += half * r.ax[i];
+                p.vel[1][i] += half * r.ay[i];
             }
         }
         // Midpoint rates (eqs 3.51-3.52), and of the concentration (eqs 4.5-4.8).
@@ -682,14 +677,14 @@ impl Simulation {
                 let uhx = vx0[i] + half * r.ax[i];
                 let uhy = vy0[i] + half * r.ay[i];
                 p.path[i] += tau * uhx.hypot(uhy);
-                p.vx[i] = 2.0 * uhx - vx0[i];
-                p.vy[i] = 2.0 * uhy - vy0[i];
-                p.x[i] = x0[i] + tau * uhx;
-                p.y[i] = y0[i] + tau * uhy;
+                p.vel[0][i] = 2.0 * uhx - vx0[i];
+                p.vel[1][i] = 2.0 * uhy - vy0[i];
+                p.pos[0][i] = x0[i] + tau * uhx;
+                p.pos[1][i] = y0[i] + tau * uhy;
             }
             for i in nf..p.len() {
-                p.x[i] = x0[i] + tau * vx0[i];
-                p.y[i] = y0[i] + tau * vy0[i];
+                p.pos[0][i] = x0[i] + tau * vx0[i];
+                p.pos[1][i] = y0[i] + tau * vy0[i];
             }
             for i in 0..p.len() {
                 p.rho[i] = r0[i] + tau * r.drho[i];
@@ -722,11 +717,11 @@ impl Simulation {
         let (h, dx) = (self.scene.h, self.scene.dx);
         let p = &mut self.particles;
         for (i, sums) in self.rates.shift.iter().enumerate() {
-            let s = sums.shift([p.vx[i], p.vy[i]], h, dx, coeff, tau);
-            p.x[i] += s.dx;
-            p.y[i] += s.dy;
-            p.vx[i] += s.dvx;
-            p.vy[i] += s.dvy;
+            let s = sums.shift([p.vel[0][i], p.vel[1][i]], h, dx, coeff, tau);
+            p.pos[0][i] += s.dx;
+            p.pos[1][i] += s.dy;
+            p.vel[0][i] += s.dvx;
+            p.vel[1][i] += s.dvy;
             p.rho[i] += s.drho;
         }
     }
@@ -757,15 +752,15 @@ impl Simulation {
     fn wrap_particles(&mut self) {
         let p = &mut self.particles;
         let nf = p.n_fluid;
-        let (lx, ly) = (self.domain.lx, self.domain.ly);
+        let (lx, ly) = (self.domain.length[0], self.domain.length[1]);
         for i in 0..p.len() {
-            let (cx0, cy0) = (p.cross_x[i], p.cross_y[i]);
-            wrap_axis(&mut p.x[i], lx, &mut p.cross_x[i]);
-            if self.domain.periodic_y {
-                wrap_axis(&mut p.y[i], ly, &mut p.cross_y[i]);
+            let (cx0, cy0) = (p.cross[0][i], p.cross[1][i]);
+            wrap_axis(&mut p.pos[0][i], lx, &mut p.cross[0][i]);
+            if self.domain.periodic[1] {
+                wrap_axis(&mut p.pos[1][i], ly, &mut p.cross[1][i]);
             }
             if let Some(d) = self.dispersal.as_mut().filter(|_| i < nf) {
-                let (sx, sy) = (p.cross_x[i] - cx0, p.cross_y[i] - cy0);
+                let (sx, sy) = (p.cross[0][i] - cx0, p.cross[1][i] - cy0);
                 if sx != 0 || sy != 0 {
                     d.values.shift_row(i, sx, sy);
                     d.rates.shift_row(i, sx, sy);
@@ -782,20 +777,20 @@ impl Simulation {
         let nf = p.n_fluid;
         self.frozen = Some(FrozenFlow {
             field: crate::solver::frozen::FrozenField::new(
-                &p.x,
-                &p.y,
-                &p.vx,
-                &p.vy,
+                &p.pos[0],
+                &p.pos[1],
+                &p.vel[0],
+                &p.vel[1],
                 nf,
                 self.domain,
                 self.scene.dx,
             ),
             targets: crate::solver::remap::Targets {
-                x: p.x[..nf].to_vec(),
-                y: p.y[..nf].to_vec(),
+                x: p.pos[0][..nf].to_vec(),
+                y: p.pos[1][..nf].to_vec(),
                 rho: p.rho[..nf].to_vec(),
-                vx: p.vx[..nf].to_vec(),
-                vy: p.vy[..nf].to_vec(),
+                vx: p.vel[0][..nf].to_vec(),
+                vy: p.vel[1][..nf].to_vec(),
             },
             last_remap: self.time,
             remaps: 0,
@@ -837,21 +832,21 @@ impl Simulation {
             self.scene.kernel,
             self.scene.dx,
             &self.domain,
-            &p.x[..nf],
-            &p.y[..nf],
+            &p.pos[0][..nf],
+            &p.pos[1][..nf],
             &masses,
             &d.values.values,
             d.values.cells,
             &targets,
             &masses,
         );
-        p.x[..nf].copy_from_slice(&targets.x);
-        p.y[..nf].copy_from_slice(&targets.y);
+        p.pos[0][..nf].copy_from_slice(&targets.x);
+        p.pos[1][..nf].copy_from_slice(&targets.y);
         p.rho[..nf].copy_from_slice(&targets.rho);
-        p.vx[..nf].copy_from_slice(&targets.vx);
-        p.vy[..nf].copy_from_slice(&targets.vy);
-        p.cross_x[..nf].iter_mut().for_each(|c| *c = 0);
-        p.cross_y[..nf].iter_mut().for_each(|c| *c = 0);
+        p.vel[0][..nf].copy_from_slice(&targets.vx);
+        p.vel[1][..nf].copy_from_slice(&targets.vy);
+        p.cross[0][..nf].iter_mut().for_each(|c| *c = 0);
+        p.cross[1][..nf].iter_mut().for_each(|c| *c = 0);
         d.values.values = values;
         self.dispersal = Some(d);
         self.rebuild_neighbors();
@@ -880,10 +875,10 @@ impl Simulation {
             Some(f) => &f.field,
             None => {
                 held = crate::solver::frozen::FrozenField::new(
-                    &p.x,
-                    &p.y,
-                    &p.vx,
-                    &p.vy,
+                    &p.pos[0],
+                    &p.pos[1],
+                    &p.vel[0],
+                    &p.vel[1],
                     p.n_fluid,
                     self.domain,
                     self.scene.dx,
@@ -932,15 +927,15 @@ impl Simulation {
         {
             let p = &mut self.particles;
             x0.clear();
-            x0.extend_from_slice(&p.x[..nf]);
+            x0.extend_from_slice(&p.pos[0][..nf]);
             y0.clear();
-            y0.extend_from_slice(&p.y[..nf]);
+            y0.extend_from_slice(&p.pos[1][..nf]);
             // p.vx, p.vy hold the field at the start of the step
             // (not wrapped, as in the live predictor: a carrier's values move cells only when
             // the full step wraps it)
             for i in 0..nf {
-                p.x[i] = x0[i] + half * p.vx[i];
-                p.y[i] = y0[i] + half * p.vy[i];
+                p.pos[0][i] = x0[i] + half * p.vel[0][i];
+                p.pos[1][i] = y0[i] + half * p.vel[1][i];
             }
         }
         // the carriers sit at the midpoint: concentration rates there
@@ -948,19 +943,21 @@ impl Simulation {
         {
             let p = &mut self.particles;
             let [x0, y0, ..] = &self.scratch;
-            let mids: Vec<[f64; 2]> = (0..nf).map(|i| field.velocity(p.x[i], p.y[i])).collect();
+            let mids: Vec<[f64; 2]> = (0..nf)
+                .map(|i| field.velocity(p.pos[0][i], p.pos[1][i]))
+                .collect();
             for (i, u) in mids.iter().enumerate() {
                 p.path[i] += tau * u[0].hypot(u[1]);
-                p.x[i] = x0[i] + tau * u[0];
-                p.y[i] = y0[i] + tau * u[1];
+                p.pos[0][i] = x0[i] + tau * u[0];
+                p.pos[1][i] = y0[i] + tau * u[1];
             }
         }
         self.wrap_particles();
         let p = &mut self.particles;
         for i in 0..nf {
-            let u = field.velocity(p.x[i], p.y[i]);
-            p.vx[i] = u[0];
-            p.vy[i] = u[1];
+            let u = field.velocity(p.pos[0][i], p.pos[1][i]);
+            p.vel[0][i] = u[0];
+            p.vel[1][i] = u[1];
         }
         let last_remap = frozen.last_remap;
         self.frozen = Some(frozen);
@@ -989,7 +986,10 @@ impl Simulation {
         let p = &self.particles;
         let nf = p.n_fluid;
         let bad = (0..nf).find(|&i| {
-            !(p.vx[i].is_finite() && p.vy[i].is_finite() && p.rho[i].is_finite() && p.rho[i] > 0.0)
+            !(p.vel[0][i].is_finite()
+                && p.vel[1][i].is_finite()
+                && p.rho[i].is_finite()
+                && p.rho[i] > 0.0)
         });
         if let Some(i) = bad {
             return Err(RunError::Unstable {
@@ -1007,7 +1007,7 @@ impl Simulation {
             });
         }
         let umax = (0..nf)
-            .map(|i| p.vx[i].hypot(p.vy[i]))
+            .map(|i| p.vel[0][i].hypot(p.vel[1][i]))
             .fold(0.0f64, f64::max);
         if umax > self.scene.numerics.max_mach * self.scene.c {
             return Err(RunError::Unstable {
@@ -1121,8 +1121,8 @@ impl Simulation {
         let (mut sx, mut sy) = (0.0, 0.0);
         for i in 0..p.n_fluid {
             let v = p.mass[i] / p.rho[i];
-            sx += v * p.vx[i];
-            sy += v * p.vy[i];
+            sx += v * p.vel[0][i];
+            sy += v * p.vel[1][i];
         }
         let a = self.scene.cell_area();
         [sx / a, sy / a]
@@ -1139,7 +1139,7 @@ impl Simulation {
         let v_along = v[0] * e[0] + v[1] * e[1];
         let (mut umax, mut ke, mut mass, mut vol) = (0.0f64, 0.0, 0.0, 0.0);
         for i in 0..nf {
-            let u2 = p.vx[i] * p.vx[i] + p.vy[i] * p.vy[i];
+            let u2 = p.vel[0][i] * p.vel[0][i] + p.vel[1][i] * p.vel[1][i];
             umax = umax.max(u2.sqrt());
             ke += 0.5 * p.mass[i] * u2;
             mass += p.mass[i];
@@ -1203,7 +1203,7 @@ impl Simulation {
     /// Velocity noise and clumping of the fluid (the neighbour lists of the last step).
     pub fn health(&self) -> crate::physics::Health {
         let p = &self.particles;
-        with_kernel!(self.scene.kernel, K => crate::physics::health::<K>(&p.x, &p.y, &p.vx, &p.vy, p.n_fluid, &self.neighbors, self.domain, self.scene.h, self.scene.dx))
+        with_kernel!(self.scene.kernel, K => crate::physics::health::<K>(&p.pos[0], &p.pos[1], &p.vel[0], &p.vel[1], p.n_fluid, &self.neighbors, self.domain, self.scene.h, self.scene.dx))
     }
 
     /// Position of particle i in the infinite periodic medium (figure 5.1).
@@ -1211,8 +1211,8 @@ impl Simulation {
     pub fn unwrapped(&self, i: usize) -> [f64; 2] {
         let p = &self.particles;
         [
-            p.x[i] + p.cross_x[i] as f64 * self.domain.lx,
-            p.y[i] + p.cross_y[i] as f64 * self.domain.ly,
+            p.pos[0][i] + p.cross[0][i] as f64 * self.domain.length[0],
+            p.pos[1][i] + p.cross[1][i] as f64 * self.domain.length[1],
         ]
     }
 
@@ -1238,7 +1238,12 @@ impl Simulation {
                 let r = spec.region.unwrap_or([0.0, 0.0, 0.0, 0.0]);
                 let p = &self.particles;
                 (0..nf)
-                    .map(|i| p.x[i] >= r[0] && p.x[i] < r[2] && p.y[i] >= r[1] && p.y[i] < r[3])
+                    .map(|i| {
+                        p.pos[0][i] >= r[0]
+                            && p.pos[0][i] < r[2]
+                            && p.pos[1][i] >= r[1]
+                            && p.pos[1][i] < r[3]
+                    })
                     .collect()
             }
         };
@@ -1248,8 +1253,8 @@ impl Simulation {
             let p = &mut self.particles;
             p.tracer[i] = c;
             p.path[i] = 0.0;
-            p.x0[i] = u[0];
-            p.y0[i] = u[1];
+            p.origin[0][i] = u[0];
+            p.origin[1][i] = u[1];
             count += c as usize;
         }
         self.tag_time = Some(self.time);
@@ -1264,7 +1269,10 @@ impl Simulation {
         let t = [-e[1], e[0]];
         let idx: Vec<usize> = (0..p.n_fluid).filter(|&i| p.tracer[i]).collect();
         let pos: Vec<[f64; 2]> = idx.iter().map(|&i| self.unwrapped(i)).collect();
-        let starts: Vec<[f64; 2]> = idx.iter().map(|&i| [p.x0[i], p.y0[i]]).collect();
+        let starts: Vec<[f64; 2]> = idx
+            .iter()
+            .map(|&i| [p.origin[0][i], p.origin[1][i]])
+            .collect();
         let paths: Vec<f64> = idx.iter().map(|&i| p.path[i]).collect();
         Some(crate::data::tracer_moments(&pos, &starts, &paths, e, t))
     }
@@ -1280,7 +1288,12 @@ impl Simulation {
             self.time
         };
         self.scene.channel().map(|c| {
-            crate::exact::channel_profile_error(c, t, &p.y[..p.n_fluid], &p.vx[..p.n_fluid])
+            crate::exact::channel_profile_error(
+                c,
+                t,
+                &p.pos[1][..p.n_fluid],
+                &p.vel[0][..p.n_fluid],
+            )
         })
     }
 }

@@ -49,7 +49,7 @@ impl FrozenField {
         spacing: f64,
     ) -> Self {
         let n = x.len();
-        let grid = PointGrid::new(GridLayout::over_domain(&domain, spacing), x, y);
+        let grid = PointGrid::new(GridLayout::over_domain(&domain, spacing), [x, y]);
         let mut field = FrozenField {
             x: x.to_vec(),
             y: y.to_vec(),
@@ -125,7 +125,7 @@ impl FrozenField {
             (radius / w[0]).ceil() as usize,
             (radius / w[1]).ceil() as usize,
         ];
-        self.grid.for_each_near(px, py, reach, |k| {
+        self.grid.for_each_near([px, py], reach, |k| {
             let (dx, dy) = self.domain.delta(self.x[k] - px, self.y[k] - py);
             f(k, dx, dy);
         });
@@ -159,11 +159,7 @@ mod tests {
     /// A linear shear field on a jittered lattice is reproduced exactly between the nodes.
     #[test]
     fn linear_fields_are_exact_between_nodes() {
-        let domain = Domain {
-            lx: 1.0,
-            ly: 1.0,
-            periodic_y: false,
-        };
+        let domain = Domain::plane(1.0, 1.0, false);
         let n = 20;
         let (mut x, mut y) = (vec![], vec![]);
         for j in 0..n {

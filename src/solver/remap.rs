@@ -44,8 +44,8 @@ pub fn remap(
     let h = spacing;
     let reach = kernel.support() * h;
     let nc = cells[0] * cells[1];
-    let source_grid = PointGrid::new(GridLayout::over_domain(domain, reach), x, y);
-    let (lx, ly) = (domain.lx, domain.ly);
+    let source_grid = PointGrid::new(GridLayout::over_domain(domain, reach), [x, y]);
+    let (lx, ly) = (domain.length[0], domain.length[1]);
     let mut out = vec![0.0; targets.x.len() * nc];
     out.par_chunks_mut(nc)
         .enumerate()
@@ -54,14 +54,14 @@ pub fn remap(
             let (tx, ty) = (targets.x[t], targets.y[t]);
             let mut norm = 0.0;
             let mut nearest = (f64::INFINITY, usize::MAX, [0i64; 2]);
-            source_grid.for_each_near(tx, ty, [1, 1], |b| {
+            source_grid.for_each_near([tx, ty], [1, 1], |b| {
                 let (raw_x, raw_y) = (x[b] - tx, y[b] - ty);
                 let (dx, dy) = domain.delta(raw_x, raw_y);
                 let r = dx.hypot(dy);
                 // the image of b next to t lies s cells over: its values for cell c + s
                 let s = [
                     ((dx - raw_x) / lx).round() as i64,
-                    if domain.periodic_y {
+                    if domain.periodic[1] {
                         ((dy - raw_y) / ly).round() as i64
                     } else {
                         0
@@ -114,11 +114,7 @@ mod tests {
     /// concentration stays uniform, and a smooth one moves by little.
     #[test]
     fn remapping_keeps_solute_and_a_uniform_field() {
-        let domain = Domain {
-            lx: 1.0,
-            ly: 1.0,
-            periodic_y: true,
-        };
+        let domain = Domain::plane(1.0, 1.0, true);
         let n = 24;
         let dx = 1.0 / n as f64;
         let (mut tx, mut ty) = (vec![], vec![]);

@@ -227,7 +227,10 @@ impl StokesProblem {
         let eps = STABILISATION * s.dx * s.dx / (rho0 * nu);
         let inv_rho0 = 1.0 / rho0;
         let vol: Vec<f64> = p.mass.iter().map(|m| m / rho0).collect();
-        let delta = |a: usize, b: usize| sim.domain.delta(p.x[a] - p.x[b], p.y[a] - p.y[b]);
+        let delta = |a: usize, b: usize| {
+            sim.domain
+                .delta(p.pos[0][a] - p.pos[0][b], p.pos[1][a] - p.pos[1][b])
+        };
 
         // Each boundary particle's pressure as weights over its fluid neighbours, and the
         // hydrostatic offset per unit force, sum_f c_wf r_wf.
@@ -275,7 +278,7 @@ impl StokesProblem {
         // neighbour's extrapolated pressure reaches a's fluid neighbours again and again
         let mut grad_row = RowAccumulator::new(nf);
         for a in 0..nf {
-            let (xa, ya) = (p.x[a], p.y[a]);
+            let (xa, ya) = (p.pos[0][a], p.pos[1][a]);
             let (mut diag, mut pdiag) = (0.0, [0.0; 2]);
             let mut ddiag = [0.0; 2];
             for j in 0..2 {

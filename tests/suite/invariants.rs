@@ -32,8 +32,8 @@ fn mass_and_particle_count_stay_constant_and_particles_stay_in_the_cell() {
     let mut ids: Vec<u32> = p.id.clone();
     ids.sort();
     assert_eq!(ids, ids0, "particles lost or duplicated");
-    assert!(p.x.iter().all(|&x| (0.0..sim.scene.lx).contains(&x)));
-    assert!(p.y.iter().all(|&y| (0.0..sim.scene.ly).contains(&y)));
+    assert!(p.pos[0].iter().all(|&x| (0.0..sim.scene.lx).contains(&x)));
+    assert!(p.pos[1].iter().all(|&y| (0.0..sim.scene.ly).contains(&y)));
     // mass of the density field: sum m/rho * rho over the cell equals the particle mass
     // right after a reset (eq 3.7), and densities stay within the 1% design band
     assert!(sim.max_density_deviation() < 0.02);
@@ -54,10 +54,10 @@ fn one_and_two_threads_give_bitwise_identical_results() {
             let p = &sim.particles;
             (
                 p.id.clone(),
-                p.x.clone(),
-                p.y.clone(),
-                p.vx.clone(),
-                p.vy.clone(),
+                p.pos[0].clone(),
+                p.pos[1].clone(),
+                p.vel[0].clone(),
+                p.vel[1].clone(),
                 p.rho.clone(),
                 sim.diagnostics().drag,
             )
