@@ -129,7 +129,7 @@ impl<const D: usize> PointGrid<D> {
                 (lo, (hi - lo + 1).max(0))
             };
         }
-        if count.iter().any(|&k| k == 0) {
+        if count.contains(&0) {
             return;
         }
         // an odometer over the offsets, x fastest
