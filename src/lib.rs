@@ -22,6 +22,7 @@ pub mod scene;
 pub mod solver;
 pub mod study;
 pub mod sweep;
+pub mod vector;
 pub mod verify;
 
 pub use error::{RunError, SceneError};

@@ -6,7 +6,10 @@ mod placement;
 pub mod raster;
 mod shapes;
 
-pub use placement::{place_particles, Placement, PlacementSpec};
+use crate::vector::{add, dot, norm, scale, sub};
+pub use placement::{
+    place_particles, place_sphere_array, Placement, PlacementSpec, SphereArraySpec,
+};
 pub use raster::{DistanceField, Raster};
 pub use shapes::{Inclusion, Shape};
 use std::sync::Arc;
@@ -75,29 +78,40 @@ fn closest_on_ellipse(a: f64, b: f64, px: f64, py: f64) -> (f64, f64) {
     ((a * tx).copysign(px), (b * ty).copysign(py))
 }
 
-/// The tangent line through the foot of the normal from a fluid particle to a surface.
+/// The tangent line (plane in 3D) through the foot of the normal from a fluid particle to a
+/// surface.
 #[derive(Debug, Clone, Copy)]
-pub struct TangentFrame {
-    pub foot: [f64; 2],
+pub struct TangentFrame<const D: usize = 2> {
+    pub foot: [f64; D],
     /// Outward unit normal (into the fluid).
-    pub n: [f64; 2],
+    pub n: [f64; D],
     /// Normal distance of the fluid particle from the surface.
     pub da: f64,
 }
 
-impl TangentFrame {
+impl<const D: usize> TangentFrame<D> {
     /// Distance d_B of a point behind the tangent line (positive inside the solid).
     #[inline(always)]
-    pub fn depth(&self, pb: [f64; 2]) -> f64 {
-        (self.foot[0] - pb[0]) * self.n[0] + (self.foot[1] - pb[1]) * self.n[1]
+    pub fn depth(&self, pb: [f64; D]) -> f64 {
+        dot(sub(self.foot, pb), self.n)
     }
 }
 
-/// A solid surface that boundary particles belong to.
+/// A sphere of a 3D periodic array (images implied).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct Sphere {
+    pub centre: [f64; 3],
+    pub r: f64,
+}
+
+/// A solid surface that boundary particles belong to. In 3D a plane shape (an inclusion, a
+/// pixel medium) is the prism it sweeps along z, a plate the plane y = const.
 #[derive(Debug, Clone, Copy)]
 pub enum Surface {
     /// An inclusion of the periodic array (images implied).
     Inclusion(Inclusion),
+    /// A sphere of a 3D array (images implied).
+    Sphere(Sphere),
     /// A plate y = `y`; `up` is true when the fluid lies above it; moving at `u` in +x.
     Wall { y: f64, up: bool, u: f64 },
     /// All the solid of a pixel medium, its surface the zero level of [`Surfaces::field`].
@@ -110,6 +124,8 @@ pub struct Surfaces {
     pub list: Vec<Surface>,
     pub lx: f64,
     pub ly: f64,
+    /// The period along z (3D cells; unused in the plane).
+    pub lz: f64,
     pub periodic_y: bool,
     /// The signed distance of a pixel medium (for [`Surface::Raster`]).
     pub field: Option<Arc<DistanceField>>,
@@ -118,40 +134,54 @@ pub struct Surfaces {
 impl Surfaces {
     /// Velocity of the surface itself (only plates move).
     #[inline]
-    pub fn velocity(&self, s: usize) -> [f64; 2] {
-        match self.list[s] {
-            Surface::Wall { u, .. } => [u, 0.0],
-            Surface::Inclusion(_) | Surface::Raster => [0.0, 0.0],
+    pub fn velocity<const D: usize>(&self, s: usize) -> [f64; D] {
+        let mut v = [0.0; D];
+        if let Surface::Wall { u, .. } = self.list[s] {
+            v[0] = u;
         }
+        v
     }
 
     /// Which periodic image of surface `s` a boundary particle at `pb` (in the fluid
     /// particle's frame) belongs to.
     #[inline]
-    pub fn image_of(&self, s: usize, pb: [f64; 2]) -> [i32; 2] {
+    pub fn image_of<const D: usize>(&self, s: usize, pb: [f64; D]) -> [i32; D] {
+        let mut image = [0; D];
         match self.list[s] {
-            Surface::Wall { .. } | Surface::Raster => [0, 0],
+            Surface::Wall { .. } | Surface::Raster => {}
             Surface::Inclusion(inc) => {
-                let ix = ((pb[0] - inc.centre[0]) / self.lx).round() as i32;
-                let iy = if self.periodic_y {
-                    ((pb[1] - inc.centre[1]) / self.ly).round() as i32
-                } else {
-                    0
-                };
-                [ix, iy]
+                image[0] = ((pb[0] - inc.centre[0]) / self.lx).round() as i32;
+                if self.periodic_y {
+                    image[1] = ((pb[1] - inc.centre[1]) / self.ly).round() as i32;
+                }
+            }
+            Surface::Sphere(sp) => {
+                let l = [self.lx, self.ly, self.lz];
+                for k in 0..D {
+                    image[k] = ((pb[k] - sp.centre[k]) / l[k]).round() as i32;
+                }
             }
         }
+        image
     }
 
     /// The tangent line of eq 3.40 for a fluid particle at `pa` and one image of surface `s`:
     /// the foot of the normal from `pa`, the outward normal there, and the normal distance d_a.
     #[inline]
-    pub fn tangent_frame(&self, s: usize, image: [i32; 2], pa: [f64; 2]) -> TangentFrame {
+    pub fn tangent_frame<const D: usize>(
+        &self,
+        s: usize,
+        image: [i32; D],
+        pa: [f64; D],
+    ) -> TangentFrame<D> {
         match self.list[s] {
             Surface::Wall { y, up, .. } => {
-                let n = if up { [0.0, 1.0] } else { [0.0, -1.0] };
+                let mut n = [0.0; D];
+                n[1] = if up { 1.0 } else { -1.0 };
+                let mut foot = pa;
+                foot[1] = y;
                 TangentFrame {
-                    foot: [pa[0], y],
+                    foot,
                     n,
                     da: (pa[1] - y) * n[1],
                 }
@@ -162,21 +192,42 @@ impl Surfaces {
                     inc.centre[1] + image[1] as f64 * self.ly,
                 ];
                 let rel = [pa[0] - c[0], pa[1] - c[1]];
-                let (q, n) = closest_on_shape(&inc.shape, rel);
-                let da = (rel[0] - q[0]) * n[0] + (rel[1] - q[1]) * n[1];
+                let (q, n2) = closest_on_shape(&inc.shape, rel);
+                let da = (rel[0] - q[0]) * n2[0] + (rel[1] - q[1]) * n2[1];
+                // the prism's foot keeps the particle's z
+                let mut foot = pa;
+                let mut n = [0.0; D];
+                for k in 0..2 {
+                    foot[k] = c[k] + q[k];
+                    n[k] = n2[k];
+                }
+                TangentFrame { foot, n, da }
+            }
+            Surface::Sphere(sp) => {
+                let l = [self.lx, self.ly, self.lz];
+                let c: [f64; D] = std::array::from_fn(|k| sp.centre[k] + image[k] as f64 * l[k]);
+                let rel = sub(pa, c);
+                let d = norm(rel);
+                let n = if d > 0.0 {
+                    scale(1.0 / d, rel)
+                } else {
+                    std::array::from_fn(|k| if k == 0 { 1.0 } else { 0.0 })
+                };
                 TangentFrame {
-                    foot: [c[0] + q[0], c[1] + q[1]],
+                    foot: add(c, scale(sp.r, n)),
                     n,
-                    da,
+                    da: d - sp.r,
                 }
             }
             Surface::Raster => {
-                let (da, n) = self.raster_field().sample(pa);
-                TangentFrame {
-                    foot: [pa[0] - da * n[0], pa[1] - da * n[1]],
-                    n,
-                    da,
+                let (da, n2) = self.raster_field().sample([pa[0], pa[1]]);
+                let mut foot = pa;
+                let mut n = [0.0; D];
+                for k in 0..2 {
+                    foot[k] = pa[k] - da * n2[k];
+                    n[k] = n2[k];
                 }
+                TangentFrame { foot, n, da }
             }
         }
     }
@@ -193,17 +244,17 @@ impl Surfaces {
     /// particle itself lies behind another wall (the far side of a throat), and the tangent line
     /// through the foot of its own normal serves instead.
     #[inline(always)]
-    pub fn pair_distances(
+    pub fn pair_distances<const D: usize>(
         &self,
         s: usize,
-        f: &TangentFrame,
-        pa: [f64; 2],
-        pb: [f64; 2],
+        f: &TangentFrame<D>,
+        pa: [f64; D],
+        pb: [f64; D],
         da_min: f64,
     ) -> (f64, f64) {
         let db = f.depth(pb);
         if matches!(self.list[s], Surface::Raster) && db < -f.da.max(da_min) {
-            let (phi_b, n) = self.raster_field().sample(pb);
+            let (phi_b, n) = self.raster_field().sample([pb[0], pb[1]]);
             let foot = [pb[0] - phi_b * n[0], pb[1] - phi_b * n[1]];
             ((pa[0] - foot[0]) * n[0] + (pa[1] - foot[1]) * n[1], -phi_b)
         } else {
@@ -216,11 +267,11 @@ impl Surfaces {
     /// frame, i.e. minimum-imaged), (d_a, d_B): the normal distance of the fluid particle to the
     /// surface, and of the boundary particle to the tangent line at the foot of that normal.
     #[inline]
-    pub fn tangent_distances(
+    pub fn tangent_distances<const D: usize>(
         &self,
         s: usize,
-        pa: [f64; 2],
-        pb: [f64; 2],
+        pa: [f64; D],
+        pb: [f64; D],
         da_min: f64,
     ) -> (f64, f64) {
         let f = self.tangent_frame(s, self.image_of(s, pb), pa);
@@ -228,7 +279,7 @@ impl Surfaces {
     }
 
     /// Signed distance from `p` to the nearest solid (positive in the fluid).
-    pub fn signed_distance(&self, p: [f64; 2]) -> f64 {
+    pub fn signed_distance<const D: usize>(&self, p: [f64; D]) -> f64 {
         let mut best = f64::INFINITY;
         for s in &self.list {
             let d = match *s {
@@ -253,7 +304,15 @@ impl Surfaces {
                         dist
                     }
                 }
-                Surface::Raster => self.raster_field().distance(p),
+                Surface::Sphere(sp) => {
+                    let l = [self.lx, self.ly, self.lz];
+                    let rel: [f64; D] = std::array::from_fn(|k| {
+                        let r = p[k] - sp.centre[k];
+                        r - (r / l[k]).round() * l[k]
+                    });
+                    norm(rel) - sp.r
+                }
+                Surface::Raster => self.raster_field().distance([p[0], p[1]]),
             };
             best = best.min(d);
         }
@@ -310,6 +369,7 @@ mod tests {
             ],
             lx: 1.0,
             ly: 1.0,
+            lz: 0.0,
             periodic_y: true,
             field: None,
         };

@@ -2,13 +2,13 @@
 //! deleted inside solids; boundary particles in layers from each surface inwards to two
 //! kernel supports; masses from contributing volumes.
 
-use super::{shape_inside, DistanceField, Inclusion, Shape, Surface, Surfaces};
+use super::{shape_inside, DistanceField, Inclusion, Shape, Sphere, Surface, Surfaces};
 use crate::particles::{Particles, FLUID};
 use std::f64::consts::PI;
 use std::sync::Arc;
 
-pub struct Placement {
-    pub particles: Particles,
+pub struct Placement<const D: usize = 2> {
+    pub particles: Particles<D>,
     pub surfaces: Surfaces,
 }
 
@@ -88,6 +88,7 @@ pub fn place_particles(scene: &PlacementSpec) -> Placement {
             ],
             lx,
             ly,
+            lz: 0.0,
             periodic_y: false,
             field: None,
         };
@@ -108,6 +109,7 @@ pub fn place_particles(scene: &PlacementSpec) -> Placement {
         },
         lx,
         ly,
+        lz: 0.0,
         periodic_y: true,
         field: scene.raster.clone(),
     };
@@ -264,6 +266,98 @@ fn curve_layers(shape: &Shape, dx: f64, layer: f64, depth: f64) -> Vec<([f64; 2]
     out
 }
 
+/// A periodic cell of spheres in three dimensions: fluid on a simple cubic lattice made to
+/// tile the cell, deleted inside the spheres and half a layer clear of them; each sphere's
+/// boundary particles on concentric shells from its surface inwards to `boundary_depth`
+/// (the 3D counterpart of the rings of figure 3.2).
+pub struct SphereArraySpec<'a> {
+    pub rho0: f64,
+    pub dx: f64,
+    /// The cell's periods along x, y and z.
+    pub length: [f64; 3],
+    pub spheres: &'a [Sphere],
+    pub boundary_depth: f64,
+}
+
+pub fn place_sphere_array(spec: &SphereArraySpec) -> Placement<3> {
+    let (rho0, dx, l) = (spec.rho0, spec.dx, spec.length);
+    // the rows of a simple cubic lattice lie dx apart
+    let layer = dx;
+    let surfaces = Surfaces {
+        list: spec.spheres.iter().map(|&s| Surface::Sphere(s)).collect(),
+        lx: l[0],
+        ly: l[1],
+        lz: l[2],
+        periodic_y: true,
+        field: None,
+    };
+    let mut p = Particles::<3>::default();
+    let n = l.map(|len| (len / dx).round().max(1.0) as usize);
+    let d: [f64; 3] = std::array::from_fn(|k| l[k] / n[k] as f64);
+    let m = rho0 * d[0] * d[1] * d[2];
+    for k in 0..n[2] {
+        for j in 0..n[1] {
+            for i in 0..n[0] {
+                let pos = [
+                    (i as f64 + 0.5) * d[0],
+                    (j as f64 + 0.5) * d[1],
+                    (k as f64 + 0.5) * d[2],
+                ];
+                if surfaces.signed_distance(pos) >= 0.5 * layer {
+                    p.push(pos, m, rho0, FLUID);
+                }
+            }
+        }
+    }
+    p.n_fluid = p.len();
+    for (s, sphere) in spec.spheres.iter().enumerate() {
+        for (q, vol) in sphere_shells(sphere.r, dx, layer, spec.boundary_depth) {
+            let at = std::array::from_fn(|k| wrap(sphere.centre[k] + q[k], l[k]));
+            p.push(at, rho0 * vol, rho0, s as u32);
+        }
+    }
+    Placement {
+        particles: p,
+        surfaces,
+    }
+}
+
+/// Concentric shells at R, R - layer, ...; the first on the surface. Each shell's points are
+/// a Fibonacci lattice about dx apart, turned from the last shell's by the golden angle so
+/// that the shells do not line up radially; each point carries an equal share of its shell's
+/// volume (4 pi / 3 ((r + l/2)^3 - (r - l/2)^3)). A core too small for a shell is one
+/// particle. Returns (position, volume).
+fn sphere_shells(r: f64, dx: f64, layer: f64, depth: f64) -> Vec<([f64; 3], f64)> {
+    let golden = PI * (3.0 - 5f64.sqrt());
+    let mut out = Vec::new();
+    let mut k = 0usize;
+    loop {
+        let rk = r - k as f64 * layer;
+        if rk < 0.5 * layer {
+            let core = (rk + 0.5 * layer).max(0.0);
+            if core > 0.0 {
+                out.push(([0.0; 3], 4.0 / 3.0 * PI * core.powi(3)));
+            }
+            break;
+        }
+        if k as f64 * layer > depth {
+            break;
+        }
+        let n = ((4.0 * PI * rk * rk / (dx * dx)).round() as usize).max(4);
+        let (outer, inner) = (rk + 0.5 * layer, rk - 0.5 * layer);
+        let vol = 4.0 / 3.0 * PI * (outer.powi(3) - inner.powi(3)) / n as f64;
+        let turn = golden * k as f64;
+        for i in 0..n {
+            let z = 1.0 - (2.0 * i as f64 + 1.0) / n as f64;
+            let rho = (1.0 - z * z).max(0.0).sqrt();
+            let t = golden * i as f64 + turn;
+            out.push(([rk * rho * t.cos(), rk * rho * t.sin(), rk * z], vol));
+        }
+        k += 1;
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -323,6 +417,50 @@ mod tests {
             assert!(
                 shape_inside(&shape, scaled) || shape_inside(&shape, [q[0] * 0.99, q[1] * 0.99])
             );
+        }
+    }
+
+    /// A simple cubic cell of one sphere: the fluid lattice fills the pore less half a layer
+    /// along the sphere's surface, the shells hold the sphere's volume down to their depth,
+    /// and every shell point sits on its sphere at its shell's radius.
+    #[test]
+    fn sphere_array_particles_represent_the_cell() {
+        let (dx, r) = (0.05, 0.3);
+        let sphere = Sphere {
+            centre: [0.5, 0.5, 0.5],
+            r,
+        };
+        let depth = 0.2;
+        let pl = place_sphere_array(&SphereArraySpec {
+            rho0: 1.0,
+            dx,
+            length: [1.0; 3],
+            spheres: &[sphere],
+            boundary_depth: depth,
+        });
+        let p = &pl.particles;
+        let vf: f64 = p.mass[..p.n_fluid].iter().sum();
+        // the pore less the shell of half a layer over the surface
+        let clear = 1.0 - 4.0 / 3.0 * PI * (r + 0.5 * dx).powi(3);
+        assert!(
+            (vf / clear - 1.0).abs() < 0.01,
+            "fluid volume {vf} vs {clear}"
+        );
+        let vb: f64 = p.mass[p.n_fluid..].iter().sum();
+        let layers = (depth / dx).floor() + 1.0;
+        let shell =
+            4.0 / 3.0 * PI * ((r + 0.5 * dx).powi(3) - (r + 0.5 * dx - layers * dx).powi(3));
+        assert!(
+            (vb / shell - 1.0).abs() < 1e-12,
+            "boundary volume {vb} vs {shell}"
+        );
+        for i in p.n_fluid..p.len() {
+            let d = crate::vector::norm(crate::vector::sub(p.position(i), sphere.centre));
+            let k = ((r - d) / dx).round();
+            assert!((d - (r - k * dx)).abs() < 1e-12 && k <= layers - 1.0);
+        }
+        for i in 0..p.n_fluid {
+            assert!(pl.surfaces.signed_distance(p.position(i)) >= 0.5 * dx);
         }
     }
 }

@@ -5,6 +5,7 @@
 //! rebuilt only when some particle has moved more than half the skin.
 
 use crate::particles::Particles;
+pub use crate::vector::norm2;
 use rayon::prelude::*;
 
 mod grid;
@@ -52,16 +53,6 @@ impl Domain<2> {
         let [dx, dy] = self.minimum_image([dx, dy]);
         (dx, dy)
     }
-}
-
-/// |d|^2, summed from the first axis (the order every pair loop uses).
-#[inline(always)]
-pub fn norm2<const D: usize>(d: [f64; D]) -> f64 {
-    let mut s = d[0] * d[0];
-    for c in &d[1..] {
-        s += c * c;
-    }
-    s
 }
 
 /// Compressed neighbour lists: the neighbours of particle i are `list[start[i]..start[i+1]]`,

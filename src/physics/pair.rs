@@ -22,30 +22,30 @@ pub fn viscous_coefficient(mb: f64, nu: f64, inv_ra: f64, inv_rb: f64, fab: f64)
 /// v_b = u_w - ratio (u_a - u_w), ratio = d_B / max(d_a, da_min) (eq 3.41). Linear in u_a,
 /// which the steady solve assembles as a matrix.
 #[derive(Debug, Clone, Copy)]
-pub struct WallImage {
+pub struct WallImage<const D: usize = 2> {
     pub ratio: f64,
     /// The surface's own velocity u_w.
-    pub wall: [f64; 2],
+    pub wall: [f64; D],
 }
 
-impl WallImage {
+impl<const D: usize> WallImage<D> {
     #[inline(always)]
-    pub fn velocity(&self, ua: [f64; 2]) -> [f64; 2] {
+    pub fn velocity(&self, ua: [f64; D]) -> [f64; D] {
         let (r, uw) = (self.ratio, self.wall);
-        [uw[0] - r * (ua[0] - uw[0]), uw[1] - r * (ua[1] - uw[1])]
+        std::array::from_fn(|k| uw[k] - r * (ua[k] - uw[k]))
     }
 }
 
 /// The eq 3.40 boundary velocities seen by one fluid particle. The tangent line depends only
 /// on the surface image, so it is computed once per run of boundary neighbours on the same
 /// image (they come in runs: index order).
-pub struct NoSlip<'a> {
+pub struct NoSlip<'a, const D: usize = 2> {
     surfaces: &'a Surfaces,
     da_min: f64,
-    frame: Option<(u32, [i32; 2], TangentFrame)>,
+    frame: Option<(u32, [i32; D], TangentFrame<D>)>,
 }
 
-impl<'a> NoSlip<'a> {
+impl<'a, const D: usize> NoSlip<'a, D> {
     /// `da_min` bounds d_a below (eq 3.41: sqrt(3)/4 dx).
     pub fn new(surfaces: &'a Surfaces, da_min: f64) -> Self {
         NoSlip {
@@ -58,7 +58,7 @@ impl<'a> NoSlip<'a> {
     /// Eq 3.40 for the fluid particle at `pa` and a boundary particle of surface `s` at `pb`
     /// (minimum-imaged into the fluid particle's frame).
     #[inline]
-    pub fn image(&mut self, s: u32, pa: [f64; 2], pb: [f64; 2]) -> WallImage {
+    pub fn image(&mut self, s: u32, pa: [f64; D], pb: [f64; D]) -> WallImage<D> {
         let surfaces = self.surfaces;
         let image = surfaces.image_of(s as usize, pb);
         let f = match self.frame {

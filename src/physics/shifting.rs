@@ -29,6 +29,7 @@
 use crate::kernels::Kernel;
 use crate::neighbors::{Domain, NeighborList};
 use crate::particles::Particles;
+use crate::vector::{dot, norm, norm2, scale, sub};
 use rayon::prelude::*;
 
 /// Lind et al.'s anti-clumping weight R (with exponent 4).
@@ -43,24 +44,34 @@ pub struct AntiClumping {
 }
 
 impl AntiClumping {
-    pub fn new<K: Kernel>(h: f64, dx: f64) -> Self {
+    pub fn new<K: Kernel, const D: usize>(h: f64, dx: f64) -> Self {
         AntiClumping {
-            inv_w_dx: 1.0 / K::w(dx, h),
+            inv_w_dx: 1.0 / K::w_in::<D>(dx, h),
         }
     }
 }
 
 /// The neighbour sums of one fluid particle that shifting needs: grad C (with the
-/// anti-clumping weight), grad u as [du/dx, du/dy, dv/dx, dv/dy], and grad rho.
-#[derive(Debug, Clone, Copy, Default)]
-pub struct ShiftSums {
-    grad_c: [f64; 2],
-    grad_u: [f64; 4],
-    grad_rho: [f64; 2],
+/// anti-clumping weight), grad u (`grad_u[i][j]` = du_i/dx_j), and grad rho.
+#[derive(Debug, Clone, Copy)]
+pub struct ShiftSums<const D: usize = 2> {
+    grad_c: [f64; D],
+    grad_u: [[f64; D]; D],
+    grad_rho: [f64; D],
 }
 
-impl ShiftSums {
-    /// One neighbour b of a: `w` = W_ab, `vol_f` = V_b (dW/dr) / r, (`rx`, `ry`) = r_a - r_b,
+impl<const D: usize> Default for ShiftSums<D> {
+    fn default() -> Self {
+        ShiftSums {
+            grad_c: [0.0; D],
+            grad_u: [[0.0; D]; D],
+            grad_rho: [0.0; D],
+        }
+    }
+}
+
+impl<const D: usize> ShiftSums<D> {
+    /// One neighbour b of a: `w` = W_ab, `vol_f` = V_b (dW/dr) / r, `r` = r_a - r_b,
     /// `du` = u_b - u_a (the extrapolated velocity for a boundary particle), `drho` = rho_b - rho_a.
     #[inline(always)]
     pub fn add(
@@ -68,48 +79,48 @@ impl ShiftSums {
         clump: &AntiClumping,
         w: f64,
         vol_f: f64,
-        rx: f64,
-        ry: f64,
-        du: [f64; 2],
+        r: [f64; D],
+        du: [f64; D],
         drho: f64,
     ) {
-        let (gx, gy) = (vol_f * rx, vol_f * ry);
+        let g = scale(vol_f, r);
         let q = w * clump.inv_w_dx;
         let q2 = q * q;
         let c = 1.0 + ANTI_CLUMPING * q2 * q2;
-        self.grad_c[0] += c * gx;
-        self.grad_c[1] += c * gy;
-        self.grad_u[0] += du[0] * gx;
-        self.grad_u[1] += du[0] * gy;
-        self.grad_u[2] += du[1] * gx;
-        self.grad_u[3] += du[1] * gy;
-        self.grad_rho[0] += drho * gx;
-        self.grad_rho[1] += drho * gy;
+        for j in 0..D {
+            self.grad_c[j] += c * g[j];
+        }
+        for i in 0..D {
+            for j in 0..D {
+                self.grad_u[i][j] += du[i] * g[j];
+            }
+        }
+        for j in 0..D {
+            self.grad_rho[j] += drho * g[j];
+        }
     }
 
     /// The shift of a particle moving at `u` over a step `tau` with coefficient `coeff` (A).
-    pub fn shift(&self, u: [f64; 2], h: f64, dx: f64, coeff: f64, tau: f64) -> Shift {
-        let [sx, sy] = self.down_gradient(coeff * h * u[0].hypot(u[1]) * tau, dx);
-        let g = &self.grad_u;
+    pub fn shift(&self, u: [f64; D], h: f64, dx: f64, coeff: f64, tau: f64) -> Shift<D> {
+        let s = self.down_gradient(coeff * h * norm(u) * tau, dx);
         Shift {
-            dx: sx,
-            dy: sy,
-            dvx: g[0] * sx + g[1] * sy,
-            dvy: g[2] * sx + g[3] * sy,
-            drho: self.grad_rho[0] * sx + self.grad_rho[1] * sy,
+            d: s,
+            dv: std::array::from_fn(|i| dot(self.grad_u[i], s)),
+            drho: dot(self.grad_rho, s),
         }
     }
 
     /// -d grad C, at most `MAX_SHIFT` dx long.
-    fn down_gradient(&self, d: f64, dx: f64) -> [f64; 2] {
-        let (mut sx, mut sy) = (-d * self.grad_c[0], -d * self.grad_c[1]);
-        let len = sx.hypot(sy);
+    fn down_gradient(&self, d: f64, dx: f64) -> [f64; D] {
+        let mut s = scale(-d, self.grad_c);
+        let len = norm(s);
         if len > MAX_SHIFT * dx {
-            let s = MAX_SHIFT * dx / len;
-            sx *= s;
-            sy *= s;
+            let f = MAX_SHIFT * dx / len;
+            for c in s.iter_mut() {
+                *c *= f;
+            }
         }
-        [sx, sy]
+        s
     }
 }
 
@@ -119,25 +130,25 @@ pub const RELAX_COEFF: f64 = 0.2;
 /// Relaxation stops once no particle moves more than this share of dx in a sweep.
 pub const RELAX_TOLERANCE: f64 = 5e-4;
 
-impl ShiftSums {
+impl<const D: usize> ShiftSums<D> {
     /// The relaxation shift of a particle at rest (grad C alone, each sweep at most
     /// `MAX_SHIFT` dx): what the sweeps of a relaxation move it by.
-    pub fn relax(&self, h: f64, dx: f64) -> [f64; 2] {
+    pub fn relax(&self, h: f64, dx: f64) -> [f64; D] {
         self.down_gradient(RELAX_COEFF * h * h, dx)
     }
 }
 
 /// One relaxation sweep: the shift of every fluid particle (boundary particles are held),
 /// from its neighbours in `nl` within the kernel's reach.
-pub fn relaxation_shifts<K: Kernel>(
-    p: &Particles,
-    nl: &NeighborList,
-    domain: &Domain,
+pub fn relaxation_shifts<K: Kernel, const D: usize>(
+    p: &Particles<D>,
+    nl: &NeighborList<D>,
+    domain: &Domain<D>,
     h: f64,
     dx: f64,
     rho0: f64,
-) -> Vec<[f64; 2]> {
-    let clump = AntiClumping::new::<K>(h, dx);
+) -> Vec<[f64; D]> {
+    let clump = AntiClumping::new::<K, D>(h, dx);
     let reach2 = (K::SUPPORT * h).powi(2);
     (0..p.n_fluid)
         .into_par_iter()
@@ -145,14 +156,14 @@ pub fn relaxation_shifts<K: Kernel>(
             let mut sums = ShiftSums::default();
             for &b in nl.of(a) {
                 let b = b as usize;
-                let (rx, ry) = domain.delta(p.pos[0][a] - p.pos[0][b], p.pos[1][a] - p.pos[1][b]);
-                let r2 = rx * rx + ry * ry;
+                let d = domain.minimum_image(sub(p.position(a), p.position(b)));
+                let r2 = norm2(d);
                 if b == a || r2 >= reach2 || r2 == 0.0 {
                     continue;
                 }
                 let r = r2.sqrt();
-                let vol_f = p.mass[b] / rho0 * K::dw_dr(r, h) / r;
-                sums.add(&clump, K::w(r, h), vol_f, rx, ry, [0.0, 0.0], 0.0);
+                let vol_f = p.mass[b] / rho0 * K::dw_dr_in::<D>(r, h) / r;
+                sums.add(&clump, K::w_in::<D>(r, h), vol_f, d, [0.0; D], 0.0);
             }
             sums.relax(h, dx)
         })
@@ -161,11 +172,11 @@ pub fn relaxation_shifts<K: Kernel>(
 
 /// What shifting does to one fluid particle in one step: the shift and the Taylor
 /// corrections of velocity and density that go with it.
-#[derive(Debug, Clone, Copy, Default)]
-pub struct Shift {
-    pub dx: f64,
-    pub dy: f64,
-    pub dvx: f64,
-    pub dvy: f64,
+#[derive(Debug, Clone, Copy)]
+pub struct Shift<const D: usize = 2> {
+    /// The displacement.
+    pub d: [f64; D],
+    /// The velocity correction.
+    pub dv: [f64; D],
     pub drho: f64,
 }

@@ -139,7 +139,7 @@ impl DiffusionSim {
         neighbors.rebuild(&mut particles, &domain, support);
         // Densities by summation once (eq 3.7); they never change (section 4.3.1).
         let mut rho = particles.rho.clone();
-        crate::with_kernel!(scene.kernel, K => crate::physics::density_summation::<K>(&particles.pos[0], &particles.pos[1], &particles.mass, &neighbors, domain, scene.h, &mut rho));
+        crate::with_kernel!(scene.kernel, K => crate::physics::density_summation::<K, 2>([&particles.pos[0], &particles.pos[1]], &particles.mass, &neighbors, domain, scene.h, &mut rho));
         particles.rho = rho;
         if transport.fluid_fills_pore() {
             // the fluid lattice tiles the pore: each particle holds its lattice volume

@@ -138,7 +138,7 @@ impl Simulation {
         }
         // Boundary particles move with their wall.
         for i in particles.n_fluid..particles.len() {
-            let u = placement.surfaces.velocity(particles.surface[i] as usize);
+            let u: [f64; 2] = placement.surfaces.velocity(particles.surface[i] as usize);
             particles.vel[0][i] = u[0];
             particles.vel[1][i] = u[1];
         }
@@ -183,8 +183,8 @@ impl Simulation {
             tau: self.tau,
             tag_time: self.tag_time,
             neighbor_builds: self.neighbors.builds,
-            ax: self.rates.ax.clone(),
-            ay: self.rates.ay.clone(),
+            ax: self.rates.acc.iter().map(|a| a[0]).collect(),
+            ay: self.rates.acc.iter().map(|a| a[1]).collect(),
             drho: self.rates.drho.clone(),
             x_ref: xr.to_vec(),
             y_ref: yr.to_vec(),
@@ -259,8 +259,7 @@ impl Simulation {
             r.neighbor_builds,
         )?;
         sim.rates.resize(n);
-        sim.rates.ax = r.ax.clone();
-        sim.rates.ay = r.ay.clone();
+        sim.rates.acc = r.ax.iter().zip(&r.ay).map(|(&x, &y)| [x, y]).collect();
         sim.rates.drho = r.drho.clone();
         sim.time = msg.time;
         sim.step = msg.step;
@@ -428,16 +427,14 @@ impl Simulation {
     pub fn density_reset(&mut self) {
         let p = &mut self.particles;
         let h = self.scene.h;
-        with_kernel!(self.scene.kernel, K => density_summation::<K>(&p.pos[0], &p.pos[1], &p.mass, &self.neighbors, self.domain, h, &mut p.rho));
+        with_kernel!(self.scene.kernel, K => density_summation::<K, 2>([&p.pos[0], &p.pos[1]], &p.mass, &self.neighbors, self.domain, h, &mut p.rho));
     }
 
     fn rate_inputs(&self) -> RateInputs<'_> {
         let p = &self.particles;
         RateInputs {
-            x: &p.pos[0],
-            y: &p.pos[1],
-            vx: &p.vel[0],
-            vy: &p.vel[1],
+            pos: [&p.pos[0], &p.pos[1]],
+            vel: [&p.vel[0], &p.vel[1]],
             rho: &p.rho,
             mass: &p.mass,
             surface: &p.surface,
@@ -458,7 +455,7 @@ impl Simulation {
     fn evaluate(&mut self, want_drag: bool) {
         let mut rates = std::mem::take(&mut self.rates);
         let inp = self.rate_inputs();
-        with_kernel!(self.scene.kernel, K => compute_rates::<K>(&inp, &mut rates, want_drag, self.scene.numerics.shifting > 0.0));
+        with_kernel!(self.scene.kernel, K => compute_rates::<K, 2>(&inp, &mut rates, want_drag, self.scene.numerics.shifting > 0.0));
         self.rates = rates;
         self.pair_evaluations += self.neighbors.pairs() as u64;
         let p = &self.particles;
@@ -466,8 +463,8 @@ impl Simulation {
             let mut d = vec![[0.0; 2]; self.surfaces.list.len()];
             for i in p.n_fluid..p.len() {
                 let s = p.surface[i] as usize;
-                d[s][0] += self.rates.fbx[i];
-                d[s][1] += self.rates.fby[i];
+                d[s][0] += self.rates.fb[i][0];
+                d[s][1] += self.rates.fb[i][1];
             }
             self.drag_pairs = d;
         }
@@ -490,7 +487,7 @@ impl Simulation {
                 self.rebuild_neighbors();
             }
             let (p, nl, domain) = (&self.particles, &self.neighbors, &self.domain);
-            let shifts = with_kernel!(self.scene.kernel, K => relaxation_shifts::<K>(p, nl, domain, h, dx, rho0));
+            let shifts = with_kernel!(self.scene.kernel, K => relaxation_shifts::<K, 2>(p, nl, domain, h, dx, rho0));
             last = shifts.iter().map(|d| d[0].hypot(d[1])).fold(0.0, f64::max) / dx;
             if last < RELAX_TOLERANCE {
                 // even already: the particles stay where they are
@@ -616,7 +613,7 @@ impl Simulation {
         }
         let nf = self.particles.n_fluid;
         let fmax = (0..nf)
-            .map(|i| self.rates.ax[i].hypot(self.rates.ay[i]))
+            .map(|i| self.rates.acc[i][0].hypot(self.rates.acc[i][1]))
             .fold(0.0f64, f64::max);
         let mut tau = n.cfl * h / s.c;
         if fmax > 0.0 {
@@ -661,8 +658,8 @@ impl Simulation {
                 p.rho[i] += half * r.drho[i];
             }
             for i in 0..nf {
-                p.vel[0][i] += half * r.ax[i];
-                p.vel[1][i] += half * r.ay[i];
+                p.vel[0][i] += half * r.acc[i][0];
+                p.vel[1][i] += half * r.acc[i][1];
             }
         }
         // Midpoint rates (eqs 3.51-3.52), and of the concentration (eqs 4.5-4.8).
@@ -674,8 +671,8 @@ impl Simulation {
             let r = &self.rates;
             // Corrector and extrapolation to the full step (eqs 3.53-3.58).
             for i in 0..nf {
-                let uhx = vx0[i] + half * r.ax[i];
-                let uhy = vy0[i] + half * r.ay[i];
+                let uhx = vx0[i] + half * r.acc[i][0];
+                let uhy = vy0[i] + half * r.acc[i][1];
                 p.path[i] += tau * uhx.hypot(uhy);
                 p.vel[0][i] = 2.0 * uhx - vx0[i];
                 p.vel[1][i] = 2.0 * uhy - vy0[i];
@@ -718,10 +715,10 @@ impl Simulation {
         let p = &mut self.particles;
         for (i, sums) in self.rates.shift.iter().enumerate() {
             let s = sums.shift([p.vel[0][i], p.vel[1][i]], h, dx, coeff, tau);
-            p.pos[0][i] += s.dx;
-            p.pos[1][i] += s.dy;
-            p.vel[0][i] += s.dvx;
-            p.vel[1][i] += s.dvy;
+            p.pos[0][i] += s.d[0];
+            p.pos[1][i] += s.d[1];
+            p.vel[0][i] += s.dv[0];
+            p.vel[1][i] += s.dv[1];
             p.rho[i] += s.drho;
         }
     }
