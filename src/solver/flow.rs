@@ -4,7 +4,7 @@
 
 use crate::data::{Diagnostics, Plume, TracerMoments};
 use crate::error::RunError;
-use crate::geometry::{place_particles, Surfaces};
+use crate::geometry::{place_particles, Placement, Surfaces};
 use crate::neighbors::{Domain, NeighborList};
 use crate::particles::Particles;
 use crate::physics::{
@@ -56,21 +56,25 @@ fn wrap_axis(v: &mut f64, l: f64, crossings: &mut i32) {
     }
 }
 
-pub struct Simulation {
+/// A flow run in D = 2 or 3 dimensions (the plane by default): what is written once over the
+/// dimension is in `impl<const D> Simulation<D>`, what only the plane has yet (tracers,
+/// concentration, frozen flow, the cell problem, the steady solve, the diagnostics record) in
+/// `impl Simulation<2>`.
+pub struct Simulation<const D: usize = 2> {
     pub scene: Resolved,
-    pub particles: Particles,
+    pub particles: Particles<D>,
     pub surfaces: Surfaces,
-    pub domain: Domain,
-    neighbors: NeighborList,
+    pub domain: Domain<D>,
+    neighbors: NeighborList<D>,
     /// Rates at the last midpoint, reused by the next predictor (section 3.2.8).
-    rates: Rates,
-    scratch: [Vec<f64>; 5],
+    rates: Rates<D>,
+    scratch: StepStart<D>,
     eos: Eos,
     pub time: f64,
     pub step: u64,
     pub tau: f64,
     /// Drag sums from the last evaluation that asked for them, per surface.
-    drag_pairs: Vec<[f64; 2]>,
+    drag_pairs: Vec<[f64; D]>,
     search_radius: f64,
     skin: f64,
     /// Pair interactions evaluated so far (for benchmarks).
@@ -118,61 +122,11 @@ pub struct SteadyState {
     pub relaxation: (u32, f64),
 }
 
-impl Simulation {
+impl Simulation<2> {
     pub fn new(scene: Resolved) -> Self {
         let placement = place_particles(&scene.placement());
         let domain = Domain::plane(scene.lx, scene.ly, !scene.is_channel());
-        let support = scene.support();
-        let skin = scene.numerics.skin * support;
-        let eos = Eos {
-            kind: scene.numerics.eos,
-            c2: scene.c * scene.c,
-            rho0: scene.rho0,
-            gamma: scene.numerics.tait_gamma,
-            p_zero_density: (1.0 - scene.numerics.background_pressure) * scene.rho0,
-        };
-        let mut particles = placement.particles;
-        if let Some(r) = scene.initial_density {
-            let scale = r / scene.rho0;
-            particles.mass.iter_mut().for_each(|m| *m *= scale);
-        }
-        // Boundary particles move with their wall.
-        for i in particles.n_fluid..particles.len() {
-            let u: [f64; 2] = placement.surfaces.velocity(particles.surface[i] as usize);
-            particles.vel[0][i] = u[0];
-            particles.vel[1][i] = u[1];
-        }
-        let n = particles.len();
-        let mut sim = Simulation {
-            surfaces: placement.surfaces,
-            particles,
-            domain,
-            neighbors: NeighborList::default(),
-            rates: Rates::default(),
-            scratch: Default::default(),
-            eos,
-            time: 0.0,
-            step: 0,
-            tau: 0.0,
-            drag_pairs: vec![],
-            search_radius: support + skin,
-            skin,
-            pair_evaluations: 0,
-            tag_time: None,
-            initial_density_deviation: 0.0,
-            dispersal: None,
-            frozen: None,
-            cell: None,
-            steady: None,
-            scene,
-        };
-        sim.rates.resize(n);
-        sim.rebuild_neighbors();
-        // Initial densities by summation (eq 3.7), then the rates at t = 0.
-        sim.density_reset();
-        sim.initial_density_deviation = sim.max_density_deviation();
-        sim.evaluate(true);
-        sim
+        Self::from_placement(scene, placement, domain)
     }
 
     /// What a bit-for-bit resume needs beyond the particle state (stored in /particles).
@@ -266,22 +220,6 @@ impl Simulation {
         sim.tau = r.tau;
         sim.tag_time = r.tag_time;
         Ok(sim)
-    }
-
-    fn rebuild_neighbors(&mut self) {
-        // frozen carriers exchange with fluid particles only
-        let perm = self.neighbors.rebuild_with(
-            &mut self.particles,
-            &self.domain,
-            self.search_radius,
-            self.frozen.is_some(),
-        );
-        self.rates.permute(&perm);
-        if let Some(d) = self.dispersal.as_mut() {
-            let nf = self.particles.n_fluid;
-            d.values.permute(&perm, nf);
-            d.rates.permute(&perm, nf);
-        }
     }
 
     /// Releases the concentration source of a dispersion scene (section 5.2): C0 = 1 in the
@@ -400,11 +338,6 @@ impl Simulation {
         })
     }
 
-    /// The neighbour lists of the last build.
-    pub fn neighbors(&self) -> &NeighborList {
-        &self.neighbors
-    }
-
     /// The particles as placed, as the steady solve reads them.
     pub fn fixed_particles(&self) -> crate::solver::stokes::FixedParticles<'_> {
         crate::solver::stokes::FixedParticles {
@@ -414,101 +347,6 @@ impl Simulation {
             domain: &self.domain,
             surfaces: &self.surfaces,
         }
-    }
-
-    pub fn neighbor_builds(&self) -> u64 {
-        self.neighbors.builds
-    }
-    pub fn neighbor_pairs(&self) -> usize {
-        self.neighbors.pairs()
-    }
-
-    /// Density by summation for every particle (eq 3.7).
-    pub fn density_reset(&mut self) {
-        let p = &mut self.particles;
-        let h = self.scene.h;
-        with_kernel!(self.scene.kernel, K => density_summation::<K, 2>([&p.pos[0], &p.pos[1]], &p.mass, &self.neighbors, self.domain, h, &mut p.rho));
-    }
-
-    fn rate_inputs(&self) -> RateInputs<'_> {
-        let p = &self.particles;
-        RateInputs {
-            pos: [&p.pos[0], &p.pos[1]],
-            vel: [&p.vel[0], &p.vel[1]],
-            rho: &p.rho,
-            mass: &p.mass,
-            surface: &p.surface,
-            n_fluid: p.n_fluid,
-            neighbors: &self.neighbors,
-            domain: self.domain,
-            surfaces: &self.surfaces,
-            h: self.scene.h,
-            nu: self.scene.nu,
-            eos: self.eos,
-            force: self.scene.force,
-            da_min: 3f64.sqrt() / 4.0 * self.scene.dx,
-            dx: self.scene.dx,
-            walls_move: self.scene.wall_velocity != 0.0,
-        }
-    }
-
-    fn evaluate(&mut self, want_drag: bool) {
-        let mut rates = std::mem::take(&mut self.rates);
-        let inp = self.rate_inputs();
-        with_kernel!(self.scene.kernel, K => compute_rates::<K, 2>(&inp, &mut rates, want_drag, self.scene.numerics.shifting > 0.0));
-        self.rates = rates;
-        self.pair_evaluations += self.neighbors.pairs() as u64;
-        let p = &self.particles;
-        if want_drag {
-            let mut d = vec![[0.0; 2]; self.surfaces.list.len()];
-            for i in p.n_fluid..p.len() {
-                let s = p.surface[i] as usize;
-                d[s][0] += self.rates.fb[i][0];
-                d[s][1] += self.rates.fb[i][1];
-            }
-            self.drag_pairs = d;
-        }
-    }
-
-    /// Relaxes the fluid particles as placed towards an even spread against the fixed
-    /// boundary particles (see [`crate::physics::shifting`]): sweeps down the gradient of the
-    /// particle concentration until a sweep would move no particle more than `RELAX_TOLERANCE`
-    /// dx, at most `max_sweeps`. Returns the sweeps taken and the largest move the next would
-    /// make, over dx.
-    pub fn relax_placement(&mut self, max_sweeps: u32) -> (u32, f64) {
-        let (h, dx, rho0) = (self.scene.h, self.scene.dx, self.scene.rho0);
-        let mut last = 0.0;
-        let mut sweeps = 0;
-        while sweeps < max_sweeps {
-            if self
-                .neighbors
-                .stale(&self.particles, &self.domain, self.skin)
-            {
-                self.rebuild_neighbors();
-            }
-            let (p, nl, domain) = (&self.particles, &self.neighbors, &self.domain);
-            let shifts = with_kernel!(self.scene.kernel, K => relaxation_shifts::<K, 2>(p, nl, domain, h, dx, rho0));
-            last = shifts.iter().map(|d| d[0].hypot(d[1])).fold(0.0, f64::max) / dx;
-            if last < RELAX_TOLERANCE {
-                // even already: the particles stay where they are
-                break;
-            }
-            let p = &mut self.particles;
-            for (a, d) in shifts.iter().enumerate() {
-                p.pos[0][a] += d[0];
-                p.pos[1][a] += d[1];
-            }
-            self.wrap_particles();
-            sweeps += 1;
-        }
-        // the solve reads the neighbour lists at the relaxed positions
-        if self
-            .neighbors
-            .stale(&self.particles, &self.domain, self.skin)
-        {
-            self.rebuild_neighbors();
-        }
-        (sweeps, last)
     }
 
     /// Solves the steady Stokes flow on the particles as placed (`numerics.flow_solver =
@@ -587,142 +425,6 @@ impl Simulation {
         Ok(self.steady.insert(state))
     }
 
-    /// The time step: the minimum of eqs 3.45, 3.46 and 3.47 (and eq 4.4 with a
-    /// concentration), h being [`Resolved::step_length`]; in frozen flow, the advection limit
-    /// and eq 4.4.
-    pub fn stable_time_step(&self) -> f64 {
-        let s = &self.scene;
-        let n = &s.numerics;
-        let h = s.step_length();
-        let diffusion_limit = s
-            .transport
-            .as_ref()
-            .filter(|_| s.physics == crate::scene::Physics::Dispersion)
-            .map_or(f64::INFINITY, |t| t.coeff * h * h / t.d0);
-        if let Some(f) = self.frozen.as_ref().map(|f| &f.field) {
-            let advection = if f.grad_max > 0.0 {
-                n.advection_coeff / f.grad_max
-            } else {
-                f64::INFINITY
-            };
-            return advection.min(if self.dispersal.is_some() {
-                diffusion_limit
-            } else {
-                f64::INFINITY
-            });
-        }
-        let nf = self.particles.n_fluid;
-        let fmax = (0..nf)
-            .map(|i| self.rates.acc[i][0].hypot(self.rates.acc[i][1]))
-            .fold(0.0f64, f64::max);
-        let mut tau = n.cfl * h / s.c;
-        if fmax > 0.0 {
-            tau = tau.min(n.force_coeff * (h / fmax).sqrt());
-        }
-        tau.min(n.viscous_coeff * h * h / s.nu).min(diffusion_limit)
-    }
-
-    /// One predictor-corrector step (eqs 3.48-3.58), no longer than `max_tau`.
-    pub fn step(&mut self, max_tau: f64, want_drag: bool) -> Result<(), RunError> {
-        if self.frozen.is_some() {
-            return self.frozen_step(max_tau);
-        }
-        if self
-            .neighbors
-            .stale(&self.particles, &self.domain, self.skin)
-        {
-            self.rebuild_neighbors();
-        }
-        let tau = self.stable_time_step().min(max_tau);
-        self.tau = tau;
-        let half = 0.5 * tau;
-        let nf = self.particles.n_fluid;
-        {
-            let p = &mut self.particles;
-            let [x0, y0, vx0, vy0, r0] = &mut self.scratch;
-            for (dst, src) in [
-                (&mut *x0, &p.pos[0]),
-                (&mut *y0, &p.pos[1]),
-                (&mut *vx0, &p.vel[0]),
-                (&mut *vy0, &p.vel[1]),
-                (&mut *r0, &p.rho),
-            ] {
-                dst.clear();
-                dst.extend_from_slice(src);
-            }
-            // Predictor (eqs 3.48-3.50) with the previous midpoint rates.
-            let r = &self.rates;
-            for i in 0..p.len() {
-                p.pos[0][i] += half * p.vel[0][i];
-                p.pos[1][i] += half * p.vel[1][i];
-                p.rho[i] += half * r.drho[i];
-            }
-            for i in 0..nf {
-                p.vel[0][i] += half * r.acc[i][0];
-                p.vel[1][i] += half * r.acc[i][1];
-            }
-        }
-        // Midpoint rates (eqs 3.51-3.52), and of the concentration (eqs 4.5-4.8).
-        self.evaluate(want_drag);
-        self.advance_concentration(tau);
-        {
-            let p = &mut self.particles;
-            let [x0, y0, vx0, vy0, r0] = &self.scratch;
-            let r = &self.rates;
-            // Corrector and extrapolation to the full step (eqs 3.53-3.58).
-            for i in 0..nf {
-                let uhx = vx0[i] + half * r.acc[i][0];
-                let uhy = vy0[i] + half * r.acc[i][1];
-                p.path[i] += tau * uhx.hypot(uhy);
-                p.vel[0][i] = 2.0 * uhx - vx0[i];
-                p.vel[1][i] = 2.0 * uhy - vy0[i];
-                p.pos[0][i] = x0[i] + tau * uhx;
-                p.pos[1][i] = y0[i] + tau * uhy;
-            }
-            for i in nf..p.len() {
-                p.pos[0][i] = x0[i] + tau * vx0[i];
-                p.pos[1][i] = y0[i] + tau * vy0[i];
-            }
-            for i in 0..p.len() {
-                p.rho[i] = r0[i] + tau * r.drho[i];
-            }
-        }
-        self.shift_particles(tau);
-        self.wrap_particles();
-        self.time += tau;
-        self.step += 1;
-        let every = self.scene.numerics.density_reset_every as u64;
-        if every > 0 && self.step.is_multiple_of(every) {
-            if self
-                .neighbors
-                .stale(&self.particles, &self.domain, self.skin)
-            {
-                self.rebuild_neighbors();
-            }
-            self.density_reset();
-        }
-        self.check_stability()
-    }
-
-    /// Particle shifting at the end of a step (`numerics.shifting`, see `physics::shifting`),
-    /// from the sums of the midpoint evaluation.
-    fn shift_particles(&mut self, tau: f64) {
-        let coeff = self.scene.numerics.shifting;
-        if coeff == 0.0 {
-            return;
-        }
-        let (h, dx) = (self.scene.h, self.scene.dx);
-        let p = &mut self.particles;
-        for (i, sums) in self.rates.shift.iter().enumerate() {
-            let s = sums.shift([p.vel[0][i], p.vel[1][i]], h, dx, coeff, tau);
-            p.pos[0][i] += s.d[0];
-            p.pos[1][i] += s.d[1];
-            p.vel[0][i] += s.dv[0];
-            p.vel[1][i] += s.dv[1];
-            p.rho[i] += s.drho;
-        }
-    }
-
     /// The concentration over one step (eqs 4.5-4.8): predictor with the last midpoint rates,
     /// rates at the midpoint positions the particles hold now, then the full step.
     fn advance_concentration(&mut self, tau: f64) {
@@ -741,28 +443,6 @@ impl Simulation {
                 .zip(&d.rates.values)
                 .for_each(|(c, f)| *c += tau * f);
             self.dispersal = Some(d);
-        }
-    }
-
-    /// Wraps particles that left the cell (figure 3.6), counting the crossings; a wrapped
-    /// carrier's concentrations move one cell along (figure 5.5).
-    fn wrap_particles(&mut self) {
-        let p = &mut self.particles;
-        let nf = p.n_fluid;
-        let (lx, ly) = (self.domain.length[0], self.domain.length[1]);
-        for i in 0..p.len() {
-            let (cx0, cy0) = (p.cross[0][i], p.cross[1][i]);
-            wrap_axis(&mut p.pos[0][i], lx, &mut p.cross[0][i]);
-            if self.domain.periodic[1] {
-                wrap_axis(&mut p.pos[1][i], ly, &mut p.cross[1][i]);
-            }
-            if let Some(d) = self.dispersal.as_mut().filter(|_| i < nf) {
-                let (sx, sy) = (p.cross[0][i] - cx0, p.cross[1][i] - cy0);
-                if sx != 0 || sy != 0 {
-                    d.values.shift_row(i, sx, sy);
-                    d.rates.shift_row(i, sx, sy);
-                }
-            }
         }
     }
 
@@ -920,7 +600,7 @@ impl Simulation {
             .expect("frozen_step needs a frozen field");
         let field = &frozen.field;
         let nf = self.particles.n_fluid;
-        let [x0, y0, ..] = &mut self.scratch;
+        let [x0, y0] = &mut self.scratch.pos;
         {
             let p = &mut self.particles;
             x0.clear();
@@ -939,7 +619,7 @@ impl Simulation {
         self.advance_concentration(tau);
         {
             let p = &mut self.particles;
-            let [x0, y0, ..] = &self.scratch;
+            let [x0, y0] = &self.scratch.pos;
             let mids: Vec<[f64; 2]> = (0..nf)
                 .map(|i| field.velocity(p.pos[0][i], p.pos[1][i]))
                 .collect();
@@ -968,143 +648,6 @@ impl Simulation {
             self.remap_carriers();
         }
         self.check_stability()
-    }
-
-    /// Steps until `t` exactly (the last step is shortened to land on it).
-    pub fn advance_to(&mut self, t: f64) -> Result<(), RunError> {
-        while self.time < t * (1.0 - 1e-12) {
-            self.step(t - self.time, false)?;
-        }
-        Ok(())
-    }
-
-    /// Stops a run whose state turned non-finite or whose density strays too far.
-    fn check_stability(&self) -> Result<(), RunError> {
-        let p = &self.particles;
-        let nf = p.n_fluid;
-        let bad = (0..nf).find(|&i| {
-            !(p.vel[0][i].is_finite()
-                && p.vel[1][i].is_finite()
-                && p.rho[i].is_finite()
-                && p.rho[i] > 0.0)
-        });
-        if let Some(i) = bad {
-            return Err(RunError::Unstable {
-                step: self.step,
-                time: self.time,
-                diagnostic: format!("fluid particle {} has non-finite velocity or density", p.id[i]),
-                cause: format!(
-                    "time step too large for this kernel (tau = {:.3e} s from coefficients cfl = {}, force = {}, viscous = {}; eqs 3.45-3.47), or a kernel prone to pairing ({})",
-                    self.tau,
-                    self.scene.numerics.cfl,
-                    self.scene.numerics.force_coeff,
-                    self.scene.numerics.viscous_coeff,
-                    self.scene.kernel.name()
-                ),
-            });
-        }
-        let umax = (0..nf)
-            .map(|i| p.vel[0][i].hypot(p.vel[1][i]))
-            .fold(0.0f64, f64::max);
-        if umax > self.scene.numerics.max_mach * self.scene.c {
-            return Err(RunError::Unstable {
-                step: self.step,
-                time: self.time,
-                diagnostic: format!(
-                    "u_max = {umax:.3e} m/s is Ma = {:.2} (numerics.max_mach = {})",
-                    umax / self.scene.c,
-                    self.scene.numerics.max_mach
-                ),
-                cause: self.mach_cause(),
-            });
-        }
-        // Placement leaves a few fluid particles close to boundary particles, with summation
-        // densities up to ~9% high at t = 0; they relax over tens to hundreds of steps. So the
-        // bound applies from step 50 on, and is never tighter than the starting deviation:
-        // what stops a run is growth.
-        let dev = self.max_density_deviation();
-        let bound = self
-            .scene
-            .numerics
-            .max_density_deviation
-            .max(self.initial_density_deviation);
-        if self.step >= 50 && dev > bound {
-            return Err(RunError::Unstable {
-                step: self.step,
-                time: self.time,
-                diagnostic: format!(
-                    "max |rho - rho0|/rho0 = {:.2}% exceeds numerics.max_density_deviation = {:.2}% (and the {:.2}% of the initial placement)",
-                    100.0 * dev,
-                    100.0 * self.scene.numerics.max_density_deviation,
-                    100.0 * self.initial_density_deviation
-                ),
-                cause: self.density_cause(),
-            });
-        }
-        Ok(())
-    }
-
-    /// Why the velocities approach the sound speed: a time step beyond the report's limits,
-    /// or (within them) too low a sound speed or a step beyond what this kernel tolerates.
-    fn mach_cause(&self) -> String {
-        let n = &self.scene.numerics;
-        let step = format!(
-            "time step beyond the stable limit of kernel {} (tau = {:.3e} s; coefficients cfl = {}, force = {}, viscous = {} of eqs 3.45-3.47)",
-            self.scene.kernel.name(),
-            self.tau,
-            n.cfl,
-            n.force_coeff,
-            n.viscous_coeff
-        );
-        if n.cfl > 0.25 || n.force_coeff > 0.25 || n.viscous_coeff > 0.125 {
-            step
-        } else {
-            format!(
-                "sound speed c = {:.3e} m/s too low for the flow (eq 3.20 asks Ma ~ 0.1, so that the density varies by ~1%), or a {step}",
-                self.scene.c
-            )
-        }
-    }
-
-    /// Why the density strays: attraction under negative pressure, or too low a sound speed.
-    fn density_cause(&self) -> String {
-        let p = &self.particles;
-        let pmin = p.rho[..p.n_fluid]
-            .iter()
-            .map(|&r| self.eos.pressure(r))
-            .fold(f64::INFINITY, f64::min);
-        let n = &self.scene.numerics;
-        if n.cfl > 0.25 || n.force_coeff > 0.25 || n.viscous_coeff > 0.125 {
-            format!(
-                "time step beyond the report's limits (numerics.cfl = {} > 0.25 of eq 3.45, force_coeff = {} of eq 3.46, viscous_coeff = {} of eq 3.47; tau = {:.3e} s)",
-                n.cfl, n.force_coeff, n.viscous_coeff, self.tau
-            )
-        } else if pmin < 0.0 {
-            format!(
-                "tensile instability: the equation of state ({:?}) gives negative pressure (down to {pmin:.3e} Pa), which pulls particles together (section 3.2.1); use eq 3.18, numerics.eos = \"linear\" with background_pressure = 1",
-                self.scene.numerics.eos
-            )
-        } else {
-            format!(
-                "sound speed c = {:.3e} m/s too low for this drive (eq 3.20 with lambda = 1% asks c^2 >= F L / lambda = {:.3e} m^2/s^2), or too large a time step",
-                self.scene.c,
-                self.scene.force_magnitude() * self.scene.lx / 0.01
-            )
-        }
-    }
-
-    /// Pressure from the scene's equation of state.
-    pub fn pressure_of(&self, rho: f64) -> f64 {
-        self.eos.pressure(rho)
-    }
-
-    pub fn max_density_deviation(&self) -> f64 {
-        let p = &self.particles;
-        let r0 = self.scene.rho0;
-        p.rho[..p.n_fluid]
-            .iter()
-            .map(|&r| ((r - r0) / r0).abs())
-            .fold(0.0, f64::max)
     }
 
     /// Unit vector of the drive: along F, or +x for a plate-driven channel.
@@ -1292,5 +835,542 @@ impl Simulation {
                 &p.vel[0][..p.n_fluid],
             )
         })
+    }
+}
+
+/// What is written once over the dimension: the flow's time stepping, its rates and stops.
+impl<const D: usize> Simulation<D>
+where
+    Self: StepHooks,
+{
+    /// The simulation of `scene` from its particles as placed in `domain`: masses at the
+    /// scene's initial density, boundary particles moving with their wall, densities by
+    /// summation (eq 3.7) and the rates at t = 0.
+    pub fn from_placement(scene: Resolved, placement: Placement<D>, domain: Domain<D>) -> Self {
+        let support = scene.support();
+        let skin = scene.numerics.skin * support;
+        let eos = Eos {
+            kind: scene.numerics.eos,
+            c2: scene.c * scene.c,
+            rho0: scene.rho0,
+            gamma: scene.numerics.tait_gamma,
+            p_zero_density: (1.0 - scene.numerics.background_pressure) * scene.rho0,
+        };
+        let mut particles = placement.particles;
+        if let Some(r) = scene.initial_density {
+            let scale = r / scene.rho0;
+            particles.mass.iter_mut().for_each(|m| *m *= scale);
+        }
+        // Boundary particles move with their wall.
+        for i in particles.n_fluid..particles.len() {
+            let u: [f64; D] = placement.surfaces.velocity(particles.surface[i] as usize);
+            for k in 0..D {
+                particles.vel[k][i] = u[k];
+            }
+        }
+        let n = particles.len();
+        let mut sim = Simulation {
+            surfaces: placement.surfaces,
+            particles,
+            domain,
+            neighbors: NeighborList::default(),
+            rates: Rates::default(),
+            scratch: StepStart::default(),
+            eos,
+            time: 0.0,
+            step: 0,
+            tau: 0.0,
+            drag_pairs: vec![],
+            search_radius: support + skin,
+            skin,
+            pair_evaluations: 0,
+            tag_time: None,
+            initial_density_deviation: 0.0,
+            dispersal: None,
+            frozen: None,
+            cell: None,
+            steady: None,
+            scene,
+        };
+        sim.rates.resize(n);
+        sim.rebuild_neighbors();
+        // Initial densities by summation (eq 3.7), then the rates at t = 0.
+        sim.density_reset();
+        sim.initial_density_deviation = sim.max_density_deviation();
+        sim.evaluate(true);
+        sim
+    }
+
+    fn rebuild_neighbors(&mut self) {
+        // frozen carriers exchange with fluid particles only
+        let perm = self.neighbors.rebuild_with(
+            &mut self.particles,
+            &self.domain,
+            self.search_radius,
+            self.frozen.is_some(),
+        );
+        self.rates.permute(&perm);
+        if let Some(d) = self.dispersal.as_mut() {
+            let nf = self.particles.n_fluid;
+            d.values.permute(&perm, nf);
+            d.rates.permute(&perm, nf);
+        }
+    }
+
+    /// The neighbour lists of the last build.
+    pub fn neighbors(&self) -> &NeighborList<D> {
+        &self.neighbors
+    }
+
+    pub fn neighbor_builds(&self) -> u64 {
+        self.neighbors.builds
+    }
+
+    pub fn neighbor_pairs(&self) -> usize {
+        self.neighbors.pairs()
+    }
+
+    /// Density by summation for every particle (eq 3.7).
+    pub fn density_reset(&mut self) {
+        let p = &mut self.particles;
+        let h = self.scene.h;
+        with_kernel!(self.scene.kernel, K => density_summation::<K, D>(p.pos.each_ref().map(|v| v.as_slice()), &p.mass, &self.neighbors, self.domain, h, &mut p.rho));
+    }
+
+    fn rate_inputs(&self) -> RateInputs<'_, D> {
+        let p = &self.particles;
+        RateInputs {
+            pos: p.pos.each_ref().map(|v| v.as_slice()),
+            vel: p.vel.each_ref().map(|v| v.as_slice()),
+            rho: &p.rho,
+            mass: &p.mass,
+            surface: &p.surface,
+            n_fluid: p.n_fluid,
+            neighbors: &self.neighbors,
+            domain: self.domain,
+            surfaces: &self.surfaces,
+            h: self.scene.h,
+            nu: self.scene.nu,
+            eos: self.eos,
+            force: self.scene.body_force(),
+            da_min: 3f64.sqrt() / 4.0 * self.scene.dx,
+            dx: self.scene.dx,
+            walls_move: self.scene.wall_velocity != 0.0,
+        }
+    }
+
+    fn evaluate(&mut self, want_drag: bool) {
+        let mut rates = std::mem::take(&mut self.rates);
+        let inp = self.rate_inputs();
+        with_kernel!(self.scene.kernel, K => compute_rates::<K, D>(&inp, &mut rates, want_drag, self.scene.numerics.shifting > 0.0));
+        self.rates = rates;
+        self.pair_evaluations += self.neighbors.pairs() as u64;
+        let p = &self.particles;
+        if want_drag {
+            let mut d = vec![[0.0; D]; self.surfaces.list.len()];
+            for i in p.n_fluid..p.len() {
+                let s = p.surface[i] as usize;
+                for k in 0..D {
+                    d[s][k] += self.rates.fb[i][k];
+                }
+            }
+            self.drag_pairs = d;
+        }
+    }
+
+    /// Relaxes the fluid particles as placed towards an even spread against the fixed
+    /// boundary particles (see [`crate::physics::shifting`]): sweeps down the gradient of the
+    /// particle concentration until a sweep would move no particle more than `RELAX_TOLERANCE`
+    /// dx, at most `max_sweeps`. Returns the sweeps taken and the largest move the next would
+    /// make, over dx.
+    pub fn relax_placement(&mut self, max_sweeps: u32) -> (u32, f64) {
+        let (h, dx, rho0) = (self.scene.h, self.scene.dx, self.scene.rho0);
+        let mut last = 0.0;
+        let mut sweeps = 0;
+        while sweeps < max_sweeps {
+            if self
+                .neighbors
+                .stale(&self.particles, &self.domain, self.skin)
+            {
+                self.rebuild_neighbors();
+            }
+            let (p, nl, domain) = (&self.particles, &self.neighbors, &self.domain);
+            let shifts = with_kernel!(self.scene.kernel, K => relaxation_shifts::<K, D>(p, nl, domain, h, dx, rho0));
+            last = shifts
+                .iter()
+                .map(|&d| crate::vector::norm(d))
+                .fold(0.0, f64::max)
+                / dx;
+            if last < RELAX_TOLERANCE {
+                // even already: the particles stay where they are
+                break;
+            }
+            let p = &mut self.particles;
+            for (a, d) in shifts.iter().enumerate() {
+                for k in 0..D {
+                    p.pos[k][a] += d[k];
+                }
+            }
+            self.wrap_particles();
+            sweeps += 1;
+        }
+        // the solve reads the neighbour lists at the relaxed positions
+        if self
+            .neighbors
+            .stale(&self.particles, &self.domain, self.skin)
+        {
+            self.rebuild_neighbors();
+        }
+        (sweeps, last)
+    }
+
+    /// The time step: the minimum of eqs 3.45, 3.46 and 3.47 (and eq 4.4 with a
+    /// concentration), h being [`Resolved::step_length`]; in frozen flow, the advection limit
+    /// and eq 4.4.
+    pub fn stable_time_step(&self) -> f64 {
+        let s = &self.scene;
+        let n = &s.numerics;
+        let h = s.step_length();
+        let diffusion_limit = s
+            .transport
+            .as_ref()
+            .filter(|_| s.physics == crate::scene::Physics::Dispersion)
+            .map_or(f64::INFINITY, |t| t.coeff * h * h / t.d0);
+        if let Some(f) = self.frozen.as_ref().map(|f| &f.field) {
+            let advection = if f.grad_max > 0.0 {
+                n.advection_coeff / f.grad_max
+            } else {
+                f64::INFINITY
+            };
+            return advection.min(if self.dispersal.is_some() {
+                diffusion_limit
+            } else {
+                f64::INFINITY
+            });
+        }
+        let nf = self.particles.n_fluid;
+        let fmax = (0..nf)
+            .map(|i| crate::vector::norm(self.rates.acc[i]))
+            .fold(0.0f64, f64::max);
+        let mut tau = n.cfl * h / s.c;
+        if fmax > 0.0 {
+            tau = tau.min(n.force_coeff * (h / fmax).sqrt());
+        }
+        tau.min(n.viscous_coeff * h * h / s.nu).min(diffusion_limit)
+    }
+
+    /// One predictor-corrector step (eqs 3.48-3.58), no longer than `max_tau`.
+    pub fn step(&mut self, max_tau: f64, want_drag: bool) -> Result<(), RunError> {
+        if let Some(done) = self.frozen_step_instead(max_tau) {
+            return done;
+        }
+        if self
+            .neighbors
+            .stale(&self.particles, &self.domain, self.skin)
+        {
+            self.rebuild_neighbors();
+        }
+        let tau = self.stable_time_step().min(max_tau);
+        self.tau = tau;
+        let half = 0.5 * tau;
+        let nf = self.particles.n_fluid;
+        {
+            let p = &mut self.particles;
+            let start = &mut self.scratch;
+            for (dst, src) in start
+                .pos
+                .iter_mut()
+                .zip(&p.pos)
+                .chain(start.vel.iter_mut().zip(&p.vel))
+                .chain(std::iter::once((&mut start.rho, &p.rho)))
+            {
+                dst.clear();
+                dst.extend_from_slice(src);
+            }
+            // Predictor (eqs 3.48-3.50) with the previous midpoint rates.
+            let r = &self.rates;
+            for i in 0..p.len() {
+                for k in 0..D {
+                    p.pos[k][i] += half * p.vel[k][i];
+                }
+                p.rho[i] += half * r.drho[i];
+            }
+            for i in 0..nf {
+                for k in 0..D {
+                    p.vel[k][i] += half * r.acc[i][k];
+                }
+            }
+        }
+        // Midpoint rates (eqs 3.51-3.52), and of the concentration (eqs 4.5-4.8).
+        self.evaluate(want_drag);
+        self.concentration_step(tau);
+        {
+            let p = &mut self.particles;
+            let start = &self.scratch;
+            let (x0, v0) = (&start.pos, &start.vel);
+            let r = &self.rates;
+            // Corrector and extrapolation to the full step (eqs 3.53-3.58).
+            for i in 0..nf {
+                let uh: [f64; D] = std::array::from_fn(|k| v0[k][i] + half * r.acc[i][k]);
+                p.path[i] += tau * crate::vector::norm(uh);
+                for k in 0..D {
+                    p.vel[k][i] = 2.0 * uh[k] - v0[k][i];
+                    p.pos[k][i] = x0[k][i] + tau * uh[k];
+                }
+            }
+            for i in nf..p.len() {
+                for k in 0..D {
+                    p.pos[k][i] = x0[k][i] + tau * v0[k][i];
+                }
+            }
+            for i in 0..p.len() {
+                p.rho[i] = start.rho[i] + tau * r.drho[i];
+            }
+        }
+        self.shift_particles(tau);
+        self.wrap_particles();
+        self.time += tau;
+        self.step += 1;
+        let every = self.scene.numerics.density_reset_every as u64;
+        if every > 0 && self.step.is_multiple_of(every) {
+            if self
+                .neighbors
+                .stale(&self.particles, &self.domain, self.skin)
+            {
+                self.rebuild_neighbors();
+            }
+            self.density_reset();
+        }
+        self.check_stability()
+    }
+
+    /// Particle shifting at the end of a step (`numerics.shifting`, see `physics::shifting`),
+    /// from the sums of the midpoint evaluation.
+    fn shift_particles(&mut self, tau: f64) {
+        let coeff = self.scene.numerics.shifting;
+        if coeff == 0.0 {
+            return;
+        }
+        let (h, dx) = (self.scene.h, self.scene.dx);
+        let p = &mut self.particles;
+        for (i, sums) in self.rates.shift.iter().enumerate() {
+            let s = sums.shift(p.velocity(i), h, dx, coeff, tau);
+            for k in 0..D {
+                p.pos[k][i] += s.d[k];
+                p.vel[k][i] += s.dv[k];
+            }
+            p.rho[i] += s.drho;
+        }
+    }
+
+    /// Wraps particles that left the cell (figure 3.6), counting the crossings; a wrapped
+    /// carrier's concentrations move one cell along (figure 5.5).
+    fn wrap_particles(&mut self) {
+        let nf = self.particles.n_fluid;
+        let carries = self.dispersal.is_some();
+        for i in 0..self.particles.len() {
+            let p = &mut self.particles;
+            let before: [i32; D] = std::array::from_fn(|k| p.cross[k][i]);
+            for k in 0..D {
+                if self.domain.periodic[k] {
+                    wrap_axis(&mut p.pos[k][i], self.domain.length[k], &mut p.cross[k][i]);
+                }
+            }
+            if carries && i < nf {
+                let moved: [i32; D] = std::array::from_fn(|k| p.cross[k][i] - before[k]);
+                if moved.iter().any(|&m| m != 0) {
+                    self.carried_across(i, &moved);
+                }
+            }
+        }
+    }
+
+    /// Steps until `t` exactly (the last step is shortened to land on it).
+    pub fn advance_to(&mut self, t: f64) -> Result<(), RunError> {
+        while self.time < t * (1.0 - 1e-12) {
+            self.step(t - self.time, false)?;
+        }
+        Ok(())
+    }
+
+    /// Stops a run whose state turned non-finite or whose density strays too far.
+    fn check_stability(&self) -> Result<(), RunError> {
+        let p = &self.particles;
+        let nf = p.n_fluid;
+        let bad = (0..nf).find(|&i| {
+            !((0..D).all(|k| p.vel[k][i].is_finite()) && p.rho[i].is_finite() && p.rho[i] > 0.0)
+        });
+        if let Some(i) = bad {
+            return Err(RunError::Unstable {
+                step: self.step,
+                time: self.time,
+                diagnostic: format!("fluid particle {} has non-finite velocity or density", p.id[i]),
+                cause: format!(
+                    "time step too large for this kernel (tau = {:.3e} s from coefficients cfl = {}, force = {}, viscous = {}; eqs 3.45-3.47), or a kernel prone to pairing ({})",
+                    self.tau,
+                    self.scene.numerics.cfl,
+                    self.scene.numerics.force_coeff,
+                    self.scene.numerics.viscous_coeff,
+                    self.scene.kernel.name()
+                ),
+            });
+        }
+        let umax = (0..nf)
+            .map(|i| crate::vector::norm(p.velocity(i)))
+            .fold(0.0f64, f64::max);
+        if umax > self.scene.numerics.max_mach * self.scene.c {
+            return Err(RunError::Unstable {
+                step: self.step,
+                time: self.time,
+                diagnostic: format!(
+                    "u_max = {umax:.3e} m/s is Ma = {:.2} (numerics.max_mach = {})",
+                    umax / self.scene.c,
+                    self.scene.numerics.max_mach
+                ),
+                cause: self.mach_cause(),
+            });
+        }
+        // Placement leaves a few fluid particles close to boundary particles, with summation
+        // densities up to ~9% high at t = 0; they relax over tens to hundreds of steps. So the
+        // bound applies from step 50 on, and is never tighter than the starting deviation:
+        // what stops a run is growth.
+        let dev = self.max_density_deviation();
+        let bound = self
+            .scene
+            .numerics
+            .max_density_deviation
+            .max(self.initial_density_deviation);
+        if self.step >= 50 && dev > bound {
+            return Err(RunError::Unstable {
+                step: self.step,
+                time: self.time,
+                diagnostic: format!(
+                    "max |rho - rho0|/rho0 = {:.2}% exceeds numerics.max_density_deviation = {:.2}% (and the {:.2}% of the initial placement)",
+                    100.0 * dev,
+                    100.0 * self.scene.numerics.max_density_deviation,
+                    100.0 * self.initial_density_deviation
+                ),
+                cause: self.density_cause(),
+            });
+        }
+        Ok(())
+    }
+
+    /// Why the velocities approach the sound speed: a time step beyond the report's limits,
+    /// or (within them) too low a sound speed or a step beyond what this kernel tolerates.
+    fn mach_cause(&self) -> String {
+        let n = &self.scene.numerics;
+        let step = format!(
+            "time step beyond the stable limit of kernel {} (tau = {:.3e} s; coefficients cfl = {}, force = {}, viscous = {} of eqs 3.45-3.47)",
+            self.scene.kernel.name(),
+            self.tau,
+            n.cfl,
+            n.force_coeff,
+            n.viscous_coeff
+        );
+        if n.cfl > 0.25 || n.force_coeff > 0.25 || n.viscous_coeff > 0.125 {
+            step
+        } else {
+            format!(
+                "sound speed c = {:.3e} m/s too low for the flow (eq 3.20 asks Ma ~ 0.1, so that the density varies by ~1%), or a {step}",
+                self.scene.c
+            )
+        }
+    }
+
+    /// Why the density strays: attraction under negative pressure, or too low a sound speed.
+    fn density_cause(&self) -> String {
+        let p = &self.particles;
+        let pmin = p.rho[..p.n_fluid]
+            .iter()
+            .map(|&r| self.eos.pressure(r))
+            .fold(f64::INFINITY, f64::min);
+        let n = &self.scene.numerics;
+        if n.cfl > 0.25 || n.force_coeff > 0.25 || n.viscous_coeff > 0.125 {
+            format!(
+                "time step beyond the report's limits (numerics.cfl = {} > 0.25 of eq 3.45, force_coeff = {} of eq 3.46, viscous_coeff = {} of eq 3.47; tau = {:.3e} s)",
+                n.cfl, n.force_coeff, n.viscous_coeff, self.tau
+            )
+        } else if pmin < 0.0 {
+            format!(
+                "tensile instability: the equation of state ({:?}) gives negative pressure (down to {pmin:.3e} Pa), which pulls particles together (section 3.2.1); use eq 3.18, numerics.eos = \"linear\" with background_pressure = 1",
+                self.scene.numerics.eos
+            )
+        } else {
+            format!(
+                "sound speed c = {:.3e} m/s too low for this drive (eq 3.20 with lambda = 1% asks c^2 >= F L / lambda = {:.3e} m^2/s^2), or too large a time step",
+                self.scene.c,
+                self.scene.force_magnitude() * self.scene.lx / 0.01
+            )
+        }
+    }
+
+    /// Pressure from the scene's equation of state.
+    pub fn pressure_of(&self, rho: f64) -> f64 {
+        self.eos.pressure(rho)
+    }
+
+    pub fn max_density_deviation(&self) -> f64 {
+        let p = &self.particles;
+        let r0 = self.scene.rho0;
+        p.rho[..p.n_fluid]
+            .iter()
+            .map(|&r| ((r - r0) / r0).abs())
+            .fold(0.0, f64::max)
+    }
+}
+
+/// What a step does beyond the flow in a given dimension, so that the step itself is written
+/// once over D: the plane's frozen carriers and the concentration they carry (section 5.2).
+/// Three dimensions have neither yet.
+pub trait StepHooks {
+    /// Once the flow is frozen, the step through the frozen field instead of the flow's.
+    fn frozen_step_instead(&mut self, max_tau: f64) -> Option<Result<(), RunError>>;
+    /// The carried concentration over a step of `tau` (eqs 4.5-4.8), the particles at the
+    /// step's midpoint.
+    fn concentration_step(&mut self, tau: f64);
+    /// Fluid particle `i` wrapped `moved` times along each axis: its concentrations move as
+    /// many cells along (figure 5.5).
+    fn carried_across(&mut self, i: usize, moved: &[i32]);
+}
+
+impl StepHooks for Simulation<2> {
+    fn frozen_step_instead(&mut self, max_tau: f64) -> Option<Result<(), RunError>> {
+        self.frozen.is_some().then(|| self.frozen_step(max_tau))
+    }
+    fn concentration_step(&mut self, tau: f64) {
+        self.advance_concentration(tau)
+    }
+    fn carried_across(&mut self, i: usize, moved: &[i32]) {
+        if let Some(d) = self.dispersal.as_mut() {
+            d.values.shift_row(i, moved[0], moved[1]);
+            d.rates.shift_row(i, moved[0], moved[1]);
+        }
+    }
+}
+
+impl StepHooks for Simulation<3> {
+    fn frozen_step_instead(&mut self, _max_tau: f64) -> Option<Result<(), RunError>> {
+        None
+    }
+    fn concentration_step(&mut self, _tau: f64) {}
+    fn carried_across(&mut self, _i: usize, _moved: &[i32]) {}
+}
+
+/// The state at the start of a step, by axis, that the corrector returns to (eqs 3.53-3.58).
+#[derive(Debug, Clone)]
+struct StepStart<const D: usize> {
+    pos: [Vec<f64>; D],
+    vel: [Vec<f64>; D],
+    rho: Vec<f64>,
+}
+
+impl<const D: usize> Default for StepStart<D> {
+    fn default() -> Self {
+        StepStart {
+            pos: std::array::from_fn(|_| Vec::new()),
+            vel: std::array::from_fn(|_| Vec::new()),
+            rho: Vec::new(),
+        }
     }
 }

@@ -584,6 +584,10 @@ impl Resolved {
     pub fn is_channel(&self) -> bool {
         self.lattice == Lattice::Channel
     }
+    /// The body force in D dimensions (no component along z yet).
+    pub fn body_force<const D: usize>(&self) -> [f64; D] {
+        std::array::from_fn(|k| if k < 2 { self.force[k] } else { 0.0 })
+    }
     /// Magnitude of the body force.
     pub fn force_magnitude(&self) -> f64 {
         self.force[0].hypot(self.force[1])
