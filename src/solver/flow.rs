@@ -657,15 +657,7 @@ impl Simulation<2> {
 
     /// Darcy velocity (eqs 3.62-3.63).
     pub fn darcy_velocity(&self) -> [f64; 2] {
-        let p = &self.particles;
-        let (mut sx, mut sy) = (0.0, 0.0);
-        for i in 0..p.n_fluid {
-            let v = p.mass[i] / p.rho[i];
-            sx += v * p.vel[0][i];
-            sy += v * p.vel[1][i];
-        }
-        let a = self.scene.cell_area();
-        [sx / a, sy / a]
+        self.darcy_velocity_over(self.scene.cell_area())
     }
 
     /// Diagnostics of the current state; the drag comes from the last midpoint evaluation
@@ -1308,6 +1300,20 @@ where
     /// Pressure from the scene's equation of state.
     pub fn pressure_of(&self, rho: f64) -> f64 {
         self.eos.pressure(rho)
+    }
+
+    /// The Darcy (superficial) velocity over a cell of area (volume in 3D) `cell` (eqs
+    /// 3.62-3.63): sum_a (m_a / rho_a) u_a / cell.
+    pub fn darcy_velocity_over(&self, cell: f64) -> [f64; D] {
+        let p = &self.particles;
+        let mut sum = [0.0; D];
+        for i in 0..p.n_fluid {
+            let v = p.mass[i] / p.rho[i];
+            for k in 0..D {
+                sum[k] += v * p.vel[k][i];
+            }
+        }
+        sum.map(|s| s / cell)
     }
 
     pub fn max_density_deviation(&self) -> f64 {

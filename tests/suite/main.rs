@@ -23,5 +23,6 @@ mod scene_keys;
 mod steady;
 mod studies;
 mod sweep;
+mod three_d;
 mod verification;
 mod verify;
