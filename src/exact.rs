@@ -103,6 +103,17 @@ pub fn sangani_acrivos_square_drag(phi: f64) -> Option<f64> {
     Some((d0.ln() + f * (d1.ln() - d0.ln())).exp())
 }
 
+/// Zick & Homsy's (1982, J. Fluid Mech. 115, 13-26, Table 2) dimensionless drag K = F / (6 pi
+/// mu a U) of Stokes flow through a simple cubic array of spheres of radius a at solid fraction
+/// `c`, U the Darcy velocity; for a cubic cell of side L, k = L^3 / (6 pi a K). Only the rows
+/// the project's checks use (issue 27): c = 0.064, 0.125, 0.216 (within 1e-6).
+pub fn zick_homsy_simple_cubic(c: f64) -> Option<f64> {
+    [(0.064, 2.810), (0.125, 4.292), (0.216, 7.442)]
+        .iter()
+        .find(|(ci, _)| (ci - c).abs() < 1e-6)
+        .map(|&(_, k)| k)
+}
+
 /// Permeability over L1^2 of a square or hexagonal array of circular cylinders at porosity `n`,
 /// from converged Taylor-Hood finite elements (`tools/fem/stokes_cells.py`, Richardson limit of
 /// its two finest meshes; the table is `tests/data/fem_permeability.csv`). L1 is the square

@@ -322,6 +322,73 @@ pub fn place_sphere_array(spec: &SphereArraySpec) -> Placement<3> {
     }
 }
 
+/// A 3D channel between plates y = 0 and y = `length[1]` (the upper one moving at
+/// `wall_velocity` along x), periodic along x and z.
+pub struct PlatesSpec {
+    pub rho0: f64,
+    pub dx: f64,
+    /// The periods along x and z and the plate spacing along y.
+    pub length: [f64; 3],
+    pub wall_velocity: f64,
+    pub boundary_depth: f64,
+}
+
+/// Fluid rows at (j + 1/2) dy tile the gap exactly, as in the plane, and boundary rows continue
+/// the simple cubic lattice behind each plate at -(k + 1/2) dy and L + (k + 1/2) dy.
+pub fn place_plates(spec: &PlatesSpec) -> Placement<3> {
+    let [lx, ly, lz] = spec.length;
+    let (nx, nz) = (
+        (lx / spec.dx).round() as usize,
+        (lz / spec.dx).round() as usize,
+    );
+    let nr = ((ly / spec.dx).round() as i64).max(2);
+    let d = [lx / nx as f64, ly / nr as f64, lz / nz as f64];
+    let m = spec.rho0 * d[0] * d[1] * d[2];
+    let mut p = Particles::<3>::default();
+    let row = |p: &mut Particles<3>, y: f64, surface: u32| {
+        for k in 0..nz {
+            for i in 0..nx {
+                let at = [(i as f64 + 0.5) * d[0], y, (k as f64 + 0.5) * d[2]];
+                p.push(at, m, spec.rho0, surface);
+            }
+        }
+    };
+    for j in 0..nr {
+        row(&mut p, (j as f64 + 0.5) * d[1], FLUID);
+    }
+    p.n_fluid = p.len();
+    let k_max = (spec.boundary_depth / d[1]).ceil() as i64;
+    for k in 0..=k_max {
+        row(&mut p, -(k as f64 + 0.5) * d[1], 0);
+    }
+    for k in 0..=k_max {
+        row(&mut p, ly + (k as f64 + 0.5) * d[1], 1);
+    }
+    let surfaces = Surfaces {
+        list: vec![
+            Surface::Wall {
+                y: 0.0,
+                up: true,
+                u: 0.0,
+            },
+            Surface::Wall {
+                y: ly,
+                up: false,
+                u: spec.wall_velocity,
+            },
+        ],
+        lx,
+        ly,
+        lz,
+        periodic_y: false,
+        field: None,
+    };
+    Placement {
+        particles: p,
+        surfaces,
+    }
+}
+
 /// Concentric shells at R, R - layer, ...; the first on the surface. Each shell's points are
 /// a Fibonacci lattice about dx apart, turned from the last shell's by the golden angle so
 /// that the shells do not line up radially; each point carries an equal share of its shell's

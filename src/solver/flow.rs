@@ -808,26 +808,6 @@ impl Simulation<2> {
         let paths: Vec<f64> = idx.iter().map(|&i| p.path[i]).collect();
         Some(crate::data::tracer_moments(&pos, &starts, &paths, e, t))
     }
-
-    /// For channels: the largest |u_x - u_series(y, t)| over fluid particles divided by the
-    /// peak velocity (eq 3.64 or 3.66).
-    pub fn profile_error(&self) -> Option<f64> {
-        let p = &self.particles;
-        // a steady solve has the t -> infinity profile
-        let t = if self.steady.is_some() {
-            f64::INFINITY
-        } else {
-            self.time
-        };
-        self.scene.channel().map(|c| {
-            crate::exact::channel_profile_error(
-                c,
-                t,
-                &p.pos[1][..p.n_fluid],
-                &p.vel[0][..p.n_fluid],
-            )
-        })
-    }
 }
 
 /// What is written once over the dimension: the flow's time stepping, its rates and stops.
@@ -1314,6 +1294,26 @@ where
             }
         }
         sum.map(|s| s / cell)
+    }
+
+    /// For channels: the largest |u_x - u_series(y, t)| over fluid particles divided by the
+    /// peak velocity (eq 3.64 or 3.66).
+    pub fn profile_error(&self) -> Option<f64> {
+        let p = &self.particles;
+        // a steady solve has the t -> infinity profile
+        let t = if self.steady.is_some() {
+            f64::INFINITY
+        } else {
+            self.time
+        };
+        self.scene.channel().map(|c| {
+            crate::exact::channel_profile_error(
+                c,
+                t,
+                &p.pos[1][..p.n_fluid],
+                &p.vel[0][..p.n_fluid],
+            )
+        })
     }
 
     pub fn max_density_deviation(&self) -> f64 {

@@ -1,7 +1,7 @@
 //! Three dimensions through the one run engine: periodic arrays of spheres stepped by the
 //! explicit run of chapter 3, against Zick & Homsy (1982).
 
-use poresph::geometry::{place_sphere_array, Sphere, SphereArraySpec};
+use poresph::geometry::{place_plates, place_sphere_array, PlatesSpec, Sphere, SphereArraySpec};
 use poresph::neighbors::Domain;
 use poresph::Simulation;
 use std::f64::consts::PI;
@@ -74,19 +74,75 @@ fn simple_cubic(c: f64, n: u32, h_over_dx: f64, t_end: f64) -> SphereRun {
 /// over the last tenth of the run; 43 s on two threads).
 #[test]
 fn a_dilute_simple_cubic_array_has_the_drag_of_zick_and_homsy() {
+    let exact = poresph::exact::zick_homsy_simple_cubic(0.064).unwrap();
     let run = simple_cubic(0.064, 16, 1.3, 1.0);
     eprintln!(
-        "sc c = 0.064, 16 across: K = {:.4} (Zick & Homsy 2.810, {:+.2}%), cross {:.1e}, drift {:.1e}",
+        "sc c = 0.064, 16 across: K = {:.4} (Zick & Homsy {exact}, {:+.2}%), cross {:.1e}, drift {:.1e}",
         run.k_drag,
-        100.0 * (run.k_drag / 2.810 - 1.0),
+        100.0 * (run.k_drag / exact - 1.0),
         run.cross,
         run.drift
     );
     assert!(run.drift < 2e-3, "not steady: U moved {:.2e}", run.drift);
     assert!(run.cross < 5e-3, "flow across the drive {:.2e}", run.cross);
     assert!(
-        (run.k_drag / 2.810 - 1.0).abs() < 0.05,
+        (run.k_drag / exact - 1.0).abs() < 0.05,
         "K = {}",
         run.k_drag
     );
+}
+
+/// Profile errors (fraction of the peak, eq 3.66) of Poiseuille flow between plates in 3D at
+/// `across` particles across the gap, h = `h_over_dx` dx, at the given times; and the same
+/// scene's plane run at the same resolution and h.
+fn poiseuille(across: u32, h_over_dx: f64, times: &[f64]) -> (Vec<f64>, Vec<f64>) {
+    let scene = poresph::load_scene(
+        "poiseuille",
+        &[
+            format!("resolution.across={across}"),
+            format!("resolution.h_over_dx={h_over_dx}"),
+        ],
+    )
+    .unwrap();
+    let (dx, gap) = (scene.dx, scene.ly);
+    // periods along x and z of a little more than two kernel supports
+    let period = (2.0 * scene.support() / dx).ceil() * dx + 2.0 * dx;
+    let placement = place_plates(&PlatesSpec {
+        rho0: scene.rho0,
+        dx,
+        length: [period, gap, period],
+        wall_velocity: 0.0,
+        boundary_depth: 2.0 * scene.support(),
+    });
+    let domain = Domain {
+        length: [period, gap, period],
+        periodic: [true, false, true],
+    };
+    let mut plane = Simulation::new(scene.clone());
+    let mut sim = Simulation::<3>::from_placement(scene, placement, domain);
+    let mut errors = (vec![], vec![]);
+    for &t in times {
+        sim.advance_to(t).unwrap();
+        plane.advance_to(t).unwrap();
+        errors.0.push(sim.profile_error().unwrap());
+        errors.1.push(plane.profile_error().unwrap());
+    }
+    errors
+}
+
+/// Poiseuille flow between plates in 3D follows the transient of eq 3.66 within 0.5% of the
+/// peak at 30 across, as the plane run does (measured 2026-12-18 at t = 0.02 / 0.05 / 0.1 /
+/// 0.3 s: 0.167 / 0.176 / 0.186 / 0.207% in 3D, 0.168 / 0.190 / 0.203 / 0.233% in the plane).
+#[test]
+fn poiseuille_flow_between_plates_in_three_dimensions() {
+    let times = [0.02, 0.05, 0.1, 0.3];
+    let (solid, plane) = poiseuille(30, 1.3, &times);
+    eprintln!("poiseuille at 30 across, h = 1.3 dx, t = {times:?}: 3D {solid:?}, plane {plane:?}");
+    for (t, e) in times.iter().zip(&solid) {
+        assert!(
+            *e < 0.005,
+            "3D Poiseuille at t = {t}: {:.3}% of the peak",
+            100.0 * e
+        );
+    }
 }
