@@ -6,23 +6,11 @@ use poresph::neighbors::Domain;
 use poresph::Simulation;
 use std::f64::consts::PI;
 
-/// What one explicit run of a simple cubic array gave.
-struct SphereRun {
-    /// Zick & Homsy's K = F / (6 pi mu a U), F the drag per sphere, U the Darcy velocity.
-    k_drag: f64,
-    /// The Darcy velocity across the drive over its component along it.
-    cross: f64,
-    /// Relative change of U over the last tenth of the run.
-    drift: f64,
-}
-
-/// A simple cubic array of solid fraction `c`, `n` particles across the cell, h = `h_over_dx`
-/// dx, driven along x by the body force g and stepped to `t_end`. The drive stands for the
-/// mean pressure gradient rho g over the whole cell, so the drag per sphere is rho g L^3 and
-/// K = g L^3 / (6 pi nu a U).
-fn simple_cubic(c: f64, n: u32, h_over_dx: f64, t_end: f64) -> SphereRun {
+/// A simple cubic cell of one sphere at solid fraction `c`, `n` particles across the cell of
+/// side L = 1.2 mm, h = `h_over_dx` dx, driven along x by the body force `g` (the fluid and the
+/// numerics of `square-lattice`, the explicit run). Returns the run and the sphere's radius.
+fn simple_cubic_run(c: f64, n: u32, h_over_dx: f64, g: f64) -> (Simulation<3>, f64) {
     let l = 1.2e-3;
-    let g = 0.005;
     let scene = poresph::load_scene(
         "square-lattice",
         &[
@@ -38,7 +26,6 @@ fn simple_cubic(c: f64, n: u32, h_over_dx: f64, t_end: f64) -> SphereRun {
         ],
     )
     .unwrap();
-    let (dx, nu) = (scene.dx, scene.nu);
     let a = (3.0 * c / (4.0 * PI)).cbrt() * l;
     let spheres = [Sphere {
         centre: [0.5 * l; 3],
@@ -46,7 +33,7 @@ fn simple_cubic(c: f64, n: u32, h_over_dx: f64, t_end: f64) -> SphereRun {
     }];
     let placement = place_sphere_array(&SphereArraySpec {
         rho0: scene.rho0,
-        dx,
+        dx: scene.dx,
         length: [l; 3],
         spheres: &spheres,
         boundary_depth: 2.0 * scene.support(),
@@ -55,7 +42,27 @@ fn simple_cubic(c: f64, n: u32, h_over_dx: f64, t_end: f64) -> SphereRun {
         length: [l; 3],
         periodic: [true; 3],
     };
-    let mut sim = Simulation::<3>::from_placement(scene, placement, domain);
+    (Simulation::<3>::from_placement(scene, placement, domain), a)
+}
+
+/// What one explicit run of a simple cubic array gave.
+struct SphereRun {
+    /// Zick & Homsy's K = F / (6 pi mu a U), F the drag per sphere, U the Darcy velocity.
+    k_drag: f64,
+    /// The Darcy velocity across the drive over its component along it.
+    cross: f64,
+    /// Relative change of U over the last tenth of the run.
+    drift: f64,
+}
+
+/// A simple cubic array of solid fraction `c`, `n` particles across the cell, h = `h_over_dx`
+/// dx, driven along x by the body force g and stepped to `t_end`. The drive stands for the
+/// mean pressure gradient rho g over the whole cell, so the drag per sphere is rho g L^3 and
+/// K = g L^3 / (6 pi nu a U).
+fn simple_cubic(c: f64, n: u32, h_over_dx: f64, t_end: f64) -> SphereRun {
+    let (l, g) = (1.2e-3, 0.005);
+    let (mut sim, a) = simple_cubic_run(c, n, h_over_dx, g);
+    let nu = sim.scene.nu;
     let volume = l * l * l;
     sim.advance_to(0.9 * t_end).unwrap();
     let u_before = sim.darcy_velocity_over(volume)[0];
@@ -145,4 +152,27 @@ fn poiseuille_flow_between_plates_in_three_dimensions() {
             100.0 * e
         );
     }
+}
+
+/// The 3D run gives the same numbers with one thread and with two, bit for bit (each particle
+/// sums its own pairs in neighbour-list order).
+#[test]
+fn three_dimensional_runs_do_not_depend_on_the_thread_count() {
+    let state = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let (mut sim, _) = simple_cubic_run(0.216, 16, 1.3, 0.005);
+            for _ in 0..30 {
+                sim.step(f64::INFINITY, true).unwrap();
+            }
+            let p = &sim.particles;
+            (p.pos.clone(), p.vel.clone(), p.rho.clone(), sim.time)
+        })
+    };
+    let (one, two) = (state(1), state(2));
+    assert!(one.3 > 0.0);
+    assert!(one == two, "1 and 2 threads differ");
 }
