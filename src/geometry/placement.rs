@@ -73,25 +73,7 @@ pub fn place_particles(scene: &PlacementSpec) -> Placement {
         for k in 0..=k_max {
             row(&mut p, nr + k, ly + (k as f64 + 0.5) * dy, 1);
         }
-        let surfaces = Surfaces {
-            list: vec![
-                Surface::Wall {
-                    y: 0.0,
-                    up: true,
-                    u: 0.0,
-                },
-                Surface::Wall {
-                    y: ly,
-                    up: false,
-                    u: scene.wall_velocity,
-                },
-            ],
-            lx,
-            ly,
-            lz: 0.0,
-            periodic_y: false,
-            field: None,
-        };
+        let surfaces = plates(lx, ly, 0.0, scene.wall_velocity);
         return Placement {
             particles: p,
             surfaces,
@@ -168,6 +150,30 @@ pub fn place_particles(scene: &PlacementSpec) -> Placement {
     Placement {
         particles: p,
         surfaces,
+    }
+}
+
+/// The plates y = 0 (at rest) and y = `ly` (moving at `wall_velocity` along x) of a channel
+/// periodic along x (and z, of period `lz`, in 3D).
+fn plates(lx: f64, ly: f64, lz: f64, wall_velocity: f64) -> Surfaces {
+    Surfaces {
+        list: vec![
+            Surface::Wall {
+                y: 0.0,
+                up: true,
+                u: 0.0,
+            },
+            Surface::Wall {
+                y: ly,
+                up: false,
+                u: wall_velocity,
+            },
+        ],
+        lx,
+        ly,
+        lz,
+        periodic_y: false,
+        field: None,
     }
 }
 
@@ -364,25 +370,7 @@ pub fn place_plates(spec: &PlatesSpec) -> Placement<3> {
     for k in 0..=k_max {
         row(&mut p, ly + (k as f64 + 0.5) * d[1], 1);
     }
-    let surfaces = Surfaces {
-        list: vec![
-            Surface::Wall {
-                y: 0.0,
-                up: true,
-                u: 0.0,
-            },
-            Surface::Wall {
-                y: ly,
-                up: false,
-                u: spec.wall_velocity,
-            },
-        ],
-        lx,
-        ly,
-        lz,
-        periodic_y: false,
-        field: None,
-    };
+    let surfaces = plates(lx, ly, lz, spec.wall_velocity);
     Placement {
         particles: p,
         surfaces,
