@@ -45,9 +45,3 @@ pub fn add<const D: usize>(a: [f64; D], b: [f64; D]) -> [f64; D] {
 pub fn scale<const D: usize>(s: f64, a: [f64; D]) -> [f64; D] {
     std::array::from_fn(|k| s * a[k])
 }
-
-/// The first D components of a 3-vector (a plane point of a 3D one).
-#[inline(always)]
-pub fn first<const D: usize>(a: [f64; 3]) -> [f64; D] {
-    std::array::from_fn(|k| a[k])
-}
