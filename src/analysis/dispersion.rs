@@ -26,7 +26,9 @@ pub fn moments_frame(tracers: &[TracerRecord]) -> PolarsResult<DataFrame> {
 
 /// D_L, D_T, v_s and M0 of a dispersion run (same function for the run and the replay).
 pub fn add_plume_results(s: &mut RunSummary, history: &[Diagnostics], setup: &FlowSetup) {
-    if let Some((d, v)) = plume_results(history, setup.drive_direction(), setup.nominal_porosity) {
+    // (plumes are the plane's)
+    let e = setup.drive_direction();
+    if let Some((d, v)) = plume_results(history, [e[0], e[1]], setup.nominal_porosity) {
         s.transport.d_l = Some(d.d_l);
         s.transport.d_t = measured_d_t(&d, setup.plume.as_ref());
         s.transport.seepage_velocity = Some(v.seepage_velocity.clone());

@@ -21,7 +21,7 @@ pub fn flow(
     let steady_time = steady_at.filter(|&t| within(t)).or_else(|| {
         scene.steady_tol.and_then(|tol| {
             (1..=diag.len())
-                .find(|&n| is_steady(&diag[..n], e, scene.steady_window, tol))
+                .find(|&n| is_steady(&diag[..n], &e, scene.steady_window, tol))
                 .map(|n| diag[n - 1].time)
         })
     });
@@ -59,13 +59,23 @@ pub fn flow_record(diag: &[Diagnostics], steady_time: Option<f64>) -> Option<&Di
 /// g for the hydraulic gradient i = F / g (eq 3.59).
 pub const G: f64 = 9.81;
 
+/// The component of `v` along the unit vector `e` (summed from the first axis, as the plane
+/// always did).
+pub fn along(v: &[f64], e: &[f64]) -> f64 {
+    v.iter()
+        .zip(e)
+        .map(|(a, b)| a * b)
+        .reduce(|s, t| s + t)
+        .unwrap_or(0.0)
+}
+
 /// Relative change of the Darcy velocity along `e` over the trailing window below `tol`.
-pub fn is_steady(history: &[Diagnostics], e: [f64; 2], window: f64, tol: f64) -> bool {
-    let along = |d: &Diagnostics| d.darcy_velocity[0] * e[0] + d.darcy_velocity[1] * e[1];
+pub fn is_steady(history: &[Diagnostics], e: &[f64], window: f64, tol: f64) -> bool {
+    let along_e = |d: &Diagnostics| along(&d.darcy_velocity, e);
     let Some(last) = history.last() else {
         return false;
     };
-    let (t, v) = (last.time, along(last));
+    let (t, v) = (last.time, along_e(last));
     if t < window || v == 0.0 {
         return false;
     }
@@ -78,7 +88,7 @@ pub fn is_steady(history: &[Diagnostics], e: [f64; 2], window: f64, tol: f64) ->
     };
     history[start..]
         .iter()
-        .all(|d| ((v - along(d)) / v).abs() < tol)
+        .all(|d| ((v - along_e(d)) / v).abs() < tol)
 }
 
 /// The final flow results from the last diagnostics record: shared by `run` and by the replay
@@ -91,8 +101,8 @@ pub fn flow_summary(
     profile_error: Option<f64>,
 ) -> RunSummary {
     let e = s.drive_direction();
-    let v_along = d.darcy_velocity[0] * e[0] + d.darcy_velocity[1] * e[1];
-    let f = s.force[0].hypot(s.force[1]);
+    let v_along = along(&d.darcy_velocity, &e);
+    let f = s.force_magnitude();
     let permeability = (f > 0.0).then(|| s.nu * v_along / f);
     let hydraulic_conductivity = permeability.map(|k| k * G / s.nu);
     let darcy_check_error = match (permeability, d.drag_dimensionless) {
@@ -111,11 +121,16 @@ pub fn flow_summary(
         steps: d.step,
         time: d.time,
         wall_seconds: f64::NAN,
-        darcy_velocity: d.darcy_velocity,
+        darcy_velocity: d.darcy_velocity.clone(),
         u_max: d.u_max,
         permeability,
         hydraulic_conductivity,
         drag_dimensionless: d.drag_dimensionless,
+        // F / (mu U) per sphere over 6 pi a
+        drag_k: s
+            .sphere_radius
+            .zip(d.drag_dimensionless)
+            .map(|(a, fd)| fd / (6.0 * std::f64::consts::PI * a)),
         reynolds: d.reynolds,
         mach: d.mach,
         max_density_deviation: d.max_density_deviation,
@@ -240,8 +255,8 @@ mod tests {
     fn an_oscillation_crossing_its_earlier_value_is_not_steady() {
         // the two ends of the 0.02 s window agree, the middle does not
         let osc = series(&[1.0, 1.3, 1.36, 1.33, 1.36]);
-        assert!(!is_steady(&osc, [1.0, 0.0], 0.02, 1e-3));
+        assert!(!is_steady(&osc, &[1.0, 0.0], 0.02, 1e-3));
         let flat = series(&[1.0, 1.3, 1.36, 1.3600, 1.3601]);
-        assert!(is_steady(&flat, [1.0, 0.0], 0.02, 1e-3));
+        assert!(is_steady(&flat, &[1.0, 0.0], 0.02, 1e-3));
     }
 }

@@ -510,22 +510,29 @@ struct CliProgress {
     quiet: bool,
 }
 
-impl Observer<Simulation> for CliProgress {
-    fn step(&mut self, _sim: &Simulation, d: Option<&poresph::data::Diagnostics>) {
+impl<const D: usize> Observer<Simulation<D>> for CliProgress
+where
+    Simulation<D>: poresph::run::Solver<Record = poresph::data::Diagnostics>,
+{
+    fn step(&mut self, _sim: &Simulation<D>, d: Option<&poresph::data::Diagnostics>) {
         if let Some(d) = d {
+            let v: Vec<String> = d
+                .darcy_velocity
+                .iter()
+                .map(|c| format!("{c:.4e}"))
+                .collect();
             self.bar.set_message(format!(
-                "step {} t = {:.4e} s  v = ({:.4e}, {:.4e}) m/s  u_max = {:.3e}  drho = {:.2}%",
+                "step {} t = {:.4e} s  v = ({}) m/s  u_max = {:.3e}  drho = {:.2}%",
                 d.step,
                 d.time,
-                d.darcy_velocity[0],
-                d.darcy_velocity[1],
+                v.join(", "),
                 d.u_max,
                 100.0 * d.max_density_deviation
             ));
             self.bar.tick();
         }
     }
-    fn event(&mut self, sim: &Simulation, kind: EventKind, message: &str) {
+    fn event(&mut self, sim: &Simulation<D>, kind: EventKind, message: &str) {
         if kind == EventKind::Warning {
             self.say(format!("warning: {message}"));
         } else if !self.quiet

@@ -11,14 +11,15 @@ pub struct Diagnostics {
     pub step: u64,
     #[serde(deserialize_with = "crate::data::f64_or_nan")]
     pub tau: f64,
-    /// Darcy velocity (eqs 3.62-3.63), m/s.
-    #[serde(deserialize_with = "crate::data::f64s_or_nan")]
-    pub darcy_velocity: [f64; 2],
+    /// Darcy velocity (eqs 3.62-3.63), m/s: x, y (and z in 3D).
+    #[serde(deserialize_with = "crate::data::vec_f64_or_nan")]
+    pub darcy_velocity: Vec<f64>,
     #[serde(deserialize_with = "crate::data::f64_or_nan")]
     pub u_max: f64,
     /// Force of the fluid on each inclusion (boundary-particle sums plus the imposed mean
-    /// pressure gradient on the solid), N per metre of depth.
-    pub drag: Vec<[f64; 2]>,
+    /// pressure gradient on the solid), N per metre of depth (N in 3D), one vector of D
+    /// components per inclusion.
+    pub drag: Vec<Vec<f64>>,
     /// Fbar_d = F_d / (mu v) along the drive direction (eq 3.67), per inclusion.
     pub drag_dimensionless: Option<f64>,
     #[serde(deserialize_with = "crate::data::f64_or_nan")]
@@ -145,6 +146,16 @@ where
 {
     use serde::Deserialize;
     Ok(<[Option<f64>; N]>::deserialize(d)?.map(|v| v.unwrap_or(f64::NAN)))
+}
+
+/// Reads a list of numbers that JSON may have stored with nulls (non-finite values) back with
+/// NaN.
+pub fn vec_f64_or_nan<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Vec<f64>, D::Error> {
+    use serde::Deserialize;
+    Ok(Vec::<Option<f64>>::deserialize(d)?
+        .into_iter()
+        .map(|v| v.unwrap_or(f64::NAN))
+        .collect())
 }
 
 /// Reads a number that JSON may have stored as null (a non-finite value) back as NaN.

@@ -27,6 +27,16 @@ pub struct ParticlesMsg {
     /// What `run --resume` needs beyond the state above (schema 1.1; empty in 1.0 files).
     #[serde(default)]
     pub resume: Option<ResumeState>,
+    /// The third axis of a 3D run (absent in the plane): the period along z, positions,
+    /// crossings and velocities.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lz: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub z: Option<Vec<f64>>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cross_z: Option<Vec<i32>>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub vz: Option<Vec<f64>>,
 }
 
 /// The solver state a bit-for-bit resume needs: the last midpoint rates the next predictor

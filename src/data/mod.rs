@@ -8,7 +8,7 @@ mod messages;
 mod summary;
 
 pub use diagnostics::{
-    concentration_moments, f64_or_nan, f64s_or_nan, is_edge_cell, tracer_moments,
+    concentration_moments, f64_or_nan, f64s_or_nan, is_edge_cell, tracer_moments, vec_f64_or_nan,
     ConcentrationMoments, Diagnostics, Plume, TracerMoments, TracerRecord,
 };
 pub use diffusion::{

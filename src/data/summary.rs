@@ -23,13 +23,18 @@ pub struct RunSummary {
     pub steps: u64,
     pub time: f64,
     pub wall_seconds: f64,
-    pub darcy_velocity: [f64; 2],
+    /// x, y (and z in 3D), m/s.
+    pub darcy_velocity: Vec<f64>,
     pub u_max: f64,
     /// k = nu v / F along the body force, m^2.
     pub permeability: Option<f64>,
     /// k_H = k g / nu = v / i, m/s.
     pub hydraulic_conductivity: Option<f64>,
     pub drag_dimensionless: Option<f64>,
+    /// Zick & Homsy's dimensionless drag K = F / (6 pi mu a U) per sphere (3D sphere arrays;
+    /// F the drag along the drive, a the radius, U the Darcy velocity along the drive).
+    #[serde(rename = "drag_K", skip_serializing_if = "Option::is_none")]
+    pub drag_k: Option<f64>,
     pub reynolds: f64,
     pub mach: f64,
     pub max_density_deviation: f64,
@@ -391,9 +396,12 @@ pub struct FlowSetup {
     pub medium: Option<MediumReport>,
     pub name: String,
     pub nu: f64,
-    /// Body force, m/s^2.
-    pub force: [f64; 2],
+    /// Body force, m/s^2: x, y (and z in 3D).
+    pub force: Vec<f64>,
+    /// The cell's area (its volume in 3D).
     pub cell_area: f64,
+    /// The spheres' radius (3D sphere arrays), for Zick & Homsy's drag K.
+    pub sphere_radius: Option<f64>,
     /// Inclusions per cell.
     pub inclusions: usize,
     pub nominal_porosity: f64,
@@ -409,8 +417,24 @@ pub struct FlowSetup {
 }
 
 impl FlowSetup {
-    pub fn drive_direction(&self) -> [f64; 2] {
-        drive_direction(self.force)
+    /// Unit vector along the body force (+x without one), D components.
+    pub fn drive_direction(&self) -> Vec<f64> {
+        let f = self.force.iter().map(|v| v * v).sum::<f64>().sqrt();
+        match self.force.as_slice() {
+            // the plane's own arithmetic (hypot), as before the code knew 3D
+            &[x, y] => drive_direction([x, y]).to_vec(),
+            v if f > 0.0 => v.iter().map(|c| c / f).collect(),
+            v => (0..v.len())
+                .map(|k| if k == 0 { 1.0 } else { 0.0 })
+                .collect(),
+        }
+    }
+    /// Magnitude of the body force.
+    pub fn force_magnitude(&self) -> f64 {
+        match self.force.as_slice() {
+            &[x, y] => x.hypot(y),
+            v => v.iter().map(|c| c * c).sum::<f64>().sqrt(),
+        }
     }
 }
 

@@ -68,3 +68,70 @@ pub fn health<K: Kernel>(
         },
     }
 }
+
+/// [`health`] in three dimensions: the same measures, the least-squares fit a quadratic in
+/// x, y and z (ten terms).
+pub fn health_3d<K: Kernel>(
+    pos: [&[f64]; 3],
+    vel: [&[f64]; 3],
+    n_fluid: usize,
+    neighbors: &NeighborList<3>,
+    domain: Domain<3>,
+    h: f64,
+    dx: f64,
+) -> Health {
+    use nalgebra::{SMatrix, SVector};
+    type V10 = SVector<f64, 10>;
+    let support = K::SUPPORT * h;
+    let (mut sum2, mut umax2, mut dmin2) = (0.0f64, 0.0f64, f64::INFINITY);
+    for a in 0..n_fluid {
+        let mut m = SMatrix::<f64, 10, 10>::zeros();
+        let mut rhs = [V10::zeros(); 3];
+        let mut add = |r: [f64; 3], w: f64, u: [f64; 3]| {
+            let s = r.map(|c| c / h);
+            let p = V10::from([
+                1.0,
+                s[0],
+                s[1],
+                s[2],
+                s[0] * s[0],
+                s[0] * s[1],
+                s[0] * s[2],
+                s[1] * s[1],
+                s[1] * s[2],
+                s[2] * s[2],
+            ]);
+            m += w * p * p.transpose();
+            for k in 0..3 {
+                rhs[k] += (w * u[k]) * p;
+            }
+        };
+        let u_of = |i: usize| [vel[0][i], vel[1][i], vel[2][i]];
+        add([0.0; 3], K::w(0.0, h), u_of(a));
+        for &b in neighbors.fluid_of(a, n_fluid) {
+            let b = b as usize;
+            let r = domain.minimum_image(std::array::from_fn(|k| pos[k][b] - pos[k][a]));
+            let r2 = crate::vector::norm2(r);
+            dmin2 = dmin2.min(r2);
+            if r2 < support * support {
+                add(r, K::w(r2.sqrt(), h), u_of(b));
+            }
+        }
+        let ua = u_of(a);
+        umax2 = umax2.max(crate::vector::norm2(ua));
+        let Some(c) = m.cholesky() else { continue };
+        for k in 0..3 {
+            let e = ua[k] - c.solve(&rhs[k])[0];
+            sum2 += e * e;
+        }
+    }
+    let rms = (sum2 / n_fluid.max(1) as f64).sqrt();
+    Health {
+        velocity_noise: if umax2 > 0.0 { rms / umax2.sqrt() } else { 0.0 },
+        min_separation: if dmin2.is_finite() {
+            dmin2.sqrt() / dx
+        } else {
+            f64::INFINITY
+        },
+    }
+}

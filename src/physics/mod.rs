@@ -13,6 +13,6 @@ mod shifting;
 
 pub use concentration::{concentration_rates, CellValues};
 pub use eos::Eos;
-pub use health::{health, Health};
+pub use health::{health, health_3d, Health};
 pub use rates::{compute_rates, density_summation, RateInputs, Rates};
 pub use shifting::{relaxation_shifts, Shift, ShiftSums, RELAX_TOLERANCE};

@@ -8,10 +8,17 @@ use crate::data::TransportProblem;
 use crate::data::{Diagnostics, EventKind};
 use crate::error::RunError;
 use crate::scene::{CarrierFlow, FlowSolver, Physics, Solute, TagWhen, TracerSpec};
-use crate::solver::flow::SteadyState;
+use crate::solver::flow::{SteadyState, StepHooks, TransportPhases};
 use crate::solver::Simulation;
 
-impl Solver for Simulation {
+/// What the flow's schedule needs of a simulation in D dimensions.
+pub trait FlowSim: Solver<Record = Diagnostics> + StepHooks + TransportPhases {}
+impl<const D: usize> FlowSim for Simulation<D> where Simulation<D>: StepHooks + TransportPhases {}
+
+impl<const D: usize> Solver for Simulation<D>
+where
+    Simulation<D>: StepHooks,
+{
     type Record = Diagnostics;
     fn scene(&self) -> &crate::Resolved {
         &self.scene
@@ -44,11 +51,14 @@ pub struct Resumed {
 
 /// Runs until the end time, the step cap, or steady state (when the scene asks for it). With
 /// tracers, steady state (or `tracers.at`) tags them and the run goes on for `tracers.duration`.
-pub fn run(
-    sim: &mut Simulation,
+pub fn run<const D: usize>(
+    sim: &mut Simulation<D>,
     max_steps: Option<u64>,
-    observer: &mut dyn Observer<Simulation>,
-) -> Result<RunOutcome, RunError> {
+    observer: &mut dyn Observer<Simulation<D>>,
+) -> Result<RunOutcome, RunError>
+where
+    Simulation<D>: FlowSim,
+{
     run_from(sim, max_steps, observer, FlowStart::Fresh)
 }
 
@@ -64,12 +74,15 @@ pub enum FlowStart {
 }
 
 /// [`run`] from a chosen start: fresh, with a preset steady field, or resumed.
-pub fn run_from(
-    sim: &mut Simulation,
+pub fn run_from<const D: usize>(
+    sim: &mut Simulation<D>,
     max_steps: Option<u64>,
-    observer: &mut dyn Observer<Simulation>,
+    observer: &mut dyn Observer<Simulation<D>>,
     start: FlowStart,
-) -> Result<RunOutcome, RunError> {
+) -> Result<RunOutcome, RunError>
+where
+    Simulation<D>: FlowSim,
+{
     let clock = std::time::Instant::now();
     let (preset, resumed) = match start {
         FlowStart::Fresh => (None, None),
@@ -142,8 +155,12 @@ struct FlowSchedule {
 }
 
 impl FlowSchedule {
+    // (the phases after steady state are the plane's; a 3D scene never asks for them)
     /// Freezes the flow when the scene carries tracers or concentration through it frozen.
-    fn freeze(sim: &mut Simulation, obs: &mut dyn Observer<Simulation>) {
+    fn freeze<const D: usize>(sim: &mut Simulation<D>, obs: &mut dyn Observer<Simulation<D>>)
+    where
+        Simulation<D>: FlowSim,
+    {
         if sim.scene.numerics.transport_flow == CarrierFlow::Frozen && sim.frozen.is_none() {
             sim.freeze();
             let (u, g) = sim
@@ -154,7 +171,13 @@ impl FlowSchedule {
         }
     }
 
-    fn tag(sim: &mut Simulation, obs: &mut dyn Observer<Simulation>, spec: &TracerSpec) {
+    fn tag<const D: usize>(
+        sim: &mut Simulation<D>,
+        obs: &mut dyn Observer<Simulation<D>>,
+        spec: &TracerSpec,
+    ) where
+        Simulation<D>: FlowSim,
+    {
         Self::freeze(sim, obs);
         let n = sim.tag_tracers(spec);
         obs.event(
@@ -169,11 +192,14 @@ impl FlowSchedule {
 
     /// What follows steady state (or the scene's time for it): tracers tagged, a plume
     /// released, the cell problem solved.
-    fn begin_transport(
+    fn begin_transport<const D: usize>(
         &mut self,
-        sim: &mut Simulation,
-        obs: &mut dyn Observer<Simulation>,
-    ) -> Result<(), RunError> {
+        sim: &mut Simulation<D>,
+        obs: &mut dyn Observer<Simulation<D>>,
+    ) -> Result<(), RunError>
+    where
+        Simulation<D>: FlowSim,
+    {
         match &self.then {
             Then::End => Ok(()),
             Then::Tracers(spec) => {
@@ -211,11 +237,14 @@ impl FlowSchedule {
 
     /// The cell problem in the steady flow: the whole job (`fatal`: a failure ends the run) or
     /// a plume's asymptote (a failure is a warning).
-    fn solve_cell(
-        sim: &mut Simulation,
-        obs: &mut dyn Observer<Simulation>,
+    fn solve_cell<const D: usize>(
+        sim: &mut Simulation<D>,
+        obs: &mut dyn Observer<Simulation<D>>,
         fatal: bool,
-    ) -> Result<(), RunError> {
+    ) -> Result<(), RunError>
+    where
+        Simulation<D>: FlowSim,
+    {
         let out = match sim.solve_cell_problem() {
             Ok(out) => out,
             Err(e) if fatal => {
@@ -254,11 +283,14 @@ impl FlowSchedule {
 
     /// The steady Stokes solve in place of time stepping (`numerics.flow_solver = "steady"`),
     /// or the preset field installed.
-    fn solve_steady(
-        sim: &mut Simulation,
-        obs: &mut dyn Observer<Simulation>,
+    fn solve_steady<const D: usize>(
+        sim: &mut Simulation<D>,
+        obs: &mut dyn Observer<Simulation<D>>,
         preset: Option<SteadyState>,
-    ) -> Result<(), RunError> {
+    ) -> Result<(), RunError>
+    where
+        Simulation<D>: FlowSim,
+    {
         let installed = preset.is_some();
         let both = sim.scene.tensor && !installed;
         match sim.solve_steady(both, preset) {
@@ -297,7 +329,10 @@ impl FlowSchedule {
 
     /// The time the transport phase starts at when the scene names one (`tracers.at`,
     /// `transport.start_at`) and it has not started yet; None: it starts at steady state.
-    fn transport_at(&self, sim: &Simulation) -> Option<f64> {
+    fn transport_at<const D: usize>(&self, sim: &Simulation<D>) -> Option<f64>
+    where
+        Simulation<D>: FlowSim,
+    {
         match &self.then {
             Then::Tracers(t) if t.when == TagWhen::Time && sim.tag_time.is_none() => {
                 Some(t.at.unwrap_or(0.0))
@@ -309,7 +344,10 @@ impl FlowSchedule {
     }
 
     /// The time left before the next event of the schedule (end, tagging, release).
-    fn remaining(&self, sim: &Simulation) -> Option<f64> {
+    fn remaining<const D: usize>(&self, sim: &Simulation<D>) -> Option<f64>
+    where
+        Simulation<D>: FlowSim,
+    {
         // the end: the scene's end time, or the end of the tracer or plume phase
         let phase_end = match (&self.then, sim.tag_time, sim.dispersal.as_ref()) {
             (Then::Tracers(t), Some(t0), _) => Some(t0 + t.duration),
@@ -331,11 +369,14 @@ impl FlowSchedule {
     }
 }
 
-impl Schedule<Simulation> for FlowSchedule {
+impl<const D: usize> Schedule<Simulation<D>> for FlowSchedule
+where
+    Simulation<D>: FlowSim,
+{
     fn begin(
         &mut self,
-        sim: &mut Simulation,
-        obs: &mut dyn Observer<Simulation>,
+        sim: &mut Simulation<D>,
+        obs: &mut dyn Observer<Simulation<D>>,
     ) -> Result<(), RunError> {
         match self.resumed.take() {
             Some(r) => {
@@ -392,9 +433,9 @@ impl Schedule<Simulation> for FlowSchedule {
 
     fn next(
         &mut self,
-        sim: &mut Simulation,
+        sim: &mut Simulation<D>,
         cap: Option<u64>,
-        _obs: &mut dyn Observer<Simulation>,
+        _obs: &mut dyn Observer<Simulation<D>>,
     ) -> Result<Option<f64>, RunError> {
         // a flow-only run ends at steady state (a resumed one may already be there); a cell
         // problem ends the run once solved
@@ -409,21 +450,21 @@ impl Schedule<Simulation> for FlowSchedule {
         Ok(self.remaining(sim))
     }
 
-    fn records(&self, sim: &Simulation, max_tau: f64, cap: Option<u64>) -> bool {
+    fn records(&self, sim: &Simulation<D>, max_tau: f64, cap: Option<u64>) -> bool {
         // the last step also records
         let last = cap == Some(sim.step + 1) || max_tau <= sim.stable_time_step();
         last || (sim.step + 1).is_multiple_of(self.every)
     }
 
-    fn record(&mut self, sim: &mut Simulation) -> Option<Diagnostics> {
+    fn record(&mut self, sim: &mut Simulation<D>) -> Option<Diagnostics> {
         Some(sim.diagnostics())
     }
 
     fn after(
         &mut self,
-        sim: &mut Simulation,
+        sim: &mut Simulation<D>,
         d: Option<Diagnostics>,
-        obs: &mut dyn Observer<Simulation>,
+        obs: &mut dyn Observer<Simulation<D>>,
     ) -> Result<(), RunError> {
         if let Some(at) = self.transport_at(sim) {
             if sim.time >= at * (1.0 - 1e-12) {
@@ -452,7 +493,7 @@ impl Schedule<Simulation> for FlowSchedule {
                 if let Some(tol) = sim.scene.steady_tol {
                     if crate::analysis::is_steady(
                         &self.history,
-                        sim.drive_direction(),
+                        &sim.scene.drive_unit::<D>(),
                         sim.scene.steady_window,
                         tol,
                     ) {
@@ -481,7 +522,7 @@ impl Schedule<Simulation> for FlowSchedule {
         Ok(())
     }
 
-    fn end(&mut self, sim: &mut Simulation, obs: &mut dyn Observer<Simulation>) {
+    fn end(&mut self, sim: &mut Simulation<D>, obs: &mut dyn Observer<Simulation<D>>) {
         if matches!(self.then, Then::Cell(_)) && sim.cell.is_none() {
             obs.event(sim, EventKind::Warning, super::NO_CELL_PROBLEM);
         }

@@ -19,8 +19,10 @@ pub use flow::{run, run_from, FlowStart, Resumed, RunOutcome};
 /// Fewer particles across the narrowest throat than a few-percent permeability needs.
 pub fn resolution_warning(s: &crate::Resolved) -> Option<String> {
     let across = s.throat / s.dx;
-    (!s.is_channel() && across < 8.0).then(|| {
-        format!("under-resolved pore throat: {across:.1} particles across the narrowest gap ({:.3e} m); below ~8 the permeability errs by several percent and more (the report recommends 15-20): raise resolution.across", s.throat)
+    // (3D arrays: 6 across the throat of a simple cubic array gave K within 2%)
+    let warn_below = if s.dimension() == 3 { 5.0 } else { 8.0 };
+    (!s.is_channel() && across < warn_below).then(|| {
+        format!("under-resolved pore throat: {across:.1} particles across the narrowest gap ({:.3e} m); below ~{warn_below} the permeability errs by several percent and more (the report recommends 15-20): raise resolution.across", s.throat)
     })
 }
 
@@ -122,7 +124,10 @@ pub fn quality_warnings(s: &crate::Resolved, d: &Diagnostics) -> Vec<String> {
 /// Above this Reynolds number (eq 3.68) a steady Stokes solve warns that inertia is left out.
 pub const STEADY_MAX_REYNOLDS: f64 = 1.0;
 
-pub fn summarise(sim: &Simulation, outcome: &RunOutcome) -> RunSummary {
+pub fn summarise<const D: usize>(sim: &Simulation<D>, outcome: &RunOutcome) -> RunSummary
+where
+    Simulation<D>: crate::solver::flow::StepHooks,
+{
     let d = crate::analysis::flow_record(&outcome.history, outcome.steady_time)
         .cloned()
         .unwrap_or_else(|| sim.diagnostics());
@@ -161,7 +166,7 @@ pub fn summarise(sim: &Simulation, outcome: &RunOutcome) -> RunSummary {
 }
 
 /// The long-time dispersion of a run that solved its cell problem.
-pub fn cell_dispersion(sim: &Simulation) -> Option<crate::data::CellDispersion> {
+pub fn cell_dispersion<const D: usize>(sim: &Simulation<D>) -> Option<crate::data::CellDispersion> {
     let out = sim.cell.as_deref()?;
     Some(cell_dispersion_of(
         &out.solution,

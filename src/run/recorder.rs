@@ -1,9 +1,11 @@
 //! The glue between a run and its recording: which state goes to which topic and when.
 //! The recorder itself ([`crate::record::Recorder`]) writes messages and knows no solver.
 
+use super::flow::FlowSim;
+use super::snapshots::CarriedRecords;
 use super::Observer;
 use crate::data::DiffusionDiagnostics;
-use crate::data::{ConcentrationMsg, Diagnostics, EventKind, ParticlesMsg, TracersMsg};
+use crate::data::{ConcentrationMsg, Diagnostics, EventKind, ParticlesMsg};
 use crate::record::{RecordError, Recorder};
 use crate::solver::DiffusionSim;
 use crate::solver::Simulation;
@@ -19,9 +21,9 @@ pub struct FlowRecorder {
 
 impl FlowRecorder {
     /// A recording of a flow run at `path`, with more entries for its metadata record.
-    pub fn create(
+    pub fn create<const D: usize>(
         path: &std::path::Path,
-        sim: &Simulation,
+        sim: &Simulation<D>,
         extra: std::collections::BTreeMap<String, String>,
     ) -> Result<Self, RecordError> {
         let recorder = Recorder::create_with_metadata(
@@ -39,23 +41,35 @@ impl FlowRecorder {
         })
     }
 
-    fn tracers(&mut self, sim: &Simulation) {
-        if let Some(msg) = TracersMsg::from_sim(sim) {
+    fn tracers(&mut self, sim: &impl CarriedRecords) {
+        if let Some(msg) = sim.tracers_msg() {
             self.recorder.tracers(&msg);
         }
     }
 }
 
-/// A foxglove.PointCloud of the particles: little-endian f32 x, y, speed, pressure, kind.
-fn flow_point_cloud(sim: &Simulation) -> Vec<(&'static str, Vec<f32>)> {
+/// A foxglove.PointCloud of the particles: little-endian f32 x, y (z in 3D), speed, pressure,
+/// kind.
+fn flow_point_cloud<const D: usize>(sim: &Simulation<D>) -> Vec<(&'static str, Vec<f32>)>
+where
+    Simulation<D>: FlowSim,
+{
     let p = &sim.particles;
-    vec![
+    let mut cols = vec![
         ("x", p.pos[0].iter().map(|&v| v as f32).collect()),
         ("y", p.pos[1].iter().map(|&v| v as f32).collect()),
+    ];
+    if D == 3 {
+        cols.push(("z", p.pos[D - 1].iter().map(|&v| v as f32).collect()));
+    }
+    cols.extend([
         (
             "speed",
             (0..p.len())
-                .map(|i| p.vel[0][i].hypot(p.vel[1][i]) as f32)
+                .map(|i| {
+                    let u: [f64; D] = std::array::from_fn(|k| p.vel[k][i]);
+                    crate::vector::norm(u) as f32
+                })
                 .collect(),
         ),
         (
@@ -66,17 +80,21 @@ fn flow_point_cloud(sim: &Simulation) -> Vec<(&'static str, Vec<f32>)> {
             "kind",
             (0..p.len()).map(|i| p.kind(i).code() as f32).collect(),
         ),
-    ]
+    ]);
+    cols
 }
 
-impl Observer<Simulation> for FlowRecorder {
-    fn step(&mut self, sim: &Simulation, diagnostics: Option<&Diagnostics>) {
+impl<const D: usize> Observer<Simulation<D>> for FlowRecorder
+where
+    Simulation<D>: FlowSim + CarriedRecords,
+{
+    fn step(&mut self, sim: &Simulation<D>, diagnostics: Option<&Diagnostics>) {
         if let Some(d) = diagnostics {
             self.recorder.diagnostics(d);
         }
         if self.particles_every > 0 && sim.step.is_multiple_of(self.particles_every) {
             self.recorder.particles(&ParticlesMsg::from_sim(sim));
-            if let Some(m) = ConcentrationMsg::from_dispersal(sim) {
+            if let Some(m) = sim.concentration_msg() {
                 self.recorder.concentration(&m);
             }
         }
@@ -88,7 +106,7 @@ impl Observer<Simulation> for FlowRecorder {
         }
     }
 
-    fn event(&mut self, sim: &Simulation, kind: EventKind, message: &str) {
+    fn event(&mut self, sim: &Simulation<D>, kind: EventKind, message: &str) {
         self.recorder.event_at(sim.time, sim.step, kind, message);
         match kind {
             // the state right after tagging, and the final state, always go in
@@ -97,7 +115,7 @@ impl Observer<Simulation> for FlowRecorder {
                 self.recorder.particles(&ParticlesMsg::from_sim(sim));
             }
             EventKind::CellSolved => {
-                if let Some(m) = crate::data::CellProblemMsg::from_sim(sim) {
+                if let Some(m) = sim.cell_problem_msg() {
                     self.recorder.cell_problem(&m);
                     self.recorder.point_cloud(m.time, &m.point_cloud());
                 }
@@ -109,7 +127,7 @@ impl Observer<Simulation> for FlowRecorder {
                 }
                 if self.particles_every == 0 || !sim.step.is_multiple_of(self.particles_every) {
                     self.recorder.particles(&ParticlesMsg::from_sim(sim));
-                    if let Some(m) = ConcentrationMsg::from_dispersal(sim) {
+                    if let Some(m) = sim.concentration_msg() {
                         self.recorder.concentration(&m);
                     }
                 }

@@ -74,7 +74,9 @@ pub enum SessionError {
 
 /// What the caller sees of a run as it goes: lines of text (the start line, the recording
 /// written) and the observer calls of a flow or diffusion run.
-pub trait Progress: Observer<Simulation> + Observer<DiffusionSim> {
+pub trait Progress:
+    Observer<Simulation> + Observer<Simulation<3>> + Observer<DiffusionSim>
+{
     fn line(&mut self, text: &str);
 }
 
@@ -87,6 +89,13 @@ pub fn resume_point(rec: &Recording) -> Result<Start, SessionError> {
             "the scene stored in the recording does not resolve: {e}"
         ))
     })?;
+    if scene.dimension() == 3 {
+        return Err(SessionError::Resume(format!(
+            "{}: resume continues runs in the plane; a 3D run (lattice = \"{}\") starts again with `poresph run`",
+            path.display(),
+            scene.lattice
+        )));
+    }
     if scene.physics != Physics::Flow {
         return Err(SessionError::Resume(format!(
             "{}: resume continues flow runs (physics = \"flow\"); this is a {:?} run, whose snapshots do not hold the concentration state",
@@ -134,6 +143,14 @@ pub fn execute(
 ) -> Result<Summary, SessionError> {
     check_footprint(start.scene(), available_memory(), progress)?;
     if let Start::Fresh(scene) = &start {
+        if scene.dimension() == 3 {
+            return Ok(Summary::Flow(execute_sphere_array(
+                scene.clone(),
+                max_steps,
+                out,
+                progress,
+            )?));
+        }
         if scene.physics == Physics::Diffusion {
             return Ok(Summary::Diffusion(execute_diffusion(
                 scene.clone(),
@@ -181,13 +198,15 @@ macro_rules! tee_observer {
                 Observer::<$solver>::event(self.progress, sim, kind, message);
             }
             fn failure(&self) -> Option<String> {
-                self.recorder.as_ref().and_then(|r| r.failure())
+                self.recorder.as_ref().and_then(|r| r.recorder.failure())
             }
         }
     };
 }
-tee_observer!(Simulation, FlowRecorder);
 tee_observer!(DiffusionSim, DiffusionRecorder);
+
+tee_observer!(Simulation<2>, FlowRecorder);
+tee_observer!(Simulation<3>, FlowRecorder);
 
 fn execute_flow(
     start: Start,
@@ -196,6 +215,28 @@ fn execute_flow(
     progress: &mut dyn Progress,
 ) -> Result<RunSummary, SessionError> {
     execute_flow_with(start, max_steps, out, progress, None)
+}
+
+/// A flow run of a 3D array of spheres (fresh; the scene refuses what only the plane has).
+fn execute_sphere_array(
+    scene: Resolved,
+    max_steps: Option<u64>,
+    out: Option<&Path>,
+    progress: &mut dyn Progress,
+) -> Result<RunSummary, SessionError> {
+    let mut sim = Simulation::<3>::sphere_array(scene);
+    let recorder = out
+        .map(|p| FlowRecorder::create(p, &sim, cap_metadata(max_steps)))
+        .transpose()?;
+    let (summary, _) = run_recorded(
+        &mut sim,
+        recorder,
+        FlowStart::Fresh,
+        max_steps,
+        out,
+        progress,
+    )?;
+    Ok(summary)
 }
 
 /// [`execute_flow`], with the steady field a first load solved for this one (`preset`).
@@ -244,35 +285,9 @@ fn execute_flow_with(
             (sim, recorder, FlowStart::Resumed(resumed))
         }
     };
-    let s = &sim.scene;
-    progress.line(&format!(
-        "{}: {} ({}); {} fluid + {} boundary particles, dx = {:.3e} m ({}), h = {:.3e} m, c = {:.3e} m/s{}, kernel {}",
-        s.name,
-        match s.numerics.flow_solver {
-            crate::scene::FlowSolver::Steady => "steady Stokes solve",
-            _ => "explicit time stepping",
-        },
-        s.flow_solver_why,
-        sim.particles.n_fluid,
-        sim.particles.n_boundary(),
-        s.dx,
-        s.resolution_source(),
-        s.h,
-        s.c,
-        s.sound_speed_source.describe(),
-        s.kernel.name()
-    ));
-    if let Some(m) = s.medium.as_ref() {
-        progress.line(&medium_line(m));
-    }
-    let mut tee = Tee { recorder, progress };
-    let outcome = run_from(&mut sim, max_steps, &mut tee, flow_start);
-    let closed = close(tee.recorder.take().map(|r| r.recorder), out, tee.progress);
-    // the run's own error first: a recording that failed stopped the run, and says so there
-    let outcome = outcome?;
-    closed?;
-    let mut summary = summarise(&sim, &outcome);
-    summary.recording = out.map(|p| p.display().to_string());
+    let (summary, progress) =
+        run_recorded(&mut sim, recorder, flow_start, max_steps, out, progress)?;
+    let mut summary = summary;
     if sim.tag_time.is_some() {
         // the tracers' results come from their recorded moments, as a replay reads them
         match out {
@@ -295,9 +310,55 @@ fn execute_flow_with(
         }
     }
     if sim.scene.tensor && !resuming {
-        summary.permeability_tensor = second_load(&sim, &summary, max_steps, out, tee.progress)?;
+        summary.permeability_tensor = second_load(&sim, &summary, max_steps, out, progress)?;
     }
     Ok(summary)
+}
+
+/// A flow run in D dimensions with its start line, recorded when `recorder` is given, to its
+/// summary (the recording closed, its path in the summary); the progress handed back.
+fn run_recorded<'p, const D: usize>(
+    sim: &mut Simulation<D>,
+    recorder: Option<FlowRecorder>,
+    flow_start: FlowStart,
+    max_steps: Option<u64>,
+    out: Option<&Path>,
+    progress: &'p mut dyn Progress,
+) -> Result<(RunSummary, &'p mut dyn Progress), SessionError>
+where
+    Simulation<D>: super::flow::FlowSim,
+    for<'a> Tee<'a, FlowRecorder>: Observer<Simulation<D>>,
+{
+    let s = &sim.scene;
+    progress.line(&format!(
+        "{}: {} ({}); {} fluid + {} boundary particles, dx = {:.3e} m ({}), h = {:.3e} m, c = {:.3e} m/s{}, kernel {}",
+        s.name,
+        match s.numerics.flow_solver {
+            crate::scene::FlowSolver::Steady => "steady Stokes solve",
+            _ => "explicit time stepping",
+        },
+        s.flow_solver_why,
+        sim.particles.n_fluid,
+        sim.particles.n_boundary(),
+        s.dx,
+        s.resolution_source(),
+        s.h,
+        s.c,
+        s.sound_speed_source.describe(),
+        s.kernel.name()
+    ));
+    if let Some(m) = s.medium.as_ref() {
+        progress.line(&medium_line(m));
+    }
+    let mut tee = Tee { recorder, progress };
+    let outcome = run_from(sim, max_steps, &mut tee, flow_start);
+    let closed = close(tee.recorder.take().map(|r| r.recorder), out, tee.progress);
+    // the run's own error first: a recording that failed stopped the run, and says so there
+    let outcome = outcome?;
+    closed?;
+    let mut summary = summarise(sim, &outcome);
+    summary.recording = out.map(|p| p.display().to_string());
+    Ok((summary, tee.progress))
 }
 
 /// Where the tensor's second load of the run recorded at `first` is recorded: NAME-load2.mcap
@@ -379,8 +440,9 @@ fn second_load(
     let mut k = crate::data::PermeabilityTensor::from_loads(
         first.scene.nu,
         f,
-        (e1, summary.darcy_velocity),
-        (e2, s2.darcy_velocity),
+        // (the tensor is the plane's)
+        (e1, [summary.darcy_velocity[0], summary.darcy_velocity[1]]),
+        (e2, [s2.darcy_velocity[0], s2.darcy_velocity[1]]),
     );
     k.second_load = s2.recording;
     Ok(Some(k))

@@ -5,8 +5,13 @@ use crate::record::SCHEMA_VERSION;
 use crate::solver::{DiffusionSim, Simulation};
 
 impl ParticlesMsg {
-    pub fn from_sim(sim: &Simulation) -> Self {
+    pub fn from_sim<const D: usize>(sim: &Simulation<D>) -> Self
+    where
+        Simulation<D>: crate::solver::flow::TransportPhases + crate::solver::flow::StepHooks,
+    {
+        use crate::solver::flow::TransportPhases;
         let p = &sim.particles;
+        let third = D == 3;
         let kind = (0..p.len()).map(|i| p.kind(i).code()).collect();
         ParticlesMsg {
             schema_version: SCHEMA_VERSION.into(),
@@ -26,7 +31,11 @@ impl ParticlesMsg {
             rho: p.rho.clone(),
             pressure: p.rho.iter().map(|&r| sim.pressure_of(r)).collect(),
             mass: p.mass.clone(),
-            resume: Some(sim.resume_state()),
+            resume: sim.resume_extras(),
+            lz: third.then(|| sim.domain.length[D - 1]),
+            z: third.then(|| p.pos[D - 1].clone()),
+            cross_z: third.then(|| p.cross[D - 1].clone()),
+            vz: third.then(|| p.vel[D - 1].clone()),
         }
     }
 }
@@ -149,5 +158,37 @@ impl CellProblemMsg {
             ("b_x", f(&self.b_x)),
             ("b_y", f(&self.b_y)),
         ]
+    }
+}
+
+/// The records of what the flow carries, which only the plane has yet (tracers, the plume's
+/// concentration, the cell problem): None in 3D, whose scenes carry none of them.
+pub trait CarriedRecords {
+    fn tracers_msg(&self) -> Option<TracersMsg>;
+    fn concentration_msg(&self) -> Option<ConcentrationMsg>;
+    fn cell_problem_msg(&self) -> Option<CellProblemMsg>;
+}
+
+impl CarriedRecords for Simulation<2> {
+    fn tracers_msg(&self) -> Option<TracersMsg> {
+        TracersMsg::from_sim(self)
+    }
+    fn concentration_msg(&self) -> Option<ConcentrationMsg> {
+        ConcentrationMsg::from_dispersal(self)
+    }
+    fn cell_problem_msg(&self) -> Option<CellProblemMsg> {
+        CellProblemMsg::from_sim(self)
+    }
+}
+
+impl CarriedRecords for Simulation<3> {
+    fn tracers_msg(&self) -> Option<TracersMsg> {
+        None
+    }
+    fn concentration_msg(&self) -> Option<ConcentrationMsg> {
+        None
+    }
+    fn cell_problem_msg(&self) -> Option<CellProblemMsg> {
+        None
     }
 }

@@ -21,6 +21,9 @@ const BUILTIN: &[(&str, &str)] = &[
         "ellipse-lattice",
         include_str!("../../scenes/ellipse-lattice.toml"),
     ),
+    ("sphere-sc", include_str!("../../scenes/sphere-sc.toml")),
+    ("sphere-bcc", include_str!("../../scenes/sphere-bcc.toml")),
+    ("sphere-fcc", include_str!("../../scenes/sphere-fcc.toml")),
     (
         "cylinder-re1",
         include_str!("../../scenes/cylinder-re1.toml"),

@@ -196,6 +196,22 @@ pub enum Lattice {
     /// A picture of one periodic cell (geometry.image, geometry.pixel_size): x along its
     /// columns, y up its rows.
     Image,
+    /// Simple cubic array of spheres, one per L x L x L cell (3D; Zick & Homsy 1982).
+    Sc,
+    /// Body-centred cubic array of spheres, two per L x L x L cell (3D).
+    Bcc,
+    /// Face-centred cubic array of spheres, four per L x L x L cell (3D).
+    Fcc,
+}
+
+impl Lattice {
+    /// 2 for the plane's cells, 3 for the arrays of spheres.
+    pub fn dimension(self) -> usize {
+        match self {
+            Lattice::Sc | Lattice::Bcc | Lattice::Fcc => 3,
+            _ => 2,
+        }
+    }
 }
 
 impl std::fmt::Display for Lattice {
@@ -208,6 +224,9 @@ impl std::fmt::Display for Lattice {
             Lattice::Hexagonal => "hexagonal",
             Lattice::Free => "free",
             Lattice::Image => "image",
+            Lattice::Sc => "sc",
+            Lattice::Bcc => "bcc",
+            Lattice::Fcc => "fcc",
         })
     }
 }
@@ -242,8 +261,12 @@ pub struct GeometrySpec {
     /// Circle radius R, m, > 0 (or give porosity; one of the two).
     pub radius: Option<f64>,
     /// Target porosity n in (0, 1): sizes the inclusions (or the cell, with specific_surface).
-    /// Above the lattice's close packing only: 0.2146 square, 0.0931 hexagonal.
+    /// Above the lattice's close packing only: 0.2146 square, 0.0931 hexagonal; for spheres
+    /// 0.4764 sc, 0.3198 bcc, 0.2595 fcc.
     pub porosity: Option<f64>,
+    /// Solid fraction c = 1 - n of the inclusions, in (0, close packing) (instead of porosity;
+    /// Zick & Homsy's tables are in c): 0.5236 sc, 0.6802 bcc, 0.7405 fcc, 0.7854 square.
+    pub solid_fraction: Option<f64>,
     /// Ellipse semi-major axis a, m, > 0 (or give porosity).
     pub semi_major: Option<f64>,
     /// Ellipse aspect ratio a/b, >= 1.
@@ -298,9 +321,12 @@ pub struct DriveSpec {
     /// Body-force magnitude F per unit mass, m/s^2, >= 0.
     #[serde(default)]
     pub force: f64,
-    /// Direction gamma of F from +x, degrees.
+    /// Direction gamma of F from +x, degrees (in the xy plane).
     #[serde(default)]
     pub angle_deg: f64,
+    /// Direction of F as a vector [x, y, z] of any length > 0, for the 3D arrays (lattice =
+    /// "sc", "bcc", "fcc"; default +x, or angle_deg in the xy plane).
+    pub direction: Option<[f64; 3]>,
     /// Velocity of the upper plate in +x, m/s (channel only: Couette flow).
     pub wall_velocity: Option<f64>,
     /// Run a second load at angle_deg + 90 after the first and report the permeability tensor

@@ -660,78 +660,6 @@ impl Simulation<2> {
         self.darcy_velocity_over(self.scene.cell_area())
     }
 
-    /// Diagnostics of the current state; the drag comes from the last midpoint evaluation
-    /// that computed it.
-    pub fn diagnostics(&self) -> Diagnostics {
-        let s = &self.scene;
-        let p = &self.particles;
-        let nf = p.n_fluid;
-        let v = self.darcy_velocity();
-        let e = self.drive_direction();
-        let v_along = v[0] * e[0] + v[1] * e[1];
-        let (mut umax, mut ke, mut mass, mut vol) = (0.0f64, 0.0, 0.0, 0.0);
-        for i in 0..nf {
-            let u2 = p.vel[0][i] * p.vel[0][i] + p.vel[1][i] * p.vel[1][i];
-            umax = umax.max(u2.sqrt());
-            ke += 0.5 * p.mass[i] * u2;
-            mass += p.mass[i];
-            vol += p.mass[i] / p.rho[i];
-        }
-        let n_s = s.solid_parts();
-        let (drag, drag_dimensionless) = if n_s > 0 && !self.drag_pairs.is_empty() {
-            // The imposed mean pressure gradient -rho F acts on the solid the particles leave
-            // to the inclusions, shared equally.
-            let solid = (s.cell_area() - mass / s.rho0) / n_s as f64;
-            let d: Vec<[f64; 2]> = self.drag_pairs[..n_s]
-                .iter()
-                .map(|f| {
-                    [
-                        f[0] + s.rho0 * s.force[0] * solid,
-                        f[1] + s.rho0 * s.force[1] * solid,
-                    ]
-                })
-                .collect();
-            let fd = d.iter().map(|f| f[0] * e[0] + f[1] * e[1]).sum::<f64>() / n_s as f64;
-            let mu = s.rho0 * s.nu;
-            (d, Some(fd / (mu * v_along)))
-        } else {
-            (vec![], None)
-        };
-        // (the carriers of frozen flow have no up-to-date neighbour lists without a concentration)
-        let health = if self.frozen.is_some() {
-            crate::physics::Health {
-                velocity_noise: f64::NAN,
-                min_separation: f64::NAN,
-            }
-        } else {
-            self.health()
-        };
-        let (reynolds, mach) = if s.is_channel() {
-            (umax * s.reynolds_length / s.nu, umax / s.c)
-        } else {
-            (v_along * s.reynolds_length / s.nu, v_along / s.c)
-        };
-        Diagnostics {
-            time: self.time,
-            step: self.step,
-            tau: self.tau,
-            darcy_velocity: v,
-            u_max: umax,
-            drag,
-            drag_dimensionless,
-            reynolds,
-            mach,
-            max_density_deviation: self.max_density_deviation(),
-            kinetic_energy: ke,
-            mass,
-            porosity_represented: vol / s.cell_area(),
-            velocity_noise: health.velocity_noise,
-            min_separation: health.min_separation,
-            tracers: self.tracer_moments(),
-            plume: self.plume(),
-        }
-    }
-
     /// Velocity noise and clumping of the fluid (the neighbour lists of the last step).
     pub fn health(&self) -> crate::physics::Health {
         let p = &self.particles;
@@ -1296,6 +1224,81 @@ where
         sum.map(|s| s / cell)
     }
 
+    /// Diagnostics of the current state; the drag comes from the last midpoint evaluation
+    /// that computed it.
+    pub fn diagnostics(&self) -> Diagnostics
+    where
+        Self: StepHooks,
+    {
+        let s = &self.scene;
+        let p = &self.particles;
+        let nf = p.n_fluid;
+        let v = self.darcy_velocity_over(s.cell_area());
+        let e = s.drive_unit::<D>();
+        let v_along = crate::vector::dot(v, e);
+        let (mut umax, mut ke, mut mass, mut vol) = (0.0f64, 0.0, 0.0, 0.0);
+        for i in 0..nf {
+            let u2 = crate::vector::norm2(std::array::from_fn::<f64, D, _>(|k| p.vel[k][i]));
+            umax = umax.max(u2.sqrt());
+            ke += 0.5 * p.mass[i] * u2;
+            mass += p.mass[i];
+            vol += p.mass[i] / p.rho[i];
+        }
+        let n_s = s.solid_parts();
+        let (drag, drag_dimensionless) = if n_s > 0 && !self.drag_pairs.is_empty() {
+            // The imposed mean pressure gradient -rho F acts on the solid the particles leave
+            // to the inclusions, shared equally.
+            let solid = (s.cell_area() - mass / s.rho0) / n_s as f64;
+            let g = s.body_force::<D>();
+            let d: Vec<[f64; D]> = self.drag_pairs[..n_s]
+                .iter()
+                .map(|f| std::array::from_fn(|k| f[k] + s.rho0 * g[k] * solid))
+                .collect();
+            let fd = d.iter().map(|&f| crate::vector::dot(f, e)).sum::<f64>() / n_s as f64;
+            let mu = s.rho0 * s.nu;
+            (
+                d.iter().map(|f| f.to_vec()).collect(),
+                Some(fd / (mu * v_along)),
+            )
+        } else {
+            (vec![], None)
+        };
+        // (the carriers of frozen flow have no up-to-date neighbour lists without a concentration)
+        let health = if self.frozen.is_some() {
+            crate::physics::Health {
+                velocity_noise: f64::NAN,
+                min_separation: f64::NAN,
+            }
+        } else {
+            self.fluid_health()
+        };
+        let (reynolds, mach) = if s.is_channel() {
+            (umax * s.reynolds_length / s.nu, umax / s.c)
+        } else {
+            (v_along * s.reynolds_length / s.nu, v_along / s.c)
+        };
+        let (tracers, plume) = self.carried_moments();
+        Diagnostics {
+            time: self.time,
+            step: self.step,
+            tau: self.tau,
+            darcy_velocity: v.to_vec(),
+            u_max: umax,
+            drag,
+            drag_dimensionless,
+            reynolds,
+            mach,
+            max_density_deviation: self.max_density_deviation(),
+            kinetic_energy: ke,
+            mass,
+            porosity_represented: vol / s.cell_area(),
+            velocity_noise: health.velocity_noise,
+            min_separation: health.min_separation,
+            tracers,
+            plume,
+        }
+    }
+
     /// For channels: the largest |u_x - u_series(y, t)| over fluid particles divided by the
     /// peak velocity (eq 3.64 or 3.66).
     pub fn profile_error(&self) -> Option<f64> {
@@ -1338,6 +1341,10 @@ pub trait StepHooks {
     /// Fluid particle `i` wrapped `moved` times along each axis: its concentrations move as
     /// many cells along (figure 5.5).
     fn carried_across(&mut self, i: usize, moved: &[i32]);
+    /// Velocity noise and clumping of the fluid (the neighbour lists of the last step).
+    fn fluid_health(&self) -> crate::physics::Health;
+    /// The moments of what the flow carries: tracers (eqs 5.2-5.5) and a plume (5.7-5.9).
+    fn carried_moments(&self) -> (Option<TracerMoments>, Option<Plume>);
 }
 
 impl StepHooks for Simulation<2> {
@@ -1353,6 +1360,12 @@ impl StepHooks for Simulation<2> {
             d.rates.shift_row(i, moved[0], moved[1]);
         }
     }
+    fn fluid_health(&self) -> crate::physics::Health {
+        self.health()
+    }
+    fn carried_moments(&self) -> (Option<TracerMoments>, Option<Plume>) {
+        (self.tracer_moments(), self.plume())
+    }
 }
 
 impl StepHooks for Simulation<3> {
@@ -1361,6 +1374,115 @@ impl StepHooks for Simulation<3> {
     }
     fn concentration_step(&mut self, _tau: f64) {}
     fn carried_across(&mut self, _i: usize, _moved: &[i32]) {}
+    fn fluid_health(&self) -> crate::physics::Health {
+        let p = &self.particles;
+        let pos = [&p.pos[0][..], &p.pos[1][..], &p.pos[2][..]];
+        let vel = [&p.vel[0][..], &p.vel[1][..], &p.vel[2][..]];
+        with_kernel!(self.scene.kernel, K => crate::physics::health_3d::<K>(pos, vel, p.n_fluid, &self.neighbors, self.domain, self.scene.h, self.scene.dx))
+    }
+    fn carried_moments(&self) -> (Option<TracerMoments>, Option<Plume>) {
+        (None, None)
+    }
+}
+
+/// What a flow run does once steady, or instead of stepping, that only the plane has yet:
+/// frozen carriers, tracers, a plume, the cell problem, the steady solve. The scene refuses
+/// all of them for a 3D array before any work (`scene::resolve`), so the 3D side only answers
+/// with an error that says so.
+pub trait TransportPhases {
+    /// Holds the velocity field as it is (`numerics.transport_flow = "frozen"`).
+    fn freeze(&mut self);
+    /// Tags fluid particles as tracers (section 5.1); how many.
+    fn tag_tracers(&mut self, spec: &crate::scene::TracerSpec) -> usize;
+    /// Releases the plume's source (section 5.2); the solute released.
+    fn release_source(&mut self) -> f64;
+    /// The cell problem in the current (steady) flow.
+    fn solve_cell_problem(&mut self) -> Result<&crate::solver::cell::CellOutcome, RunError>;
+    /// The steady Stokes solve (both loads of a tensor with `both_loads`), or `preset`.
+    fn solve_steady(
+        &mut self,
+        both_loads: bool,
+        preset: Option<SteadyState>,
+    ) -> Result<&SteadyState, RunError>;
+    /// What a bit-for-bit resume needs beyond the particle state (None: no resume yet).
+    fn resume_extras(&self) -> Option<crate::data::ResumeState>;
+}
+
+impl TransportPhases for Simulation<2> {
+    fn freeze(&mut self) {
+        Simulation::<2>::freeze(self)
+    }
+    fn tag_tracers(&mut self, spec: &crate::scene::TracerSpec) -> usize {
+        Simulation::<2>::tag_tracers(self, spec)
+    }
+    fn release_source(&mut self) -> f64 {
+        Simulation::<2>::release_source(self)
+    }
+    fn solve_cell_problem(&mut self) -> Result<&crate::solver::cell::CellOutcome, RunError> {
+        Simulation::<2>::solve_cell_problem(self)
+    }
+    fn solve_steady(
+        &mut self,
+        both_loads: bool,
+        preset: Option<SteadyState>,
+    ) -> Result<&SteadyState, RunError> {
+        Simulation::<2>::solve_steady(self, both_loads, preset)
+    }
+    fn resume_extras(&self) -> Option<crate::data::ResumeState> {
+        Some(self.resume_state())
+    }
+}
+
+/// (Never reached: the scene refuses these phases in 3D.)
+const NOT_IN_3D: &str = "not written for three dimensions yet";
+
+impl TransportPhases for Simulation<3> {
+    fn freeze(&mut self) {}
+    fn tag_tracers(&mut self, _spec: &crate::scene::TracerSpec) -> usize {
+        0
+    }
+    fn release_source(&mut self) -> f64 {
+        0.0
+    }
+    fn solve_cell_problem(&mut self) -> Result<&crate::solver::cell::CellOutcome, RunError> {
+        Err(RunError::CellProblem {
+            step: self.step,
+            time: self.time,
+            message: NOT_IN_3D.into(),
+        })
+    }
+    fn solve_steady(
+        &mut self,
+        _both_loads: bool,
+        _preset: Option<SteadyState>,
+    ) -> Result<&SteadyState, RunError> {
+        Err(RunError::SteadySolve {
+            message: NOT_IN_3D.into(),
+        })
+    }
+    fn resume_extras(&self) -> Option<crate::data::ResumeState> {
+        None
+    }
+}
+
+impl Simulation<3> {
+    /// The simulation of a 3D array of spheres (lattice = "sc", "bcc", "fcc"), periodic along
+    /// every axis.
+    pub fn sphere_array(scene: Resolved) -> Self {
+        let l = [scene.lx, scene.ly, scene.lz.unwrap_or(scene.lx)];
+        let placement = crate::geometry::place_sphere_array(&crate::geometry::SphereArraySpec {
+            rho0: scene.rho0,
+            dx: scene.dx,
+            length: l,
+            spheres: &scene.spheres,
+            boundary_depth: 2.0 * scene.support(),
+        });
+        let domain = Domain {
+            length: l,
+            periodic: [true; 3],
+        };
+        Self::from_placement(scene, placement, domain)
+    }
 }
 
 /// The state at the start of a step, by axis, that the corrector returns to (eqs 3.53-3.58).

@@ -61,8 +61,15 @@ pub fn replay(path: &Path) -> Result<Value, ReplayError> {
             s.permeability_tensor = Some(crate::data::PermeabilityTensor::from_loads(
                 scene.nu,
                 scene.force_magnitude(),
-                (scene.drive_direction(), s.darcy_velocity),
-                (scene2.drive_direction(), s2.darcy_velocity),
+                // (the tensor is the plane's)
+                (
+                    scene.drive_direction(),
+                    [s.darcy_velocity[0], s.darcy_velocity[1]],
+                ),
+                (
+                    scene2.drive_direction(),
+                    [s2.darcy_velocity[0], s2.darcy_velocity[1]],
+                ),
             ));
         }
     }

@@ -15,8 +15,11 @@ use std::path::{Path, PathBuf};
 
 /// Lines of a task's run, to stderr (the task's log).
 struct LogLines;
-impl Observer<Simulation> for LogLines {
-    fn event(&mut self, _sim: &Simulation, kind: EventKind, message: &str) {
+impl<const D: usize> Observer<Simulation<D>> for LogLines
+where
+    Simulation<D>: crate::run::Solver,
+{
+    fn event(&mut self, _sim: &Simulation<D>, kind: EventKind, message: &str) {
         eprintln!("[{}] {message}", kind.label());
     }
 }

@@ -98,7 +98,7 @@ fn differences(kind: &str, scene: &str, set: &[&str]) -> Vec<String> {
 
 #[test]
 fn run_and_replay_agree_on_every_key_of_every_scene_kind() {
-    let kinds: [(&str, &str, &[&str]); 9] = [
+    let kinds: [(&str, &str, &[&str]); 10] = [
         ("source", "diffusion-slab", &[]),
         ("flow", "square-lattice", &["resolution.across=10"]),
         (
@@ -149,6 +149,11 @@ fn run_and_replay_agree_on_every_key_of_every_scene_kind() {
             "cell",
             "taylor",
             &["resolution.across=16", "transport.problem=\"cell\""],
+        ),
+        (
+            "spheres",
+            "sphere-sc",
+            &["resolution.across=14", "time.end=0.1"],
         ),
     ];
     let all: Vec<String> = kinds

@@ -255,3 +255,42 @@ fn sources_that_cannot_measure_what_they_report_are_refused() {
         &["transport.source_offset[0]", "within the source's cell"],
     );
 }
+
+/// The 3D arrays refuse by name what is not written for three dimensions yet, and the sphere
+/// sizes that overlap; the plane refuses the 3D drive direction.
+#[test]
+fn three_d_scenes_refuse_what_they_cannot_run() {
+    expect_input_error(
+        &["run", "sphere-sc", "--set", "geometry.solid_fraction=0.6"],
+        &["geometry.solid_fraction", "overlap", "0.5236"],
+    );
+    expect_input_error(
+        &["run", "sphere-bcc", "--set", "geometry.solid_fraction=0.7"],
+        &["geometry.solid_fraction", "0.6802"],
+    );
+    expect_input_error(
+        &["run", "sphere-sc", "--set", "geometry.porosity=0.5"],
+        &["solid_fraction", "porosity", "not both"],
+    );
+    expect_input_error(
+        &["run", "sphere-sc", "--set", "drive.tensor=true"],
+        &["drive.tensor", "three dimensions"],
+    );
+    expect_input_error(
+        &[
+            "run",
+            "sphere-sc",
+            "--set",
+            "numerics.flow_solver=\"steady\"",
+        ],
+        &["numerics.flow_solver", "three dimensions"],
+    );
+    expect_input_error(
+        &["run", "sphere-sc", "--set", "drive.direction=[0, 0, 0]"],
+        &["drive.direction", "length > 0"],
+    );
+    expect_input_error(
+        &["run", "--set", "drive.direction=[1, 0, 0]"],
+        &["drive.direction", "3D arrays"],
+    );
+}

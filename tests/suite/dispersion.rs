@@ -124,6 +124,7 @@ fn dispersion_scenes_refuse_what_they_cannot_do() {
 /// full SPH and of eq 5.14, and at Sc = 1000 it needs a small share of the steps (the time
 /// step is set by the transport, not by the sound speed and viscosity).
 #[test]
+#[ignore = "slow (about 3-5 min): cargo test --release --test suite -- --ignored dispersion::"]
 fn frozen_flow_agrees_with_full_sph_and_takes_far_fewer_steps_at_sc_1000() {
     let run = |flow: &str, extra: &[&str]| {
         let mut args = vec!["run", "taylor", "--json", "--set"];

@@ -393,6 +393,7 @@ fn ellipse_picture_has_a_symmetric_tensor_along_its_axes() {
 /// throat): a run at twice the finest rung's resolution lies within the ladder's error estimate
 /// of its extrapolated d*, whether or not the ladder met its 1% target.
 #[test]
+#[ignore = "slow (about 4-7 min): cargo test --release --test suite -- --ignored image_media::"]
 fn converge_meets_its_own_error_estimate() {
     let dir = scratch("ladder");
     let out = dir.join("rungs").display().to_string();

@@ -172,6 +172,7 @@ fn drift_after_lattice_breaks(extra: &[&str], steps: u64, from: f64) -> (f64, f6
 }
 
 #[test]
+#[ignore = "slow (about 2-3 min): cargo test --release --test suite -- --ignored lattices::"]
 fn shifting_holds_the_darcy_velocity_as_the_particles_disorder() {
     // Section 3.4.2.4 at 42 across: the lattice breaks up at t = 0.3-0.8 s (5,000 steps reach
     // t = 2 s). With the report's scheme the Darcy velocity then falls 1.5-4.5% below its
@@ -240,7 +241,7 @@ fn ellipse_lattice_near_the_finite_element_velocity_at_reduced_resolution() {
         &["resolution.length=\"cell\"", "resolution.across=50"],
     );
     let fem = 8.29e-5;
-    let [vx, vy] = s.darcy_velocity;
+    let (vx, vy) = (s.darcy_velocity[0], s.darcy_velocity[1]);
     eprintln!(
         "ellipse-lattice at 50 across: v = ({vx:.4e}, {vy:.4e}) m/s, {:+.2}% vs FEM",
         100.0 * (vx / fem - 1.0)

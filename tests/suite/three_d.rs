@@ -78,8 +78,9 @@ fn simple_cubic(c: f64, n: u32, h_over_dx: f64, t_end: f64) -> SphereRun {
 /// The dilute simple cubic array (c = 0.064, Zick & Homsy's K = 2.810) at 16 particles across
 /// the cell (8 across the throat), quintic at h = 1.3 dx, runs stable to steady state and
 /// lands near the exact drag (measured 2026-12-18: K = 2.902, +3.3%, U still rising by 1.5e-3
-/// over the last tenth of the run; 43 s on two threads).
+/// over the last tenth of the run; 43 s on two threads, 116 s in a loaded suite: full tier).
 #[test]
+#[ignore = "slow (about 1-2 min): cargo test --release --test suite -- --ignored three_d::"]
 fn a_dilute_simple_cubic_array_has_the_drag_of_zick_and_homsy() {
     let exact = poresph::exact::zick_homsy_simple_cubic(0.064).unwrap();
     let run = simple_cubic(0.064, 16, 1.3, 1.0);
@@ -141,6 +142,7 @@ fn poiseuille(across: u32, h_over_dx: f64, times: &[f64]) -> (Vec<f64>, Vec<f64>
 /// peak at 30 across, as the plane run does (measured 2026-12-18 at t = 0.02 / 0.05 / 0.1 /
 /// 0.3 s: 0.167 / 0.176 / 0.186 / 0.207% in 3D, 0.168 / 0.190 / 0.203 / 0.233% in the plane).
 #[test]
+#[ignore = "slow (about 1-2.5 min): cargo test --release --test suite -- --ignored three_d::"]
 fn poiseuille_flow_between_plates_in_three_dimensions() {
     let times = [0.02, 0.05, 0.1, 0.3];
     let (solid, plane) = poiseuille(30, 1.3, &times);
@@ -175,4 +177,64 @@ fn three_dimensional_runs_do_not_depend_on_the_thread_count() {
     let (one, two) = (state(1), state(2));
     assert!(one.3 > 0.0);
     assert!(one == two, "1 and 2 threads differ");
+}
+
+/// `poresph run sphere-sc` runs the 3D array through the one run engine with its recording:
+/// Zick & Homsy's K in `run --json` within 5% at 16 across the cell (4.1 across the throat;
+/// measured 2026-12-18: K = 7.65 against 7.442, +2.8%, at t = 3 s; the built-in scene's 24
+/// across gave +1.8% at t = 1 s), `analyze flow` of the recording giving the same numbers,
+/// and the snapshots and the point cloud carrying z.
+#[test]
+fn the_sphere_sc_scene_runs_and_replays_with_the_drag_of_zick_and_homsy() {
+    let dir = std::env::temp_dir().join(format!("poresph-sphere-sc-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let rec = dir.join("sc.mcap");
+    let r = rec.to_str().unwrap();
+    let run = crate::common::json(&[
+        "run",
+        "sphere-sc",
+        "--set",
+        "resolution.across=16",
+        "--set",
+        "time.end=1.0",
+        "--json",
+        "--out",
+        r,
+    ]);
+    let exact = poresph::exact::zick_homsy_simple_cubic(0.216).unwrap();
+    let k = run["drag_K"].as_f64().unwrap();
+    let v = run["darcy_velocity"].as_array().unwrap();
+    eprintln!(
+        "sphere-sc at 16 across: K = {k:.4} (Zick & Homsy {exact}, {:+.2}%), v = {v:?}",
+        100.0 * (k / exact - 1.0)
+    );
+    assert!((k / exact - 1.0).abs() < 0.05, "K = {k}");
+    assert_eq!(v.len(), 3);
+    let vx = v[0].as_f64().unwrap();
+    for c in &v[1..] {
+        assert!(
+            c.as_f64().unwrap().abs() < 5e-3 * vx,
+            "flow across the drive: {v:?}"
+        );
+    }
+    // the permeability is the Darcy velocity over the drive, and K the drag it implies
+    let k_darcy = run["permeability"].as_f64().unwrap();
+    assert!((k_darcy - 1e-6 * vx / 0.005).abs() < 1e-9 * k_darcy);
+    let replay = crate::common::json(&["analyze", "flow", r, "--json"]);
+    for key in [
+        "darcy_velocity",
+        "permeability",
+        "drag_K",
+        "drag_dimensionless",
+    ] {
+        assert_eq!(run[key], replay[key], "{key}");
+    }
+    let recording = poresph::record::Recording::open(&rec).unwrap();
+    let last = recording.last_particles().unwrap().unwrap();
+    let z = last.z.as_ref().expect("a 3D snapshot carries z");
+    assert_eq!(z.len(), last.x.len());
+    assert!(z.iter().all(|&z| (0.0..=1.2e-3).contains(&z)));
+    assert_eq!(last.lz, Some(1.2e-3));
+    let _ = std::fs::remove_dir_all(&dir);
 }

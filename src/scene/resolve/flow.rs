@@ -57,11 +57,13 @@ pub(super) fn resolve_spacing(
     let h = h_over_dx * dx;
     let support = r.kernel.support() * h;
     let across_throat = throat / dx;
-    if across_throat < 5.0 {
+    // (3D arrays: 4 across the throat of a simple cubic array at c = 0.216 gave K +2.9%)
+    let min_across = if lattice.dimension() == 3 { 3.0 } else { 5.0 };
+    if across_throat < min_across {
         return Err(SceneError::invalid(
             "resolution.across",
             format!(
-                "the narrowest pore throat ({:.4e} m) is spanned by only {:.1} particles; at least 5 are needed (the report recommends 15-20): raise resolution.across or lower resolution.dx",
+                "the narrowest pore throat ({:.4e} m) is spanned by only {:.1} particles; at least {min_across} are needed (the report recommends 15-20 in the plane): raise resolution.across or lower resolution.dx",
                 throat, across_throat
             ),
         ));
@@ -95,7 +97,7 @@ pub(super) fn resolve_drive(
     d: &DriveSpec,
     lattice: Lattice,
     diffusion: bool,
-) -> Result<([f64; 2], f64), SceneError> {
+) -> Result<([f64; 3], f64), SceneError> {
     // Drive.
     if !(d.force.is_finite() && d.force >= 0.0) {
         return Err(SceneError::invalid(
@@ -109,8 +111,34 @@ pub(super) fn resolve_drive(
             "must be finite (degrees from +x)",
         ));
     }
-    let gamma = d.angle_deg.to_radians();
-    let force = [d.force * gamma.cos(), d.force * gamma.sin()];
+    let force = match d.direction {
+        Some(_) if lattice.dimension() == 2 => {
+            return Err(SceneError::invalid(
+                "drive.direction",
+                "only for the 3D arrays (lattice = \"sc\", \"bcc\", \"fcc\"); in the plane give drive.angle_deg",
+            ))
+        }
+        Some(_) if d.angle_deg != 0.0 => {
+            return Err(SceneError::invalid(
+                "drive.direction",
+                "give either drive.direction or drive.angle_deg, not both",
+            ))
+        }
+        Some(v) => {
+            let len = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+            if !(len.is_finite() && len > 0.0) {
+                return Err(SceneError::invalid(
+                    "drive.direction",
+                    format!("must be a finite vector [x, y, z] of length > 0; got {v:?}"),
+                ));
+            }
+            v.map(|c| d.force * c / len)
+        }
+        None => {
+            let gamma = d.angle_deg.to_radians();
+            [d.force * gamma.cos(), d.force * gamma.sin(), 0.0]
+        }
+    };
     let wall_velocity = match d.wall_velocity {
         Some(_) if lattice != Lattice::Channel => {
             return Err(SceneError::invalid(
@@ -380,6 +408,14 @@ pub(super) fn choose_flow_solver(
         || transport.is_some_and(|t| dispersion && t.start_at.is_some_and(|s| s > 0.0));
     match file.numerics.flow_solver {
         FlowSolver::Explicit => Ok((FlowSolver::Explicit, "as the scene asks")),
+        FlowSolver::Steady if lattice.dimension() == 3 => Err(SceneError::invalid(
+            "numerics.flow_solver",
+            "\"steady\" is not written for three dimensions yet: a 3D array's flow is stepped in time (\"explicit\" or \"auto\")",
+        )),
+        FlowSolver::Auto if lattice.dimension() == 3 => Ok((
+            FlowSolver::Explicit,
+            "a 3D array: its flow is stepped in time (the steady solve is not written for three dimensions yet)",
+        )),
         FlowSolver::Steady if carried && !frozen => Err(SceneError::invalid(
             "numerics.flow_solver",
             "\"steady\" solves the flow once on fixed particles: tracers and plumes ride it with numerics.transport_flow = \"frozen\"; in the live flow they need \"explicit\"",

@@ -166,13 +166,16 @@ pub(super) fn resolve_cell(g: &GeometrySpec, cell: f64) -> Result<CellGeometry, 
         Lattice::Staggered => (cell, cell, 2),
         Lattice::Hexagonal => (cell, 3f64.sqrt() * cell, 2),
         Lattice::Image => unreachable!("pixel media are resolved by image_geometry"),
+        Lattice::Sc | Lattice::Bcc | Lattice::Fcc => {
+            unreachable!("sphere arrays are resolved by resolve_sphere_cell")
+        }
     };
     let cell_area = lx * ly;
     let centres: Vec<[f64; 2]> = match g.lattice {
         Lattice::Channel | Lattice::Free => vec![],
         Lattice::Square => vec![[0.5 * lx, 0.5 * ly]],
         Lattice::Staggered | Lattice::Hexagonal => vec![[0.0, 0.0], [0.5 * lx, 0.5 * ly]],
-        Lattice::Image => vec![],
+        Lattice::Image | Lattice::Sc | Lattice::Bcc | Lattice::Fcc => vec![],
     };
 
     let shape = if matches!(g.lattice, Lattice::Channel | Lattice::Free) {
@@ -252,10 +255,15 @@ pub(super) fn size_by_specific_surface(g: &GeometrySpec) -> Result<GeometrySpec,
     let n_inc = match g.lattice {
         Lattice::Square => 1.0,
         Lattice::Staggered | Lattice::Hexagonal => 2.0,
-        Lattice::Channel | Lattice::Free | Lattice::Image => {
+        Lattice::Channel
+        | Lattice::Free
+        | Lattice::Image
+        | Lattice::Sc
+        | Lattice::Bcc
+        | Lattice::Fcc => {
             return Err(SceneError::invalid(
                 "geometry.specific_surface",
-                "needs inclusions (square, staggered or hexagonal lattice)",
+                "needs cylinders (square, staggered or hexagonal lattice)",
             ))
         }
     };
@@ -452,4 +460,143 @@ pub(super) fn min_gap(incs: &[Inclusion], lx: f64, ly: f64) -> (f64, bool) {
         }
     }
     (gap, overlap)
+}
+
+/// `geometry.solid_fraction` c given instead of the porosity: the porosity 1 - c.
+pub(super) fn with_solid_fraction(mut g: GeometrySpec) -> Result<GeometrySpec, SceneError> {
+    let Some(c) = g.solid_fraction.take() else {
+        return Ok(g);
+    };
+    if g.porosity.is_some() {
+        return Err(SceneError::invalid(
+            "geometry.solid_fraction",
+            "give either solid_fraction or porosity (= 1 - solid_fraction), not both",
+        ));
+    }
+    if !(c.is_finite() && c > 0.0 && c < 1.0) {
+        return Err(SceneError::invalid(
+            "geometry.solid_fraction",
+            format!("must lie in (0, 1) (the solid share of the cell); got {c}"),
+        ));
+    }
+    g.porosity = Some(1.0 - c);
+    Ok(g)
+}
+
+/// What the 3D arrays (lattice = "sc", "bcc", "fcc") do not take yet, refused by name; and the
+/// 3D keys refused in the plane.
+pub(super) fn check_three_d(file: &SceneFile) -> Result<(), SceneError> {
+    let g = &file.geometry;
+    if g.lattice.dimension() == 2 {
+        return Ok(());
+    }
+    let not_yet = |k: &str, what: &str| {
+        Err(SceneError::invalid(
+            k,
+            format!("{what} (lattice = \"{}\"): not written for three dimensions yet; a 3D array is a flow scene of spheres driven by a body force", g.lattice),
+        ))
+    };
+    if file.physics != Physics::Flow {
+        return not_yet("physics", "diffusion and dispersion in a 3D array");
+    }
+    if file.tracers.is_some() {
+        return not_yet("tracers", "tracers in a 3D array");
+    }
+    if file.drive.tensor == Some(true) {
+        return not_yet("drive.tensor", "the 3x3 permeability tensor");
+    }
+    if file
+        .fluid
+        .as_ref()
+        .is_some_and(|f| f.prerun_across.is_some())
+    {
+        return not_yet("fluid.prerun_across", "the eq 3.22 pre-run");
+    }
+    for (k, given) in [
+        ("geometry.shape", g.shape != ShapeKind::Circle),
+        ("geometry.specific_surface", g.specific_surface.is_some()),
+        ("geometry.semi_major", g.semi_major.is_some()),
+        ("geometry.aspect", g.aspect.is_some()),
+        ("geometry.angle_deg", g.angle_deg.is_some()),
+    ] {
+        if given {
+            return Err(SceneError::invalid(
+                k,
+                "not used by a 3D array of spheres (give radius, porosity or solid_fraction)",
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Solid fraction of touching spheres (close packing) of a cubic array.
+pub fn sphere_close_packing(lattice: Lattice) -> f64 {
+    match lattice {
+        Lattice::Bcc => PI * 3f64.sqrt() / 8.0,
+        Lattice::Fcc => PI * 2f64.sqrt() / 6.0,
+        _ => PI / 6.0,
+    }
+}
+
+/// `[geometry]` of a 3D array of spheres in a cube of side `cell`: the spheres (by radius, or
+/// by porosity), the porosity and the narrowest gap (between nearest neighbours: along an
+/// edge in sc, the body diagonal in bcc, a face diagonal in fcc). The spheres sit on the
+/// lattice points from the corner, which the fluid lattice surrounds symmetrically.
+pub(super) fn resolve_sphere_cell(
+    g: &GeometrySpec,
+    cell: f64,
+) -> Result<(CellGeometry, Vec<crate::geometry::Sphere>), SceneError> {
+    let h = 0.5 * cell;
+    let (centres, nearest): (Vec<[f64; 3]>, f64) = match g.lattice {
+        Lattice::Bcc => (vec![[0.0; 3], [h; 3]], 0.5 * 3f64.sqrt() * cell),
+        Lattice::Fcc => (
+            vec![[0.0; 3], [0.0, h, h], [h, 0.0, h], [h, h, 0.0]],
+            cell / 2f64.sqrt(),
+        ),
+        _ => (vec![[h; 3]], cell),
+    };
+    let volume = cell * cell * cell;
+    let n = centres.len() as f64;
+    let r = match (g.radius, g.porosity) {
+        (Some(r), None) => positive("geometry.radius", r, "m")?,
+        (None, Some(p)) => {
+            porosity_in_range(p)?;
+            (3.0 * (1.0 - p) * volume / (4.0 * PI * n)).cbrt()
+        }
+        _ => {
+            return Err(SceneError::invalid(
+                "geometry",
+                "give exactly one of radius, porosity or solid_fraction",
+            ))
+        }
+    };
+    let solid = n * 4.0 / 3.0 * PI * r * r * r / volume;
+    let throat = nearest - 2.0 * r;
+    if throat <= 0.0 {
+        let c_max = sphere_close_packing(g.lattice);
+        return Err(SceneError::invalid(
+            "geometry.solid_fraction",
+            format!(
+                "the spheres overlap their neighbours (solid fraction {solid:.4}); a {} array needs solid_fraction in (0, {c_max:.4}) (porosity above {:.4})",
+                g.lattice,
+                1.0 - c_max
+            ),
+        ));
+    }
+    let spheres = centres
+        .into_iter()
+        .map(|centre| crate::geometry::Sphere { centre, r })
+        .collect();
+    Ok((
+        CellGeometry {
+            lx: cell,
+            ly: cell,
+            // the radius stands for the feature and the Reynolds length (2a), as a circle's
+            shape: Some(Shape::Circle { r }),
+            inclusions: vec![],
+            nominal_porosity: 1.0 - solid,
+            throat,
+        },
+        spheres,
+    ))
 }

@@ -77,7 +77,11 @@ pub struct Resolved {
     /// Periodic cell lengths (x, y); for a channel y is the plate spacing and not periodic.
     pub lx: f64,
     pub ly: f64,
+    /// The cell's length along z (3D arrays; None in the plane).
+    pub lz: Option<f64>,
     pub inclusions: Vec<Inclusion>,
+    /// The spheres of a 3D array (lattice = "sc", "bcc", "fcc").
+    pub spheres: Vec<crate::geometry::Sphere>,
     pub rho0: f64,
     pub nu: f64,
     /// Sound speed and where it came from.
@@ -87,8 +91,10 @@ pub struct Resolved {
     pub length_scale: f64,
     /// Density variation lambda of eq 3.21 the sound speed aims at (fluid.lambda, default 1%).
     pub lambda: f64,
-    /// Body force vector, m/s^2.
+    /// Body force vector in the xy plane, m/s^2.
     pub force: [f64; 2],
+    /// Its component along z (3D arrays), m/s^2.
+    pub force_z: f64,
     /// Upper-plate velocity (channel).
     pub wall_velocity: f64,
     pub dx: f64,
@@ -177,6 +183,15 @@ pub fn sound_speed_eq_3_20(u: f64, nu: f64, length: f64, force_length: f64, lamb
     c2.sqrt()
 }
 
+/// |F| from its plane part and its z component (`hypot` in the plane, as always).
+fn force_norm(f: [f64; 2], z: f64) -> f64 {
+    if z == 0.0 {
+        f[0].hypot(f[1])
+    } else {
+        (f[0] * f[0] + f[1] * f[1] + z * z).sqrt()
+    }
+}
+
 fn positive(field: &str, v: f64, unit: &str) -> Result<f64, SceneError> {
     // a length beyond these is a typo (a pore of 1e-300 m, a pixel of 1e300 m), and its
     // squares overflow the arithmetic that sizes a run
@@ -242,7 +257,9 @@ impl Resolved {
             },
             None => size_by_specific_surface(&file.geometry)?,
         };
+        let g_sized = with_solid_fraction(g_sized)?;
         let g = &g_sized;
+        check_three_d(&file)?;
         let cell = positive("geometry.cell", g.cell.unwrap_or(f64::NAN), "m")?;
         let fluid =
             match (&file.fluid, diffusion) {
@@ -283,9 +300,17 @@ impl Resolved {
                 throat,
             },
             medium,
+            spheres,
         ) = match image {
-            Some(m) => image_geometry(&file, m)?,
-            None => (resolve_cell(g, cell)?, None),
+            Some(m) => {
+                let (c, m) = image_geometry(&file, m)?;
+                (c, m, vec![])
+            }
+            None if g.lattice.dimension() == 3 => {
+                let (c, spheres) = resolve_sphere_cell(g, cell)?;
+                (c, None, spheres)
+            }
+            None => (resolve_cell(g, cell)?, None, vec![]),
         };
         let feature = match shape {
             Some(Shape::Circle { r }) => throat.min(r),
@@ -306,7 +331,8 @@ impl Resolved {
             }
             m => (nominal_porosity, throat, m),
         };
-        let (force, wall_velocity) = resolve_drive(&file.drive, g.lattice, diffusion)?;
+        let ([fx, fy, force_z], wall_velocity) = resolve_drive(&file.drive, g.lattice, diffusion)?;
+        let force = [fx, fy];
         let tensor = match file.drive.tensor {
             Some(true) if g.lattice == Lattice::Channel || g.lattice == Lattice::Free || file.physics != Physics::Flow || wall_velocity != 0.0 => {
                 return Err(SceneError::invalid("drive.tensor", "only for flow scenes of arrays and pictures driven by a body force (a dispersion tensor comes from transport.problem = \"cell\")"))
@@ -357,7 +383,7 @@ impl Resolved {
         // Poiseuille flow through the throat (eq 3.66's peak): above 1 about twice the Re the
         // run will measure
         let reynolds_estimate =
-            force[0].hypot(force[1]) * throat * throat / (8.0 * nu) * reynolds_length / nu;
+            force_norm(force, force_z) * throat * throat / (8.0 * nu) * reynolds_length / nu;
         let (flow_solver, flow_solver_why) = choose_flow_solver(
             &file,
             g.lattice,
@@ -383,7 +409,9 @@ impl Resolved {
             lattice: g.lattice,
             lx,
             ly,
+            lz: (g.lattice.dimension() == 3).then_some(cell),
             inclusions,
+            spheres,
             rho0,
             nu,
             c,
@@ -391,6 +419,7 @@ impl Resolved {
             length_scale,
             lambda,
             force,
+            force_z,
             wall_velocity,
             dx,
             h,
@@ -455,8 +484,12 @@ impl Resolved {
             medium: self.medium.as_ref().map(|m| m.report.clone()),
             name: self.name.clone(),
             nu: self.nu,
-            force: self.force,
+            force: match self.dimension() {
+                3 => self.body_force::<3>().to_vec(),
+                _ => self.force.to_vec(),
+            },
             cell_area: self.cell_area(),
+            sphere_radius: self.spheres.first().map(|s| s.r),
             inclusions: self.solid_parts(),
             nominal_porosity: self.nominal_porosity,
             sound_speed: self.c,
@@ -506,6 +539,21 @@ impl Resolved {
         crate::data::drive_direction(self.force)
     }
 
+    /// Unit vector of the drive in D dimensions (the plane's [`Resolved::drive_direction`],
+    /// to the digit, in 2D).
+    pub fn drive_unit<const D: usize>(&self) -> [f64; D] {
+        if D == 2 {
+            let e = self.drive_direction();
+            return std::array::from_fn(|k| e[k]);
+        }
+        let f = self.body_force::<D>();
+        let len = self.force_magnitude();
+        std::array::from_fn(|k| match len > 0.0 {
+            true => f[k] / len,
+            false => (k == 0) as u8 as f64,
+        })
+    }
+
     pub fn support(&self) -> f64 {
         self.kernel.support() * self.h
     }
@@ -517,8 +565,9 @@ impl Resolved {
     pub fn step_length(&self) -> f64 {
         self.support() / 3.0
     }
+    /// The cell's area (its volume in 3D).
     pub fn cell_area(&self) -> f64 {
-        self.lx * self.ly
+        self.lx * self.ly * self.lz.unwrap_or(1.0)
     }
 
     /// What a run of this scene will hold, estimated from the resolved numbers alone (nothing
@@ -532,9 +581,19 @@ impl Resolved {
         } else {
             0.0
         };
-        let particles = self.cell_area() / dx2 + walls;
         let reach = 1.1 * self.support();
-        let pairs = 0.5 * particles * std::f64::consts::PI * reach * reach / dx2;
+        let (particles, pairs) = match self.lz {
+            // a 3D array: the cube at dx, spheres' shells two supports deep at most
+            Some(_) => {
+                let p = self.cell_area() / (dx2 * self.dx);
+                let ball = 4.0 / 3.0 * std::f64::consts::PI * reach.powi(3) / (dx2 * self.dx);
+                (p, 0.5 * p * ball)
+            }
+            None => {
+                let p = self.cell_area() / dx2 + walls;
+                (p, 0.5 * p * std::f64::consts::PI * reach * reach / dx2)
+            }
+        };
         // concentration carriers of a dispersion domain: one value per carrier and cell
         let cells = self
             .transport
@@ -573,24 +632,29 @@ impl Resolved {
             AcrossLength::Feature => self.feature,
         }
     }
-    /// The solids the drag is shared among: the inclusions, or a pixel medium's solid as one.
+    /// The solids the drag is shared among: the inclusions (spheres), or a pixel medium's
+    /// solid as one.
     pub fn solid_parts(&self) -> usize {
         if self.medium.is_some() {
             1
         } else {
-            self.inclusions.len()
+            self.inclusions.len() + self.spheres.len()
         }
+    }
+    /// 2 in the plane, 3 for the arrays of spheres.
+    pub fn dimension(&self) -> usize {
+        self.lattice.dimension()
     }
     pub fn is_channel(&self) -> bool {
         self.lattice == Lattice::Channel
     }
-    /// The body force in D dimensions (no component along z yet).
+    /// The body force in D dimensions.
     pub fn body_force<const D: usize>(&self) -> [f64; D] {
-        std::array::from_fn(|k| if k < 2 { self.force[k] } else { 0.0 })
+        std::array::from_fn(|k| if k < 2 { self.force[k] } else { self.force_z })
     }
     /// Magnitude of the body force.
     pub fn force_magnitude(&self) -> f64 {
-        self.force[0].hypot(self.force[1])
+        force_norm(self.force, self.force_z)
     }
     /// The same scene driven at right angles to this one (the tensor's second load).
     pub fn second_load(&self) -> Result<Resolved, SceneError> {
