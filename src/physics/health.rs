@@ -16,6 +16,22 @@ pub struct Health {
     pub min_separation: f64,
 }
 
+impl Health {
+    /// From the sums over the fluid: the squared fit residuals, the largest squared speed and
+    /// the smallest squared separation.
+    fn from_sums(sum2: f64, umax2: f64, dmin2: f64, n_fluid: usize, dx: f64) -> Self {
+        let rms = (sum2 / n_fluid.max(1) as f64).sqrt();
+        Health {
+            velocity_noise: if umax2 > 0.0 { rms / umax2.sqrt() } else { 0.0 },
+            min_separation: if dmin2.is_finite() {
+                dmin2.sqrt() / dx
+            } else {
+                f64::INFINITY
+            },
+        }
+    }
+}
+
 pub fn health<K: Kernel>(
     x: &[f64],
     y: &[f64],
@@ -58,15 +74,7 @@ pub fn health<K: Kernel>(
         let (ex, ey) = (vx[a] - fx, vy[a] - fy);
         sum2 += ex * ex + ey * ey;
     }
-    let rms = (sum2 / n_fluid.max(1) as f64).sqrt();
-    Health {
-        velocity_noise: if umax2 > 0.0 { rms / umax2.sqrt() } else { 0.0 },
-        min_separation: if dmin2.is_finite() {
-            dmin2.sqrt() / dx
-        } else {
-            f64::INFINITY
-        },
-    }
+    Health::from_sums(sum2, umax2, dmin2, n_fluid, dx)
 }
 
 /// [`health`] in three dimensions: the same measures, the least-squares fit a quadratic in
@@ -125,13 +133,5 @@ pub fn health_3d<K: Kernel>(
             sum2 += e * e;
         }
     }
-    let rms = (sum2 / n_fluid.max(1) as f64).sqrt();
-    Health {
-        velocity_noise: if umax2 > 0.0 { rms / umax2.sqrt() } else { 0.0 },
-        min_separation: if dmin2.is_finite() {
-            dmin2.sqrt() / dx
-        } else {
-            f64::INFINITY
-        },
-    }
+    Health::from_sums(sum2, umax2, dmin2, n_fluid, dx)
 }

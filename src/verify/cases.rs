@@ -111,6 +111,19 @@ fn cylinder_array_k(s: &Resolved) -> Option<Ref> {
     })
 }
 
+/// Zick & Homsy's drag K of a simple cubic array of spheres at the scene's solid fraction.
+fn zick_homsy_k(s: &Resolved) -> Option<Ref> {
+    if s.lattice != crate::scene::Lattice::Sc {
+        return None;
+    }
+    let c = 1.0 - s.nominal_porosity;
+    Some(Ref {
+        value: exact::zick_homsy_simple_cubic(c)?,
+        source: Source::Published,
+        note: format!("Zick & Homsy 1982, Table 2, c = {}", short(c)),
+    })
+}
+
 /// The seepage velocity q / n = k F / (nu n) of an array of cylinders, k from
 /// [`cylinder_array_k`] (the arrays of Table 5.2 are isotropic: any drive angle).
 fn array_seepage(s: &Resolved) -> Option<Ref> {
@@ -318,6 +331,18 @@ fn quick(b: &mut Builder) {
         "profile_error",
         zero("eq 3.64"),
         AtMost(0.02),
+    );
+    // 3D: the simple cubic array of spheres, through the explicit run
+    let spheres = RunSpec::new("sphere-sc", &["resolution.across=16"]);
+    b.add(
+        Quick,
+        "spheres/sc-0.216-16/K",
+        "flow",
+        "simple cubic array of spheres, c = 0.216, at 16 across the cell (4 across the throat), explicit to t = 1 s: Zick & Homsy's drag K within 5%",
+        &spheres,
+        "drag_K",
+        zick_homsy_k,
+        Relative(0.05),
     );
     // the explicit run, the independent cross-check of the steady solve the arrays default to
     let explicit = RunSpec::new(

@@ -238,3 +238,51 @@ fn the_sphere_sc_scene_runs_and_replays_with_the_drag_of_zick_and_homsy() {
     assert_eq!(last.lz, Some(1.2e-3));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A cubic array's permeability is isotropic, and its discretisation (a cubic fluid lattice
+/// about the spheres) keeps it so: driven along (1, 0, 0), (1, 1, 0) and (1, 1, 1), the Darcy
+/// velocity runs along the force (across it below 0.5% of along) and k along the drive is the
+/// same within 0.5% (14 across the cell, to t = 0.3 s, the three runs at the same instant).
+#[test]
+fn a_simple_cubic_array_is_isotropic_along_its_axes_and_diagonals() {
+    let mut ks = vec![];
+    for dir in [[1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [1.0, 1.0, 1.0f64]] {
+        let run = crate::common::json(&[
+            "run",
+            "sphere-sc",
+            "--set",
+            "resolution.across=14",
+            "--set",
+            "time.end=0.3",
+            "--set",
+            &format!("drive.direction=[{}, {}, {}]", dir[0], dir[1], dir[2]),
+            "--no-record",
+            "--json",
+        ]);
+        let v: Vec<f64> = run["darcy_velocity"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|c| c.as_f64().unwrap())
+            .collect();
+        let len = dir.iter().map(|c| c * c).sum::<f64>().sqrt();
+        let e: Vec<f64> = dir.iter().map(|c| c / len).collect();
+        let along: f64 = v.iter().zip(&e).map(|(a, b)| a * b).sum();
+        let across = v
+            .iter()
+            .zip(&e)
+            .map(|(a, b)| (a - along * b).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        let k = run["permeability"].as_f64().unwrap();
+        eprintln!(
+            "drive {dir:?}: v = {v:?}, across / along {:.2e}, k = {k:.6e}",
+            across / along
+        );
+        assert!(across < 5e-3 * along, "{dir:?}: v = {v:?}");
+        ks.push(k);
+    }
+    for k in &ks[1..] {
+        assert!((k / ks[0] - 1.0).abs() < 5e-3, "k along the drives: {ks:?}");
+    }
+}
