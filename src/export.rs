@@ -145,22 +145,23 @@ impl Array {
     }
 }
 
-/// Points in the plane (z = 0) with one value per point of each array.
+/// Points with one value per point of each array: in the plane (z = 0) unless `z` is given
+/// (a 3D run's snapshot).
 struct Piece {
     x: Vec<f64>,
     y: Vec<f64>,
+    z: Option<Vec<f64>>,
     arrays: Vec<Array>,
 }
 
 fn particles_piece(p: &ParticlesMsg) -> Piece {
-    let velocity =
-        p.vx.iter()
-            .zip(&p.vy)
-            .flat_map(|(&u, &v)| [u, v, 0.0])
-            .collect();
+    let velocity = (0..p.vx.len())
+        .flat_map(|i| [p.vx[i], p.vy[i], p.vz.as_ref().map_or(0.0, |w| w[i])])
+        .collect();
     Piece {
         x: p.x.clone(),
         y: p.y.clone(),
+        z: p.z.clone(),
         arrays: vec![
             Array::float("velocity", 3, velocity),
             Array::float("pressure", 1, p.pressure.clone()),
@@ -214,7 +215,12 @@ fn concentration_piece(c: &ConcentrationMsg, (lx, ly): (f64, f64)) -> Piece {
             .flat_map(|_| c.id.iter().map(|&i| i as i64))
             .collect(),
     ));
-    Piece { x, y, arrays }
+    Piece {
+        x,
+        y,
+        z: None,
+        arrays,
+    }
 }
 
 /// Values as ASCII text, each float in the shortest form that reads back to the same bits.
@@ -285,11 +291,9 @@ fn write_piece(out: &Path, name: &str, step: u64, piece: Piece) -> Result<PathBu
                     ])
                     .write_inner_content(|w| {
                         w.create_element("Points").write_inner_content(|w| {
-                            let xyz: Vec<f64> = piece
-                                .x
-                                .iter()
-                                .zip(&piece.y)
-                                .flat_map(|(&x, &y)| [x, y, 0.0])
+                            let z = |i: usize| piece.z.as_ref().map_or(0.0, |z| z[i]);
+                            let xyz: Vec<f64> = (0..piece.x.len())
+                                .flat_map(|i| [piece.x[i], piece.y[i], z(i)])
                                 .collect();
                             array(w, "", "Float64", 3, &ascii(&Values::Float(xyz)))
                         })?;

@@ -233,7 +233,11 @@ pub fn info(path: &Path, json: bool) -> Result<()> {
             .unwrap_or("?")
     );
     println!("scene       {}: {}", scene.name, scene.description);
-    println!("            {} cell {:.4e} x {:.4e} m, porosity {:.4}, dx {:.3e} m, {} fluid + {} boundary particles", scene.lattice, scene.lx, scene.ly, scene.nominal_porosity, scene.dx, nf, nb);
+    let cell = match scene.lz {
+        Some(lz) => format!("{:.4e} x {:.4e} x {:.4e}", scene.lx, scene.ly, lz),
+        None => format!("{:.4e} x {:.4e}", scene.lx, scene.ly),
+    };
+    println!("            {} cell {cell} m, porosity {:.4}, dx {:.3e} m, {} fluid + {} boundary particles", scene.lattice, scene.nominal_porosity, scene.dx, nf, nb);
     println!("channels:");
     for c in &rec.channels {
         println!(

@@ -236,6 +236,32 @@ fn the_sphere_sc_scene_runs_and_replays_with_the_drag_of_zick_and_homsy() {
     assert_eq!(z.len(), last.x.len());
     assert!(z.iter().all(|&z| (0.0..=1.2e-3).contains(&z)));
     assert_eq!(last.lz, Some(1.2e-3));
+    // ParaView gets the points in 3D: the third coordinate of every point is its z
+    let vtk = dir.join("vtk");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_poresph"))
+        .args(["export", "vtk", r, "--out", vtk.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{out:?}");
+    let file = std::fs::read_dir(&vtk)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "vtp"))
+        .max()
+        .unwrap();
+    let text = std::fs::read_to_string(file).unwrap();
+    let points = &text[text.find("<Points>").unwrap()..text.find("</Points>").unwrap()];
+    let body = &points[points.find("<DataArray").unwrap()..];
+    let values: Vec<f64> = body[body.find('>').unwrap() + 1..body.find("</DataArray>").unwrap()]
+        .split_whitespace()
+        .filter_map(|v| v.parse().ok())
+        .collect();
+    assert_eq!(values.len(), 3 * z.len());
+    let zs: Vec<f64> = values.iter().skip(2).step_by(3).copied().collect();
+    assert!(zs
+        .iter()
+        .zip(z)
+        .all(|(a, b)| (a - b).abs() <= 1e-12 * b.abs().max(1e-9)));
     let _ = std::fs::remove_dir_all(&dir);
 }
 
