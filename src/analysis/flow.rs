@@ -126,11 +126,15 @@ pub fn flow_summary(
         permeability,
         hydraulic_conductivity,
         drag_dimensionless: d.drag_dimensionless,
-        // F / (mu U) per sphere over 6 pi a
+        // F / (6 pi mu a U) with F the drag per sphere by the cell's momentum balance
+        // (N F = rho F_body V at steady state: K = V / (6 pi a k N)); the boundary particles'
+        // drag sum is the same force through a noisier route (+-4% from record to record in
+        // 3D), which `darcy_check_error` compares with it
         drag_k: s
             .sphere_radius
-            .zip(d.drag_dimensionless)
-            .map(|(a, fd)| fd / (6.0 * std::f64::consts::PI * a)),
+            .zip(permeability)
+            .filter(|_| s.inclusions > 0)
+            .map(|(a, k)| s.cell_area / (6.0 * std::f64::consts::PI * a * k * s.inclusions as f64)),
         reynolds: d.reynolds,
         mach: d.mach,
         max_density_deviation: d.max_density_deviation,

@@ -32,7 +32,8 @@ pub struct RunSummary {
     pub hydraulic_conductivity: Option<f64>,
     pub drag_dimensionless: Option<f64>,
     /// Zick & Homsy's dimensionless drag K = F / (6 pi mu a U) per sphere (3D sphere arrays;
-    /// F the drag along the drive, a the radius, U the Darcy velocity along the drive).
+    /// F the drag per sphere by the cell's momentum balance, V / (N k) times mu U, a the
+    /// radius, U the Darcy velocity along the drive).
     #[serde(rename = "drag_K", skip_serializing_if = "Option::is_none")]
     pub drag_k: Option<f64>,
     pub reynolds: f64,
