@@ -181,7 +181,7 @@ fn three_dimensional_runs_do_not_depend_on_the_thread_count() {
 
 /// `poresph run sphere-sc` runs the 3D array through the one run engine with its recording:
 /// Zick & Homsy's K in `run --json` within 5% at 16 across the cell (4.1 across the throat;
-/// measured 2026-12-18: K = 7.65 against 7.442, +2.8%, at t = 3 s; the built-in scene's 24
+/// measured 2026-12-18: K = 7.70 against 7.442, +3.5%, at t = 3 s; the built-in scene's 24
 /// across gave +1.8% at t = 1 s), `analyze flow` of the recording giving the same numbers,
 /// and the snapshots and the point cloud carrying z.
 #[test]
