@@ -320,9 +320,64 @@ pub fn perrins_hexagonal_d_star(n: f64) -> f64 {
     s / n
 }
 
+/// Effective conductivity sigma / sigma0 of a simple cubic array of spheres at solid fraction
+/// `c` whose conductivity is `beta` times the matrix's: Rayleigh's (1892) formula with the
+/// coefficient of McKenzie, McPhedran and Derrick (1978, Proc. R. Soc. A 362, 211),
+/// sigma / sigma0 = 1 + 3c / (T - c - 1.305 T' c^(10/3)), T = (beta + 2) / (beta - 1),
+/// T' = (beta - 1) / (beta + 4/3). beta = 0 is the impermeable array (1 - 3c / (2 + c - 0.979
+/// c^(10/3))). The octupole term is the formula's first departure from Maxwell's (1873)
+/// 1 + 3c / (T - c): 0.1% of sigma at c = 0.216, and the next, of order c^(14/3), is below 0.01%
+/// there; the formula is not meant near close packing (c -> pi/6).
+pub fn rayleigh_simple_cubic_conductivity(c: f64, beta: f64) -> f64 {
+    if beta == 1.0 {
+        return 1.0;
+    }
+    let t = (beta + 2.0) / (beta - 1.0);
+    let t_prime = (beta - 1.0) / (beta + 4.0 / 3.0);
+    1.0 + 3.0 * c / (t - c - 1.305 * t_prime * c.powf(10.0 / 3.0))
+}
+
+/// Maxwell's (1873) dilute conductivity of spheres at solid fraction `c` of conductivity
+/// ratio `beta`, sigma / sigma0 = 1 + 3c / ((beta + 2) / (beta - 1) - c).
+pub fn maxwell_conductivity(c: f64, beta: f64) -> f64 {
+    if beta == 1.0 {
+        return 1.0;
+    }
+    1.0 + 3.0 * c / ((beta + 2.0) / (beta - 1.0) - c)
+}
+
+/// d* of a simple cubic array of spheres (the convention of [`crate::data::DStar`]): the
+/// conductivity over the porosity for impermeable spheres (beta = 0), the whole-cell
+/// conductivity itself for conducting ones.
+pub fn simple_cubic_d_star(c: f64, beta: f64) -> f64 {
+    let s = rayleigh_simple_cubic_conductivity(c, beta);
+    if beta == 0.0 {
+        s / (1.0 - c)
+    } else {
+        s
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn rayleigh_departs_from_maxwell_by_its_octupole_term_only() {
+        // impermeable spheres: 1 - 3c / (2 + c - 0.97875 c^(10/3))
+        let c: f64 = 0.216;
+        let want = 1.0 - 3.0 * c / (2.0 + c - 1.305 * 0.75 * c.powf(10.0 / 3.0));
+        assert!((rayleigh_simple_cubic_conductivity(c, 0.0) - want).abs() < 1e-15);
+        let (r, m) = (
+            rayleigh_simple_cubic_conductivity(c, 0.0),
+            maxwell_conductivity(c, 0.0),
+        );
+        assert!(r < m && (m - r) / r < 1.2e-3, "{r} {m}");
+        // a matrix-like inclusion changes nothing, and dilute arrays are Maxwell's
+        assert_eq!(rayleigh_simple_cubic_conductivity(0.1, 1.0), 1.0);
+        let d = rayleigh_simple_cubic_conductivity(1e-3, 5.0) / maxwell_conductivity(1e-3, 5.0);
+        assert!((d - 1.0).abs() < 1e-9);
+    }
 
     #[test]
     fn gauss_legendre_integrates_polynomials_exactly() {

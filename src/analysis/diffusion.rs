@@ -68,7 +68,7 @@ pub fn transport_frame(d: &[crate::data::DiffusionDiagnostics]) -> PolarsResult<
     };
     let ds =
         |f: &dyn Fn(&crate::data::DStar) -> f64| col(&|x| x.d_star.as_ref().map_or(f64::NAN, f));
-    df!(
+    let mut frame = df!(
         "time" => col(&|x| x.time),
         "step" => d.iter().map(|x| x.step).collect::<Vec<u64>>(),
         "tau" => col(&|x| x.tau),
@@ -78,8 +78,26 @@ pub fn transport_frame(d: &[crate::data::DiffusionDiagnostics]) -> PolarsResult<
         "d_xy" => ds(&|s| s.xy),
         "d_yx" => ds(&|s| s.yx),
         "profile_error" => col(&|x| x.profile_error.unwrap_or(f64::NAN)),
-    )
+    )?;
+    // a 3D run's five more components (a plane's frame keeps its nine columns)
+    if d.iter().any(|x| x.d_star.is_some_and(|s| s.z.is_some())) {
+        let zs = |f: &dyn Fn(&crate::data::ZComponents) -> f64| {
+            ds(&|s| s.z.as_ref().map_or(f64::NAN, f))
+        };
+        for (name, v) in [
+            ("d_xz", zs(&|z| z.xz)),
+            ("d_yz", zs(&|z| z.yz)),
+            ("d_zx", zs(&|z| z.zx)),
+            ("d_zy", zs(&|z| z.zy)),
+            ("d_zz", zs(&|z| z.zz)),
+        ] {
+            frame.with_column(Column::new(name.into(), v))?;
+        }
+    }
+    Ok(frame)
 }
+
+const Z_COLUMNS: [&str; 5] = ["d_xz", "d_yz", "d_zx", "d_zy", "d_zz"];
 
 /// The diffusivity tensor of a recording: its last record in the window, principal values
 /// and angle (eqs 2.49-2.50), and how much d* still changed over the window's last
@@ -87,8 +105,12 @@ pub fn transport_frame(d: &[crate::data::DiffusionDiagnostics]) -> PolarsResult<
 #[derive(Debug, Clone, Serialize)]
 pub struct Diffusivity {
     pub d_star: crate::data::DStar,
-    pub principal: [f64; 2],
-    pub theta_deg: f64,
+    /// d1 >= d2 (>= d3 in 3D).
+    pub principal: Vec<f64>,
+    /// d1's angle from +x (the plane); the axes in 3D.
+    pub theta_deg: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub axes: Option<Vec<[f64; 3]>>,
     pub time: f64,
     pub step: u64,
     /// The run reported convergence (a steady event, or a direct solve that finished).
@@ -106,12 +128,18 @@ pub fn diffusivity(
 ) -> PolarsResult<Option<Diffusivity>> {
     let t = values(frame, "time")?;
     let step = frame.column("step")?.u64()?;
-    let cols = [
+    let mut cols = vec![
         values(frame, "d_xx")?,
         values(frame, "d_yy")?,
         values(frame, "d_xy")?,
         values(frame, "d_yx")?,
     ];
+    let three_d = frame.column(Z_COLUMNS[0]).is_ok();
+    if three_d {
+        for name in Z_COLUMNS {
+            cols.push(values(frame, name)?);
+        }
+    }
     let Some(last) = (0..t.len()).rev().find(|&i| cols[0][i].is_finite()) else {
         return Ok(None);
     };
@@ -120,23 +148,29 @@ pub fn diffusivity(
         yy: cols[1][last],
         xy: cols[2][last],
         yx: cols[3][last],
+        z: three_d.then(|| crate::data::ZComponents {
+            xz: cols[4][last],
+            yz: cols[5][last],
+            zx: cols[6][last],
+            zy: cols[7][last],
+            zz: cols[8][last],
+        }),
     };
     let last_change = (0..last)
         .rev()
         .find(|&i| t[i] <= t[last] - window && cols[0][i].is_finite())
         .or((last > 0).then_some(0))
         .map(|i| {
-            let scale = d.xx.abs().max(d.yy.abs());
             cols.iter()
                 .map(|c| (c[last] - c[i]).abs())
                 .fold(0.0, f64::max)
-                / scale
+                / d.scale()
         });
-    let (principal, theta_deg) = d.principal();
     Ok(Some(Diffusivity {
         d_star: d,
-        principal,
-        theta_deg,
+        principal: d.principal_values(),
+        theta_deg: d.theta_deg(),
+        axes: d.principal_axes(),
         time: t[last],
         step: step.get(last).unwrap_or(0),
         converged,

@@ -565,7 +565,7 @@ impl CliProgress {
     }
 }
 
-impl Observer<poresph::solver::DiffusionSim> for CliProgress {}
+impl<const D: usize> Observer<poresph::solver::DiffusionSim<D>> for CliProgress {}
 
 impl Progress for CliProgress {
     fn line(&mut self, text: &str) {

@@ -550,24 +550,60 @@ pub fn ladder(l: &poresph::study::converge::Ladder) -> Report {
     r
 }
 
+/// A d* tensor as rows: [[xx, xy], [yx, yy]] in the plane, the nine entries in space.
+fn d_star_rows(d: &poresph::data::DStar) -> String {
+    let rows: Vec<String> = match d.z {
+        Some(z) => [[d.xx, d.xy, z.xz], [d.yx, d.yy, z.yz], [z.zx, z.zy, z.zz]]
+            .iter()
+            .map(|r| format!("[{:.5}, {:.5}, {:.5}]", r[0], r[1], r[2]))
+            .collect(),
+        None => vec![
+            format!("[{:.5}, {:.5}]", d.xx, d.xy),
+            format!("[{:.5}, {:.5}]", d.yx, d.yy),
+        ],
+    };
+    format!("[{}]", rows.join(", "))
+}
+
+/// Principal values as "a, b" (or "a, b, c"), five decimals.
+fn principal_list(p: &[f64]) -> String {
+    p.iter()
+        .map(|v| format!("{v:.5}"))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// Principal axes of a 3D tensor as "(x, y, z)" unit vectors.
+fn axes_list(axes: &[[f64; 3]]) -> String {
+    axes.iter()
+        .map(|a| format!("({:.3}, {:.3}, {:.3})", a[0], a[1], a[2]))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
 pub fn diffusivity(d: &Diffusivity) -> Report {
     let mut r = Report::default();
-    let s = &d.d_star;
     r.row_with(
         "d*",
-        format!("[[{:.5}, {:.5}], [{:.5}, {:.5}]]", s.xx, s.xy, s.yx, s.yy),
+        d_star_rows(&d.d_star),
         "effective over molecular diffusivity, eq 4.16",
     );
-    r.row_with(
-        "principal values d1, d2",
-        format!("{:.5}, {:.5}", d.principal[0], d.principal[1]),
-        "eq 2.49",
-    );
-    r.row_with(
-        "angle of d1",
-        format!("{:.2} deg", d.theta_deg),
-        "from +x, eq 2.50",
-    );
+    let names = if d.principal.len() == 3 {
+        "principal values d1, d2, d3"
+    } else {
+        "principal values d1, d2"
+    };
+    r.row_with(names, principal_list(&d.principal), "eq 2.49");
+    if let Some(t) = d.theta_deg {
+        r.row_with("angle of d1", format!("{t:.2} deg"), "from +x, eq 2.50");
+    }
+    if let Some(axes) = &d.axes {
+        r.row_with(
+            "principal axes",
+            axes_list(axes),
+            "unit vectors, d1's first",
+        );
+    }
     r.row("at", format!("t = {} s, step {}", sci(d.time), d.step));
     r.row_with(
         "converged",
@@ -617,23 +653,41 @@ pub fn diffusion(s: &DiffusionSummary) -> Report {
     if let Some(d) = &s.d_star {
         r.row_with(
             "d*",
-            format!("[[{:.5}, {:.5}], [{:.5}, {:.5}]]", d.xx, d.xy, d.yx, d.yy),
+            d_star_rows(d),
             "effective over molecular diffusivity, eq 4.16",
         );
     }
-    if let (Some(p), Some(t)) = (s.principal, s.theta_deg) {
+    if let (Some(p), Some(t)) = (&s.principal, s.theta_deg) {
         r.row_with(
             "principal values d1, d2",
-            format!("{:.5}, {:.5}", p[0], p[1]),
+            principal_list(p),
             &format!("d1 at {t:.2} deg from +x, eqs 2.49-2.50"),
         );
     }
-    if let Some(f) = s.formation_factor {
+    if let (Some(p), Some(axes)) = (&s.principal, &s.axes) {
         r.row_with(
-            "formation factor F1, F2",
-            format!("{:.4}, {:.4}", f[0], f[1]),
-            "1 / (n d*) along d1 and d2: d0 over the effective diffusivity",
+            "principal values d1, d2, d3",
+            principal_list(p),
+            &format!("along {}", axes_list(axes)),
         );
+    }
+    if let Some(f) = &s.formation_factor {
+        if let [f1, f2] = f[..] {
+            r.row_with(
+                "formation factor F1, F2",
+                format!("{f1:.4}, {f2:.4}"),
+                "1 / (n d*) along d1 and d2: d0 over the effective diffusivity",
+            );
+        } else {
+            r.row_with(
+                "formation factor F1, F2, F3",
+                f.iter()
+                    .map(|v| format!("{v:.4}"))
+                    .collect::<Vec<_>>()
+                    .join(", "),
+                "1 / (n d*) along d1, d2, d3: d0 over the effective diffusivity",
+            );
+        }
     }
     if let Some(m) = &s.medium {
         medium(&mut r, m);

@@ -56,6 +56,9 @@ pub struct DStar {
     pub yy: f64,
     pub xy: f64,
     pub yx: f64,
+    /// xz, yz, zx, zy, zz in three dimensions (absent in the plane).
+    #[serde(flatten, default, skip_serializing_if = "Option::is_none")]
+    pub z: Option<super::ZComponents>,
 }
 
 impl DStar {
@@ -77,25 +80,102 @@ impl DStar {
         };
         (q(e), q(t))
     }
-    /// Largest absolute difference of the four entries.
+    /// Largest absolute difference of the entries (four in the plane, nine in space).
     pub fn max_abs_diff(&self, o: &DStar) -> f64 {
-        [
+        let plane = [
             (self.xx - o.xx),
             (self.yy - o.yy),
             (self.xy - o.xy),
             (self.yx - o.yx),
         ]
         .iter()
-        .fold(0.0f64, |m, v| m.max(v.abs()))
+        .fold(0.0f64, |m, v| m.max(v.abs()));
+        match (&self.z, &o.z) {
+            (Some(a), Some(b)) => [
+                a.xz - b.xz,
+                a.yz - b.yz,
+                a.zx - b.zx,
+                a.zy - b.zy,
+                a.zz - b.zz,
+            ]
+            .iter()
+            .fold(plane, |m, v| m.max(v.abs())),
+            _ => plane,
+        }
+    }
+    /// The tensor as a D x D matrix, row i holding d*_i. (the plane's four, or all nine).
+    pub fn matrix<const D: usize>(&self) -> [[f64; D]; D] {
+        let mut m = [[0.0; D]; D];
+        let z = self.z.unwrap_or(super::ZComponents {
+            xz: 0.0,
+            yz: 0.0,
+            zx: 0.0,
+            zy: 0.0,
+            zz: 0.0,
+        });
+        let all = [
+            [self.xx, self.xy, z.xz],
+            [self.yx, self.yy, z.yz],
+            [z.zx, z.zy, z.zz],
+        ];
+        for i in 0..D {
+            for j in 0..D {
+                m[i][j] = all[i][j];
+            }
+        }
+        m
+    }
+    /// From a D x D matrix (row i holding d*_i.).
+    pub fn from_matrix<const D: usize>(m: [[f64; D]; D]) -> Self {
+        DStar {
+            xx: m[0][0],
+            xy: m[0][1],
+            yx: m[1][0],
+            yy: m[1][1],
+            z: (D == 3).then(|| super::ZComponents {
+                xz: m[0][2 % D],
+                yz: m[1][2 % D],
+                zx: m[2 % D][0],
+                zy: m[2 % D][1],
+                zz: m[2 % D][2 % D],
+            }),
+        }
+    }
+    /// The principal values, largest first: the plane's two (eqs 2.49-2.50) or space's three
+    /// (of the symmetric part).
+    pub fn principal_values(&self) -> Vec<f64> {
+        if self.z.is_some() {
+            super::symmetric_principal(self.matrix::<3>()).0
+        } else {
+            self.principal().0.to_vec()
+        }
+    }
+    /// The principal axes as unit vectors, d1's first (three dimensions only).
+    pub fn principal_axes(&self) -> Option<Vec<[f64; 3]>> {
+        self.z
+            .is_some()
+            .then(|| super::symmetric_principal(self.matrix::<3>()).1)
+    }
+    /// The angle of d1 from +x in degrees (eq 2.50; the plane only).
+    pub fn theta_deg(&self) -> Option<f64> {
+        self.z.is_none().then(|| self.principal().1)
+    }
+    /// The largest diagonal entry's size (what convergence is measured against).
+    pub fn scale(&self) -> f64 {
+        let d = self.xx.abs().max(self.yy.abs());
+        self.z.map_or(d, |z| d.max(z.zz.abs()))
     }
 }
 
 /// The formation factor F = 1 / (n d*) along each principal direction of d* (impermeable
 /// solids), `porosity` the resolved scene's (for a picture, its connected pore fraction): the
 /// one place it is computed, for `run`, `sweep collect`, `verify` and the text report.
-pub fn formation_factor(d_star: &DStar, porosity: f64) -> [f64; 2] {
-    let [d1, d2] = d_star.principal().0;
-    [1.0 / (porosity * d1), 1.0 / (porosity * d2)]
+pub fn formation_factor(d_star: &DStar, porosity: f64) -> Vec<f64> {
+    d_star
+        .principal_values()
+        .iter()
+        .map(|d| 1.0 / (porosity * d))
+        .collect()
 }
 
 /// One comparison with the exact solution (eqs 4.22, 4.24).

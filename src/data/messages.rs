@@ -117,8 +117,12 @@ pub struct ConcentrationMsg {
     pub kind: Vec<u8>,
     pub x: Vec<f64>,
     pub y: Vec<f64>,
-    /// The imposed macroscopic gradient of each field (eq 4.11), 1/m.
-    pub gradients: Vec<[f64; 2]>,
+    /// z of each carrier (3D runs only; absent in the plane).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub z: Option<Vec<f64>>,
+    /// The imposed macroscopic gradient of each field (eq 4.11), 1/m: two components in the
+    /// plane, three in space.
+    pub gradients: Vec<Vec<f64>>,
     /// The concentration domain in unit cells [I, J]; each field holds I J values per particle.
     #[serde(default = "one_cell")]
     pub cells: [u32; 2],

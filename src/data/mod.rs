@@ -18,6 +18,7 @@ pub use messages::{
     CellProblemMsg, ConcentrationMsg, EventKind, EventMsg, ParticleKind, ParticlesMsg, ResumeState,
     TracersMsg,
 };
+pub(crate) use summary::symmetric_principal;
 pub use summary::{
     drive_direction, results_by_name, AdvectionScheme, CellDispersion, DiffusionSummary,
     Directional, FlowSetup, MediumReport, ParticleCounts, PermeabilityTensor, PlumeScales,

@@ -127,16 +127,19 @@ pub struct DiffusionSummary {
     /// Diffusivity problems: d* by eq 4.16 with the corrected gradient (eqs 4.19-4.21).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub d_star: Option<DStar>,
-    /// [d1, d2] (eq 2.49).
+    /// [d1, d2] (eq 2.49), or [d1, d2, d3] in three dimensions.
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub principal: Option<[f64; 2]>,
-    /// Angle of d1 from +x, degrees (eq 2.50).
+    pub principal: Option<Vec<f64>>,
+    /// The principal axes as unit vectors, d1's first (in 3D).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub axes: Option<Vec<[f64; 3]>>,
+    /// Angle of d1 from +x, degrees (eq 2.50; in the plane).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub theta_deg: Option<f64>,
     /// Formation factor F = d0 / D_eff = 1 / (n d*) along each principal direction (impermeable
     /// solids, n the connected porosity): the figure digital-rock work compares.
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub formation_factor: Option<[f64; 2]>,
+    pub formation_factor: Option<Vec<f64>>,
     /// Which estimator `d_star` is: "gradient" (eq 4.16) or "flux".
     #[serde(skip_serializing_if = "Option::is_none")]
     pub d_star_estimator: Option<&'static str>,
@@ -490,14 +493,37 @@ pub struct PermeabilityTensor {
     pub third_load: Option<String>,
 }
 
-/// The components of a 3D permeability tensor beyond the plane's four, m^2.
-#[derive(Debug, Clone, Copy, Serialize, PartialEq)]
+/// The components of a 3D tensor beyond the plane's four (a permeability in m^2, a d*
+/// nondimensional).
+#[derive(Debug, Clone, Copy, Serialize, serde::Deserialize, PartialEq)]
 pub struct ZComponents {
     pub xz: f64,
     pub yz: f64,
     pub zx: f64,
     pub zy: f64,
     pub zz: f64,
+}
+
+/// The principal values (largest first) and unit axes of the symmetric part of a 3x3 tensor;
+/// an axis's sign is arbitrary, so its largest component is made positive.
+pub(crate) fn symmetric_principal(m: [[f64; 3]; 3]) -> (Vec<f64>, Vec<[f64; 3]>) {
+    let k = nalgebra::Matrix3::from_fn(|i, j| m[i][j]);
+    let eig = (0.5 * (k + k.transpose())).symmetric_eigen();
+    let mut order: Vec<usize> = (0..3).collect();
+    order.sort_by(|&a, &b| eig.eigenvalues[b].total_cmp(&eig.eigenvalues[a]));
+    let principal = order.iter().map(|&i| eig.eigenvalues[i]).collect();
+    let axes = order
+        .iter()
+        .map(|&i| {
+            let v = eig.eigenvectors.column(i);
+            let big = (0..3)
+                .max_by(|&a, &b| v[a].abs().total_cmp(&v[b].abs()))
+                .unwrap_or(0);
+            let sign = if v[big] < 0.0 { -1.0 } else { 1.0 };
+            [sign * v[0], sign * v[1], sign * v[2]]
+        })
+        .collect();
+    (principal, axes)
 }
 
 impl PermeabilityTensor {
@@ -549,23 +575,8 @@ impl PermeabilityTensor {
         let k = nalgebra::Matrix3::from_fn(|i, j| {
             s * e.iter().zip(u).map(|(e, u)| u[i] * e[j]).sum::<f64>()
         });
-        let sym = 0.5 * (k + k.transpose());
-        let eig = sym.symmetric_eigen();
-        let mut order: Vec<usize> = (0..3).collect();
-        order.sort_by(|&a, &b| eig.eigenvalues[b].total_cmp(&eig.eigenvalues[a]));
-        let principal: Vec<f64> = order.iter().map(|&i| eig.eigenvalues[i]).collect();
-        let axes: Vec<[f64; 3]> = order
-            .iter()
-            .map(|&i| {
-                let v = eig.eigenvectors.column(i);
-                // (the sign of an eigenvector is arbitrary: its largest component made positive)
-                let big = (0..3)
-                    .max_by(|&a, &b| v[a].abs().total_cmp(&v[b].abs()))
-                    .unwrap_or(0);
-                let sign = if v[big] < 0.0 { -1.0 } else { 1.0 };
-                [sign * v[0], sign * v[1], sign * v[2]]
-            })
-            .collect();
+        let (principal, axes) =
+            symmetric_principal(std::array::from_fn(|i| std::array::from_fn(|j| k[(i, j)])));
         let asymmetry = (0..3)
             .flat_map(|i| (0..3).map(move |j| (i, j)))
             .map(|(i, j)| (k[(i, j)] - k[(j, i)]).abs())
@@ -607,6 +618,7 @@ impl PermeabilityTensor {
             xy: k(0, 1),
             yx: k(1, 0),
             yy: k(1, 1),
+            z: None,
         };
         let (principal, theta_deg) = t.principal();
         PermeabilityTensor {

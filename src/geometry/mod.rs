@@ -8,8 +8,8 @@ mod shapes;
 
 use crate::vector::{add, dot, norm, scale, sub};
 pub use placement::{
-    place_particles, place_plates, place_sphere_array, Placement, PlacementSpec, PlatesSpec,
-    SphereArraySpec,
+    place_particles, place_plates, place_sphere_array, place_sphere_lattice, Placement,
+    PlacementSpec, PlatesSpec, SphereArraySpec,
 };
 pub use raster::{DistanceField, Raster};
 pub use shapes::{Inclusion, Shape};

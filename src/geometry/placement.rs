@@ -289,30 +289,13 @@ pub fn place_sphere_array(spec: &SphereArraySpec) -> Placement<3> {
     let (rho0, dx, l) = (spec.rho0, spec.dx, spec.length);
     // the rows of a simple cubic lattice lie dx apart
     let layer = dx;
-    let surfaces = Surfaces {
-        list: spec.spheres.iter().map(|&s| Surface::Sphere(s)).collect(),
-        lx: l[0],
-        ly: l[1],
-        lz: l[2],
-        periodic_y: true,
-        field: None,
-    };
+    let surfaces = sphere_surfaces(spec);
     let mut p = Particles::<3>::default();
-    let n = l.map(|len| (len / dx).round().max(1.0) as usize);
-    let d: [f64; 3] = std::array::from_fn(|k| l[k] / n[k] as f64);
+    let (nodes, d) = cubic_lattice(l, dx);
     let m = rho0 * d[0] * d[1] * d[2];
-    for k in 0..n[2] {
-        for j in 0..n[1] {
-            for i in 0..n[0] {
-                let pos = [
-                    (i as f64 + 0.5) * d[0],
-                    (j as f64 + 0.5) * d[1],
-                    (k as f64 + 0.5) * d[2],
-                ];
-                if surfaces.signed_distance(pos) >= 0.5 * layer {
-                    p.push(pos, m, rho0, FLUID);
-                }
-            }
+    for pos in nodes {
+        if surfaces.signed_distance(pos) >= 0.5 * layer {
+            p.push(pos, m, rho0, FLUID);
         }
     }
     p.n_fluid = p.len();
@@ -326,6 +309,96 @@ pub fn place_sphere_array(spec: &SphereArraySpec) -> Placement<3> {
         particles: p,
         surfaces,
     }
+}
+
+/// A 3D array of spheres for diffusion on fixed particles (chapter 4), on the simple cubic
+/// lattice, without boundary shells (solute crosses no wall). Impermeable spheres: a fluid
+/// particle on every node whose cube reaches into the pore, holding the pore's share of that
+/// cube ([`pore_share`]), so that the fluid holds the pore's volume at any resolution (a node
+/// split at the surface alone gives a staircase whose volume, and d*, jump about with dx).
+/// Conducting spheres (`solids`, composite media, section 4.4.3): the lattice split at the
+/// surface, a fluid particle on every node in the pore and a solid one on every other node,
+/// so that the phases tile the cell as in the plane.
+pub fn place_sphere_lattice(spec: &SphereArraySpec, solids: bool) -> Placement<3> {
+    let surfaces = sphere_surfaces(spec);
+    let mut p = Particles::<3>::default();
+    let (nodes, d) = cubic_lattice(spec.length, spec.dx);
+    let m = spec.rho0 * d[0] * d[1] * d[2];
+    let mut solid_nodes = Vec::new();
+    for pos in nodes {
+        if solids {
+            if surfaces.signed_distance(pos) >= 0.0 {
+                p.push(pos, m, spec.rho0, FLUID);
+            } else {
+                solid_nodes.push(pos);
+            }
+        } else {
+            let share = pore_share(&surfaces, pos, d);
+            if share > 0.0 {
+                p.push(pos, m * share, spec.rho0, FLUID);
+            }
+        }
+    }
+    p.n_fluid = p.len();
+    for pos in solid_nodes {
+        p.push(pos, m, spec.rho0, 0);
+    }
+    Placement {
+        particles: p,
+        surfaces,
+    }
+}
+
+/// The share of a lattice cube (centre `pos`, sides `d`) that lies in the pore, by 4 x 4 x 4
+/// samples where the surface comes within a cube's diagonal (1 elsewhere).
+fn pore_share(surfaces: &Surfaces, pos: [f64; 3], d: [f64; 3]) -> f64 {
+    let reach = 0.5 * (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+    let phi = surfaces.signed_distance(pos);
+    if phi.abs() >= reach {
+        return if phi > 0.0 { 1.0 } else { 0.0 };
+    }
+    let n = 4;
+    let mut inside = 0;
+    for k in 0..n * n * n {
+        let f = [k % n, (k / n) % n, k / (n * n)];
+        let q: [f64; 3] =
+            std::array::from_fn(|a| pos[a] + d[a] * ((f[a] as f64 + 0.5) / n as f64 - 0.5));
+        if surfaces.signed_distance(q) >= 0.0 {
+            inside += 1;
+        }
+    }
+    inside as f64 / (n * n * n) as f64
+}
+
+fn sphere_surfaces(spec: &SphereArraySpec) -> Surfaces {
+    Surfaces {
+        list: spec.spheres.iter().map(|&s| Surface::Sphere(s)).collect(),
+        lx: spec.length[0],
+        ly: spec.length[1],
+        lz: spec.length[2],
+        periodic_y: true,
+        field: None,
+    }
+}
+
+/// The nodes of a simple cubic lattice that tiles a cell of sides `l` at spacing about `dx`
+/// (x fastest, at the centres of its cubes), and the spacing along each axis.
+fn cubic_lattice(l: [f64; 3], dx: f64) -> (Vec<[f64; 3]>, [f64; 3]) {
+    let n = l.map(|len| (len / dx).round().max(1.0) as usize);
+    let d: [f64; 3] = std::array::from_fn(|k| l[k] / n[k] as f64);
+    let mut nodes = Vec::with_capacity(n[0] * n[1] * n[2]);
+    for k in 0..n[2] {
+        for j in 0..n[1] {
+            for i in 0..n[0] {
+                nodes.push([
+                    (i as f64 + 0.5) * d[0],
+                    (j as f64 + 0.5) * d[1],
+                    (k as f64 + 0.5) * d[2],
+                ]);
+            }
+        }
+    }
+    (nodes, d)
 }
 
 /// A 3D channel between plates y = 0 and y = `length[1]` (the upper one moving at

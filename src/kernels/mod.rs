@@ -112,6 +112,22 @@ impl KernelKind {
             KernelKind::Wendland => WendlandC2::dw_dr(r, h),
         }
     }
+    /// W(r, h) in D dimensions.
+    pub fn w_in<const D: usize>(self, r: f64, h: f64) -> f64 {
+        match self {
+            KernelKind::Quintic => QuinticSpline::w_in::<D>(r, h),
+            KernelKind::Cubic => CubicSpline::w_in::<D>(r, h),
+            KernelKind::Wendland => WendlandC2::w_in::<D>(r, h),
+        }
+    }
+    /// dW/dr in D dimensions.
+    pub fn dw_dr_in<const D: usize>(self, r: f64, h: f64) -> f64 {
+        match self {
+            KernelKind::Quintic => QuinticSpline::dw_dr_in::<D>(r, h),
+            KernelKind::Cubic => CubicSpline::dw_dr_in::<D>(r, h),
+            KernelKind::Wendland => WendlandC2::dw_dr_in::<D>(r, h),
+        }
+    }
 }
 
 /// Calls `$body` with the type alias `$K` bound to the concrete kernel of `$kind`,

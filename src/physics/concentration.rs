@@ -54,6 +54,20 @@ pub fn wall_factor(txx: f64, txy: f64, tyy: f64) -> f64 {
     (1.0 / lmax).clamp(1.0, 4.0)
 }
 
+/// [`wall_factor`] in D dimensions, from the upper triangle of T (row i from column i): the
+/// plane's closed form, or the largest eigenvalue of the symmetric 3 x 3 T.
+pub fn wall_factor_in<const D: usize>(t: [[f64; D]; D]) -> f64 {
+    if D == 2 {
+        return wall_factor(t[0][0], t[0][1], t[1 % D][1 % D]);
+    }
+    let m = nalgebra::Matrix3::from_fn(|i, j| {
+        let (i, j) = (i.min(j) % D, i.max(j) % D);
+        t[i][j]
+    });
+    let lmax = m.symmetric_eigenvalues().max();
+    (1.0 / lmax).clamp(1.0, 4.0)
+}
+
 // About 85 lines on purpose: the pair loop of eq 4.2 over every cell of the domain in one
 // pass over the neighbour lists (the hot loop of a dispersion run).
 /// dC/dt of every fluid particle in every cell at concentrations `c` (eq 4.2; fluid pairs

@@ -8,7 +8,7 @@ use crate::data::{
 use crate::error::RunError;
 use crate::solver::DiffusionSim;
 
-impl Solver for DiffusionSim {
+impl<const D: usize> Solver for DiffusionSim<D> {
     type Record = DiffusionDiagnostics;
     fn scene(&self) -> &crate::Resolved {
         &self.scene
@@ -31,10 +31,10 @@ impl Solver for DiffusionSim {
 
 /// Runs the scene's problem to its end: the steady state (by time stepping or the direct
 /// solve) for a diffusivity problem, the comparison times for a slab or disk.
-pub fn run_diffusion(
-    sim: &mut DiffusionSim,
+pub fn run_diffusion<const D: usize>(
+    sim: &mut DiffusionSim<D>,
     max_steps: Option<u64>,
-    obs: &mut dyn Observer<DiffusionSim>,
+    obs: &mut dyn Observer<DiffusionSim<D>>,
 ) -> Result<DiffusionSummary, RunError> {
     let start = std::time::Instant::now();
     let tr = sim.transport.clone();
@@ -68,8 +68,9 @@ pub fn run_diffusion(
         wall_seconds: start.elapsed().as_secs_f64(),
         d0: tr.d0,
         beta: tr.beta,
-        principal: d_star.map(|d| d.principal().0),
-        theta_deg: d_star.map(|d| d.principal().1),
+        principal: d_star.map(|d| d.principal_values()),
+        axes: d_star.and_then(|d| d.principal_axes()),
+        theta_deg: d_star.and_then(|d| d.theta_deg()),
         formation_factor: d_star
             .filter(|_| !tr.composite())
             .map(|d| crate::data::formation_factor(&d, sim.scene.nominal_porosity)),
@@ -120,11 +121,11 @@ impl DiffusionSchedule {
     }
 }
 
-impl Schedule<DiffusionSim> for DiffusionSchedule {
+impl<const D: usize> Schedule<DiffusionSim<D>> for DiffusionSchedule {
     fn begin(
         &mut self,
-        sim: &mut DiffusionSim,
-        obs: &mut dyn Observer<DiffusionSim>,
+        sim: &mut DiffusionSim<D>,
+        obs: &mut dyn Observer<DiffusionSim<D>>,
     ) -> Result<(), RunError> {
         let first = sim.diagnostics(false);
         obs.event(
@@ -139,9 +140,9 @@ impl Schedule<DiffusionSim> for DiffusionSchedule {
 
     fn next(
         &mut self,
-        sim: &mut DiffusionSim,
+        sim: &mut DiffusionSim<D>,
         cap: Option<u64>,
-        obs: &mut dyn Observer<DiffusionSim>,
+        obs: &mut dyn Observer<DiffusionSim<D>>,
     ) -> Result<Option<f64>, RunError> {
         let capped = cap.is_some_and(|c| sim.step >= c);
         match (self.problem, self.method) {
@@ -181,11 +182,11 @@ impl Schedule<DiffusionSim> for DiffusionSchedule {
         }
     }
 
-    fn records(&self, sim: &DiffusionSim, _max_tau: f64, _cap: Option<u64>) -> bool {
+    fn records(&self, sim: &DiffusionSim<D>, _max_tau: f64, _cap: Option<u64>) -> bool {
         (sim.step + 1).is_multiple_of(self.every)
     }
 
-    fn record(&mut self, sim: &mut DiffusionSim) -> Option<DiffusionDiagnostics> {
+    fn record(&mut self, sim: &mut DiffusionSim<D>) -> Option<DiffusionDiagnostics> {
         // a slab or disk records between its comparison times, not at one (that record compares)
         match self
             .compare_time()
@@ -198,9 +199,9 @@ impl Schedule<DiffusionSim> for DiffusionSchedule {
 
     fn after(
         &mut self,
-        sim: &mut DiffusionSim,
+        sim: &mut DiffusionSim<D>,
         d: Option<DiffusionDiagnostics>,
-        obs: &mut dyn Observer<DiffusionSim>,
+        obs: &mut dyn Observer<DiffusionSim<D>>,
     ) -> Result<(), RunError> {
         let Some(d) = d else { return Ok(()) };
         if self.problem == TransportProblem::Diffusivity {
@@ -214,7 +215,7 @@ impl Schedule<DiffusionSim> for DiffusionSchedule {
                 .and_then(|o| o.d_star);
             self.history.push(d);
             if let (Some(tol), Some(old)) = (sim.scene.steady_tol, old) {
-                if DiffusionSim::converged(&old, &now, tol) {
+                if DiffusionSim::<D>::converged(&old, &now, tol) {
                     self.converged = true;
                     obs.event(
                         sim,
@@ -244,7 +245,7 @@ impl Schedule<DiffusionSim> for DiffusionSchedule {
         Ok(())
     }
 
-    fn end(&mut self, sim: &mut DiffusionSim, obs: &mut dyn Observer<DiffusionSim>) {
+    fn end(&mut self, sim: &mut DiffusionSim<D>, obs: &mut dyn Observer<DiffusionSim<D>>) {
         if self.history.len() < 2 || self.history.last().is_some_and(|d| d.step != sim.step) {
             let d = sim.diagnostics(false);
             obs.step(sim, Some(&d));

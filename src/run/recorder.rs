@@ -150,7 +150,10 @@ pub struct DiffusionRecorder {
 }
 
 impl DiffusionRecorder {
-    pub fn create(path: &std::path::Path, sim: &DiffusionSim) -> Result<Self, RecordError> {
+    pub fn create<const D: usize>(
+        path: &std::path::Path,
+        sim: &DiffusionSim<D>,
+    ) -> Result<Self, RecordError> {
         let recorder = Recorder::create_with_metadata(
             path,
             &sim.scene,
@@ -164,26 +167,31 @@ impl DiffusionRecorder {
             viz_every: r.viz_every as u64,
         })
     }
-    fn snapshot(&mut self, sim: &DiffusionSim) {
+    fn snapshot<const D: usize>(&mut self, sim: &DiffusionSim<D>) {
         self.recorder
             .concentration(&ConcentrationMsg::from_sim(sim));
     }
-    fn viz(&mut self, sim: &DiffusionSim) {
+    fn viz<const D: usize>(&mut self, sim: &DiffusionSim<D>) {
         let n = sim.n_active;
         let p = &sim.particles;
         let c = sim.concentration(0);
-        let cols = vec![
+        let mut cols = vec![
             ("x", p.pos[0][..n].iter().map(|&v| v as f32).collect()),
             ("y", p.pos[1][..n].iter().map(|&v| v as f32).collect()),
+        ];
+        if D == 3 {
+            cols.push(("z", p.pos[D - 1][..n].iter().map(|&v| v as f32).collect()));
+        }
+        cols.extend([
             ("concentration", c.iter().map(|&v| v as f32).collect()),
             ("kind", (0..n).map(|i| p.kind(i).code() as f32).collect()),
-        ];
+        ]);
         self.recorder.point_cloud(sim.time, &cols);
     }
 }
 
-impl Observer<DiffusionSim> for DiffusionRecorder {
-    fn step(&mut self, sim: &DiffusionSim, d: Option<&DiffusionDiagnostics>) {
+impl<const D: usize> Observer<DiffusionSim<D>> for DiffusionRecorder {
+    fn step(&mut self, sim: &DiffusionSim<D>, d: Option<&DiffusionDiagnostics>) {
         let Some(d) = d else { return };
         self.recorder.transport(d);
         if self.particles_every > 0 && sim.step.is_multiple_of(self.particles_every) {
@@ -193,7 +201,7 @@ impl Observer<DiffusionSim> for DiffusionRecorder {
             self.viz(sim);
         }
     }
-    fn event(&mut self, sim: &DiffusionSim, kind: EventKind, message: &str) {
+    fn event(&mut self, sim: &DiffusionSim<D>, kind: EventKind, message: &str) {
         self.recorder.event_at(sim.time, sim.step, kind, message);
         if matches!(kind, EventKind::Finished | EventKind::Interrupted) {
             self.snapshot(sim);

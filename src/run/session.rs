@@ -75,7 +75,7 @@ pub enum SessionError {
 /// What the caller sees of a run as it goes: lines of text (the start line, the recording
 /// written) and the observer calls of a flow or diffusion run.
 pub trait Progress:
-    Observer<Simulation> + Observer<Simulation<3>> + Observer<DiffusionSim>
+    Observer<Simulation> + Observer<Simulation<3>> + Observer<DiffusionSim> + Observer<DiffusionSim<3>>
 {
     fn line(&mut self, text: &str);
 }
@@ -143,16 +143,16 @@ pub fn execute(
 ) -> Result<Summary, SessionError> {
     check_footprint(start.scene(), available_memory(), progress)?;
     if let Start::Fresh(scene) = &start {
-        if scene.dimension() == 3 {
-            return Ok(Summary::Flow(execute_sphere_array(
+        if scene.physics == Physics::Diffusion {
+            return Ok(Summary::Diffusion(execute_diffusion(
                 scene.clone(),
                 max_steps,
                 out,
                 progress,
             )?));
         }
-        if scene.physics == Physics::Diffusion {
-            return Ok(Summary::Diffusion(execute_diffusion(
+        if scene.dimension() == 3 {
+            return Ok(Summary::Flow(execute_sphere_array(
                 scene.clone(),
                 max_steps,
                 out,
@@ -203,7 +203,8 @@ macro_rules! tee_observer {
         }
     };
 }
-tee_observer!(DiffusionSim, DiffusionRecorder);
+tee_observer!(DiffusionSim<2>, DiffusionRecorder);
+tee_observer!(DiffusionSim<3>, DiffusionRecorder);
 
 tee_observer!(Simulation<2>, FlowRecorder);
 tee_observer!(Simulation<3>, FlowRecorder);
@@ -489,7 +490,27 @@ fn execute_diffusion(
     out: Option<&Path>,
     progress: &mut dyn Progress,
 ) -> Result<DiffusionSummary, SessionError> {
-    let mut sim = DiffusionSim::new(scene);
+    if scene.dimension() == 3 {
+        return execute_diffusion_in(
+            DiffusionSim::<3>::sphere_array(scene),
+            max_steps,
+            out,
+            progress,
+        );
+    }
+    execute_diffusion_in(DiffusionSim::new(scene), max_steps, out, progress)
+}
+
+/// A diffusion run in D dimensions with its start line, recorded when `out` is given.
+fn execute_diffusion_in<const D: usize>(
+    mut sim: DiffusionSim<D>,
+    max_steps: Option<u64>,
+    out: Option<&Path>,
+    progress: &mut dyn Progress,
+) -> Result<DiffusionSummary, SessionError>
+where
+    for<'a> Tee<'a, DiffusionRecorder>: Observer<DiffusionSim<D>>,
+{
     let s = &sim.scene;
     if let Some(m) = s.medium.as_ref() {
         progress.line(&medium_line(m));

@@ -86,13 +86,14 @@ impl ConcentrationMsg {
             kind: vec![0; n],
             x: p.pos[0][..n].to_vec(),
             y: p.pos[1][..n].to_vec(),
-            gradients: vec![[0.0, 0.0]],
+            z: None,
+            gradients: vec![vec![0.0, 0.0]],
             cells: [d.values.cells[0] as u32, d.values.cells[1] as u32],
             c: vec![c],
         })
     }
 
-    pub fn from_sim(sim: &DiffusionSim) -> Self {
+    pub fn from_sim<const D: usize>(sim: &DiffusionSim<D>) -> Self {
         let p = &sim.particles;
         let n = sim.n_active;
         ConcentrationMsg {
@@ -103,7 +104,8 @@ impl ConcentrationMsg {
             kind: (0..n).map(|i| p.kind(i).code()).collect(),
             x: p.pos[0][..n].to_vec(),
             y: p.pos[1][..n].to_vec(),
-            gradients: sim.gradients.clone(),
+            z: (D == 3).then(|| p.pos[D - 1][..n].to_vec()),
+            gradients: sim.gradients.iter().map(|g| g.to_vec()).collect(),
             cells: [sim.cells[0] as u32, sim.cells[1] as u32],
             c: (0..sim.fields.len())
                 .map(|k| sim.concentration(k))

@@ -25,6 +25,10 @@ const BUILTIN: &[(&str, &str)] = &[
     ("sphere-bcc", include_str!("../../scenes/sphere-bcc.toml")),
     ("sphere-fcc", include_str!("../../scenes/sphere-fcc.toml")),
     (
+        "sphere-sc-diffusivity",
+        include_str!("../../scenes/sphere-sc-diffusivity.toml"),
+    ),
+    (
         "cylinder-re1",
         include_str!("../../scenes/cylinder-re1.toml"),
     ),

@@ -116,9 +116,9 @@ impl CellProblem {
             // B_a = -sum_b gw r_ab r_ab (V_b dW/dr / r < 0): sum_b gw (C_b - C_a) r_ab = B_a grad C
             let (mut bxx, mut bxy, mut byy) = (0.0, 0.0, 0.0);
             for q in op.row(a) {
-                bxx -= op.gw[q] * op.rx[q] * op.rx[q];
-                bxy -= op.gw[q] * op.rx[q] * op.ry[q];
-                byy -= op.gw[q] * op.ry[q] * op.ry[q];
+                bxx -= op.gw[q] * op.r[0][q] * op.r[0][q];
+                bxy -= op.gw[q] * op.r[0][q] * op.r[1][q];
+                byy -= op.gw[q] * op.r[1][q] * op.r[1][q];
             }
             let det = bxx * byy - bxy * bxy;
             if !(det > 0.0) {
@@ -131,7 +131,7 @@ impl CellProblem {
                 (bxx * u[1] - bxy * u[0]) / det,
             ];
             for q in op.row(a) {
-                advection[q] = op.gw[q] * (w[0] * op.rx[q] + w[1] * op.ry[q]);
+                advection[q] = op.gw[q] * (w[0] * op.r[0][q] + w[1] * op.r[1][q]);
             }
         }
         let mut reverse = vec![usize::MAX; op.j.len()];
@@ -231,11 +231,11 @@ impl CellProblem {
             for j in 0..2 {
                 let diffusion: f64 = op
                     .row(a)
-                    .map(|q| weights[q] * if j == 0 { op.rx[q] } else { op.ry[q] })
+                    .map(|q| weights[q] * if j == 0 { op.r[0][q] } else { op.r[1][q] })
                     .sum();
                 let advected: f64 = op
                     .row(a)
-                    .map(|q| -self.advection[q] * if j == 0 { op.rx[q] } else { op.ry[q] })
+                    .map(|q| -self.advection[q] * if j == 0 { op.r[0][q] } else { op.r[1][q] })
                     .sum();
                 rhs[(a, j)] = mass[a] * (self.mean_velocity[j] - advected) - diffusion;
             }
@@ -306,10 +306,10 @@ impl CellProblem {
             for a in 0..n {
                 for q in op.row(a) {
                     let bq = op.j[q] as usize;
-                    let gr = if j == 0 { op.rx[q] } else { op.ry[q] };
+                    let gr = if j == 0 { op.r[0][q] } else { op.r[1][q] };
                     let flow = weights[q] * (c[a] - c[bq] + gr) / rho0;
-                    jx -= flow * op.rx[q];
-                    jy -= flow * op.ry[q];
+                    jx -= flow * op.r[0][q];
+                    jy -= flow * op.r[1][q];
                 }
             }
             // as `DiffusionSim::d_star_flux` (there over d0 G): D_ij = -J_i / (2 n A)
@@ -327,6 +327,7 @@ impl CellProblem {
             xy: t[0][1],
             yx: t[1][0],
             yy: t[1][1],
+            z: None,
         }
     }
 }

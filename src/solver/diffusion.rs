@@ -14,7 +14,7 @@
 //! difference is C~_a - C~_b + G.r_ab with r_ab the minimum-image separation.
 
 use crate::data::{DStar, DiffusionDiagnostics, PlumeMoments, TransportProblem};
-use crate::geometry::place_particles;
+use crate::geometry::{place_particles, place_sphere_lattice, Placement, SphereArraySpec};
 use crate::neighbors::{Domain, NeighborList};
 use crate::particles::{Particles, FLUID};
 use crate::scene::{InterfaceMean, Resolved, Solute};
@@ -23,17 +23,18 @@ use rayon::prelude::*;
 /// The SPH diffusion operator over the particles that carry concentration, in compressed rows:
 /// row a holds its active neighbours b with the pair weight w_ab = -m_a k_ab >= 0 of eq 4.2
 /// (symmetric, so that dC_a/dt = -(1/m_a) sum_b w_ab (C_a - C_b) and sum_a m_a C_a is
-/// conserved), the separation r_ab and the gradient weight V_b dW/dr / r of eq 4.19.
-#[derive(Debug, Default)]
-pub(super) struct Operator {
+/// conserved), the separation r_ab (one array per axis) and the gradient weight V_b dW/dr / r
+/// of eq 4.19.
+#[derive(Debug)]
+pub(super) struct Operator<const D: usize = 2> {
     pub(super) start: Vec<u32>,
     pub(super) j: Vec<u32>,
     pub(super) w: Vec<f64>,
-    pub(super) rx: Vec<f64>,
-    pub(super) ry: Vec<f64>,
+    pub(super) r: [Vec<f64>; D],
     pub(super) gw: Vec<f64>,
     /// Cell offset (sx, sy) of the image of b that a sees (-1, 0, 1 each): in a concentration
-    /// domain of several cells, b's value is taken from that neighbouring cell (figure 5.5).
+    /// domain of several cells (the plane's), b's value is taken from that neighbouring cell
+    /// (figure 5.5).
     shift: Vec<[i8; 2]>,
     /// Shepard sum of eq 4.21 (self term included).
     shepard: Vec<f64>,
@@ -41,18 +42,44 @@ pub(super) struct Operator {
     diag: Vec<f64>,
 }
 
-impl Operator {
+impl<const D: usize> Operator<D> {
     pub(super) fn row(&self, a: usize) -> std::ops::Range<usize> {
         self.start[a] as usize..self.start[a + 1] as usize
     }
+    /// G.r_ab of pair p, summed from the first axis (the plane's gx rx + gy ry).
+    #[inline(always)]
+    fn g_dot_r(&self, g: &[f64; D], p: usize) -> f64 {
+        let mut s = g[0] * self.r[0][p];
+        for k in 1..D {
+            s += g[k] * self.r[k][p];
+        }
+        s
+    }
+    /// base + G.r_ab, added term by term from the first axis (the plane's base + gx rx + gy ry).
+    #[inline(always)]
+    fn plus_g_dot_r(&self, base: f64, g: &[f64; D], p: usize) -> f64 {
+        let mut s = base;
+        for k in 0..D {
+            s += g[k] * self.r[k][p];
+        }
+        s
+    }
 }
 
-pub struct DiffusionSim {
+/// d*_ij from the responses `col(j)` to unit gradients along each axis j.
+fn tensor_of_columns<const D: usize>(col: impl Fn(usize) -> [f64; D]) -> DStar {
+    let cols: [[f64; D]; D] = std::array::from_fn(&col);
+    DStar::from_matrix::<D>(std::array::from_fn(|i| std::array::from_fn(|j| cols[j][i])))
+}
+
+/// Diffusion on fixed particles in D = 2 (the report's plane, every problem) or 3 dimensions
+/// (an array of spheres: the diffusivity problem).
+pub struct DiffusionSim<const D: usize = 2> {
     pub scene: Resolved,
     pub transport: Solute,
-    pub particles: Particles,
-    pub domain: Domain,
-    op: Operator,
+    pub particles: Particles<D>,
+    pub domain: Domain<D>,
+    op: Operator<D>,
     /// Particles carrying concentration: the fluid (impermeable solids) or all (composite).
     pub n_active: usize,
     /// V = m / rho per particle.
@@ -66,7 +93,7 @@ pub struct DiffusionSim {
     /// What [`DiffusionSim::check`] allows.
     bound: f64,
     /// The imposed macroscopic gradient of each field.
-    pub gradients: Vec<[f64; 2]>,
+    pub gradients: Vec<[f64; D]>,
     /// Rates at the last midpoint, reused by the next predictor (section 3.2.8).
     rates: Vec<Vec<f64>>,
     scratch: Vec<f64>,
@@ -91,7 +118,7 @@ struct Pieces {
 }
 
 impl Pieces {
-    fn of_operator(op: &Operator, n: usize) -> Self {
+    fn of_operator<const D: usize>(op: &Operator<D>, n: usize) -> Self {
         let mut of = vec![u32::MAX; n];
         let mut count = 0;
         let mut stack = Vec::new();
@@ -125,21 +152,51 @@ fn diffusivity(t: &Solute, surface: u32) -> f64 {
     }
 }
 
-impl DiffusionSim {
+impl DiffusionSim<2> {
     pub fn new(scene: Resolved) -> Self {
+        let placement = place_particles(&scene.placement());
+        let domain = Domain::plane(scene.lx, scene.ly, !scene.is_channel());
+        Self::assemble(scene, placement, domain)
+    }
+}
+
+impl DiffusionSim<3> {
+    /// Diffusion through a 3D array of spheres (lattice = "sc", "bcc", "fcc"), periodic along
+    /// every axis: impermeable spheres, or conducting ones filled with solid carriers.
+    pub fn sphere_array(scene: Resolved) -> Self {
+        let l = [scene.lx, scene.ly, scene.lz.unwrap_or(scene.lx)];
+        let composite = scene.transport.as_ref().is_some_and(|t| t.composite());
+        let placement = place_sphere_lattice(
+            &SphereArraySpec {
+                rho0: scene.rho0,
+                dx: scene.dx,
+                length: l,
+                spheres: &scene.spheres,
+                boundary_depth: 0.0,
+            },
+            composite,
+        );
+        let domain = Domain {
+            length: l,
+            periodic: [true; 3],
+        };
+        Self::assemble(scene, placement, domain)
+    }
+}
+
+impl<const D: usize> DiffusionSim<D> {
+    fn assemble(scene: Resolved, placement: Placement<D>, domain: Domain<D>) -> Self {
         let transport = scene
             .transport
             .clone()
             .expect("a diffusion scene has a [transport] table");
-        let placement = place_particles(&scene.placement());
         let mut particles = placement.particles;
-        let domain = Domain::plane(scene.lx, scene.ly, !scene.is_channel());
         let support = scene.support();
-        let mut neighbors = NeighborList::default();
+        let mut neighbors = NeighborList::<D>::default();
         neighbors.rebuild(&mut particles, &domain, support);
         // Densities by summation once (eq 3.7); they never change (section 4.3.1).
         let mut rho = particles.rho.clone();
-        crate::with_kernel!(scene.kernel, K => crate::physics::density_summation::<K, 2>([&particles.pos[0], &particles.pos[1]], &particles.mass, &neighbors, domain, scene.h, &mut rho));
+        crate::with_kernel!(scene.kernel, K => crate::physics::density_summation::<K, D>(std::array::from_fn(|k| &particles.pos[k][..]), &particles.mass, &neighbors, domain, scene.h, &mut rho));
         particles.rho = rho;
         if transport.fluid_fills_pore() {
             // the fluid lattice tiles the pore: each particle holds its lattice volume
@@ -162,9 +219,12 @@ impl DiffusionSim {
         let cells = [transport.cells[0] as usize, transport.cells[1] as usize];
         let (fields, gradients) = match transport.problem {
             // unit gradients in x and in y, started from C~ = 0, i.e. C = G.R (section 4.3.1)
-            TransportProblem::Diffusivity | TransportProblem::Cell => {
-                (vec![vec![0.0; n_active]; 2], vec![[1.0, 0.0], [0.0, 1.0]])
-            }
+            TransportProblem::Diffusivity | TransportProblem::Cell => (
+                vec![vec![0.0; n_active]; D],
+                (0..D)
+                    .map(|k| std::array::from_fn(|a| if a == k { 1.0 } else { 0.0 }))
+                    .collect(),
+            ),
             TransportProblem::Slab | TransportProblem::Disk => {
                 let mut c0 = vec![0.0; n_active * cells[0] * cells[1]];
                 for c in 0..cells[0] * cells[1] {
@@ -179,7 +239,7 @@ impl DiffusionSim {
                         );
                     }
                 }
-                (vec![c0], vec![[0.0, 0.0]])
+                (vec![c0], vec![[0.0; D]])
             }
         };
         let nf = fields.len();
@@ -217,8 +277,9 @@ impl DiffusionSim {
         let g = sim
             .gradients
             .iter()
-            .fold(0.0f64, |m, g| m.max(g[0].hypot(g[1])));
-        sim.bound = 1.5 * extent.max(g * (sim.scene.lx + sim.scene.ly));
+            .fold(0.0f64, |m, g| m.max(crate::vector::norm(*g)));
+        let span: f64 = sim.domain.length.iter().sum();
+        sim.bound = 1.5 * extent.max(g * span);
         for k in 0..nf {
             let mut r = std::mem::take(&mut sim.rates[k]);
             sim.rate(k, &sim.fields[k], &mut r);
@@ -234,7 +295,13 @@ impl DiffusionSim {
         let p = &self.particles;
         let n = self.n_active;
         (0..self.fields[k].len())
-            .map(|q| self.fields[k][q] + g[0] * p.pos[0][q % n] + g[1] * p.pos[1][q % n])
+            .map(|q| {
+                let mut c = self.fields[k][q];
+                for a in 0..D {
+                    c += g[a] * p.pos[a][q % n];
+                }
+                c
+            })
             .collect()
     }
 
@@ -286,7 +353,7 @@ impl DiffusionSim {
     }
 
     /// The pair operator of eq 4.2 (for the cell problem, which adds advection to it).
-    pub(super) fn operator(&self) -> &Operator {
+    pub(super) fn operator(&self) -> &Operator<D> {
         &self.op
     }
 
@@ -323,7 +390,7 @@ impl DiffusionSim {
                         );
                         (ib as usize + ni * jb as usize) * n + b
                     };
-                    s += op.w[p] * (ca - c[cb] + g[0] * op.rx[p] + g[1] * op.ry[p]);
+                    s += op.w[p] * op.plus_g_dot_r(ca - c[cb], &g, p);
                 }
                 *o = -s / mass[a];
             });
@@ -390,8 +457,11 @@ impl DiffusionSim {
         let n = self.n_active;
         (0..self.fields[0].len())
             .map(|q| {
-                p.mass[q % n]
-                    * (self.fields[0][q] + g[0] * p.pos[0][q % n] + g[1] * p.pos[1][q % n])
+                let mut c = self.fields[0][q];
+                for a in 0..D {
+                    c += g[a] * p.pos[a][q % n];
+                }
+                p.mass[q % n] * c
             })
             .sum::<f64>()
             / self.scene.rho0
@@ -418,25 +488,27 @@ impl DiffusionSim {
     /// impermeable solids, whole-cell flux for composite media).
     pub fn d_star_gradient(&self) -> DStar {
         let t = &self.transport;
-        let col = |k: usize| -> [f64; 2] {
+        let col = |k: usize| -> [f64; D] {
             let g = self.gradients[k];
-            let gmag = g[0].hypot(g[1]);
+            let gmag = crate::vector::norm(g);
             let c = &self.fields[k];
             let op = &self.op;
             // sum_a V_a d_a grad C_a (eqs 4.19-4.21)
-            let (mut sx, mut sy, mut vol) = (0.0, 0.0, 0.0);
+            let (mut sum, mut vol) = ([0.0; D], 0.0);
             for a in 0..self.n_active {
-                let (mut gx, mut gy) = (0.0, 0.0);
+                let mut grad = [0.0; D];
                 for p in op.row(a) {
                     let b = op.j[p] as usize;
                     // C_b - C_a = C~_b - C~_a - G.r_ab
-                    let cba = c[b] - c[a] - (g[0] * op.rx[p] + g[1] * op.ry[p]);
-                    gx += op.gw[p] * cba * op.rx[p];
-                    gy += op.gw[p] * cba * op.ry[p];
+                    let cba = c[b] - c[a] - op.g_dot_r(&g, p);
+                    for i in 0..D {
+                        grad[i] += op.gw[p] * cba * op.r[i][p];
+                    }
                 }
                 let v = self.volume[a] * diffusivity(t, self.particles.surface[a]) / t.d0;
-                sx += v * gx / op.shepard[a];
-                sy += v * gy / op.shepard[a];
+                for i in 0..D {
+                    sum[i] += v * grad[i] / op.shepard[a];
+                }
                 vol += self.volume[a];
             }
             // impermeable: pore average (eq 4.16); composite: whole-cell average flux
@@ -445,15 +517,9 @@ impl DiffusionSim {
             } else {
                 vol
             };
-            [sx / norm / gmag, sy / norm / gmag]
+            sum.map(|s| s / norm / gmag)
         };
-        let (cx, cy) = (col(0), col(1));
-        DStar {
-            xx: cx[0],
-            yx: cx[1],
-            xy: cy[0],
-            yy: cy[1],
-        }
+        tensor_of_columns(col)
     }
 
     /// The same tensor from the solute exchanged between particles: the cell-averaged flux
@@ -466,32 +532,26 @@ impl DiffusionSim {
         } else {
             self.scene.nominal_porosity
         };
-        let col = |k: usize| -> [f64; 2] {
+        let col = |k: usize| -> [f64; D] {
             let g = self.gradients[k];
-            let gmag = g[0].hypot(g[1]);
+            let gmag = crate::vector::norm(g);
             let c = &self.fields[k];
             let op = &self.op;
-            let (mut jx, mut jy) = (0.0, 0.0);
+            let mut flux = [0.0; D];
             for a in 0..self.n_active {
                 for p in op.row(a) {
                     let b = op.j[p] as usize;
                     // q_ab = w_ab (C_a - C_b) / rho0 leaves a for b, along r_ba = -r_ab
-                    let q = op.w[p] * (c[a] - c[b] + g[0] * op.rx[p] + g[1] * op.ry[p])
-                        / self.scene.rho0;
-                    jx -= q * op.rx[p];
-                    jy -= q * op.ry[p];
+                    let q = op.w[p] * op.plus_g_dot_r(c[a] - c[b], &g, p) / self.scene.rho0;
+                    for i in 0..D {
+                        flux[i] -= q * op.r[i][p];
+                    }
                 }
             }
             let d = -1.0 / (2.0 * area * t.d0 * gmag * scale);
-            [jx * d, jy * d]
+            flux.map(|j| j * d)
         };
-        let (cx, cy) = (col(0), col(1));
-        DStar {
-            xx: cx[0],
-            yx: cx[1],
-            xy: cy[0],
-            yy: cy[1],
-        }
+        tensor_of_columns(col)
     }
 
     /// Solves the steady state of every field directly: sum_b w_ab (C~_a - C~_b) =
@@ -507,11 +567,7 @@ impl DiffusionSim {
             let mut b: Vec<f64> = (0..n)
                 .into_par_iter()
                 .with_min_len(256)
-                .map(|a| {
-                    -op.row(a)
-                        .map(|p| op.w[p] * (g[0] * op.rx[p] + g[1] * op.ry[p]))
-                        .sum::<f64>()
-                })
+                .map(|a| -op.row(a).map(|p| op.w[p] * op.g_dot_r(&g, p)).sum::<f64>())
                 .collect();
             // Each connected piece of the pore has its own constant in the null space: b must
             // sum to zero over every piece, not only over all (it does but for rounding, which
@@ -533,7 +589,7 @@ impl DiffusionSim {
             let scale = (0..n)
                 .map(|a| {
                     op.row(a)
-                        .map(|p| op.w[p] * (g[0] * op.rx[p] + g[1] * op.ry[p]).abs())
+                        .map(|p| op.w[p] * op.g_dot_r(&g, p).abs())
                         .sum::<f64>()
                         .powi(2)
                 })
@@ -687,7 +743,7 @@ impl DiffusionSim {
     /// Has d* changed by less than `tol` (relative to its largest diagonal entry) between
     /// two records?
     pub fn converged(a: &DStar, b: &DStar, tol: f64) -> bool {
-        a.max_abs_diff(b) < tol * b.xx.abs().max(b.yy.abs())
+        a.max_abs_diff(b) < tol * b.scale()
     }
 }
 
@@ -724,20 +780,21 @@ fn source_centre(scene: &Resolved, t: &Solute) -> (f64, f64) {
     )
 }
 
-fn build_operator(
+fn build_operator<const D: usize>(
     scene: &Resolved,
     t: &Solute,
-    p: &Particles,
-    nl: &NeighborList,
-    d: &Domain,
+    p: &Particles<D>,
+    nl: &NeighborList<D>,
+    d: &Domain<D>,
     vol: &[f64],
     n_active: usize,
-) -> Operator {
+) -> Operator<D> {
     let h = scene.h;
     let eta2 = 0.01 * h * h;
     let kernel = scene.kernel;
-    let w0 = kernel.w(0.0, h);
-    let rows: Vec<Vec<(u32, f64, f64, f64, f64, [i8; 2])>> = (0..n_active)
+    let w0 = kernel.w_in::<D>(0.0, h);
+    type Pair<const D: usize> = (u32, f64, [f64; D], f64, [i8; 2]);
+    let rows: Vec<Vec<Pair<D>>> = (0..n_active)
         .into_par_iter()
         .with_min_len(256)
         .map(|a| {
@@ -747,20 +804,21 @@ fn build_operator(
                 if bu >= n_active {
                     continue;
                 }
-                let (raw_x, raw_y) = (p.pos[0][a] - p.pos[0][bu], p.pos[1][a] - p.pos[1][bu]);
-                let (rx, ry) = d.delta(raw_x, raw_y);
-                // the image of b sits at x_b + k L: k = (raw - r) / L
+                let raw: [f64; D] = std::array::from_fn(|k| p.pos[k][a] - p.pos[k][bu]);
+                let r_ab = d.minimum_image(raw);
+                // the image of b sits at x_b + k L: k = (raw - r) / L (in the plane's two axes,
+                // the only ones a concentration domain of several cells spans)
                 let shift = [
-                    ((raw_x - rx) / d.length[0]).round() as i8,
+                    ((raw[0] - r_ab[0]) / d.length[0]).round() as i8,
                     if d.periodic[1] {
-                        ((raw_y - ry) / d.length[1]).round() as i8
+                        ((raw[1] - r_ab[1]) / d.length[1]).round() as i8
                     } else {
                         0
                     },
                 ];
-                let r2 = rx * rx + ry * ry;
+                let r2 = crate::vector::norm2(r_ab);
                 let r = r2.sqrt();
-                let dw = kernel.dw_dr(r, h);
+                let dw = kernel.dw_dr_in::<D>(r, h);
                 // w_ab = -m_a k_ab of eq 4.2, from the lower index first so that w_ab = w_ba bit for bit
                 let (lo, hi) = if a < bu { (a, bu) } else { (bu, a) };
                 let (da, db) = (diffusivity(t, p.surface[lo]), diffusivity(t, p.surface[hi]));
@@ -778,26 +836,33 @@ fn build_operator(
                 // k_ab = m_b (rho_a + rho_b) D_ab F_ab / (rho_a rho_b (r^2 + eta^2)), F_ab = r dW/dr
                 let w = -(p.mass[lo] * p.mass[hi]) * (ra + rb) * dab * (r * dw)
                     / ((ra * rb) * (r2 + eta2));
-                row.push((b, w, rx, ry, vol[bu] * dw / r.max(1e-300), shift));
+                row.push((b, w, r_ab, vol[bu] * dw / r.max(1e-300), shift));
             }
             row
         })
         .collect();
     let mut op = Operator {
         start: vec![0],
-        ..Default::default()
+        j: Vec::new(),
+        w: Vec::new(),
+        r: std::array::from_fn(|_| Vec::new()),
+        gw: Vec::new(),
+        shift: Vec::new(),
+        shepard: Vec::new(),
+        diag: Vec::new(),
     };
     for (a, row) in rows.iter().enumerate() {
         let mut shepard = vol[a] * w0;
         let mut diag = 0.0;
-        for &(b, w, rx, ry, gw, shift) in row {
+        for &(b, w, r_ab, gw, shift) in row {
             op.shift.push(shift);
             op.j.push(b);
             op.w.push(w);
-            op.rx.push(rx);
-            op.ry.push(ry);
+            for k in 0..D {
+                op.r[k].push(r_ab[k]);
+            }
             op.gw.push(gw);
-            shepard += vol[b as usize] * kernel.w(rx.hypot(ry), h);
+            shepard += vol[b as usize] * kernel.w_in::<D>(crate::vector::norm(r_ab), h);
             diag += w;
         }
         op.start.push(op.j.len() as u32);
@@ -811,25 +876,32 @@ fn build_operator(
 }
 
 /// Near an impermeable wall a carrier's kernel is cut by the solid, and eq 4.2, which sums
-/// over fluid partners only, diffuses along the wall at a fraction lambda of d0 (the larger
-/// eigenvalue of T_a = sum_b w_ab r_ab r_ab / (2 m_a d_a), the identity in the bulk). Each
-/// pair weight is scaled by (f_a + f_b) / 2 with f = 1 / lambda, which keeps the operator
-/// symmetric and conservative.
-fn renormalise_near_walls(op: &mut Operator, p: &Particles, t: &Solute, n_active: usize) {
+/// over fluid partners only, diffuses along the wall at a fraction lambda of d0 (the largest
+/// eigenvalue of T_a = sum_b w_ab r_ab r_ab / (2 m_a d_a), the identity in the bulk in any
+/// dimension). Each pair weight is scaled by (f_a + f_b) / 2 with f = 1 / lambda, which keeps
+/// the operator symmetric and conservative.
+fn renormalise_near_walls<const D: usize>(
+    op: &mut Operator<D>,
+    p: &Particles<D>,
+    t: &Solute,
+    n_active: usize,
+) {
     let f: Vec<f64> = (0..n_active)
         .map(|a| {
             let d = diffusivity(t, p.surface[a]);
             if d <= 0.0 {
                 return 1.0;
             }
-            let (mut txx, mut txy, mut tyy) = (0.0, 0.0, 0.0);
+            let mut tensor = [[0.0; D]; D];
             for q in op.row(a) {
-                txx += op.w[q] * op.rx[q] * op.rx[q];
-                txy += op.w[q] * op.rx[q] * op.ry[q];
-                tyy += op.w[q] * op.ry[q] * op.ry[q];
+                for i in 0..D {
+                    for j in i..D {
+                        tensor[i][j] += op.w[q] * op.r[i][q] * op.r[j][q];
+                    }
+                }
             }
             let s = 2.0 * p.mass[a] * d;
-            crate::physics::concentration::wall_factor(txx / s, txy / s, tyy / s)
+            crate::physics::concentration::wall_factor_in::<D>(tensor.map(|row| row.map(|v| v / s)))
         })
         .collect();
     for a in 0..n_active {
@@ -856,6 +928,7 @@ mod tests {
             yy: d1 * s * s + d2 * c * c,
             xy: (d1 - d2) * s * c,
             yx: (d1 - d2) * s * c,
+            z: None,
         };
         let (p, theta) = d.principal();
         assert!(

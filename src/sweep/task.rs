@@ -23,8 +23,8 @@ where
         eprintln!("[{}] {message}", kind.label());
     }
 }
-impl Observer<DiffusionSim> for LogLines {
-    fn event(&mut self, _sim: &DiffusionSim, kind: EventKind, message: &str) {
+impl<const D: usize> Observer<DiffusionSim<D>> for LogLines {
+    fn event(&mut self, _sim: &DiffusionSim<D>, kind: EventKind, message: &str) {
         eprintln!("[{}] {message}", kind.label());
     }
 }

@@ -273,8 +273,26 @@ fn three_d_scenes_refuse_what_they_cannot_run() {
         &["solid_fraction", "porosity", "not both"],
     );
     expect_input_error(
-        &["run", "sphere-sc", "--set", "physics=\"diffusion\""],
+        &["run", "sphere-sc", "--set", "physics=\"dispersion\""],
         &["physics", "three dimensions"],
+    );
+    expect_input_error(
+        &[
+            "run",
+            "sphere-sc-diffusivity",
+            "--set",
+            "transport.problem=\"slab\"",
+        ],
+        &["transport.problem", "three dimensions", "diffusivity"],
+    );
+    expect_input_error(
+        &[
+            "run",
+            "sphere-sc-diffusivity",
+            "--set",
+            "transport.wall=\"report\"",
+        ],
+        &["transport.wall", "three dimensions", "renormalised"],
     );
     expect_input_error(
         &["run", "sphere-sc", "--set", "drive.direction=[0, 0, 0]"],

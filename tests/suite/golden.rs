@@ -232,8 +232,14 @@ fn run_outputs_of_every_built_in_scene() {
             .collect();
         let set =
             |args: &mut Vec<String>, kv: &str| args.extend(["--set".to_string(), kv.to_string()]);
+        let three_d = ["\"sc\"", "\"bcc\"", "\"fcc\""]
+            .iter()
+            .any(|l| scene.contains(&format!("lattice = {l}")));
         if scene.contains("physics = \"diffusion\"") {
-            if scene.contains("problem = \"diffusivity\"") {
+            if three_d {
+                // a 3D array's diffusivity at 14 across the cell
+                set(&mut args, "resolution.across=14");
+            } else if scene.contains("problem = \"diffusivity\"") {
                 // to convergence (direct solve), at a reduced resolution
                 // (12 across the throat for a scene that counts across the throat or the smallest
                 // feature: the goldens predate the feature rule of the diffusivity scenes)
@@ -250,10 +256,7 @@ fn run_outputs_of_every_built_in_scene() {
             if scene.contains("physics = \"dispersion\"") {
                 set(&mut args, "transport.start_at=0");
             }
-            if ["\"sc\"", "\"bcc\"", "\"fcc\""]
-                .iter()
-                .any(|l| scene.contains(&format!("lattice = {l}")))
-            {
+            if three_d {
                 // a 3D array's steady solve at 14 across (its 24 take a minute on one thread)
                 set(&mut args, "resolution.across=14");
             }

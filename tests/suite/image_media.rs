@@ -117,8 +117,9 @@ fn rasterised_square_array_has_the_exact_diffusivity() {
     // the formation factor is 1 / (n d*) along each principal direction
     let f = img.formation_factor.unwrap();
     let n = img.porosity.nominal;
-    assert!((f[0] * n * img.principal.unwrap()[0] - 1.0).abs() < 1e-12);
-    assert!((f[1] * n * img.principal.unwrap()[1] - 1.0).abs() < 1e-12);
+    let d = img.principal.unwrap();
+    assert!((f[0] * n * d[0] - 1.0).abs() < 1e-12);
+    assert!((f[1] * n * d[1] - 1.0).abs() < 1e-12);
 }
 
 /// A cut sample mirrored in x and y is the periodic cell: the quadrant of the square array's

@@ -364,3 +364,104 @@ fn a_simple_cubic_array_is_isotropic_along_its_axes_and_diagonals() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// d* of a simple cubic array of impermeable spheres (`sphere-sc-diffusivity`, the direct solve
+/// of section 4.2 on the cubic lattice, cut cubes holding their pore share) against Rayleigh's
+/// formula (`exact::simple_cubic_d_star`, within 0.1% of Maxwell's at c = 0.216): the error
+/// shrinks with resolution and is within 1% at 32 across the cell (measured 2026-12-18: -1.50%,
+/// -0.82%, -0.48% at 16, 24, 32; -0.32% at 40), the tensor is isotropic (off-diagonals and the
+/// spread of the diagonal below 1e-9 of it: measured 1e-15), the dilute array (c = 0.064) is
+/// within 0.5% of Maxwell at 24 across (measured -0.39%), and `analyze diffusivity` of the
+/// recording gives the run's d* to the digit, its snapshots carrying z.
+#[test]
+fn a_simple_cubic_array_of_impermeable_spheres_has_the_diffusivity_of_rayleigh() {
+    let dir = std::env::temp_dir().join(format!("poresph-sphere-d-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let rec = dir.join("d.mcap");
+    let run = |c: f64, n: u32, out: Option<&str>| {
+        let (set_c, set_n) = (
+            format!("geometry.solid_fraction={c}"),
+            format!("resolution.across={n}"),
+        );
+        let mut args = vec![
+            "run",
+            "sphere-sc-diffusivity",
+            "--set",
+            &set_c,
+            "--set",
+            &set_n,
+            "--json",
+        ];
+        match out {
+            Some(p) => args.extend(["--out", p]),
+            None => args.push("--no-record"),
+        }
+        crate::common::json(&args)
+    };
+    let exact = poresph::exact::simple_cubic_d_star(0.216, 0.0);
+    let mut errors = vec![];
+    for n in [16, 24, 32] {
+        let out = (n == 24).then(|| rec.to_str().unwrap());
+        let r = run(0.216, n, out);
+        let d = &r["d_star"];
+        let xx = d["xx"].as_f64().unwrap();
+        for k in ["yy", "zz"] {
+            assert!((d[k].as_f64().unwrap() - xx).abs() < 1e-9 * xx, "{d}");
+        }
+        for k in ["xy", "yx", "xz", "zx", "yz", "zy"] {
+            assert!(d[k].as_f64().unwrap().abs() < 1e-9 * xx, "{d}");
+        }
+        let principal = r["principal"].as_array().unwrap();
+        assert_eq!(principal.len(), 3);
+        errors.push(xx / exact - 1.0);
+        eprintln!(
+            "sphere-sc-diffusivity at {n} across: d* = {xx:.5} (Rayleigh {exact:.5}, {:+.2}%)",
+            100.0 * (xx / exact - 1.0)
+        );
+        if n == 24 {
+            let replay =
+                crate::common::json(&["analyze", "diffusivity", rec.to_str().unwrap(), "--json"]);
+            assert_eq!(replay["d_star"], r["d_star"], "replay");
+            let recording = poresph::record::Recording::open(&rec).unwrap();
+            let c = recording.last_concentration().unwrap().expect("a snapshot");
+            let z = c.z.as_ref().expect("a 3D snapshot carries z");
+            assert_eq!(z.len(), c.x.len());
+            assert_eq!(c.gradients.len(), 3);
+        }
+    }
+    assert!(
+        errors.windows(2).all(|e| e[1].abs() < e[0].abs()),
+        "converging: {errors:?}"
+    );
+    assert!(errors[2].abs() < 0.01, "{errors:?}");
+    let dilute = run(0.064, 24, None)["d_star"]["xx"].as_f64().unwrap();
+    let maxwell = poresph::exact::maxwell_conductivity(0.064, 0.0) / (1.0 - 0.064);
+    eprintln!(
+        "c = 0.064 at 24 across: d* = {dilute:.5} (Maxwell {maxwell:.5}, {:+.2}%)",
+        100.0 * (dilute / maxwell - 1.0)
+    );
+    assert!((dilute / maxwell - 1.0).abs() < 0.005, "{dilute}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The 3D diffusivity problem gives the same numbers with 1 and 2 threads.
+#[test]
+fn the_three_dimensional_diffusivity_does_not_depend_on_the_thread_count() {
+    let run = |threads: &str| {
+        crate::common::json(&[
+            "run",
+            "sphere-sc-diffusivity",
+            "--set",
+            "resolution.across=16",
+            "--threads",
+            threads,
+            "--no-record",
+            "--json",
+        ])
+    };
+    let (one, two) = (run("1"), run("2"));
+    for key in ["d_star", "d_star_gradient", "principal", "iterations"] {
+        assert_eq!(one[key], two[key], "{key}");
+    }
+}

@@ -498,7 +498,7 @@ fn table_4_3_elliptical_arrays() {
             )
         })
         .collect();
-    let p: Vec<[f64; 2]> = runs.iter().map(|r| r.principal.unwrap()).collect();
+    let p: Vec<Vec<f64>> = runs.iter().map(|r| r.principal.clone().unwrap()).collect();
     let r1 = richardson_at_order(1.0, p[1][0], 2.0, p[2][0], 1.0);
     let r2 = richardson_at_order(1.0, p[1][1], 2.0, p[2][1], 1.0);
     eprintln!("sq8 d1 = {:.4} / {:.4} / {:.4}, d2 = {:.4} / {:.4} / {:.4} at 20 / 40 / 80 across; Richardson d1 {r1:.4} (table 0.9093), d2 {r2:.4} (table 0.6677)", p[0][0], p[1][0], p[2][0], p[0][1], p[1][1], p[2][1]);

@@ -493,11 +493,30 @@ pub(super) fn check_three_d(file: &SceneFile) -> Result<(), SceneError> {
     let not_yet = |k: &str, what: &str| {
         Err(SceneError::invalid(
             k,
-            format!("{what} (lattice = \"{}\"): not written for three dimensions yet; a 3D array is a flow scene of spheres driven by a body force", g.lattice),
+            format!("{what} (lattice = \"{}\"): not written for three dimensions yet; a 3D array is a flow scene of spheres driven by a body force, or the diffusivity problem of diffusion among them", g.lattice),
         ))
     };
-    if file.physics != Physics::Flow {
-        return not_yet("physics", "diffusion and dispersion in a 3D array");
+    match (file.physics, file.transport.as_ref()) {
+        (Physics::Flow, _) => {}
+        (Physics::Diffusion, Some(t)) => {
+            if t.problem != TransportProblem::Diffusivity {
+                return not_yet(
+                    "transport.problem",
+                    "a spreading source in a 3D array (the 3D diffusion scene solves problem = \"diffusivity\")",
+                );
+            }
+            if t.beta == 0.0 && t.wall != WallModel::Renormalised {
+                return not_yet(
+                    "transport.wall",
+                    "the report's wall model in a 3D array (its spheres use wall = \"renormalised\")",
+                );
+            }
+        }
+        // a diffusion scene without its [transport] table is refused by the transport check
+        (Physics::Diffusion, None) => {}
+        (Physics::Dispersion, _) => {
+            return not_yet("physics", "dispersion in a 3D array");
+        }
     }
     if file.tracers.is_some() {
         return not_yet("tracers", "tracers in a 3D array");
