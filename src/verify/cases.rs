@@ -169,6 +169,19 @@ fn rayleigh(s: &Resolved) -> Option<Ref> {
     )
 }
 
+/// d* of a simple cubic array of impermeable spheres (Rayleigh's formula, within 0.1% of
+/// Maxwell's at the solid fractions checked).
+fn rayleigh_spheres(s: &Resolved) -> Option<Ref> {
+    if s.lattice != crate::scene::Lattice::Sc || s.transport.as_ref()?.beta != 0.0 {
+        return None;
+    }
+    let c = 1.0 - s.nominal_porosity;
+    exact_ref(
+        exact::simple_cubic_d_star(c, 0.0),
+        format!("Rayleigh 1892 (McKenzie et al. 1978), c = {}", short(c)),
+    )
+}
+
 fn perrins(s: &Resolved) -> Option<Ref> {
     let n = s.nominal_porosity;
     exact_ref(
@@ -343,6 +356,17 @@ fn quick(b: &mut Builder) {
         "drag_K",
         zick_homsy_k,
         Relative(0.02),
+    );
+    let spheres_d = RunSpec::new("sphere-sc-diffusivity", &["resolution.across=24"]);
+    b.add(
+        Quick,
+        "spheres/sc-diffusivity-0.216-24/d_xx",
+        "diffusivity",
+        "d* of a simple cubic array of impermeable spheres, c = 0.216, at 24 across the cell: within 1% of Rayleigh's formula",
+        &spheres_d,
+        "d_star.xx",
+        rayleigh_spheres,
+        Relative(0.01),
     );
     // the explicit run, the independent cross-check of the steady solve the arrays default to
     let explicit = RunSpec::new(
@@ -657,6 +681,26 @@ fn full(b: &mut Builder) {
             "drag_K",
             zick_homsy_k,
             Check::Relative(0.01),
+        );
+    }
+    // d* of impermeable spheres at 40 across the cell (50-86k carriers, seconds each)
+    for c in [0.064, 0.125, 0.216] {
+        let run = RunSpec::new(
+            "sphere-sc-diffusivity",
+            &[
+                &format!("geometry.solid_fraction={c}"),
+                "resolution.across=40",
+            ],
+        );
+        b.add(
+            Full,
+            &format!("spheres/sc-diffusivity-{c}-40/d_xx"),
+            "diffusivity",
+            "d* of simple cubic arrays of impermeable spheres at 40 across the cell: within 0.5% of Rayleigh's formula",
+            &run,
+            "d_star.xx",
+            rayleigh_spheres,
+            Check::Relative(0.005),
         );
     }
     let tensor = RunSpec::new("sphere-sc", &["drive.tensor=true"]);
