@@ -108,6 +108,9 @@ fn diffusion_results(
         v["d_star"] = serde_json::to_value(d.d_star).unwrap_or(Value::Null);
         v["principal"] = serde_json::to_value(d.principal).unwrap_or(Value::Null);
         v["theta_deg"] = d.theta_deg.into();
+        if let Some(axes) = &d.axes {
+            v["axes"] = serde_json::to_value(axes).unwrap_or(Value::Null);
+        }
         v["converged"] = d.converged.into();
         v["d_star_estimator"] = if tr.d_star_is_flux() {
             "flux"

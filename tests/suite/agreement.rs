@@ -100,7 +100,7 @@ fn differences(kind: &str, scene: &str, set: &[&str]) -> Vec<String> {
 
 #[test]
 fn run_and_replay_agree_on_every_key_of_every_scene_kind() {
-    let kinds: [(&str, &str, &[&str]); 11] = [
+    let kinds: [(&str, &str, &[&str]); 12] = [
         ("source", "diffusion-slab", &[]),
         ("flow", "square-lattice", &["resolution.across=10"]),
         (
@@ -165,6 +165,11 @@ fn run_and_replay_agree_on_every_key_of_every_scene_kind() {
             "spheres, steady, tensor",
             "sphere-sc",
             &["resolution.across=14", "drive.tensor=true"],
+        ),
+        (
+            "spheres, diffusivity",
+            "sphere-sc-diffusivity",
+            &["resolution.across=14"],
         ),
     ];
     let all: Vec<String> = kinds

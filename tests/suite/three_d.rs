@@ -465,3 +465,31 @@ fn the_three_dimensional_diffusivity_does_not_depend_on_the_thread_count() {
         assert_eq!(one[key], two[key], "{key}");
     }
 }
+
+/// The explicit 3D step keeps the fluid's mass and particles (none lost or duplicated, every
+/// one inside the periodic cell after wrapping), as in the plane
+/// (`invariants::mass_and_particle_count_stay_constant...`).
+#[test]
+fn the_three_dimensional_step_keeps_mass_and_particles_in_the_cell() {
+    let (mut sim, _) = simple_cubic_run(0.216, 14, 1.3, 0.005);
+    let n0 = sim.particles.n_fluid;
+    let m0: f64 = sim.particles.mass[..n0].iter().sum();
+    let mut ids0 = sim.particles.id.clone();
+    ids0.sort_unstable();
+    for _ in 0..200 {
+        sim.step(f64::INFINITY, false).unwrap();
+    }
+    let p = &sim.particles;
+    assert_eq!(p.n_fluid, n0);
+    let m1: f64 = p.mass[..p.n_fluid].iter().sum();
+    assert!((m1 - m0).abs() <= 1e-12 * m0, "fluid mass {m0} -> {m1}");
+    let mut ids = p.id.clone();
+    ids.sort_unstable();
+    assert_eq!(ids, ids0, "particles lost or duplicated");
+    for axis in 0..3 {
+        assert!(
+            p.pos[axis].iter().all(|&x| (0.0..1.2e-3).contains(&x)),
+            "a particle outside the cell along axis {axis}"
+        );
+    }
+}
