@@ -34,18 +34,34 @@ pub fn poiseuille(y: f64, t: f64, f: f64, l: f64, nu: f64) -> f64 {
 }
 
 /// A channel between plates y = 0 and y = `l`: the upper plate moving at `wall_velocity`
-/// (Couette, eq 3.64) or, if that is 0, a body force `force_x` (Poiseuille, eq 3.66).
+/// (Couette, eq 3.64) or, if that is 0, a body force `force_x` (Poiseuille, eq 3.66); with
+/// `duct`, a square duct of side `l` (walls z = 0 and l too) under the body force
+/// ([`square_duct`]).
 #[derive(Debug, Clone, Copy)]
 pub struct Channel {
     pub l: f64,
     pub nu: f64,
     pub wall_velocity: f64,
     pub force_x: f64,
+    pub duct: bool,
+    /// The flow was solved steady (compared with t -> infinity at any time).
+    pub steady: bool,
 }
 
 /// The largest |u_x - u_series(y, t)| over the given particles divided by the peak velocity
-/// (eq 3.64 for a moving plate, else eq 3.66).
-pub fn channel_profile_error(c: Channel, time: f64, y: &[f64], ux: &[f64]) -> f64 {
+/// (eq 3.64 for a moving plate, else eq 3.66; a duct's [`duct_profile_error`], which needs the
+/// particles' z: NaN without).
+pub fn channel_profile_error(
+    c: Channel,
+    time: f64,
+    y: &[f64],
+    z: Option<&[f64]>,
+    ux: &[f64],
+) -> f64 {
+    let time = if c.steady { f64::INFINITY } else { time };
+    if c.duct {
+        return z.map_or(f64::NAN, |z| duct_profile_error(c, time, y, z, ux));
+    }
     let (l, nu) = (c.l, c.nu);
     let (peak, exact): (f64, Box<dyn Fn(f64) -> f64>) = if c.wall_velocity != 0.0 {
         let u0 = c.wall_velocity;
@@ -62,6 +78,83 @@ pub fn channel_profile_error(c: Channel, time: f64, y: &[f64], ux: &[f64]) -> f6
         .zip(ux)
         .map(|(&y, &u)| (u - exact(y)).abs())
         .fold(0.0, f64::max);
+    err / peak
+}
+
+/// Flow along a square duct of side `l` (walls y, z = 0 and l) under a body force `f` along x,
+/// from rest at t = 0 (t = infinity: steady). The steady part is the single series of the
+/// plates' parabola corrected at the side walls,
+/// u_s = sum over odd n of 4 f l^2 / (nu pi^3 n^3) sin(n pi y / l) (1 - cosh(n pi (z - l/2) / l) / cosh(n pi / 2)),
+/// and the start-up the double sine series of the heat equation with a source,
+/// u_s - u = sum over odd m, n of 16 f / (nu pi^2 m n lambda) exp(-nu lambda t) sin(m pi y / l) sin(n pi z / l),
+/// lambda = pi^2 (m^2 + n^2) / l^2 (White, Viscous Fluid Flow, section 3-3).
+pub fn square_duct(y: f64, z: f64, t: f64, f: f64, l: f64, nu: f64) -> f64 {
+    if t <= 0.0 {
+        return 0.0;
+    }
+    let scale = f * l * l / nu;
+    let (sy, sz) = (PI * y / l, PI * (z - 0.5 * l) / l);
+    let mut u = 0.0;
+    // terms fall as 1/n^3: 20,000 odd terms leave 1e-9 of the peak
+    for n in (1..40_000).step_by(2) {
+        let nf = n as f64;
+        let (a, b) = ((nf * sz).abs(), 0.5 * nf * PI);
+        // cosh(a) / cosh(b) without overflow, a <= b
+        let ratio = (a - b).exp() * (1.0 + (-2.0 * a).exp()) / (1.0 + (-2.0 * b).exp());
+        let term = 4.0 * scale / (PI.powi(3) * nf.powi(3)) * (nf * sy).sin() * (1.0 - ratio);
+        u += term;
+        if 4.0 / (PI.powi(3) * nf.powi(3)) < 1e-12 {
+            break;
+        }
+    }
+    if t.is_finite() {
+        let (sy, sz) = (PI * y / l, PI * z / l);
+        let decay_of = |m: f64, n: f64| -nu * PI * PI * (m * m + n * n) / (l * l) * t;
+        for m in (1..20_000).step_by(2) {
+            let mf = m as f64;
+            if decay_of(mf, 1.0) < -40.0 {
+                break;
+            }
+            for n in (1..20_000).step_by(2) {
+                let nf = n as f64;
+                let e = decay_of(mf, nf);
+                if e < -40.0 {
+                    break;
+                }
+                let lambda = PI * PI * (mf * mf + nf * nf);
+                u -= 16.0 * scale / (PI * PI * mf * nf * lambda)
+                    * e.exp()
+                    * (mf * sy).sin()
+                    * (nf * sz).sin();
+            }
+        }
+    }
+    u
+}
+
+/// The steady mean velocity of a square duct of side `l` under a body force `f` along x:
+/// U = f l^2 / nu (1/12 - 16 / pi^5 sum over odd n of tanh(n pi / 2) / n^5) = 0.035144 f l^2 / nu
+/// (the duct's permeability over the cell, k = U nu / f, is 0.035144 l^2).
+pub fn square_duct_mean_velocity(f: f64, l: f64, nu: f64) -> f64 {
+    let sum: f64 = (1..200)
+        .step_by(2)
+        .map(|n| {
+            let nf = n as f64;
+            (0.5 * nf * PI).tanh() / nf.powi(5)
+        })
+        .sum();
+    f * l * l / nu * (1.0 / 12.0 - 16.0 / PI.powi(5) * sum)
+}
+
+/// The largest |u_x - u_series(y, z, t)| over the given particles of a square duct
+/// ([`square_duct`]) divided by the steady peak on its axis.
+pub fn duct_profile_error(c: Channel, time: f64, y: &[f64], z: &[f64], ux: &[f64]) -> f64 {
+    let (f, l, nu) = (c.force_x, c.l, c.nu);
+    let peak = square_duct(0.5 * l, 0.5 * l, f64::INFINITY, f, l, nu);
+    let err = (0..ux.len())
+        .into_par_iter()
+        .map(|i| (ux[i] - square_duct(y[i], z[i], time, f, l, nu)).abs())
+        .reduce(|| 0.0, f64::max);
     err / peak
 }
 
@@ -377,6 +470,52 @@ mod tests {
         assert_eq!(rayleigh_simple_cubic_conductivity(0.1, 1.0), 1.0);
         let d = rayleigh_simple_cubic_conductivity(1e-3, 5.0) / maxwell_conductivity(1e-3, 5.0);
         assert!((d - 1.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn the_square_duct_series_holds_its_walls_its_mean_and_its_start() {
+        let (f, l, nu) = (1e-4, 1e-3, 1e-6);
+        // no slip on every wall, at any time
+        for t in [0.01, 0.1, f64::INFINITY] {
+            for q in [0.1, 0.37, 0.5, 0.9] {
+                for (y, z) in [(0.0, q * l), (l, q * l), (q * l, 0.0), (q * l, l)] {
+                    let u = square_duct(y, z, t, f, l, nu);
+                    assert!(u.abs() < 1e-9 * f * l * l / nu, "u({y}, {z}, {t}) = {u}");
+                }
+            }
+        }
+        // the mean of the steady field over the section (midpoint rule, 200 x 200) is the
+        // closed form's, and the field is symmetric in y and z
+        let n = 200;
+        let mut sum = 0.0;
+        for j in 0..n {
+            for k in 0..n {
+                let (y, z) = (
+                    (j as f64 + 0.5) * l / n as f64,
+                    (k as f64 + 0.5) * l / n as f64,
+                );
+                sum += square_duct(y, z, f64::INFINITY, f, l, nu);
+            }
+        }
+        let mean = sum / (n * n) as f64;
+        let want = square_duct_mean_velocity(f, l, nu);
+        assert!((mean / want - 1.0).abs() < 2e-4, "{mean} {want}");
+        assert!((want / (f * l * l / nu) - 0.035144).abs() < 1e-6);
+        let (a, b) = (
+            square_duct(0.2 * l, 0.7 * l, 0.05, f, l, nu),
+            square_duct(0.7 * l, 0.2 * l, 0.05, f, l, nu),
+        );
+        assert!((a - b).abs() < 1e-9 * a.abs(), "{a} {b}");
+        // early on the axis the fluid has not felt the walls: u = f t
+        let t = 2e-3;
+        let u = square_duct(0.5 * l, 0.5 * l, t, f, l, nu);
+        assert!((u / (f * t) - 1.0).abs() < 1e-6, "{u}");
+        // late, the start-up has decayed onto the steady field
+        let (late, steady) = (
+            square_duct(0.3 * l, 0.4 * l, 3.0, f, l, nu),
+            square_duct(0.3 * l, 0.4 * l, f64::INFINITY, f, l, nu),
+        );
+        assert!((late / steady - 1.0).abs() < 1e-12, "{late} {steady}");
     }
 
     #[test]

@@ -171,8 +171,9 @@ pub fn snapshot_profile_error(p: &ParticlesMsg, channel: Channel, time: f64) -> 
         .filter(|&i| ParticleKind::from_code(p.kind[i]) != Some(ParticleKind::Boundary))
         .collect();
     let y: Vec<f64> = fluid.iter().map(|&i| p.y[i]).collect();
+    let z: Option<Vec<f64>> = p.z.as_ref().map(|z| fluid.iter().map(|&i| z[i]).collect());
     let u: Vec<f64> = fluid.iter().map(|&i| p.vx[i]).collect();
-    Some(channel_profile_error(channel, p.time, &y, &u))
+    Some(channel_profile_error(channel, p.time, &y, z.as_deref(), &u))
 }
 
 /// The force per unit length that the fluid exerts on one cylinder, from the stress of a

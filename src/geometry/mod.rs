@@ -113,8 +113,14 @@ pub enum Surface {
     Inclusion(Inclusion),
     /// A sphere of a 3D array (images implied).
     Sphere(Sphere),
-    /// A plate y = `y`; `up` is true when the fluid lies above it; moving at `u` in +x.
-    Wall { y: f64, up: bool, u: f64 },
+    /// A plate normal to `axis` (y = 1, z = 2) at `at`; `up` is true when the fluid lies on
+    /// its positive side; moving at `u` in +x.
+    Wall {
+        axis: usize,
+        at: f64,
+        up: bool,
+        u: f64,
+    },
     /// All the solid of a pixel medium, its surface the zero level of [`Surfaces::field`].
     Raster,
 }
@@ -176,15 +182,15 @@ impl Surfaces {
         pa: [f64; D],
     ) -> TangentFrame<D> {
         match self.list[s] {
-            Surface::Wall { y, up, .. } => {
+            Surface::Wall { axis, at, up, .. } => {
                 let mut n = [0.0; D];
-                n[1] = if up { 1.0 } else { -1.0 };
+                n[axis] = if up { 1.0 } else { -1.0 };
                 let mut foot = pa;
-                foot[1] = y;
+                foot[axis] = at;
                 TangentFrame {
                     foot,
                     n,
-                    da: (pa[1] - y) * n[1],
+                    da: (pa[axis] - at) * n[axis],
                 }
             }
             Surface::Inclusion(inc) => {
@@ -284,11 +290,11 @@ impl Surfaces {
         let mut best = f64::INFINITY;
         for s in &self.list {
             let d = match *s {
-                Surface::Wall { y, up, .. } => {
+                Surface::Wall { axis, at, up, .. } => {
                     if up {
-                        p[1] - y
+                        p[axis] - at
                     } else {
-                        y - p[1]
+                        at - p[axis]
                     }
                 }
                 Surface::Inclusion(inc) => {
@@ -363,7 +369,8 @@ mod tests {
             list: vec![
                 Surface::Inclusion(inc),
                 Surface::Wall {
-                    y: 0.0,
+                    axis: 1,
+                    at: 0.0,
                     up: true,
                     u: 0.0,
                 },

@@ -73,7 +73,7 @@ pub fn place_particles(scene: &PlacementSpec) -> Placement {
         for k in 0..=k_max {
             row(&mut p, nr + k, ly + (k as f64 + 0.5) * dy, 1);
         }
-        let surfaces = plates(lx, ly, 0.0, scene.wall_velocity);
+        let surfaces = plates(lx, ly, 0.0, scene.wall_velocity, false);
         return Placement {
             particles: p,
             surfaces,
@@ -154,21 +154,16 @@ pub fn place_particles(scene: &PlacementSpec) -> Placement {
 }
 
 /// The plates y = 0 (at rest) and y = `ly` (moving at `wall_velocity` along x) of a channel
-/// periodic along x (and z, of period `lz`, in 3D).
-fn plates(lx: f64, ly: f64, lz: f64, wall_velocity: f64) -> Surfaces {
+/// periodic along x (and z, of period `lz`, in 3D); with `duct`, the walls z = 0 and z = `lz`
+/// of a square duct too (at rest).
+fn plates(lx: f64, ly: f64, lz: f64, wall_velocity: f64, duct: bool) -> Surfaces {
+    let wall = |axis, at, up, u| Surface::Wall { axis, at, up, u };
+    let mut list = vec![wall(1, 0.0, true, 0.0), wall(1, ly, false, wall_velocity)];
+    if duct {
+        list.extend([wall(2, 0.0, true, 0.0), wall(2, lz, false, 0.0)]);
+    }
     Surfaces {
-        list: vec![
-            Surface::Wall {
-                y: 0.0,
-                up: true,
-                u: 0.0,
-            },
-            Surface::Wall {
-                y: ly,
-                up: false,
-                u: wall_velocity,
-            },
-        ],
+        list,
         lx,
         ly,
         lz,
@@ -402,48 +397,85 @@ fn cubic_lattice(l: [f64; 3], dx: f64) -> (Vec<[f64; 3]>, [f64; 3]) {
 }
 
 /// A 3D channel between plates y = 0 and y = `length[1]` (the upper one moving at
-/// `wall_velocity` along x), periodic along x and z.
+/// `wall_velocity` along x), periodic along x and z; or, with `duct`, a square duct along x,
+/// walled at z = 0 and z = `length[2]` too.
 pub struct PlatesSpec {
     pub rho0: f64,
     pub dx: f64,
-    /// The periods along x and z and the plate spacing along y.
+    /// The period along x, the plate spacing along y, and the period (the duct's width) along z.
     pub length: [f64; 3],
     pub wall_velocity: f64,
     pub boundary_depth: f64,
+    pub duct: bool,
 }
 
-/// Fluid rows at (j + 1/2) dy tile the gap exactly, as in the plane, and boundary rows continue
-/// the simple cubic lattice behind each plate at -(k + 1/2) dy and L + (k + 1/2) dy.
+/// Fluid nodes at (j + 1/2) d tile the channel exactly along each walled axis, as in the plane,
+/// and boundary nodes continue the simple cubic lattice behind each wall to the boundary depth
+/// (the duct's corners too). A boundary node belongs to the wall it lies deepest behind (in a
+/// corner, the y wall on a tie), the one whose tangent plane reflects it best (eq 3.40).
 pub fn place_plates(spec: &PlatesSpec) -> Placement<3> {
-    let [lx, ly, lz] = spec.length;
-    let (nx, nz) = (
-        (lx / spec.dx).round() as usize,
-        (lz / spec.dx).round() as usize,
-    );
-    let nr = ((ly / spec.dx).round() as i64).max(2);
-    let d = [lx / nx as f64, ly / nr as f64, lz / nz as f64];
+    let n: [i64; 3] = std::array::from_fn(|a| match a {
+        0 => (spec.length[0] / spec.dx).round() as i64,
+        1 => ((spec.length[1] / spec.dx).round() as i64).max(2),
+        _ if spec.duct => ((spec.length[2] / spec.dx).round() as i64).max(2),
+        _ => (spec.length[2] / spec.dx).round() as i64,
+    });
+    let d: [f64; 3] = std::array::from_fn(|a| spec.length[a] / n[a] as f64);
     let m = spec.rho0 * d[0] * d[1] * d[2];
-    let mut p = Particles::<3>::default();
-    let row = |p: &mut Particles<3>, y: f64, surface: u32| {
-        for k in 0..nz {
-            for i in 0..nx {
-                let at = [(i as f64 + 0.5) * d[0], y, (k as f64 + 0.5) * d[2]];
-                p.push(at, m, spec.rho0, surface);
-            }
+    let walled = [false, true, spec.duct];
+    // rows behind a wall: -(k + 1/2) d and L + (k + 1/2) d for k = 0..=deep
+    let deep: [i64; 3] =
+        std::array::from_fn(|a| (spec.boundary_depth / d[a]).ceil() as i64 * walled[a] as i64);
+    let range = |a: usize| {
+        let extra = if walled[a] { deep[a] + 1 } else { 0 };
+        -extra..n[a] + extra
+    };
+    // depth of node index j behind the walls of axis a (0 inside the channel)
+    let depth = |a: usize, j: i64| {
+        if j < 0 {
+            (-j) as f64 - 0.5
+        } else if j >= n[a] {
+            (j - n[a]) as f64 + 0.5
+        } else {
+            0.0
         }
     };
-    for j in 0..nr {
-        row(&mut p, (j as f64 + 0.5) * d[1], FLUID);
+    let mut fluid = vec![];
+    let mut boundary: Vec<([f64; 3], u32)> = vec![];
+    for k in range(2) {
+        for j in range(1) {
+            for i in range(0) {
+                let at = [
+                    (i as f64 + 0.5) * d[0],
+                    (j as f64 + 0.5) * d[1],
+                    (k as f64 + 0.5) * d[2],
+                ];
+                let (dy, dz) = (depth(1, j), depth(2, k));
+                if dy == 0.0 && dz == 0.0 {
+                    fluid.push(at);
+                } else if dy >= dz {
+                    boundary.push((at, (j >= n[1]) as u32));
+                } else {
+                    boundary.push((at, 2 + (k >= n[2]) as u32));
+                }
+            }
+        }
+    }
+    let mut p = Particles::<3>::default();
+    for at in fluid {
+        p.push(at, m, spec.rho0, FLUID);
     }
     p.n_fluid = p.len();
-    let k_max = (spec.boundary_depth / d[1]).ceil() as i64;
-    for k in 0..=k_max {
-        row(&mut p, -(k as f64 + 0.5) * d[1], 0);
+    for (at, surface) in boundary {
+        p.push(at, m, spec.rho0, surface);
     }
-    for k in 0..=k_max {
-        row(&mut p, ly + (k as f64 + 0.5) * d[1], 1);
-    }
-    let surfaces = plates(lx, ly, lz, spec.wall_velocity);
+    let surfaces = plates(
+        spec.length[0],
+        spec.length[1],
+        spec.length[2],
+        spec.wall_velocity,
+        spec.duct,
+    );
     Placement {
         particles: p,
         surfaces,

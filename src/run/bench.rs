@@ -100,7 +100,7 @@ pub fn bench(
         return bench_frozen(scene, threads, settle, plume);
     }
     if scene.dimension() == 3 {
-        return bench_flow(Simulation::<3>::sphere_array(scene.clone()), steps, threads);
+        return bench_flow(Simulation::<3>::from_scene(scene.clone()), steps, threads);
     }
     let mut sim = Simulation::new(scene.clone());
     if scene.physics == crate::scene::Physics::Dispersion {

@@ -152,7 +152,7 @@ pub fn execute(
             )?));
         }
         if scene.dimension() == 3 {
-            return Ok(Summary::Flow(execute_sphere_array(
+            return Ok(Summary::Flow(execute_flow_3d(
                 scene.clone(),
                 max_steps,
                 out,
@@ -218,27 +218,28 @@ fn execute_flow(
     execute_flow_with(start, max_steps, out, progress, None)
 }
 
-/// A flow run of a 3D array of spheres (fresh; the scene refuses what only the plane has),
+/// A flow run of a 3D cell (spheres, plates, a duct; fresh: the scene refuses what only the
+/// plane has),
 /// with the tensor's other loads when the scene asks for them.
-fn execute_sphere_array(
+fn execute_flow_3d(
     scene: Resolved,
     max_steps: Option<u64>,
     out: Option<&Path>,
     progress: &mut dyn Progress,
 ) -> Result<RunSummary, SessionError> {
-    execute_sphere_array_with(scene, max_steps, out, progress, None)
+    execute_flow_3d_with(scene, max_steps, out, progress, None)
 }
 
-/// [`execute_sphere_array`], with the steady field a first load solved for this one
+/// [`execute_flow_3d`], with the steady field a first load solved for this one
 /// (`preset`; a load with a preset runs no further loads).
-fn execute_sphere_array_with(
+fn execute_flow_3d_with(
     scene: Resolved,
     max_steps: Option<u64>,
     out: Option<&Path>,
     progress: &mut dyn Progress,
     preset: Option<crate::solver::flow::SteadyState>,
 ) -> Result<RunSummary, SessionError> {
-    let mut sim = Simulation::<3>::sphere_array(scene);
+    let mut sim = Simulation::<3>::from_scene(scene);
     let recorder = out
         .map(|p| FlowRecorder::create(p, &sim, cap_metadata(max_steps)))
         .transpose()?;
@@ -458,7 +459,7 @@ fn other_loads<const D: usize>(
                 })
         });
         let s_k = if D == 3 {
-            execute_sphere_array_with(scene, max_steps, out_k.as_deref(), progress, preset)?
+            execute_flow_3d_with(scene, max_steps, out_k.as_deref(), progress, preset)?
         } else {
             execute_flow_with(
                 Start::Fresh(scene),

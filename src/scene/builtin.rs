@@ -6,6 +6,11 @@ const BUILTIN: &[(&str, &str)] = &[
     ("couette", include_str!("../../scenes/couette.toml")),
     ("poiseuille", include_str!("../../scenes/poiseuille.toml")),
     (
+        "poiseuille-3d",
+        include_str!("../../scenes/poiseuille-3d.toml"),
+    ),
+    ("duct", include_str!("../../scenes/duct.toml")),
+    (
         "square-lattice",
         include_str!("../../scenes/square-lattice.toml"),
     ),

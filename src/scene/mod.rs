@@ -202,15 +202,29 @@ pub enum Lattice {
     Bcc,
     /// Face-centred cubic array of spheres, four per L x L x L cell (3D).
     Fcc,
+    /// Plates at y = 0 and y = L, periodic in x and z (3D; the channel of section 3.4.1 in
+    /// space).
+    Plates,
+    /// A square duct of side L along x, walled at y = 0, L and z = 0, L, periodic in x (3D).
+    Duct,
 }
 
 impl Lattice {
     /// 2 for the plane's cells, 3 for the arrays of spheres.
     pub fn dimension(self) -> usize {
         match self {
-            Lattice::Sc | Lattice::Bcc | Lattice::Fcc => 3,
+            Lattice::Sc | Lattice::Bcc | Lattice::Fcc | Lattice::Plates | Lattice::Duct => 3,
             _ => 2,
         }
+    }
+    /// The arrays of spheres (sc, bcc, fcc).
+    pub fn is_sphere_array(self) -> bool {
+        matches!(self, Lattice::Sc | Lattice::Bcc | Lattice::Fcc)
+    }
+    /// A channel walled across y (and z in a duct), periodic along x over the shortest length
+    /// the neighbour grid allows: channel, plates, duct.
+    pub fn is_channel(self) -> bool {
+        matches!(self, Lattice::Channel | Lattice::Plates | Lattice::Duct)
     }
 }
 
@@ -227,6 +241,8 @@ impl std::fmt::Display for Lattice {
             Lattice::Sc => "sc",
             Lattice::Bcc => "bcc",
             Lattice::Fcc => "fcc",
+            Lattice::Plates => "plates",
+            Lattice::Duct => "duct",
         })
     }
 }

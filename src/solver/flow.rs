@@ -1305,21 +1305,17 @@ where
     }
 
     /// For channels: the largest |u_x - u_series(y, t)| over fluid particles divided by the
-    /// peak velocity (eq 3.64 or 3.66).
+    /// peak velocity (eq 3.64 or 3.66; a duct's series in y and z).
     pub fn profile_error(&self) -> Option<f64> {
         let p = &self.particles;
-        // a steady solve has the t -> infinity profile
-        let t = if self.steady.is_some() {
-            f64::INFINITY
-        } else {
-            self.time
-        };
+        let n = p.n_fluid;
         self.scene.channel().map(|c| {
             crate::exact::channel_profile_error(
                 c,
-                t,
-                &p.pos[1][..p.n_fluid],
-                &p.vel[0][..p.n_fluid],
+                self.time,
+                &p.pos[1][..n],
+                (D == 3).then(|| &p.pos[D - 1][..n]),
+                &p.vel[0][..n],
             )
         })
     }
@@ -1469,6 +1465,28 @@ impl TransportPhases for Simulation<3> {
 }
 
 impl Simulation<3> {
+    /// The simulation of a 3D scene: an array of spheres, plates or a square duct.
+    pub fn from_scene(scene: Resolved) -> Self {
+        if scene.lattice.is_sphere_array() {
+            return Self::sphere_array(scene);
+        }
+        let l = [scene.lx, scene.ly, scene.lz.unwrap_or(scene.lx)];
+        let duct = scene.lattice == crate::scene::Lattice::Duct;
+        let placement = crate::geometry::place_plates(&crate::geometry::PlatesSpec {
+            rho0: scene.rho0,
+            dx: scene.dx,
+            length: l,
+            wall_velocity: scene.wall_velocity,
+            boundary_depth: 2.0 * scene.support(),
+            duct,
+        });
+        let domain = Domain {
+            length: l,
+            periodic: [true, false, !duct],
+        };
+        Self::from_placement(scene, placement, domain)
+    }
+
     /// The simulation of a 3D array of spheres (lattice = "sc", "bcc", "fcc"), periodic along
     /// every axis.
     pub fn sphere_array(scene: Resolved) -> Self {

@@ -214,6 +214,18 @@ fn taylor_d_l(s: &Resolved) -> Option<Ref> {
     exact_ref(r.value * d0, r.note)
 }
 
+/// k of a square duct of side L along x: U nu / F of the series' mean velocity, 0.035144 L^2.
+fn duct_k(s: &Resolved) -> Option<Ref> {
+    if s.lattice != crate::scene::Lattice::Duct {
+        return None;
+    }
+    let f = s.force[0];
+    exact_ref(
+        exact::square_duct_mean_velocity(f, s.ly, s.nu) * s.nu / f,
+        "square duct series, 0.035144 L^2",
+    )
+}
+
 fn zero(note: &str) -> impl Fn(&Resolved) -> Option<Ref> + '_ {
     move |_| exact_ref(0.0, note)
 }
@@ -345,6 +357,28 @@ fn quick(b: &mut Builder) {
         zero("eq 3.64"),
         AtMost(0.02),
     );
+    // 3D channels: the square duct's steady solve against its series (32k particles, 10 s)
+    let duct = RunSpec::new("duct", &[]);
+    b.add(
+        Quick,
+        "channel/duct-30/profile",
+        "channel",
+        "square duct at 30 across, the steady solve: the profile within 0.5% of the peak of the series",
+        &duct,
+        "profile_error",
+        zero("the duct's series (exact::square_duct)"),
+        AtMost(0.005),
+    );
+    b.add(
+        Quick,
+        "channel/duct-30/k",
+        "channel",
+        "square duct at 30 across, the steady solve: k within 1% of the series' 0.035144 L^2",
+        &duct,
+        "permeability",
+        duct_k,
+        Relative(0.01),
+    );
     // 3D: the simple cubic array of spheres, by the steady solve
     let spheres = RunSpec::new("sphere-sc", &["resolution.across=16"]);
     b.add(
@@ -369,28 +403,16 @@ fn quick(b: &mut Builder) {
         Relative(0.01),
     );
     // the explicit run, the independent cross-check of the steady solve the arrays default to
-    let explicit = RunSpec::new(
-        "square-lattice",
-        &["numerics.flow_solver=\"explicit\"", "drive.tensor=true"],
-    );
+    // (one load here; its tensor's second load in the full tier)
+    let explicit = RunSpec::new("square-lattice", &["numerics.flow_solver=\"explicit\""]);
     let explicit_claim = "the explicit run (weakly compressible SPH stepped to steady state, the cross-check of the default steady solve)";
     b.add(
         Quick,
-        "explicit/square-n0.5/k_xx",
+        "explicit/square-n0.5/k",
         "explicit",
-        &format!("{explicit_claim}: k_xx within 1% of converged FEM"),
+        &format!("{explicit_claim}: k within 1% of converged FEM"),
         &explicit,
-        "permeability_tensor.xx",
-        cylinder_array_k,
-        Relative(0.01),
-    );
-    b.add(
-        Quick,
-        "explicit/square-n0.5/k_yy",
-        "tensor",
-        &format!("{explicit_claim}, the second load: k_yy within 1% of converged FEM"),
-        &explicit,
-        "permeability_tensor.yy",
+        "permeability",
         cylinder_array_k,
         Relative(0.01),
     );
@@ -701,6 +723,44 @@ fn full(b: &mut Builder) {
             "d_star.xx",
             rayleigh_spheres,
             Check::Relative(0.005),
+        );
+    }
+    let explicit_tensor = RunSpec::new(
+        "square-lattice",
+        &["numerics.flow_solver=\"explicit\"", "drive.tensor=true"],
+    );
+    b.add(
+        Full,
+        "explicit/square-n0.5/k_yy",
+        "tensor",
+        "the explicit run's tensor, the second load (driven along y on the first load's particles): k_yy within 1% of converged FEM",
+        &explicit_tensor,
+        "permeability_tensor.yy",
+        cylinder_array_k,
+        Check::Relative(0.01),
+    );
+    // 3D channels at 30 across started from rest, against their series at the run's end
+    for (name, run, claim) in [
+        (
+            "channel/duct-30-explicit/profile",
+            RunSpec::new("duct", &["numerics.flow_solver=\"explicit\""]),
+            "square duct at 30 across, the explicit run from rest to t = 0.3 s: the start-up within 0.5% of the peak of the series",
+        ),
+        (
+            "channel/poiseuille-3d-30/profile",
+            RunSpec::new("poiseuille-3d", &[]),
+            "Poiseuille flow between plates in 3D at 30 across, from rest to t = 0.3 s: within 0.5% of the peak of eq 3.66",
+        ),
+    ] {
+        b.add(
+            Full,
+            name,
+            "channel",
+            claim,
+            &run,
+            "profile_error",
+            zero("the series (eq 3.66, exact::square_duct)"),
+            Check::AtMost(0.005),
         );
     }
     let tensor = RunSpec::new("sphere-sc", &["drive.tensor=true"]);

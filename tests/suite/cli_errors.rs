@@ -302,4 +302,17 @@ fn three_d_scenes_refuse_what_they_cannot_run() {
         &["run", "--set", "drive.direction=[1, 0, 0]"],
         &["drive.direction", "3D arrays"],
     );
+    // the 3D channels: a duct's walls do not move, and neither carries a tensor or diffusion
+    expect_input_error(
+        &["run", "duct", "--set", "drive.wall_velocity=1e-5"],
+        &["drive.wall_velocity", "plates"],
+    );
+    expect_input_error(
+        &["run", "poiseuille-3d", "--set", "drive.tensor=true"],
+        &["drive.tensor", "arrays and pictures"],
+    );
+    expect_input_error(
+        &["run", "duct", "--set", "geometry.radius=1e-4"],
+        &["geometry.radius", "channel"],
+    );
 }

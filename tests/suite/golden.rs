@@ -232,7 +232,7 @@ fn run_outputs_of_every_built_in_scene() {
             .collect();
         let set =
             |args: &mut Vec<String>, kv: &str| args.extend(["--set".to_string(), kv.to_string()]);
-        let three_d = ["\"sc\"", "\"bcc\"", "\"fcc\""]
+        let three_d = ["\"sc\"", "\"bcc\"", "\"fcc\"", "\"plates\"", "\"duct\""]
             .iter()
             .any(|l| scene.contains(&format!("lattice = {l}")));
         if scene.contains("physics = \"diffusion\"") {
@@ -257,7 +257,7 @@ fn run_outputs_of_every_built_in_scene() {
                 set(&mut args, "transport.start_at=0");
             }
             if three_d {
-                // a 3D array's steady solve at 14 across (its 24 take a minute on one thread)
+                // a 3D cell at 14 across (the sphere arrays' 24 take a minute on one thread)
                 set(&mut args, "resolution.across=14");
             }
             if name == "ellipse-lattice" {

@@ -121,6 +121,7 @@ fn poiseuille(across: u32, h_over_dx: f64, times: &[f64]) -> (Vec<f64>, Vec<f64>
         length: [period, gap, period],
         wall_velocity: 0.0,
         boundary_depth: 2.0 * scene.support(),
+        duct: false,
     });
     let domain = Domain {
         length: [period, gap, period],

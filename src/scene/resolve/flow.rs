@@ -77,12 +77,12 @@ pub(super) fn resolve_spacing(
     let min_period = 3.0 * support * (1.0 + file.numerics.skin);
     // A channel is periodic in x over the shortest whole number of spacings that
     // holds three cells of the neighbour grid.
-    let lx = if g_lattice == Lattice::Channel {
+    let lx = if g_lattice.is_channel() {
         ((min_period / dx).ceil() + 1.0) * dx
     } else {
         lx
     };
-    if g_lattice != Lattice::Channel && (lx < min_period || ly < min_period) {
+    if !g_lattice.is_channel() && (lx < min_period || ly < min_period) {
         return Err(SceneError::invalid(
             "resolution",
             format!("the cell ({lx:.3e} x {ly:.3e} m) must be at least 3 kernel supports ({min_period:.3e} m) wide: refine the resolution"),
@@ -140,10 +140,10 @@ pub(super) fn resolve_drive(
         }
     };
     let wall_velocity = match d.wall_velocity {
-        Some(_) if lattice != Lattice::Channel => {
+        Some(_) if !matches!(lattice, Lattice::Channel | Lattice::Plates) => {
             return Err(SceneError::invalid(
                 "drive.wall_velocity",
-                "only a channel has a moving wall",
+                "only a channel between plates (lattice = \"channel\" or \"plates\") has a moving wall",
             ))
         }
         Some(u) if !u.is_finite() => {
@@ -417,7 +417,7 @@ pub(super) fn choose_flow_solver(
             "\"steady\" has the flow steady from t = 0: tracers.at / transport.start_at name a time in the start-up, which needs \"explicit\" (or drop the time: transport starts at once)",
         )),
         FlowSolver::Steady => Ok((FlowSolver::Steady, "as the scene asks")),
-        FlowSolver::Auto if matches!(lattice, Lattice::Channel | Lattice::Free) => Ok((
+        FlowSolver::Auto if matches!(lattice, Lattice::Channel | Lattice::Plates | Lattice::Free) => Ok((
             FlowSolver::Explicit,
             "a channel or an open box: its flow is stepped in time, start-up transient included",
         )),
@@ -432,6 +432,10 @@ pub(super) fn choose_flow_solver(
         FlowSolver::Auto if reynolds_estimate >= INERTIAL_REYNOLDS_ESTIMATE => Ok((
             FlowSolver::Explicit,
             "inertia matters at this drive (Reynolds number about 1 or more: Poiseuille flow through the throat); the steady solve is the creeping-flow limit",
+        )),
+        FlowSolver::Auto if lattice == Lattice::Duct => Ok((
+            FlowSolver::Steady,
+            "a duct's steady profile; numerics.flow_solver = \"explicit\" steps the start-up transient",
         )),
         FlowSolver::Auto if lattice == Lattice::Image => Ok((
             FlowSolver::Steady,

@@ -161,7 +161,7 @@ pub(super) fn resolve_cell(g: &GeometrySpec, cell: f64) -> Result<CellGeometry, 
             positive("geometry.height", g.height.unwrap_or(cell), "m")?,
             0usize,
         ),
-        Lattice::Channel => (cell, cell, 0usize),
+        Lattice::Channel | Lattice::Plates | Lattice::Duct => (cell, cell, 0usize),
         Lattice::Square => (cell, cell, 1),
         Lattice::Staggered => (cell, cell, 2),
         Lattice::Hexagonal => (cell, 3f64.sqrt() * cell, 2),
@@ -172,13 +172,13 @@ pub(super) fn resolve_cell(g: &GeometrySpec, cell: f64) -> Result<CellGeometry, 
     };
     let cell_area = lx * ly;
     let centres: Vec<[f64; 2]> = match g.lattice {
-        Lattice::Channel | Lattice::Free => vec![],
+        Lattice::Channel | Lattice::Free | Lattice::Plates | Lattice::Duct => vec![],
         Lattice::Square => vec![[0.5 * lx, 0.5 * ly]],
         Lattice::Staggered | Lattice::Hexagonal => vec![[0.0, 0.0], [0.5 * lx, 0.5 * ly]],
         Lattice::Image | Lattice::Sc | Lattice::Bcc | Lattice::Fcc => vec![],
     };
 
-    let shape = if matches!(g.lattice, Lattice::Channel | Lattice::Free) {
+    let shape = if g.lattice.is_channel() || g.lattice == Lattice::Free {
         for (k, v) in [
             ("geometry.radius", g.radius),
             ("geometry.porosity", g.porosity),
@@ -205,7 +205,7 @@ pub(super) fn resolve_cell(g: &GeometrySpec, cell: f64) -> Result<CellGeometry, 
     let solid: f64 = inclusions.iter().map(|i| i.shape.area()).sum();
     let nominal_porosity = 1.0 - solid / cell_area;
 
-    let throat = if g.lattice == Lattice::Channel {
+    let throat = if g.lattice.is_channel() {
         cell
     } else if g.lattice == Lattice::Free {
         lx.min(ly)
@@ -256,6 +256,8 @@ pub(super) fn size_by_specific_surface(g: &GeometrySpec) -> Result<GeometrySpec,
         Lattice::Square => 1.0,
         Lattice::Staggered | Lattice::Hexagonal => 2.0,
         Lattice::Channel
+        | Lattice::Plates
+        | Lattice::Duct
         | Lattice::Free
         | Lattice::Image
         | Lattice::Sc
@@ -493,11 +495,17 @@ pub(super) fn check_three_d(file: &SceneFile) -> Result<(), SceneError> {
     let not_yet = |k: &str, what: &str| {
         Err(SceneError::invalid(
             k,
-            format!("{what} (lattice = \"{}\"): not written for three dimensions yet; a 3D array is a flow scene of spheres driven by a body force, or the diffusivity problem of diffusion among them", g.lattice),
+            format!("{what} (lattice = \"{}\"): not written for three dimensions yet; a 3D cell is a flow scene driven by a body force (a channel also by its plate), or the diffusivity problem of diffusion among spheres", g.lattice),
         ))
     };
     match (file.physics, file.transport.as_ref()) {
         (Physics::Flow, _) => {}
+        (Physics::Diffusion, _) if g.lattice.is_channel() => {
+            return not_yet(
+                "physics",
+                "diffusion in a 3D channel (its flow is the point)",
+            );
+        }
         (Physics::Diffusion, Some(t)) => {
             if t.problem != TransportProblem::Diffusivity {
                 return not_yet(

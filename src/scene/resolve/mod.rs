@@ -306,7 +306,7 @@ impl Resolved {
                 let (c, m) = image_geometry(&file, m)?;
                 (c, m, vec![])
             }
-            None if g.lattice.dimension() == 3 => {
+            None if g.lattice.is_sphere_array() => {
                 let (c, spheres) = resolve_sphere_cell(g, cell)?;
                 (c, None, spheres)
             }
@@ -334,7 +334,7 @@ impl Resolved {
         let ([fx, fy, force_z], wall_velocity) = resolve_drive(&file.drive, g.lattice, diffusion)?;
         let force = [fx, fy];
         let tensor = match file.drive.tensor {
-            Some(true) if g.lattice == Lattice::Channel || g.lattice == Lattice::Free || file.physics != Physics::Flow || wall_velocity != 0.0 => {
+            Some(true) if g.lattice.is_channel() || g.lattice == Lattice::Free || file.physics != Physics::Flow || wall_velocity != 0.0 => {
                 return Err(SceneError::invalid("drive.tensor", "only for flow scenes of arrays and pictures driven by a body force (a dispersion tensor comes from transport.problem = \"cell\")"))
             }
             _ => tensor_requested(&file),
@@ -409,7 +409,12 @@ impl Resolved {
             lattice: g.lattice,
             lx,
             ly,
-            lz: (g.lattice.dimension() == 3).then_some(cell),
+            // plates are periodic along z over the same shortest length as along x
+            lz: match g.lattice {
+                Lattice::Plates => Some(lx),
+                l if l.dimension() == 3 => Some(cell),
+                _ => None,
+            },
             inclusions,
             spheres,
             rho0,
@@ -525,6 +530,8 @@ impl Resolved {
             nu: self.nu,
             wall_velocity: self.wall_velocity,
             force_x: self.force[0],
+            duct: self.lattice == Lattice::Duct,
+            steady: self.numerics.flow_solver == super::FlowSolver::Steady,
         })
     }
 
@@ -576,7 +583,7 @@ impl Resolved {
     /// memory both take, calibrated on measured runs (docs/sweeps.md, "Resources").
     pub fn footprint(&self) -> Footprint {
         let dx2 = self.dx * self.dx;
-        let walls = if self.is_channel() {
+        let walls = if self.is_channel() && self.lz.is_none() {
             2.0 * self.lx * 2.0 * self.support() / dx2
         } else {
             0.0
@@ -584,8 +591,19 @@ impl Resolved {
         let reach = 1.1 * self.support();
         let (particles, pairs) = match self.lz {
             // a 3D array: the cube at dx, spheres' shells two supports deep at most
-            Some(_) => {
-                let p = self.cell_area() / (dx2 * self.dx);
+            Some(lz) => {
+                // a 3D channel's walls two supports deep across y (and z in a duct)
+                let w = if self.is_channel() {
+                    4.0 * self.support()
+                } else {
+                    0.0
+                };
+                let lz_walled = if self.lattice == Lattice::Duct {
+                    lz + w
+                } else {
+                    lz
+                };
+                let p = self.lx * (self.ly + w) * lz_walled / (dx2 * self.dx);
                 let ball = 4.0 / 3.0 * std::f64::consts::PI * reach.powi(3) / (dx2 * self.dx);
                 (p, 0.5 * p * ball)
             }
@@ -645,8 +663,9 @@ impl Resolved {
     pub fn dimension(&self) -> usize {
         self.lattice.dimension()
     }
+    /// A channel walled across y (and z in a duct): channel, plates, duct.
     pub fn is_channel(&self) -> bool {
-        self.lattice == Lattice::Channel
+        self.lattice.is_channel()
     }
     /// The body force in D dimensions.
     pub fn body_force<const D: usize>(&self) -> [f64; D] {
