@@ -121,6 +121,32 @@ pub struct SteadyState {
     /// The relaxation of the particles before the solve: sweeps, and the largest move of the
     /// last over dx.
     pub relaxation: (u32, f64),
+    /// The relaxed particles, kept when the other loads were solved too: their runs install
+    /// them instead of relaxing again (a [`Relaxed`] of the solve's dimension).
+    pub relaxed: Option<RelaxedParticles>,
+}
+
+/// The particles after the relaxation before a steady solve, as a tensor's other loads install
+/// them instead of sweeping again to the same places (the sweeps are deterministic): the
+/// placement they started from, the order the neighbour builds left them in (new i = old
+/// `order[i]`), where they moved, and the lists the solve read.
+#[derive(Debug, Clone)]
+pub struct Relaxed<const D: usize> {
+    placed: [Vec<f64>; D],
+    order: Vec<u32>,
+    pos: [Vec<f64>; D],
+    cross: [Vec<i32>; D],
+    neighbors: NeighborList<D>,
+}
+
+/// A [`Relaxed`] of either dimension, shared by the loads of one tensor.
+#[derive(Clone)]
+pub struct RelaxedParticles(std::sync::Arc<dyn std::any::Any + Send + Sync>);
+
+impl std::fmt::Debug for RelaxedParticles {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("RelaxedParticles")
+    }
 }
 
 impl Simulation<2> {
@@ -680,8 +706,18 @@ where
         both_loads: bool,
         preset: Option<SteadyState>,
     ) -> Result<&SteadyState, RunError> {
-        // (a preset's particles relax to the same places: the sweeps are deterministic)
-        let relaxation = self.relax_placement(self.scene.numerics.relax_sweeps);
+        // a preset's particles would relax to the same places: its first load's are installed
+        let installed = preset
+            .as_ref()
+            .and_then(|p| p.relaxed.as_ref())
+            .and_then(|r| r.0.downcast_ref::<Relaxed<D>>())
+            .is_some_and(|r| self.install_relaxed(r));
+        let placed = (both_loads && !installed).then(|| self.particles.pos.clone());
+        let (relaxation, order) = if installed {
+            ((0, 0.0), vec![])
+        } else {
+            self.relax_placement_in_order(self.scene.numerics.relax_sweeps)
+        };
         let state = match preset {
             Some(preset) => preset,
             None => {
@@ -710,6 +746,15 @@ where
                     ids: self.particles.id[..nf].to_vec(),
                     other_loads,
                     relaxation,
+                    relaxed: placed.map(|placed| {
+                        RelaxedParticles(std::sync::Arc::new(Relaxed {
+                            placed,
+                            order,
+                            pos: self.particles.pos.clone(),
+                            cross: self.particles.cross.clone(),
+                            neighbors: self.neighbors.clone(),
+                        }))
+                    }),
                 }
             }
         };
@@ -806,7 +851,9 @@ where
         sim
     }
 
-    fn rebuild_neighbors(&mut self) {
+    /// Rebuilds the neighbour lists, the particles sorted by cell on the way; returns the
+    /// permutation (new i = old `perm[i]`).
+    fn rebuild_neighbors(&mut self) -> Vec<u32> {
         // frozen carriers exchange with fluid particles only
         let perm = self.neighbors.rebuild_with(
             &mut self.particles,
@@ -820,6 +867,7 @@ where
             d.values.permute(&perm, nf);
             d.rates.permute(&perm, nf);
         }
+        perm
     }
 
     /// The neighbour lists of the last build.
@@ -889,7 +937,32 @@ where
     /// dx, at most `max_sweeps`. Returns the sweeps taken and the largest move the next would
     /// make, over dx.
     pub fn relax_placement(&mut self, max_sweeps: u32) -> (u32, f64) {
+        self.relax_placement_in_order(max_sweeps).0
+    }
+
+    /// The particles of `r` installed in place of relaxing these (the same placement, which
+    /// is checked: false, and nothing changed, when it differs).
+    fn install_relaxed(&mut self, r: &Relaxed<D>) -> bool {
+        if self.particles.pos != r.placed || r.order.len() != self.particles.len() {
+            return false;
+        }
+        self.particles.permute(&r.order);
+        self.rates.permute(&r.order);
+        self.particles.pos = r.pos.clone();
+        self.particles.cross = r.cross.clone();
+        self.neighbors = r.neighbors.clone();
+        true
+    }
+
+    /// [`Self::relax_placement`], and the order the neighbour builds left the particles in
+    /// (new i = old `order[i]`).
+    fn relax_placement_in_order(&mut self, max_sweeps: u32) -> ((u32, f64), Vec<u32>) {
         let (h, dx, rho0) = (self.scene.h, self.scene.dx, self.scene.rho0);
+        let mut order: Vec<u32> = (0..self.particles.len() as u32).collect();
+        let mut rebuild = |sim: &mut Self| {
+            let perm = sim.rebuild_neighbors();
+            order = perm.iter().map(|&j| order[j as usize]).collect();
+        };
         let mut last = 0.0;
         let mut sweeps = 0;
         while sweeps < max_sweeps {
@@ -897,7 +970,7 @@ where
                 .neighbors
                 .stale(&self.particles, &self.domain, self.skin)
             {
-                self.rebuild_neighbors();
+                rebuild(self);
             }
             let (p, nl, domain) = (&self.particles, &self.neighbors, &self.domain);
             let shifts = with_kernel!(self.scene.kernel, K => relaxation_shifts::<K, D>(p, nl, domain, h, dx, rho0));
@@ -924,9 +997,9 @@ where
             .neighbors
             .stale(&self.particles, &self.domain, self.skin)
         {
-            self.rebuild_neighbors();
+            rebuild(self);
         }
-        (sweeps, last)
+        ((sweeps, last), order)
     }
 
     /// The time step: the minimum of eqs 3.45, 3.46 and 3.47 (and eq 4.4 with a
