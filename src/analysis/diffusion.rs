@@ -166,11 +166,12 @@ pub fn diffusivity(
                 .fold(0.0, f64::max)
                 / d.scale()
         });
+    let frame = d.principal_frame();
     Ok(Some(Diffusivity {
         d_star: d,
-        principal: d.principal_values(),
-        theta_deg: d.theta_deg(),
-        axes: d.principal_axes(),
+        principal: frame.values,
+        theta_deg: frame.theta_deg,
+        axes: frame.axes,
         time: t[last],
         step: step.get(last).unwrap_or(0),
         converged,

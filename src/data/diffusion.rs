@@ -127,44 +127,61 @@ impl DStar {
     }
     /// From a D x D matrix (row i holding d*_i.).
     pub fn from_matrix<const D: usize>(m: [[f64; D]; D]) -> Self {
+        // (indexed at run time: the z row exists only when D = 3)
+        let at = |i: usize, j: usize| m[i][j];
         DStar {
             xx: m[0][0],
             xy: m[0][1],
             yx: m[1][0],
             yy: m[1][1],
             z: (D == 3).then(|| super::ZComponents {
-                xz: m[0][2 % D],
-                yz: m[1][2 % D],
-                zx: m[2 % D][0],
-                zy: m[2 % D][1],
-                zz: m[2 % D][2 % D],
+                xz: at(0, 2),
+                yz: at(1, 2),
+                zx: at(2, 0),
+                zy: at(2, 1),
+                zz: at(2, 2),
             }),
         }
     }
     /// The principal values, largest first: the plane's two (eqs 2.49-2.50) or space's three
     /// (of the symmetric part).
     pub fn principal_values(&self) -> Vec<f64> {
+        self.principal_frame().values
+    }
+    /// The principal values with their directions, from one eigen-decomposition: in 3D the
+    /// axes as unit vectors (d1's first), in the plane d1's angle from +x (eq 2.50).
+    pub fn principal_frame(&self) -> PrincipalFrame {
         if self.z.is_some() {
-            super::symmetric_principal(self.matrix::<3>()).0
+            let (values, axes) = super::symmetric_principal(self.matrix::<3>());
+            PrincipalFrame {
+                values,
+                axes: Some(axes),
+                theta_deg: None,
+            }
         } else {
-            self.principal().0.to_vec()
+            let (values, theta) = self.principal();
+            PrincipalFrame {
+                values: values.to_vec(),
+                axes: None,
+                theta_deg: Some(theta),
+            }
         }
-    }
-    /// The principal axes as unit vectors, d1's first (three dimensions only).
-    pub fn principal_axes(&self) -> Option<Vec<[f64; 3]>> {
-        self.z
-            .is_some()
-            .then(|| super::symmetric_principal(self.matrix::<3>()).1)
-    }
-    /// The angle of d1 from +x in degrees (eq 2.50; the plane only).
-    pub fn theta_deg(&self) -> Option<f64> {
-        self.z.is_none().then(|| self.principal().1)
     }
     /// The largest diagonal entry's size (what convergence is measured against).
     pub fn scale(&self) -> f64 {
         let d = self.xx.abs().max(self.yy.abs());
         self.z.map_or(d, |z| d.max(z.zz.abs()))
     }
+}
+
+/// The principal values of d* with their directions ([`DStar::principal_frame`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PrincipalFrame {
+    pub values: Vec<f64>,
+    /// 3D: the principal axes, d1's first.
+    pub axes: Option<Vec<[f64; 3]>>,
+    /// The plane: d1's angle from +x in degrees.
+    pub theta_deg: Option<f64>,
 }
 
 /// The formation factor F = 1 / (n d*) along each principal direction of d* (impermeable

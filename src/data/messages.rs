@@ -55,6 +55,14 @@ pub struct ResumeState {
     pub path: Vec<f64>,
     pub x0: Vec<f64>,
     pub y0: Vec<f64>,
+    /// The third axis of a 3D run (absent in the plane): acceleration, positions at the last
+    /// build, unwrapped positions at tagging.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub az: Option<Vec<f64>>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub z_ref: Option<Vec<f64>>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub z0: Option<Vec<f64>>,
 }
 
 /// Tracer state (schemas/tracers.schema.json): positions in the infinite periodic medium.

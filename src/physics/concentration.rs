@@ -58,12 +58,9 @@ pub fn wall_factor(txx: f64, txy: f64, tyy: f64) -> f64 {
 /// plane's closed form, or the largest eigenvalue of the symmetric 3 x 3 T.
 pub fn wall_factor_in<const D: usize>(t: [[f64; D]; D]) -> f64 {
     if D == 2 {
-        return wall_factor(t[0][0], t[0][1], t[1 % D][1 % D]);
+        return wall_factor(t[0][0], t[0][1], t[1][1]);
     }
-    let m = nalgebra::Matrix3::from_fn(|i, j| {
-        let (i, j) = (i.min(j) % D, i.max(j) % D);
-        t[i][j]
-    });
+    let m = nalgebra::Matrix3::from_fn(|i, j| t[i.min(j)][i.max(j)]);
     let lmax = m.symmetric_eigenvalues().max();
     (1.0 / lmax).clamp(1.0, 4.0)
 }

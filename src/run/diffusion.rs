@@ -50,6 +50,7 @@ pub fn run_diffusion<const D: usize>(
     };
     drive(sim, &mut schedule, max_steps, obs)?;
     let d_star = (tr.problem == TransportProblem::Diffusivity).then(|| sim.d_star());
+    let frame = d_star.map(|d| d.principal_frame());
     let records = crate::analysis::diffusion_records(&schedule.history, tr.d0);
     let p = &sim.particles;
     let represented: f64 = sim.volume[..p.n_fluid].iter().sum::<f64>() / sim.scene.cell_area();
@@ -68,9 +69,9 @@ pub fn run_diffusion<const D: usize>(
         wall_seconds: start.elapsed().as_secs_f64(),
         d0: tr.d0,
         beta: tr.beta,
-        principal: d_star.map(|d| d.principal_values()),
-        axes: d_star.and_then(|d| d.principal_axes()),
-        theta_deg: d_star.and_then(|d| d.theta_deg()),
+        principal: frame.as_ref().map(|f| f.values.clone()),
+        axes: frame.as_ref().and_then(|f| f.axes.clone()),
+        theta_deg: frame.as_ref().and_then(|f| f.theta_deg),
         formation_factor: d_star
             .filter(|_| !tr.composite())
             .map(|d| crate::data::formation_factor(&d, sim.scene.nominal_porosity)),

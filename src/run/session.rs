@@ -89,13 +89,6 @@ pub fn resume_point(rec: &Recording) -> Result<Start, SessionError> {
             "the scene stored in the recording does not resolve: {e}"
         ))
     })?;
-    if scene.dimension() == 3 {
-        return Err(SessionError::Resume(format!(
-            "{}: resume continues runs in the plane; a 3D run (lattice = \"{}\") starts again with `poresph run`",
-            path.display(),
-            scene.lattice
-        )));
-    }
     if scene.physics != Physics::Flow {
         return Err(SessionError::Resume(format!(
             "{}: resume continues flow runs (physics = \"flow\"); this is a {:?} run, whose snapshots do not hold the concentration state",
@@ -151,18 +144,11 @@ pub fn execute(
                 progress,
             )?));
         }
-        if scene.dimension() == 3 {
-            return Ok(Summary::Flow(execute_flow_3d(
-                scene.clone(),
-                max_steps,
-                out,
-                progress,
-            )?));
-        }
     }
-    Ok(Summary::Flow(execute_flow(
-        start, max_steps, out, progress,
-    )?))
+    Ok(Summary::Flow(match start.scene().dimension() {
+        3 => execute_flow_with::<3>(start, max_steps, out, progress, None)?,
+        _ => execute_flow_with::<2>(start, max_steps, out, progress, None)?,
+    }))
 }
 
 /// The scene with its sound speed refined by a pre-run when it asks for one (eq 3.22).
@@ -209,61 +195,25 @@ tee_observer!(DiffusionSim<3>, DiffusionRecorder);
 tee_observer!(Simulation<2>, FlowRecorder);
 tee_observer!(Simulation<3>, FlowRecorder);
 
-fn execute_flow(
-    start: Start,
-    max_steps: Option<u64>,
-    out: Option<&Path>,
-    progress: &mut dyn Progress,
-) -> Result<RunSummary, SessionError> {
-    execute_flow_with(start, max_steps, out, progress, None)
-}
-
-/// A flow run of a 3D cell (spheres, plates, a duct; fresh: the scene refuses what only the
-/// plane has),
-/// with the tensor's other loads when the scene asks for them.
-fn execute_flow_3d(
-    scene: Resolved,
-    max_steps: Option<u64>,
-    out: Option<&Path>,
-    progress: &mut dyn Progress,
-) -> Result<RunSummary, SessionError> {
-    execute_flow_3d_with(scene, max_steps, out, progress, None)
-}
-
-/// [`execute_flow_3d`], with the steady field a first load solved for this one
-/// (`preset`; a load with a preset runs no further loads).
-fn execute_flow_3d_with(
-    scene: Resolved,
-    max_steps: Option<u64>,
-    out: Option<&Path>,
-    progress: &mut dyn Progress,
-    preset: Option<crate::solver::flow::SteadyState>,
-) -> Result<RunSummary, SessionError> {
-    let mut sim = Simulation::<3>::from_scene(scene);
-    let recorder = out
-        .map(|p| FlowRecorder::create(p, &sim, cap_metadata(max_steps)))
-        .transpose()?;
-    let start = preset.map_or(FlowStart::Fresh, FlowStart::Preset);
-    let (mut summary, progress) =
-        run_recorded(&mut sim, recorder, start, max_steps, out, progress)?;
-    if sim.scene.tensor {
-        summary.permeability_tensor = other_loads(&sim, &summary, max_steps, out, progress)?;
-    }
-    Ok(summary)
-}
-
-/// [`execute_flow`], with the steady field a first load solved for this one (`preset`).
-fn execute_flow_with(
+/// A flow run in D dimensions, fresh or resumed, recorded into `out` when given, with the
+/// tensor's other loads when the scene asks for them; `preset`: the steady field a first load
+/// solved for this one (a load with a preset runs no further loads).
+fn execute_flow_with<const D: usize>(
     start: Start,
     max_steps: Option<u64>,
     out: Option<&Path>,
     progress: &mut dyn Progress,
     preset: Option<crate::solver::flow::SteadyState>,
-) -> Result<RunSummary, SessionError> {
+) -> Result<RunSummary, SessionError>
+where
+    Simulation<D>: super::flow::FlowSim + crate::solver::flow::InCell,
+    for<'a> Tee<'a, FlowRecorder>: Observer<Simulation<D>>,
+{
     let resuming = matches!(start, Start::Resume { .. });
     let (mut sim, recorder, flow_start) = match start {
         Start::Fresh(scene) => {
-            let sim = Simulation::new(refined(scene, progress)?);
+            let sim =
+                <Simulation<D> as crate::solver::flow::InCell>::in_cell(refined(scene, progress)?);
             let recorder = out
                 .map(|p| FlowRecorder::create(p, &sim, cap_metadata(max_steps)))
                 .transpose()?;
@@ -277,8 +227,8 @@ fn execute_flow_with(
             resumed,
             ..
         } => {
-            let sim =
-                Simulation::from_snapshot(refined(*scene, progress)?, &snapshot).map_err(|m| {
+            let sim = Simulation::<D>::from_snapshot(refined(*scene, progress)?, &snapshot)
+                .map_err(|m| {
                     SessionError::Resume(format!("cannot resume {}: {m}", from.display()))
                 })?;
             let recorder = match out {
@@ -417,7 +367,11 @@ fn other_loads<const D: usize>(
     max_steps: Option<u64>,
     out: Option<&Path>,
     progress: &mut dyn Progress,
-) -> Result<Option<crate::data::PermeabilityTensor>, SessionError> {
+) -> Result<Option<crate::data::PermeabilityTensor>, SessionError>
+where
+    Simulation<D>: super::flow::FlowSim + crate::solver::flow::InCell,
+    for<'a> Tee<'a, FlowRecorder>: Observer<Simulation<D>>,
+{
     let scenes = match first.scene.other_loads() {
         Ok(s) => s,
         Err(e) => {
@@ -458,17 +412,13 @@ fn other_loads<const D: usize>(
                     ..st.clone()
                 })
         });
-        let s_k = if D == 3 {
-            execute_flow_3d_with(scene, max_steps, out_k.as_deref(), progress, preset)?
-        } else {
-            execute_flow_with(
-                Start::Fresh(scene),
-                max_steps,
-                out_k.as_deref(),
-                progress,
-                preset,
-            )?
-        };
+        let s_k = execute_flow_with::<D>(
+            Start::Fresh(scene),
+            max_steps,
+            out_k.as_deref(),
+            progress,
+            preset,
+        )?;
         directions.push(e);
         velocities.push(s_k.darcy_velocity[..D].to_vec());
         recordings.push(s_k.recording);

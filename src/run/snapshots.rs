@@ -9,7 +9,6 @@ impl ParticlesMsg {
     where
         Simulation<D>: crate::solver::flow::TransportPhases + crate::solver::flow::StepHooks,
     {
-        use crate::solver::flow::TransportPhases;
         let p = &sim.particles;
         let third = D == 3;
         let kind = (0..p.len()).map(|i| p.kind(i).code()).collect();
@@ -31,7 +30,7 @@ impl ParticlesMsg {
             rho: p.rho.clone(),
             pressure: p.rho.iter().map(|&r| sim.pressure_of(r)).collect(),
             mass: p.mass.clone(),
-            resume: sim.resume_extras(),
+            resume: Some(sim.resume_state()),
             lz: third.then(|| sim.domain.length[D - 1]),
             z: third.then(|| p.pos[D - 1].clone()),
             cross_z: third.then(|| p.cross[D - 1].clone()),

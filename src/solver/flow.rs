@@ -156,99 +156,6 @@ impl Simulation<2> {
         Self::from_placement(scene, placement, domain)
     }
 
-    /// What a bit-for-bit resume needs beyond the particle state (stored in /particles).
-    pub fn resume_state(&self) -> crate::data::ResumeState {
-        let p = &self.particles;
-        let [xr, yr] = self.neighbors.reference_positions();
-        crate::data::ResumeState {
-            tau: self.tau,
-            tag_time: self.tag_time,
-            neighbor_builds: self.neighbors.builds,
-            ax: self.rates.acc.iter().map(|a| a[0]).collect(),
-            ay: self.rates.acc.iter().map(|a| a[1]).collect(),
-            drho: self.rates.drho.clone(),
-            x_ref: xr.to_vec(),
-            y_ref: yr.to_vec(),
-            path: p.path.clone(),
-            x0: p.origin[0].clone(),
-            y0: p.origin[1].clone(),
-        }
-    }
-
-    /// The simulation of `scene` in the state of a recorded particle snapshot, so that
-    /// stepping on gives the same numbers as the run that recorded it, bit for bit.
-    pub fn from_snapshot(scene: Resolved, msg: &crate::data::ParticlesMsg) -> Result<Self, String> {
-        let Some(r) = msg.resume.as_ref() else {
-            return Err(format!("the snapshot (schema {}) lacks the resume state; only recordings of schema 1.1 or later resume", msg.schema_version));
-        };
-        if scene.numerics.transport_flow == crate::scene::CarrierFlow::Frozen
-            && r.tag_time.is_some()
-        {
-            return Err("the snapshot is in the frozen-flow phase, which does not resume (the frozen field is not recorded); rerun the scene, or resume from a snapshot before the tagging".into());
-        }
-        // placement again, for what the snapshot does not hold (surfaces, the initial deviation)
-        let mut sim = Simulation::new(scene);
-        let n = msg.id.len();
-        let lens = [
-            msg.x.len(),
-            msg.y.len(),
-            msg.vx.len(),
-            msg.vy.len(),
-            msg.rho.len(),
-            msg.mass.len(),
-            msg.surface.len(),
-            msg.kind.len(),
-            msg.cross_x.len(),
-            msg.cross_y.len(),
-        ];
-        let rlens = [
-            r.ax.len(),
-            r.ay.len(),
-            r.drho.len(),
-            r.path.len(),
-            r.x0.len(),
-            r.y0.len(),
-        ];
-        if n != sim.particles.len() || lens.iter().chain(&rlens).any(|&l| l != n) {
-            return Err(format!("the snapshot holds {n} particles (arrays of lengths {lens:?}, {rlens:?}); the scene places {}", sim.particles.len()));
-        }
-        let p = &mut sim.particles;
-        p.id = msg.id.clone();
-        p.pos[0] = msg.x.clone();
-        p.pos[1] = msg.y.clone();
-        p.vel[0] = msg.vx.clone();
-        p.vel[1] = msg.vy.clone();
-        p.rho = msg.rho.clone();
-        p.mass = msg.mass.clone();
-        p.surface = msg.surface.clone();
-        p.cross[0] = msg.cross_x.clone();
-        p.cross[1] = msg.cross_y.clone();
-        p.tracer = msg.kind.iter().map(|&k| k == 2).collect();
-        p.path = r.path.clone();
-        p.origin[0] = r.x0.clone();
-        p.origin[1] = r.y0.clone();
-        p.n_fluid = msg
-            .surface
-            .iter()
-            .take_while(|&&s| s == crate::particles::FLUID)
-            .count();
-        sim.neighbors.restore(
-            &mut sim.particles,
-            &sim.domain,
-            sim.search_radius,
-            [&r.x_ref, &r.y_ref],
-            r.neighbor_builds,
-        )?;
-        sim.rates.resize(n);
-        sim.rates.acc = r.ax.iter().zip(&r.ay).map(|(&x, &y)| [x, y]).collect();
-        sim.rates.drho = r.drho.clone();
-        sim.time = msg.time;
-        sim.step = msg.step;
-        sim.tau = r.tau;
-        sim.tag_time = r.tag_time;
-        Ok(sim)
-    }
-
     /// Releases the concentration source of a dispersion scene (section 5.2): C0 = 1 in the
     /// slab or disk of `[transport]` in its cell of the domain, 0 elsewhere.
     pub fn release_source(&mut self) -> f64 {
@@ -692,6 +599,146 @@ where
             domain: &self.domain,
             surfaces: &self.surfaces,
         }
+    }
+
+    /// What a bit-for-bit resume needs beyond the particle state (stored in /particles).
+    pub fn resume_state(&self) -> crate::data::ResumeState {
+        let p = &self.particles;
+        let reference = self.neighbors.reference_positions();
+        let third = |v: &Vec<f64>| (D == 3).then(|| v.clone());
+        crate::data::ResumeState {
+            tau: self.tau,
+            tag_time: self.tag_time,
+            neighbor_builds: self.neighbors.builds,
+            ax: self.rates.acc.iter().map(|a| a[0]).collect(),
+            ay: self.rates.acc.iter().map(|a| a[1]).collect(),
+            drho: self.rates.drho.clone(),
+            x_ref: reference[0].clone(),
+            y_ref: reference[1].clone(),
+            path: p.path.clone(),
+            x0: p.origin[0].clone(),
+            y0: p.origin[1].clone(),
+            az: (D == 3).then(|| self.rates.acc.iter().map(|a| a[D - 1]).collect()),
+            z_ref: third(&reference[D - 1]),
+            z0: third(&p.origin[D - 1]),
+        }
+    }
+
+    /// The simulation of `scene` in the state of a recorded particle snapshot, so that
+    /// stepping on gives the same numbers as the run that recorded it, bit for bit.
+    pub fn from_snapshot(scene: Resolved, msg: &crate::data::ParticlesMsg) -> Result<Self, String>
+    where
+        Self: InCell,
+    {
+        let Some(r) = msg.resume.as_ref() else {
+            return Err(format!("the snapshot (schema {}) lacks the resume state; only recordings of schema 1.1 or later resume", msg.schema_version));
+        };
+        if scene.numerics.transport_flow == crate::scene::CarrierFlow::Frozen
+            && r.tag_time.is_some()
+        {
+            return Err("the snapshot is in the frozen-flow phase, which does not resume (the frozen field is not recorded); rerun the scene, or resume from a snapshot before the tagging".into());
+        }
+        // the arrays of the third axis, in a 3D run's snapshot only
+        let missing = |what: &str| format!("the snapshot of a 3D run lacks {what}");
+        let third = |v: &Option<Vec<f64>>, what: &str| -> Result<Vec<f64>, String> {
+            v.clone().ok_or_else(|| missing(what))
+        };
+        let (z, vz, cross_z, az, z_ref, z0) = if D == 3 {
+            (
+                third(&msg.z, "z")?,
+                third(&msg.vz, "vz")?,
+                msg.cross_z.clone().ok_or_else(|| missing("cross_z"))?,
+                third(&r.az, "az")?,
+                third(&r.z_ref, "z_ref")?,
+                third(&r.z0, "z0")?,
+            )
+        } else {
+            Default::default()
+        };
+        // placement again, for what the snapshot does not hold (surfaces, the initial deviation)
+        let mut sim = Self::in_cell(scene);
+        let n = msg.id.len();
+        let mut lens = vec![
+            msg.x.len(),
+            msg.y.len(),
+            msg.vx.len(),
+            msg.vy.len(),
+            msg.rho.len(),
+            msg.mass.len(),
+            msg.surface.len(),
+            msg.kind.len(),
+            msg.cross_x.len(),
+            msg.cross_y.len(),
+        ];
+        let mut rlens = vec![
+            r.ax.len(),
+            r.ay.len(),
+            r.drho.len(),
+            r.path.len(),
+            r.x0.len(),
+            r.y0.len(),
+        ];
+        if D == 3 {
+            lens.extend([z.len(), vz.len(), cross_z.len()]);
+            rlens.extend([az.len(), z_ref.len(), z0.len()]);
+        }
+        if n != sim.particles.len() || lens.iter().chain(&rlens).any(|&l| l != n) {
+            return Err(format!("the snapshot holds {n} particles (arrays of lengths {lens:?}, {rlens:?}); the scene places {}", sim.particles.len()));
+        }
+        let p = &mut sim.particles;
+        p.id = msg.id.clone();
+        p.pos[0] = msg.x.clone();
+        p.pos[1] = msg.y.clone();
+        p.vel[0] = msg.vx.clone();
+        p.vel[1] = msg.vy.clone();
+        p.cross[0] = msg.cross_x.clone();
+        p.cross[1] = msg.cross_y.clone();
+        p.origin[0] = r.x0.clone();
+        p.origin[1] = r.y0.clone();
+        if D == 3 {
+            p.pos[D - 1] = z;
+            p.vel[D - 1] = vz;
+            p.cross[D - 1] = cross_z;
+            p.origin[D - 1] = z0;
+        }
+        p.rho = msg.rho.clone();
+        p.mass = msg.mass.clone();
+        p.surface = msg.surface.clone();
+        p.tracer = msg.kind.iter().map(|&k| k == 2).collect();
+        p.path = r.path.clone();
+        p.n_fluid = msg
+            .surface
+            .iter()
+            .take_while(|&&s| s == crate::particles::FLUID)
+            .count();
+        let reference: [&[f64]; D] = std::array::from_fn(|a| match a {
+            0 => &r.x_ref[..],
+            1 => &r.y_ref[..],
+            _ => &z_ref[..],
+        });
+        sim.neighbors.restore(
+            &mut sim.particles,
+            &sim.domain,
+            sim.search_radius,
+            reference,
+            r.neighbor_builds,
+        )?;
+        sim.rates.resize(n);
+        sim.rates.acc = (0..n)
+            .map(|i| {
+                std::array::from_fn(|a| match a {
+                    0 => r.ax[i],
+                    1 => r.ay[i],
+                    _ => az[i],
+                })
+            })
+            .collect();
+        sim.rates.drho = r.drho.clone();
+        sim.time = msg.time;
+        sim.step = msg.step;
+        sim.tau = r.tau;
+        sim.tag_time = r.tag_time;
+        Ok(sim)
     }
 
     /// Solves the steady Stokes flow on the particles as placed (`numerics.flow_solver =
@@ -1459,6 +1506,24 @@ impl StepHooks for Simulation<3> {
     }
 }
 
+/// A simulation placed in its cell fresh from the scene, in its dimension: the plane's cells,
+/// or a 3D array of spheres, plates or a duct.
+pub trait InCell {
+    fn in_cell(scene: Resolved) -> Self;
+}
+
+impl InCell for Simulation<2> {
+    fn in_cell(scene: Resolved) -> Self {
+        Simulation::new(scene)
+    }
+}
+
+impl InCell for Simulation<3> {
+    fn in_cell(scene: Resolved) -> Self {
+        Simulation::<3>::from_scene(scene)
+    }
+}
+
 /// What a flow run does once steady, or instead of stepping, that only the plane has yet:
 /// frozen carriers, tracers, a plume, the cell problem, the steady solve. The scene refuses
 /// all of them for a 3D array before any work (`scene::resolve`), so the 3D side only answers
@@ -1478,8 +1543,6 @@ pub trait TransportPhases {
         both_loads: bool,
         preset: Option<SteadyState>,
     ) -> Result<&SteadyState, RunError>;
-    /// What a bit-for-bit resume needs beyond the particle state (None: no resume yet).
-    fn resume_extras(&self) -> Option<crate::data::ResumeState>;
 }
 
 impl TransportPhases for Simulation<2> {
@@ -1501,9 +1564,6 @@ impl TransportPhases for Simulation<2> {
         preset: Option<SteadyState>,
     ) -> Result<&SteadyState, RunError> {
         Simulation::<2>::solve_steady(self, both_loads, preset)
-    }
-    fn resume_extras(&self) -> Option<crate::data::ResumeState> {
-        Some(self.resume_state())
     }
 }
 
@@ -1531,9 +1591,6 @@ impl TransportPhases for Simulation<3> {
         preset: Option<SteadyState>,
     ) -> Result<&SteadyState, RunError> {
         Simulation::<3>::solve_steady(self, both_loads, preset)
-    }
-    fn resume_extras(&self) -> Option<crate::data::ResumeState> {
-        None
     }
 }
 

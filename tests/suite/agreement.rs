@@ -100,7 +100,7 @@ fn differences(kind: &str, scene: &str, set: &[&str]) -> Vec<String> {
 
 #[test]
 fn run_and_replay_agree_on_every_key_of_every_scene_kind() {
-    let kinds: [(&str, &str, &[&str]); 12] = [
+    let kinds: [(&str, &str, &[&str]); 13] = [
         ("source", "diffusion-slab", &[]),
         ("flow", "square-lattice", &["resolution.across=10"]),
         (
@@ -171,6 +171,8 @@ fn run_and_replay_agree_on_every_key_of_every_scene_kind() {
             "sphere-sc-diffusivity",
             &["resolution.across=14"],
         ),
+        // the duct's profile error against its series, steady (t -> infinity) in both
+        ("duct, steady", "duct", &["resolution.across=14"]),
     ];
     let all: Vec<String> = kinds
         .iter()

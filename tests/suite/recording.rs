@@ -308,38 +308,32 @@ fn results(mut v: serde_json::Value) -> serde_json::Value {
     v
 }
 
-#[test]
-fn a_resumed_run_ends_bit_for_bit_like_an_uninterrupted_one() {
-    // convection: a flow phase, steady state, tagging, then tracers; stopped after tagging
-    let sets = [
-        "resolution.length=throat",
-        "resolution.across=12",
-        "tracers.duration=2",
-        "record.particles_every=500",
-    ];
-    let (full, part, cont) = (tmp("full.mcap"), tmp("part.mcap"), tmp("cont.mcap"));
-    let a = run_to(&full, "convection-square", &sets);
-    // (steady and tagged at about step 550 of 1,239)
+/// Runs `scene` with `sets` whole and cut by `--max-steps cut`, resumes the cut run, and
+/// asserts that the continuation ends bit for bit like the whole run: its results, its last
+/// /particles snapshot, and the replays `analyses` of its recording.
+fn resumes_bit_for_bit(tag: &str, scene: &str, sets: &[&str], cut: u64, analyses: &[&str]) {
+    let [full, part, cont] = ["full", "part", "cont"].map(|k| tmp(&format!("{tag}-{k}.mcap")));
+    let a = run_to(&full, scene, sets);
+    assert!(
+        a["steps"].as_u64().unwrap() > cut,
+        "the full run must go past the cut"
+    );
+    let cut_text = cut.to_string();
     let mut args = vec![
         "run",
-        "convection-square",
+        scene,
         "--max-steps",
-        "1000",
+        &cut_text,
         "--out",
         part.to_str().unwrap(),
         "--json",
     ];
-    for s in &sets {
+    for s in sets {
         args.extend(["--set", s]);
     }
-    let b = json(&args);
-    assert_eq!(b["steps"], 1000);
-    assert!(
-        a["steps"].as_u64().unwrap() > 1000,
-        "the full run must go past the cut"
-    );
-    // the cut run's --max-steps 1000 is recorded and a resume keeps it (tests/hardening.rs);
-    // a larger cap lets the continuation run to the scene's own end
+    assert_eq!(json(&args)["steps"], cut);
+    // the cut run's --max-steps is recorded and a resume keeps it (tests/hardening.rs); a
+    // larger cap lets the continuation run to the scene's own end
     let c = json(&[
         "run",
         "--resume",
@@ -357,7 +351,7 @@ fn a_resumed_run_ends_bit_for_bit_like_an_uninterrupted_one() {
         "final /particles snapshot"
     );
     // the continued recording replays like the uninterrupted one
-    for what in ["flow", "tortuosity", "seepage", "dispersion"] {
+    for what in analyses {
         let x = json(&["analyze", what, full.to_str().unwrap(), "--json"]);
         let y = json(&["analyze", what, cont.to_str().unwrap(), "--json"]);
         assert_eq!(x, y, "analyze {what}");
@@ -365,6 +359,42 @@ fn a_resumed_run_ends_bit_for_bit_like_an_uninterrupted_one() {
     for p in [&full, &part, &cont] {
         let _ = std::fs::remove_file(p);
     }
+}
+
+#[test]
+fn a_resumed_run_ends_bit_for_bit_like_an_uninterrupted_one() {
+    // convection: a flow phase, steady state, tagging, then tracers; cut after tagging (steady
+    // and tagged at about step 550 of 1,239)
+    resumes_bit_for_bit(
+        "convection",
+        "convection-square",
+        &[
+            "resolution.length=throat",
+            "resolution.across=12",
+            "tracers.duration=2",
+            "record.particles_every=500",
+        ],
+        1000,
+        &["flow", "tortuosity", "seepage", "dispersion"],
+    );
+}
+
+/// A 3D explicit run (the simple cubic array: every axis periodic, crossings along z too)
+/// resumes bit for bit as the plane's runs do.
+#[test]
+fn a_resumed_three_dimensional_run_ends_bit_for_bit_like_an_uninterrupted_one() {
+    resumes_bit_for_bit(
+        "sphere",
+        "sphere-sc",
+        &[
+            "resolution.across=14",
+            "numerics.flow_solver=\"explicit\"",
+            "time.end=0.2",
+            "record.particles_every=40",
+        ],
+        100,
+        &["flow"],
+    );
 }
 
 #[test]
