@@ -494,3 +494,55 @@ fn the_three_dimensional_step_keeps_mass_and_particles_in_the_cell() {
         );
     }
 }
+
+/// A long explicit 3D run stays stable and steady, as the plane's long run does (section
+/// 3.4.2.4): the simple cubic array at 14 across the cell, 20,000 steps, the Darcy velocity
+/// within 1% of its mean over the last 10,000 steps at every diagnostic from step 2,000 on
+/// (the run's steady-state test fires near step 720, on the start-up's overshoot: measured
+/// 2026-12-22, U then rose by 1.9% and settled 1.5% above it), and the density deviation not
+/// growing. (The weakly compressible run at this coarse 14 across settles about 2% below the
+/// steady solve's U on the same particles; docs/numerics.md.)
+#[test]
+#[ignore = "slow (about 5 min): cargo test --release --test suite -- --ignored three_d::"]
+fn a_long_three_dimensional_run_stays_near_its_steady_state() {
+    let sets: Vec<String> = [
+        "resolution.across=14",
+        "numerics.flow_solver=\"explicit\"",
+        "time.steady_tol=1e-12",
+        "time.end=1000",
+        "time.max_steps=20000",
+        "record.diagnostics_every=100",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    let mut sim = Simulation::<3>::from_scene(poresph::load_scene("sphere-sc", &sets).unwrap());
+    let history = poresph::run::run(&mut sim, None, &mut poresph::run::Quiet)
+        .unwrap()
+        .history;
+    let late: Vec<f64> = history
+        .iter()
+        .filter(|d| d.step > 10000)
+        .map(|d| d.darcy_velocity[0])
+        .collect();
+    let mean = late.iter().sum::<f64>() / late.len() as f64;
+    let settled: Vec<_> = history.iter().filter(|d| d.step >= 2000).collect();
+    let drift = |d: &poresph::data::Diagnostics| d.darcy_velocity[0] / mean - 1.0;
+    let worst = settled
+        .iter()
+        .copied()
+        .max_by(|a, b| drift(a).abs().total_cmp(&drift(b).abs()))
+        .unwrap();
+    let (first, last) = (settled[0], history.last().unwrap());
+    eprintln!(
+        "3D long run: U over the last 10,000 steps {mean:.4e}, largest deviation from step 2,000 on {:+.3}% at step {}, density deviation {:.2}% at step 2,000 and {:.2}% at step {}",
+        100.0 * drift(worst),
+        worst.step,
+        100.0 * first.max_density_deviation,
+        100.0 * last.max_density_deviation,
+        last.step
+    );
+    assert_eq!(last.step, 20000);
+    assert!(drift(worst).abs() < 0.01, "{:+.3}%", 100.0 * drift(worst));
+    assert!(last.max_density_deviation < 1.5 * first.max_density_deviation);
+}
