@@ -208,9 +208,9 @@ fn the_three_dimensional_steady_tensor_does_not_depend_on_the_thread_count() {
 /// `poresph run sphere-sc` runs the 3D array through the one run engine with its recording,
 /// by the steady solve (the default for an array's steady field, in 3D as in the plane):
 /// Zick & Homsy's K in `run --json` within 2% at 16 across the cell (4.1 across the throat;
-/// measured 2026-12-18: K = 7.5418 against 7.442, +1.34%; the explicit run gave 7.70, +3.5%,
-/// at t = 3 s), `analyze flow` of the recording giving the same numbers, and the snapshots
-/// and the point cloud carrying z.
+/// measured 2026-12-22 with the cubic at 1.95 dx: K = 7.3810 against 7.442, -0.82%; the
+/// explicit run gave +1.50% at t = 1.5 s), `analyze flow` of the recording giving the same
+/// numbers, and the snapshots and the point cloud carrying z.
 #[test]
 fn the_sphere_sc_scene_runs_and_replays_with_the_drag_of_zick_and_homsy() {
     let dir = std::env::temp_dir().join(format!("poresph-sphere-sc-{}", std::process::id()));
@@ -507,6 +507,9 @@ fn the_three_dimensional_step_keeps_mass_and_particles_in_the_cell() {
 fn a_long_three_dimensional_run_stays_near_its_steady_state() {
     let sets: Vec<String> = [
         "resolution.across=14",
+        // (measured with the quintic at 1.3 dx, the 3D default until 2026-12-22)
+        "resolution.kernel=\"quintic\"",
+        "resolution.h_over_dx=1.3",
         "numerics.flow_solver=\"explicit\"",
         "time.steady_tol=1e-12",
         "time.end=1000",
