@@ -760,14 +760,13 @@ where
             .and_then(|r| r.0.downcast_ref::<Relaxed<D>>())
             .is_some_and(|r| self.install_relaxed(r));
         let placed = (both_loads && !installed).then(|| self.particles.pos.clone());
-        let (relaxation, order) = if installed {
-            ((0, 0.0), vec![])
-        } else {
-            self.relax_placement_in_order(self.scene.numerics.relax_sweeps)
-        };
+        let relaxed_here =
+            (!installed).then(|| self.relax_placement(self.scene.numerics.relax_sweeps));
         let state = match preset {
             Some(preset) => preset,
             None => {
+                // (no preset: nothing was installed, the particles were relaxed here)
+                let (relaxation, order) = relaxed_here.unwrap_or_default();
                 let fail = |e: crate::solver::stokes::StokesError| RunError::SteadySolve {
                     message: e.to_string(),
                 };
@@ -978,15 +977,6 @@ where
         }
     }
 
-    /// Relaxes the fluid particles as placed towards an even spread against the fixed
-    /// boundary particles (see [`crate::physics::shifting`]): sweeps down the gradient of the
-    /// particle concentration until a sweep would move no particle more than `RELAX_TOLERANCE`
-    /// dx, at most `max_sweeps`. Returns the sweeps taken and the largest move the next would
-    /// make, over dx.
-    pub fn relax_placement(&mut self, max_sweeps: u32) -> (u32, f64) {
-        self.relax_placement_in_order(max_sweeps).0
-    }
-
     /// The particles of `r` installed in place of relaxing these (the same placement, which
     /// is checked: false, and nothing changed, when it differs).
     fn install_relaxed(&mut self, r: &Relaxed<D>) -> bool {
@@ -1001,9 +991,13 @@ where
         true
     }
 
-    /// [`Self::relax_placement`], and the order the neighbour builds left the particles in
-    /// (new i = old `order[i]`).
-    fn relax_placement_in_order(&mut self, max_sweeps: u32) -> ((u32, f64), Vec<u32>) {
+    /// Relaxes the fluid particles as placed towards an even spread against the fixed
+    /// boundary particles (see [`crate::physics::shifting`]): sweeps down the gradient of the
+    /// particle concentration until a sweep would move no particle more than `RELAX_TOLERANCE`
+    /// dx, at most `max_sweeps`. Returns the sweeps taken and the largest move the next would
+    /// make, over dx, and the order the neighbour builds left the particles in (new i = old
+    /// `order[i]`).
+    pub fn relax_placement(&mut self, max_sweeps: u32) -> ((u32, f64), Vec<u32>) {
         let (h, dx, rho0) = (self.scene.h, self.scene.dx, self.scene.rho0);
         let mut order: Vec<u32> = (0..self.particles.len() as u32).collect();
         let mut rebuild = |sim: &mut Self| {
