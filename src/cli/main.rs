@@ -152,6 +152,10 @@ enum Command {
         /// Timed steps per thread count.
         #[arg(long, default_value_t = 300)]
         steps: u64,
+        /// Flow scenes: time the steps this many times in a row and report the median
+        /// (with each time and the fastest), 1 to 100.
+        #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=100))]
+        repeat: u32,
         /// Thread counts to measure, comma separated.
         #[arg(long, value_delimiter = ',', default_value = "1,2")]
         threads: Vec<usize>,
@@ -484,18 +488,23 @@ fn dispatch(cli: Cli) -> Result<()> {
             scene,
             set,
             steps,
+            repeat,
             threads,
             settle,
             plume,
         } => {
             let name = scene.as_deref().unwrap_or(DEFAULT_SCENE);
             let resolved = load_scene(name, &set)?;
+            let timing = poresph::run::bench::Timing {
+                steps,
+                repeats: repeat,
+            };
             for &t in &threads {
                 let pool = pool(Some(t))?;
                 print!(
                     "{}",
                     pool.install(|| poresph::run::bench::bench(
-                        &resolved, steps, t, settle, plume
+                        &resolved, timing, t, settle, plume
                     ))?
                 );
             }

@@ -86,13 +86,21 @@ fn bench_frozen(
     Ok(out)
 }
 
+/// How a flow bench is timed: `steps` steps, `repeats` times in a row on the same run.
+#[derive(Debug, Clone, Copy)]
+pub struct Timing {
+    pub steps: u64,
+    pub repeats: u32,
+}
+
 pub fn bench(
     scene: &crate::Resolved,
-    steps: u64,
+    timing: Timing,
     threads: usize,
     settle: f64,
     plume: f64,
 ) -> Result<String, RunError> {
+    let steps = timing.steps;
     if scene.physics == crate::scene::Physics::Diffusion {
         return bench_diffusion(scene, steps, threads);
     }
@@ -100,19 +108,26 @@ pub fn bench(
         return bench_frozen(scene, threads, settle, plume);
     }
     if scene.dimension() == 3 {
-        return bench_flow(Simulation::<3>::from_scene(scene.clone()), steps, threads);
+        return bench_flow(Simulation::<3>::from_scene(scene.clone()), timing, threads);
     }
     let mut sim = Simulation::new(scene.clone());
     if scene.physics == crate::scene::Physics::Dispersion {
         sim.release_source();
     }
-    bench_flow(sim, steps, threads)
+    bench_flow(sim, timing, threads)
+}
+
+/// The median of the timed repeats (the lower middle of an even count), and their minimum.
+fn median_and_min(walls: &[f64]) -> (usize, f64) {
+    let mut order: Vec<usize> = (0..walls.len()).collect();
+    order.sort_by(|&a, &b| walls[a].total_cmp(&walls[b]));
+    (order[(walls.len() - 1) / 2], walls[order[0]])
 }
 
 /// The explicit step's throughput of a flow in D dimensions.
 fn bench_flow<const D: usize>(
     mut sim: Simulation<D>,
-    steps: u64,
+    timing: Timing,
     threads: usize,
 ) -> Result<String, RunError>
 where
@@ -123,13 +138,22 @@ where
     for _ in 0..20 {
         sim.step(f64::INFINITY, false)?;
     }
-    let pairs0 = sim.pair_evaluations;
-    let t0 = std::time::Instant::now();
-    for _ in 0..steps {
-        sim.step(f64::INFINITY, false)?;
+    // Each repeat times the next `steps` steps; the line reports the median repeat (a shared
+    // machine's speed wanders by tens of percent within minutes).
+    let steps = timing.steps;
+    let mut walls = Vec::new();
+    let mut pair_counts = Vec::new();
+    for _ in 0..timing.repeats.max(1) {
+        let pairs0 = sim.pair_evaluations;
+        let t0 = std::time::Instant::now();
+        for _ in 0..steps {
+            sim.step(f64::INFINITY, false)?;
+        }
+        walls.push(t0.elapsed().as_secs_f64());
+        pair_counts.push((sim.pair_evaluations - pairs0) as f64);
     }
-    let secs = t0.elapsed().as_secs_f64();
-    let pairs = (sim.pair_evaluations - pairs0) as f64;
+    let (median, fastest) = median_and_min(&walls);
+    let (secs, pairs) = (walls[median], pair_counts[median]);
     let n = sim.particles.len() as f64;
     let nf = sim.particles.n_fluid as f64;
     let _ = writeln!(out,
@@ -145,6 +169,15 @@ where
         nf * steps as f64 / secs,
         sim.neighbor_builds()
     );
+    if walls.len() > 1 {
+        let list: Vec<String> = walls.iter().map(|w| format!("{w:.3}")).collect();
+        let _ = writeln!(
+            out,
+            "  repeats={} wall median={secs:.3}s min={fastest:.3}s (each: {})",
+            walls.len(),
+            list.join(" ")
+        );
+    }
     if let Some(d) = sim.dispersal.as_ref() {
         let _ = writeln!(
             out,
@@ -155,4 +188,16 @@ where
         );
     }
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::median_and_min;
+
+    #[test]
+    fn the_median_repeat_is_the_middle_one_and_the_lower_middle_of_an_even_count() {
+        assert_eq!(median_and_min(&[3.0, 1.0, 2.0]), (2, 1.0));
+        assert_eq!(median_and_min(&[4.0, 1.0, 3.0, 2.0]), (3, 1.0));
+        assert_eq!(median_and_min(&[5.0]), (0, 5.0));
+    }
 }
