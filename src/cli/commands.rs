@@ -587,9 +587,17 @@ fn tracer_analysis(kind: TracerAnalysis, c: Common) -> Result<()> {
             if let Some(a) = &approach {
                 d.notes.push(analysis::approach_note(a, LEVELLED));
             }
+            if running.is_empty() {
+                d.notes.push(format!(
+                    "no running D_L(t): none of the {} windows holds 3 records (record more often, record.tracers_every, or ask for fewer windows, --windows)",
+                    c.windows
+                ));
+            }
             if let Some(p) = &c.plot {
                 let mut panels = dispersion_panels(&w, &d, d_t, plume)?;
-                panels.push(running_panel(&running, cell));
+                if !running.is_empty() {
+                    panels.push(running_panel(&running, cell));
+                }
                 crate::plot::figure(p, &c.style()?, &panels)?;
             }
             // a plume's Pe, D/d0 and dispersivity, with v_s over the same window

@@ -623,8 +623,7 @@ fn tracers_cross_a_sphere_array_at_its_seepage_velocity() {
     );
     eprintln!("D_L = {d_l:.4e}, D_T = {d_t:.4e}, D_T2 = {d_t2:.4e} m^2/s");
     assert!(d_t > 0.0 && (d_t2 / d_t - 1.0).abs() < 0.05, "{d}");
-    // the plots draw the second direction across too (the seepage plot here: the dispersion
-    // plot's running windows need more records than these 10 s hold)
+    // the plots draw the second direction across too
     let svg = dir.join("seepage.svg");
     crate::common::json(&[
         "analyze",
@@ -638,6 +637,30 @@ fn tracers_cross_a_sphere_array_at_its_seepage_velocity() {
     assert!(
         text.contains("M1_T2"),
         "analyze seepage --plot: no M1_T2 line"
+    );
+    // these sparse records give no running window: the dispersion plot is drawn without
+    // that panel, and the reply says why
+    let svg = dir.join("dispersion.svg");
+    let d = crate::common::json(&[
+        "analyze",
+        "dispersion",
+        r,
+        "--json",
+        "--plot",
+        svg.to_str().unwrap(),
+    ]);
+    let text = std::fs::read_to_string(&svg).unwrap();
+    assert!(
+        text.contains("M2_T2"),
+        "analyze dispersion --plot: no M2_T2 line"
+    );
+    assert!(
+        d["running"].as_array().unwrap().is_empty(),
+        "these records were expected to be too sparse for a running window: {d}"
+    );
+    assert!(
+        d["notes"].to_string().contains("no running D_L(t)"),
+        "no note on the missing running windows: {d}"
     );
     // the recorded tracers are 3D: z now and at tagging for every tracer
     let recording = poresph::record::Recording::open(&rec).unwrap();
