@@ -624,32 +624,26 @@ fn tracers_cross_a_sphere_array_at_its_seepage_velocity() {
     eprintln!("D_L = {d_l:.4e}, D_T = {d_t:.4e}, D_T2 = {d_t2:.4e} m^2/s");
     assert!(d_t > 0.0 && (d_t2 / d_t - 1.0).abs() < 0.05, "{d}");
     // the plots draw the second direction across too
-    let svg = dir.join("seepage.svg");
-    crate::common::json(&[
-        "analyze",
-        "seepage",
-        r,
-        "--json",
-        "--plot",
-        svg.to_str().unwrap(),
-    ]);
-    let text = std::fs::read_to_string(&svg).unwrap();
+    let plot = |analysis: &str| {
+        let svg = dir.join(format!("{analysis}.svg"));
+        let reply = crate::common::json(&[
+            "analyze",
+            analysis,
+            r,
+            "--json",
+            "--plot",
+            svg.to_str().unwrap(),
+        ]);
+        (reply, std::fs::read_to_string(&svg).unwrap())
+    };
+    let (_, text) = plot("seepage");
     assert!(
         text.contains("M1_T2"),
         "analyze seepage --plot: no M1_T2 line"
     );
     // these sparse records give no running window: the dispersion plot is drawn without
     // that panel, and the reply says why
-    let svg = dir.join("dispersion.svg");
-    let d = crate::common::json(&[
-        "analyze",
-        "dispersion",
-        r,
-        "--json",
-        "--plot",
-        svg.to_str().unwrap(),
-    ]);
-    let text = std::fs::read_to_string(&svg).unwrap();
+    let (d, text) = plot("dispersion");
     assert!(
         text.contains("M2_T2"),
         "analyze dispersion --plot: no M2_T2 line"
