@@ -152,8 +152,8 @@ enum Command {
         /// Timed steps per thread count.
         #[arg(long, default_value_t = 300)]
         steps: u64,
-        /// Flow scenes: time the steps this many times in a row and report the median
-        /// (with each time and the fastest), 1 to 100.
+        /// Time the steps this many times in a row and report the median (with each time
+        /// and the fastest), 1 to 100; not with --settle, which times one plume in each flow.
         #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=100))]
         repeat: u32,
         /// Thread counts to measure, comma separated.
@@ -493,6 +493,12 @@ fn dispatch(cli: Cli) -> Result<()> {
             settle,
             plume,
         } => {
+            if repeat > 1 && settle > 0.0 {
+                return Err(commands::BadInput(format!(
+                    "--repeat {repeat} with --settle {settle}: a --settle bench times one plume in the live and one in the frozen flow; give --repeat 1 (the default) or leave out --settle"
+                ))
+                .into());
+            }
             let name = scene.as_deref().unwrap_or(DEFAULT_SCENE);
             let resolved = load_scene(name, &set)?;
             let timing = poresph::run::bench::Timing {

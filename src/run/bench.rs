@@ -9,18 +9,26 @@ use std::fmt::Write;
 /// the time stepping, and for diffusivity problems the wall time of the direct solve.
 fn bench_diffusion(
     scene: &crate::Resolved,
-    steps: u64,
+    timing: Timing,
     threads: usize,
 ) -> Result<String, RunError> {
     let mut out = String::new();
     let t_build = std::time::Instant::now();
     let mut sim = crate::solver::diffusion::DiffusionSim::new(scene.clone());
     let build = t_build.elapsed().as_secs_f64();
-    let t0 = std::time::Instant::now();
-    for _ in 0..steps {
-        sim.step(f64::INFINITY);
-    }
-    let secs = t0.elapsed().as_secs_f64();
+    let steps = timing.steps;
+    let repeats = timed_repeats(timing.repeats, || {
+        let pairs0 = sim.pair_evaluations;
+        let t0 = std::time::Instant::now();
+        for _ in 0..steps {
+            sim.step(f64::INFINITY);
+        }
+        Ok((
+            t0.elapsed().as_secs_f64(),
+            (sim.pair_evaluations - pairs0) as f64,
+        ))
+    })?;
+    let (secs, pairs) = (repeats.wall, repeats.pairs);
     let values = sim.fields.iter().map(|f| f.len()).sum::<usize>() as f64;
     let _ = write!(out,
         "{} threads={} carriers={} cells={:?} steps={} setup={:.3}s wall={:.3}s  pair-terms/s={:.3e}  concentration-updates/s={:.3e}",
@@ -31,7 +39,7 @@ fn bench_diffusion(
         steps,
         build,
         secs,
-        sim.pair_evaluations as f64 / secs,
+        pairs / secs,
         values * steps as f64 / secs
     );
     if scene
@@ -50,6 +58,7 @@ fn bench_diffusion(
         );
     }
     out.push('\n');
+    out.push_str(&repeats.line());
     Ok(out)
 }
 
@@ -86,7 +95,8 @@ fn bench_frozen(
     Ok(out)
 }
 
-/// How a flow bench is timed: `steps` steps, `repeats` times in a row on the same run.
+/// How a bench is timed: `steps` steps, `repeats` times in a row on the same run (flow and
+/// diffusion scenes; a `--settle` plume bench times one plume in each flow and refuses repeats).
 #[derive(Debug, Clone, Copy)]
 pub struct Timing {
     pub steps: u64,
@@ -100,9 +110,8 @@ pub fn bench(
     settle: f64,
     plume: f64,
 ) -> Result<String, RunError> {
-    let steps = timing.steps;
     if scene.physics == crate::scene::Physics::Diffusion {
-        return bench_diffusion(scene, steps, threads);
+        return bench_diffusion(scene, timing, threads);
     }
     if scene.physics == crate::scene::Physics::Dispersion && settle > 0.0 {
         return bench_frozen(scene, threads, settle, plume);
@@ -124,6 +133,54 @@ fn median_and_min(walls: &[f64]) -> (usize, f64) {
     (order[(walls.len() - 1) / 2], walls[order[0]])
 }
 
+/// The timed repeats of a bench: each wall time, and the median repeat's wall and pair count.
+struct Repeats {
+    walls: Vec<f64>,
+    wall: f64,
+    pairs: f64,
+    fastest: f64,
+}
+
+impl Repeats {
+    /// The line listing every repeat, empty for a single one.
+    fn line(&self) -> String {
+        if self.walls.len() < 2 {
+            return String::new();
+        }
+        let list: Vec<String> = self.walls.iter().map(|w| format!("{w:.3}")).collect();
+        format!(
+            "  repeats={} wall median={:.3}s min={:.3}s (each: {})\n",
+            self.walls.len(),
+            self.wall,
+            self.fastest,
+            list.join(" ")
+        )
+    }
+}
+
+/// Runs `time_once` (wall seconds and pair evaluations of one timed block) `repeats` times in
+/// a row and keeps the median repeat: a shared machine's speed wanders by tens of percent
+/// within minutes.
+fn timed_repeats(
+    repeats: u32,
+    mut time_once: impl FnMut() -> Result<(f64, f64), RunError>,
+) -> Result<Repeats, RunError> {
+    let mut walls = Vec::new();
+    let mut pair_counts = Vec::new();
+    for _ in 0..repeats.max(1) {
+        let (wall, pairs) = time_once()?;
+        walls.push(wall);
+        pair_counts.push(pairs);
+    }
+    let (median, fastest) = median_and_min(&walls);
+    Ok(Repeats {
+        wall: walls[median],
+        pairs: pair_counts[median],
+        fastest,
+        walls,
+    })
+}
+
 /// The explicit step's throughput of a flow in D dimensions.
 fn bench_flow<const D: usize>(
     mut sim: Simulation<D>,
@@ -138,22 +195,19 @@ where
     for _ in 0..20 {
         sim.step(f64::INFINITY, false)?;
     }
-    // Each repeat times the next `steps` steps; the line reports the median repeat (a shared
-    // machine's speed wanders by tens of percent within minutes).
     let steps = timing.steps;
-    let mut walls = Vec::new();
-    let mut pair_counts = Vec::new();
-    for _ in 0..timing.repeats.max(1) {
+    let repeats = timed_repeats(timing.repeats, || {
         let pairs0 = sim.pair_evaluations;
         let t0 = std::time::Instant::now();
         for _ in 0..steps {
             sim.step(f64::INFINITY, false)?;
         }
-        walls.push(t0.elapsed().as_secs_f64());
-        pair_counts.push((sim.pair_evaluations - pairs0) as f64);
-    }
-    let (median, fastest) = median_and_min(&walls);
-    let (secs, pairs) = (walls[median], pair_counts[median]);
+        Ok((
+            t0.elapsed().as_secs_f64(),
+            (sim.pair_evaluations - pairs0) as f64,
+        ))
+    })?;
+    let (secs, pairs) = (repeats.wall, repeats.pairs);
     let n = sim.particles.len() as f64;
     let nf = sim.particles.n_fluid as f64;
     let _ = writeln!(out,
@@ -169,15 +223,7 @@ where
         nf * steps as f64 / secs,
         sim.neighbor_builds()
     );
-    if walls.len() > 1 {
-        let list: Vec<String> = walls.iter().map(|w| format!("{w:.3}")).collect();
-        let _ = writeln!(
-            out,
-            "  repeats={} wall median={secs:.3}s min={fastest:.3}s (each: {})",
-            walls.len(),
-            list.join(" ")
-        );
-    }
+    out.push_str(&repeats.line());
     if let Some(d) = sim.dispersal.as_ref() {
         let _ = writeln!(
             out,
@@ -192,7 +238,21 @@ where
 
 #[cfg(test)]
 mod tests {
-    use super::median_and_min;
+    use super::{median_and_min, timed_repeats};
+
+    #[test]
+    fn the_repeats_report_the_median_wall_with_its_own_pair_count() {
+        let blocks = [(3.0, 30.0), (1.0, 10.0), (2.0, 21.0)];
+        let mut next = blocks.iter();
+        let r = timed_repeats(3, || Ok(*next.next().unwrap())).unwrap();
+        assert_eq!((r.wall, r.pairs, r.fastest), (2.0, 21.0, 1.0));
+        assert_eq!(
+            r.line(),
+            "  repeats=3 wall median=2.000s min=1.000s (each: 3.000 1.000 2.000)\n"
+        );
+        let one = timed_repeats(1, || Ok((4.0, 8.0))).unwrap();
+        assert_eq!((one.wall, one.pairs, one.line()), (4.0, 8.0, String::new()));
+    }
 
     #[test]
     fn the_median_repeat_is_the_middle_one_and_the_lower_middle_of_an_even_count() {

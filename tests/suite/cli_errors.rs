@@ -24,6 +24,10 @@ fn expect_input_error(args: &[&str], needles: &[&str]) {
 #[test]
 fn bad_values_name_the_field_and_the_range() {
     expect_input_error(&["bench", "--repeat", "0"], &["--repeat", "1..=100"]);
+    expect_input_error(
+        &["bench", "--settle", "0.1", "--repeat", "3"],
+        &["--repeat 3", "--settle", "--repeat 1"],
+    );
     expect_input_error(&["run", "--set", "fluid.nu=-1"], &["fluid.nu", "> 0"]);
     expect_input_error(&["run", "--set", "fluid.rho0=0"], &["fluid.rho0", "> 0"]);
     expect_input_error(
