@@ -19,13 +19,18 @@ pub enum ImageAction {
     /// Check a picture of one periodic cell: size, porosity, percolation in x and y, isolated
     /// pores, critical throat, and the resolution (with particles and cost) that puts 15
     /// particles across the throat. x runs along the picture's columns, y up its rows (row 0 is
-    /// the top).
+    /// the top). A 3D volume (.npy as np.save writes im[x, y, z], bool or uint8; .raw, uint8,
+    /// x fastest, with --dims): porosity, percolation in x, y and z, closed pores, the critical
+    /// throat along each axis, and the particles and memory of a steady solve.
     Check {
-        /// The picture (PNG or TIFF, 1, 8 or 16-bit grey).
+        /// The picture (PNG or TIFF, 1, 8 or 16-bit grey) or volume (.npy, .raw).
         image: PathBuf,
-        /// Side of one pixel, m.
-        #[arg(long)]
+        /// Side of one pixel (voxel), m.
+        #[arg(long, visible_alias = "voxel-size")]
         pixel_size: f64,
+        /// A raw volume's dimensions, voxels along x, y, z (x fastest): NX,NY,NZ.
+        #[arg(long, value_delimiter = ',')]
+        dims: Option<Vec<usize>>,
         /// Which pixels are solid: black, white, or grey values (labels) separated by commas.
         #[arg(long, default_value = "black")]
         solid: String,
@@ -96,6 +101,19 @@ pub enum MakeKind {
         #[arg(long, default_value = "ellipse-array.png")]
         out: PathBuf,
     },
+    /// A simple cubic array of spheres (one per cell) as a 3D volume: .npy (bool, True = pore,
+    /// as PoreSpy writes it) or .raw (uint8, solid 0, pore 255, x fastest).
+    SphereArray {
+        /// Solid fraction of the continuous array, in (0, 0.5236) (touching spheres).
+        #[arg(long)]
+        solid_fraction: f64,
+        /// Volume side, voxels.
+        #[arg(long, default_value_t = 64)]
+        size: usize,
+        /// The volume to write (.npy or .raw).
+        #[arg(long, default_value = "sphere-array.npy")]
+        out: PathBuf,
+    },
     /// The staggered array (a circle at the corners and one in the middle) rasterised.
     StaggeredArray {
         /// Porosity of the continuous geometry, above 0.2146.
@@ -132,6 +150,35 @@ pub fn image(action: ImageAction) -> Result<()> {
             threshold,
             mirror,
             json,
+            dims,
+        } if poresph::scene::voxels::is_volume(&image.display().to_string()) => {
+            if mirror {
+                return Err(BadInput(
+                    "--mirror is not written for volumes yet: give a periodic volume".into(),
+                )
+                .into());
+            }
+            check_volume(
+                &image,
+                pixel_size,
+                dims,
+                parse_solid(&solid)?,
+                threshold,
+                json,
+            )
+        }
+        ImageAction::Check { dims: Some(_), .. } => Err(BadInput(
+            "--dims is for raw volumes (.raw) only: a picture or a .npy gives its own shape".into(),
+        )
+        .into()),
+        ImageAction::Check {
+            image,
+            pixel_size,
+            solid,
+            threshold,
+            mirror,
+            json,
+            dims: None,
         } => check(
             &image,
             pixel_size,
@@ -201,6 +248,34 @@ pub fn image(action: ImageAction) -> Result<()> {
                     }
                     (raster::circle_array(size, porosity, true), out)
                 }
+                MakeKind::SphereArray {
+                    solid_fraction,
+                    size,
+                    out,
+                } => {
+                    let close = std::f64::consts::PI / 6.0;
+                    if !(solid_fraction > 0.0 && solid_fraction < close) {
+                        return Err(BadInput(format!("--solid-fraction must lie in (0, {close:.4}) (touching spheres) for a simple cubic array; got {solid_fraction}")).into());
+                    }
+                    if !(8..=512).contains(&size) {
+                        return Err(BadInput(format!(
+                            "--size must lie in 8..=512 voxels; got {size}"
+                        ))
+                        .into());
+                    }
+                    let v =
+                        poresph::geometry::volume::sphere_array_volume(size, solid_fraction, 1.0);
+                    let name = out.display().to_string();
+                    let bytes = poresph::scene::voxels::volume_bytes(&v, &name)?;
+                    std::fs::write(&out, bytes)?;
+                    println!(
+                        "wrote {name}: {size}^3 voxels, porosity {:.4} (asked {:.4}); read it with --voxel-size S{}",
+                        v.porosity(),
+                        1.0 - solid_fraction,
+                        if name.ends_with(".raw") { format!(" --dims {size},{size},{size}") } else { String::new() }
+                    );
+                    return Ok(());
+                }
             };
             std::fs::write(&out, media::encode_png(&r))?;
             eprintln!(
@@ -225,6 +300,130 @@ fn check_make(porosity: f64, size: usize) -> Result<()> {
     Ok(())
 }
 
+/// Particles across the critical throat a 3D run is sized for in `image check`: the built-in
+/// simple cubic array's 24 across the cell put 6.1 across its throat (K within 0.1% of Zick &
+/// Homsy, docs/numerics.md).
+const THROAT_ACROSS_3D: f64 = 6.0;
+
+/// A pixel's (voxel's) side as given on the command line: finite and > 0 m.
+fn cell_size(flag: &str, v: f64) -> Result<()> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(BadInput(format!("{flag} must be a finite number > 0 m; got {v}")).into())
+    }
+}
+
+/// `image check` of a 3D volume.
+fn check_volume(
+    path: &std::path::Path,
+    voxel: f64,
+    dims: Option<Vec<usize>>,
+    solid: SolidRule,
+    threshold: Option<f64>,
+    json: bool,
+) -> Result<()> {
+    cell_size("--voxel-size", voxel)?;
+    let name = path.display().to_string();
+    let bytes = std::fs::read(path).map_err(|e| BadInput(format!("cannot read {name}: {e}")))?;
+    let dims = match dims.as_deref() {
+        None => None,
+        Some(&[x, y, z]) => Some([x, y, z]),
+        Some(d) => {
+            return Err(BadInput(format!(
+                "--dims takes three numbers NX,NY,NZ (voxels along x, y, z); got {d:?}"
+            ))
+            .into())
+        }
+    };
+    let (volume, r) =
+        poresph::scene::voxels::check_volume(&name, &bytes, dims, &solid, threshold, voxel)?;
+    let throat = r
+        .throat
+        .iter()
+        .flatten()
+        .copied()
+        .fold(f64::INFINITY, f64::min);
+    // a steady solve at 6 particles across the narrower throat, and at one per voxel: fluid
+    // on the pore's cubic lattice, boundary particles two supports (cubic spline at h = 1.95 dx)
+    // deep, the footprint's calibrated bytes per particle and pair
+    let phi = volume.signed_distance().phi;
+    let cell_volume: f64 = volume.lengths().iter().product();
+    let voxel3 = voxel.powi(3);
+    let estimate = |dx: f64| {
+        let support = 3.9 * dx;
+        let fluid = cell_volume * r.effective_porosity / dx.powi(3);
+        let near = phi
+            .iter()
+            .filter(|&&p| p < 0.0 && p > -2.0 * support)
+            .count() as f64;
+        let boundary = near * voxel3 / dx.powi(3);
+        let reach = 1.1 * support;
+        let ball = 4.0 / 3.0 * std::f64::consts::PI * reach.powi(3) / dx.powi(3);
+        let pairs = 0.5 * (fluid + boundary) * ball;
+        use poresph::scene::Footprint as F;
+        let bytes =
+            (fluid + boundary) * F::PARTICLE_BYTES + pairs * (F::PAIR_BYTES + F::STEADY_PAIR_BYTES);
+        serde_json::json!({"dx": dx, "dx_voxels": dx / voxel, "fluid": fluid.round(), "boundary": boundary.round(), "memory_gib": bytes / f64::powi(1024.0, 3)})
+    };
+    let at_throat = estimate(throat / THROAT_ACROSS_3D);
+    let at_voxel = estimate(voxel);
+    let v = serde_json::json!({
+        "image": name,
+        "axes": "x, y, z as the array's indices im[x, y, z] (x fastest in a raw file)",
+        "solid": solid,
+        "medium": r,
+        "throat_voxels": r.throat.map(|t| t.map(|t| t / voxel)),
+        "resolution": {"across_throat": THROAT_ACROSS_3D, "at_throat": at_throat, "one_per_voxel": at_voxel},
+    });
+    if json {
+        println!("{}", serde_json::to_string_pretty(&v)?);
+        return Ok(());
+    }
+    let yes = |b: bool| if b { "yes" } else { "NO" };
+    let [nx, ny, nz] = r.dims;
+    let l = volume.lengths();
+    println!("volume       {name}: {nx} x {ny} x {nz} voxels (x, y, z as im[x, y, z])");
+    println!(
+        "cell         {:.4e} x {:.4e} x {:.4e} m at {voxel:.4e} m per voxel",
+        l[0], l[1], l[2]
+    );
+    println!(
+        "porosity     {:.4} nominal, {:.4} connected across the cell",
+        r.nominal_porosity, r.effective_porosity
+    );
+    println!(
+        "percolates   x: {}, y: {}, z: {}",
+        yes(r.spans[0]),
+        yes(r.spans[1]),
+        yes(r.spans[2])
+    );
+    println!(
+        "closed       {} closed pores, {:.4e} m^3 (they count in the nominal porosity only)",
+        r.closed_pores, r.closed_pore_volume
+    );
+    for (axis, t) in ["x", "y", "z"].iter().zip(r.throat) {
+        match t {
+            Some(t) => println!("throat {axis}     {t:.4e} m = {:.1} voxels (critical: the widest opening a path across must pass)", t / voxel),
+            None => println!("throat {axis}     none: the pore does not span the cell along {axis}"),
+        }
+    }
+    for (what, e) in [
+        (format!("{THROAT_ACROSS_3D} across the throat"), &at_throat),
+        ("one per voxel".to_string(), &at_voxel),
+    ] {
+        println!(
+            "particles    {what}: dx = {:.4e} m ({:.2} voxels), about {:.0} fluid + {:.0} boundary, {:.1} GiB for a steady solve",
+            e["dx"].as_f64().unwrap_or(0.0),
+            e["dx_voxels"].as_f64().unwrap_or(0.0),
+            e["fluid"].as_f64().unwrap_or(0.0),
+            e["boundary"].as_f64().unwrap_or(0.0),
+            e["memory_gib"].as_f64().unwrap_or(0.0)
+        );
+    }
+    Ok(())
+}
+
 fn check(
     path: &std::path::Path,
     pixel_size: f64,
@@ -233,12 +432,7 @@ fn check(
     mirror: bool,
     json: bool,
 ) -> Result<()> {
-    if !(pixel_size.is_finite() && pixel_size > 0.0) {
-        return Err(BadInput(format!(
-            "--pixel-size must be a finite number > 0 m; got {pixel_size}"
-        ))
-        .into());
-    }
+    cell_size("--pixel-size", pixel_size)?;
     let name = path.display().to_string();
     let spec = MediumSpec {
         name: name.clone(),

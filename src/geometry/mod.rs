@@ -5,6 +5,7 @@
 mod placement;
 pub mod raster;
 mod shapes;
+pub mod volume;
 
 use crate::vector::{add, dot, norm, scale, sub};
 pub use placement::{
@@ -14,6 +15,7 @@ pub use placement::{
 pub use raster::{DistanceField, Raster};
 pub use shapes::{Inclusion, Shape};
 use std::sync::Arc;
+pub use volume::Volume;
 
 /// Is `p` (relative to the centre) strictly inside the shape?
 pub fn shape_inside(shape: &Shape, p: [f64; 2]) -> bool {

@@ -19,14 +19,68 @@ pub struct Raster {
 
 /// Connected parts of one phase, with periodic wrap.
 #[derive(Debug, Clone)]
-pub struct Components {
+pub struct Components<const D: usize = 2> {
     /// Part of each pixel, or `u32::MAX` for pixels of the other phase.
     pub label: Vec<u32>,
     /// Pixels in each part.
     pub size: Vec<usize>,
-    /// Whether each part connects to its own periodic image along x and along y (it spans the
+    /// Whether each part connects to its own periodic image along each axis (it spans the
     /// medium in that direction: percolates).
-    pub wraps: Vec<[bool; 2]>,
+    pub wraps: Vec<[bool; D]>,
+}
+
+/// Connected parts of the cells `member` accepts in a periodic grid of `dims` (axis 0
+/// fastest), cells joined by the `steps` given, with the periodic wrap: a part met again
+/// through another image of the cell spans it along that axis.
+pub fn grid_components<const D: usize>(
+    dims: [usize; D],
+    member: impl Fn(usize) -> bool,
+    steps: &[[i64; D]],
+) -> Components<D> {
+    let n: usize = dims.iter().product();
+    let mut label = vec![u32::MAX; n];
+    let mut offset = vec![[0i32; D]; n];
+    let (mut size, mut wraps) = (Vec::new(), Vec::new());
+    let mut queue = VecDeque::new();
+    for start in 0..n {
+        if label[start] != u32::MAX || !member(start) {
+            continue;
+        }
+        let id = size.len() as u32;
+        let (mut count, mut wrap) = (0usize, [false; D]);
+        label[start] = id;
+        queue.push_back(start);
+        while let Some(k) = queue.pop_front() {
+            count += 1;
+            let at = cell_at(dims, k);
+            let o = offset[k];
+            for step in steps {
+                let mut next = at;
+                let mut no = o;
+                for a in 0..D {
+                    let (len, v) = (dims[a] as i64, at[a] as i64 + step[a]);
+                    next[a] = v.rem_euclid(len) as usize;
+                    no[a] += v.div_euclid(len) as i32;
+                }
+                let m = cell_index(dims, next);
+                if !member(m) {
+                    continue;
+                }
+                if label[m] == u32::MAX {
+                    label[m] = id;
+                    offset[m] = no;
+                    queue.push_back(m);
+                } else {
+                    for a in 0..D {
+                        wrap[a] |= offset[m][a] != no[a];
+                    }
+                }
+            }
+        }
+        size.push(count);
+        wraps.push(wrap);
+    }
+    Components { label, size, wraps }
 }
 
 impl Raster {
@@ -90,91 +144,28 @@ impl Raster {
     /// Connected parts of the pixels `member` accepts (8- or 4-connected, with the periodic
     /// wrap).
     pub fn components_of(&self, member: impl Fn(usize) -> bool, eight: bool) -> Components {
-        let (nx, ny) = (self.nx as i64, self.ny as i64);
-        let n = self.solid.len();
-        let mut label = vec![u32::MAX; n];
-        let mut offset = vec![(0i32, 0i32); n];
-        let (mut size, mut wraps) = (Vec::new(), Vec::new());
-        let steps: &[(i64, i64)] = if eight {
+        let steps: &[[i64; 2]] = if eight {
             &[
-                (1, 0),
-                (-1, 0),
-                (0, 1),
-                (0, -1),
-                (1, 1),
-                (1, -1),
-                (-1, 1),
-                (-1, -1),
+                [1, 0],
+                [-1, 0],
+                [0, 1],
+                [0, -1],
+                [1, 1],
+                [1, -1],
+                [-1, 1],
+                [-1, -1],
             ]
         } else {
-            &[(1, 0), (-1, 0), (0, 1), (0, -1)]
+            &[[1, 0], [-1, 0], [0, 1], [0, -1]]
         };
-        let mut queue = VecDeque::new();
-        for start in 0..n {
-            if label[start] != u32::MAX || !member(start) {
-                continue;
-            }
-            let id = size.len() as u32;
-            let (mut count, mut wrap) = (0usize, [false; 2]);
-            label[start] = id;
-            queue.push_back(start);
-            while let Some(k) = queue.pop_front() {
-                count += 1;
-                let (i, j) = ((k as i64) % nx, (k as i64) / nx);
-                let (oi, oj) = offset[k];
-                for &(di, dj) in steps {
-                    let (mut ni, mut nj, mut noi, mut noj) = (i + di, j + dj, oi, oj);
-                    if ni < 0 {
-                        ni += nx;
-                        noi -= 1;
-                    } else if ni >= nx {
-                        ni -= nx;
-                        noi += 1;
-                    }
-                    if nj < 0 {
-                        nj += ny;
-                        noj -= 1;
-                    } else if nj >= ny {
-                        nj -= ny;
-                        noj += 1;
-                    }
-                    let m = (nj * nx + ni) as usize;
-                    if !member(m) {
-                        continue;
-                    }
-                    if label[m] == u32::MAX {
-                        label[m] = id;
-                        offset[m] = (noi, noj);
-                        queue.push_back(m);
-                    } else {
-                        // met again through another image of the cell: the part spans it
-                        wrap[0] |= offset[m].0 != noi;
-                        wrap[1] |= offset[m].1 != noj;
-                    }
-                }
-            }
-            size.push(count);
-            wraps.push(wrap);
-        }
-        Components { label, size, wraps }
+        grid_components([self.nx, self.ny], member, steps)
     }
 
     /// Signed distance to the solid surface at every pixel centre, m (positive in the pore):
     /// the distance to the nearest pixel of the other phase, less half a pixel, which is exact
     /// for a surface along the grid and within half a pixel elsewhere (`phi[j * nx + i]`).
     pub fn pixel_distance(&self) -> Vec<f64> {
-        let to_solid = squared_distance_to(self, true);
-        let to_pore = squared_distance_to(self, false);
-        (0..self.solid.len())
-            .map(|k| {
-                let d = if self.solid[k] {
-                    -(to_pore[k].sqrt() - 0.5)
-                } else {
-                    to_solid[k].sqrt() - 0.5
-                };
-                d * self.pixel
-            })
-            .collect()
+        cell_distance([self.nx, self.ny], &self.solid, self.pixel)
     }
 
     /// The ridges of the solid: the pixels where the distance to the pore (-`phi`, `phi` from
@@ -224,11 +215,7 @@ impl Raster {
     /// the picture itself holds no finer shape); a distance that varies linearly passes
     /// unchanged.
     pub fn signed_distance(&self) -> DistanceField {
-        let mut phi = self.pixel_distance();
-        for _ in 0..SMOOTHING_PASSES {
-            phi = binomial_pass(&phi, self.nx, self.ny);
-        }
-        DistanceField::new(self.nx, self.ny, self.pixel, phi)
+        smoothed_distance([self.nx, self.ny], &self.solid, self.pixel)
     }
 
     /// The critical throat width of the pore space along `axis` (0 = x, 1 = y): the widest
@@ -238,78 +225,152 @@ impl Raster {
     /// `phi` is [`Raster::pixel_distance`] (unsmoothed: smoothing lowers the ridges a throat is
     /// read from).
     pub fn critical_throat(&self, phi: &[f64], axis: usize) -> Option<f64> {
-        let spans = |t: f64| {
-            let c = self.components_of(|k| !self.solid[k] && phi[k] >= t, false);
-            c.wraps.iter().any(|w| w[axis])
-        };
-        if !spans(f64::NEG_INFINITY) {
-            return None;
-        }
-        let mut values: Vec<f64> = phi.iter().copied().filter(|v| *v > 0.0).collect();
-        values.sort_by(f64::total_cmp);
-        values.dedup();
-        // largest level that still spans, by bisection over the distinct pixel values
-        let (mut lo, mut hi) = (0usize, values.len());
-        while hi - lo > 1 {
-            let mid = (lo + hi) / 2;
-            if spans(values[mid]) {
-                lo = mid;
-            } else {
-                hi = mid;
-            }
-        }
-        let t = values.get(lo).copied().unwrap_or(0.5 * self.pixel);
-        // a pixel centre is half a pixel in from the pore's edge at the narrowest
-        Some(2.0 * t.max(0.5 * self.pixel))
+        grid_critical_throat(
+            [self.nx, self.ny],
+            &self.solid,
+            phi,
+            axis,
+            &[[1, 0], [-1, 0], [0, 1], [0, -1]],
+            self.pixel,
+        )
     }
+}
+
+/// The critical throat of a periodic grid medium along `axis`: twice the largest distance t
+/// for which the pore cells at distance >= t from the solid (`phi`, unsmoothed) still span the
+/// cell along that axis, joined by `steps` (the pore's connectivity), m; None when the pore
+/// does not span it at all. A cell centre is half a cell in from the pore's edge at the
+/// narrowest.
+pub fn grid_critical_throat<const D: usize>(
+    dims: [usize; D],
+    solid: &[bool],
+    phi: &[f64],
+    axis: usize,
+    steps: &[[i64; D]],
+    cell: f64,
+) -> Option<f64> {
+    let spans = |t: f64| {
+        let c = grid_components(dims, |k| !solid[k] && phi[k] >= t, steps);
+        c.wraps.iter().any(|w| w[axis])
+    };
+    if !spans(f64::NEG_INFINITY) {
+        return None;
+    }
+    let mut values: Vec<f64> = phi.iter().copied().filter(|v| *v > 0.0).collect();
+    values.sort_by(f64::total_cmp);
+    values.dedup();
+    // largest level that still spans, by bisection over the distinct cell values
+    let (mut lo, mut hi) = (0usize, values.len());
+    while hi - lo > 1 {
+        let mid = (lo + hi) / 2;
+        if spans(values[mid]) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    let t = values.get(lo).copied().unwrap_or(0.5 * cell);
+    Some(2.0 * t.max(0.5 * cell))
 }
 
 /// Passes of [`binomial_pass`] over the signed distance (variance 1/2 pixel^2 each).
 const SMOOTHING_PASSES: usize = 2;
 
-/// One pass of the periodic [1 2 1] / 4 filter along x and along y.
-fn binomial_pass(f: &[f64], nx: usize, ny: usize) -> Vec<f64> {
-    let mut g = vec![0.0; f.len()];
-    for j in 0..ny {
-        for i in 0..nx {
-            let at = |i: usize| f[j * nx + i % nx];
-            g[j * nx + i] = 0.25 * (at(i + nx - 1) + 2.0 * at(i) + at(i + 1));
-        }
+/// The index of a grid cell `at` (axis 0 fastest) in a grid of `dims`.
+#[inline(always)]
+fn cell_index<const D: usize>(dims: [usize; D], at: [usize; D]) -> usize {
+    let mut k = 0;
+    for a in (0..D).rev() {
+        k = k * dims[a] + at[a];
     }
-    let mut h = vec![0.0; f.len()];
-    for j in 0..ny {
-        for i in 0..nx {
-            let at = |j: usize| g[(j % ny) * nx + i];
-            h[j * nx + i] = 0.25 * (at(j + ny - 1) + 2.0 * at(j) + at(j + 1));
-        }
-    }
-    h
+    k
 }
 
-/// Squared distance (in pixels^2) from every pixel centre to the nearest pixel centre whose
-/// phase is `solid`, periodic in both directions; infinity if the phase is absent.
-fn squared_distance_to(r: &Raster, solid: bool) -> Vec<f64> {
-    let (nx, ny) = (r.nx, r.ny);
-    let mut g = vec![f64::INFINITY; nx * ny];
-    let mut line = vec![0.0; ny.max(nx)];
-    let mut out = vec![0.0; ny.max(nx)];
-    for i in 0..nx {
-        for j in 0..ny {
-            line[j] = if r.solid[j * nx + i] == solid {
-                0.0
+/// The grid cell of index `k` (axis 0 fastest).
+#[inline(always)]
+fn cell_at<const D: usize>(dims: [usize; D], mut k: usize) -> [usize; D] {
+    std::array::from_fn(|a| {
+        let i = k % dims[a];
+        k /= dims[a];
+        i
+    })
+}
+
+/// Signed distance to the surface at every cell centre of a periodic binary grid (pixels or
+/// voxels, axis 0 fastest), m, positive in the pore: the distance to the nearest cell of the
+/// other phase less half a cell, exact for a surface along the grid and within half a cell
+/// elsewhere.
+pub fn cell_distance<const D: usize>(dims: [usize; D], solid: &[bool], cell: f64) -> Vec<f64> {
+    let to_solid = squared_distance_to(dims, solid, true);
+    let to_pore = squared_distance_to(dims, solid, false);
+    (0..solid.len())
+        .map(|k| {
+            let d = if solid[k] {
+                -(to_pore[k].sqrt() - 0.5)
             } else {
-                f64::INFINITY
+                to_solid[k].sqrt() - 0.5
             };
-        }
-        periodic_dt(&line[..ny], &mut out[..ny]);
-        for j in 0..ny {
-            g[j * nx + i] = out[j];
+            d * cell
+        })
+        .collect()
+}
+
+/// [`cell_distance`] with the staircase taken out by [`SMOOTHING_PASSES`] binomial passes (see
+/// [`Raster::signed_distance`]), as the field particles are placed by and walls read.
+pub fn smoothed_distance<const D: usize>(
+    dims: [usize; D],
+    solid: &[bool],
+    cell: f64,
+) -> DistanceField<D> {
+    let mut phi = cell_distance(dims, solid, cell);
+    for _ in 0..SMOOTHING_PASSES {
+        phi = binomial_pass(&phi, dims);
+    }
+    DistanceField::new(dims, cell, phi)
+}
+
+/// One pass of the periodic [1 2 1] / 4 filter along each axis in turn.
+fn binomial_pass<const D: usize>(f: &[f64], dims: [usize; D]) -> Vec<f64> {
+    let mut g = f.to_vec();
+    for a in 0..D {
+        let n = dims[a];
+        let stride: usize = dims[..a].iter().product();
+        let src = g.clone();
+        for (k, out) in g.iter_mut().enumerate() {
+            let i = (k / stride) % n;
+            let base = k - i * stride;
+            let at = |i: usize| src[base + (i % n) * stride];
+            *out = 0.25 * (at(i + n - 1) + 2.0 * at(i) + at(i + 1));
         }
     }
-    for j in 0..ny {
-        line[..nx].copy_from_slice(&g[j * nx..(j + 1) * nx]);
-        periodic_dt(&line[..nx], &mut out[..nx]);
-        g[j * nx..(j + 1) * nx].copy_from_slice(&out[..nx]);
+    g
+}
+
+/// Squared distance (in cells^2) from every cell centre to the nearest cell centre whose phase
+/// is `solid`, periodic along every axis; infinity if the phase is absent. One 1D transform
+/// along each axis in turn (exact: the squared distances are integers).
+fn squared_distance_to<const D: usize>(dims: [usize; D], phase: &[bool], solid: bool) -> Vec<f64> {
+    let mut g: Vec<f64> = phase
+        .iter()
+        .map(|&s| if s == solid { 0.0 } else { f64::INFINITY })
+        .collect();
+    let longest = dims.iter().copied().max().unwrap_or(0);
+    let (mut line, mut out) = (vec![0.0; longest], vec![0.0; longest]);
+    for a in (0..D).rev() {
+        let n = dims[a];
+        let stride: usize = dims[..a].iter().product();
+        for k in 0..g.len() {
+            if !(k / stride).is_multiple_of(n) {
+                continue;
+            }
+            for i in 0..n {
+                line[i] = g[k + i * stride];
+            }
+            periodic_dt(&line[..n], &mut out[..n]);
+            for i in 0..n {
+                g[k + i * stride] = out[i];
+            }
+        }
     }
     g
 }
@@ -358,32 +419,38 @@ fn periodic_dt(f: &[f64], d: &mut [f64]) {
     }
 }
 
-/// A signed distance sampled at pixel centres, with its gradient, interpolated bilinearly with
-/// periodic wrap: sub-pixel values for particles finer or coarser than the pixels.
+/// A signed distance sampled at pixel (voxel) centres, with its gradient, interpolated
+/// bilinearly (trilinearly) with periodic wrap: sub-cell values for particles finer or coarser
+/// than the pixels.
 #[derive(Debug, Clone)]
-pub struct DistanceField {
-    pub nx: usize,
-    pub ny: usize,
+pub struct DistanceField<const D: usize = 2> {
+    /// Cells along each axis.
+    pub dims: [usize; D],
+    /// Side of a cell, m.
     pub pixel: f64,
-    /// Signed distance at pixel centres, m, positive in the pore; `phi[j * nx + i]`.
+    /// Signed distance at cell centres, m, positive in the pore; axis 0 fastest
+    /// (`phi[j * nx + i]` in the plane).
     pub phi: Vec<f64>,
-    grad: Vec<[f64; 2]>,
+    grad: Vec<[f64; D]>,
 }
 
-impl DistanceField {
-    pub fn new(nx: usize, ny: usize, pixel: f64, phi: Vec<f64>) -> Self {
-        let at = |i: usize, j: usize| phi[(j % ny) * nx + (i % nx)];
-        let grad = (0..nx * ny)
+impl<const D: usize> DistanceField<D> {
+    pub fn new(dims: [usize; D], pixel: f64, phi: Vec<f64>) -> Self {
+        let grad = (0..phi.len())
             .map(|k| {
-                let (i, j) = (k % nx, k / nx);
-                let gx = (at(i + 1, j) - at(i + nx - 1, j)) / (2.0 * pixel);
-                let gy = (at(i, j + 1) - at(i, j + ny - 1)) / (2.0 * pixel);
-                [gx, gy]
+                let at = cell_at(dims, k);
+                std::array::from_fn(|a| {
+                    let n = dims[a];
+                    let mut up = at;
+                    up[a] = (at[a] + 1) % n;
+                    let mut down = at;
+                    down[a] = (at[a] + n - 1) % n;
+                    (phi[cell_index(dims, up)] - phi[cell_index(dims, down)]) / (2.0 * pixel)
+                })
             })
             .collect();
         DistanceField {
-            nx,
-            ny,
+            dims,
             pixel,
             phi,
             grad,
@@ -394,55 +461,62 @@ impl DistanceField {
         Arc::new(self)
     }
 
-    /// The four pixel centres around `p` with their bilinear weights.
+    /// The 2^D cell centres around `p` with their multilinear weights (the first 2^D entries).
     #[inline]
-    fn corners(&self, p: [f64; 2]) -> ([usize; 4], [f64; 4]) {
-        let u = p[0] / self.pixel - 0.5;
-        let v = p[1] / self.pixel - 0.5;
-        let (fu, fv) = (u.floor(), v.floor());
-        let (tx, ty) = (u - fu, v - fv);
-        let i0 = (fu as i64).rem_euclid(self.nx as i64) as usize;
-        let j0 = (fv as i64).rem_euclid(self.ny as i64) as usize;
-        let i1 = (i0 + 1) % self.nx;
-        let j1 = (j0 + 1) % self.ny;
-        (
-            [
-                j0 * self.nx + i0,
-                j0 * self.nx + i1,
-                j1 * self.nx + i0,
-                j1 * self.nx + i1,
-            ],
-            [
-                (1.0 - tx) * (1.0 - ty),
-                tx * (1.0 - ty),
-                (1.0 - tx) * ty,
-                tx * ty,
-            ],
-        )
+    fn corners(&self, p: [f64; D]) -> ([usize; 8], [f64; 8]) {
+        let mut lo = [0usize; D];
+        let mut t = [0.0; D];
+        for a in 0..D {
+            let u = p[a] / self.pixel - 0.5;
+            let f = u.floor();
+            t[a] = u - f;
+            lo[a] = (f as i64).rem_euclid(self.dims[a] as i64) as usize;
+        }
+        let (mut k, mut w) = ([0usize; 8], [0.0; 8]);
+        for c in 0..1 << D {
+            let mut at = lo;
+            let mut weight = 1.0;
+            for a in 0..D {
+                if c >> a & 1 == 1 {
+                    at[a] = (lo[a] + 1) % self.dims[a];
+                    weight *= t[a];
+                } else {
+                    weight *= 1.0 - t[a];
+                }
+            }
+            k[c] = cell_index(self.dims, at);
+            w[c] = weight;
+        }
+        (k, w)
     }
 
     /// Signed distance at `p` (any periodic image), m.
     #[inline]
-    pub fn distance(&self, p: [f64; 2]) -> f64 {
+    pub fn distance(&self, p: [f64; D]) -> f64 {
         let (k, w) = self.corners(p);
-        (0..4).map(|c| w[c] * self.phi[k[c]]).sum()
+        (0..1 << D).map(|c| w[c] * self.phi[k[c]]).sum()
     }
 
     /// Signed distance and the unit normal (towards the pore) at `p`.
     #[inline]
-    pub fn sample(&self, p: [f64; 2]) -> (f64, [f64; 2]) {
+    pub fn sample(&self, p: [f64; D]) -> (f64, [f64; D]) {
         let (k, w) = self.corners(p);
-        let (mut d, mut g) = (0.0, [0.0; 2]);
-        for c in 0..4 {
+        let (mut d, mut g) = (0.0, [0.0; D]);
+        for c in 0..1 << D {
             d += w[c] * self.phi[k[c]];
-            g[0] += w[c] * self.grad[k[c]][0];
-            g[1] += w[c] * self.grad[k[c]][1];
+            for a in 0..D {
+                g[a] += w[c] * self.grad[k[c]][a];
+            }
         }
-        let gn = g[0].hypot(g[1]);
-        let n = if gn > 0.0 {
-            [g[0] / gn, g[1] / gn]
+        let gn = if D == 2 {
+            g[0].hypot(g[1])
         } else {
-            [1.0, 0.0]
+            g.iter().map(|v| v * v).sum::<f64>().sqrt()
+        };
+        let n = if gn > 0.0 {
+            std::array::from_fn(|a| g[a] / gn)
+        } else {
+            std::array::from_fn(|a| if a == 0 { 1.0 } else { 0.0 })
         };
         (d, n)
     }
@@ -585,7 +659,7 @@ mod tests {
     #[test]
     fn distance_transform_equals_brute_force_with_wrap() {
         let r = random_disks(37, 0.6, 4.0, 3);
-        let d = squared_distance_to(&r, true);
+        let d = squared_distance_to([r.nx, r.ny], &r.solid, true);
         for k in 0..r.solid.len() {
             let (i, j) = ((k % 37) as i64, (k / 37) as i64);
             let mut best = f64::INFINITY;

@@ -6,6 +6,7 @@ mod keys;
 pub mod media;
 mod overrides;
 mod resolve;
+pub mod voxels;
 
 pub use crate::data::{SolveMethod, SoundSpeedSource, TransportProblem};
 pub use crate::geometry::{Inclusion, Shape};

@@ -541,3 +541,70 @@ fn stripes_conduct_along_themselves_only() {
     let iterations = s.iterations.clone().unwrap();
     assert!(iterations.iter().all(|&i| i < 1000), "{iterations:?}");
 }
+
+/// `image make sphere-array` writes a volume `image check` reads back: as .npy and as .raw
+/// (with --dims), the same porosity (within a voxel's share of the continuous array's), every
+/// axis open, the throat the window between four spheres (read on voxel centres, up to two
+/// voxels narrower), and the refusals of a raw file without or with wrong dimensions.
+#[test]
+fn a_made_sphere_array_volume_checks_back_in_both_formats() {
+    let dir = std::env::temp_dir().join(format!("poresph-volume-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let (c, n, voxel) = (0.216, 40usize, 3e-5);
+    let window = (2f64.sqrt() * n as f64
+        - 2.0 * (3.0 * c / (4.0 * std::f64::consts::PI)).cbrt() * n as f64)
+        * voxel;
+    let dims = format!("{n},{n},{n}");
+    for f in ["s.npy", "s.raw"] {
+        let path = dir.join(f);
+        let p = path.to_str().unwrap();
+        let size = n.to_string();
+        let made = std::process::Command::new(env!("CARGO_BIN_EXE_poresph"))
+            .args(["image", "make", "sphere-array", "--solid-fraction", "0.216"])
+            .args(["--size", &size, "--out", p])
+            .output()
+            .unwrap();
+        assert!(
+            made.status.success(),
+            "{}",
+            String::from_utf8_lossy(&made.stderr)
+        );
+        let mut args = vec!["image", "check", p, "--voxel-size", "3e-5", "--json"];
+        if f.ends_with(".raw") {
+            args.extend(["--dims", &dims]);
+        }
+        let v = json(&args);
+        let m = &v["medium"];
+        assert_eq!(m["spans"], serde_json::json!([true, true, true]), "{f}");
+        let porosity = m["nominal_porosity"].as_f64().unwrap();
+        assert!((porosity - (1.0 - c)).abs() < 0.003, "{f}: {porosity}");
+        for t in m["throat"].as_array().unwrap() {
+            let t = t.as_f64().unwrap();
+            assert!(
+                t < window && t > window - 2.5 * voxel,
+                "{f}: {t} against {window}"
+            );
+        }
+    }
+    let raw = dir.join("s.raw");
+    for (extra, needle) in [
+        (vec![], "geometry.dims"),
+        (vec!["--dims", "40,40,39"], "64000 bytes"),
+    ] {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_poresph"))
+            .args([
+                "image",
+                "check",
+                raw.to_str().unwrap(),
+                "--voxel-size",
+                "3e-5",
+            ])
+            .args(extra)
+            .output()
+            .unwrap();
+        let text = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{text}");
+        assert!(text.contains(needle), "{text}");
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}

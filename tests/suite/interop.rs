@@ -289,3 +289,49 @@ fn ci_runs_every_environment_test() {
         "CI runs as root: the full-disk test mounts a tmpfs"
     );
 }
+
+/// A volume as PoreSpy saves it (`np.save(path, im)`, `im[x, y, z]`, True = pore), C and
+/// Fortran order: `image check` reads its axes as NumPy indexes them. The shape differs along
+/// each axis, and a solid slab at x = 5 blocks x only.
+#[test]
+#[cfg_attr(
+    not(poresph_vtk),
+    ignore = "SKIPPED: needs a Python with numpy; bash .ci/run installs it"
+)]
+fn numpy_volumes_read_with_the_axes_numpy_gives_them() {
+    let dir = std::env::temp_dir().join(format!("poresph-npy-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let script = format!(
+        "import numpy as np\nim = np.ones((20, 16, 12), dtype=bool)\nim[5, :, :] = False\nim[:, 3, 4] = False\nnp.save(r'{0}/c.npy', im)\nnp.save(r'{0}/f.npy', np.asfortranarray(im.astype(np.uint8) * 255))\n",
+        dir.display()
+    );
+    let out = Command::new(python())
+        .args(["-c", &script])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for f in ["c.npy", "f.npy"] {
+        let path = dir.join(f);
+        let v = json(&[
+            "image",
+            "check",
+            path.to_str().unwrap(),
+            "--voxel-size",
+            "1e-5",
+            "--json",
+        ]);
+        let m = &v["medium"];
+        assert_eq!(m["dims"], serde_json::json!([20, 16, 12]), "{f}");
+        assert_eq!(m["spans"], serde_json::json!([false, true, true]), "{f}");
+        // the slab (16 x 12 voxels) and the line along x at (y, z) = (3, 4), less their crossing
+        let solid = 16.0 * 12.0 + 20.0 - 1.0;
+        let expected = 1.0 - solid / (20.0 * 16.0 * 12.0);
+        let n = m["nominal_porosity"].as_f64().unwrap();
+        assert!((n - expected).abs() < 1e-12, "{f}: {n} against {expected}");
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}

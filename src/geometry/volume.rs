@@ -1,0 +1,182 @@
+//! Media given as voxels: one periodic 3D cell of solid and pore (a segmented micro-CT volume,
+//! or a generated packing), its pore connectivity along each axis, and the signed distance the
+//! particles are placed by and the walls read (the plane's pixel code over three axes). Voxel
+//! (i, j, k) covers [i, i+1) x [j, j+1) x [k, k+1) voxels; `solid` holds x fastest.
+
+use super::raster::{
+    cell_distance, grid_components, grid_critical_throat, smoothed_distance, Components,
+};
+use super::DistanceField;
+
+/// A binary periodic 3D medium.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Volume {
+    /// Voxels along x, y, z.
+    pub dims: [usize; 3],
+    /// `solid[(k * ny + j) * nx + i]`.
+    pub solid: Vec<bool>,
+    /// Side of a voxel, m.
+    pub voxel: f64,
+}
+
+/// The six face neighbours: pore voxels touching at an edge or a corner only are not open to
+/// each other (as the plane's 4-connected pore).
+const FACES: [[i64; 3]; 6] = [
+    [1, 0, 0],
+    [-1, 0, 0],
+    [0, 1, 0],
+    [0, -1, 0],
+    [0, 0, 1],
+    [0, 0, -1],
+];
+
+impl Volume {
+    pub fn porosity(&self) -> f64 {
+        self.solid.iter().filter(|s| !**s).count() as f64 / self.solid.len() as f64
+    }
+
+    /// Cell lengths, m.
+    pub fn lengths(&self) -> [f64; 3] {
+        self.dims.map(|n| n as f64 * self.voxel)
+    }
+
+    /// Connected parts of the pore (face-connected, with the periodic wrap).
+    pub fn pore_components(&self) -> Components<3> {
+        grid_components(self.dims, |k| !self.solid[k], &FACES)
+    }
+
+    /// Signed distance at every voxel centre, m, positive in the pore (unsmoothed).
+    pub fn voxel_distance(&self) -> Vec<f64> {
+        cell_distance(self.dims, &self.solid, self.voxel)
+    }
+
+    /// The field particles are placed by and walls read: the voxel distance with the
+    /// staircase smoothed out, as for pictures ([`super::Raster::signed_distance`]).
+    pub fn signed_distance(&self) -> DistanceField<3> {
+        smoothed_distance(self.dims, &self.solid, self.voxel)
+    }
+
+    /// The critical throat along `axis` (0, 1, 2 = x, y, z), m: the widest opening the best
+    /// path across the cell must pass; None when the pore does not span it. `phi` is
+    /// [`Volume::voxel_distance`].
+    pub fn critical_throat(&self, phi: &[f64], axis: usize) -> Option<f64> {
+        grid_critical_throat(self.dims, &self.solid, phi, axis, &FACES, self.voxel)
+    }
+
+    /// Pore voxels in parts that span the cell along none of the axes (closed pores) become
+    /// solid; returns how many voxels were filled.
+    pub fn fill_closed_pores(&mut self) -> usize {
+        let parts = self.pore_components();
+        let mut filled = 0;
+        for k in 0..self.solid.len() {
+            let l = parts.label[k];
+            if l != u32::MAX && !parts.wraps[l as usize].iter().any(|w| *w) {
+                self.solid[k] = true;
+                filled += 1;
+            }
+        }
+        filled
+    }
+}
+
+/// A simple cubic array of spheres rasterised at `n` voxels a side of the cell, at solid
+/// fraction `c` (a voxel is solid when its centre lies within the radius of the sphere at the
+/// cell's centre), voxels of side `voxel`.
+pub fn sphere_array_volume(n: usize, c: f64, voxel: f64) -> Volume {
+    let r = (3.0 * c / (4.0 * std::f64::consts::PI)).cbrt() * n as f64;
+    let centre = 0.5 * n as f64;
+    let mut solid = vec![false; n * n * n];
+    for k in 0..n {
+        for j in 0..n {
+            for i in 0..n {
+                let d2: f64 = [i, j, k]
+                    .iter()
+                    .map(|&v| (v as f64 + 0.5 - centre).powi(2))
+                    .sum();
+                solid[(k * n + j) * n + i] = d2 < r * r;
+            }
+        }
+    }
+    Volume {
+        dims: [n; 3],
+        solid,
+        voxel,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_sphere_array_volume_spans_every_axis_and_its_distance_is_the_sphere_s() {
+        let n = 24;
+        let v = sphere_array_volume(n, 0.216, 1.0);
+        assert!((v.porosity() - 0.784).abs() < 0.01, "{}", v.porosity());
+        let parts = v.pore_components();
+        assert_eq!(parts.size.len(), 1);
+        assert_eq!(parts.wraps[0], [true; 3]);
+        // the throat of a simple cubic array is its window: the square between four spheres,
+        // whose inscribed circle has the diameter of the face's diagonal gap, sqrt(2) L - 2 r;
+        // read on voxel centres (the nearest line of them half a voxel off the window's axis
+        // both ways) it comes out up to two voxels narrower
+        let phi = v.voxel_distance();
+        let r = (3.0 * 0.216 / (4.0 * std::f64::consts::PI)).cbrt() * n as f64;
+        let window = 2f64.sqrt() * n as f64 - 2.0 * r;
+        for axis in 0..3 {
+            let t = v.critical_throat(&phi, axis).unwrap();
+            assert!(
+                (t - window).abs() < 1.5,
+                "axis {axis}: {t} voxels against {window}"
+            );
+        }
+        // the smoothed distance at the cell's corner and along the axis, against the sphere's
+        let r = (3.0 * 0.216 / (4.0 * std::f64::consts::PI)).cbrt() * n as f64;
+        let f = v.signed_distance();
+        for p in [
+            [1.0, 1.0, 1.0],
+            [12.0, 12.0, 2.0],
+            [3.0, 12.0, 12.0],
+            [7.0, 8.0, 9.5],
+        ] {
+            let exact = p.iter().map(|x| (x - 12.0f64).powi(2)).sum::<f64>().sqrt() - r;
+            let (d, normal) = f.sample(p);
+            assert!((d - exact).abs() < 0.6, "{p:?}: {d} against {exact}");
+            let radial: Vec<f64> = p.iter().map(|x| x - 12.0).collect();
+            let len = radial.iter().map(|x| x * x).sum::<f64>().sqrt();
+            let cos: f64 = (0..3).map(|a| normal[a] * radial[a] / len).sum();
+            assert!(cos > 0.98, "{p:?}: normal {normal:?}");
+        }
+    }
+
+    #[test]
+    fn a_slab_across_one_axis_blocks_it_and_closed_pores_fill() {
+        // solid slab at z = 4 (blocks z), and a closed cavity inside a solid block
+        let dims = [8, 8, 8];
+        let mut solid = vec![false; 512];
+        let at = |i: usize, j: usize, k: usize| (k * 8 + j) * 8 + i;
+        for j in 0..8 {
+            for i in 0..8 {
+                solid[at(i, j, 4)] = true;
+            }
+        }
+        let mut v = Volume {
+            dims,
+            solid,
+            voxel: 1.0,
+        };
+        let parts = v.pore_components();
+        assert_eq!(parts.size, vec![448]);
+        assert_eq!(parts.wraps[0], [true, true, false]);
+        // a cavity: a 3^3 solid block with a hollow centre
+        for k in 0..3 {
+            for j in 0..3 {
+                for i in 0..3 {
+                    v.solid[at(i, j, k)] = (i, j, k) != (1, 1, 1);
+                }
+            }
+        }
+        assert_eq!(v.fill_closed_pores(), 1);
+        assert!(v.solid[at(1, 1, 1)]);
+    }
+}

@@ -1,0 +1,377 @@
+//! Voxel media: a segmented 3D volume of one periodic cell read into a
+//! [`Volume`](crate::geometry::Volume) and checked (connected porosity and percolation along
+//! each axis, closed pores, the critical throat along each axis).
+//!
+//! Formats: NumPy `.npy` as PoreSpy writes it (`np.save(path, im)`, `im[x, y, z]`, bool or
+//! uint8, C or Fortran order) and raw binary `.raw` (uint8, x fastest, the dimensions given
+//! separately). Which values are solid follows the pictures' rule ([`SolidRule`]): by default
+//! values below half the range, so a PoreSpy volume (True = pore) reads as it means.
+
+use super::media::{SolidRule, Tone};
+use crate::error::SceneError;
+use crate::geometry::Volume;
+
+/// A volume's values before the solid rule: x fastest.
+#[derive(Debug, Clone)]
+pub struct VolumeValues {
+    pub dims: [usize; 3],
+    pub values: Vec<u8>,
+    /// The largest value the format holds (1 for bool, 255 for uint8).
+    pub max: u8,
+}
+
+/// Is `name` a volume by its extension (.npy, .raw)?
+pub fn is_volume(name: &str) -> bool {
+    let lower = name.to_ascii_lowercase();
+    lower.ends_with(".npy") || lower.ends_with(".raw")
+}
+
+fn bad(name: &str, m: impl std::fmt::Display) -> SceneError {
+    SceneError::invalid("geometry.image", format!("{name}: {m}"))
+}
+
+/// Decodes a volume's bytes: `.npy` by its header, `.raw` by `dims` (required, checked against
+/// the file's size).
+pub fn decode_volume(
+    name: &str,
+    bytes: &[u8],
+    dims: Option<[usize; 3]>,
+) -> Result<VolumeValues, SceneError> {
+    if name.to_ascii_lowercase().ends_with(".raw") {
+        let dims = dims.ok_or_else(|| {
+            SceneError::invalid(
+                "geometry.dims",
+                format!("missing: the raw volume {name} needs its dimensions, [nx, ny, nz] voxels with x fastest ({} bytes in the file)", bytes.len()),
+            )
+        })?;
+        let want = dims.iter().try_fold(1usize, |a, &n| a.checked_mul(n));
+        if dims.contains(&0) || want != Some(bytes.len()) {
+            return Err(SceneError::invalid(
+                "geometry.dims",
+                format!(
+                    "{dims:?} makes {} uint8 voxels, but {name} holds {} bytes: give the dimensions the volume was written with (each >= 1, x fastest)",
+                    want.map_or("too many".to_string(), |w| w.to_string()),
+                    bytes.len()
+                ),
+            ));
+        }
+        return Ok(VolumeValues {
+            dims,
+            values: bytes.to_vec(),
+            max: 255,
+        });
+    }
+    if let Some(d) = dims {
+        return Err(SceneError::invalid(
+            "geometry.dims",
+            format!("only for raw volumes: {name} gives its own shape (got {d:?})"),
+        ));
+    }
+    let npy =
+        npyz::NpyFile::new(bytes).map_err(|e| bad(name, format!("not a NumPy .npy file ({e})")))?;
+    let shape: Vec<usize> = npy.shape().iter().map(|&n| n as usize).collect();
+    let [nx, ny, nz] = shape[..] else {
+        return Err(bad(
+            name,
+            format!(
+                "an array of shape {shape:?}: a volume is a 3D array im[x, y, z] (a 2D medium is a picture: PNG or TIFF)"
+            ),
+        ));
+    };
+    if nx * ny * nz == 0 {
+        return Err(bad(name, format!("an empty array of shape {shape:?}")));
+    }
+    let fortran = npy.order() == npyz::Order::Fortran;
+    let descr = npy.dtype().descr();
+    let (flat, max): (Vec<u8>, u8) = match descr.trim_matches('\'') {
+        "|b1" => (
+            npy.into_vec::<bool>()
+                .map_err(|e| bad(name, e))?
+                .into_iter()
+                .map(u8::from)
+                .collect(),
+            1,
+        ),
+        "|u1" => (npy.into_vec::<u8>().map_err(|e| bad(name, e))?, 255),
+        other => {
+            return Err(bad(
+                name,
+                format!(
+                    "element type {other} is not read: give bool or uint8 (im.astype(np.uint8))"
+                ),
+            ))
+        }
+    };
+    let values = if fortran {
+        flat
+    } else {
+        // C order: z fastest; stored here x fastest
+        let mut v = vec![0u8; flat.len()];
+        for x in 0..nx {
+            for y in 0..ny {
+                for z in 0..nz {
+                    v[(z * ny + y) * nx + x] = flat[(x * ny + y) * nz + z];
+                }
+            }
+        }
+        v
+    };
+    Ok(VolumeValues {
+        dims: [nx, ny, nz],
+        values,
+        max,
+    })
+}
+
+/// The solid voxels of a volume under a rule; `threshold` splits black from white (default:
+/// half the format's range).
+pub fn to_volume(
+    v: &VolumeValues,
+    rule: &SolidRule,
+    threshold: Option<f64>,
+    voxel: f64,
+) -> Result<Volume, SceneError> {
+    let t = threshold.unwrap_or(0.5 * v.max as f64 + 0.5);
+    if !(t.is_finite() && t > 0.0 && t <= v.max as f64) {
+        return Err(SceneError::invalid(
+            "geometry.threshold",
+            format!(
+                "must lie in (0, {}] (the volume's value range); got {t}",
+                v.max
+            ),
+        ));
+    }
+    let solid = v
+        .values
+        .iter()
+        .map(|&g| match rule {
+            SolidRule::Tone(Tone::Black) => (g as f64) < t,
+            SolidRule::Tone(Tone::White) => (g as f64) >= t,
+            SolidRule::Labels(l) => l.contains(&(g as u32)),
+        })
+        .collect();
+    Ok(Volume {
+        dims: v.dims,
+        solid,
+        voxel,
+    })
+}
+
+/// What `image check` and a scene learn of a volume.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct VolumeReport {
+    pub dims: [usize; 3],
+    pub voxel_size: f64,
+    pub nominal_porosity: f64,
+    /// The porosity of the pore parts that span the cell along some axis.
+    pub effective_porosity: f64,
+    /// Whether the pore spans the cell along x, y, z.
+    pub spans: [bool; 3],
+    pub closed_pores: usize,
+    pub closed_pore_volume: f64,
+    /// The critical throat along x, y, z, m (None where the pore does not span).
+    pub throat: [Option<f64>; 3],
+}
+
+/// Reads and checks a volume: refused with a named error when it holds no pore, no solid, or a
+/// pore that spans the cell along no axis.
+pub fn check_volume(
+    name: &str,
+    bytes: &[u8],
+    dims: Option<[usize; 3]>,
+    rule: &SolidRule,
+    threshold: Option<f64>,
+    voxel: f64,
+) -> Result<(Volume, VolumeReport), SceneError> {
+    let values = decode_volume(name, bytes, dims)?;
+    let volume = to_volume(&values, rule, threshold, voxel)?;
+    let nominal = volume.porosity();
+    if nominal == 0.0 || nominal == 1.0 {
+        return Err(bad(
+            name,
+            format!(
+                "{} voxel is solid under geometry.solid = {rule:?}: {}",
+                if nominal == 0.0 { "every" } else { "no" },
+                if nominal == 0.0 {
+                    "no pore space"
+                } else {
+                    "an empty cell has no medium (check geometry.solid and geometry.threshold)"
+                }
+            ),
+        ));
+    }
+    let parts = volume.pore_components();
+    let closed: Vec<bool> = parts.wraps.iter().map(|w| !w.iter().any(|s| *s)).collect();
+    let closed_voxels: usize = parts
+        .size
+        .iter()
+        .zip(&closed)
+        .filter(|(_, c)| **c)
+        .map(|(s, _)| s)
+        .sum();
+    let spans: [bool; 3] = std::array::from_fn(|a| parts.wraps.iter().any(|w| w[a]));
+    if !spans.iter().any(|s| *s) {
+        return Err(bad(
+            name,
+            format!(
+                "no pore space connects across the cell in x, y or z ({} closed pores): nothing can flow or diffuse through it",
+                parts.size.len()
+            ),
+        ));
+    }
+    let phi = volume.voxel_distance();
+    let throat = std::array::from_fn(|a| {
+        if spans[a] {
+            volume.critical_throat(&phi, a)
+        } else {
+            None
+        }
+    });
+    let n = volume.solid.len() as f64;
+    let report = VolumeReport {
+        dims: volume.dims,
+        voxel_size: voxel,
+        nominal_porosity: nominal,
+        effective_porosity: nominal - closed_voxels as f64 / n,
+        spans,
+        closed_pores: closed.iter().filter(|c| **c).count(),
+        closed_pore_volume: closed_voxels as f64 * voxel.powi(3),
+        throat,
+    };
+    Ok((volume, report))
+}
+
+/// A volume's file bytes by the name's extension: `.npy` as PoreSpy's `np.save` writes it (bool,
+/// True = pore, C order, `im[x, y, z]`), `.raw` as uint8 (solid 0, pore 255, x fastest).
+pub fn volume_bytes(v: &Volume, name: &str) -> Result<Vec<u8>, SceneError> {
+    let [nx, ny, nz] = v.dims;
+    if name.to_ascii_lowercase().ends_with(".raw") {
+        return Ok(v.solid.iter().map(|&s| if s { 0 } else { 255 }).collect());
+    }
+    if !name.to_ascii_lowercase().ends_with(".npy") {
+        return Err(bad(name, "a volume is written as .npy or .raw"));
+    }
+    use npyz::WriterBuilder;
+    let mut c_order = Vec::with_capacity(v.solid.len());
+    for x in 0..nx {
+        for y in 0..ny {
+            for z in 0..nz {
+                c_order.push(!v.solid[(z * ny + y) * nx + x]);
+            }
+        }
+    }
+    let mut out = vec![];
+    let io = |e: std::io::Error| bad(name, e);
+    let mut w = npyz::WriteOptions::<bool>::new()
+        .default_dtype()
+        .shape(&[nx as u64, ny as u64, nz as u64])
+        .writer(&mut out)
+        .begin_nd()
+        .map_err(io)?;
+    w.extend(c_order).map_err(io)?;
+    w.finish().map_err(io)?;
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::volume::sphere_array_volume;
+
+    fn npy_of(v: &Volume) -> Vec<u8> {
+        volume_bytes(v, "v.npy").unwrap()
+    }
+
+    #[test]
+    fn npy_and_raw_read_the_same_volume_with_x_fastest() {
+        // a volume with no symmetry between its axes: a sphere array with one extra solid voxel
+        let mut v = sphere_array_volume(10, 0.1, 1e-6);
+        v.solid[(7 * 10 + 3) * 10 + 1] = true; // (x, y, z) = (1, 3, 7)
+        let rule = SolidRule::default();
+        let from_npy = to_volume(
+            &decode_volume("v.npy", &npy_of(&v), None).unwrap(),
+            &rule,
+            None,
+            1e-6,
+        )
+        .unwrap();
+        assert_eq!(from_npy, v);
+        let raw: Vec<u8> = v.solid.iter().map(|&s| if s { 0 } else { 255 }).collect();
+        let from_raw = to_volume(
+            &decode_volume("v.raw", &raw, Some([10, 10, 10])).unwrap(),
+            &rule,
+            None,
+            1e-6,
+        )
+        .unwrap();
+        assert_eq!(from_raw, v);
+    }
+
+    #[test]
+    fn bad_volumes_are_refused_naming_the_field() {
+        let err = |r: Result<VolumeValues, SceneError>| r.unwrap_err().to_string();
+        let e = err(decode_volume("v.raw", &[0u8; 1000], None));
+        assert!(
+            e.contains("geometry.dims") && e.contains("1000 bytes"),
+            "{e}"
+        );
+        let e = err(decode_volume("v.raw", &[0u8; 1000], Some([10, 10, 11])));
+        assert!(
+            e.contains("geometry.dims") && e.contains("1100") && e.contains("1000 bytes"),
+            "{e}"
+        );
+        let e = err(decode_volume("v.npy", b"not a numpy file at all", None));
+        assert!(
+            e.contains("geometry.image") && e.contains("not a NumPy"),
+            "{e}"
+        );
+        // a closed cavity in solid spans nothing
+        let mut solid = vec![true; 27];
+        solid[13] = false;
+        let closed = Volume {
+            dims: [3, 3, 3],
+            solid,
+            voxel: 1.0,
+        };
+        let e = check_volume(
+            "c.npy",
+            &npy_of(&closed),
+            None,
+            &SolidRule::default(),
+            None,
+            1.0,
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("no pore space connects"), "{e}");
+    }
+
+    #[test]
+    fn a_sphere_array_checks_with_its_porosity_and_window() {
+        let v = sphere_array_volume(32, 0.216, 1e-5);
+        let (_, r) = check_volume(
+            "s.npy",
+            &npy_of(&v),
+            None,
+            &SolidRule::default(),
+            None,
+            1e-5,
+        )
+        .unwrap();
+        assert_eq!(r.spans, [true; 3]);
+        assert_eq!(r.closed_pores, 0);
+        assert!(
+            (r.nominal_porosity - 0.784).abs() < 0.005,
+            "{}",
+            r.nominal_porosity
+        );
+        let radius = (3.0 * 0.216 / (4.0 * std::f64::consts::PI)).cbrt() * 32e-5;
+        let window = 2f64.sqrt() * 32e-5 - 2.0 * radius;
+        for t in r.throat {
+            assert!(
+                (t.unwrap() - window).abs() < 1.5e-5,
+                "{t:?} against {window}"
+            );
+        }
+    }
+}
