@@ -301,9 +301,9 @@ fn check_make(porosity: f64, size: usize) -> Result<()> {
 }
 
 /// Particles across the critical throat a 3D run is sized for in `image check`: the built-in
-/// simple cubic array's 24 across the cell put 6.1 across its throat (K within 0.1% of Zick &
-/// Homsy, docs/numerics.md).
-const THROAT_ACROSS_3D: f64 = 6.0;
+/// simple cubic array's 24 across the cell (K within 0.1% of Zick & Homsy, docs/numerics.md)
+/// put 15 across its critical throat (the window between four spheres), as in the plane.
+const THROAT_ACROSS_3D: f64 = THROAT_ACROSS;
 
 /// A pixel's (voxel's) side as given on the command line: finite and > 0 m.
 fn cell_size(flag: &str, v: f64) -> Result<()> {
@@ -344,7 +344,7 @@ fn check_volume(
         .flatten()
         .copied()
         .fold(f64::INFINITY, f64::min);
-    // a steady solve at 6 particles across the narrower throat, and at one per voxel: fluid
+    // a steady solve at 15 particles across the narrowest throat, and at one per voxel: fluid
     // on the pore's cubic lattice, boundary particles two supports (cubic spline at h = 1.95 dx)
     // deep, the footprint's calibrated bytes per particle and pair
     let phi = volume.signed_distance().phi;

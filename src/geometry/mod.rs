@@ -9,8 +9,8 @@ pub mod volume;
 
 use crate::vector::{add, dot, norm, scale, sub};
 pub use placement::{
-    place_particles, place_plates, place_sphere_array, place_sphere_lattice, Placement,
-    PlacementSpec, PlatesSpec, SphereArraySpec,
+    place_particles, place_plates, place_sphere_array, place_sphere_lattice, place_volume,
+    Placement, PlacementSpec, PlatesSpec, SphereArraySpec,
 };
 pub use raster::{DistanceField, Raster};
 pub use shapes::{Inclusion, Shape};
@@ -138,6 +138,9 @@ pub struct Surfaces {
     pub periodic_y: bool,
     /// The signed distance of a pixel medium (for [`Surface::Raster`]).
     pub field: Option<Arc<DistanceField>>,
+    /// The signed distance of a voxel medium (for [`Surface::Raster`] in 3D; the plane's
+    /// picture swept along z reads `field`).
+    pub volume: Option<Arc<DistanceField<3>>>,
 }
 
 impl Surfaces {
@@ -228,6 +231,14 @@ impl Surfaces {
                     da: d - sp.r,
                 }
             }
+            Surface::Raster if self.volume.is_some() => {
+                let (da, n) = self.volume_sample(pa);
+                TangentFrame {
+                    foot: std::array::from_fn(|k| pa[k] - da * n[k]),
+                    n,
+                    da,
+                }
+            }
             Surface::Raster => {
                 let (da, n2) = self.raster_field().sample([pa[0], pa[1]]);
                 let mut foot = pa;
@@ -239,6 +250,17 @@ impl Surfaces {
                 TangentFrame { foot, n, da }
             }
         }
+    }
+
+    /// A voxel medium's signed distance and unit normal at `p` (D = 3).
+    #[inline]
+    fn volume_sample<const D: usize>(&self, p: [f64; D]) -> (f64, [f64; D]) {
+        let field = self
+            .volume
+            .as_deref()
+            .expect("a voxel medium's surfaces carry its distance field");
+        let (d, n) = field.sample(std::array::from_fn(|k| p[k]));
+        (d, std::array::from_fn(|k| n[k]))
     }
 
     fn raster_field(&self) -> &DistanceField {
@@ -262,7 +284,16 @@ impl Surfaces {
         da_min: f64,
     ) -> (f64, f64) {
         let db = f.depth(pb);
-        if matches!(self.list[s], Surface::Raster) && db < -f.da.max(da_min) {
+        if matches!(self.list[s], Surface::Raster)
+            && db < -f.da.max(da_min)
+            && self.volume.is_some()
+        {
+            let (phi_b, n) = self.volume_sample(pb);
+            let depth_a = (0..D)
+                .map(|k| (pa[k] - (pb[k] - phi_b * n[k])) * n[k])
+                .sum();
+            (depth_a, -phi_b)
+        } else if matches!(self.list[s], Surface::Raster) && db < -f.da.max(da_min) {
             let (phi_b, n) = self.raster_field().sample([pb[0], pb[1]]);
             let foot = [pb[0] - phi_b * n[0], pb[1] - phi_b * n[1]];
             ((pa[0] - foot[0]) * n[0] + (pa[1] - foot[1]) * n[1], -phi_b)
@@ -321,6 +352,7 @@ impl Surfaces {
                     });
                     norm(rel) - sp.r
                 }
+                Surface::Raster if self.volume.is_some() => self.volume_sample(p).0,
                 Surface::Raster => self.raster_field().distance([p[0], p[1]]),
             };
             best = best.min(d);
@@ -382,6 +414,7 @@ mod tests {
             lz: 0.0,
             periodic_y: true,
             field: None,
+            volume: None,
         };
         // fluid particle right of the circle, boundary particle 0.05 inside on the axis
         let (da, db) = s.tangent_distances(0, [0.8, 0.5], [0.65, 0.5], 0.0);

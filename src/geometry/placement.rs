@@ -94,6 +94,7 @@ pub fn place_particles(scene: &PlacementSpec) -> Placement {
         lz: 0.0,
         periodic_y: true,
         field: scene.raster.clone(),
+        volume: None,
     };
     // A pixel medium's boundary particles continue the fluid lattice into the solid, as deep as
     // the layers of an inclusion reach; solids that carry concentration split the lattice at
@@ -169,6 +170,7 @@ fn plates(lx: f64, ly: f64, lz: f64, wall_velocity: f64, duct: bool) -> Surfaces
         lz,
         periodic_y: false,
         field: None,
+        volume: None,
     }
 }
 
@@ -306,6 +308,49 @@ pub fn place_sphere_array(spec: &SphereArraySpec) -> Placement<3> {
     }
 }
 
+/// A voxel medium in 3D (periodic along every axis): fluid on a simple cubic lattice tiling the
+/// cell where the signed distance clears half a layer, boundary particles continuing the lattice
+/// into the solid to the boundary depth, all of the solid one surface (as a picture's in the
+/// plane: its tangent planes from the distance field).
+pub fn place_volume(
+    rho0: f64,
+    dx: f64,
+    field: &Arc<super::DistanceField<3>>,
+    boundary_depth: f64,
+) -> Placement<3> {
+    let l: [f64; 3] = std::array::from_fn(|k| field.dims[k] as f64 * field.pixel);
+    let surfaces = Surfaces {
+        list: vec![Surface::Raster],
+        lx: l[0],
+        ly: l[1],
+        lz: l[2],
+        periodic_y: true,
+        field: None,
+        volume: Some(field.clone()),
+    };
+    let layer = dx;
+    let mut p = Particles::<3>::default();
+    let (nodes, d) = cubic_lattice(l, dx);
+    let m = rho0 * d[0] * d[1] * d[2];
+    let mut solid_nodes = Vec::new();
+    for pos in nodes {
+        let phi = surfaces.signed_distance(pos);
+        if phi >= 0.5 * layer {
+            p.push(pos, m, rho0, FLUID);
+        } else if phi >= -boundary_depth {
+            solid_nodes.push(pos);
+        }
+    }
+    p.n_fluid = p.len();
+    for pos in solid_nodes {
+        p.push(pos, m, rho0, 0);
+    }
+    Placement {
+        particles: p,
+        surfaces,
+    }
+}
+
 /// A 3D array of spheres for diffusion on fixed particles (chapter 4), on the simple cubic
 /// lattice, without boundary shells (solute crosses no wall). Impermeable spheres: a fluid
 /// particle on every node whose cube reaches into the pore, holding the pore's share of that
@@ -373,6 +418,7 @@ fn sphere_surfaces(spec: &SphereArraySpec) -> Surfaces {
         lz: spec.length[2],
         periodic_y: true,
         field: None,
+        volume: None,
     }
 }
 

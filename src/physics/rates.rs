@@ -366,6 +366,7 @@ mod tests {
             lz: 0.0,
             periodic_y: true,
             field: None,
+            volume: None,
         };
         let inp = RateInputs {
             pos: [&p.pos[0], &p.pos[1]],
@@ -414,6 +415,7 @@ mod tests {
             lz: 1.0,
             periodic_y: true,
             field: None,
+            volume: None,
         }
     }
 

@@ -161,15 +161,15 @@ impl Recorder {
         meta.insert("particles_fluid".to_string(), counts.0.to_string());
         meta.insert("particles_boundary".to_string(), counts.1.to_string());
         meta.extend(extra);
-        // a pixel medium's picture travels with the recording, ahead of the scene that names it,
+        // a pixel (voxel) medium's picture (volume) travels with the recording, ahead of the scene that names it,
         // so that the recording resolves again without the file
-        if let Some(m) = scene.medium.as_ref() {
+        if let Some((name, bytes)) = scene.medium_file() {
             use base64::Engine as _;
             let mut media = BTreeMap::new();
-            media.insert("name".to_string(), m.name.clone());
+            media.insert("name".to_string(), name.to_string());
             media.insert(
                 "bytes_base64".to_string(),
-                base64::engine::general_purpose::STANDARD.encode(m.bytes.as_slice()),
+                base64::engine::general_purpose::STANDARD.encode(bytes),
             );
             w.write_metadata(&mcap::records::Metadata {
                 name: MEDIA_METADATA.into(),

@@ -111,6 +111,7 @@ const BUILTIN: &[(&str, &str)] = &[
         "image-diffusivity",
         include_str!("../../scenes/image-diffusivity.toml"),
     ),
+    ("volume", include_str!("../../scenes/volume.toml")),
 ];
 
 pub fn builtin_names() -> impl Iterator<Item = &'static str> {

@@ -90,6 +90,12 @@ const SAMPLES: &[(&str, &[u8])] = &[
         "media/overlapping-disks-1024.png",
         include_bytes!("../../media/overlapping-disks-1024.png"),
     ),
+    // the built-in volume scene's sample: `image make sphere-array --solid-fraction 0.216
+    // --size 48`
+    (
+        "media/sphere-sc-48.npy",
+        include_bytes!("../../media/sphere-sc-48.npy"),
+    ),
 ];
 
 /// Makes a picture's bytes known under `name` (the recording reader does this before it
@@ -433,9 +439,21 @@ pub fn load_medium(spec: &MediumSpec) -> Result<PixelMedium, SceneError> {
 
 /// Media already read, by spec: studies and replays resolve the same scene many times.
 pub fn load_medium_cached(spec: &MediumSpec) -> Result<Arc<PixelMedium>, SceneError> {
-    type Cache = Mutex<Vec<(MediumSpec, Arc<PixelMedium>)>>;
-    static CACHE: OnceLock<Cache> = OnceLock::new();
-    let cache = CACHE.get_or_init(|| Mutex::new(Vec::new()));
+    static CACHE: OnceLock<SpecCache<MediumSpec, PixelMedium>> = OnceLock::new();
+    cached(&CACHE, spec, 8, load_medium)
+}
+
+/// The media loaded in a process, with the specs they were loaded by (newest last).
+pub(crate) type SpecCache<S, M> = Mutex<Vec<(S, Arc<M>)>>;
+
+/// `load(spec)`, or what it gave before for an equal spec; the cache keeps the `keep` newest.
+pub(crate) fn cached<S: PartialEq + Clone, M>(
+    cache: &OnceLock<SpecCache<S, M>>,
+    spec: &S,
+    keep: usize,
+    load: impl FnOnce(&S) -> Result<M, SceneError>,
+) -> Result<Arc<M>, SceneError> {
+    let cache = cache.get_or_init(|| Mutex::new(Vec::new()));
     if let Some((_, m)) = cache
         .lock()
         .unwrap_or_else(|e| e.into_inner())
@@ -444,9 +462,9 @@ pub fn load_medium_cached(spec: &MediumSpec) -> Result<Arc<PixelMedium>, SceneEr
     {
         return Ok(m.clone());
     }
-    let m = Arc::new(load_medium(spec)?);
+    let m = Arc::new(load(spec)?);
     let mut c = cache.lock().unwrap_or_else(|e| e.into_inner());
-    if c.len() >= 8 {
+    if c.len() >= keep {
         c.remove(0);
     }
     c.push((spec.clone(), m.clone()));

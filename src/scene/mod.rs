@@ -208,13 +208,22 @@ pub enum Lattice {
     Plates,
     /// A square duct of side L along x, walled at y = 0, L and z = 0, L, periodic in x (3D).
     Duct,
+    /// A voxel volume of one periodic 3D cell (geometry.image: .npy or .raw with
+    /// geometry.dims; geometry.voxel_size): x, y, z as the array's indices im[x, y, z]. A
+    /// lattice = "image" scene given a .npy or .raw file is one.
+    Volume,
 }
 
 impl Lattice {
     /// 2 for the plane's cells, 3 for the arrays of spheres.
     pub fn dimension(self) -> usize {
         match self {
-            Lattice::Sc | Lattice::Bcc | Lattice::Fcc | Lattice::Plates | Lattice::Duct => 3,
+            Lattice::Sc
+            | Lattice::Bcc
+            | Lattice::Fcc
+            | Lattice::Plates
+            | Lattice::Duct
+            | Lattice::Volume => 3,
             _ => 2,
         }
     }
@@ -244,6 +253,7 @@ impl std::fmt::Display for Lattice {
             Lattice::Fcc => "fcc",
             Lattice::Plates => "plates",
             Lattice::Duct => "duct",
+            Lattice::Volume => "volume",
         })
     }
 }
@@ -294,9 +304,17 @@ pub struct GeometrySpec {
     pub height: Option<f64>,
     /// The picture of the cell for lattice = "image": a PNG or TIFF path (1, 8 or 16-bit grey),
     /// relative to the scene file; x runs along its columns and y up its rows (row 0 is the top).
+    /// A 3D volume (lattice = "volume"; "image" given one becomes it): .npy as np.save writes
+    /// im[x, y, z] (bool or uint8), or .raw (uint8, x fastest, with geometry.dims).
     pub image: Option<String>,
     /// Side of one pixel, m, > 0 (lattice = "image").
     pub pixel_size: Option<f64>,
+    /// Side of one voxel, m, > 0 (a volume: lattice = "volume", or "image" with a .npy or .raw
+    /// file).
+    pub voxel_size: Option<f64>,
+    /// A raw volume's dimensions [nx, ny, nz], voxels (x fastest), each >= 1; a .npy gives its
+    /// own.
+    pub dims: Option<[usize; 3]>,
     /// Which pixels are solid: "black" (default: grey below geometry.threshold), "white", or a
     /// list of grey values (labels), e.g. [0, 3].
     pub solid: Option<media::SolidRule>,

@@ -9,7 +9,8 @@
 
 use super::media::{SolidRule, Tone};
 use crate::error::SceneError;
-use crate::geometry::Volume;
+use crate::geometry::{DistanceField, Volume};
+use std::sync::{Arc, OnceLock};
 
 /// A volume's values before the solid rule: x fastest.
 #[derive(Debug, Clone)]
@@ -239,6 +240,58 @@ pub fn check_volume(
         throat,
     };
     Ok((volume, report))
+}
+
+/// How to read a volume for a scene.
+#[derive(Debug, Clone, PartialEq)]
+pub struct VolumeSpec {
+    pub name: String,
+    pub voxel_size: f64,
+    pub dims: Option<[usize; 3]>,
+    pub solid: SolidRule,
+    pub threshold: Option<f64>,
+}
+
+/// A checked voxel medium ready for placement: closed pores filled with solid (no fluid
+/// reaches them), the signed distance the particles are placed by and the walls read.
+#[derive(Debug, Clone)]
+pub struct VoxelMedium {
+    pub name: String,
+    pub volume: Volume,
+    pub field: Arc<DistanceField<3>>,
+    pub report: VolumeReport,
+    /// The file's bytes (recordings carry them).
+    pub bytes: Arc<Vec<u8>>,
+}
+
+/// Reads, checks and fills a volume's closed pores (the file from disk, or registered under
+/// its name by a recording).
+pub fn load_voxel_medium(spec: &VolumeSpec) -> Result<VoxelMedium, SceneError> {
+    let bytes = super::media::picture_bytes(&spec.name)?;
+    let (mut volume, report) = check_volume(
+        &spec.name,
+        &bytes,
+        spec.dims,
+        &spec.solid,
+        spec.threshold,
+        spec.voxel_size,
+    )?;
+    volume.fill_closed_pores();
+    let field = Arc::new(volume.signed_distance());
+    Ok(VoxelMedium {
+        name: spec.name.clone(),
+        volume,
+        field,
+        report,
+        bytes,
+    })
+}
+
+/// [`load_voxel_medium`] once per spec in a process (a scene resolves several times: its
+/// loads, a sweep's tasks, replays).
+pub fn load_voxel_medium_cached(spec: &VolumeSpec) -> Result<Arc<VoxelMedium>, SceneError> {
+    static CACHE: OnceLock<super::media::SpecCache<VolumeSpec, VoxelMedium>> = OnceLock::new();
+    super::media::cached(&CACHE, spec, 4, load_voxel_medium)
 }
 
 /// A volume's file bytes by the name's extension: `.npy` as PoreSpy's `np.save` writes it (bool,

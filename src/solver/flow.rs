@@ -1573,10 +1573,24 @@ impl TransportPhases for Simulation<3> {
 }
 
 impl Simulation<3> {
-    /// The simulation of a 3D scene: an array of spheres, plates or a square duct.
+    /// The simulation of a 3D scene: an array of spheres, a voxel volume, plates or a square
+    /// duct.
     pub fn from_scene(scene: Resolved) -> Self {
         if scene.lattice.is_sphere_array() {
             return Self::sphere_array(scene);
+        }
+        if let Some(v) = scene.volume.clone() {
+            let placement = crate::geometry::place_volume(
+                scene.rho0,
+                scene.dx,
+                &v.field,
+                2.0 * scene.support(),
+            );
+            let domain = Domain {
+                length: v.volume.lengths(),
+                periodic: [true; 3],
+            };
+            return Self::from_placement(scene, placement, domain);
         }
         let l = [scene.lx, scene.ly, scene.lz.unwrap_or(scene.lx)];
         let duct = scene.lattice == crate::scene::Lattice::Duct;

@@ -25,6 +25,18 @@ fn expect_input_error(args: &[&str], needles: &[&str]) {
 fn bad_values_name_the_field_and_the_range() {
     expect_input_error(&["bench", "--repeat", "0"], &["--repeat", "1..=100"]);
     expect_input_error(
+        &["run", "volume", "--set", "geometry.voxel_size=0"],
+        &["geometry.voxel_size", "> 0"],
+    );
+    expect_input_error(
+        &["run", "square-lattice", "--set", "geometry.dims=[2, 2, 2]"],
+        &["geometry.dims", "only for lattice = \"image\""],
+    );
+    expect_input_error(
+        &["run", "volume", "--set", "geometry.pixel_size=1e-6"],
+        &["geometry.pixel_size", "not used by a volume"],
+    );
+    expect_input_error(
         &["bench", "--settle", "0.1", "--repeat", "3"],
         &["--repeat 3", "--settle", "--repeat 1"],
     );

@@ -232,9 +232,16 @@ fn run_outputs_of_every_built_in_scene() {
             .collect();
         let set =
             |args: &mut Vec<String>, kv: &str| args.extend(["--set".to_string(), kv.to_string()]);
-        let three_d = ["\"sc\"", "\"bcc\"", "\"fcc\"", "\"plates\"", "\"duct\""]
-            .iter()
-            .any(|l| scene.contains(&format!("lattice = {l}")));
+        let three_d = [
+            "\"sc\"",
+            "\"bcc\"",
+            "\"fcc\"",
+            "\"plates\"",
+            "\"duct\"",
+            "\"volume\"",
+        ]
+        .iter()
+        .any(|l| scene.contains(&format!("lattice = {l}")));
         if scene.contains("physics = \"diffusion\"") {
             if three_d {
                 // a 3D array's diffusivity at 14 across the cell
@@ -259,6 +266,10 @@ fn run_outputs_of_every_built_in_scene() {
             if three_d {
                 // a 3D cell at 14 across (the sphere arrays' 24 take a minute on one thread)
                 set(&mut args, "resolution.across=14");
+                if scene.contains("lattice = \"volume\"") {
+                    // (a volume counts across its critical throat)
+                    set(&mut args, "resolution.length=\"cell\"");
+                }
             }
             if name == "ellipse-lattice" {
                 // its tensor at 10 across the feature (the default 20 take 80 s on one thread)

@@ -608,3 +608,113 @@ fn a_made_sphere_array_volume_checks_back_in_both_formats() {
     }
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// A voxelised simple cubic array (the built-in `volume` scene's sample, c = 0.216 at 48 voxels
+/// a side) through the steady solve at 14 particles across the cell: the 3x3 tensor is
+/// isotropic as the voxels' cubic symmetry makes it (the three diagonals equal, the
+/// off-diagonals zero, to the solver's precision), and k_xx below the analytic array's at the
+/// same spacing (sphere-sc) by less than 14%: the voxel path runs low, 11.5% at 14 across and
+/// 4.2% at the scene's 24 (the lattice's boundary particles and the distance field's wall,
+/// which sits about 0.2 voxel into the pore: docs/media.md, "Volumes"), a bound on today's
+/// state rather than an accuracy claim. The recording carries the volume: its replay needs no
+/// file.
+#[test]
+fn a_voxelised_sphere_array_has_an_isotropic_tensor_near_the_analytic_array() {
+    let dir = scratch("volume-run");
+    let npy = dir.join("sc.npy").display().to_string();
+    let (code, _, err) = poresph(&[
+        "image",
+        "make",
+        "sphere-array",
+        "--solid-fraction",
+        "0.216",
+        "--size",
+        "48",
+        "--out",
+        &npy,
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let rec = dir.join("run.mcap").display().to_string();
+    let coarse = [
+        "--set",
+        "resolution.length=\"cell\"",
+        "--set",
+        "resolution.across=14",
+    ];
+    let mut args = vec!["run", "volume", "--set"];
+    let image = format!("geometry.image=\"{npy}\"");
+    args.push(&image);
+    args.extend(coarse);
+    args.extend(["--json", "--out", &rec]);
+    let v = json(&args);
+    let t = &v["permeability_tensor"];
+    let k = |c: &str| t[c].as_f64().unwrap();
+    let kxx = k("xx");
+    for d in ["yy", "zz"] {
+        assert!((k(d) / kxx - 1.0).abs() < 1e-9, "{d}: {t}");
+    }
+    for o in ["xy", "yx", "xz", "zx", "yz", "zy"] {
+        assert!(k(o).abs() < 1e-9 * kxx, "{o}: {t}");
+    }
+    let mut sphere = vec![
+        "run",
+        "sphere-sc",
+        "--set",
+        "drive.tensor=false",
+        "--no-record",
+        "--json",
+    ];
+    sphere.extend(coarse);
+    let analytic = json(&sphere)["permeability"].as_f64().unwrap();
+    let gap = kxx / analytic - 1.0;
+    assert!(
+        (-0.14..0.0).contains(&gap),
+        "k_xx {kxx:e} against the analytic array's {analytic:e}: {gap:+.4}"
+    );
+    std::fs::remove_file(&npy).unwrap();
+    let replay = json(&["analyze", "flow", &rec, "--json"]);
+    assert_eq!(v["darcy_velocity"], replay["darcy_velocity"]);
+}
+
+/// A raw volume whose pore a solid plane at x = 4 cuts along x: driven along x it is refused
+/// naming the axes it does span; driven along z (drive.direction) it runs.
+#[test]
+fn a_volume_that_does_not_percolate_along_the_drive_is_refused() {
+    let dir = scratch("volume-slab");
+    let raw = dir.join("slab.raw");
+    let n = 16;
+    let bytes: Vec<u8> = (0..n * n * n)
+        .map(|k| if k % n == 4 || k % n == 5 { 0 } else { 255 })
+        .collect();
+    std::fs::write(&raw, bytes).unwrap();
+    let image = format!("geometry.image=\"{}\"", raw.display());
+    let base = [
+        "run",
+        "volume",
+        "--set",
+        &image,
+        "--set",
+        "geometry.dims=[16, 16, 16]",
+        "--set",
+        "drive.tensor=false",
+        "--no-record",
+    ];
+    let (code, _, err) = poresph(&base);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("does not percolate along x") && err.contains("it does along y, z"),
+        "{err}"
+    );
+    let mut along_z = base.to_vec();
+    along_z.extend(["--set", "drive.direction=[0, 0, 1]", "--json"]);
+    let v = json(&along_z);
+    // flow between two solid planes 14 voxels apart (in a 16-voxel period): the plane
+    // Poiseuille permeability (w / L) w^2 / 12, the walls along the voxels' faces
+    let w = 14.0 * 2.5e-5;
+    let exact = 14.0 / 16.0 * w * w / 12.0;
+    let k = v["permeability"].as_f64().unwrap();
+    assert!(
+        (k / exact - 1.0).abs() < 0.03,
+        "k = {k:e} against {exact:e}"
+    );
+}

@@ -441,6 +441,10 @@ pub(super) fn choose_flow_solver(
             FlowSolver::Steady,
             "a picture's steady field; numerics.flow_solver = \"explicit\" steps in time, inertia included",
         )),
+        FlowSolver::Auto if lattice == Lattice::Volume => Ok((
+            FlowSolver::Steady,
+            "a volume's steady field; numerics.flow_solver = \"explicit\" steps in time, inertia included",
+        )),
         FlowSolver::Auto if dispersion && !plume => Ok((
             FlowSolver::Steady,
             "the cell problem needs the steady field alone; numerics.flow_solver = \"explicit\" steps in time, inertia included",

@@ -45,10 +45,15 @@ pub(super) fn image_cell(
     file: &SceneFile,
 ) -> Result<Option<std::sync::Arc<media::PixelMedium>>, SceneError> {
     let g = &file.geometry;
+    if g.lattice == Lattice::Volume {
+        return Ok(None);
+    }
     if g.lattice != Lattice::Image {
         for (k, given) in [
             ("geometry.image", g.image.is_some()),
             ("geometry.pixel_size", g.pixel_size.is_some()),
+            ("geometry.voxel_size", g.voxel_size.is_some()),
+            ("geometry.dims", g.dims.is_some()),
             ("geometry.solid", g.solid.is_some()),
             ("geometry.threshold", g.threshold.is_some()),
             ("geometry.periodic", g.periodic.is_some()),
@@ -73,7 +78,120 @@ pub(super) fn image_cell(
             return Err(SceneError::invalid(k, "not used by lattice = \"image\" (the picture and geometry.pixel_size give the cell)"));
         }
     }
+    for (k, given) in [
+        ("geometry.voxel_size", g.voxel_size.is_some()),
+        ("geometry.dims", g.dims.is_some()),
+    ] {
+        if given {
+            return Err(SceneError::invalid(
+                k,
+                "only for a volume (a .npy or .raw file; a picture has geometry.pixel_size)",
+            ));
+        }
+    }
     media::load_medium_cached(&medium_spec(file)?).map(Some)
+}
+
+/// The volume of a lattice = "volume" scene, read and checked (None for the other lattices).
+pub(super) fn volume_cell(
+    file: &SceneFile,
+) -> Result<Option<std::sync::Arc<voxels::VoxelMedium>>, SceneError> {
+    let g = &file.geometry;
+    if g.lattice != Lattice::Volume {
+        return Ok(None);
+    }
+    let name = g.image.clone().ok_or_else(|| {
+        SceneError::invalid(
+            "geometry.image",
+            "missing: lattice = \"volume\" needs the volume's path (.npy or .raw)",
+        )
+    })?;
+    if !voxels::is_volume(&name) {
+        return Err(SceneError::invalid(
+            "geometry.image",
+            format!("{name}: a volume is a .npy or .raw file (a picture, PNG or TIFF, is lattice = \"image\")"),
+        ));
+    }
+    for (k, given) in [
+        ("geometry.pixel_size", g.pixel_size.is_some()),
+        ("geometry.periodic", g.periodic.is_some()),
+        ("geometry.cell", g.cell.is_some()),
+        ("geometry.radius", g.radius.is_some()),
+        ("geometry.porosity", g.porosity.is_some()),
+        ("geometry.solid_fraction", g.solid_fraction.is_some()),
+        ("geometry.specific_surface", g.specific_surface.is_some()),
+        ("geometry.height", g.height.is_some()),
+    ] {
+        if given {
+            return Err(SceneError::invalid(k, "not used by a volume (the file, geometry.voxel_size and geometry.dims give the cell; mirroring a volume is not written yet)"));
+        }
+    }
+    let voxel_size = positive(
+        "geometry.voxel_size",
+        g.voxel_size.unwrap_or(f64::NAN),
+        "m (the side of one voxel)",
+    )?;
+    let spec = voxels::VolumeSpec {
+        name,
+        voxel_size,
+        dims: g.dims,
+        solid: g.solid.clone().unwrap_or_default(),
+        threshold: g.threshold,
+    };
+    voxels::load_voxel_medium_cached(&spec).map(Some)
+}
+
+/// A voxel medium's cell: its size, the connected pore and the critical throat along the
+/// drive (for a tensor the narrowest of the three axes' throats).
+pub(super) fn volume_geometry(
+    file: &SceneFile,
+    m: &voxels::VoxelMedium,
+) -> Result<CellGeometry, SceneError> {
+    let r = &m.report;
+    let l = m.volume.lengths();
+    let axis = drive_axis_3d(file);
+    let throat = match r.throat[axis] {
+        Some(t) if tensor_requested(file) => {
+            // the tensor's three loads run on one set of particles: resolved for the
+            // narrowest throat the pore spans
+            r.throat.iter().flatten().copied().fold(t, f64::min)
+        }
+        Some(t) => t,
+        None => {
+            let open: Vec<&str> = (0..3)
+                .filter(|&a| r.spans[a])
+                .map(|a| ["x", "y", "z"][a])
+                .collect();
+            return Err(SceneError::invalid(
+                "geometry.image",
+                format!(
+                    "{}: the pore space does not percolate along {} (the drive's direction): no flow can cross the cell that way; it does along {}",
+                    m.name,
+                    ["x", "y", "z"][axis],
+                    open.join(", ")
+                ),
+            ));
+        }
+    };
+    Ok(CellGeometry {
+        lx: l[0],
+        ly: l[1],
+        shape: None,
+        inclusions: vec![],
+        nominal_porosity: r.effective_porosity,
+        throat,
+    })
+}
+
+/// The axis the body force of a 3D scene mostly points along.
+fn drive_axis_3d(file: &SceneFile) -> usize {
+    let gamma = file.drive.angle_deg.to_radians();
+    let c = file
+        .drive
+        .direction
+        .unwrap_or([gamma.cos(), gamma.sin(), 0.0])
+        .map(f64::abs);
+    (0..3).fold(0, |best, a| if c[a] > c[best] { a } else { best })
 }
 
 /// A pixel medium's cell: its size, the connected pore and the critical throat along the drive
@@ -147,10 +265,10 @@ pub(super) fn image_geometry(
 /// of pictures.
 pub(super) fn tensor_requested(file: &SceneFile) -> bool {
     file.physics == Physics::Flow
-        && file
-            .drive
-            .tensor
-            .unwrap_or(file.geometry.lattice == Lattice::Image)
+        && file.drive.tensor.unwrap_or(matches!(
+            file.geometry.lattice,
+            Lattice::Image | Lattice::Volume
+        ))
 }
 
 /// `[geometry]`: the cell, its inclusions, porosity and narrowest throat.
@@ -165,7 +283,9 @@ pub(super) fn resolve_cell(g: &GeometrySpec, cell: f64) -> Result<CellGeometry, 
         Lattice::Square => (cell, cell, 1),
         Lattice::Staggered => (cell, cell, 2),
         Lattice::Hexagonal => (cell, 3f64.sqrt() * cell, 2),
-        Lattice::Image => unreachable!("pixel media are resolved by image_geometry"),
+        Lattice::Image | Lattice::Volume => {
+            unreachable!("pixel and voxel media are resolved by image_geometry and volume_geometry")
+        }
         Lattice::Sc | Lattice::Bcc | Lattice::Fcc => {
             unreachable!("sphere arrays are resolved by resolve_sphere_cell")
         }
@@ -175,7 +295,7 @@ pub(super) fn resolve_cell(g: &GeometrySpec, cell: f64) -> Result<CellGeometry, 
         Lattice::Channel | Lattice::Free | Lattice::Plates | Lattice::Duct => vec![],
         Lattice::Square => vec![[0.5 * lx, 0.5 * ly]],
         Lattice::Staggered | Lattice::Hexagonal => vec![[0.0, 0.0], [0.5 * lx, 0.5 * ly]],
-        Lattice::Image | Lattice::Sc | Lattice::Bcc | Lattice::Fcc => vec![],
+        Lattice::Image | Lattice::Volume | Lattice::Sc | Lattice::Bcc | Lattice::Fcc => vec![],
     };
 
     let shape = if g.lattice.is_channel() || g.lattice == Lattice::Free {
@@ -260,6 +380,7 @@ pub(super) fn size_by_specific_surface(g: &GeometrySpec) -> Result<GeometrySpec,
         | Lattice::Duct
         | Lattice::Free
         | Lattice::Image
+        | Lattice::Volume
         | Lattice::Sc
         | Lattice::Bcc
         | Lattice::Fcc => {
@@ -500,6 +621,12 @@ pub(super) fn check_three_d(file: &SceneFile) -> Result<(), SceneError> {
     };
     match (file.physics, file.transport.as_ref()) {
         (Physics::Flow, _) => {}
+        (Physics::Diffusion, _) if g.lattice == Lattice::Volume => {
+            return not_yet(
+                "physics",
+                "diffusion in a voxel volume (its formation factor comes with a later part of the volume work)",
+            );
+        }
         (Physics::Diffusion, _) if g.lattice.is_channel() => {
             return not_yet(
                 "physics",

@@ -120,6 +120,8 @@ pub struct Resolved {
     pub feature: f64,
     /// The checked picture of a lattice = "image" scene.
     pub medium: Option<std::sync::Arc<media::PixelMedium>>,
+    /// The checked volume of a lattice = "volume" scene.
+    pub volume: Option<std::sync::Arc<voxels::VoxelMedium>>,
     /// Run the second load for the permeability tensor (drive.tensor).
     pub tensor: bool,
     /// Length in the Reynolds number: 2R (eq 3.68), a for ellipses, L for channels (eq 3.65).
@@ -247,15 +249,30 @@ impl Resolved {
         {
             file.physics = Physics::Dispersion;
         }
+        // a picture scene given a volume (.npy, .raw) is a volume scene
+        if file.geometry.lattice == Lattice::Image
+            && file
+                .geometry
+                .image
+                .as_deref()
+                .is_some_and(voxels::is_volume)
+        {
+            file.geometry.lattice = Lattice::Volume;
+        }
         let diffusion = file.physics == Physics::Diffusion;
         let dispersion = file.physics == Physics::Dispersion;
         let image = image_cell(&file)?;
-        let g_sized = match &image {
-            Some(m) => GeometrySpec {
+        let volume = volume_cell(&file)?;
+        let g_sized = match (&image, &volume) {
+            (Some(m), _) => GeometrySpec {
                 cell: Some(m.raster.nx as f64 * m.raster.pixel),
                 ..file.geometry.clone()
             },
-            None => size_by_specific_surface(&file.geometry)?,
+            (None, Some(v)) => GeometrySpec {
+                cell: Some(v.volume.lengths()[0]),
+                ..file.geometry.clone()
+            },
+            (None, None) => size_by_specific_surface(&file.geometry)?,
         };
         let g_sized = with_solid_fraction(g_sized)?;
         let g = &g_sized;
@@ -301,16 +318,17 @@ impl Resolved {
             },
             medium,
             spheres,
-        ) = match image {
-            Some(m) => {
+        ) = match (image, volume.as_deref()) {
+            (Some(m), _) => {
                 let (c, m) = image_geometry(&file, m)?;
                 (c, m, vec![])
             }
-            None if g.lattice.is_sphere_array() => {
+            (None, Some(v)) => (volume_geometry(&file, v)?, None, vec![]),
+            (None, None) if g.lattice.is_sphere_array() => {
                 let (c, spheres) = resolve_sphere_cell(g, cell)?;
                 (c, None, spheres)
             }
-            None => (resolve_cell(g, cell)?, None, vec![]),
+            (None, None) => (resolve_cell(g, cell)?, None, vec![]),
         };
         let feature = match shape {
             Some(Shape::Circle { r }) => throat.min(r),
@@ -375,7 +393,7 @@ impl Resolved {
         }
 
         let reynolds_length = match shape {
-            None if medium.is_some() => throat,
+            None if medium.is_some() || volume.is_some() => throat,
             None => cell,
             Some(Shape::Circle { r }) => 2.0 * r,
             Some(Shape::Ellipse { a, .. }) => a,
@@ -412,6 +430,7 @@ impl Resolved {
             // plates are periodic along z over the same shortest length as along x
             lz: match g.lattice {
                 Lattice::Plates => Some(lx),
+                Lattice::Volume => volume.as_ref().map(|v| v.volume.lengths()[2]),
                 l if l.dimension() == 3 => Some(cell),
                 _ => None,
             },
@@ -440,6 +459,7 @@ impl Resolved {
             throat,
             reynolds_length,
             medium,
+            volume,
             tensor,
             feature,
             description: file.description.clone(),
@@ -642,7 +662,7 @@ impl Resolved {
     /// Which length set the particle spacing, for the start line.
     pub fn resolution_source(&self) -> String {
         match (self.across, self.across_kind) {
-            (Some(n), AcrossLength::Throat) if self.medium.is_some() => format!("{n} across the critical throat"),
+            (Some(n), AcrossLength::Throat) if self.medium.is_some() || self.volume.is_some() => format!("{n} across the critical throat"),
             (Some(n), AcrossLength::Throat) => format!("{n} across the narrowest throat"),
             (Some(n), AcrossLength::Feature) if self.feature < self.throat => format!("{n} across the smallest feature: the inclusions' radius of curvature, {:.3e} m (the throat is {:.3e} m)", self.feature, self.throat),
             (Some(n), AcrossLength::Feature) => format!("{n} across the smallest feature: the narrowest throat, {:.3e} m", self.throat),
@@ -659,10 +679,18 @@ impl Resolved {
             AcrossLength::Feature => self.feature,
         }
     }
+    /// The file of a pixel or voxel medium, by name and bytes (recordings carry it).
+    pub fn medium_file(&self) -> Option<(&str, &[u8])> {
+        match (&self.medium, &self.volume) {
+            (Some(m), _) => Some((&m.name, m.bytes.as_slice())),
+            (None, Some(v)) => Some((&v.name, v.bytes.as_slice())),
+            (None, None) => None,
+        }
+    }
     /// The solids the drag is shared among: the inclusions (spheres), or a pixel medium's
     /// solid as one.
     pub fn solid_parts(&self) -> usize {
-        if self.medium.is_some() {
+        if self.medium.is_some() || self.volume.is_some() {
             1
         } else {
             self.inclusions.len() + self.spheres.len()
