@@ -253,13 +253,11 @@ pub fn image(action: ImageAction) -> Result<()> {
                     size,
                     out,
                 } => {
-                    let close = std::f64::consts::PI / 6.0;
-                    if !(solid_fraction > 0.0 && solid_fraction < close) {
-                        return Err(BadInput(format!("--solid-fraction must lie in (0, {close:.4}) (touching spheres) for a simple cubic array; got {solid_fraction}")).into());
-                    }
-                    if !(8..=512).contains(&size) {
+                    if let Some(why) =
+                        poresph::scene::voxels::sphere_array_refusal(solid_fraction, size)
+                    {
                         return Err(BadInput(format!(
-                            "--size must lie in 8..=512 voxels; got {size}"
+                            "--solid-fraction {solid_fraction} --size {size}: {why}"
                         ))
                         .into());
                     }
@@ -325,7 +323,7 @@ fn check_volume(
 ) -> Result<()> {
     cell_size("--voxel-size", voxel)?;
     let name = path.display().to_string();
-    let bytes = std::fs::read(path).map_err(|e| BadInput(format!("cannot read {name}: {e}")))?;
+    let bytes = poresph::scene::media::picture_bytes(&name)?;
     let dims = match dims.as_deref() {
         None => None,
         Some(&[x, y, z]) => Some([x, y, z]),

@@ -328,6 +328,13 @@ pub fn place_volume(
         field: None,
         volume: Some(field.clone()),
     };
+    place_on_lattice(rho0, dx, surfaces, boundary_depth)
+}
+
+/// Fluid on the cubic lattice tiling the cell where `surfaces` clear half a layer, boundary
+/// particles continuing it into the solid to `boundary_depth`.
+fn place_on_lattice(rho0: f64, dx: f64, surfaces: Surfaces, boundary_depth: f64) -> Placement<3> {
+    let l = [surfaces.lx, surfaces.ly, surfaces.lz];
     let layer = dx;
     let mut p = Particles::<3>::default();
     let (nodes, d) = cubic_lattice(l, dx);

@@ -375,9 +375,193 @@ fn squared_distance_to<const D: usize>(dims: [usize; D], phase: &[bool], solid: 
     g
 }
 
+/// The nearest cell (index) among `seeds` to every cell centre of a periodic grid, by the
+/// squared distance transform with its feature carried along each axis in turn; None without
+/// seeds.
+fn nearest_seed<const D: usize>(dims: [usize; D], seeds: &[bool]) -> Option<Vec<usize>> {
+    if !seeds.iter().any(|s| *s) {
+        return None;
+    }
+    let mut g: Vec<f64> = seeds
+        .iter()
+        .map(|&s| if s { 0.0 } else { f64::INFINITY })
+        .collect();
+    let mut from: Vec<usize> = (0..g.len()).collect();
+    let longest = dims.iter().copied().max().unwrap_or(0);
+    let (mut line, mut out) = (vec![0.0; longest], vec![0.0; longest]);
+    let (mut site, mut carried) = (vec![0usize; longest], vec![0usize; longest]);
+    for a in (0..D).rev() {
+        let n = dims[a];
+        let stride: usize = dims[..a].iter().product();
+        for k in 0..g.len() {
+            if !(k / stride).is_multiple_of(n) {
+                continue;
+            }
+            for i in 0..n {
+                line[i] = g[k + i * stride];
+                carried[i] = from[k + i * stride];
+            }
+            periodic_dt_nearest(&line[..n], &mut out[..n], Some(&mut site[..n]));
+            for i in 0..n {
+                g[k + i * stride] = out[i];
+                from[k + i * stride] = carried[site[i]];
+            }
+        }
+    }
+    Some(from)
+}
+
+/// Signed distance at every cell centre to a sub-cell contour of the phases, m, positive in
+/// the pore. The pore indicator blurred by [`CONTOUR_PASSES`] binomial passes crosses one half
+/// on a smooth surface through the staircase; its crossings between neighbouring cells of
+/// different phase, each with the blurred indicator's gradient as its normal and moved back by
+/// the blur's curvature shift, are the surface's samples, and a cell's distance is the one
+/// along the normal of the nearest sample (found by the feature transform to the cells holding
+/// samples, then among their neighbours): within 0.06 cell of an inclined plane,
+/// and free of the half-cell bias of [`cell_distance`] on inclined and curved walls. One pass:
+/// two keep curved walls a little closer but erode walls two cells thick (docs/measurements.md,
+/// "Volumes: the sub-voxel contour").
+pub fn contour_distance<const D: usize>(dims: [usize; D], solid: &[bool], cell: f64) -> Vec<f64> {
+    let mut s: Vec<f64> = solid.iter().map(|&v| if v { 0.0 } else { 1.0 }).collect();
+    for _ in 0..CONTOUR_PASSES {
+        s = binomial_pass(&s, dims);
+    }
+    let neighbour = |k: usize, a: usize, up: bool| -> usize {
+        let mut at = cell_at(dims, k);
+        let n = dims[a];
+        at[a] = if up {
+            (at[a] + 1) % n
+        } else {
+            (at[a] + n - 1) % n
+        };
+        cell_index(dims, at)
+    };
+    let gradient = |k: usize| -> [f64; D] {
+        std::array::from_fn(|a| 0.5 * (s[neighbour(k, a, true)] - s[neighbour(k, a, false)]))
+    };
+    let unit = |g: [f64; D]| -> Option<[f64; D]> {
+        let len = g.iter().map(|v| v * v).sum::<f64>().sqrt();
+        (len > 0.0).then(|| g.map(|v| v / len))
+    };
+    // the divergence of the unit normal, the sum of the principal curvatures (per cell)
+    // the divergence of the unit normal, the sum of the principal curvatures (per cell); a
+    // neighbour whose normal faces the other way is on another sheet of the surface (the far
+    // face of a thin wall) and counts as this cell's own
+    let curvature = |k: usize| -> f64 {
+        let Some(own) = unit(gradient(k)) else {
+            return 0.0;
+        };
+        let sheet = |c: usize| {
+            unit(gradient(c))
+                .filter(|n| (0..D).map(|b| n[b] * own[b]).sum::<f64>() > 0.0)
+                .unwrap_or(own)
+        };
+        (0..D)
+            .map(|a| 0.5 * (sheet(neighbour(k, a, true))[a] - sheet(neighbour(k, a, false))[a]))
+            .sum()
+    };
+    // samples (position in cells, unit normal), filed under the cell nearer to each: first
+    // collected with their owner, then sorted by it (owner k's samples at start[k]..start[k+1])
+    let mut found: Vec<(usize, [f64; D], [f64; D])> = Vec::new();
+    for k in 0..s.len() {
+        let at = cell_at(dims, k);
+        for a in 0..D {
+            // the binary phases say where a wall is (so no wall is blurred away); the blurred
+            // indicator, where it crosses one half between the two centres, says where
+            // exactly, and a wall too thin for the blur to cross sits on the cells' face
+            let j = neighbour(k, a, true);
+            if solid[k] == solid[j] {
+                continue;
+            }
+            let (sk, sj) = (s[k] - 0.5, s[j] - 0.5);
+            let crossing = sk * sj < 0.0;
+            let t = if crossing { sk / (sk - sj) } else { 0.5 };
+            let (gk, gj) = (gradient(k), gradient(j));
+            let towards_pore = if solid[k] { 1.0 } else { -1.0 };
+            let normal = unit(std::array::from_fn(|b| (1.0 - t) * gk[b] + t * gj[b]))
+                .filter(|n| n[a] * towards_pore > 0.0)
+                .unwrap_or_else(|| {
+                    std::array::from_fn(|b| if b == a { towards_pore } else { 0.0 })
+                });
+            // the blur moves a curved contour along its normal by the variance times half the
+            // curvature (the heat equation as mean-curvature flow): moved back
+            let kappa = if crossing {
+                (1.0 - t) * curvature(k) + t * curvature(j)
+            } else {
+                0.0
+            };
+            let back = 0.5 * CONTOUR_VARIANCE * kappa;
+            let mut x: [f64; D] = std::array::from_fn(|b| at[b] as f64 + 0.5);
+            x[a] += t;
+            for b in 0..D {
+                x[b] += back * normal[b];
+            }
+            let owner = if t <= 0.5 { k } else { j };
+            found.push((owner, x, normal));
+        }
+    }
+    found.sort_by_key(|f| f.0);
+    let mut start = vec![0usize; s.len() + 1];
+    for f in &found {
+        start[f.0 + 1] += 1;
+    }
+    for k in 0..s.len() {
+        start[k + 1] += start[k];
+    }
+    let seeds: Vec<bool> = (0..s.len()).map(|k| start[k + 1] > start[k]).collect();
+    let Some(nearest) = nearest_seed(dims, &seeds) else {
+        // one phase only: no wall anywhere
+        return solid
+            .iter()
+            .map(|&v| if v { f64::NEG_INFINITY } else { f64::INFINITY })
+            .collect();
+    };
+    let block: Vec<[i64; D]> = (0..3usize.pow(D as u32))
+        .map(|c| std::array::from_fn(|a| (c / 3usize.pow(a as u32) % 3) as i64 - 1))
+        .collect();
+    use rayon::prelude::*;
+    (0..s.len())
+        .into_par_iter()
+        .map(|k| {
+            let p: [f64; D] = cell_at(dims, k).map(|v| v as f64 + 0.5);
+            let q = cell_at(dims, nearest[k]);
+            let (mut best, mut phi) = (f64::INFINITY, 0.0);
+            for step in &block {
+                let at: [usize; D] = std::array::from_fn(|a| {
+                    (q[a] as i64 + step[a]).rem_euclid(dims[a] as i64) as usize
+                });
+                let owner = cell_index(dims, at);
+                for (_, x, n) in &found[start[owner]..start[owner + 1]] {
+                    let rel: [f64; D] = std::array::from_fn(|a| {
+                        let len = dims[a] as f64;
+                        let r = p[a] - x[a];
+                        r - (r / len).round() * len
+                    });
+                    let d2: f64 = rel.iter().map(|v| v * v).sum();
+                    if d2 < best {
+                        best = d2;
+                        phi = (0..D).map(|a| rel[a] * n[a]).sum();
+                    }
+                }
+            }
+            phi * cell
+        })
+        .collect()
+}
+
+/// Passes of [`binomial_pass`] over the pore indicator for [`contour_distance`], and their
+/// variance along each axis, cell^2 (1/2 each).
+const CONTOUR_PASSES: usize = 1;
+const CONTOUR_VARIANCE: f64 = 0.5 * CONTOUR_PASSES as f64;
+
 /// 1D squared distance transform, d(p) = min_q (p - q)^2 + f(q), on a periodic line: the
 /// lower envelope of parabolas over three periods, read off the middle one.
 fn periodic_dt(f: &[f64], d: &mut [f64]) {
+    periodic_dt_nearest(f, d, None);
+}
+
+/// [`periodic_dt`], with the site (index on the line) each distance comes from in `nearest`.
+fn periodic_dt_nearest(f: &[f64], d: &mut [f64], mut nearest: Option<&mut [usize]>) {
     let n = f.len();
     let sites: Vec<(f64, f64)> = (0..3 * n)
         .filter(|&q| f[q % n].is_finite())
@@ -416,6 +600,9 @@ fn periodic_dt(f: &[f64], d: &mut [f64]) {
         }
         let (q, fq) = v[k];
         *out = (p - q) * (p - q) + fq;
+        if let Some(nearest) = nearest.as_deref_mut() {
+            nearest[i] = q as usize % n;
+        }
     }
 }
 

@@ -4,7 +4,7 @@
 //! (i, j, k) covers [i, i+1) x [j, j+1) x [k, k+1) voxels; `solid` holds x fastest.
 
 use super::raster::{
-    cell_distance, grid_components, grid_critical_throat, smoothed_distance, Components,
+    cell_distance, contour_distance, grid_components, grid_critical_throat, Components,
 };
 use super::DistanceField;
 
@@ -50,10 +50,16 @@ impl Volume {
         cell_distance(self.dims, &self.solid, self.voxel)
     }
 
-    /// The field particles are placed by and walls read: the voxel distance with the
-    /// staircase smoothed out, as for pictures ([`super::Raster::signed_distance`]).
+    /// The field particles are placed by and walls read: the distance to the sub-voxel contour
+    /// through the staircase ([`contour_distance`]; the voxel-centre distance, smoothed as for
+    /// pictures, puts a curved wall about 0.2 voxel into the pore, and k of a voxelised sphere
+    /// array 2-3% low at 48-192 voxels a side).
     pub fn signed_distance(&self) -> DistanceField<3> {
-        smoothed_distance(self.dims, &self.solid, self.voxel)
+        DistanceField::new(
+            self.dims,
+            self.voxel,
+            contour_distance(self.dims, &self.solid, self.voxel),
+        )
     }
 
     /// The critical throat along `axis` (0, 1, 2 = x, y, z), m: the widest opening the best
@@ -147,6 +153,68 @@ mod tests {
             let cos: f64 = (0..3).map(|a| normal[a] * radial[a] / len).sum();
             assert!(cos > 0.98, "{p:?}: normal {normal:?}");
         }
+    }
+
+    #[test]
+    fn the_contour_distance_of_a_voxelised_sphere_is_within_a_tenth_of_a_voxel() {
+        // the distance to the voxels' sub-voxel contour against the exact sphere, at points
+        // of a coarser lattice within four voxels of the surface: its mean error and rms a
+        // fifth or less of the voxel-centre distance's (0.2 voxel into the pore, 0.35 rms)
+        for n in [32usize, 64] {
+            let v = sphere_array_volume(n, 0.216, 1.0);
+            let r = (3.0 * 0.216 / (4.0 * std::f64::consts::PI)).cbrt() * n as f64;
+            let f = v.signed_distance();
+            let (mut sum, mut sq, mut count) = (0.0, 0.0, 0);
+            let m = 20;
+            for k in 0..m * m * m {
+                let p = [k % m, (k / m) % m, k / (m * m)]
+                    .map(|i| (i as f64 + 0.37) * n as f64 / m as f64);
+                let c = 0.5 * n as f64;
+                let exact = p.iter().map(|x| (x - c).powi(2)).sum::<f64>().sqrt() - r;
+                if exact.abs() < 4.0 {
+                    let e = f.distance(p) - exact;
+                    sum += e;
+                    sq += e * e;
+                    count += 1;
+                }
+            }
+            let (mean, rms) = (sum / count as f64, (sq / count as f64).sqrt());
+            assert!(count > 200, "{count}");
+            assert!(
+                mean.abs() < 0.04 && rms < 0.12,
+                "n = {n}: mean {mean}, rms {rms}"
+            );
+        }
+    }
+
+    #[test]
+    fn the_contour_distance_of_an_inclined_slab_is_its_plane_s() {
+        // solid where (i + 2 j) mod 20 < 8 (cell centres): slabs whose faces have the normal
+        // (1, 2, 0) / sqrt 5, between the last solid and the first pore centre's planes
+        let dims = [20, 10, 4];
+        let solid: Vec<bool> = (0..800)
+            .map(|k| {
+                let (i, j) = (k % 20, (k / 20) % 10);
+                (i + 2 * j) % 20 < 8
+            })
+            .collect();
+        let phi = contour_distance(dims, &solid, 1.0);
+        let s5 = 5f64.sqrt();
+        let mut worst = 0.0f64;
+        for (k, phi) in phi.iter().enumerate() {
+            let (i, j) = (k % 20, (k / 20) % 10);
+            // the faces sit half a step past the solid's last line and before its first:
+            // u = i + 2 j (mod 20) at 7.5 and 19.5 (times 1/sqrt 5 in length)
+            let u = ((i + 2 * j) % 20) as f64;
+            let exact = ((u - 7.5).min(19.5 - u) / s5).copysign(if u < 8.0 { -1.0 } else { 1.0 });
+            let exact = if u < 8.0 {
+                -((7.5 - u).min(u + 0.5)) / s5
+            } else {
+                exact
+            };
+            worst = worst.max((phi - exact).abs());
+        }
+        assert!(worst < 0.06, "worst {worst} cells");
     }
 
     #[test]

@@ -305,7 +305,8 @@ pub struct GeometrySpec {
     /// The picture of the cell for lattice = "image": a PNG or TIFF path (1, 8 or 16-bit grey),
     /// relative to the scene file; x runs along its columns and y up its rows (row 0 is the top).
     /// A 3D volume (lattice = "volume"; "image" given one becomes it): .npy as np.save writes
-    /// im[x, y, z] (bool or uint8), or .raw (uint8, x fastest, with geometry.dims).
+    /// im[x, y, z] (bool or uint8), or .raw (uint8, x fastest, with geometry.dims), or
+    /// "make:sphere-array?solid_fraction=C&size=N", a simple cubic array made on the spot.
     pub image: Option<String>,
     /// Side of one pixel, m, > 0 (lattice = "image").
     pub pixel_size: Option<f64>,

@@ -21,10 +21,63 @@ pub struct VolumeValues {
     pub max: u8,
 }
 
-/// Is `name` a volume by its extension (.npy, .raw)?
+/// Is `name` a volume by its extension (.npy, .raw), or a generated one ([`generated_volume`])?
 pub fn is_volume(name: &str) -> bool {
     let lower = name.to_ascii_lowercase();
-    lower.ends_with(".npy") || lower.ends_with(".raw")
+    lower.ends_with(".npy") || lower.ends_with(".raw") || name.starts_with(SPHERE_ARRAY)
+}
+
+/// The prefix of a volume made on the spot rather than read: `make:sphere-array?solid_fraction=C&size=N`,
+/// the simple cubic array `image make sphere-array` writes (for checks that need a series of
+/// volumes, and for trying a scene without a file).
+pub const SPHERE_ARRAY: &str = "make:sphere-array";
+
+/// Why a simple cubic array of solid fraction `c` at `n` voxels a side cannot be made, if it
+/// cannot: the spheres touch at c = pi / 6, and the sides run from 8 to 512 voxels.
+pub fn sphere_array_refusal(c: f64, n: usize) -> Option<String> {
+    let close = std::f64::consts::PI / 6.0;
+    if !(c > 0.0 && c < close) {
+        return Some(format!("the solid fraction must lie in (0, {close:.4}) (touching spheres) for a simple cubic array; got {c}"));
+    }
+    if !(8..=512).contains(&n) {
+        return Some(format!("the size must lie in 8..=512 voxels; got {n}"));
+    }
+    None
+}
+
+/// The solid fraction and side (voxels) a `make:sphere-array?solid_fraction=C&size=N` name
+/// asks for, checked; None for any other name.
+pub fn sphere_array_name(name: &str) -> Option<Result<(f64, usize), SceneError>> {
+    let query = name.strip_prefix(SPHERE_ARRAY)?;
+    let usage =
+        "give make:sphere-array?solid_fraction=C&size=N (C in (0, 0.5236), N in 8..=512 voxels)";
+    let parse = || -> Result<(f64, usize), String> {
+        let query = query.strip_prefix('?').ok_or("no parameters")?;
+        let (mut c, mut n) = (None, None);
+        for pair in query.split('&') {
+            match pair.split_once('=') {
+                Some(("solid_fraction", v)) => c = v.parse::<f64>().ok(),
+                Some(("size", v)) => n = v.parse::<usize>().ok(),
+                _ => return Err(format!("unknown parameter {pair:?}")),
+            }
+        }
+        let (Some(c), Some(n)) = (c, n) else {
+            return Err("solid_fraction and size are both needed, as numbers".into());
+        };
+        sphere_array_refusal(c, n).map_or(Ok((c, n)), Err)
+    };
+    Some(parse().map_err(|m| bad(name, format!("{m}: {usage}"))))
+}
+
+/// The `.npy` bytes of a generated volume ([`sphere_array_name`]); None for any other name.
+pub fn generated_volume(name: &str) -> Option<Result<Vec<u8>, SceneError>> {
+    let asked = sphere_array_name(name)?;
+    Some(asked.and_then(|(c, n)| {
+        volume_bytes(
+            &crate::geometry::volume::sphere_array_volume(n, c, 1.0),
+            "generated.npy",
+        )
+    }))
 }
 
 fn bad(name: &str, m: impl std::fmt::Display) -> SceneError {
@@ -291,7 +344,8 @@ pub fn load_voxel_medium(spec: &VolumeSpec) -> Result<VoxelMedium, SceneError> {
 /// loads, a sweep's tasks, replays).
 pub fn load_voxel_medium_cached(spec: &VolumeSpec) -> Result<Arc<VoxelMedium>, SceneError> {
     static CACHE: OnceLock<super::media::SpecCache<VolumeSpec, VoxelMedium>> = OnceLock::new();
-    super::media::cached(&CACHE, spec, 4, load_voxel_medium)
+    // the verify cases hold seven volumes (the reference of each resolves its scene)
+    super::media::cached(&CACHE, spec, 8, load_voxel_medium)
 }
 
 /// A volume's file bytes by the name's extension: `.npy` as PoreSpy's `np.save` writes it (bool,

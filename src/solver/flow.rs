@@ -1613,13 +1613,14 @@ impl Simulation<3> {
     /// every axis.
     pub fn sphere_array(scene: Resolved) -> Self {
         let l = [scene.lx, scene.ly, scene.lz.unwrap_or(scene.lx)];
-        let placement = crate::geometry::place_sphere_array(&crate::geometry::SphereArraySpec {
+        let spec = crate::geometry::SphereArraySpec {
             rho0: scene.rho0,
             dx: scene.dx,
             length: l,
             spheres: &scene.spheres,
             boundary_depth: 2.0 * scene.support(),
-        });
+        };
+        let placement = crate::geometry::place_sphere_array(&spec);
         let domain = Domain {
             length: l,
             periodic: [true; 3],

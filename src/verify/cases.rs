@@ -124,6 +124,34 @@ fn zick_homsy_k(s: &Resolved) -> Option<Ref> {
     })
 }
 
+/// The permeability of the simple cubic array a generated volume voxelises
+/// (`make:sphere-array?...`), from Zick & Homsy's drag K: k = L^3 / (6 pi a K), the force per
+/// sphere balancing the drag.
+fn zick_homsy_volume_k(s: &Resolved) -> Option<Ref> {
+    let v = s.volume.as_ref()?;
+    let (c, _) = crate::scene::voxels::sphere_array_name(&v.name)?.ok()?;
+    let k = exact::zick_homsy_simple_cubic(c)?;
+    let l = v.volume.lengths()[0];
+    let a = (3.0 * c / (4.0 * std::f64::consts::PI)).cbrt() * l;
+    Some(Ref {
+        value: l.powi(3) / (6.0 * std::f64::consts::PI * a * k),
+        source: Source::Published,
+        note: format!(
+            "L^3 / (6 pi a K), K: Zick & Homsy 1982, Table 2, c = {}",
+            short(c)
+        ),
+    })
+}
+
+/// A scene's override for the generated simple cubic array of solid fraction `c` at `n` voxels
+/// a side of the 1.2 mm cell.
+fn sphere_volume(c: f64, n: usize) -> [String; 2] {
+    [
+        format!("geometry.image=\"make:sphere-array?solid_fraction={c}&size={n}\""),
+        format!("geometry.voxel_size={:e}", 1.2e-3 / n as f64),
+    ]
+}
+
 /// Hasimoto's dilute limit of the drag K of a cubic array of spheres at the scene's lattice and
 /// solid fraction (c <= 0.03).
 fn hasimoto_k(s: &Resolved) -> Option<Ref> {
@@ -420,6 +448,20 @@ fn quick(b: &mut Builder) {
         "drag_K",
         zick_homsy_k,
         Relative(0.02),
+    );
+    // the same array as a voxel volume (the volume scene's sample), its walls the sub-voxel
+    // contour of the voxels
+    let [image, voxel] = sphere_volume(0.216, 48);
+    let voxels = RunSpec::new("volume", &[&image, &voxel, "drive.tensor=false"]);
+    b.add(
+        Quick,
+        "volumes/sc-0.216-48/k",
+        "flow",
+        "simple cubic array of spheres, c = 0.216, as 48 voxels a side, the volume scene's defaults (15 across the critical throat): k within 3% of Zick & Homsy's",
+        &voxels,
+        "permeability",
+        zick_homsy_volume_k,
+        Relative(0.03),
     );
     // tracers in 3D: the steady solve's field frozen, the tracers' v_s and n_eff
     let sphere_tracers = RunSpec::new(
@@ -759,6 +801,28 @@ fn full(b: &mut Builder) {
             zick_homsy_k,
             Check::Relative(0.01),
         );
+    }
+    // the arrays as voxel volumes of 64, 96 and 128 voxels a side, the volume scene's defaults
+    for c in [0.125, 0.216] {
+        for n in [64, 96, 128] {
+            let [image, voxel] = sphere_volume(c, n);
+            let run = RunSpec::new("volume", &[&image, &voxel, "drive.tensor=false"]);
+            let (claim, tolerance) = if n == 128 {
+                ("simple cubic arrays of spheres as voxel volumes of 128 voxels a side, the volume scene's defaults (15 across the critical throat): k within 2% of Zick & Homsy's", 0.02)
+            } else {
+                ("simple cubic arrays of spheres as voxel volumes of 64 and 96 voxels a side, the volume scene's defaults (15 across the critical throat): k within 3% of Zick & Homsy's", 0.03)
+            };
+            b.add(
+                Full,
+                &format!("volumes/sc-{c}-{n}/k"),
+                "flow",
+                claim,
+                &run,
+                "permeability",
+                zick_homsy_volume_k,
+                Check::Relative(tolerance),
+            );
+        }
     }
     // the body- and face-centred arrays in the dilute limit (Zick & Homsy's tables for them are
     // not in reach here): two and four spheres in the cell, radius 4.7 and 3.8 dx

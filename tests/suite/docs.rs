@@ -136,6 +136,7 @@ fn verification_tables_are_the_generated_files() {
         .filter(|p| p.extension().is_some_and(|e| e == "md"))
         .collect();
     tables.sort();
+    let all = cases();
     for path in tables {
         let tier = path.file_stem().unwrap().to_string_lossy().to_string();
         let generated = std::fs::read_to_string(&path).unwrap();
@@ -165,7 +166,7 @@ fn verification_tables_are_the_generated_files() {
             .filter_map(|l| l.split('`').next())
         {
             assert!(
-                cases().iter().any(|c| c.name == name),
+                all.iter().any(|c| c.name == name),
                 "docs/verify/{tier}.md quotes {name}, which is no longer a case"
             );
         }

@@ -611,13 +611,11 @@ fn a_made_sphere_array_volume_checks_back_in_both_formats() {
 
 /// A voxelised simple cubic array (the built-in `volume` scene's sample, c = 0.216 at 48 voxels
 /// a side) through the steady solve at 14 particles across the cell: the 3x3 tensor is
-/// isotropic as the voxels' cubic symmetry makes it (the three diagonals equal, the
-/// off-diagonals zero, to the solver's precision), and k_xx below the analytic array's at the
-/// same spacing (sphere-sc) by less than 14%: the voxel path runs low, 11.5% at 14 across and
-/// 4.2% at the scene's 24 (the lattice's boundary particles and the distance field's wall,
-/// which sits about 0.2 voxel into the pore: docs/media.md, "Volumes"), a bound on today's
-/// state rather than an accuracy claim. The recording carries the volume: its replay needs no
-/// file.
+/// isotropic as the voxels' cubic symmetry makes it (the diagonals equal within 1e-5 and the
+/// off-diagonals below 1e-6 of them; the sub-voxel contour's ties break the symmetry at 5e-7),
+/// and k_xx within 3% of the analytic array's at the same spacing (sphere-sc; +2.3% measured,
+/// with the walls on the distance to the sub-voxel contour: docs/media.md, "Volumes"). The
+/// recording carries the volume: its replay needs no file.
 #[test]
 fn a_voxelised_sphere_array_has_an_isotropic_tensor_near_the_analytic_array() {
     let dir = scratch("volume-run");
@@ -651,10 +649,10 @@ fn a_voxelised_sphere_array_has_an_isotropic_tensor_near_the_analytic_array() {
     let k = |c: &str| t[c].as_f64().unwrap();
     let kxx = k("xx");
     for d in ["yy", "zz"] {
-        assert!((k(d) / kxx - 1.0).abs() < 1e-9, "{d}: {t}");
+        assert!((k(d) / kxx - 1.0).abs() < 1e-5, "{d}: {t}");
     }
     for o in ["xy", "yx", "xz", "zx", "yz", "zy"] {
-        assert!(k(o).abs() < 1e-9 * kxx, "{o}: {t}");
+        assert!(k(o).abs() < 1e-6 * kxx, "{o}: {t}");
     }
     let mut sphere = vec![
         "run",
@@ -668,7 +666,7 @@ fn a_voxelised_sphere_array_has_an_isotropic_tensor_near_the_analytic_array() {
     let analytic = json(&sphere)["permeability"].as_f64().unwrap();
     let gap = kxx / analytic - 1.0;
     assert!(
-        (-0.14..0.0).contains(&gap),
+        gap.abs() < 0.03,
         "k_xx {kxx:e} against the analytic array's {analytic:e}: {gap:+.4}"
     );
     std::fs::remove_file(&npy).unwrap();
