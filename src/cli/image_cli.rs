@@ -323,7 +323,7 @@ fn check_volume(
 ) -> Result<()> {
     cell_size("--voxel-size", voxel)?;
     let name = path.display().to_string();
-    let bytes = poresph::scene::media::picture_bytes(&name)?;
+    let bytes = poresph::scene::voxels::volume_file_bytes(&name)?;
     let dims = match dims.as_deref() {
         None => None,
         Some(&[x, y, z]) => Some([x, y, z]),

@@ -107,8 +107,7 @@ pub fn register_picture(name: &str, bytes: Vec<u8>) {
         .insert(name.to_string(), Arc::new(bytes));
 }
 
-/// The bytes of a picture or volume: registered under its name, else made (a generated volume,
-/// [`super::voxels::generated_volume`]), else read from disk.
+/// The bytes of a picture or volume file: registered under its name, else read from disk.
 pub fn picture_bytes(name: &str) -> Result<Arc<Vec<u8>>, SceneError> {
     if let Some(b) = registry()
         .lock()
@@ -116,14 +115,6 @@ pub fn picture_bytes(name: &str) -> Result<Arc<Vec<u8>>, SceneError> {
         .get(name)
     {
         return Ok(b.clone());
-    }
-    if let Some(made) = super::voxels::generated_volume(name) {
-        let bytes = Arc::new(made?);
-        registry()
-            .lock()
-            .unwrap_or_else(|e| e.into_inner())
-            .insert(name.to_string(), bytes.clone());
-        return Ok(bytes);
     }
     std::fs::read(name).map(Arc::new).map_err(|e| {
         SceneError::invalid(

@@ -69,6 +69,15 @@ pub fn sphere_array_name(name: &str) -> Option<Result<(f64, usize), SceneError>>
     Some(parse().map_err(|m| bad(name, format!("{m}: {usage}"))))
 }
 
+/// A volume's bytes: made when the name asks for a generated one ([`generated_volume`]), else
+/// the file's (registered under its name, or read from disk).
+pub fn volume_file_bytes(name: &str) -> Result<Arc<Vec<u8>>, SceneError> {
+    match generated_volume(name) {
+        Some(made) => Ok(Arc::new(made?)),
+        None => super::media::picture_bytes(name),
+    }
+}
+
 /// The `.npy` bytes of a generated volume ([`sphere_array_name`]); None for any other name.
 pub fn generated_volume(name: &str) -> Option<Result<Vec<u8>, SceneError>> {
     let asked = sphere_array_name(name)?;
@@ -320,7 +329,7 @@ pub struct VoxelMedium {
 /// Reads, checks and fills a volume's closed pores (the file from disk, or registered under
 /// its name by a recording).
 pub fn load_voxel_medium(spec: &VolumeSpec) -> Result<VoxelMedium, SceneError> {
-    let bytes = super::media::picture_bytes(&spec.name)?;
+    let bytes = volume_file_bytes(&spec.name)?;
     let (mut volume, report) = check_volume(
         &spec.name,
         &bytes,
