@@ -9,8 +9,8 @@ pub mod volume;
 
 use crate::vector::{add, dot, norm, scale, sub};
 pub use placement::{
-    place_particles, place_plates, place_sphere_array, place_sphere_lattice, place_volume,
-    Placement, PlacementSpec, PlatesSpec, SphereArraySpec,
+    place_lattice_tiling, place_particles, place_plates, place_sphere_array, place_volume,
+    sphere_surfaces, volume_surfaces, Placement, PlacementSpec, PlatesSpec, SphereArraySpec,
 };
 pub use raster::{DistanceField, Raster};
 pub use shapes::{Inclusion, Shape};
@@ -231,36 +231,37 @@ impl Surfaces {
                     da: d - sp.r,
                 }
             }
-            Surface::Raster if self.volume.is_some() => {
-                let (da, n) = self.volume_sample(pa);
+            Surface::Raster => {
+                // a picture swept along z has no z in its normal: the foot keeps the particle's z
+                let (da, n) = self.raster_sample(pa);
                 TangentFrame {
                     foot: std::array::from_fn(|k| pa[k] - da * n[k]),
                     n,
                     da,
                 }
             }
-            Surface::Raster => {
-                let (da, n2) = self.raster_field().sample([pa[0], pa[1]]);
-                let mut foot = pa;
-                let mut n = [0.0; D];
-                for k in 0..2 {
-                    foot[k] = pa[k] - da * n2[k];
-                    n[k] = n2[k];
-                }
-                TangentFrame { foot, n, da }
-            }
         }
     }
 
-    /// A voxel medium's signed distance and unit normal at `p` (D = 3).
+    /// A pixel or voxel medium's signed distance and unit normal at `p`: the volume's (D = 3),
+    /// else the picture's in the plane (its normal's z zero when D = 3).
     #[inline]
-    fn volume_sample<const D: usize>(&self, p: [f64; D]) -> (f64, [f64; D]) {
-        let field = self
-            .volume
-            .as_deref()
-            .expect("a voxel medium's surfaces carry its distance field");
-        let (d, n) = field.sample(std::array::from_fn(|k| p[k]));
-        (d, std::array::from_fn(|k| n[k]))
+    fn raster_sample<const D: usize>(&self, p: [f64; D]) -> (f64, [f64; D]) {
+        if let Some(volume) = self.volume.as_deref() {
+            let (d, n) = volume.sample(std::array::from_fn(|k| p[k]));
+            return (d, std::array::from_fn(|k| n[k]));
+        }
+        let (d, n) = self.raster_field().sample([p[0], p[1]]);
+        (d, std::array::from_fn(|k| if k < 2 { n[k] } else { 0.0 }))
+    }
+
+    /// [`Surfaces::raster_sample`]'s distance alone.
+    #[inline]
+    fn raster_distance<const D: usize>(&self, p: [f64; D]) -> f64 {
+        match self.volume.as_deref() {
+            Some(volume) => volume.sample(std::array::from_fn(|k| p[k])).0,
+            None => self.raster_field().distance([p[0], p[1]]),
+        }
     }
 
     fn raster_field(&self) -> &DistanceField {
@@ -284,19 +285,12 @@ impl Surfaces {
         da_min: f64,
     ) -> (f64, f64) {
         let db = f.depth(pb);
-        if matches!(self.list[s], Surface::Raster)
-            && db < -f.da.max(da_min)
-            && self.volume.is_some()
-        {
-            let (phi_b, n) = self.volume_sample(pb);
+        if matches!(self.list[s], Surface::Raster) && db < -f.da.max(da_min) {
+            let (phi_b, n) = self.raster_sample(pb);
             let depth_a = (0..D)
                 .map(|k| (pa[k] - (pb[k] - phi_b * n[k])) * n[k])
                 .sum();
             (depth_a, -phi_b)
-        } else if matches!(self.list[s], Surface::Raster) && db < -f.da.max(da_min) {
-            let (phi_b, n) = self.raster_field().sample([pb[0], pb[1]]);
-            let foot = [pb[0] - phi_b * n[0], pb[1] - phi_b * n[1]];
-            ((pa[0] - foot[0]) * n[0] + (pa[1] - foot[1]) * n[1], -phi_b)
         } else {
             (f.da, db)
         }
@@ -352,8 +346,7 @@ impl Surfaces {
                     });
                     norm(rel) - sp.r
                 }
-                Surface::Raster if self.volume.is_some() => self.volume_sample(p).0,
-                Surface::Raster => self.raster_field().distance([p[0], p[1]]),
+                Surface::Raster => self.raster_distance(p),
             };
             best = best.min(d);
         }

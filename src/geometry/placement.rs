@@ -318,22 +318,7 @@ pub fn place_volume(
     field: &Arc<super::DistanceField<3>>,
     boundary_depth: f64,
 ) -> Placement<3> {
-    let l: [f64; 3] = std::array::from_fn(|k| field.dims[k] as f64 * field.pixel);
-    let surfaces = Surfaces {
-        list: vec![Surface::Raster],
-        lx: l[0],
-        ly: l[1],
-        lz: l[2],
-        periodic_y: true,
-        field: None,
-        volume: Some(field.clone()),
-    };
-    place_on_lattice(rho0, dx, surfaces, boundary_depth)
-}
-
-/// Fluid on the cubic lattice tiling the cell where `surfaces` clear half a layer, boundary
-/// particles continuing it into the solid to `boundary_depth`.
-fn place_on_lattice(rho0: f64, dx: f64, surfaces: Surfaces, boundary_depth: f64) -> Placement<3> {
+    let surfaces = volume_surfaces(field);
     let l = [surfaces.lx, surfaces.ly, surfaces.lz];
     let layer = dx;
     let mut p = Particles::<3>::default();
@@ -358,37 +343,52 @@ fn place_on_lattice(rho0: f64, dx: f64, surfaces: Surfaces, boundary_depth: f64)
     }
 }
 
-/// A 3D array of spheres for diffusion on fixed particles (chapter 4), on the simple cubic
-/// lattice, without boundary shells (solute crosses no wall). Impermeable spheres: a fluid
-/// particle on every node whose cube reaches into the pore, holding the pore's share of that
-/// cube ([`pore_share`]), so that the fluid holds the pore's volume at any resolution (a node
-/// split at the surface alone gives a staircase whose volume, and d*, jump about with dx).
-/// Conducting spheres (`solids`, composite media, section 4.4.3): the lattice split at the
-/// surface, a fluid particle on every node in the pore and a solid one on every other node,
-/// so that the phases tile the cell as in the plane.
-pub fn place_sphere_lattice(spec: &SphereArraySpec, solids: bool) -> Placement<3> {
-    let surfaces = sphere_surfaces(spec);
+/// The surfaces of a voxel medium: all of its solid one surface, the zero level of `field`.
+pub fn volume_surfaces(field: &Arc<super::DistanceField<3>>) -> Surfaces {
+    let l: [f64; 3] = std::array::from_fn(|k| field.dims[k] as f64 * field.pixel);
+    Surfaces {
+        list: vec![Surface::Raster],
+        lx: l[0],
+        ly: l[1],
+        lz: l[2],
+        periodic_y: true,
+        field: None,
+        volume: Some(field.clone()),
+    }
+}
+
+/// A 3D cell of `surfaces` (an array of spheres, a voxel medium) for diffusion on fixed
+/// particles (chapter 4), on the simple cubic lattice of spacing about `dx`, without boundary
+/// particles (solute crosses no wall). Impermeable solids: a fluid particle on every node
+/// whose cube reaches into the pore, holding the pore's share of that cube ([`pore_share`]),
+/// so that the fluid holds the pore's volume at any resolution (a node split at the surface
+/// alone gives a staircase whose volume, and d*, jump about with dx). Conducting solids
+/// (`solids`, composite media, section 4.4.3): the lattice split at the surface, a fluid
+/// particle on every node in the pore and a solid one on every other node, so that the phases
+/// tile the cell as in the plane.
+pub fn place_lattice_tiling(rho0: f64, dx: f64, surfaces: Surfaces, solids: bool) -> Placement<3> {
+    let l = [surfaces.lx, surfaces.ly, surfaces.lz];
     let mut p = Particles::<3>::default();
-    let (nodes, d) = cubic_lattice(spec.length, spec.dx);
-    let m = spec.rho0 * d[0] * d[1] * d[2];
+    let (nodes, d) = cubic_lattice(l, dx);
+    let m = rho0 * d[0] * d[1] * d[2];
     let mut solid_nodes = Vec::new();
     for pos in nodes {
         if solids {
             if surfaces.signed_distance(pos) >= 0.0 {
-                p.push(pos, m, spec.rho0, FLUID);
+                p.push(pos, m, rho0, FLUID);
             } else {
                 solid_nodes.push(pos);
             }
         } else {
             let share = pore_share(&surfaces, pos, d);
             if share > 0.0 {
-                p.push(pos, m * share, spec.rho0, FLUID);
+                p.push(pos, m * share, rho0, FLUID);
             }
         }
     }
     p.n_fluid = p.len();
     for pos in solid_nodes {
-        p.push(pos, m, spec.rho0, 0);
+        p.push(pos, m, rho0, 0);
     }
     Placement {
         particles: p,
@@ -417,7 +417,8 @@ fn pore_share(surfaces: &Surfaces, pos: [f64; 3], d: [f64; 3]) -> f64 {
     inside as f64 / (n * n * n) as f64
 }
 
-fn sphere_surfaces(spec: &SphereArraySpec) -> Surfaces {
+/// The surfaces of an array of spheres.
+pub fn sphere_surfaces(spec: &SphereArraySpec) -> Surfaces {
     Surfaces {
         list: spec.spheres.iter().map(|&s| Surface::Sphere(s)).collect(),
         lx: spec.length[0],

@@ -218,59 +218,165 @@ impl Raster {
         smoothed_distance([self.nx, self.ny], &self.solid, self.pixel)
     }
 
-    /// The critical throat width of the pore space along `axis` (0 = x, 1 = y): the widest
-    /// opening the best path across the medium must pass (twice the largest t for which the pore
-    /// at distance >= t from the solid still spans the cell), m; None when the pore space does
-    /// not span the cell along that axis at all.
-    /// `phi` is [`Raster::pixel_distance`] (unsmoothed: smoothing lowers the ridges a throat is
-    /// read from).
-    pub fn critical_throat(&self, phi: &[f64], axis: usize) -> Option<f64> {
-        grid_critical_throat(
+    /// The critical throat widths of the pore space along x and y: the widest opening the best
+    /// path across the medium must pass (twice the largest t for which the pore at distance >=
+    /// t from the solid still spans the cell), m; None along an axis the pore space does not
+    /// span at all. `phi` is [`Raster::pixel_distance`] (unsmoothed: smoothing lowers the
+    /// ridges a throat is read from).
+    pub fn critical_throats(&self, phi: &[f64]) -> [Option<f64>; 2] {
+        grid_critical_throats(
             [self.nx, self.ny],
             &self.solid,
             phi,
-            axis,
             &[[1, 0], [-1, 0], [0, 1], [0, -1]],
             self.pixel,
         )
     }
 }
 
-/// The critical throat of a periodic grid medium along `axis`: twice the largest distance t
-/// for which the pore cells at distance >= t from the solid (`phi`, unsmoothed) still span the
-/// cell along that axis, joined by `steps` (the pore's connectivity), m; None when the pore
-/// does not span it at all. A cell centre is half a cell in from the pore's edge at the
+/// The critical throats of a periodic grid medium along each axis: twice the largest distance
+/// t for which the pore cells at distance >= t from the solid (`phi`, unsmoothed) still span
+/// the cell along that axis, joined by `steps` (the pore's connectivity), m; None along an axis
+/// the pore does not span at all. A cell centre is half a cell in from the pore's edge at the
 /// narrowest.
-pub fn grid_critical_throat<const D: usize>(
+///
+/// One sweep for all axes: the pore cells join a union-find in falling `phi` (ties together),
+/// each part carrying every cell's periodic image relative to its root, so an edge inside a
+/// part that lands on another image of its far cell is a wrap (Newman & Ziff 2001); the level
+/// at which an axis first wraps is the throat along it, the same level a bisection over the
+/// distinct values of `phi` finds (the unit tests hold them equal).
+pub fn grid_critical_throats<const D: usize>(
     dims: [usize; D],
     solid: &[bool],
     phi: &[f64],
-    axis: usize,
     steps: &[[i64; D]],
     cell: f64,
-) -> Option<f64> {
-    let spans = |t: f64| {
-        let c = grid_components(dims, |k| !solid[k] && phi[k] >= t, steps);
-        c.wraps.iter().any(|w| w[axis])
-    };
-    if !spans(f64::NEG_INFINITY) {
-        return None;
+) -> [Option<f64>; D] {
+    let n = solid.len();
+    let mut order: Vec<usize> = (0..n).filter(|&k| !solid[k]).collect();
+    // falling phi; the index breaks ties so the sweep is deterministic
+    order.sort_by(|&a, &b| phi[b].total_cmp(&phi[a]).then(a.cmp(&b)));
+    let smallest_positive = order
+        .iter()
+        .rev()
+        .map(|&k| phi[k])
+        .find(|v| *v > 0.0)
+        .unwrap_or(0.5 * cell);
+    let mut parts = ImageUnionFind::<D>::new(n);
+    let mut level: [Option<f64>; D] = [None; D];
+    let mut wrapped = [false; D];
+    let mut i = 0;
+    while i < order.len() && level.iter().any(Option::is_none) {
+        let v = phi[order[i]];
+        let tie_end = order[i..]
+            .iter()
+            .position(|&k| phi[k] != v)
+            .map_or(order.len(), |p| i + p);
+        for &k in &order[i..tie_end] {
+            parts.activate(k);
+            let at = cell_at(dims, k);
+            for step in steps {
+                let mut next = at;
+                let mut shift = [0i32; D];
+                for a in 0..D {
+                    let (len, x) = (dims[a] as i64, at[a] as i64 + step[a]);
+                    next[a] = x.rem_euclid(len) as usize;
+                    shift[a] = x.div_euclid(len) as i32;
+                }
+                let m = cell_index(dims, next);
+                if parts.is_active(m) {
+                    let w = parts.join(k, m, shift);
+                    for a in 0..D {
+                        wrapped[a] |= w[a];
+                    }
+                }
+            }
+        }
+        for a in 0..D {
+            if wrapped[a] && level[a].is_none() {
+                // a level at or below zero is a pore cell on the wall: the narrowest the
+                // cells can read (as the bisection over positive values returned)
+                level[a] = Some(if v > 0.0 { v } else { smallest_positive });
+            }
+        }
+        i = tie_end;
     }
-    let mut values: Vec<f64> = phi.iter().copied().filter(|v| *v > 0.0).collect();
-    values.sort_by(f64::total_cmp);
-    values.dedup();
-    // largest level that still spans, by bisection over the distinct cell values
-    let (mut lo, mut hi) = (0usize, values.len());
-    while hi - lo > 1 {
-        let mid = (lo + hi) / 2;
-        if spans(values[mid]) {
-            lo = mid;
-        } else {
-            hi = mid;
+    level.map(|t| t.map(|t| 2.0 * t.max(0.5 * cell)))
+}
+
+/// A union-find over grid cells in a periodic grid, each cell's offset the periodic image it
+/// sits in relative to its part's root.
+struct ImageUnionFind<const D: usize> {
+    parent: Vec<u32>,
+    /// image of a cell relative to its parent
+    image: Vec<[i32; D]>,
+    size: Vec<u32>,
+}
+
+const INACTIVE: u32 = u32::MAX;
+
+impl<const D: usize> ImageUnionFind<D> {
+    fn new(n: usize) -> Self {
+        ImageUnionFind {
+            parent: vec![INACTIVE; n],
+            image: vec![[0; D]; n],
+            size: vec![1; n],
         }
     }
-    let t = values.get(lo).copied().unwrap_or(0.5 * cell);
-    Some(2.0 * t.max(0.5 * cell))
+
+    fn activate(&mut self, k: usize) {
+        self.parent[k] = k as u32;
+    }
+
+    fn is_active(&self, k: usize) -> bool {
+        self.parent[k] != INACTIVE
+    }
+
+    /// The root of `k` and the image `k` sits in relative to it, compressing the path.
+    fn find(&mut self, k: usize) -> (usize, [i32; D]) {
+        let mut root = k;
+        let mut image = [0i32; D];
+        while self.parent[root] as usize != root {
+            for a in 0..D {
+                image[a] += self.image[root][a];
+            }
+            root = self.parent[root] as usize;
+        }
+        // second pass: point the path at the root with its images relative to it
+        let (mut c, mut rest) = (k, image);
+        while c != root {
+            let next = self.parent[c] as usize;
+            let own = self.image[c];
+            self.parent[c] = root as u32;
+            self.image[c] = rest;
+            for a in 0..D {
+                rest[a] -= own[a];
+            }
+            c = next;
+        }
+        (root, image)
+    }
+
+    /// Joins `k` to its neighbour `m`, met in the image `shift` from `k`'s; returns along which
+    /// axes the edge closes a loop that winds around the periodic cell.
+    fn join(&mut self, k: usize, m: usize, shift: [i32; D]) -> [bool; D] {
+        let (rk, ik) = self.find(k);
+        let (rm, im) = self.find(m);
+        // where m's part must sit relative to k's root for the edge to hold
+        let want: [i32; D] = std::array::from_fn(|a| ik[a] + shift[a] - im[a]);
+        if rk == rm {
+            return want.map(|w| w != 0);
+        }
+        let (big, small, offset) = if self.size[rk] >= self.size[rm] {
+            (rk, rm, want)
+        } else {
+            (rm, rk, want.map(|w| -w))
+        };
+        self.parent[small] = big as u32;
+        self.image[small] = offset;
+        self.size[big] += self.size[small];
+        [false; D]
+    }
 }
 
 /// Passes of [`binomial_pass`] over the signed distance (variance 1/2 pixel^2 each).
@@ -347,46 +453,35 @@ fn binomial_pass<const D: usize>(f: &[f64], dims: [usize; D]) -> Vec<f64> {
 }
 
 /// Squared distance (in cells^2) from every cell centre to the nearest cell centre whose phase
-/// is `solid`, periodic along every axis; infinity if the phase is absent. One 1D transform
-/// along each axis in turn (exact: the squared distances are integers).
+/// is `solid`, periodic along every axis; infinity if the phase is absent.
 fn squared_distance_to<const D: usize>(dims: [usize; D], phase: &[bool], solid: bool) -> Vec<f64> {
-    let mut g: Vec<f64> = phase
-        .iter()
-        .map(|&s| if s == solid { 0.0 } else { f64::INFINITY })
-        .collect();
-    let longest = dims.iter().copied().max().unwrap_or(0);
-    let (mut line, mut out) = (vec![0.0; longest], vec![0.0; longest]);
-    for a in (0..D).rev() {
-        let n = dims[a];
-        let stride: usize = dims[..a].iter().product();
-        for k in 0..g.len() {
-            if !(k / stride).is_multiple_of(n) {
-                continue;
-            }
-            for i in 0..n {
-                line[i] = g[k + i * stride];
-            }
-            periodic_dt(&line[..n], &mut out[..n]);
-            for i in 0..n {
-                g[k + i * stride] = out[i];
-            }
-        }
-    }
-    g
+    let seeds: Vec<bool> = phase.iter().map(|&s| s == solid).collect();
+    seed_transform(dims, &seeds, false).0
 }
 
-/// The nearest cell (index) among `seeds` to every cell centre of a periodic grid, by the
-/// squared distance transform with its feature carried along each axis in turn; None without
-/// seeds.
+/// The nearest cell (index) among `seeds` to every cell centre of a periodic grid; None
+/// without seeds.
 fn nearest_seed<const D: usize>(dims: [usize; D], seeds: &[bool]) -> Option<Vec<usize>> {
     if !seeds.iter().any(|s| *s) {
         return None;
     }
+    seed_transform(dims, seeds, true).1
+}
+
+/// The squared distance (cells^2) from every cell centre to the nearest of the `seeds`,
+/// periodic along every axis (infinity without seeds), and with `feature` that seed's index:
+/// one 1D transform along each axis in turn, the feature carried along (exact: the squared
+/// distances are integers).
+fn seed_transform<const D: usize>(
+    dims: [usize; D],
+    seeds: &[bool],
+    feature: bool,
+) -> (Vec<f64>, Option<Vec<usize>>) {
     let mut g: Vec<f64> = seeds
         .iter()
         .map(|&s| if s { 0.0 } else { f64::INFINITY })
         .collect();
-    let mut from: Vec<usize> = (0..g.len()).collect();
+    let mut from: Option<Vec<usize>> = feature.then(|| (0..g.len()).collect());
     let longest = dims.iter().copied().max().unwrap_or(0);
     let (mut line, mut out) = (vec![0.0; longest], vec![0.0; longest]);
     let (mut site, mut carried) = (vec![0usize; longest], vec![0usize; longest]);
@@ -399,16 +494,25 @@ fn nearest_seed<const D: usize>(dims: [usize; D], seeds: &[bool]) -> Option<Vec<
             }
             for i in 0..n {
                 line[i] = g[k + i * stride];
-                carried[i] = from[k + i * stride];
             }
-            periodic_dt_nearest(&line[..n], &mut out[..n], Some(&mut site[..n]));
+            match from.as_mut() {
+                Some(from) => {
+                    for i in 0..n {
+                        carried[i] = from[k + i * stride];
+                    }
+                    periodic_dt_nearest(&line[..n], &mut out[..n], Some(&mut site[..n]));
+                    for i in 0..n {
+                        from[k + i * stride] = carried[site[i]];
+                    }
+                }
+                None => periodic_dt(&line[..n], &mut out[..n]),
+            }
             for i in 0..n {
                 g[k + i * stride] = out[i];
-                from[k + i * stride] = carried[site[i]];
             }
         }
     }
-    Some(from)
+    (g, from)
 }
 
 /// Signed distance at every cell centre to a sub-cell contour of the phases, m, positive in
@@ -959,13 +1063,104 @@ mod tests {
         // disk radius 40 in a 128 cell: gap 48 pixels
         let r = disk(128, 40.0);
         let f = r.pixel_distance();
-        let t = r.critical_throat(&f, 0).unwrap() * 128.0;
+        let t = r.critical_throats(&f)[0].unwrap() * 128.0;
         assert!((t - 48.0).abs() <= 1.0, "throat {t} pixels");
         // a wall across y: spans x only
         let wall = Raster::from_top_rows(20, 20, 1.0, |_, j| j < 4);
         let f = wall.pixel_distance();
-        assert!((wall.critical_throat(&f, 0).unwrap() - 16.0).abs() <= 1.0);
-        assert!(wall.critical_throat(&f, 1).is_none());
+        let [tx, ty] = wall.critical_throats(&f);
+        assert!((tx.unwrap() - 16.0).abs() <= 1.0);
+        assert!(ty.is_none());
+    }
+
+    /// The throat by definition: bisection over the distinct values of `phi` for the largest
+    /// level whose pore still spans, each level labelled afresh.
+    fn throat_by_bisection<const D: usize>(
+        dims: [usize; D],
+        solid: &[bool],
+        phi: &[f64],
+        axis: usize,
+        steps: &[[i64; D]],
+    ) -> Option<f64> {
+        let spans = |t: f64| {
+            let c = grid_components(dims, |k| !solid[k] && phi[k] >= t, steps);
+            c.wraps.iter().any(|w| w[axis])
+        };
+        if !spans(f64::NEG_INFINITY) {
+            return None;
+        }
+        let mut values: Vec<f64> = phi.iter().copied().filter(|v| *v > 0.0).collect();
+        values.sort_by(f64::total_cmp);
+        values.dedup();
+        let (mut lo, mut hi) = (0usize, values.len());
+        while hi - lo > 1 {
+            let mid = (lo + hi) / 2;
+            if spans(values[mid]) {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        Some(2.0 * values.get(lo).copied().unwrap_or(0.5).max(0.5))
+    }
+
+    /// Random media: white noise blurred and cut at a level, periodic.
+    fn random_medium<const D: usize>(dims: [usize; D], seed: u64, cut: f64) -> Vec<bool> {
+        let n: usize = dims.iter().product();
+        let mut state = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        let mut noise: Vec<f64> = (0..n)
+            .map(|_| {
+                state = state
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                (state >> 11) as f64 / (1u64 << 53) as f64
+            })
+            .collect();
+        for _ in 0..3 {
+            noise = binomial_pass(&noise, dims);
+        }
+        let mut sorted = noise.clone();
+        sorted.sort_by(f64::total_cmp);
+        let level = sorted[(cut * n as f64) as usize];
+        noise.iter().map(|v| *v < level).collect()
+    }
+
+    #[test]
+    fn the_one_sweep_throats_are_the_bisections() {
+        let faces2 = [[1, 0], [-1, 0], [0, 1], [0, -1]];
+        let faces3 = [
+            [1, 0, 0],
+            [-1, 0, 0],
+            [0, 1, 0],
+            [0, -1, 0],
+            [0, 0, 1],
+            [0, 0, -1],
+        ];
+        let mut spanning = 0;
+        for seed in 0..12u64 {
+            for cut in [0.3, 0.45, 0.6] {
+                let dims = [40, 28];
+                let solid = random_medium(dims, seed, cut);
+                let phi = cell_distance(dims, &solid, 1.0);
+                let fast = grid_critical_throats(dims, &solid, &phi, &faces2, 1.0);
+                for (axis, t) in fast.iter().enumerate() {
+                    assert_eq!(*t, throat_by_bisection(dims, &solid, &phi, axis, &faces2));
+                    spanning += t.is_some() as usize;
+                }
+                let dims = [14, 12, 10];
+                let solid = random_medium(dims, seed + 100, cut);
+                let phi = cell_distance(dims, &solid, 1.0);
+                let fast = grid_critical_throats(dims, &solid, &phi, &faces3, 1.0);
+                for (axis, t) in fast.iter().enumerate() {
+                    assert_eq!(*t, throat_by_bisection(dims, &solid, &phi, axis, &faces3));
+                    spanning += t.is_some() as usize;
+                }
+            }
+        }
+        // both outcomes met: media that span and media that do not
+        assert!(spanning > 20 && spanning < 12 * 3 * 5, "{spanning}");
     }
 
     #[test]

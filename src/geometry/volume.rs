@@ -4,7 +4,7 @@
 //! (i, j, k) covers [i, i+1) x [j, j+1) x [k, k+1) voxels; `solid` holds x fastest.
 
 use super::raster::{
-    cell_distance, contour_distance, grid_components, grid_critical_throat, Components,
+    cell_distance, contour_distance, grid_components, grid_critical_throats, Components,
 };
 use super::DistanceField;
 
@@ -62,11 +62,11 @@ impl Volume {
         )
     }
 
-    /// The critical throat along `axis` (0, 1, 2 = x, y, z), m: the widest opening the best
-    /// path across the cell must pass; None when the pore does not span it. `phi` is
+    /// The critical throats along x, y and z, m: the widest opening the best path across the
+    /// cell must pass; None along an axis the pore does not span. `phi` is
     /// [`Volume::voxel_distance`].
-    pub fn critical_throat(&self, phi: &[f64], axis: usize) -> Option<f64> {
-        grid_critical_throat(self.dims, &self.solid, phi, axis, &FACES, self.voxel)
+    pub fn critical_throats(&self, phi: &[f64]) -> [Option<f64>; 3] {
+        grid_critical_throats(self.dims, &self.solid, phi, &FACES, self.voxel)
     }
 
     /// Pore voxels in parts that span the cell along none of the axes (closed pores) become
@@ -129,8 +129,8 @@ mod tests {
         let phi = v.voxel_distance();
         let r = (3.0 * 0.216 / (4.0 * std::f64::consts::PI)).cbrt() * n as f64;
         let window = 2f64.sqrt() * n as f64 - 2.0 * r;
-        for axis in 0..3 {
-            let t = v.critical_throat(&phi, axis).unwrap();
+        for (axis, t) in v.critical_throats(&phi).into_iter().enumerate() {
+            let t = t.unwrap();
             assert!(
                 (t - window).abs() < 1.5,
                 "axis {axis}: {t} voxels against {window}"

@@ -442,12 +442,7 @@ fn execute_diffusion(
     progress: &mut dyn Progress,
 ) -> Result<DiffusionSummary, SessionError> {
     if scene.dimension() == 3 {
-        return execute_diffusion_in(
-            DiffusionSim::<3>::sphere_array(scene),
-            max_steps,
-            out,
-            progress,
-        );
+        return execute_diffusion_in(DiffusionSim::<3>::new_3d(scene), max_steps, out, progress);
     }
     execute_diffusion_in(DiffusionSim::new(scene), max_steps, out, progress)
 }

@@ -112,6 +112,10 @@ const BUILTIN: &[(&str, &str)] = &[
         include_str!("../../scenes/image-diffusivity.toml"),
     ),
     ("volume", include_str!("../../scenes/volume.toml")),
+    (
+        "volume-diffusivity",
+        include_str!("../../scenes/volume-diffusivity.toml"),
+    ),
 ];
 
 pub fn builtin_names() -> impl Iterator<Item = &'static str> {

@@ -400,10 +400,7 @@ pub fn load_medium(spec: &MediumSpec) -> Result<PixelMedium, SceneError> {
         .min()
         .map_or(0.0, |&s| s as f64 * area_px);
     let raw = raster.pixel_distance();
-    let throat = [
-        raster.critical_throat(&raw, 0),
-        raster.critical_throat(&raw, 1),
-    ];
+    let throat = raster.critical_throats(&raw);
     let field = raster.signed_distance();
     let effective = raster.porosity()
         - if spec.fill_isolated {

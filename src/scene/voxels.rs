@@ -283,13 +283,7 @@ pub fn check_volume(
         ));
     }
     let phi = volume.voxel_distance();
-    let throat = std::array::from_fn(|a| {
-        if spans[a] {
-            volume.critical_throat(&phi, a)
-        } else {
-            None
-        }
-    });
+    let throat = volume.critical_throats(&phi);
     let n = volume.solid.len() as f64;
     let report = VolumeReport {
         dims: volume.dims,

@@ -14,7 +14,10 @@
 //! difference is C~_a - C~_b + G.r_ab with r_ab the minimum-image separation.
 
 use crate::data::{DStar, DiffusionDiagnostics, PlumeMoments, TransportProblem};
-use crate::geometry::{place_particles, place_sphere_lattice, Placement, SphereArraySpec};
+use crate::geometry::{
+    place_lattice_tiling, place_particles, sphere_surfaces, volume_surfaces, Placement,
+    SphereArraySpec,
+};
 use crate::neighbors::{Domain, NeighborList};
 use crate::particles::{Particles, FLUID};
 use crate::scene::{InterfaceMean, Resolved, Solute};
@@ -161,21 +164,26 @@ impl DiffusionSim<2> {
 }
 
 impl DiffusionSim<3> {
-    /// Diffusion through a 3D array of spheres (lattice = "sc", "bcc", "fcc"), periodic along
-    /// every axis: impermeable spheres, or conducting ones filled with solid carriers.
-    pub fn sphere_array(scene: Resolved) -> Self {
-        let l = [scene.lx, scene.ly, scene.lz.unwrap_or(scene.lx)];
+    /// Diffusion through a 3D cell, an array of spheres (lattice = "sc", "bcc", "fcc") or a
+    /// voxel volume, periodic along every axis: impermeable solids, or conducting ones filled
+    /// with solid carriers.
+    pub fn new_3d(scene: Resolved) -> Self {
         let composite = scene.transport.as_ref().is_some_and(|t| t.composite());
-        let placement = place_sphere_lattice(
-            &SphereArraySpec {
-                rho0: scene.rho0,
-                dx: scene.dx,
-                length: l,
-                spheres: &scene.spheres,
-                boundary_depth: 0.0,
-            },
-            composite,
-        );
+        let (surfaces, l) = match scene.volume.as_ref() {
+            Some(v) => (volume_surfaces(&v.field), v.volume.lengths()),
+            None => {
+                let l = [scene.lx, scene.ly, scene.lz.unwrap_or(scene.lx)];
+                let spec = SphereArraySpec {
+                    rho0: scene.rho0,
+                    dx: scene.dx,
+                    length: l,
+                    spheres: &scene.spheres,
+                    boundary_depth: 0.0,
+                };
+                (sphere_surfaces(&spec), l)
+            }
+        };
+        let placement = place_lattice_tiling(scene.rho0, scene.dx, surfaces, composite);
         let domain = Domain {
             length: l,
             periodic: [true; 3],

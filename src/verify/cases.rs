@@ -46,12 +46,34 @@ impl Builder {
             .and_then(|s| {
                 reference(&s).ok_or_else(|| "no reference at these parameters".to_string())
             });
-        let (value, source, note) = match r {
-            Ok(r) => (r.value, r.source, r.note),
+        let r = match r {
+            Ok(r) => r,
             // a case whose scene no longer resolves fails with the reason (a unit test keeps
             // every case resolvable)
-            Err(e) => (f64::NAN, Source::Exact, format!("unavailable: {e}")),
+            Err(e) => Ref {
+                value: f64::NAN,
+                source: Source::Exact,
+                note: format!("unavailable: {e}"),
+            },
         };
+        self.add_known(tier, name, physics, claim, run, quantity, r, check);
+    }
+
+    /// A case whose reference follows from the parameters its run sets itself, without
+    /// resolving its scene (a generated voxel volume: resolving one builds it).
+    #[allow(clippy::too_many_arguments)]
+    fn add_known(
+        &mut self,
+        tier: Tier,
+        name: &str,
+        physics: &str,
+        claim: &str,
+        run: &RunSpec,
+        quantity: &str,
+        r: Ref,
+        check: Check,
+    ) {
+        let (value, source, note) = (r.value, r.source, r.note);
         self.cases.push(Case {
             name: name.to_string(),
             tier,
@@ -124,31 +146,57 @@ fn zick_homsy_k(s: &Resolved) -> Option<Ref> {
     })
 }
 
-/// The permeability of the simple cubic array a generated volume voxelises
-/// (`make:sphere-array?...`), from Zick & Homsy's drag K: k = L^3 / (6 pi a K), the force per
-/// sphere balancing the drag.
-fn zick_homsy_volume_k(s: &Resolved) -> Option<Ref> {
-    let v = s.volume.as_ref()?;
-    let (c, _) = crate::scene::voxels::sphere_array_name(&v.name)?.ok()?;
-    let k = exact::zick_homsy_simple_cubic(c)?;
-    let l = v.volume.lengths()[0];
+/// The permeability of the simple cubic array of solid fraction `c` that the generated volume
+/// of [`sphere_volume`] voxelises, from Zick & Homsy's drag K: k = L^3 / (6 pi a K), the force
+/// per sphere balancing the drag, m^2.
+fn zick_homsy_volume_k(c: f64) -> Ref {
+    let k = exact::zick_homsy_simple_cubic(c).unwrap_or(f64::NAN);
+    let l = VOLUME_CELL;
     let a = (3.0 * c / (4.0 * std::f64::consts::PI)).cbrt() * l;
-    Some(Ref {
+    Ref {
         value: l.powi(3) / (6.0 * std::f64::consts::PI * a * k),
         source: Source::Published,
         note: format!(
             "L^3 / (6 pi a K), K: Zick & Homsy 1982, Table 2, c = {}",
             short(c)
         ),
-    })
+    }
 }
 
+/// d* of the analytic simple cubic array of impermeable spheres of solid fraction `c` that a
+/// generated volume voxelises (Rayleigh's formula).
+fn rayleigh_volume_d_star(c: f64) -> Ref {
+    Ref {
+        value: exact::simple_cubic_d_star(c, 0.0),
+        source: Source::Exact,
+        note: format!(
+            "Rayleigh 1892 (McKenzie et al. 1978), the analytic array, c = {}",
+            short(c)
+        ),
+    }
+}
+
+/// The formation factor 1 / ((1 - c) d*) of the same analytic array.
+fn rayleigh_volume_formation_factor(c: f64) -> Ref {
+    Ref {
+        value: 1.0 / ((1.0 - c) * exact::simple_cubic_d_star(c, 0.0)),
+        source: Source::Exact,
+        note: format!(
+            "1 / ((1 - c) d*), d*: Rayleigh 1892, the analytic array, c = {}",
+            short(c)
+        ),
+    }
+}
+
+/// The cell of the generated volumes of the verify cases, m.
+const VOLUME_CELL: f64 = 1.2e-3;
+
 /// A scene's override for the generated simple cubic array of solid fraction `c` at `n` voxels
-/// a side of the 1.2 mm cell.
+/// a side of the [`VOLUME_CELL`].
 fn sphere_volume(c: f64, n: usize) -> [String; 2] {
     [
         format!("geometry.image=\"make:sphere-array?solid_fraction={c}&size={n}\""),
-        format!("geometry.voxel_size={:e}", 1.2e-3 / n as f64),
+        format!("geometry.voxel_size={:e}", VOLUME_CELL / n as f64),
     ]
 }
 
@@ -453,15 +501,37 @@ fn quick(b: &mut Builder) {
     // contour of the voxels
     let [image, voxel] = sphere_volume(0.216, 48);
     let voxels = RunSpec::new("volume", &[&image, &voxel, "drive.tensor=false"]);
-    b.add(
+    b.add_known(
         Quick,
         "volumes/sc-0.216-48/k",
         "flow",
         "simple cubic array of spheres, c = 0.216, as 48 voxels a side, the volume scene's defaults (15 across the critical throat): k within 3% of Zick & Homsy's",
         &voxels,
         "permeability",
-        zick_homsy_volume_k,
+        zick_homsy_volume_k(0.216),
         Relative(0.03),
+    );
+    // the diffusivity and formation factor of the same voxelised array
+    let voxels_d = RunSpec::new("volume-diffusivity", &[&image, &voxel]);
+    b.add_known(
+        Quick,
+        "volumes/sc-diffusivity-0.216-48/d_xx",
+        "diffusivity",
+        "d* of a simple cubic array of impermeable spheres, c = 0.216, as 48 voxels a side, the volume-diffusivity scene's defaults (20 across the critical throat): within 1% of Rayleigh's formula for the analytic array",
+        &voxels_d,
+        "d_star.xx",
+        rayleigh_volume_d_star(0.216),
+        Relative(0.01),
+    );
+    b.add_known(
+        Quick,
+        "volumes/sc-diffusivity-0.216-48/F",
+        "diffusivity",
+        "the formation factor F = 1 / (n d*) of the same volume (n its voxels' porosity) within 1% of the analytic array's, 1 / ((1 - c) d*) by Rayleigh's formula",
+        &voxels_d,
+        "formation_factor.0",
+        rayleigh_volume_formation_factor(0.216),
+        Relative(0.01),
     );
     // tracers in 3D: the steady solve's field frozen, the tracers' v_s and n_eff
     let sphere_tracers = RunSpec::new(
@@ -812,18 +882,61 @@ fn full(b: &mut Builder) {
             } else {
                 ("simple cubic arrays of spheres as voxel volumes of 64 and 96 voxels a side, the volume scene's defaults (15 across the critical throat): k within 3% of Zick & Homsy's", 0.03)
             };
-            b.add(
+            b.add_known(
                 Full,
                 &format!("volumes/sc-{c}-{n}/k"),
                 "flow",
                 claim,
                 &run,
                 "permeability",
-                zick_homsy_volume_k,
+                zick_homsy_volume_k(c),
                 Check::Relative(tolerance),
             );
         }
     }
+    // their diffusivities at 128 voxels a side, at the scene's 20 and at 40 across the throat
+    for c in [0.125, 0.216] {
+        let [image, voxel] = sphere_volume(c, 128);
+        for (across, tolerance) in [(20, 0.01), (40, 0.005)] {
+            let run = RunSpec::new(
+                "volume-diffusivity",
+                &[&image, &voxel, &format!("resolution.across={across}")],
+            );
+            b.add_known(
+                Full,
+                &format!("volumes/sc-diffusivity-{c}-128-{across}/d_xx"),
+                "diffusivity",
+                if across == 20 {
+                    "d* of simple cubic arrays of impermeable spheres as voxel volumes of 128 voxels a side, the volume-diffusivity scene's defaults (20 across the critical throat): within 1% of Rayleigh's formula for the analytic array"
+                } else {
+                    "the same volumes at 40 across the critical throat: d* within 0.5% of Rayleigh's formula"
+                },
+                &run,
+                "d_star.xx",
+                rayleigh_volume_d_star(c),
+                Check::Relative(tolerance),
+            );
+        }
+    }
+    // conducting spheres (beta = 2) as the volume scene's 48 voxels, solid carriers on the
+    // lattice nodes in the solid
+    let [image, voxel] = sphere_volume(0.216, 48);
+    let run = RunSpec::new("volume-diffusivity", &[&image, &voxel, "transport.beta=2"]);
+    b.add_known(
+        Full,
+        "volumes/sc-conducting-0.216-48-beta2/d_xx",
+        "diffusivity",
+        "d* of a simple cubic array of conducting spheres (beta = 2), c = 0.216, as 48 voxels a side at the volume-diffusivity scene's defaults: within 1% of Rayleigh's formula",
+        &run,
+        "d_star.xx",
+        Ref {
+            value: exact::simple_cubic_d_star(0.216, 2.0),
+            source: Source::Exact,
+            note: "Rayleigh 1892 (McKenzie et al. 1978), the analytic array, c = 0.216, beta = 2"
+                .into(),
+        },
+        Check::Relative(0.01),
+    );
     // the body- and face-centred arrays in the dilute limit (Zick & Homsy's tables for them are
     // not in reach here): two and four spheres in the cell, radius 4.7 and 3.8 dx
     for lattice in ["bcc", "fcc"] {

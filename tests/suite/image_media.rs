@@ -716,3 +716,59 @@ fn a_volume_that_does_not_percolate_along_the_drive_is_refused() {
         "k = {k:e} against {exact:e}"
     );
 }
+
+/// Diffusion through a voxel volume: the volume-diffusivity scene's sample (a simple cubic
+/// array at c = 0.216, 48 voxels a side) at 12 across its critical throat gives an isotropic d*
+/// (the diagonals equal within 1e-9, the off-diagonals below 1e-9 of them), the formation
+/// factor 1 / (n d*) with n the voxels' porosity, d* within 1.5% of the analytic array's at
+/// the same spacing (the lattice tiles the pore by the pore's share of each node's cube, as
+/// for the analytic spheres; the walls differ by the voxels), and the recording replays to the
+/// same d*. The quick verify case checks d* against Rayleigh at the scene's defaults.
+#[test]
+fn a_voxelised_sphere_array_diffuses_isotropically_near_the_analytic_array() {
+    let dir = scratch("volume-diffusion");
+    let rec = dir.join("run.mcap").display().to_string();
+    let v = json(&[
+        "run",
+        "volume-diffusivity",
+        "--set",
+        "resolution.across=12",
+        "--json",
+        "--out",
+        &rec,
+    ]);
+    let d = &v["d_star"];
+    let at = |c: &str| d[c].as_f64().unwrap();
+    let dxx = at("xx");
+    for c in ["yy", "zz"] {
+        assert!((at(c) / dxx - 1.0).abs() < 1e-9, "{c}: {d}");
+    }
+    for c in ["xy", "yx", "xz", "zx", "yz", "zy"] {
+        assert!(at(c).abs() < 1e-9 * dxx, "{c}: {d}");
+    }
+    let n = v["porosity"]["nominal"].as_f64().unwrap();
+    for f in v["formation_factor"].as_array().unwrap() {
+        let f = f.as_f64().unwrap();
+        assert!((f * n * dxx - 1.0).abs() < 1e-9, "F {f} against 1 / (n d*)");
+    }
+    // the analytic array at the same spacing: 12 across the throat are 12 / 0.670 across the cell
+    let spacing = v["dx"].as_f64().unwrap();
+    let across = format!("resolution.across={}", (1.2e-3 / spacing).round());
+    let analytic = json(&[
+        "run",
+        "sphere-sc-diffusivity",
+        "--set",
+        &across,
+        "--no-record",
+        "--json",
+    ])["d_star"]["xx"]
+        .as_f64()
+        .unwrap();
+    let gap = dxx / analytic - 1.0;
+    assert!(
+        gap.abs() < 0.015,
+        "d* {dxx} against the analytic array's {analytic}: {gap:+.4}"
+    );
+    let replay = json(&["analyze", "diffusivity", &rec, "--json"]);
+    assert_eq!(v["d_star"], replay["d_star"]);
+}

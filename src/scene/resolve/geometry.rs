@@ -621,12 +621,6 @@ pub(super) fn check_three_d(file: &SceneFile) -> Result<(), SceneError> {
     };
     match (file.physics, file.transport.as_ref()) {
         (Physics::Flow, _) => {}
-        (Physics::Diffusion, _) if g.lattice == Lattice::Volume => {
-            return not_yet(
-                "physics",
-                "diffusion in a voxel volume (its formation factor comes with a later part of the volume work)",
-            );
-        }
         (Physics::Diffusion, _) if g.lattice.is_channel() => {
             return not_yet(
                 "physics",
