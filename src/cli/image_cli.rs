@@ -20,10 +20,10 @@ pub enum ImageAction {
     /// pores, critical throat, and the resolution (with particles and cost) that puts 15
     /// particles across the throat. x runs along the picture's columns, y up its rows (row 0 is
     /// the top). A 3D volume (.npy as np.save writes im[x, y, z], bool or uint8; .raw, uint8,
-    /// x fastest, with --dims): porosity, percolation in x, y and z, closed pores, the critical
+    /// x fastest, with --dims; a multi-page TIFF, 8-bit, page z): porosity, percolation in x, y and z, closed pores, the critical
     /// throat along each axis, and the particles and memory of a steady solve.
     Check {
-        /// The picture (PNG or TIFF, 1, 8 or 16-bit grey) or volume (.npy, .raw).
+        /// The picture (PNG or TIFF, 1, 8 or 16-bit grey) or volume (.npy, .raw, a TIFF stack).
         image: PathBuf,
         /// Side of one pixel (voxel), m.
         #[arg(long, visible_alias = "voxel-size")]
@@ -37,9 +37,13 @@ pub enum ImageAction {
         /// Grey value that splits black from white (default: half the format's range).
         #[arg(long)]
         threshold: Option<f64>,
-        /// Reflect a cut sample in x and y to make it periodic.
+        /// Reflect a cut sample in x and y (a volume in x, y and z) to make it periodic.
         #[arg(long)]
         mirror: bool,
+        /// A volume's sub-volume as the cell: X0,X1,Y0,Y1,Z0,Z1 (voxels, each upper bound
+        /// excluded), cut before --mirror.
+        #[arg(long, value_delimiter = ',')]
+        crop: Option<Vec<usize>>,
         /// Print one JSON object (SI units).
         #[arg(long)]
         json: bool,
@@ -102,7 +106,8 @@ pub enum MakeKind {
         out: PathBuf,
     },
     /// A simple cubic array of spheres (one per cell) as a 3D volume: .npy (bool, True = pore,
-    /// as PoreSpy writes it) or .raw (uint8, solid 0, pore 255, x fastest).
+    /// as PoreSpy writes it), .raw (uint8, solid 0, pore 255, x fastest) or .tif (a stack of
+    /// 8-bit slices, page z).
     SphereArray {
         /// Solid fraction of the continuous array, in (0, 0.5236) (touching spheres).
         #[arg(long)]
@@ -110,7 +115,7 @@ pub enum MakeKind {
         /// Volume side, voxels.
         #[arg(long, default_value_t = 64)]
         size: usize,
-        /// The volume to write (.npy or .raw).
+        /// The volume to write (.npy, .raw or .tif).
         #[arg(long, default_value = "sphere-array.npy")]
         out: PathBuf,
     },
@@ -151,22 +156,32 @@ pub fn image(action: ImageAction) -> Result<()> {
             mirror,
             json,
             dims,
-        } if poresph::scene::voxels::is_volume(&image.display().to_string()) => {
-            if mirror {
-                return Err(BadInput(
-                    "--mirror is not written for volumes yet: give a periodic volume".into(),
-                )
-                .into());
-            }
+            crop,
+        } if is_volume_file(&image) => {
+            let crop = match crop.as_deref() {
+                None => None,
+                Some(&[x0, x1, y0, y1, z0, z1]) => Some([[x0, x1], [y0, y1], [z0, z1]]),
+                Some(c) => {
+                    return Err(BadInput(format!(
+                        "--crop takes six numbers X0,X1,Y0,Y1,Z0,Z1 (voxels along x, y, z, each upper bound excluded); got {c:?}"
+                    ))
+                    .into())
+                }
+            };
             check_volume(
                 &image,
                 pixel_size,
                 dims,
                 parse_solid(&solid)?,
                 threshold,
+                poresph::scene::voxels::VolumeCut { crop, mirror },
                 json,
             )
         }
+        ImageAction::Check { crop: Some(_), .. } => Err(BadInput(
+            "--crop is for volumes (.npy, .raw, TIFF stacks) only: cut a picture before checking it".into(),
+        )
+        .into()),
         ImageAction::Check { dims: Some(_), .. } => Err(BadInput(
             "--dims is for raw volumes (.raw) only: a picture or a .npy gives its own shape".into(),
         )
@@ -179,6 +194,7 @@ pub fn image(action: ImageAction) -> Result<()> {
             mirror,
             json,
             dims: None,
+            crop: None,
         } => check(
             &image,
             pixel_size,
@@ -312,6 +328,31 @@ fn cell_size(flag: &str, v: f64) -> Result<()> {
     }
 }
 
+/// Whether `image check` reads `path` as a volume: a .npy, .raw or generated volume by its
+/// name, or a TIFF of more than one page (a stack of slices).
+fn is_volume_file(path: &std::path::Path) -> bool {
+    let name = path.display().to_string();
+    use poresph::scene::{media, voxels};
+    voxels::is_volume(&name)
+        || (voxels::is_tiff(&name)
+            && media::picture_bytes(&name)
+                .ok()
+                .and_then(|b| media::tiff_pages(&b))
+                .is_some_and(|p| p > 1))
+}
+
+/// How a volume's cell was cut from its file, as words after its dimensions.
+fn volume_cut_words(r: &poresph::scene::voxels::VolumeReport) -> String {
+    let mut w = String::new();
+    if let Some([[x0, x1], [y0, y1], [z0, z1]]) = r.crop {
+        w += &format!(", cut to x {x0}..{x1}, y {y0}..{y1}, z {z0}..{z1}");
+    }
+    if r.mirrored {
+        w += ", mirrored in x, y and z";
+    }
+    w
+}
+
 /// `image check` of a 3D volume.
 fn check_volume(
     path: &std::path::Path,
@@ -319,6 +360,7 @@ fn check_volume(
     dims: Option<Vec<usize>>,
     solid: SolidRule,
     threshold: Option<f64>,
+    cut: poresph::scene::voxels::VolumeCut,
     json: bool,
 ) -> Result<()> {
     cell_size("--voxel-size", voxel)?;
@@ -335,7 +377,7 @@ fn check_volume(
         }
     };
     let (volume, r) =
-        poresph::scene::voxels::check_volume(&name, &bytes, dims, &solid, threshold, voxel)?;
+        poresph::scene::voxels::check_volume(&name, &bytes, dims, &solid, threshold, voxel, cut)?;
     let throat = r
         .throat
         .iter()
@@ -381,7 +423,10 @@ fn check_volume(
     let yes = |b: bool| if b { "yes" } else { "NO" };
     let [nx, ny, nz] = r.dims;
     let l = volume.lengths();
-    println!("volume       {name}: {nx} x {ny} x {nz} voxels (x, y, z as im[x, y, z])");
+    println!(
+        "volume       {name}: {nx} x {ny} x {nz} voxels (x, y, z as im[x, y, z]){}",
+        volume_cut_words(&r)
+    );
     println!(
         "cell         {:.4e} x {:.4e} x {:.4e} m at {voxel:.4e} m per voxel",
         l[0], l[1], l[2]

@@ -40,6 +40,45 @@ impl Volume {
         self.dims.map(|n| n as f64 * self.voxel)
     }
 
+    /// The sub-volume of voxels `range[a][0] .. range[a][1]` along each axis a (each range
+    /// within the volume and not empty: the caller checks).
+    pub fn cropped(&self, range: [[usize; 2]; 3]) -> Volume {
+        let dims = range.map(|[lo, hi]| hi - lo);
+        let [nx, ny, _] = self.dims;
+        let mut solid = Vec::with_capacity(dims.iter().product());
+        for k in range[2][0]..range[2][1] {
+            for j in range[1][0]..range[1][1] {
+                let row = (k * ny + j) * nx;
+                solid.extend_from_slice(&self.solid[row + range[0][0]..row + range[0][1]]);
+            }
+        }
+        Volume {
+            dims,
+            solid,
+            voxel: self.voxel,
+        }
+    }
+
+    /// The volume reflected in x, in y and in z: twice as long along each axis, periodic
+    /// whatever its opposite faces were (a cut sample), eight times the voxels.
+    pub fn mirrored(&self) -> Volume {
+        let [nx, ny, nz] = self.dims;
+        let dims = [2 * nx, 2 * ny, 2 * nz];
+        let from = |i: usize, n: usize| if i < n { i } else { 2 * n - 1 - i };
+        let mut solid = Vec::with_capacity(8 * self.solid.len());
+        for k in 0..dims[2] {
+            for j in 0..dims[1] {
+                let row = (from(k, nz) * ny + from(j, ny)) * nx;
+                solid.extend((0..dims[0]).map(|i| self.solid[row + from(i, nx)]));
+            }
+        }
+        Volume {
+            dims,
+            solid,
+            voxel: self.voxel,
+        }
+    }
+
     /// Connected parts of the pore (face-connected, with the periodic wrap).
     pub fn pore_components(&self) -> Components<3> {
         grid_components(self.dims, |k| !self.solid[k], &FACES)
@@ -215,6 +254,34 @@ mod tests {
             worst = worst.max((phi - exact).abs());
         }
         assert!(worst < 0.06, "worst {worst} cells");
+    }
+
+    #[test]
+    fn a_cropped_and_mirrored_volume_reflects_its_voxels() {
+        let v = sphere_array_volume(12, 0.216, 1.0);
+        let c = v.cropped([[2, 9], [0, 12], [5, 8]]);
+        assert_eq!(c.dims, [7, 12, 3]);
+        let at = |v: &Volume, [i, j, k]: [usize; 3]| v.solid[(k * v.dims[1] + j) * v.dims[0] + i];
+        assert_eq!(at(&c, [0, 4, 1]), at(&v, [2, 4, 6]));
+        assert_eq!(at(&c, [6, 11, 2]), at(&v, [8, 11, 7]));
+        let m = c.mirrored();
+        assert_eq!(m.dims, [14, 24, 6]);
+        assert_eq!(m.solid.len(), 8 * c.solid.len());
+        for k in 0..6 {
+            for j in 0..24 {
+                for i in 0..14 {
+                    // the reflection of (i, j, k) in each mirror plane is the same voxel
+                    let r = [13 - i, 23 - j, 5 - k];
+                    assert_eq!(at(&m, [i, j, k]), at(&m, [r[0], j, k]));
+                    assert_eq!(at(&m, [i, j, k]), at(&m, [i, r[1], k]));
+                    assert_eq!(at(&m, [i, j, k]), at(&m, [i, j, r[2]]));
+                    if i < 7 && j < 12 && k < 3 {
+                        assert_eq!(at(&m, [i, j, k]), at(&c, [i, j, k]));
+                    }
+                }
+            }
+        }
+        assert!((m.porosity() - c.porosity()).abs() < 1e-15);
     }
 
     #[test]

@@ -40,6 +40,9 @@ pub fn thin_solid_note(t: &crate::scene::media::ThinSolid, dx: f64, pixel: f64) 
 /// What a run says of its pixel medium: the cell mirrored, closed pores filled, islands dropped,
 /// a critical throat spanned by fewer than 15 particles.
 pub fn medium_notes(s: &crate::Resolved) -> Vec<String> {
+    if let Some(v) = s.volume.as_ref() {
+        return volume_notes(&v.report);
+    }
     let Some(m) = s.medium.as_ref() else {
         return vec![];
     };
@@ -70,6 +73,22 @@ pub fn medium_notes(s: &crate::Resolved) -> Vec<String> {
     let across = s.throat / s.dx;
     if across < THROAT_ACROSS_WARN {
         notes.push(format!("the critical throat ({:.3e} m) is spanned by {across:.1} particles, fewer than the {THROAT_ACROSS_WARN} a 1-2% permeability needs: raise resolution.across (with resolution.length = \"throat\")", s.throat));
+    }
+    notes
+}
+
+/// What a run says of its voxel medium: the cell mirrored, closed pores filled.
+fn volume_notes(r: &crate::scene::voxels::VolumeReport) -> Vec<String> {
+    let mut notes = vec![];
+    if r.mirrored {
+        let [nx, ny, nz] = r.dims;
+        notes.push(format!("the cell is the volume mirrored in x, y and z ({nx} x {ny} x {nz} voxels): results are the mirrored medium's, whose axes are its principal ones by symmetry (the off-diagonals of the sample's own tensor are lost)"));
+    }
+    if r.closed_pores > 0 {
+        notes.push(format!(
+            "{} closed pores ({:.3e} m^3) reach no other cell: filled with solid, they count in the nominal porosity {:.4} but not in the connected {:.4}",
+            r.closed_pores, r.closed_pore_volume, r.nominal_porosity, r.effective_porosity
+        ));
     }
     notes
 }

@@ -310,6 +310,9 @@ where
     if let Some(m) = s.medium.as_ref() {
         progress.line(&medium_line(m));
     }
+    if let Some(v) = s.volume.as_ref() {
+        progress.line(&volume_line(v));
+    }
     let mut tee = Tee { recorder, progress };
     let outcome = run_from(sim, max_steps, &mut tee, flow_start);
     let closed = close(tee.recorder.take().map(|r| r.recorder), out, tee.progress);
@@ -353,6 +356,29 @@ fn medium_line(m: &crate::scene::media::PixelMedium) -> String {
         r.effective_porosity,
         t(r.throat[0]),
         t(r.throat[1])
+    )
+}
+
+fn volume_line(v: &crate::scene::voxels::VoxelMedium) -> String {
+    let r = &v.report;
+    let t = |v: Option<f64>| v.map_or("none".to_string(), |t| format!("{t:.3e} m"));
+    let [nx, ny, nz] = r.dims;
+    let mut cut = String::new();
+    if let Some([[x0, x1], [y0, y1], [z0, z1]]) = r.crop {
+        cut += &format!(", cut to x {x0}..{x1}, y {y0}..{y1}, z {z0}..{z1}");
+    }
+    if r.mirrored {
+        cut += ", mirrored";
+    }
+    format!(
+        "medium: {} ({nx} x {ny} x {nz} voxels of {:.3e} m{cut}), porosity {:.4} nominal, {:.4} connected; critical throat x {}, y {}, z {}",
+        v.name,
+        r.voxel_size,
+        r.nominal_porosity,
+        r.effective_porosity,
+        t(r.throat[0]),
+        t(r.throat[1]),
+        t(r.throat[2])
     )
 }
 
@@ -460,9 +486,12 @@ where
     let s = &sim.scene;
     if let Some(m) = s.medium.as_ref() {
         progress.line(&medium_line(m));
-        for note in super::medium_notes(s) {
-            progress.line(&format!("warning: {note}"));
-        }
+    }
+    if let Some(v) = s.volume.as_ref() {
+        progress.line(&volume_line(v));
+    }
+    for note in super::medium_notes(s) {
+        progress.line(&format!("warning: {note}"));
     }
     progress.line(&format!(
         "{}: {} fluid + {} boundary particles ({} carry concentration), dx = {:.3e} m ({}), h = {:.3e} m, tau = {:.3e} s (eq 4.4), kernel {}",

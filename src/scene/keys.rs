@@ -183,11 +183,17 @@ fn kind_of(v: &Value) -> String {
                 .get("items")
                 .map(kind_of)
                 .unwrap_or_else(|| "value".into());
+            // an array of arrays reads as "array of 3 (array of 2 integers)"
+            let items = if item.starts_with("array") {
+                format!("({item})")
+            } else {
+                format!("{item}s")
+            };
             match n {
                 Some(n) if v.get("maxItems").and_then(Value::as_u64) == Some(n) => {
-                    format!("array of {n} {item}s")
+                    format!("array of {n} {items}")
                 }
-                _ => format!("array of {item}s"),
+                _ => format!("array of {items}"),
             }
         }
         Some(t) => t.to_string(),

@@ -132,6 +132,18 @@ pub fn is_registered(name: &str) -> bool {
         .contains_key(name)
 }
 
+/// The pages of a TIFF file (1 for a picture, more for a stack of slices: a volume), or None
+/// if it is not a TIFF.
+pub fn tiff_pages(bytes: &[u8]) -> Option<usize> {
+    let mut d = tiff::decoder::Decoder::new(std::io::Cursor::new(bytes)).ok()?;
+    let mut pages = 1;
+    while d.more_images() {
+        d.next_image().ok()?;
+        pages += 1;
+    }
+    Some(pages)
+}
+
 /// Decodes PNG or TIFF bytes into grey values; colour pictures are refused unless every pixel is
 /// grey (equal channels); an alpha channel is ignored.
 pub fn decode(name: &str, bytes: &[u8]) -> Result<Picture, SceneError> {
@@ -143,6 +155,11 @@ pub fn decode(name: &str, bytes: &[u8]) -> Result<Picture, SceneError> {
         return Err(bad(format!(
             "{format:?} pictures are not read: give a PNG or TIFF"
         )));
+    }
+    if format == image::ImageFormat::Tiff {
+        if let Some(pages) = tiff_pages(bytes).filter(|p| *p > 1) {
+            return Err(bad(format!("a TIFF stack of {pages} pages is a volume: give lattice = \"volume\" and geometry.voxel_size (image check reads it as one)")));
+        }
     }
     let img = image::load_from_memory_with_format(bytes, format)
         .map_err(|e| bad(format!("cannot be decoded: {e}")))?;

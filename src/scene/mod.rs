@@ -304,8 +304,9 @@ pub struct GeometrySpec {
     pub height: Option<f64>,
     /// The picture of the cell for lattice = "image": a PNG or TIFF path (1, 8 or 16-bit grey),
     /// relative to the scene file; x runs along its columns and y up its rows (row 0 is the top).
-    /// A 3D volume (lattice = "volume"; "image" given one becomes it): .npy as np.save writes
-    /// im[x, y, z] (bool or uint8), or .raw (uint8, x fastest, with geometry.dims), or
+    /// A 3D volume (lattice = "volume"; "image" given a .npy or .raw becomes it): .npy as
+    /// np.save writes im[x, y, z] (bool or uint8), .raw (uint8, x fastest, with geometry.dims),
+    /// a multi-page TIFF (8-bit slices, page z, rows y, columns x), or
     /// "make:sphere-array?solid_fraction=C&size=N", a simple cubic array made on the spot.
     pub image: Option<String>,
     /// Side of one pixel, m, > 0 (lattice = "image").
@@ -323,8 +324,12 @@ pub struct GeometrySpec {
     /// range).
     pub threshold: Option<f64>,
     /// "as-is" (default: the picture is one periodic cell) or "mirror" (reflect a cut sample in
-    /// x and y, doubling the cell, to make it periodic).
+    /// x and y, doubling the cell, to make it periodic; a volume in x, y and z).
     pub periodic: Option<media::Periodic>,
+    /// A volume's sub-volume as the cell, voxels [[x0, x1], [y0, y1], [z0, z1]] (x1 excluded),
+    /// 0 <= x0 < x1 <= nx along each axis; cut before geometry.periodic = "mirror" (default: the
+    /// whole volume).
+    pub crop: Option<[[usize; 2]; 3]>,
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]

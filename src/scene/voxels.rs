@@ -130,6 +130,9 @@ pub fn decode_volume(
             format!("only for raw volumes: {name} gives its own shape (got {d:?})"),
         ));
     }
+    if is_tiff(name) {
+        return decode_tiff_stack(name, bytes);
+    }
     let npy =
         npyz::NpyFile::new(bytes).map_err(|e| bad(name, format!("not a NumPy .npy file ({e})")))?;
     let shape: Vec<usize> = npy.shape().iter().map(|&n| n as usize).collect();
@@ -186,6 +189,60 @@ pub fn decode_volume(
     })
 }
 
+/// Is `name` a TIFF file by its extension (a picture, or with lattice = "volume" a stack)?
+pub fn is_tiff(name: &str) -> bool {
+    let lower = name.to_ascii_lowercase();
+    lower.ends_with(".tif") || lower.ends_with(".tiff")
+}
+
+/// A multi-page TIFF as a volume: page k is the slice z = k, its column i and row j (row 0
+/// first, as stored: a volume is not a picture, y is not turned up) the voxel (i, j, k); the
+/// order ImageJ and `tifffile.imwrite(path, im)` write an array im[z, y, x]. 8-bit grey pages
+/// of one size (a segmented volume: labels or 0 / 255).
+fn decode_tiff_stack(name: &str, bytes: &[u8]) -> Result<VolumeValues, SceneError> {
+    use tiff::decoder::{Decoder, DecodingResult};
+    let mut d = Decoder::new(std::io::Cursor::new(bytes))
+        .map_err(|e| bad(name, format!("not a TIFF file ({e})")))?;
+    let mut values = Vec::new();
+    let mut size: Option<(u32, u32)> = None;
+    let mut pages = 0usize;
+    loop {
+        let page = d.dimensions().map_err(|e| bad(name, e))?;
+        if let Some(first) = size.filter(|s| *s != page) {
+            return Err(bad(
+                name,
+                format!(
+                    "page {pages} is {} x {} pixels, page 0 {} x {}: a stack's pages are slices of one size",
+                    page.0, page.1, first.0, first.1
+                ),
+            ));
+        }
+        size = Some(page);
+        match d.read_image().map_err(|e| bad(name, e))? {
+            DecodingResult::U8(v) if v.len() == page.0 as usize * page.1 as usize => {
+                values.extend_from_slice(&v)
+            }
+            _ => {
+                return Err(bad(
+                    name,
+                    format!("page {pages} is not 8-bit grey: a TIFF volume is read as 8-bit grey slices (a segmented volume; convert with im.astype(np.uint8))"),
+                ))
+            }
+        }
+        pages += 1;
+        if !d.more_images() {
+            break;
+        }
+        d.next_image().map_err(|e| bad(name, e))?;
+    }
+    let (nx, ny) = size.map_or((0, 0), |(w, h)| (w as usize, h as usize));
+    Ok(VolumeValues {
+        dims: [nx, ny, pages],
+        values,
+        max: 255,
+    })
+}
+
 /// The solid voxels of a volume under a rule; `threshold` splits black from white (default:
 /// half the format's range).
 pub fn to_volume(
@@ -234,6 +291,43 @@ pub struct VolumeReport {
     pub closed_pore_volume: f64,
     /// The critical throat along x, y, z, m (None where the pore does not span).
     pub throat: [Option<f64>; 3],
+    /// The sub-volume of the file the cell was cut from, voxels [[x0, x1], [y0, y1], [z0, z1]].
+    pub crop: Option<[[usize; 2]; 3]>,
+    /// The cell is the (cut) volume mirrored in x, y and z.
+    pub mirrored: bool,
+}
+
+/// Which part of a volume's file makes the cell: a sub-volume (`geometry.crop`), and whether
+/// it is mirrored to make it periodic (`geometry.periodic = "mirror"`).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct VolumeCut {
+    pub crop: Option<[[usize; 2]; 3]>,
+    pub mirror: bool,
+}
+
+impl VolumeCut {
+    /// The volume the cell is: `v` cut to the crop, then mirrored; a crop outside the file's
+    /// voxels or empty along an axis refused by name.
+    pub fn apply(&self, v: Volume) -> Result<Volume, SceneError> {
+        let v = match self.crop {
+            None => v,
+            Some(range) => {
+                for (a, [lo, hi]) in range.iter().enumerate() {
+                    if !(lo < hi && *hi <= v.dims[a]) {
+                        return Err(SceneError::invalid(
+                            "geometry.crop",
+                            format!(
+                                "[[x0, x1], [y0, y1], [z0, z1]] takes voxels x0..x1 (x1 excluded) with 0 <= x0 < x1 <= {} along x, {} along y, {} along z (the volume's dimensions); along {} got [{lo}, {hi}]",
+                                v.dims[0], v.dims[1], v.dims[2], ["x", "y", "z"][a]
+                            ),
+                        ));
+                    }
+                }
+                v.cropped(range)
+            }
+        };
+        Ok(if self.mirror { v.mirrored() } else { v })
+    }
 }
 
 /// Reads and checks a volume: refused with a named error when it holds no pore, no solid, or a
@@ -245,9 +339,10 @@ pub fn check_volume(
     rule: &SolidRule,
     threshold: Option<f64>,
     voxel: f64,
+    cut: VolumeCut,
 ) -> Result<(Volume, VolumeReport), SceneError> {
     let values = decode_volume(name, bytes, dims)?;
-    let volume = to_volume(&values, rule, threshold, voxel)?;
+    let volume = cut.apply(to_volume(&values, rule, threshold, voxel)?)?;
     let nominal = volume.porosity();
     if nominal == 0.0 || nominal == 1.0 {
         return Err(bad(
@@ -294,6 +389,8 @@ pub fn check_volume(
         closed_pores: closed.iter().filter(|c| **c).count(),
         closed_pore_volume: closed_voxels as f64 * voxel.powi(3),
         throat,
+        crop: cut.crop,
+        mirrored: cut.mirror,
     };
     Ok((volume, report))
 }
@@ -306,6 +403,7 @@ pub struct VolumeSpec {
     pub dims: Option<[usize; 3]>,
     pub solid: SolidRule,
     pub threshold: Option<f64>,
+    pub cut: VolumeCut,
 }
 
 /// A checked voxel medium ready for placement: closed pores filled with solid (no fluid
@@ -331,6 +429,7 @@ pub fn load_voxel_medium(spec: &VolumeSpec) -> Result<VoxelMedium, SceneError> {
         &spec.solid,
         spec.threshold,
         spec.voxel_size,
+        spec.cut,
     )?;
     volume.fill_closed_pores();
     let field = Arc::new(volume.signed_distance());
@@ -347,19 +446,32 @@ pub fn load_voxel_medium(spec: &VolumeSpec) -> Result<VoxelMedium, SceneError> {
 /// loads, a sweep's tasks, replays).
 pub fn load_voxel_medium_cached(spec: &VolumeSpec) -> Result<Arc<VoxelMedium>, SceneError> {
     static CACHE: OnceLock<super::media::SpecCache<VolumeSpec, VoxelMedium>> = OnceLock::new();
-    // the verify cases hold seven volumes (the reference of each resolves its scene)
+    // a verify run's cases hold up to seven volumes
     super::media::cached(&CACHE, spec, 8, load_voxel_medium)
 }
 
 /// A volume's file bytes by the name's extension: `.npy` as PoreSpy's `np.save` writes it (bool,
-/// True = pore, C order, `im[x, y, z]`), `.raw` as uint8 (solid 0, pore 255, x fastest).
+/// True = pore, C order, `im[x, y, z]`), `.raw` as uint8 (solid 0, pore 255, x fastest),
+/// `.tif` as a stack of 8-bit slices (page z, solid 0, pore 255; [`decode_tiff_stack`]).
 pub fn volume_bytes(v: &Volume, name: &str) -> Result<Vec<u8>, SceneError> {
     let [nx, ny, nz] = v.dims;
+    let grey: Vec<u8> = v.solid.iter().map(|&s| if s { 0 } else { 255 }).collect();
     if name.to_ascii_lowercase().ends_with(".raw") {
-        return Ok(v.solid.iter().map(|&s| if s { 0 } else { 255 }).collect());
+        return Ok(grey);
+    }
+    if is_tiff(name) {
+        use tiff::encoder::{colortype::Gray8, TiffEncoder};
+        let mut out = std::io::Cursor::new(Vec::new());
+        let tiff_error = |e: tiff::TiffError| bad(name, e);
+        let mut e = TiffEncoder::new(&mut out).map_err(tiff_error)?;
+        for slice in grey.chunks(nx * ny) {
+            e.write_image::<Gray8>(nx as u32, ny as u32, slice)
+                .map_err(tiff_error)?;
+        }
+        return Ok(out.into_inner());
     }
     if !name.to_ascii_lowercase().ends_with(".npy") {
-        return Err(bad(name, "a volume is written as .npy or .raw"));
+        return Err(bad(name, "a volume is written as .npy, .raw or .tif"));
     }
     use npyz::WriterBuilder;
     let mut c_order = Vec::with_capacity(v.solid.len());
@@ -393,7 +505,7 @@ mod tests {
     }
 
     #[test]
-    fn npy_and_raw_read_the_same_volume_with_x_fastest() {
+    fn npy_raw_and_tiff_read_the_same_volume_with_x_fastest() {
         // a volume with no symmetry between its axes: a sphere array with one extra solid voxel
         let mut v = sphere_array_volume(10, 0.1, 1e-6);
         v.solid[(7 * 10 + 3) * 10 + 1] = true; // (x, y, z) = (1, 3, 7)
@@ -415,6 +527,18 @@ mod tests {
         )
         .unwrap();
         assert_eq!(from_raw, v);
+        let from_tiff = to_volume(
+            &decode_volume("v.tif", &volume_bytes(&v, "v.tif").unwrap(), None).unwrap(),
+            &rule,
+            None,
+            1e-6,
+        )
+        .unwrap();
+        assert_eq!(from_tiff, v);
+        assert_eq!(
+            crate::scene::media::tiff_pages(&volume_bytes(&v, "v.tif").unwrap()),
+            Some(10)
+        );
     }
 
     #[test]
@@ -450,6 +574,7 @@ mod tests {
             &SolidRule::default(),
             None,
             1.0,
+            VolumeCut::default(),
         )
         .unwrap_err()
         .to_string();
@@ -466,6 +591,7 @@ mod tests {
             &SolidRule::default(),
             None,
             1e-5,
+            VolumeCut::default(),
         )
         .unwrap();
         assert_eq!(r.spans, [true; 3]);

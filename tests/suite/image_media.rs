@@ -542,12 +542,13 @@ fn stripes_conduct_along_themselves_only() {
     assert!(iterations.iter().all(|&i| i < 1000), "{iterations:?}");
 }
 
-/// `image make sphere-array` writes a volume `image check` reads back: as .npy and as .raw
-/// (with --dims), the same porosity (within a voxel's share of the continuous array's), every
-/// axis open, the throat the window between four spheres (read on voxel centres, up to two
-/// voxels narrower), and the refusals of a raw file without or with wrong dimensions.
+/// `image make sphere-array` writes a volume `image check` reads back: as .npy, as .raw (with
+/// --dims) and as a TIFF stack, the same porosity (within a voxel's share of the continuous
+/// array's), every axis open, the throat the window between four spheres (read on voxel
+/// centres, up to two voxels narrower), and the refusals of a raw file without or with wrong
+/// dimensions; a scene reads the stack as the .npy's volume, and a picture scene refuses it.
 #[test]
-fn a_made_sphere_array_volume_checks_back_in_both_formats() {
+fn a_made_sphere_array_volume_checks_back_in_every_format() {
     let dir = std::env::temp_dir().join(format!("poresph-volume-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let (c, n, voxel) = (0.216, 40usize, 3e-5);
@@ -555,7 +556,7 @@ fn a_made_sphere_array_volume_checks_back_in_both_formats() {
         - 2.0 * (3.0 * c / (4.0 * std::f64::consts::PI)).cbrt() * n as f64)
         * voxel;
     let dims = format!("{n},{n},{n}");
-    for f in ["s.npy", "s.raw"] {
+    for f in ["s.npy", "s.raw", "s.tif"] {
         let path = dir.join(f);
         let p = path.to_str().unwrap();
         let size = n.to_string();
@@ -606,6 +607,36 @@ fn a_made_sphere_array_volume_checks_back_in_both_formats() {
         assert_eq!(out.status.code(), Some(2), "{text}");
         assert!(text.contains(needle), "{text}");
     }
+    // the TIFF stack is the same volume as the .npy to a scene (lattice = "volume"), and a
+    // picture scene refuses it, saying it is a volume
+    let d_star = |f: &str| {
+        let image = format!("geometry.image=\"{}\"", dir.join(f).display());
+        json(&[
+            "run",
+            "volume-diffusivity",
+            "--set",
+            &image,
+            "--set",
+            "geometry.voxel_size=3e-5",
+            "--set",
+            "resolution.across=8",
+            "--no-record",
+            "--json",
+        ])["d_star"]
+            .clone()
+    };
+    assert_eq!(d_star("s.tif"), d_star("s.npy"));
+    let image = format!("geometry.image=\"{}\"", dir.join("s.tif").display());
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_poresph"))
+        .args(["run", "image", "--set", &image, "--no-record"])
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stderr);
+    assert_ne!(out.status.code(), Some(0), "{text}");
+    assert!(
+        text.contains("TIFF stack of 40 pages is a volume"),
+        "{text}"
+    );
     std::fs::remove_dir_all(&dir).ok();
 }
 
@@ -771,4 +802,76 @@ fn a_voxelised_sphere_array_diffuses_isotropically_near_the_analytic_array() {
     );
     let replay = json(&["analyze", "diffusivity", &rec, "--json"]);
     assert_eq!(v["d_star"], replay["d_star"]);
+}
+
+/// A cut sample made periodic: the eighth of the sample volume with the sphere's centre at its
+/// corner (voxels 24..48 along each axis), mirrored in x, y and z, is the same simple cubic
+/// array shifted by half a cell; on a lattice of an even number of particles per cell the
+/// particles sit where they sat about the sphere, so d* is the uncut volume's, along every
+/// axis, to rounding (within 1e-10; 9e-15 measured). The run
+/// says the cell was mirrored. A crop outside the volume is refused naming geometry.crop and
+/// the volume's dimensions; a crop of a picture is refused by name.
+#[test]
+fn a_cut_volume_mirrored_is_the_periodic_medium_it_was_cut_from() {
+    let base = [
+        "run",
+        "volume-diffusivity",
+        "--set",
+        "resolution.length=\"cell\"",
+        "--set",
+        "resolution.across=16",
+        "--no-record",
+        "--json",
+    ];
+    let whole = json(&base)["d_star"]["xx"].as_f64().unwrap();
+    let mut cut = base.to_vec();
+    cut.extend([
+        "--set",
+        "geometry.crop=[[24, 48], [24, 48], [24, 48]]",
+        "--set",
+        "geometry.periodic=\"mirror\"",
+    ]);
+    let v = json(&cut);
+    let d = &v["d_star"];
+    for c in ["xx", "yy", "zz"] {
+        let dc = d[c].as_f64().unwrap();
+        assert!(
+            (dc / whole - 1.0).abs() < 1e-10,
+            "{c}: {dc} against {whole}"
+        );
+    }
+    // the run says so (on its progress lines; --json keeps them quiet)
+    cut.retain(|a| *a != "--json");
+    let (code, _, err) = poresph(&cut);
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        err.contains("warning: the cell is the volume mirrored in x, y and z"),
+        "{err}"
+    );
+    let out = poresph(&[
+        "run",
+        "volume",
+        "--set",
+        "geometry.crop=[[0, 48], [0, 60], [0, 48]]",
+        "--no-record",
+    ]);
+    assert_ne!(out.0, 0);
+    assert!(
+        out.2.contains("geometry.crop") && out.2.contains("60") && out.2.contains("48 along y"),
+        "{}",
+        out.2
+    );
+    let out = poresph(&[
+        "run",
+        "image",
+        "--set",
+        "geometry.crop=[[0, 8], [0, 8], [0, 1]]",
+        "--no-record",
+    ]);
+    assert_ne!(out.0, 0);
+    assert!(
+        out.2.contains("geometry.crop") && out.2.contains("only for a volume"),
+        "{}",
+        out.2
+    );
 }

@@ -7,25 +7,29 @@ fn sample(k: &KeyDoc) -> toml::Value {
     if let Some((c, _)) = k.choices.first() {
         return toml::Value::String(c.clone());
     }
-    match k.kind.as_str() {
+    sample_of(&k.key, &k.kind)
+}
+
+/// A value of `kind`: "number", "array of 4 numbers", "array of 3 (array of 2 integers)", ...
+fn sample_of(key: &str, kind: &str) -> toml::Value {
+    match kind {
         "number" => toml::Value::Float(1.0),
         "integer" => toml::Value::Integer(1),
         "boolean" => toml::Value::Boolean(true),
         "string" => toml::Value::String("x".into()),
         kind if kind.starts_with("array of") => {
-            let n = kind
-                .split_whitespace()
-                .nth(2)
-                .and_then(|n| n.parse().ok())
-                .unwrap_or(1);
-            let item = if kind.contains("integer") {
-                toml::Value::Integer(1)
-            } else {
-                toml::Value::Float(1.0)
+            let rest = kind.trim_start_matches("array of ");
+            let (n, item) = match rest.split_once(' ') {
+                Some((n, item)) if n.parse::<usize>().is_ok() => (n.parse().unwrap(), item),
+                _ => (1, rest),
+            };
+            let item = match item.strip_prefix('(').and_then(|i| i.strip_suffix(')')) {
+                Some(inner) => sample_of(key, inner),
+                None => sample_of(key, item.trim_end_matches('s')),
             };
             toml::Value::Array(vec![item; n])
         }
-        other => panic!("{}: no sample for kind {other}", k.key),
+        other => panic!("{key}: no sample for kind {other}"),
     }
 }
 

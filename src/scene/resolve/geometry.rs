@@ -49,6 +49,12 @@ pub(super) fn image_cell(
         return Ok(None);
     }
     if g.lattice != Lattice::Image {
+        if g.crop.is_some() {
+            return Err(SceneError::invalid(
+                "geometry.crop",
+                "only for a volume (lattice = \"volume\", a .npy or .raw file)",
+            ));
+        }
         for (k, given) in [
             ("geometry.image", g.image.is_some()),
             ("geometry.pixel_size", g.pixel_size.is_some()),
@@ -81,6 +87,7 @@ pub(super) fn image_cell(
     for (k, given) in [
         ("geometry.voxel_size", g.voxel_size.is_some()),
         ("geometry.dims", g.dims.is_some()),
+        ("geometry.crop", g.crop.is_some()),
     ] {
         if given {
             return Err(SceneError::invalid(
@@ -106,15 +113,14 @@ pub(super) fn volume_cell(
             "missing: lattice = \"volume\" needs the volume's path (.npy or .raw)",
         )
     })?;
-    if !voxels::is_volume(&name) {
+    if !voxels::is_volume(&name) && !voxels::is_tiff(&name) {
         return Err(SceneError::invalid(
             "geometry.image",
-            format!("{name}: a volume is a .npy or .raw file (a picture, PNG or TIFF, is lattice = \"image\")"),
+            format!("{name}: a volume is a .npy, .raw or multi-page .tif file (a picture, PNG or TIFF, is lattice = \"image\")"),
         ));
     }
     for (k, given) in [
         ("geometry.pixel_size", g.pixel_size.is_some()),
-        ("geometry.periodic", g.periodic.is_some()),
         ("geometry.cell", g.cell.is_some()),
         ("geometry.radius", g.radius.is_some()),
         ("geometry.porosity", g.porosity.is_some()),
@@ -123,7 +129,7 @@ pub(super) fn volume_cell(
         ("geometry.height", g.height.is_some()),
     ] {
         if given {
-            return Err(SceneError::invalid(k, "not used by a volume (the file, geometry.voxel_size and geometry.dims give the cell; mirroring a volume is not written yet)"));
+            return Err(SceneError::invalid(k, "not used by a volume (the file, geometry.voxel_size, geometry.dims, geometry.crop and geometry.periodic give the cell)"));
         }
     }
     let voxel_size = positive(
@@ -137,6 +143,10 @@ pub(super) fn volume_cell(
         dims: g.dims,
         solid: g.solid.clone().unwrap_or_default(),
         threshold: g.threshold,
+        cut: voxels::VolumeCut {
+            crop: g.crop,
+            mirror: g.periodic == Some(super::super::media::Periodic::Mirror),
+        },
     };
     voxels::load_voxel_medium_cached(&spec).map(Some)
 }
