@@ -119,6 +119,34 @@ pub enum MakeKind {
         #[arg(long, default_value = "sphere-array.npy")]
         out: PathBuf,
     },
+    /// Random spheres in a periodic cube as a 3D volume (.npy, .raw or .tif, as sphere-array
+    /// writes them): uniform centres, radii uniform between --radius and --radius-max, each
+    /// sphere whole, until the porosity is reached. Non-overlapping by default (random
+    /// sequential addition: it jams near a solid fraction of 0.38, and says so); --overlap
+    /// lets them overlap (any porosity: a consolidated grain model).
+    RandomSpheres {
+        /// Pore share to reach, in (0, 1).
+        #[arg(long)]
+        porosity: f64,
+        /// Sphere radius, voxels (the smallest, with --radius-max).
+        #[arg(long)]
+        radius: f64,
+        /// The largest radius, voxels (default: --radius, equal spheres).
+        #[arg(long)]
+        radius_max: Option<f64>,
+        /// Let the spheres overlap.
+        #[arg(long)]
+        overlap: bool,
+        /// Seed of the generator (the same seed gives the same volume).
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Volume side, voxels.
+        #[arg(long, default_value_t = 128)]
+        size: usize,
+        /// The volume to write (.npy, .raw or .tif).
+        #[arg(long, default_value = "random-spheres.npy")]
+        out: PathBuf,
+    },
     /// The staggered array (a circle at the corners and one in the middle) rasterised.
     StaggeredArray {
         /// Porosity of the continuous geometry, above 0.2146.
@@ -279,16 +307,46 @@ pub fn image(action: ImageAction) -> Result<()> {
                     }
                     let v =
                         poresph::geometry::volume::sphere_array_volume(size, solid_fraction, 1.0);
-                    let name = out.display().to_string();
-                    let bytes = poresph::scene::voxels::volume_bytes(&v, &name)?;
-                    std::fs::write(&out, bytes)?;
-                    println!(
-                        "wrote {name}: {size}^3 voxels, porosity {:.4} (asked {:.4}); read it with --voxel-size S{}",
-                        v.porosity(),
-                        1.0 - solid_fraction,
-                        if name.ends_with(".raw") { format!(" --dims {size},{size},{size}") } else { String::new() }
-                    );
-                    return Ok(());
+                    return write_volume(&v, &out, 1.0 - solid_fraction);
+                }
+                MakeKind::RandomSpheres {
+                    porosity,
+                    radius,
+                    radius_max,
+                    overlap,
+                    seed,
+                    size,
+                    out,
+                } => {
+                    if !(porosity.is_finite() && porosity > 0.0 && porosity < 1.0) {
+                        return Err(BadInput(format!(
+                            "--porosity must lie in (0, 1); got {porosity}"
+                        ))
+                        .into());
+                    }
+                    if !(8..=512).contains(&size) {
+                        return Err(BadInput(format!(
+                            "--size must lie in [8, 512] voxels; got {size}"
+                        ))
+                        .into());
+                    }
+                    let top = radius_max.unwrap_or(radius);
+                    if !(radius.is_finite() && radius >= 1.0 && top >= radius && top < size as f64 / 4.0) {
+                        return Err(BadInput(format!(
+                            "--radius and --radius-max must satisfy 1 <= radius <= radius-max < size/4 = {} voxels; got {radius} and {top}",
+                            size as f64 / 4.0
+                        ))
+                        .into());
+                    }
+                    let v = poresph::geometry::volume::random_spheres(
+                        size,
+                        porosity,
+                        [radius, top],
+                        overlap,
+                        seed,
+                    )
+                    .map_err(BadInput)?;
+                    return write_volume(&v, &out, porosity);
                 }
             };
             std::fs::write(&out, media::encode_png(&r))?;
@@ -302,6 +360,19 @@ pub fn image(action: ImageAction) -> Result<()> {
             Ok(())
         }
     }
+}
+
+/// Writes a made volume by the extension of `out` and says how to read it back.
+fn write_volume(v: &poresph::geometry::Volume, out: &std::path::Path, asked: f64) -> Result<()> {
+    let name = out.display().to_string();
+    std::fs::write(out, poresph::scene::voxels::volume_bytes(v, &name)?)?;
+    let [nx, ny, nz] = v.dims;
+    println!(
+        "wrote {name}: {nx} x {ny} x {nz} voxels, porosity {:.4} (asked {asked:.4}); read it with --voxel-size S{}",
+        v.porosity(),
+        if name.ends_with(".raw") { format!(" --dims {nx},{ny},{nz}") } else { String::new() }
+    );
+    Ok(())
 }
 
 fn check_make(porosity: f64, size: usize) -> Result<()> {

@@ -911,10 +911,10 @@ pub fn ellipse_array(size: usize, porosity: f64, aspect: f64, angle: f64) -> Ras
 }
 
 /// PCG-XSH-RR 64/32 (O'Neill 2014).
-struct Pcg(u64);
+pub(crate) struct Pcg(u64);
 
 impl Pcg {
-    fn new(seed: u64) -> Self {
+    pub(crate) fn new(seed: u64) -> Self {
         let mut p = Pcg(seed.wrapping_add(0x853c_49e6_748f_ea9b));
         p.next_u32();
         p
@@ -927,7 +927,7 @@ impl Pcg {
         let xorshifted = (((old >> 18) ^ old) >> 27) as u32;
         xorshifted.rotate_right((old >> 59) as u32)
     }
-    fn next_f64(&mut self) -> f64 {
+    pub(crate) fn next_f64(&mut self) -> f64 {
         let hi = (self.next_u32() as u64) << 21;
         let lo = (self.next_u32() >> 11) as u64;
         ((hi | lo) as f64) / (1u64 << 53) as f64

@@ -4,7 +4,7 @@
 //! (i, j, k) covers [i, i+1) x [j, j+1) x [k, k+1) voxels; `solid` holds x fastest.
 
 use super::raster::{
-    cell_distance, contour_distance, grid_components, grid_critical_throats, Components,
+    cell_distance, contour_distance, grid_components, grid_critical_throats, Components, Pcg,
 };
 use super::DistanceField;
 
@@ -149,6 +149,98 @@ pub fn sphere_array_volume(n: usize, c: f64, voxel: f64) -> Volume {
     }
 }
 
+/// Random spheres in a periodic cube of `size` voxels a side, dropped with uniform centres and
+/// radii uniform in `radius` (voxels), each rasterised whole (a voxel is solid when its centre
+/// lies inside a sphere), until the voxels' porosity falls to `porosity` (the last sphere takes
+/// it a little below). `overlap`: the spheres overlap freely (a consolidated grain model, any
+/// porosity); otherwise each new sphere keeps clear of the others (random sequential addition,
+/// which jams near a solid fraction of 0.38 for equal spheres): Err with the porosity reached
+/// when the target is not met within a thousand tries per sphere placed. Deterministic in
+/// `seed` (the pictures' PCG generator).
+pub fn random_spheres(
+    size: usize,
+    porosity: f64,
+    radius: [f64; 2],
+    overlap: bool,
+    seed: u64,
+) -> Result<Volume, String> {
+    let mut rng = Pcg::new(seed);
+    let n = size * size * size;
+    let mut solid = vec![false; n];
+    let mut pore = n;
+    let target = (porosity * n as f64).round() as usize;
+    let l = size as f64;
+    // non-overlapping: centres binned in cells at least a largest diameter wide
+    let bins = ((l / (2.0 * radius[1])).floor() as usize).clamp(1, 64);
+    let bin = |x: f64| ((x / l * bins as f64) as usize).min(bins - 1);
+    let mut binned: Vec<Vec<[f64; 4]>> = vec![Vec::new(); bins * bins * bins];
+    let (mut placed, mut tries) = (0usize, 0usize);
+    while pore > target {
+        if tries > 1000 * (placed + 1) {
+            return Err(format!(
+                "random sequential addition of non-overlapping spheres jammed at porosity {:.4} after {placed} spheres (asked {porosity}): such packings jam short of a solid fraction of 0.38 (0.35-0.36 within these tries); ask a higher porosity, or let the spheres overlap (--overlap)",
+                pore as f64 / n as f64
+            ));
+        }
+        tries += 1;
+        let c = [rng.next_f64() * l, rng.next_f64() * l, rng.next_f64() * l];
+        let r = radius[0] + (radius[1] - radius[0]) * rng.next_f64();
+        if !overlap {
+            let b = c.map(bin);
+            let clear = (0..27).all(|q| {
+                let at: [usize; 3] = std::array::from_fn(|a| {
+                    (b[a] as i64 + (q / 3usize.pow(a as u32) % 3) as i64 - 1)
+                        .rem_euclid(bins as i64) as usize
+                });
+                binned[(at[2] * bins + at[1]) * bins + at[0]]
+                    .iter()
+                    .all(|o| {
+                        let d2: f64 = (0..3)
+                            .map(|a| {
+                                let d = c[a] - o[a];
+                                (d - (d / l).round() * l).powi(2)
+                            })
+                            .sum();
+                        d2 >= (r + o[3]).powi(2)
+                    })
+            });
+            // with fewer than three bins a side the 27 neighbours repeat: still every sphere
+            if !clear {
+                continue;
+            }
+            binned[(b[2] * bins + b[1]) * bins + b[0]].push([c[0], c[1], c[2], r]);
+        }
+        placed += 1;
+        let reach = r.ceil() as i64 + 1;
+        for dk in -reach..=reach {
+            for dj in -reach..=reach {
+                for di in -reach..=reach {
+                    let p = [
+                        c[0].floor() as i64 + di,
+                        c[1].floor() as i64 + dj,
+                        c[2].floor() as i64 + dk,
+                    ];
+                    let d2: f64 = (0..3).map(|a| (p[a] as f64 + 0.5 - c[a]).powi(2)).sum();
+                    if d2 >= r * r {
+                        continue;
+                    }
+                    let w = p.map(|v| v.rem_euclid(size as i64) as usize);
+                    let k = (w[2] * size + w[1]) * size + w[0];
+                    if !solid[k] {
+                        solid[k] = true;
+                        pore -= 1;
+                    }
+                }
+            }
+        }
+    }
+    Ok(Volume {
+        dims: [size; 3],
+        solid,
+        voxel: 1.0,
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -254,6 +346,40 @@ mod tests {
             worst = worst.max((phi - exact).abs());
         }
         assert!(worst < 0.06, "worst {worst} cells");
+    }
+
+    #[test]
+    fn random_spheres_reach_their_porosity_repeat_with_the_seed_and_keep_clear() {
+        for overlap in [false, true] {
+            let v = random_spheres(48, 0.7, [4.0, 6.0], overlap, 7).unwrap();
+            // the last sphere takes the porosity below the target by at most its own share
+            let share = 4.0 / 3.0 * std::f64::consts::PI * 6f64.powi(3) / 48f64.powi(3);
+            assert!(
+                v.porosity() <= 0.7 && v.porosity() > 0.7 - share,
+                "{}",
+                v.porosity()
+            );
+            assert_eq!(v, random_spheres(48, 0.7, [4.0, 6.0], overlap, 7).unwrap());
+            assert_ne!(v, random_spheres(48, 0.7, [4.0, 6.0], overlap, 8).unwrap());
+            let parts = v.pore_components();
+            assert!(parts.wraps.contains(&[true; 3]));
+        }
+        // without overlap the solid's parts are whole spheres (one, or a few whose voxels
+        // touch across a gap under a voxel), none wrapping the cell
+        let v = random_spheres(48, 0.8, [5.0, 5.0], false, 3).unwrap();
+        let solid = grid_components(v.dims, |k| v.solid[k], &FACES);
+        let one = 4.0 / 3.0 * std::f64::consts::PI * 125.0;
+        for (s, w) in solid.size.iter().zip(&solid.wraps) {
+            let k = (*s as f64 / one).round().max(1.0);
+            assert!(
+                (*s as f64 - k * one).abs() < 0.06 * k * one,
+                "{s} voxels against {one}"
+            );
+            assert_eq!(*w, [false; 3]);
+        }
+        // random sequential addition jams far below close packing
+        let e = random_spheres(32, 0.4, [4.0, 4.0], false, 1).unwrap_err();
+        assert!(e.contains("jammed"), "{e}");
     }
 
     #[test]

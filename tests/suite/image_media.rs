@@ -875,3 +875,51 @@ fn a_cut_volume_mirrored_is_the_periodic_medium_it_was_cut_from() {
         out.2
     );
 }
+
+/// `image make random-spheres` writes a periodic packing `image check` reads back at the porosity
+/// asked (the last sphere takes it below by at most its own share), open along every axis; the
+/// same seed writes the same bytes; non-overlapping spheres asked for more than random
+/// sequential addition can pack are refused saying why, and overlapping ones reach it.
+#[test]
+fn random_sphere_packings_are_made_at_their_porosity() {
+    let dir = scratch("random-spheres");
+    let path = |f: &str| dir.join(f).display().to_string();
+    let make = |out: &str, porosity: &str, extra: &[&str]| {
+        let mut args = vec![
+            "image",
+            "make",
+            "random-spheres",
+            "--porosity",
+            porosity,
+            "--radius",
+            "4",
+            "--radius-max",
+            "6",
+            "--size",
+            "48",
+            "--seed",
+            "5",
+            "--out",
+            out,
+        ];
+        args.extend(extra);
+        poresph(&args)
+    };
+    let (a, b) = (path("a.npy"), path("b.npy"));
+    for p in [&a, &b] {
+        let (code, _, err) = make(p, "0.7", &[]);
+        assert_eq!(code, 0, "{err}");
+    }
+    assert_eq!(std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap());
+    let v = json(&["image", "check", &a, "--voxel-size", "1e-5", "--json"]);
+    let m = &v["medium"];
+    let n = m["nominal_porosity"].as_f64().unwrap();
+    let share = 4.0 / 3.0 * std::f64::consts::PI * 216.0 / 48f64.powi(3);
+    assert!(n <= 0.7 && n > 0.7 - share, "{n}");
+    assert_eq!(m["spans"], serde_json::json!([true, true, true]));
+    let (code, _, err) = make(&path("c.npy"), "0.4", &[]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("jammed") && err.contains("overlap"), "{err}");
+    let (code, _, err) = make(&path("c.npy"), "0.4", &["--overlap"]);
+    assert_eq!(code, 0, "{err}");
+}
