@@ -412,18 +412,6 @@ fn is_volume_file(path: &std::path::Path) -> bool {
                 .is_some_and(|p| p > 1))
 }
 
-/// How a volume's cell was cut from its file, as words after its dimensions.
-fn volume_cut_words(r: &poresph::scene::voxels::VolumeReport) -> String {
-    let mut w = String::new();
-    if let Some([[x0, x1], [y0, y1], [z0, z1]]) = r.crop {
-        w += &format!(", cut to x {x0}..{x1}, y {y0}..{y1}, z {z0}..{z1}");
-    }
-    if r.mirrored {
-        w += ", mirrored in x, y and z";
-    }
-    w
-}
-
 /// `image check` of a 3D volume.
 fn check_volume(
     path: &std::path::Path,
@@ -496,7 +484,7 @@ fn check_volume(
     let l = volume.lengths();
     println!(
         "volume       {name}: {nx} x {ny} x {nz} voxels (x, y, z as im[x, y, z]){}",
-        volume_cut_words(&r)
+        r.cut_words()
     );
     println!(
         "cell         {:.4e} x {:.4e} x {:.4e} m at {voxel:.4e} m per voxel",

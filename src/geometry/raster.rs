@@ -29,6 +29,17 @@ pub struct Components<const D: usize = 2> {
     pub wraps: Vec<[bool; D]>,
 }
 
+/// The face neighbours of a cell in the plane and in space.
+pub(crate) const FACES_2D: [[i64; 2]; 4] = [[1, 0], [-1, 0], [0, 1], [0, -1]];
+pub(crate) const FACES_3D: [[i64; 3]; 6] = [
+    [1, 0, 0],
+    [-1, 0, 0],
+    [0, 1, 0],
+    [0, -1, 0],
+    [0, 0, 1],
+    [0, 0, -1],
+];
+
 /// Connected parts of the cells `member` accepts in a periodic grid of `dims` (axis 0
 /// fastest), cells joined by the `steps` given, with the periodic wrap: a part met again
 /// through another image of the cell spans it along that axis.
@@ -224,13 +235,7 @@ impl Raster {
     /// span at all. `phi` is [`Raster::pixel_distance`] (unsmoothed: smoothing lowers the
     /// ridges a throat is read from).
     pub fn critical_throats(&self, phi: &[f64]) -> [Option<f64>; 2] {
-        grid_critical_throats(
-            [self.nx, self.ny],
-            &self.solid,
-            phi,
-            &[[1, 0], [-1, 0], [0, 1], [0, -1]],
-            self.pixel,
-        )
+        grid_critical_throats([self.nx, self.ny], &self.solid, phi, &FACES_2D, self.pixel)
     }
 }
 
@@ -1129,15 +1134,7 @@ mod tests {
 
     #[test]
     fn the_one_sweep_throats_are_the_bisections() {
-        let faces2 = [[1, 0], [-1, 0], [0, 1], [0, -1]];
-        let faces3 = [
-            [1, 0, 0],
-            [-1, 0, 0],
-            [0, 1, 0],
-            [0, -1, 0],
-            [0, 0, 1],
-            [0, 0, -1],
-        ];
+        let (faces2, faces3) = (FACES_2D, FACES_3D);
         let mut spanning = 0;
         for seed in 0..12u64 {
             for cut in [0.3, 0.45, 0.6] {

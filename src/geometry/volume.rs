@@ -5,6 +5,7 @@
 
 use super::raster::{
     cell_distance, contour_distance, grid_components, grid_critical_throats, Components, Pcg,
+    FACES_3D,
 };
 use super::DistanceField;
 
@@ -19,16 +20,9 @@ pub struct Volume {
     pub voxel: f64,
 }
 
-/// The six face neighbours: pore voxels touching at an edge or a corner only are not open to
-/// each other (as the plane's 4-connected pore).
-const FACES: [[i64; 3]; 6] = [
-    [1, 0, 0],
-    [-1, 0, 0],
-    [0, 1, 0],
-    [0, -1, 0],
-    [0, 0, 1],
-    [0, 0, -1],
-];
+/// Pore voxels touching at an edge or a corner only are not open to each other (as the
+/// plane's 4-connected pore).
+const FACES: [[i64; 3]; 6] = FACES_3D;
 
 impl Volume {
     pub fn porosity(&self) -> f64 {

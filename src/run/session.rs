@@ -363,17 +363,11 @@ fn volume_line(v: &crate::scene::voxels::VoxelMedium) -> String {
     let r = &v.report;
     let t = |v: Option<f64>| v.map_or("none".to_string(), |t| format!("{t:.3e} m"));
     let [nx, ny, nz] = r.dims;
-    let mut cut = String::new();
-    if let Some([[x0, x1], [y0, y1], [z0, z1]]) = r.crop {
-        cut += &format!(", cut to x {x0}..{x1}, y {y0}..{y1}, z {z0}..{z1}");
-    }
-    if r.mirrored {
-        cut += ", mirrored";
-    }
     format!(
-        "medium: {} ({nx} x {ny} x {nz} voxels of {:.3e} m{cut}), porosity {:.4} nominal, {:.4} connected; critical throat x {}, y {}, z {}",
+        "medium: {} ({nx} x {ny} x {nz} voxels of {:.3e} m{}), porosity {:.4} nominal, {:.4} connected; critical throat x {}, y {}, z {}",
         v.name,
         r.voxel_size,
+        r.cut_words(),
         r.nominal_porosity,
         r.effective_porosity,
         t(r.throat[0]),

@@ -297,6 +297,21 @@ pub struct VolumeReport {
     pub mirrored: bool,
 }
 
+impl VolumeReport {
+    /// How the cell was cut from its file, as words after its dimensions ("" for the whole,
+    /// unmirrored volume).
+    pub fn cut_words(&self) -> String {
+        let mut w = String::new();
+        if let Some([[x0, x1], [y0, y1], [z0, z1]]) = self.crop {
+            w += &format!(", cut to x {x0}..{x1}, y {y0}..{y1}, z {z0}..{z1}");
+        }
+        if self.mirrored {
+            w += ", mirrored in x, y and z";
+        }
+        w
+    }
+}
+
 /// Which part of a volume's file makes the cell: a sub-volume (`geometry.crop`), and whether
 /// it is mirrored to make it periodic (`geometry.periodic = "mirror"`).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
