@@ -143,6 +143,11 @@ pub enum MakeKind {
         /// Volume side, voxels.
         #[arg(long, default_value_t = 128)]
         size: usize,
+        /// Rasterise the same spheres at this many times the voxels a side (centres and radii
+        /// scaled; the porosity is met at --size): one packing at finer voxels, for a
+        /// convergence study in voxel size.
+        #[arg(long, default_value_t = 1.0)]
+        refine: f64,
         /// The volume to write (.npy, .raw or .tif).
         #[arg(long, default_value = "random-spheres.npy")]
         out: PathBuf,
@@ -316,36 +321,21 @@ pub fn image(action: ImageAction) -> Result<()> {
                     overlap,
                     seed,
                     size,
+                    refine,
                     out,
                 } => {
-                    if !(porosity.is_finite() && porosity > 0.0 && porosity < 1.0) {
-                        return Err(BadInput(format!(
-                            "--porosity must lie in (0, 1); got {porosity}"
-                        ))
-                        .into());
-                    }
-                    if !(8..=512).contains(&size) {
-                        return Err(BadInput(format!(
-                            "--size must lie in [8, 512] voxels; got {size}"
-                        ))
-                        .into());
-                    }
-                    let top = radius_max.unwrap_or(radius);
-                    if !(radius.is_finite() && radius >= 1.0 && top >= radius && top < size as f64 / 4.0) {
-                        return Err(BadInput(format!(
-                            "--radius and --radius-max must satisfy 1 <= radius <= radius-max < size/4 = {} voxels; got {radius} and {top}",
-                            size as f64 / 4.0
-                        ))
-                        .into());
-                    }
-                    let v = poresph::geometry::volume::random_spheres(
-                        size,
+                    let spec = poresph::geometry::volume::RandomSpheres {
                         porosity,
-                        [radius, top],
+                        radius: [radius, radius_max.unwrap_or(radius)],
                         overlap,
                         seed,
-                    )
-                    .map_err(BadInput)?;
+                        size,
+                        refine,
+                    };
+                    if let Some(why) = spec.refusal() {
+                        return Err(BadInput(format!("--{why}")).into());
+                    }
+                    let v = spec.make().map_err(BadInput)?;
                     return write_volume(&v, &out, porosity);
                 }
             };

@@ -710,6 +710,21 @@ pub fn diffusion(s: &DiffusionSummary) -> Report {
             );
         }
     }
+    if let Some(t) = &s.diffusive_tortuosity {
+        let labels = if t.len() == 2 {
+            "tau1, tau2"
+        } else {
+            "tau1, tau2, tau3"
+        };
+        r.row_with(
+            &format!("diffusive tortuosity {labels}"),
+            t.iter()
+                .map(|v| format!("{v:.4}"))
+                .collect::<Vec<_>>()
+                .join(", "),
+            "n F = 1 / d* along the same axes (PoreSpy's tortuosity_fd; not the tracers' eq 5.16)",
+        );
+    }
     if let Some(m) = &s.medium {
         medium(&mut r, m);
     }

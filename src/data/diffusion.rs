@@ -195,6 +195,13 @@ pub fn formation_factor(d_star: &DStar, porosity: f64) -> Vec<f64> {
         .collect()
 }
 
+/// The diffusive tortuosity tau = n F = 1 / d* along each principal direction of d*
+/// (impermeable solids): the tortuosity factor of digital-rock work and PoreSpy's
+/// `tortuosity_fd`, not the tracers' path tortuosity of eq 5.16. The one place it is computed.
+pub fn diffusive_tortuosity(d_star: &DStar) -> Vec<f64> {
+    d_star.principal_values().iter().map(|d| 1.0 / d).collect()
+}
+
 /// One comparison with the exact solution (eqs 4.22, 4.24).
 #[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct ProfileCheck {

@@ -12,8 +12,8 @@ pub use diagnostics::{
     ConcentrationMoments, Diagnostics, Plume, TracerMoments, TracerRecord,
 };
 pub use diffusion::{
-    formation_factor, DStar, DiffusionDiagnostics, MomentsFit, PlumeMoments, PrincipalFrame,
-    ProfileCheck,
+    diffusive_tortuosity, formation_factor, DStar, DiffusionDiagnostics, MomentsFit, PlumeMoments,
+    PrincipalFrame, ProfileCheck,
 };
 pub use messages::{
     CellProblemMsg, ConcentrationMsg, EventKind, EventMsg, ParticleKind, ParticlesMsg, ResumeState,

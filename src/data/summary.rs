@@ -140,6 +140,10 @@ pub struct DiffusionSummary {
     /// solids, n the connected porosity): the figure digital-rock work compares.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub formation_factor: Option<Vec<f64>>,
+    /// Diffusive tortuosity tau = n F = 1 / d* along each principal direction (impermeable
+    /// solids; PoreSpy's `tortuosity_fd` tortuosity), not the tracers' path tortuosity.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub diffusive_tortuosity: Option<Vec<f64>>,
     /// Which estimator `d_star` is: "gradient" (eq 4.16) or "flux".
     #[serde(skip_serializing_if = "Option::is_none")]
     pub d_star_estimator: Option<&'static str>,

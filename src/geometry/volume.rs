@@ -143,6 +143,69 @@ pub fn sphere_array_volume(n: usize, c: f64, voxel: f64) -> Volume {
     }
 }
 
+/// What `image make random-spheres` and a `make:random-spheres?...` volume name ask for:
+/// [`random_spheres`]'s parameters, checked by [`RandomSpheres::refusal`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RandomSpheres {
+    pub porosity: f64,
+    /// Smallest and largest radius, voxels of `size`.
+    pub radius: [f64; 2],
+    pub overlap: bool,
+    pub seed: u64,
+    /// Voxels a side at which the porosity is met.
+    pub size: usize,
+    /// Voxels a side of the volume made: `size` times this.
+    pub refine: f64,
+}
+
+impl RandomSpheres {
+    /// The volume's side in voxels, `size` times `refine`.
+    pub fn side(&self) -> usize {
+        (self.size as f64 * self.refine).round() as usize
+    }
+
+    /// Why these parameters make no volume, naming the parameter and its range; None when
+    /// they do.
+    pub fn refusal(&self) -> Option<String> {
+        let (p, [r, top], n) = (self.porosity, self.radius, self.size);
+        if !(p.is_finite() && p > 0.0 && p < 1.0) {
+            return Some(format!("porosity must lie in (0, 1); got {p}"));
+        }
+        if !(8..=512).contains(&n) {
+            return Some(format!("size must lie in [8, 512] voxels; got {n}"));
+        }
+        if !(r.is_finite() && r >= 1.0 && top >= r && top < n as f64 / 4.0) {
+            return Some(format!(
+                "radius and radius-max must satisfy 1 <= radius <= radius-max < size/4 = {} voxels; got {r} and {top}",
+                n as f64 / 4.0
+            ));
+        }
+        let side = n as f64 * self.refine;
+        if !(self.refine >= 1.0 && side <= 1024.0 && (side - side.round()).abs() < 1e-9) {
+            return Some(format!(
+                "refine must be at least 1, with size times refine a whole number of voxels up to 1024; got {} (times {n} = {side})",
+                self.refine
+            ));
+        }
+        None
+    }
+
+    /// The volume ([`random_spheres`]); Err with the refusal or the jam.
+    pub fn make(&self) -> Result<Volume, String> {
+        if let Some(why) = self.refusal() {
+            return Err(why);
+        }
+        random_spheres(
+            self.size,
+            self.porosity,
+            self.radius,
+            self.overlap,
+            self.seed,
+            self.side(),
+        )
+    }
+}
+
 /// Random spheres in a periodic cube of `size` voxels a side, dropped with uniform centres and
 /// radii uniform in `radius` (voxels), each rasterised whole (a voxel is solid when its centre
 /// lies inside a sphere), until the voxels' porosity falls to `porosity` (the last sphere takes
@@ -150,13 +213,17 @@ pub fn sphere_array_volume(n: usize, c: f64, voxel: f64) -> Volume {
 /// porosity); otherwise each new sphere keeps clear of the others (random sequential addition,
 /// which jams near a solid fraction of 0.38 for equal spheres): Err with the porosity reached
 /// when the target is not met within a thousand tries per sphere placed. Deterministic in
-/// `seed` (the pictures' PCG generator).
+/// `seed` (the pictures' PCG generator). `side`: the voxels a side of the volume returned, the
+/// same spheres scaled by `side / size` (a finer rasterisation of one packing, for a
+/// convergence study in voxel size: the porosity is met at `size`, so every side holds the
+/// same spheres).
 pub fn random_spheres(
     size: usize,
     porosity: f64,
     radius: [f64; 2],
     overlap: bool,
     seed: u64,
+    side: usize,
 ) -> Result<Volume, String> {
     let mut rng = Pcg::new(seed);
     let n = size * size * size;
@@ -169,6 +236,7 @@ pub fn random_spheres(
     let bin = |x: f64| ((x / l * bins as f64) as usize).min(bins - 1);
     let mut binned: Vec<Vec<[f64; 4]>> = vec![Vec::new(); bins * bins * bins];
     let (mut placed, mut tries) = (0usize, 0usize);
+    let mut spheres: Vec<[f64; 4]> = Vec::new();
     while pore > target {
         if tries > 1000 * (placed + 1) {
             return Err(format!(
@@ -205,34 +273,55 @@ pub fn random_spheres(
             binned[(b[2] * bins + b[1]) * bins + b[0]].push([c[0], c[1], c[2], r]);
         }
         placed += 1;
-        let reach = r.ceil() as i64 + 1;
-        for dk in -reach..=reach {
-            for dj in -reach..=reach {
-                for di in -reach..=reach {
-                    let p = [
-                        c[0].floor() as i64 + di,
-                        c[1].floor() as i64 + dj,
-                        c[2].floor() as i64 + dk,
-                    ];
-                    let d2: f64 = (0..3).map(|a| (p[a] as f64 + 0.5 - c[a]).powi(2)).sum();
-                    if d2 >= r * r {
-                        continue;
-                    }
-                    let w = p.map(|v| v.rem_euclid(size as i64) as usize);
-                    let k = (w[2] * size + w[1]) * size + w[0];
-                    if !solid[k] {
-                        solid[k] = true;
-                        pore -= 1;
-                    }
+        pore -= stamp_sphere(&mut solid, size, c, r);
+        spheres.push([c[0], c[1], c[2], r]);
+    }
+    if side != size {
+        let scale = side as f64 / size as f64;
+        solid = vec![false; side * side * side];
+        for s in &spheres {
+            stamp_sphere(
+                &mut solid,
+                side,
+                [s[0], s[1], s[2]].map(|v| v * scale),
+                s[3] * scale,
+            );
+        }
+    }
+    Ok(Volume {
+        dims: [side; 3],
+        solid,
+        voxel: 1.0,
+    })
+}
+
+/// Makes solid every voxel of the periodic cube of `size` a side whose centre lies inside the
+/// sphere (centre `c`, radius `r`, voxels); returns how many were pore before.
+fn stamp_sphere(solid: &mut [bool], size: usize, c: [f64; 3], r: f64) -> usize {
+    let mut turned = 0;
+    let reach = r.ceil() as i64 + 1;
+    for dk in -reach..=reach {
+        for dj in -reach..=reach {
+            for di in -reach..=reach {
+                let p = [
+                    c[0].floor() as i64 + di,
+                    c[1].floor() as i64 + dj,
+                    c[2].floor() as i64 + dk,
+                ];
+                let d2: f64 = (0..3).map(|a| (p[a] as f64 + 0.5 - c[a]).powi(2)).sum();
+                if d2 >= r * r {
+                    continue;
+                }
+                let w = p.map(|v| v.rem_euclid(size as i64) as usize);
+                let k = (w[2] * size + w[1]) * size + w[0];
+                if !solid[k] {
+                    solid[k] = true;
+                    turned += 1;
                 }
             }
         }
     }
-    Ok(Volume {
-        dims: [size; 3],
-        solid,
-        voxel: 1.0,
-    })
+    turned
 }
 
 #[cfg(test)]
@@ -345,7 +434,7 @@ mod tests {
     #[test]
     fn random_spheres_reach_their_porosity_repeat_with_the_seed_and_keep_clear() {
         for overlap in [false, true] {
-            let v = random_spheres(48, 0.7, [4.0, 6.0], overlap, 7).unwrap();
+            let v = random_spheres(48, 0.7, [4.0, 6.0], overlap, 7, 48).unwrap();
             // the last sphere takes the porosity below the target by at most its own share
             let share = 4.0 / 3.0 * std::f64::consts::PI * 6f64.powi(3) / 48f64.powi(3);
             assert!(
@@ -353,14 +442,20 @@ mod tests {
                 "{}",
                 v.porosity()
             );
-            assert_eq!(v, random_spheres(48, 0.7, [4.0, 6.0], overlap, 7).unwrap());
-            assert_ne!(v, random_spheres(48, 0.7, [4.0, 6.0], overlap, 8).unwrap());
+            assert_eq!(
+                v,
+                random_spheres(48, 0.7, [4.0, 6.0], overlap, 7, 48).unwrap()
+            );
+            assert_ne!(
+                v,
+                random_spheres(48, 0.7, [4.0, 6.0], overlap, 8, 48).unwrap()
+            );
             let parts = v.pore_components();
             assert!(parts.wraps.contains(&[true; 3]));
         }
         // without overlap the solid's parts are whole spheres (one, or a few whose voxels
         // touch across a gap under a voxel), none wrapping the cell
-        let v = random_spheres(48, 0.8, [5.0, 5.0], false, 3).unwrap();
+        let v = random_spheres(48, 0.8, [5.0, 5.0], false, 3, 48).unwrap();
         let solid = grid_components(v.dims, |k| v.solid[k], &FACES);
         let one = 4.0 / 3.0 * std::f64::consts::PI * 125.0;
         for (s, w) in solid.size.iter().zip(&solid.wraps) {
@@ -372,8 +467,31 @@ mod tests {
             assert_eq!(*w, [false; 3]);
         }
         // random sequential addition jams far below close packing
-        let e = random_spheres(32, 0.4, [4.0, 4.0], false, 1).unwrap_err();
+        let e = random_spheres(32, 0.4, [4.0, 4.0], false, 1, 32).unwrap_err();
         assert!(e.contains("jammed"), "{e}");
+    }
+
+    #[test]
+    fn a_refined_random_packing_holds_the_same_spheres_at_twice_the_voxels() {
+        let coarse = random_spheres(48, 0.7, [4.0, 6.0], false, 7, 48).unwrap();
+        let fine = random_spheres(48, 0.7, [4.0, 6.0], false, 7, 96).unwrap();
+        assert_eq!(fine.dims, [96; 3]);
+        // a voxel whose eight halves all disagree with it: a sphere missing or added would
+        // make about its own share of them (0.8% of the cell at radius 6), the raster's
+        // staircase almost none
+        let mut opposed = 0;
+        for k in 0..48 * 48 * 48 {
+            let (i, j, l) = (k % 48, (k / 48) % 48, k / (48 * 48));
+            let halves = (0..8)
+                .filter(|q| {
+                    let (a, b, c) = (2 * i + q % 2, 2 * j + (q / 2) % 2, 2 * l + q / 4);
+                    fine.solid[(c * 96 + b) * 96 + a] == coarse.solid[k]
+                })
+                .count();
+            opposed += (halves == 0) as usize;
+        }
+        assert!(opposed < 48 * 48 * 48 / 1000, "{opposed} voxels opposed");
+        assert!((fine.porosity() - coarse.porosity()).abs() < 0.004);
     }
 
     #[test]

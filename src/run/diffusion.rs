@@ -75,6 +75,9 @@ pub fn run_diffusion<const D: usize>(
         formation_factor: d_star
             .filter(|_| !tr.composite())
             .map(|d| crate::data::formation_factor(&d, sim.scene.nominal_porosity)),
+        diffusive_tortuosity: d_star
+            .filter(|_| !tr.composite())
+            .map(|d| crate::data::diffusive_tortuosity(&d)),
         d_star,
         d_star_estimator: d_star.map(|_| {
             if sim.d_star_is_flux() {

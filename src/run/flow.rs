@@ -299,14 +299,16 @@ impl FlowSchedule {
                     "steady Stokes field installed: solved with the first load (one factorisation for both)".to_string()
                 } else {
                     format!(
-                        "steady Stokes solve of {} fluid particles{}: {} relaxation sweeps (last move {:.1e} dx), assembly {:.2} s, Cholesky factor {:.2} s, {} pressure iterations to relative residual {:.1e} in {:.2} s",
+                        "steady Stokes solve of {} fluid particles{}: {} relaxation sweeps (last move {:.1e} dx), assembly {:.2} s, {} {:.2} s, {} {} iterations to relative residual {:.1e} in {:.2} s",
                         st.fluid_particles,
                         if both { ", both loads" } else { "" },
                         st.relaxation.0,
                         st.relaxation.1,
                         st.assemble_seconds,
+                        if st.coupled { "near pairs' factor" } else { "Cholesky factor" },
                         st.factor_seconds,
                         st.iterations,
+                        if st.coupled { "coupled velocity-pressure" } else { "pressure" },
                         st.residual,
                         st.solve_seconds
                     )

@@ -516,6 +516,29 @@ pub struct NumericsSpec {
     /// [0, 10000]; 0 solves on the particles as placed.
     #[serde(default = "d_relax_sweeps")]
     pub relax_sweeps: u32,
+    /// Steady solve: how the velocity block is solved (docs/numerics.md, Steady solve).
+    #[serde(default)]
+    pub velocity_solve: VelocitySolve,
+}
+
+/// How the steady solve treats its velocity block (see [`NumericsSpec::velocity_solve`]).
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, schemars::JsonSchema,
+)]
+#[serde(rename_all = "lowercase")]
+pub enum VelocitySolve {
+    /// Direct in the plane and in space up to `solver::stokes::DIRECT_LIMIT_3D` (5,000) fluid
+    /// particles, iterative beyond (faster and lighter there, measured).
+    #[default]
+    Auto,
+    /// Sparse Cholesky factor of the velocity block, the pressure by BiCGSTAB on its Schur
+    /// complement: exact velocity solves, a factor that fills in fast in 3D.
+    Direct,
+    /// Velocity and pressure together by BiCGSTAB, preconditioned by the factor of the
+    /// velocity block's nearest pairs: about half the memory and time of the direct solve at
+    /// 10,000-25,000 fluid particles in space (its smaller factor still grows faster than the
+    /// particles).
+    Iterative,
 }
 
 /// How a flow scene is solved (see [`NumericsSpec::flow_solver`]).
@@ -619,6 +642,7 @@ impl Default for NumericsSpec {
             remap_every: None,
             flow_solver: FlowSolver::Auto,
             relax_sweeps: d_relax_sweeps(),
+            velocity_solve: VelocitySolve::Auto,
         }
     }
 }

@@ -24,13 +24,21 @@ pub struct VolumeValues {
 /// Is `name` a volume by its extension (.npy, .raw), or a generated one ([`generated_volume`])?
 pub fn is_volume(name: &str) -> bool {
     let lower = name.to_ascii_lowercase();
-    lower.ends_with(".npy") || lower.ends_with(".raw") || name.starts_with(SPHERE_ARRAY)
+    lower.ends_with(".npy")
+        || lower.ends_with(".raw")
+        || name.starts_with(SPHERE_ARRAY)
+        || name.starts_with(RANDOM_SPHERES)
 }
 
 /// The prefix of a volume made on the spot rather than read: `make:sphere-array?solid_fraction=C&size=N`,
 /// the simple cubic array `image make sphere-array` writes (for checks that need a series of
 /// volumes, and for trying a scene without a file).
 pub const SPHERE_ARRAY: &str = "make:sphere-array";
+
+/// The prefix of a random packing made on the spot: `make:random-spheres?porosity=P&radius=R`
+/// with optional `&radius_max=R2&seed=S&size=N&refine=K&overlap=true`, the packing `image make
+/// random-spheres` writes with the same parameters (defaults as there).
+pub const RANDOM_SPHERES: &str = "make:random-spheres";
 
 /// Why a simple cubic array of solid fraction `c` at `n` voxels a side cannot be made, if it
 /// cannot: the spheres touch at c = pi / 6, and the sides run from 8 to 512 voxels.
@@ -69,6 +77,58 @@ pub fn sphere_array_name(name: &str) -> Option<Result<(f64, usize), SceneError>>
     Some(parse().map_err(|m| bad(name, format!("{m}: {usage}"))))
 }
 
+/// The packing a `make:random-spheres?...` name asks for ([`RANDOM_SPHERES`]), checked; None
+/// for any other name.
+pub fn random_spheres_name(
+    name: &str,
+) -> Option<Result<crate::geometry::volume::RandomSpheres, SceneError>> {
+    let query = name.strip_prefix(RANDOM_SPHERES)?;
+    let usage = "give make:random-spheres?porosity=P&radius=R, optionally with &radius_max=R2&seed=S&size=N&refine=K&overlap=true";
+    let parse = || -> Result<crate::geometry::volume::RandomSpheres, String> {
+        let query = query.strip_prefix('?').ok_or("no parameters")?;
+        let (mut porosity, mut radius, mut top) = (None, None, None);
+        let mut spec = crate::geometry::volume::RandomSpheres {
+            porosity: f64::NAN,
+            radius: [f64::NAN; 2],
+            overlap: false,
+            seed: 1,
+            size: 128,
+            refine: 1.0,
+        };
+        for pair in query.split('&') {
+            let number = |v: &str| {
+                v.parse::<f64>()
+                    .map_err(|_| format!("{pair:?} is not a number"))
+            };
+            let whole = |v: &str| {
+                v.parse::<u64>()
+                    .map_err(|_| format!("{pair:?} is not a whole number"))
+            };
+            match pair.split_once('=') {
+                Some(("porosity", v)) => porosity = Some(number(v)?),
+                Some(("radius", v)) => radius = Some(number(v)?),
+                Some(("radius_max", v)) => top = Some(number(v)?),
+                Some(("seed", v)) => spec.seed = whole(v)?,
+                Some(("size", v)) => spec.size = whole(v)? as usize,
+                Some(("refine", v)) => spec.refine = number(v)?,
+                Some(("overlap", v)) => {
+                    spec.overlap = v
+                        .parse::<bool>()
+                        .map_err(|_| format!("{pair:?}: overlap is true or false"))?
+                }
+                _ => return Err(format!("unknown parameter {pair:?}")),
+            }
+        }
+        let (Some(p), Some(r)) = (porosity, radius) else {
+            return Err("porosity and radius are both needed".into());
+        };
+        spec.porosity = p;
+        spec.radius = [r, top.unwrap_or(r)];
+        spec.refusal().map_or(Ok(spec), Err)
+    };
+    Some(parse().map_err(|m| bad(name, format!("{m}: {usage}"))))
+}
+
 /// A volume's bytes: made when the name asks for a generated one ([`generated_volume`]), else
 /// the file's (registered under its name, or read from disk).
 pub fn volume_file_bytes(name: &str) -> Result<Arc<Vec<u8>>, SceneError> {
@@ -80,6 +140,12 @@ pub fn volume_file_bytes(name: &str) -> Result<Arc<Vec<u8>>, SceneError> {
 
 /// The `.npy` bytes of a generated volume ([`sphere_array_name`]); None for any other name.
 pub fn generated_volume(name: &str) -> Option<Result<Vec<u8>, SceneError>> {
+    if let Some(asked) = random_spheres_name(name) {
+        return Some(asked.and_then(|spec| {
+            let v = spec.make().map_err(|m| bad(name, m))?;
+            volume_bytes(&v, "generated.npy")
+        }));
+    }
     let asked = sphere_array_name(name)?;
     Some(asked.and_then(|(c, n)| {
         volume_bytes(
@@ -594,6 +660,43 @@ mod tests {
         .unwrap_err()
         .to_string();
         assert!(e.contains("no pore space connects"), "{e}");
+    }
+
+    #[test]
+    fn a_random_packing_by_name_is_the_made_one_and_bad_parameters_are_named() {
+        let name = "make:random-spheres?porosity=0.7&radius=4&radius_max=6&seed=7&size=48";
+        let spec = random_spheres_name(name).unwrap().unwrap();
+        let made = spec.make().unwrap();
+        assert_eq!(
+            *volume_file_bytes(name).unwrap(),
+            volume_bytes(&made, "generated.npy").unwrap()
+        );
+        assert!(is_volume(name));
+        for (bad, field) in [
+            (
+                "make:random-spheres?porosity=1.2&radius=4",
+                "porosity must lie in (0, 1)",
+            ),
+            (
+                "make:random-spheres?porosity=0.7&radius=40&size=48",
+                "radius-max < size/4",
+            ),
+            (
+                "make:random-spheres?porosity=0.7&radius=4&refine=0.5",
+                "refine must be at least 1",
+            ),
+            (
+                "make:random-spheres?porosity=0.7",
+                "porosity and radius are both needed",
+            ),
+            (
+                "make:random-spheres?porosity=0.7&radius=4&shape=cube",
+                "unknown parameter",
+            ),
+        ] {
+            let e = random_spheres_name(bad).unwrap().unwrap_err().to_string();
+            assert!(e.contains(field) && e.contains("geometry.image"), "{e}");
+        }
     }
 
     #[test]

@@ -110,6 +110,9 @@ pub struct FrozenFlow<const D: usize = 2> {
 pub struct SteadyState {
     pub iterations: usize,
     pub residual: f64,
+    /// Velocity and pressure solved together (`numerics.velocity_solve`): `iterations` are
+    /// the coupled system's, `factor_seconds` the near pairs' factor.
+    pub coupled: bool,
     pub fluid_particles: usize,
     pub assemble_seconds: f64,
     pub factor_seconds: f64,
@@ -777,6 +780,7 @@ where
                 SteadyState {
                     iterations: sol.iterations,
                     residual: sol.residual,
+                    coupled: problem.is_coupled(),
                     fluid_particles: nf,
                     assemble_seconds: problem.assemble_seconds,
                     factor_seconds: problem.factor_seconds,

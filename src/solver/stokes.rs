@@ -29,6 +29,16 @@
 //! constants span its null space (G 1 = 0, C 1 = 0, R 1 = 0), which a rank-one term pins (the
 //! mean pressure is arbitrary and is set to zero afterwards). The operators that share the
 //! fluid pairs' pattern (C, H, R, D) are stored together and read in one pass.
+//!
+//! In space the factor of A fills in fast (tens of seconds at 25,000 fluid particles, and
+//! growing faster than the particles), so beyond [`DIRECT_LIMIT_3D`] (or with
+//! `numerics.velocity_solve = "iterative"`) velocity and pressure are solved together:
+//! BiCGSTAB on the coupled system [A G; D C + H R] [u; q] = [f; w], right-preconditioned by
+//! the block-triangular [Ã G; 0 sigma I], Ã the velocity block of the pairs nearer than
+//! `NEAR_PAIRS` dx (factored: a stencil as sparse as a lattice's nearest and next-nearest
+//! neighbours, its couplings scaled so that its second moment is A's), sigma the scale of
+//! the Schur complement it implies. The same equations, solved to [`COUPLED_TOLERANCE`]:
+//! the result differs from the direct solve's in the digits below that tolerance.
 
 use crate::kernels::Kernel;
 use crate::physics::pair::{viscous_coefficient, NoSlip, WallImage};
@@ -50,6 +60,33 @@ pub const PRESSURE_TOLERANCE: f64 = 1e-9;
 /// Iterations after which the pressure solve gives up.
 pub const MAX_ITERATIONS: usize = 2000;
 
+/// Fluid particles in space beyond which `numerics.velocity_solve = "auto"` solves the
+/// coupled system iteratively (docs/numerics.md, Steady solve: the crossover measured).
+pub const DIRECT_LIMIT_3D: usize = 5_000;
+
+/// Relative residual of the coupled velocity-pressure system at which its iteration stops.
+pub const COUPLED_TOLERANCE: f64 = 1e-10;
+
+/// Iterations after which the coupled solve gives up.
+pub const COUPLED_MAX_ITERATIONS: usize = 10_000;
+
+/// Fluid pairs nearer than this many dx make the coupled solve's preconditioner (a lattice's
+/// 6 face and 12 edge neighbours in space).
+const NEAR_PAIRS: f64 = 1.5;
+
+/// How the velocity block A is inverted.
+enum VelocityBlock {
+    /// Its Cholesky factor: the Schur complement's exact A^-1.
+    Factored(Llt<usize, f64>),
+    /// A by rows (for products), and the Cholesky factor of its near pairs' part Ã, which
+    /// preconditions the coupled system; `sigma` the Schur complement's scale under Ã.
+    Coupled {
+        rows: Rows<1>,
+        near: Llt<usize, f64>,
+        sigma: f64,
+    },
+}
+
 /// Why a steady solve failed.
 #[derive(Debug, thiserror::Error)]
 pub enum StokesError {
@@ -57,6 +94,8 @@ pub enum StokesError {
     Factorisation(String),
     #[error("the pressure iteration did not converge in {iterations} iterations (relative residual {residual:.2e}, asked {PRESSURE_TOLERANCE:.0e})")]
     NoConvergence { iterations: usize, residual: f64 },
+    #[error("the coupled velocity-pressure iteration did not converge in {iterations} iterations (relative residual {residual:.2e}, asked {COUPLED_TOLERANCE:.0e}); numerics.velocity_solve = \"direct\" factors the velocity block instead, if memory allows")]
+    CoupledNoConvergence { iterations: usize, residual: f64 },
     #[error("the steady solution is not finite")]
     NotFinite,
 }
@@ -67,8 +106,8 @@ pub struct StokesProblem<const D: usize = 2> {
     /// V_a = m_a / rho0 of the fluid particles.
     volume: Vec<f64>,
     cell_area: f64,
-    /// Cholesky factor of the velocity block (one component; every component uses it).
-    viscous: Llt<usize, f64>,
+    /// The velocity block (one component; every component uses it).
+    viscous: VelocityBlock,
     /// Pressure to momentum rows G, all D components (its pattern reaches through the walls'
     /// extrapolated pressures).
     grad: Rows<D>,
@@ -271,6 +310,20 @@ impl<const D: usize> StokesProblem<D> {
         let eps = STABILISATION * s.dx * s.dx / (rho0 * nu);
         let inv_rho0 = 1.0 / rho0;
         let vol: Vec<f64> = p.mass.iter().map(|m| m / rho0).collect();
+        let coupled = match s.numerics.velocity_solve {
+            crate::scene::VelocitySolve::Direct => false,
+            crate::scene::VelocitySolve::Iterative => true,
+            crate::scene::VelocitySolve::Auto => D == 3 && nf > DIRECT_LIMIT_3D,
+        };
+        // the coupled solve's A by rows, its near pairs, and each row's wall share of the
+        // diagonal (what the fluid couplings leave of it)
+        let mut rows = Rows::<1>::new();
+        let mut near: Vec<Triplet<usize, usize, f64>> = vec![];
+        let mut near_sum = vec![0.0; if coupled { nf } else { 0 }];
+        let mut wall_share = vec![0.0; if coupled { nf } else { 0 }];
+        let mut full_diag = vec![0.0; if coupled { nf } else { 0 }];
+        let (mut moment_all, mut moment_near) = (0.0, 0.0);
+        let near2 = (NEAR_PAIRS * s.dx).powi(2);
         let delta = |a: usize, b: usize| -> [f64; D] {
             sim.domain
                 .minimum_image(std::array::from_fn(|k| p.pos[k][a] - p.pos[k][b]))
@@ -323,6 +376,7 @@ impl<const D: usize> StokesProblem<D> {
         for a in 0..nf {
             let pa: [f64; D] = std::array::from_fn(|k| p.pos[k][a]);
             let (mut diag, mut pdiag) = (0.0, [0.0; D]);
+            let mut fluid_diag = 0.0;
             let mut ddiag = [0.0; D];
             for (j, load) in load.iter_mut().enumerate() {
                 load[j][a] = p.mass[a];
@@ -344,7 +398,18 @@ impl<const D: usize> StokesProblem<D> {
                 let pc: [f64; D] = std::array::from_fn(|c| vol[a] * vol[b] * fab * d[c]);
                 if b < nf {
                     diag += vc;
-                    visc.push(Triplet::new(a, b, -vc));
+                    fluid_diag += vc;
+                    if coupled {
+                        rows.push(b, [-vc]);
+                        moment_all += vc * r2;
+                        if r2 < near2 {
+                            near.push(Triplet::new(a, b, -vc));
+                            near_sum[a] += vc;
+                            moment_near += vc * r2;
+                        }
+                    } else {
+                        visc.push(Triplet::new(a, b, -vc));
+                    }
                     grad_row.add(b, pc);
                     for c in 0..D {
                         pdiag[c] -= pc[c];
@@ -378,7 +443,14 @@ impl<const D: usize> StokesProblem<D> {
                     }
                 }
             }
-            visc.push(Triplet::new(a, a, diag));
+            if coupled {
+                wall_share[a] = diag - fluid_diag;
+                full_diag[a] = diag;
+                rows.push(a, [diag]);
+                rows.end_row();
+            } else {
+                visc.push(Triplet::new(a, a, diag));
+            }
             grad_row.add(a, pdiag);
             grad_row.drain(&mut grad);
             // per fluid pair: C = 2 eps V_a V_b F_ab (sum over the row on the diagonal, negated),
@@ -411,14 +483,47 @@ impl<const D: usize> StokesProblem<D> {
             SparseColMat::<usize, f64>::try_new_from_triplets(nf, nf, t)
                 .map_err(|e| StokesError::Factorisation(format!("{e:?}")))
         };
-        let nonzeros = visc.len() + grad.entries();
-        let viscous = build(&visc)?;
-        let assemble_seconds = start.elapsed().as_secs_f64();
-        let start = std::time::Instant::now();
-        let viscous = viscous
-            .sp_cholesky(Side::Lower)
-            .map_err(|e| StokesError::Factorisation(format!("{e:?}")))?;
-        let factor_seconds = start.elapsed().as_secs_f64();
+        let nonzeros = visc.len() + rows.entries() + grad.entries();
+        let factor = |matrix: SparseColMat<usize, f64>| {
+            matrix
+                .sp_cholesky(Side::Lower)
+                .map_err(|e| StokesError::Factorisation(format!("{e:?}")))
+        };
+        let (viscous, assemble_seconds, factor_seconds) = if coupled {
+            // Ã: the near couplings scaled to A's second moment sum_ab A_ab r_ab^2 (the
+            // strength A has on smooth fields), on the diagonal with the walls' share
+            let scale = if moment_near > 0.0 {
+                moment_all / moment_near
+            } else {
+                1.0
+            };
+            near.iter_mut().for_each(|t| t.val *= scale);
+            for a in 0..nf {
+                // (a particle with no near pair keeps A's own diagonal: Ã stays definite)
+                let d = if near_sum[a] > 0.0 {
+                    wall_share[a] + scale * near_sum[a]
+                } else {
+                    full_diag[a]
+                };
+                near.push(Triplet::new(a, a, d));
+            }
+            let near = build(&near)?;
+            let assembled = start.elapsed().as_secs_f64();
+            let start = std::time::Instant::now();
+            let near = factor(near)?;
+            let block = VelocityBlock::Coupled {
+                rows,
+                near,
+                sigma: 0.0,
+            };
+            (block, assembled, start.elapsed().as_secs_f64())
+        } else {
+            let viscous = build(&visc)?;
+            let assembled = start.elapsed().as_secs_f64();
+            let start = std::time::Instant::now();
+            let block = VelocityBlock::Factored(factor(viscous)?);
+            (block, assembled, start.elapsed().as_secs_f64())
+        };
         let mut problem = StokesProblem {
             nf,
             volume: vol[..nf].to_vec(),
@@ -435,6 +540,10 @@ impl<const D: usize> StokesProblem<D> {
             factor_seconds,
         };
         problem.pin = problem.operator_scale();
+        let pin = problem.pin;
+        if let VelocityBlock::Coupled { sigma, .. } = &mut problem.viscous {
+            *sigma = pin;
+        }
         Ok(problem)
     }
 
@@ -450,28 +559,40 @@ impl<const D: usize> StokesProblem<D> {
         self.nf
     }
 
-    /// A^-1 applied to every momentum component.
+    /// Whether velocity and pressure are solved together (the iterative velocity solve).
+    pub fn is_coupled(&self) -> bool {
+        matches!(self.viscous, VelocityBlock::Coupled { .. })
+    }
+
+    /// A^-1 applied to every momentum component (Ã^-1, the near pairs' part, when the
+    /// velocity block is solved with the pressure: the coupled solve's preconditioner).
     fn velocity_of(&self, momentum: &[Vec<f64>; D]) -> [Vec<f64>; D] {
         let mut all = Mat::<f64>::from_fn(self.nf, D, |i, c| momentum[c][i]);
-        self.viscous.solve_in_place(all.as_mut());
+        match &self.viscous {
+            VelocityBlock::Factored(llt) => llt.solve_in_place(all.as_mut()),
+            VelocityBlock::Coupled { near, .. } => near.solve_in_place(all.as_mut()),
+        }
         std::array::from_fn(|c| all.col(c).iter().copied().collect())
     }
 
-    /// G q: the pressure gradient in the momentum rows, every component.
+    /// G q: the pressure gradient in the momentum rows, every component (rows in parallel,
+    /// each summed in order).
     fn gradient_of(&self, q: &[f64]) -> [Vec<f64>; D] {
-        let mut g: [Vec<f64>; D] = std::array::from_fn(|_| vec![0.0; self.nf]);
-        for a in 0..self.nf {
-            let mut sum = [0.0; D];
-            for (b, v) in self.grad.row(a) {
-                for c in 0..D {
-                    sum[c] += v[c] * q[b];
+        use rayon::prelude::*;
+        let rows: Vec<[f64; D]> = (0..self.nf)
+            .into_par_iter()
+            .with_min_len(512)
+            .map(|a| {
+                let mut sum = [0.0; D];
+                for (b, v) in self.grad.row(a) {
+                    for c in 0..D {
+                        sum[c] += v[c] * q[b];
+                    }
                 }
-            }
-            for c in 0..D {
-                g[c][a] = sum[c];
-            }
-        }
-        g
+                sum
+            })
+            .collect();
+        std::array::from_fn(|c| rows.iter().map(|r| r[c]).collect())
     }
 
     /// D u: the continuity rows of a velocity field.
@@ -495,7 +616,17 @@ impl<const D: usize> StokesProblem<D> {
     /// S q = C q + H R q - D A^-1 G q + the pin, for one pressure q.
     fn schur_column(&self, q: &[f64], out: &mut [f64]) {
         let u = self.velocity_of(&self.gradient_of(q));
+        self.continuity_less(q, &u, out);
+    }
+
+    /// C q + H R q - D v + the pin: the continuity rows with the velocity v subtracted (the
+    /// Schur complement's A^-1 G q; the coupled system's -u). Rows in parallel, each summed
+    /// in order.
+    fn continuity_less(&self, q: &[f64], u: &[Vec<f64>; D], out: &mut [f64]) {
+        use rayon::prelude::*;
         let fitted: Vec<[f64; D]> = (0..self.nf)
+            .into_par_iter()
+            .with_min_len(512)
             .map(|a| {
                 let mut g = [0.0; D];
                 for (b, v) in self.pairs.row(a) {
@@ -508,21 +639,25 @@ impl<const D: usize> StokesProblem<D> {
             .collect();
         let total: f64 = self.volume.iter().sum();
         let mean = self.volume.iter().zip(q).map(|(v, q)| v * q).sum::<f64>() / total;
-        for (a, o) in out.iter_mut().enumerate() {
-            let mut sum = 0.0;
-            for (b, v) in self.pairs.row(a) {
-                // (left to right, as the plane's sum was written: C, the H terms, the D terms)
-                let mut t = v[Self::PAIR_C] * q[b];
-                for c in 0..D {
-                    t += v[Self::PAIR_H + c] * fitted[b][c];
+        out.par_iter_mut()
+            .enumerate()
+            .with_min_len(512)
+            .for_each(|(a, o)| {
+                let mut sum = 0.0;
+                for (b, v) in self.pairs.row(a) {
+                    // (left to right, as the plane's sum was written: C, the H terms, the D
+                    // terms)
+                    let mut t = v[Self::PAIR_C] * q[b];
+                    for c in 0..D {
+                        t += v[Self::PAIR_H + c] * fitted[b][c];
+                    }
+                    for c in 0..D {
+                        t -= v[Self::PAIR_D + c] * u[c][b];
+                    }
+                    sum += t;
                 }
-                for c in 0..D {
-                    t -= v[Self::PAIR_D + c] * u[c][b];
-                }
-                sum += t;
-            }
-            *o = sum + self.pin * mean;
-        }
+                *o = sum + self.pin * mean;
+            });
     }
 
     /// out = S q, column by column.
@@ -574,16 +709,21 @@ impl<const D: usize> StokesProblem<D> {
                 })
                 .collect()
         });
-        // S q = w - D A^-1 f
-        let div0 = self.divergence_of(&self.velocity_of(&momentum));
-        let rhs = Mat::<f64>::from_fn(nf, 1, |i, _| self.wall_continuity[i] - div0[i]);
-        let (q, iterations, residual) = self.pressure(rhs.as_ref())?;
-        let q: Vec<f64> = q.col(0).iter().copied().collect();
-        // u = A^-1 (f - G q)
-        let gq = self.gradient_of(&q);
-        let rest: [Vec<f64>; D] =
-            std::array::from_fn(|c| (0..nf).map(|i| momentum[c][i] - gq[c][i]).collect());
-        let velocity = self.velocity_of(&rest);
+        let (velocity, q, iterations, residual) = match &self.viscous {
+            VelocityBlock::Factored(_) => {
+                // S q = w - D A^-1 f
+                let div0 = self.divergence_of(&self.velocity_of(&momentum));
+                let rhs = Mat::<f64>::from_fn(nf, 1, |i, _| self.wall_continuity[i] - div0[i]);
+                let (q, iterations, residual) = self.pressure(rhs.as_ref())?;
+                let q: Vec<f64> = q.col(0).iter().copied().collect();
+                // u = A^-1 (f - G q)
+                let gq = self.gradient_of(&q);
+                let rest: [Vec<f64>; D] =
+                    std::array::from_fn(|c| (0..nf).map(|i| momentum[c][i] - gq[c][i]).collect());
+                (self.velocity_of(&rest), q, iterations, residual)
+            }
+            VelocityBlock::Coupled { .. } => self.coupled(&momentum)?,
+        };
         let total: f64 = self.volume.iter().sum();
         let mean = self.volume.iter().zip(&q).map(|(v, q)| v * q).sum::<f64>() / total;
         let pressure: Vec<f64> = q.iter().map(|q| q - mean).collect();
@@ -744,6 +884,174 @@ impl<const D: usize> StokesProblem<D> {
         }
     }
 }
+
+impl<const D: usize> StokesProblem<D> {
+    /// [A G; D C + H R] [u; q] = [momentum; w] by faer's BiCGSTAB, right-preconditioned by
+    /// [Ã G; 0 sigma I]: u, q, iterations, relative residual.
+    #[allow(clippy::type_complexity)]
+    fn coupled(
+        &self,
+        momentum: &[Vec<f64>; D],
+    ) -> Result<([Vec<f64>; D], Vec<f64>, usize, f64), StokesError> {
+        let nf = self.nf;
+        let rhs = Mat::<f64>::from_fn((D + 1) * nf, 1, |i, _| {
+            if i < D * nf {
+                momentum[i / nf][i % nf]
+            } else {
+                self.wall_continuity[i - D * nf]
+            }
+        });
+        let op = CoupledOperator(self);
+        let precond = CoupledPreconditioner(self);
+        let identity = IdentityPrecond { dim: (D + 1) * nf };
+        let mut x = Mat::<f64>::zeros((D + 1) * nf, 1);
+        let params = BicgParams {
+            initial_guess: faer::matrix_free::InitialGuessStatus::MaybeNonZero,
+            abs_tolerance: 0.0,
+            rel_tolerance: COUPLED_TOLERANCE,
+            max_iters: COUPLED_MAX_ITERATIONS,
+            ..Default::default()
+        };
+        let mut buf = MemBuffer::new(bicgstab_scratch(identity, precond, &op, 1, Par::Seq));
+        let info = bicgstab(
+            x.as_mut(),
+            identity,
+            precond,
+            &op,
+            rhs.as_ref(),
+            params,
+            |_| {},
+            Par::Seq,
+            MemStack::new(&mut buf),
+        )
+        .map_err(|e| match e {
+            faer::matrix_free::bicgstab::BicgError::NoConvergence { rel_residual, .. } => {
+                StokesError::CoupledNoConvergence {
+                    iterations: COUPLED_MAX_ITERATIONS,
+                    residual: rel_residual,
+                }
+            }
+        })?;
+        let col = x.col(0);
+        let velocity = std::array::from_fn(|c| (0..nf).map(|i| col[c * nf + i]).collect());
+        let q = (0..nf).map(|i| col[D * nf + i]).collect();
+        Ok((velocity, q, info.iter_count, info.rel_residual))
+    }
+
+    /// [out_u; out_q] = [A u + G q; D u + (C + H R) q + the pin] for one column [u; q].
+    fn coupled_apply(&self, x: &[f64], out: &mut [f64]) {
+        use rayon::prelude::*;
+        let VelocityBlock::Coupled { rows, .. } = &self.viscous else {
+            unreachable!("the coupled product needs the velocity block by rows")
+        };
+        let nf = self.nf;
+        let u: [&[f64]; D] = std::array::from_fn(|c| &x[c * nf..(c + 1) * nf]);
+        let q = &x[D * nf..];
+        let gq = self.gradient_of(q);
+        let (out_u, out_q) = out.split_at_mut(D * nf);
+        for (c, o) in out_u.chunks_mut(nf).enumerate() {
+            o.par_iter_mut()
+                .enumerate()
+                .with_min_len(512)
+                .for_each(|(a, o)| {
+                    let mut s = 0.0;
+                    for (b, v) in rows.row(a) {
+                        s += v[0] * u[c][b];
+                    }
+                    *o = s + gq[c][a];
+                });
+        }
+        let minus_u: [Vec<f64>; D] = std::array::from_fn(|c| u[c].iter().map(|v| -v).collect());
+        self.continuity_less(q, &minus_u, out_q);
+    }
+
+    /// [u; q] = [Ã G; 0 sigma I]^-1 [r_u; r_q]: q = r_q / sigma, u = Ã^-1 (r_u - G q).
+    fn coupled_precondition(&self, r: &[f64], out: &mut [f64]) {
+        let VelocityBlock::Coupled { sigma, .. } = &self.viscous else {
+            unreachable!("the coupled preconditioner needs the near pairs' factor")
+        };
+        let nf = self.nf;
+        let q: Vec<f64> = r[D * nf..].iter().map(|v| v / sigma).collect();
+        let gq = self.gradient_of(&q);
+        let rest: [Vec<f64>; D] =
+            std::array::from_fn(|c| (0..nf).map(|i| r[c * nf + i] - gq[c][i]).collect());
+        let u = self.velocity_of(&rest);
+        for c in 0..D {
+            out[c * nf..(c + 1) * nf].copy_from_slice(&u[c]);
+        }
+        out[D * nf..].copy_from_slice(&q);
+    }
+
+    /// `f` on each column of `rhs` into `out` (faer's operators take several at once).
+    fn by_columns(
+        &self,
+        mut out: MatMut<'_, f64>,
+        rhs: MatRef<'_, f64>,
+        f: impl Fn(&[f64], &mut [f64]),
+    ) {
+        let n = rhs.nrows();
+        let mut result = vec![0.0; n];
+        for j in 0..rhs.ncols() {
+            let column: Vec<f64> = rhs.col(j).iter().copied().collect();
+            f(&column, &mut result);
+            for (i, r) in result.iter().enumerate() {
+                out[(i, j)] = *r;
+            }
+        }
+    }
+}
+
+/// The coupled system's operator and its preconditioner as faer's iterative solvers see them.
+macro_rules! coupled_lin_op {
+    ($name:ident, $method:ident, $what:literal) => {
+        #[derive(Clone, Copy)]
+        struct $name<'a, const D: usize>(&'a StokesProblem<D>);
+
+        impl<const D: usize> std::fmt::Debug for $name<'_, D> {
+            fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                write!(f, "{}({} fluid particles)", $what, self.0.nf)
+            }
+        }
+
+        impl<const D: usize> LinOp<f64> for $name<'_, D> {
+            fn apply_scratch(&self, _rhs_ncols: usize, _par: Par) -> StackReq {
+                StackReq::EMPTY
+            }
+            fn nrows(&self) -> usize {
+                (D + 1) * self.0.nf
+            }
+            fn ncols(&self) -> usize {
+                (D + 1) * self.0.nf
+            }
+            fn apply(
+                &self,
+                out: MatMut<'_, f64>,
+                rhs: MatRef<'_, f64>,
+                _par: Par,
+                _stack: &mut MemStack,
+            ) {
+                self.0.by_columns(out, rhs, |x, o| self.0.$method(x, o))
+            }
+            fn conj_apply(
+                &self,
+                out: MatMut<'_, f64>,
+                rhs: MatRef<'_, f64>,
+                _par: Par,
+                _stack: &mut MemStack,
+            ) {
+                self.apply(out, rhs, _par, _stack)
+            }
+        }
+    };
+}
+coupled_lin_op!(CoupledOperator, coupled_apply, "CoupledOperator");
+coupled_lin_op!(
+    CoupledPreconditioner,
+    coupled_precondition,
+    "CoupledPreconditioner"
+);
+
+impl<const D: usize> faer::matrix_free::Precond<f64> for CoupledPreconditioner<'_, D> {}
 
 /// The pressure Schur complement as faer's iterative solvers see it.
 #[derive(Clone, Copy)]

@@ -129,6 +129,8 @@ fn diffusion_results(
                 &d.d_star,
                 scene.nominal_porosity
             ));
+            v["diffusive_tortuosity"] =
+                serde_json::json!(crate::data::diffusive_tortuosity(&d.d_star));
         }
     } else {
         // a source: converged once every comparison time was reached

@@ -205,6 +205,49 @@ fn the_three_dimensional_steady_tensor_does_not_depend_on_the_thread_count() {
     }
 }
 
+/// The coupled velocity-pressure iteration (`numerics.velocity_solve = "iterative"`, the
+/// default in space beyond `DIRECT_LIMIT_3D` fluid particles) solves the same equations as the
+/// direct factor: on the sphere array (its tensor, off-diagonals included) and on a voxel
+/// volume (walls of every orientation, boundary particles off the lattice) the permeability
+/// tensors agree within 1e-7 of the diagonal (the iterations stop at a relative residual of
+/// 1e-10), and the iterative tensor does not depend on the thread count.
+#[test]
+fn the_iterative_velocity_solve_gives_the_direct_solve_s_tensor() {
+    let run = |scene: &str, across: &str, solve: &str, threads: &str| {
+        crate::common::json(&[
+            "run",
+            scene,
+            "--set",
+            &format!("resolution.across={across}"),
+            "--set",
+            "drive.tensor=true",
+            "--set",
+            &format!("numerics.velocity_solve=\"{solve}\""),
+            "--threads",
+            threads,
+            "--no-record",
+            "--json",
+        ])
+    };
+    for (scene, across) in [("sphere-sc", "14"), ("volume", "10")] {
+        let direct = run(scene, across, "direct", "2");
+        let iterative = run(scene, across, "iterative", "2");
+        let t = |v: &serde_json::Value, k: &str| v["permeability_tensor"][k].as_f64().unwrap();
+        let scale = t(&direct, "xx");
+        for k in ["xx", "xy", "xz", "yx", "yy", "yz", "zx", "zy", "zz"] {
+            let (a, b) = (t(&direct, k), t(&iterative, k));
+            assert!(
+                (a - b).abs() < 1e-7 * scale,
+                "{scene} k_{k}: direct {a:e}, iterative {b:e}"
+            );
+        }
+        if scene == "sphere-sc" {
+            let one = run(scene, across, "iterative", "1");
+            assert_eq!(one["permeability_tensor"], iterative["permeability_tensor"]);
+        }
+    }
+}
+
 /// `poresph run sphere-sc` runs the 3D array through the one run engine with its recording,
 /// by the steady solve (the default for an array's steady field, in 3D as in the plane):
 /// Zick & Homsy's K in `run --json` within 2% at 16 across the cell (4.1 across the throat;
