@@ -451,8 +451,9 @@ fn check_volume(
         let ball = 4.0 / 3.0 * std::f64::consts::PI * reach.powi(3) / dx.powi(3);
         let pairs = 0.5 * (fluid + boundary) * ball;
         use poresph::scene::Footprint as F;
-        let bytes =
-            (fluid + boundary) * F::PARTICLE_BYTES + pairs * (F::PAIR_BYTES + F::STEADY_PAIR_BYTES);
+        let solve = poresph::scene::VelocitySolve::Auto;
+        let bytes = (fluid + boundary) * F::PARTICLE_BYTES
+            + pairs * (F::PAIR_BYTES + F::steady_pair_bytes(solve, 3, fluid));
         serde_json::json!({"dx": dx, "dx_voxels": dx / voxel, "fluid": fluid.round(), "boundary": boundary.round(), "memory_gib": bytes / f64::powi(1024.0, 3)})
     };
     let at_throat = estimate(throat / THROAT_ACROSS_3D);

@@ -521,14 +521,31 @@ pub struct NumericsSpec {
     pub velocity_solve: VelocitySolve,
 }
 
+/// Fluid particles in space beyond which `numerics.velocity_solve = "auto"` solves velocity
+/// and pressure together iteratively (docs/numerics.md, "Iterative velocity solve in space":
+/// the crossover measured).
+pub const DIRECT_LIMIT_3D: usize = 5_000;
+
+impl VelocitySolve {
+    /// Whether the steady solve of `fluid` particles in `dimension` solves velocity and
+    /// pressure together (iteratively) rather than factoring the velocity block.
+    pub fn coupled(self, dimension: usize, fluid: usize) -> bool {
+        match self {
+            VelocitySolve::Direct => false,
+            VelocitySolve::Iterative => true,
+            VelocitySolve::Auto => dimension == 3 && fluid > DIRECT_LIMIT_3D,
+        }
+    }
+}
+
 /// How the steady solve treats its velocity block (see [`NumericsSpec::velocity_solve`]).
 #[derive(
     Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, schemars::JsonSchema,
 )]
 #[serde(rename_all = "lowercase")]
 pub enum VelocitySolve {
-    /// Direct in the plane and in space up to `solver::stokes::DIRECT_LIMIT_3D` (5,000) fluid
-    /// particles, iterative beyond (faster and lighter there, measured).
+    /// Direct in the plane and in space up to 5,000 fluid particles (`scene::DIRECT_LIMIT_3D`),
+    /// iterative beyond (faster and lighter there, measured).
     #[default]
     Auto,
     /// Sparse Cholesky factor of the velocity block, the pressure by BiCGSTAB on its Schur

@@ -568,10 +568,32 @@ impl<const D: usize> DiffusionSim<D> {
     /// gradients to a relative residual `tol`. Returns the iterations per field.
     pub fn solve_steady(&mut self, tol: f64, max_iter: usize) -> Vec<usize> {
         let n = self.n_active;
-        let mut iters = vec![];
+        let op = &self.op;
+        // fixed chunks summed in order: the same bits at any thread count (a rayon sum
+        // would split where the threads steal work)
+        let dot = |u: &[f64], v: &[f64]| -> f64 {
+            let partial: Vec<f64> = u
+                .par_chunks(4096)
+                .zip(v.par_chunks(4096))
+                .map(|(a, b)| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>())
+                .collect();
+            partial.iter().sum()
+        };
+        // One conjugate-gradient state per field: every field's iteration is its own (the
+        // same arithmetic as solving the fields one after the other), but the operator is
+        // read once per round for all the fields still iterating.
+        struct Cg {
+            r: Vec<f64>,
+            z: Vec<f64>,
+            p: Vec<f64>,
+            ax: Vec<f64>,
+            rz: f64,
+            bnorm: f64,
+            it: usize,
+        }
+        let mut states: Vec<Cg> = Vec::with_capacity(self.fields.len());
         for k in 0..self.fields.len() {
             let g = self.gradients[k];
-            let op = &self.op;
             let mut b: Vec<f64> = (0..n)
                 .into_par_iter()
                 .with_min_len(256)
@@ -603,56 +625,69 @@ impl<const D: usize> DiffusionSim<D> {
                 })
                 .sum::<f64>()
                 .sqrt();
-            let apply = |x: &[f64], out: &mut [f64]| {
-                out.par_iter_mut()
-                    .enumerate()
-                    .with_min_len(256)
-                    .for_each(|(a, o)| {
-                        let mut s = 0.0;
-                        for p in op.row(a) {
-                            s += op.w[p] * (x[a] - x[op.j[p] as usize]);
-                        }
-                        *o = s;
-                    });
-            };
-            // fixed chunks summed in order: the same bits at any thread count (a rayon sum
-            // would split where the threads steal work)
-            let dot = |u: &[f64], v: &[f64]| -> f64 {
-                let partial: Vec<f64> = u
-                    .par_chunks(4096)
-                    .zip(v.par_chunks(4096))
-                    .map(|(a, b)| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>())
-                    .collect();
-                partial.iter().sum()
-            };
-            let x = &mut self.fields[k];
             let mut ax = vec![0.0; n];
-            apply(x, &mut ax);
-            let mut r: Vec<f64> = b.iter().zip(&ax).map(|(b, a)| b - a).collect();
+            apply_operator(op, &[&self.fields[k]], &mut [&mut ax]);
+            let r: Vec<f64> = b.iter().zip(&ax).map(|(b, a)| b - a).collect();
             let bnorm = dot(&b, &b).sqrt().max(1e-6 * scale).max(1e-300);
-            let mut z: Vec<f64> = r.iter().zip(&op.diag).map(|(r, d)| r / d).collect();
-            let mut p = z.clone();
-            let mut rz = dot(&r, &z);
-            let mut it = 0;
-            while it < max_iter && dot(&r, &r).sqrt() > tol * bnorm {
-                apply(&p, &mut ax);
-                let alpha = rz / dot(&p, &ax);
-                x.iter_mut().zip(&p).for_each(|(x, p)| *x += alpha * p);
-                r.iter_mut().zip(&ax).for_each(|(r, a)| *r -= alpha * a);
-                z.iter_mut()
-                    .zip(&r)
+            let z: Vec<f64> = r.iter().zip(&op.diag).map(|(r, d)| r / d).collect();
+            let rz = dot(&r, &z);
+            states.push(Cg {
+                p: z.clone(),
+                r,
+                z,
+                ax,
+                rz,
+                bnorm,
+                it: 0,
+            });
+        }
+        loop {
+            let going: Vec<usize> = (0..states.len())
+                .filter(|&k| {
+                    let s = &states[k];
+                    s.it < max_iter && dot(&s.r, &s.r).sqrt() > tol * s.bnorm
+                })
+                .collect();
+            if going.is_empty() {
+                break;
+            }
+            {
+                let mut chosen: Vec<&mut Cg> = states
+                    .iter_mut()
+                    .enumerate()
+                    .filter(|(k, _)| going.contains(k))
+                    .map(|(_, s)| s)
+                    .collect();
+                let (ps, mut axs): (Vec<&[f64]>, Vec<&mut [f64]>) = chosen
+                    .iter_mut()
+                    .map(|s| {
+                        let Cg { p, ax, .. } = &mut **s;
+                        (&p[..], &mut ax[..])
+                    })
+                    .unzip();
+                apply_operator(op, &ps, &mut axs);
+            }
+            for &k in &going {
+                let s = &mut states[k];
+                let x = &mut self.fields[k];
+                let alpha = s.rz / dot(&s.p, &s.ax);
+                x.iter_mut().zip(&s.p).for_each(|(x, p)| *x += alpha * p);
+                s.r.iter_mut().zip(&s.ax).for_each(|(r, a)| *r -= alpha * a);
+                s.z.iter_mut()
+                    .zip(&s.r)
                     .zip(&op.diag)
                     .for_each(|((z, r), d)| *z = r / d);
-                let rz_new = dot(&r, &z);
-                let beta = rz_new / rz;
-                rz = rz_new;
-                p.iter_mut().zip(&z).for_each(|(p, z)| *p = z + beta * *p);
-                it += 1;
+                let rz_new = dot(&s.r, &s.z);
+                let beta = rz_new / s.rz;
+                s.rz = rz_new;
+                s.p.iter_mut()
+                    .zip(&s.z)
+                    .for_each(|(p, z)| *p = z + beta * *p);
+                s.it += 1;
                 self.pair_evaluations += op.j.len() as u64;
             }
-            iters.push(it);
         }
-        iters
+        states.iter().map(|s| s.it).collect()
     }
 
     /// Largest |C - C_exact| / C0 over the carriers at the current time (slab, disk).
@@ -752,6 +787,39 @@ impl<const D: usize> DiffusionSim<D> {
     /// two records?
     pub fn converged(a: &DStar, b: &DStar, tol: f64) -> bool {
         a.max_abs_diff(b) < tol * b.scale()
+    }
+}
+
+/// out_k = sum_b w_ab (x_k,a - x_k,b) for every pair of `xs` and `outs`, the operator read
+/// once for all (rows in parallel; each field's sum in row order, as one field alone).
+fn apply_operator<const D: usize>(op: &Operator<D>, xs: &[&[f64]], outs: &mut [&mut [f64]]) {
+    const MAX: usize = 4;
+    if xs.len() > MAX {
+        for (x, out) in xs.iter().zip(outs.iter_mut()) {
+            apply_operator(op, &[x], &mut [&mut **out]);
+        }
+        return;
+    }
+    let m = xs.len();
+    let n = outs.first().map_or(0, |o| o.len());
+    let rows: Vec<[f64; MAX]> = (0..n)
+        .into_par_iter()
+        .with_min_len(256)
+        .map(|a| {
+            let mut s = [0.0; MAX];
+            for p in op.row(a) {
+                let (w, b) = (op.w[p], op.j[p] as usize);
+                for k in 0..m {
+                    s[k] += w * (xs[k][a] - xs[k][b]);
+                }
+            }
+            s
+        })
+        .collect();
+    for (k, out) in outs.iter_mut().enumerate() {
+        for (o, r) in out.iter_mut().zip(&rows) {
+            *o = r[k];
+        }
     }
 }
 

@@ -31,7 +31,7 @@
 //! fluid pairs' pattern (C, H, R, D) are stored together and read in one pass.
 //!
 //! In space the factor of A fills in fast (tens of seconds at 25,000 fluid particles, and
-//! growing faster than the particles), so beyond [`DIRECT_LIMIT_3D`] (or with
+//! growing faster than the particles), so beyond [`crate::scene::DIRECT_LIMIT_3D`] (or with
 //! `numerics.velocity_solve = "iterative"`) velocity and pressure are solved together:
 //! BiCGSTAB on the coupled system [A G; D C + H R] [u; q] = [f; w], right-preconditioned by
 //! the block-triangular [Ã G; 0 sigma I], Ã the velocity block of the pairs nearer than
@@ -59,10 +59,6 @@ pub const PRESSURE_TOLERANCE: f64 = 1e-9;
 
 /// Iterations after which the pressure solve gives up.
 pub const MAX_ITERATIONS: usize = 2000;
-
-/// Fluid particles in space beyond which `numerics.velocity_solve = "auto"` solves the
-/// coupled system iteratively (docs/numerics.md, Steady solve: the crossover measured).
-pub const DIRECT_LIMIT_3D: usize = 5_000;
 
 /// Relative residual of the coupled velocity-pressure system at which its iteration stops.
 pub const COUPLED_TOLERANCE: f64 = 1e-10;
@@ -310,11 +306,7 @@ impl<const D: usize> StokesProblem<D> {
         let eps = STABILISATION * s.dx * s.dx / (rho0 * nu);
         let inv_rho0 = 1.0 / rho0;
         let vol: Vec<f64> = p.mass.iter().map(|m| m / rho0).collect();
-        let coupled = match s.numerics.velocity_solve {
-            crate::scene::VelocitySolve::Direct => false,
-            crate::scene::VelocitySolve::Iterative => true,
-            crate::scene::VelocitySolve::Auto => D == 3 && nf > DIRECT_LIMIT_3D,
-        };
+        let coupled = s.numerics.velocity_solve.coupled(D, nf);
         // the coupled solve's A by rows, its near pairs, and each row's wall share of the
         // diagonal (what the fluid couplings leave of it)
         let mut rows = Rows::<1>::new();
@@ -948,18 +940,25 @@ impl<const D: usize> StokesProblem<D> {
         let u: [&[f64]; D] = std::array::from_fn(|c| &x[c * nf..(c + 1) * nf]);
         let q = &x[D * nf..];
         let gq = self.gradient_of(q);
+        // A u, every component from one pass over A's rows
+        let au: Vec<[f64; D]> = (0..nf)
+            .into_par_iter()
+            .with_min_len(512)
+            .map(|a| {
+                let mut s = [0.0; D];
+                for (b, v) in rows.row(a) {
+                    for c in 0..D {
+                        s[c] += v[0] * u[c][b];
+                    }
+                }
+                s
+            })
+            .collect();
         let (out_u, out_q) = out.split_at_mut(D * nf);
         for (c, o) in out_u.chunks_mut(nf).enumerate() {
-            o.par_iter_mut()
-                .enumerate()
-                .with_min_len(512)
-                .for_each(|(a, o)| {
-                    let mut s = 0.0;
-                    for (b, v) in rows.row(a) {
-                        s += v[0] * u[c][b];
-                    }
-                    *o = s + gq[c][a];
-                });
+            for (a, o) in o.iter_mut().enumerate() {
+                *o = au[a][c] + gq[c][a];
+            }
         }
         let minus_u: [Vec<f64>; D] = std::array::from_fn(|c| u[c].iter().map(|v| -v).collect());
         self.continuity_less(q, &minus_u, out_q);

@@ -180,37 +180,13 @@ fn three_dimensional_runs_do_not_depend_on_the_thread_count() {
     assert!(one == two, "1 and 2 threads differ");
 }
 
-/// The 3D steady solve and its tensor give the same numbers with one thread and with two, to
-/// the last digit (each load's solve is sequential in itself).
-#[test]
-fn the_three_dimensional_steady_tensor_does_not_depend_on_the_thread_count() {
-    let run = |threads: &str| {
-        crate::common::json(&[
-            "run",
-            "sphere-sc",
-            "--set",
-            "resolution.across=14",
-            "--set",
-            "drive.tensor=true",
-            "--threads",
-            threads,
-            "--no-record",
-            "--json",
-        ])
-    };
-    let (one, two) = (run("1"), run("2"));
-    assert_eq!(one["steady"], true);
-    for key in ["darcy_velocity", "drag_K", "permeability_tensor"] {
-        assert_eq!(one[key], two[key], "{key}");
-    }
-}
-
 /// The coupled velocity-pressure iteration (`numerics.velocity_solve = "iterative"`, the
 /// default in space beyond `DIRECT_LIMIT_3D` fluid particles) solves the same equations as the
 /// direct factor: on the sphere array (its tensor, off-diagonals included) and on a voxel
 /// volume (walls of every orientation, boundary particles off the lattice) the permeability
 /// tensors agree within 1e-7 of the diagonal (the iterations stop at a relative residual of
-/// 1e-10), and the iterative tensor does not depend on the thread count.
+/// 1e-10); and either solve's tensor is the same with one thread and with two, to the last
+/// digit (each load's solve is sequential in itself, its products summed row by row).
 #[test]
 fn the_iterative_velocity_solve_gives_the_direct_solve_s_tensor() {
     let run = |scene: &str, across: &str, solve: &str, threads: &str| {
@@ -242,8 +218,13 @@ fn the_iterative_velocity_solve_gives_the_direct_solve_s_tensor() {
             );
         }
         if scene == "sphere-sc" {
-            let one = run(scene, across, "iterative", "1");
-            assert_eq!(one["permeability_tensor"], iterative["permeability_tensor"]);
+            assert_eq!(direct["steady"], true);
+            for (solve, two) in [("direct", &direct), ("iterative", &iterative)] {
+                let one = run(scene, across, solve, "1");
+                for key in ["darcy_velocity", "drag_K", "permeability_tensor"] {
+                    assert_eq!(one[key], two[key], "{solve}: {key}");
+                }
+            }
         }
     }
 }

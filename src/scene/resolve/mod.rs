@@ -158,6 +158,20 @@ impl Footprint {
     pub const PAIR_BYTES: f64 = 64.0;
     /// More bytes per pair for the steady solve: its sparse matrices and their factor.
     pub const STEADY_PAIR_BYTES: f64 = 400.0;
+    /// The same for the coupled (iterative) steady solve: its matrices by rows and the near
+    /// pairs' factor (measured 2026-12-24 on a 128^3 random packing: 155-190 bytes per pair
+    /// in all from 97k to 262k particles, growing with the factor's fill).
+    pub const COUPLED_PAIR_BYTES: f64 = 150.0;
+
+    /// The steady solve's bytes per pair beyond [`Self::PAIR_BYTES`] for `fluid` particles
+    /// in `dimension` solved as `solve` says.
+    pub fn steady_pair_bytes(solve: super::VelocitySolve, dimension: usize, fluid: f64) -> f64 {
+        if solve.coupled(dimension, fluid as usize) {
+            Self::COUPLED_PAIR_BYTES
+        } else {
+            Self::STEADY_PAIR_BYTES
+        }
+    }
 }
 
 /// The low-resolution flow scene of a pre-run for eq 3.22: `across` particles across, no
@@ -648,7 +662,12 @@ impl Resolved {
             .map_or(1.0, |t| (t.cells[0] as f64 * t.cells[1] as f64).max(1.0));
         let steady = self.numerics.flow_solver == super::FlowSolver::Steady;
         let per_pair = if steady {
-            Footprint::PAIR_BYTES + Footprint::STEADY_PAIR_BYTES
+            Footprint::PAIR_BYTES
+                + Footprint::steady_pair_bytes(
+                    self.numerics.velocity_solve,
+                    self.dimension(),
+                    particles,
+                )
         } else {
             Footprint::PAIR_BYTES
         };
