@@ -570,20 +570,15 @@ impl<const D: usize> StokesProblem<D> {
     /// G q: the pressure gradient in the momentum rows, every component (rows in parallel,
     /// each summed in order).
     fn gradient_of(&self, q: &[f64]) -> [Vec<f64>; D] {
-        use rayon::prelude::*;
-        let rows: Vec<[f64; D]> = (0..self.nf)
-            .into_par_iter()
-            .with_min_len(512)
-            .map(|a| {
-                let mut sum = [0.0; D];
-                for (b, v) in self.grad.row(a) {
-                    for c in 0..D {
-                        sum[c] += v[c] * q[b];
-                    }
+        let rows = by_rows(self.nf, |a| {
+            let mut sum = [0.0; D];
+            for (b, v) in self.grad.row(a) {
+                for c in 0..D {
+                    sum[c] += v[c] * q[b];
                 }
-                sum
-            })
-            .collect();
+            }
+            sum
+        });
         std::array::from_fn(|c| rows.iter().map(|r| r[c]).collect())
     }
 
@@ -616,19 +611,15 @@ impl<const D: usize> StokesProblem<D> {
     /// in order.
     fn continuity_less(&self, q: &[f64], u: &[Vec<f64>; D], out: &mut [f64]) {
         use rayon::prelude::*;
-        let fitted: Vec<[f64; D]> = (0..self.nf)
-            .into_par_iter()
-            .with_min_len(512)
-            .map(|a| {
-                let mut g = [0.0; D];
-                for (b, v) in self.pairs.row(a) {
-                    for c in 0..D {
-                        g[c] += v[Self::PAIR_R + c] * q[b];
-                    }
+        let fitted = by_rows(self.nf, |a| {
+            let mut g = [0.0; D];
+            for (b, v) in self.pairs.row(a) {
+                for c in 0..D {
+                    g[c] += v[Self::PAIR_R + c] * q[b];
                 }
-                g
-            })
-            .collect();
+            }
+            g
+        });
         let total: f64 = self.volume.iter().sum();
         let mean = self.volume.iter().zip(q).map(|(v, q)| v * q).sum::<f64>() / total;
         out.par_iter_mut()
@@ -748,6 +739,13 @@ impl<const D: usize> StokesProblem<D> {
             residual,
         ))
     }
+}
+
+/// `row(a)` for every row a < n, the rows in parallel (each row's sum stays in its order, so
+/// a product does not depend on the thread count).
+fn by_rows<T: Send>(n: usize, row: impl Fn(usize) -> T + Sync + Send) -> Vec<T> {
+    use rayon::prelude::*;
+    (0..n).into_par_iter().with_min_len(512).map(row).collect()
 }
 
 /// A fluid neighbour b of a fluid particle a: r_ab, W_ab and F_ab.
@@ -932,7 +930,6 @@ impl<const D: usize> StokesProblem<D> {
 
     /// [out_u; out_q] = [A u + G q; D u + (C + H R) q + the pin] for one column [u; q].
     fn coupled_apply(&self, x: &[f64], out: &mut [f64]) {
-        use rayon::prelude::*;
         let VelocityBlock::Coupled { rows, .. } = &self.viscous else {
             unreachable!("the coupled product needs the velocity block by rows")
         };
@@ -941,19 +938,15 @@ impl<const D: usize> StokesProblem<D> {
         let q = &x[D * nf..];
         let gq = self.gradient_of(q);
         // A u, every component from one pass over A's rows
-        let au: Vec<[f64; D]> = (0..nf)
-            .into_par_iter()
-            .with_min_len(512)
-            .map(|a| {
-                let mut s = [0.0; D];
-                for (b, v) in rows.row(a) {
-                    for c in 0..D {
-                        s[c] += v[0] * u[c][b];
-                    }
+        let au = by_rows(nf, |a| {
+            let mut s = [0.0; D];
+            for (b, v) in rows.row(a) {
+                for c in 0..D {
+                    s[c] += v[0] * u[c][b];
                 }
-                s
-            })
-            .collect();
+            }
+            s
+        });
         let (out_u, out_q) = out.split_at_mut(D * nf);
         for (c, o) in out_u.chunks_mut(nf).enumerate() {
             for (a, o) in o.iter_mut().enumerate() {
