@@ -835,42 +835,56 @@ fn fit_gradient<const D: usize, const Q: usize>(pairs: &[FluidPair<D>], h: f64) 
 impl<const D: usize> StokesProblem<D> {
     /// S q = rhs by faer's BiCGSTAB: q, iterations, relative residual.
     fn pressure(&self, rhs: MatRef<'_, f64>) -> Result<(Mat<f64>, usize, f64), StokesError> {
-        let op = SchurOperator(self);
         let precond = IdentityPrecond { dim: self.nf };
-        let mut q = Mat::<f64>::zeros(self.nf, rhs.ncols());
-        // (MaybeNonZero with q = 0: faer 0.24's Zero branch leaves its first residual unset)
-        let params = BicgParams {
-            initial_guess: faer::matrix_free::InitialGuessStatus::MaybeNonZero,
-            abs_tolerance: 0.0,
-            rel_tolerance: PRESSURE_TOLERANCE,
-            max_iters: MAX_ITERATIONS,
-            ..Default::default()
-        };
-        let mut buf = MemBuffer::new(bicgstab_scratch(
+        solve_bicgstab(
+            SchurOperator(self),
             precond,
-            precond,
-            &op,
-            rhs.ncols(),
-            Par::Seq,
-        ));
-        match bicgstab(
-            q.as_mut(),
-            precond,
-            precond,
-            &op,
             rhs,
-            params,
-            |_| {},
-            Par::Seq,
-            MemStack::new(&mut buf),
-        ) {
-            Ok(i) => Ok((q, i.iter_count, i.rel_residual)),
-            Err(faer::matrix_free::bicgstab::BicgError::NoConvergence { rel_residual, .. }) => {
-                Err(StokesError::NoConvergence {
-                    iterations: MAX_ITERATIONS,
-                    residual: rel_residual,
-                })
-            }
+            PRESSURE_TOLERANCE,
+            MAX_ITERATIONS,
+        )
+        .map_err(|residual| StokesError::NoConvergence {
+            iterations: MAX_ITERATIONS,
+            residual,
+        })
+    }
+}
+
+/// op x = rhs by faer's BiCGSTAB from x = 0, right-preconditioned by `right`, to a relative
+/// residual `tolerance`: x, iterations, relative residual; Err the residual reached when
+/// `max_iters` did not get there.
+fn solve_bicgstab(
+    op: impl LinOp<f64>,
+    right: impl faer::matrix_free::Precond<f64>,
+    rhs: MatRef<'_, f64>,
+    tolerance: f64,
+    max_iters: usize,
+) -> Result<(Mat<f64>, usize, f64), f64> {
+    let left = IdentityPrecond { dim: op.nrows() };
+    let mut x = Mat::<f64>::zeros(op.nrows(), rhs.ncols());
+    // (MaybeNonZero with x = 0: faer 0.24's Zero branch leaves its first residual unset)
+    let params = BicgParams {
+        initial_guess: faer::matrix_free::InitialGuessStatus::MaybeNonZero,
+        abs_tolerance: 0.0,
+        rel_tolerance: tolerance,
+        max_iters,
+        ..Default::default()
+    };
+    let mut buf = MemBuffer::new(bicgstab_scratch(left, &right, &op, rhs.ncols(), Par::Seq));
+    match bicgstab(
+        x.as_mut(),
+        left,
+        &right,
+        &op,
+        rhs,
+        params,
+        |_| {},
+        Par::Seq,
+        MemStack::new(&mut buf),
+    ) {
+        Ok(i) => Ok((x, i.iter_count, i.rel_residual)),
+        Err(faer::matrix_free::bicgstab::BicgError::NoConvergence { rel_residual, .. }) => {
+            Err(rel_residual)
         }
     }
 }
@@ -891,41 +905,21 @@ impl<const D: usize> StokesProblem<D> {
                 self.wall_continuity[i - D * nf]
             }
         });
-        let op = CoupledOperator(self);
-        let precond = CoupledPreconditioner(self);
-        let identity = IdentityPrecond { dim: (D + 1) * nf };
-        let mut x = Mat::<f64>::zeros((D + 1) * nf, 1);
-        let params = BicgParams {
-            initial_guess: faer::matrix_free::InitialGuessStatus::MaybeNonZero,
-            abs_tolerance: 0.0,
-            rel_tolerance: COUPLED_TOLERANCE,
-            max_iters: COUPLED_MAX_ITERATIONS,
-            ..Default::default()
-        };
-        let mut buf = MemBuffer::new(bicgstab_scratch(identity, precond, &op, 1, Par::Seq));
-        let info = bicgstab(
-            x.as_mut(),
-            identity,
-            precond,
-            &op,
+        let (x, iterations, residual) = solve_bicgstab(
+            CoupledOperator(self),
+            CoupledPreconditioner(self),
             rhs.as_ref(),
-            params,
-            |_| {},
-            Par::Seq,
-            MemStack::new(&mut buf),
+            COUPLED_TOLERANCE,
+            COUPLED_MAX_ITERATIONS,
         )
-        .map_err(|e| match e {
-            faer::matrix_free::bicgstab::BicgError::NoConvergence { rel_residual, .. } => {
-                StokesError::CoupledNoConvergence {
-                    iterations: COUPLED_MAX_ITERATIONS,
-                    residual: rel_residual,
-                }
-            }
+        .map_err(|residual| StokesError::CoupledNoConvergence {
+            iterations: COUPLED_MAX_ITERATIONS,
+            residual,
         })?;
         let col = x.col(0);
         let velocity = std::array::from_fn(|c| (0..nf).map(|i| col[c * nf + i]).collect());
         let q = (0..nf).map(|i| col[D * nf + i]).collect();
-        Ok((velocity, q, info.iter_count, info.rel_residual))
+        Ok((velocity, q, iterations, residual))
     }
 
     /// [out_u; out_q] = [A u + G q; D u + (C + H R) q + the pin] for one column [u; q].
