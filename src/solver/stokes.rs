@@ -313,7 +313,6 @@ impl<const D: usize> StokesProblem<D> {
         let mut near: Vec<Triplet<usize, usize, f64>> = vec![];
         let mut near_sum = vec![0.0; if coupled { nf } else { 0 }];
         let mut wall_share = vec![0.0; if coupled { nf } else { 0 }];
-        let mut full_diag = vec![0.0; if coupled { nf } else { 0 }];
         let (mut moment_all, mut moment_near) = (0.0, 0.0);
         let near2 = (NEAR_PAIRS * s.dx).powi(2);
         let delta = |a: usize, b: usize| -> [f64; D] {
@@ -437,7 +436,6 @@ impl<const D: usize> StokesProblem<D> {
             }
             if coupled {
                 wall_share[a] = diag - fluid_diag;
-                full_diag[a] = diag;
                 rows.push(a, [diag]);
                 rows.end_row();
             } else {
@@ -491,11 +489,12 @@ impl<const D: usize> StokesProblem<D> {
             };
             near.iter_mut().for_each(|t| t.val *= scale);
             for a in 0..nf {
-                // (a particle with no near pair keeps A's own diagonal: Ã stays definite)
+                // (a particle with no near pair keeps A's own diagonal, its row's last entry:
+                // Ã stays definite)
                 let d = if near_sum[a] > 0.0 {
                     wall_share[a] + scale * near_sum[a]
                 } else {
-                    full_diag[a]
+                    rows.row(a).last().map_or(0.0, |(_, v)| v[0])
                 };
                 near.push(Triplet::new(a, a, d));
             }
@@ -549,6 +548,11 @@ impl<const D: usize> StokesProblem<D> {
 
     pub fn fluid_particles(&self) -> usize {
         self.nf
+    }
+
+    /// Unknowns of the coupled system: D velocity components and the pressure per particle.
+    fn coupled_size(&self) -> usize {
+        (D + 1) * self.nf
     }
 
     /// Whether velocity and pressure are solved together (the iterative velocity solve).
@@ -644,15 +648,8 @@ impl<const D: usize> StokesProblem<D> {
     }
 
     /// out = S q, column by column.
-    fn schur(&self, mut out: MatMut<'_, f64>, q: MatRef<'_, f64>) {
-        let mut result = vec![0.0; self.nf];
-        for j in 0..q.ncols() {
-            let column: Vec<f64> = q.col(j).iter().copied().collect();
-            self.schur_column(&column, &mut result);
-            for (i, r) in result.iter().enumerate() {
-                out[(i, j)] = *r;
-            }
-        }
+    fn schur(&self, out: MatMut<'_, f64>, q: MatRef<'_, f64>) {
+        self.by_columns(out, q, |x, o| self.schur_column(x, o))
     }
 
     /// The steady fields under each of `forces` (body forces per unit mass, m/s^2), each load
@@ -987,15 +984,16 @@ impl<const D: usize> StokesProblem<D> {
     }
 }
 
-/// The coupled system's operator and its preconditioner as faer's iterative solvers see them.
-macro_rules! coupled_lin_op {
-    ($name:ident, $method:ident, $what:literal) => {
+/// An operator of the steady problem as faer's iterative solvers see it: `$method` applied
+/// column by column to vectors of `$size` unknowns.
+macro_rules! stokes_lin_op {
+    ($name:ident, $method:ident, $size:ident, $what:literal) => {
         #[derive(Clone, Copy)]
         struct $name<'a, const D: usize>(&'a StokesProblem<D>);
 
         impl<const D: usize> std::fmt::Debug for $name<'_, D> {
             fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-                write!(f, "{}({} fluid particles)", $what, self.0.nf)
+                write!(f, "{}({} unknowns)", $what, self.0.$size())
             }
         }
 
@@ -1004,10 +1002,10 @@ macro_rules! coupled_lin_op {
                 StackReq::EMPTY
             }
             fn nrows(&self) -> usize {
-                (D + 1) * self.0.nf
+                self.0.$size()
             }
             fn ncols(&self) -> usize {
-                (D + 1) * self.0.nf
+                self.0.$size()
             }
             fn apply(
                 &self,
@@ -1030,48 +1028,27 @@ macro_rules! coupled_lin_op {
         }
     };
 }
-coupled_lin_op!(CoupledOperator, coupled_apply, "CoupledOperator");
-coupled_lin_op!(
+// the pressure Schur complement (the direct path), the coupled system and its preconditioner
+stokes_lin_op!(
+    SchurOperator,
+    schur_column,
+    fluid_particles,
+    "SchurOperator"
+);
+stokes_lin_op!(
+    CoupledOperator,
+    coupled_apply,
+    coupled_size,
+    "CoupledOperator"
+);
+stokes_lin_op!(
     CoupledPreconditioner,
     coupled_precondition,
+    coupled_size,
     "CoupledPreconditioner"
 );
 
 impl<const D: usize> faer::matrix_free::Precond<f64> for CoupledPreconditioner<'_, D> {}
-
-/// The pressure Schur complement as faer's iterative solvers see it.
-#[derive(Clone, Copy)]
-struct SchurOperator<'a, const D: usize>(&'a StokesProblem<D>);
-
-impl<const D: usize> std::fmt::Debug for SchurOperator<'_, D> {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "SchurOperator({} pressures)", self.0.nf)
-    }
-}
-
-impl<const D: usize> LinOp<f64> for SchurOperator<'_, D> {
-    fn apply_scratch(&self, _rhs_ncols: usize, _par: Par) -> StackReq {
-        StackReq::EMPTY
-    }
-    fn nrows(&self) -> usize {
-        self.0.nf
-    }
-    fn ncols(&self) -> usize {
-        self.0.nf
-    }
-    fn apply(&self, out: MatMut<'_, f64>, rhs: MatRef<'_, f64>, _par: Par, _stack: &mut MemStack) {
-        self.0.schur(out, rhs)
-    }
-    fn conj_apply(
-        &self,
-        out: MatMut<'_, f64>,
-        rhs: MatRef<'_, f64>,
-        _par: Par,
-        _stack: &mut MemStack,
-    ) {
-        self.0.schur(out, rhs)
-    }
-}
 
 #[cfg(test)]
 mod tests {
