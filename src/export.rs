@@ -1,6 +1,7 @@
 //! Recordings into other tools' formats, from the replay layer only: the `/particles` and
 //! `/concentration` snapshots as VTK XML PolyData (`.vtp`, one file a snapshot) with a `.pvd`
-//! time series that ParaView opens as one animated dataset.
+//! time series that ParaView opens as one animated dataset, and a voxel scene's volume (the
+//! cell the run saw, from the recording's own copy) as VTK XML ImageData (`.vti`).
 
 use crate::data::{ConcentrationMsg, ParticlesMsg};
 use crate::record::RecordError;
@@ -32,6 +33,8 @@ pub struct VtkExport {
     pub concentration: Vec<Exported>,
     /// The `.pvd` collections: particles.pvd, and concentration.pvd when there are fields.
     pub collections: Vec<PathBuf>,
+    /// `volume.vti`, for a scene of voxels.
+    pub volume: Option<PathBuf>,
 }
 
 /// Writes every snapshot of `recording` logged within [`from`, `to`] under `out`:
@@ -64,6 +67,7 @@ pub fn vtk(
         particles: vec![],
         concentration: vec![],
         collections: vec![],
+        volume: None,
     };
     let mut failure: Option<ExportError> = None;
     for_each_snapshot(recording, from, to, |s| {
@@ -89,7 +93,10 @@ pub fn vtk(
         Some(f) => f,
         None => ExportError::Record(e),
     })?;
-    if result.particles.is_empty() && result.concentration.is_empty() {
+    if let Some(v) = &scene.volume {
+        result.volume = Some(write_volume(out, &v.volume)?);
+    }
+    if result.particles.is_empty() && result.concentration.is_empty() && result.volume.is_none() {
         let window = match (from, to) {
             (None, None) => String::new(),
             (f, t) => format!(
@@ -331,6 +338,47 @@ fn write_piece(out: &Path, name: &str, step: u64, piece: Piece) -> Result<PathBu
         })
         .map_err(io)?;
     w.into_inner().flush().map_err(io)?;
+    Ok(path)
+}
+
+/// `volume.vti`: the cell's voxels as VTK ImageData in the particles' frame (origin 0, spacing
+/// the voxel side; cropped, mirrored and its closed pores filled as the run saw it), one UInt8
+/// cell array `solid` (1 solid, 0 pore) in x-fastest order, appended raw: a 512^3 volume is
+/// 128 MiB, not the 256 MiB of text.
+fn write_volume(out: &Path, v: &crate::geometry::volume::Volume) -> Result<PathBuf, ExportError> {
+    let path = out.join("volume.vti");
+    let io = |source: std::io::Error| {
+        ExportError::Io(crate::error::IoError {
+            action: "write",
+            path: path.display().to_string(),
+            source,
+        })
+    };
+    let [nx, ny, nz] = v.dims;
+    let extent = format!("0 {nx} 0 {ny} 0 {nz}");
+    let s = v.voxel;
+    let header = format!(
+        "<?xml version=\"1.0\"?>\n\
+         <VTKFile type=\"ImageData\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\">\n\
+         \x20<ImageData WholeExtent=\"{extent}\" Origin=\"0 0 0\" Spacing=\"{s:e} {s:e} {s:e}\">\n\
+         \x20 <Piece Extent=\"{extent}\">\n\
+         \x20  <CellData Scalars=\"solid\">\n\
+         \x20   <DataArray type=\"UInt8\" Name=\"solid\" NumberOfComponents=\"1\" format=\"appended\" offset=\"0\"/>\n\
+         \x20  </CellData>\n\
+         \x20 </Piece>\n\
+         \x20</ImageData>\n\
+         \x20<AppendedData encoding=\"raw\">\n_"
+    );
+    let file = std::fs::File::create(&path).map_err(io)?;
+    let mut w = std::io::BufWriter::new(file);
+    w.write_all(header.as_bytes()).map_err(io)?;
+    w.write_all(&(v.solid.len() as u64).to_le_bytes())
+        .map_err(io)?;
+    let bytes: Vec<u8> = v.solid.iter().map(|&solid| u8::from(solid)).collect();
+    w.write_all(&bytes).map_err(io)?;
+    w.write_all(b"\n </AppendedData>\n</VTKFile>\n")
+        .map_err(io)?;
+    w.flush().map_err(io)?;
     Ok(path)
 }
 

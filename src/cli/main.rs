@@ -175,7 +175,8 @@ enum ExportFormat {
     /// VTK XML PolyData for ParaView: DIR/particles-STEP.vtp for every /particles snapshot
     /// (velocity, pressure, density, mass, kind, id), DIR/concentration-STEP.vtp for every
     /// /concentration snapshot (one point per carrier and domain cell), and particles.pvd /
-    /// concentration.pvd, the time series to open in ParaView.
+    /// concentration.pvd, the time series to open in ParaView; a voxel scene's cell as
+    /// DIR/volume.vti (ImageData, cell array solid: 1 solid, 0 pore, as the run saw it).
     Vtk {
         /// The recording (.mcap) to read.
         recording: std::path::PathBuf,
@@ -313,13 +314,20 @@ fn dispatch(cli: Cli) -> Result<()> {
                 },
         } => {
             let e = poresph::export::vtk(&recording, from, to, &out)?;
+            let mut files: Vec<String> = e
+                .collections
+                .iter()
+                .map(|p| p.display().to_string())
+                .collect();
+            files.extend(e.volume.iter().map(|p| p.display().to_string()));
             eprintln!(
-                "{}: {} particle and {} concentration snapshots written to {} (open {} in ParaView)",
+                "{}: {} particle and {} concentration snapshots{} written to {} (open {} in ParaView)",
                 recording.display(),
                 e.particles.len(),
                 e.concentration.len(),
+                if e.volume.is_some() { " and the volume" } else { "" },
                 out.display(),
-                e.collections.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(" or ")
+                files.join(" or ")
             );
             Ok(())
         }
@@ -547,6 +555,9 @@ where
             self.bar.tick();
         }
     }
+    fn status(&self) -> poresph::solver::Status {
+        self.solve_status()
+    }
     fn event(&mut self, sim: &Simulation<D>, kind: EventKind, message: &str) {
         if kind == EventKind::Warning {
             self.say(format!("warning: {message}"));
@@ -569,6 +580,11 @@ where
 }
 
 impl CliProgress {
+    /// A long solve's progress on the progress line.
+    fn solve_status(&self) -> poresph::solver::Status {
+        let bar = self.bar.clone();
+        poresph::solver::Status::new(move |line| bar.set_message(line.to_string()))
+    }
     /// A line above the progress bar; to stderr as it is when the bar is hidden (stderr not a
     /// terminal: a log file, a batch job), where indicatif would drop it.
     fn say(&self, line: String) {
@@ -580,7 +596,11 @@ impl CliProgress {
     }
 }
 
-impl<const D: usize> Observer<poresph::solver::DiffusionSim<D>> for CliProgress {}
+impl<const D: usize> Observer<poresph::solver::DiffusionSim<D>> for CliProgress {
+    fn status(&self) -> poresph::solver::Status {
+        self.solve_status()
+    }
+}
 
 impl Progress for CliProgress {
     fn line(&mut self, text: &str) {

@@ -79,13 +79,14 @@ pub enum SweepAction {
         /// curve where there is one) to a PNG or SVG file.
         #[arg(long, value_name = "FILE.png|FILE.svg")]
         plot: Option<PathBuf>,
-        /// The axis along x of --plot (default: the first numeric axis).
+        /// The axis along x of --plot (default: the sweep file's [plot] x, else the first
+        /// numeric axis, else a crop's sub-volume side).
         #[arg(long, value_name = "KEY")]
         x: Option<String>,
-        /// The result along y of --plot (default: permeability, d_star.xx or D_L, whichever the
-        /// table has).
-        #[arg(long, value_name = "KEY")]
-        y: Option<String>,
+        /// The results along y of --plot, one panel each (comma-separated; default: the sweep
+        /// file's [plot] y, else permeability, d_star.xx or D_L, whichever the table has).
+        #[arg(long, value_name = "KEY[,KEY...]", value_delimiter = ',')]
+        y: Vec<String>,
     },
 }
 
@@ -93,8 +94,8 @@ pub fn sweeps() -> Result<()> {
     let w = sweep::builtin_names().map(str::len).max().unwrap_or(0);
     println!("{:<w$}  {:>5}  description", "sweep", "tasks");
     for name in sweep::builtin_names() {
-        let (m, _) = sweep::expand(name, sweep::builtin_text(name).unwrap_or_default(), None)?;
-        println!("{name:<w$}  {:>5}  {}", m.tasks.len(), m.description);
+        let (description, tasks) = sweep::outline(sweep::builtin_text(name).unwrap_or_default())?;
+        println!("{name:<w$}  {tasks:>5}  {description}");
     }
     Ok(())
 }
@@ -258,11 +259,25 @@ pub fn sweep(action: SweepAction) -> Result<()> {
             }
             if let Some(p) = &plot {
                 let m = sweep::read_manifest(&dir)?;
-                crate::plot::figure(
-                    p,
-                    &crate::plot::Style::default(),
-                    &[panel(&df, &dir, &m, x.as_deref(), y.as_deref())?],
-                )?;
+                let spec = m
+                    .plot
+                    .clone()
+                    .unwrap_or(sweep::PlotSpec { x: None, y: vec![] });
+                let x = x.or(spec.x);
+                let ys: Vec<Option<String>> = match (y.is_empty(), spec.y.is_empty()) {
+                    (false, _) => y.into_iter().map(Some).collect(),
+                    (true, false) => spec.y.into_iter().map(Some).collect(),
+                    (true, true) => vec![None],
+                };
+                let mut panels = ys
+                    .iter()
+                    .map(|y| panel(&df, &dir, &m, x.as_deref(), y.as_deref()))
+                    .collect::<Result<Vec<_>>>()?;
+                if panels.len() > 1 {
+                    // side by side, a panel has no room for the sweep's line of description
+                    panels.iter_mut().for_each(|p| p.subtitle.clear());
+                }
+                crate::plot::figure(p, &crate::plot::Style::default(), &panels)?;
             }
             if csv.is_none() && parquet.is_none() && plot.is_none() {
                 std::env::set_var("POLARS_FMT_MAX_COLS", "12");
@@ -524,13 +539,20 @@ fn panel(
     use crate::plot::Line;
     let has = |k: &str| df.column(k).is_ok();
     let numeric = |k: &str| df.column(k).is_ok_and(|c| c.dtype() == &DataType::Float64);
+    let crop_side = format!("{}.side", collect::CROP_AXIS);
     let x = match x {
         Some(k) => k.to_string(),
-        None => m.axes.iter().find(|k| numeric(k)).cloned().ok_or_else(|| {
-            crate::commands::BadInput(
-                "--plot: no numeric axis to draw against; give --x KEY".into(),
-            )
-        })?,
+        None => m
+            .axes
+            .iter()
+            .find(|k| numeric(k))
+            .cloned()
+            .or_else(|| numeric(&crop_side).then(|| crop_side.clone()))
+            .ok_or_else(|| {
+                crate::commands::BadInput(
+                    "--plot: no numeric axis to draw against; give --x KEY".into(),
+                )
+            })?,
     };
     let y = match y {
         Some(k) => k.to_string(),
@@ -561,7 +583,12 @@ fn panel(
     }
     let xs = poresph::analysis::values(df, &x)?;
     let ys = poresph::analysis::values(df, &y)?;
-    let others: Vec<&String> = m.axes.iter().filter(|k| **k != x).collect();
+    // an axis drawn through a column derived from it (a crop through its side) is no line
+    let others: Vec<&String> = m
+        .axes
+        .iter()
+        .filter(|k| **k != x && !x.starts_with(&format!("{k}.")))
+        .collect();
     let label = |i: usize| -> String {
         others
             .iter()
@@ -669,6 +696,7 @@ fn with_unit(key: &str) -> String {
         "drive.force" => "m/s^2",
         "fluid.sound_speed" => "m/s",
         "wall_seconds" => "s",
+        "geometry.crop.side" => "voxels",
         _ => "",
     };
     if unit.is_empty() {

@@ -49,7 +49,7 @@ fn bench_diffusion(
     {
         let mut direct = crate::solver::diffusion::DiffusionSim::new(scene.clone());
         let t1 = std::time::Instant::now();
-        let it = direct.solve_steady(1e-12, 1_000_000);
+        let it = direct.solve_steady(1e-12, 1_000_000, &crate::solver::Status::default());
         let _ = write!(
             out,
             "  direct-solve={:.3}s ({:?} CG iterations)",

@@ -154,7 +154,9 @@ impl<const D: usize> Schedule<DiffusionSim<D>> for DiffusionSchedule {
             (TransportProblem::Diffusivity | TransportProblem::Cell, SolveMethod::Direct) => {
                 if self.iterations.is_none() {
                     // the steady state in one solve, recorded as one step of the run
-                    self.iterations = Some(sim.solve_steady(1e-12, 20 * sim.n_active + 1000));
+                    let status = obs.status();
+                    self.iterations =
+                        Some(sim.solve_steady(1e-12, 20 * sim.n_active + 1000, &status));
                     self.converged = true;
                     let d = sim.diagnostics(false);
                     obs.step(sim, Some(&d));

@@ -32,6 +32,10 @@ pub trait Observer<S: Solver + ?Sized> {
     fn failure(&self) -> Option<String> {
         None
     }
+    /// Where a long solve inside a step says how far it has got (none: nowhere).
+    fn status(&self) -> crate::solver::Status {
+        crate::solver::Status::default()
+    }
 }
 
 /// The signal a stop was asked for with (0: none). Set from a signal handler (the CLI's, for

@@ -293,7 +293,8 @@ impl FlowSchedule {
     {
         let installed = preset.is_some();
         let both = sim.scene.tensor && !installed;
-        match sim.solve_steady(both, preset) {
+        let status = obs.status();
+        match sim.solve_steady(both, preset, &status) {
             Ok(st) => {
                 let message = if installed {
                     "steady Stokes field installed: solved with the first load (one factorisation for both)".to_string()

@@ -186,6 +186,9 @@ macro_rules! tee_observer {
             fn failure(&self) -> Option<String> {
                 self.recorder.as_ref().and_then(|r| r.recorder.failure())
             }
+            fn status(&self) -> crate::solver::Status {
+                Observer::<$solver>::status(self.progress)
+            }
         }
     };
 }

@@ -565,8 +565,15 @@ impl<const D: usize> DiffusionSim<D> {
     /// Solves the steady state of every field directly: sum_b w_ab (C~_a - C~_b) =
     /// -sum_b w_ab G.r_ab, a symmetric positive semi-definite system (constants span its null
     /// space, and the right side is orthogonal to them), by Jacobi-preconditioned conjugate
-    /// gradients to a relative residual `tol`. Returns the iterations per field.
-    pub fn solve_steady(&mut self, tol: f64, max_iter: usize) -> Vec<usize> {
+    /// gradients to a relative residual `tol`. Returns the iterations per field. `status`
+    /// hears the slowest field's residual and the time left every few rounds.
+    pub fn solve_steady(
+        &mut self,
+        tol: f64,
+        max_iter: usize,
+        status: &crate::solver::Status,
+    ) -> Vec<usize> {
+        let start = std::time::Instant::now();
         let n = self.n_active;
         let op = &self.op;
         // fixed chunks summed in order: the same bits at any thread count (a rayon sum
@@ -650,6 +657,22 @@ impl<const D: usize> DiffusionSim<D> {
                 .collect();
             if going.is_empty() {
                 break;
+            }
+            let round = states[going[0]].it;
+            if status.is_on() && round > 0 && round.is_multiple_of(16) {
+                let worst = going
+                    .iter()
+                    .map(|&k| dot(&states[k].r, &states[k].r).sqrt() / states[k].bnorm)
+                    .fold(0.0, f64::max);
+                status.say(|| {
+                    crate::solver::progress_line(
+                        "d* solve",
+                        &format!("{} of {} fields, round {round}", going.len(), states.len()),
+                        worst,
+                        tol,
+                        start.elapsed().as_secs_f64(),
+                    )
+                });
             }
             {
                 let mut chosen: Vec<&mut Cg> = states

@@ -748,6 +748,7 @@ where
         &mut self,
         both_loads: bool,
         preset: Option<SteadyState>,
+        status: &crate::solver::Status,
     ) -> Result<&SteadyState, RunError> {
         // a preset's particles would relax to the same places: its first load's are installed
         let installed = preset
@@ -757,7 +758,7 @@ where
             .is_some_and(|r| self.install_relaxed(r));
         let placed = (both_loads && !installed).then(|| self.particles.pos.clone());
         let relaxed_here =
-            (!installed).then(|| self.relax_placement(self.scene.numerics.relax_sweeps));
+            (!installed).then(|| self.relax_placement(self.scene.numerics.relax_sweeps, status));
         let state = match preset {
             Some(preset) => preset,
             None => {
@@ -766,15 +767,17 @@ where
                 let fail = |e: crate::solver::stokes::StokesError| RunError::SteadySolve {
                     message: e.to_string(),
                 };
-                let problem =
-                    crate::solver::stokes::StokesProblem::<D>::new(self.fixed_particles())
-                        .map_err(fail)?;
+                let problem = crate::solver::stokes::StokesProblem::<D>::with_status(
+                    self.fixed_particles(),
+                    status,
+                )
+                .map_err(fail)?;
                 let f = self.scene.body_force::<D>();
                 let mut forces = vec![f];
                 if both_loads {
                     forces.extend(crate::vector::other_load_directions(f));
                 }
-                let mut sol = problem.solve(&forces).map_err(fail)?;
+                let mut sol = problem.solve(&forces, status).map_err(fail)?;
                 let other_loads = sol.fields.split_off(1);
                 let nf = self.particles.n_fluid;
                 SteadyState {
@@ -994,7 +997,12 @@ where
     /// dx, at most `max_sweeps`. Returns the sweeps taken and the largest move the next would
     /// make, over dx, and the order the neighbour builds left the particles in (new i = old
     /// `order[i]`).
-    pub fn relax_placement(&mut self, max_sweeps: u32) -> ((u32, f64), Vec<u32>) {
+    pub fn relax_placement(
+        &mut self,
+        max_sweeps: u32,
+        status: &crate::solver::Status,
+    ) -> ((u32, f64), Vec<u32>) {
+        let start = std::time::Instant::now();
         let (h, dx, rho0) = (self.scene.h, self.scene.dx, self.scene.rho0);
         let mut order: Vec<u32> = (0..self.particles.len() as u32).collect();
         let mut rebuild = |sim: &mut Self| {
@@ -1029,6 +1037,16 @@ where
             }
             self.wrap_particles();
             sweeps += 1;
+            if sweeps.is_multiple_of(25) {
+                // a fixed number of sweeps, not a residual: the time left is a proportion
+                status.say(|| {
+                    let each = start.elapsed().as_secs_f64() / sweeps as f64;
+                    format!(
+                        "relaxing the placement: sweep {sweeps} of at most {max_sweeps} (largest move {last:.1e} dx, to {RELAX_TOLERANCE:.0e}), at most ~{:.0} s left",
+                        each * (max_sweeps - sweeps) as f64
+                    )
+                });
+            }
         }
         // the solve reads the neighbour lists at the relaxed positions
         if self
@@ -1534,6 +1552,7 @@ pub trait TransportPhases {
         &mut self,
         both_loads: bool,
         preset: Option<SteadyState>,
+        status: &crate::solver::Status,
     ) -> Result<&SteadyState, RunError>;
 }
 
@@ -1548,8 +1567,9 @@ impl TransportPhases for Simulation<2> {
         &mut self,
         both_loads: bool,
         preset: Option<SteadyState>,
+        status: &crate::solver::Status,
     ) -> Result<&SteadyState, RunError> {
-        Simulation::<2>::solve_steady(self, both_loads, preset)
+        Simulation::<2>::solve_steady(self, both_loads, preset, status)
     }
 }
 
@@ -1571,8 +1591,9 @@ impl TransportPhases for Simulation<3> {
         &mut self,
         both_loads: bool,
         preset: Option<SteadyState>,
+        status: &crate::solver::Status,
     ) -> Result<&SteadyState, RunError> {
-        Simulation::<3>::solve_steady(self, both_loads, preset)
+        Simulation::<3>::solve_steady(self, both_loads, preset, status)
     }
 }
 

@@ -42,6 +42,7 @@
 
 use crate::kernels::Kernel;
 use crate::physics::pair::{viscous_coefficient, NoSlip, WallImage};
+use crate::solver::Status;
 use crate::with_kernel;
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::matrix_free::bicgstab::{bicgstab, bicgstab_scratch, BicgParams};
@@ -291,11 +292,22 @@ pub struct FixedParticles<'a, const D: usize = 2> {
 impl<const D: usize> StokesProblem<D> {
     /// The steady problem of the particles as placed.
     pub fn new(sim: FixedParticles<D>) -> Result<Self, StokesError> {
-        with_kernel!(sim.scene.kernel, K => Self::assemble::<K>(sim))
+        Self::with_status(sim, &Status::default())
     }
 
-    fn assemble<K: Kernel>(sim: FixedParticles<D>) -> Result<Self, StokesError> {
+    /// [`StokesProblem::new`], saying when it assembles and when it factors.
+    pub fn with_status(sim: FixedParticles<D>, status: &Status) -> Result<Self, StokesError> {
+        with_kernel!(sim.scene.kernel, K => Self::assemble::<K>(sim, status))
+    }
+
+    fn assemble<K: Kernel>(sim: FixedParticles<D>, status: &Status) -> Result<Self, StokesError> {
         let start = std::time::Instant::now();
+        status.say(|| {
+            format!(
+                "steady solve: assembling the operator of {} fluid particles",
+                sim.particles.n_fluid
+            )
+        });
         let s = sim.scene;
         let p = sim.particles;
         let nl = sim.neighbors;
@@ -501,6 +513,12 @@ impl<const D: usize> StokesProblem<D> {
             let near = build(&near)?;
             let assembled = start.elapsed().as_secs_f64();
             let start = std::time::Instant::now();
+            status.say(|| {
+                format!(
+                    "steady solve: factoring the near pairs' velocity block ({nf} unknowns, {} nonzeros)",
+                    near.compute_nnz()
+                )
+            });
             let near = factor(near)?;
             let block = VelocityBlock::Coupled {
                 rows,
@@ -512,6 +530,12 @@ impl<const D: usize> StokesProblem<D> {
             let viscous = build(&visc)?;
             let assembled = start.elapsed().as_secs_f64();
             let start = std::time::Instant::now();
+            status.say(|| {
+                format!(
+                    "steady solve: factoring the velocity block ({nf} unknowns, {} nonzeros)",
+                    viscous.compute_nnz()
+                )
+            });
             let block = VelocityBlock::Factored(factor(viscous)?);
             (block, assembled, start.elapsed().as_secs_f64())
         };
@@ -655,11 +679,26 @@ impl<const D: usize> StokesProblem<D> {
     /// The steady fields under each of `forces` (body forces per unit mass, m/s^2), each load
     /// on its own thread (each solve is sequential in itself, so the numbers do not depend on
     /// the thread count).
-    pub fn solve(&self, forces: &[[f64; D]]) -> Result<StokesSolution, StokesError> {
+    /// The fields of the loads `forces` (in parallel), each saying how far it has got.
+    pub fn solve(
+        &self,
+        forces: &[[f64; D]],
+        status: &Status,
+    ) -> Result<StokesSolution, StokesError> {
         let start = std::time::Instant::now();
         use rayon::prelude::*;
-        let loads: Vec<Result<(StokesField, usize, f64), StokesError>> =
-            forces.par_iter().map(|&f| self.solve_load(f)).collect();
+        let loads: Vec<Result<(StokesField, usize, f64), StokesError>> = forces
+            .par_iter()
+            .enumerate()
+            .map(|(l, &f)| {
+                let what = if forces.len() > 1 {
+                    format!("steady solve, load {} of {}", l + 1, forces.len())
+                } else {
+                    "steady solve".to_string()
+                };
+                self.solve_load(f, &Progress { status, what })
+            })
+            .collect();
         let (mut fields, mut iterations, mut residual) = (vec![], 0, 0.0f64);
         for load in loads {
             let (field, it, res) = load?;
@@ -676,7 +715,11 @@ impl<const D: usize> StokesProblem<D> {
     }
 
     /// One load's field, the pressure iterations and their relative residual.
-    fn solve_load(&self, force: [f64; D]) -> Result<(StokesField, usize, f64), StokesError> {
+    fn solve_load(
+        &self,
+        force: [f64; D],
+        progress: &Progress,
+    ) -> Result<(StokesField, usize, f64), StokesError> {
         let nf = self.nf;
         let momentum: [Vec<f64>; D] = std::array::from_fn(|c| {
             (0..nf)
@@ -694,7 +737,7 @@ impl<const D: usize> StokesProblem<D> {
                 // S q = w - D A^-1 f
                 let div0 = self.divergence_of(&self.velocity_of(&momentum));
                 let rhs = Mat::<f64>::from_fn(nf, 1, |i, _| self.wall_continuity[i] - div0[i]);
-                let (q, iterations, residual) = self.pressure(rhs.as_ref())?;
+                let (q, iterations, residual) = self.pressure(rhs.as_ref(), progress)?;
                 let q: Vec<f64> = q.col(0).iter().copied().collect();
                 // u = A^-1 (f - G q)
                 let gq = self.gradient_of(&q);
@@ -702,7 +745,7 @@ impl<const D: usize> StokesProblem<D> {
                     std::array::from_fn(|c| (0..nf).map(|i| momentum[c][i] - gq[c][i]).collect());
                 (self.velocity_of(&rest), q, iterations, residual)
             }
-            VelocityBlock::Coupled { .. } => self.coupled(&momentum)?,
+            VelocityBlock::Coupled { .. } => self.coupled(&momentum, progress)?,
         };
         let total: f64 = self.volume.iter().sum();
         let mean = self.volume.iter().zip(&q).map(|(v, q)| v * q).sum::<f64>() / total;
@@ -831,7 +874,11 @@ fn fit_gradient<const D: usize, const Q: usize>(pairs: &[FluidPair<D>], h: f64) 
 
 impl<const D: usize> StokesProblem<D> {
     /// S q = rhs by faer's BiCGSTAB: q, iterations, relative residual.
-    fn pressure(&self, rhs: MatRef<'_, f64>) -> Result<(Mat<f64>, usize, f64), StokesError> {
+    fn pressure(
+        &self,
+        rhs: MatRef<'_, f64>,
+        progress: &Progress,
+    ) -> Result<(Mat<f64>, usize, f64), StokesError> {
         let precond = IdentityPrecond { dim: self.nf };
         solve_bicgstab(
             SchurOperator(self),
@@ -839,6 +886,7 @@ impl<const D: usize> StokesProblem<D> {
             rhs,
             PRESSURE_TOLERANCE,
             MAX_ITERATIONS,
+            progress,
         )
         .map_err(|residual| StokesError::NoConvergence {
             iterations: MAX_ITERATIONS,
@@ -847,16 +895,54 @@ impl<const D: usize> StokesProblem<D> {
     }
 }
 
+/// Where one load's iterations report: the listener and the load's name.
+struct Progress<'a> {
+    status: &'a Status,
+    what: String,
+}
+
+/// Iterations between two progress lines (each costs one product more: a few percent).
+const PROGRESS_EVERY: usize = 8;
+
 /// op x = rhs by faer's BiCGSTAB from x = 0, right-preconditioned by `right`, to a relative
 /// residual `tolerance`: x, iterations, relative residual; Err the residual reached when
-/// `max_iters` did not get there.
+/// `max_iters` did not get there. With a listener, every [`PROGRESS_EVERY`] iterations the
+/// true residual of the current x (faer's callback sees x only) and the time left.
 fn solve_bicgstab(
     op: impl LinOp<f64>,
     right: impl faer::matrix_free::Precond<f64>,
     rhs: MatRef<'_, f64>,
     tolerance: f64,
     max_iters: usize,
+    progress: &Progress,
 ) -> Result<(Mat<f64>, usize, f64), f64> {
+    let start = std::time::Instant::now();
+    let mut iteration = 0usize;
+    let rhs_norm = rhs.norm_l2().max(f64::MIN_POSITIVE);
+    let mut product = Mat::<f64>::zeros(op.nrows(), rhs.ncols());
+    let mut product_buf = MemBuffer::new(op.apply_scratch(rhs.ncols(), Par::Seq));
+    let report = |x: MatRef<'_, f64>| {
+        iteration += 1;
+        if !progress.status.is_on() || !iteration.is_multiple_of(PROGRESS_EVERY) {
+            return;
+        }
+        op.apply(
+            product.as_mut(),
+            x,
+            Par::Seq,
+            MemStack::new(&mut product_buf),
+        );
+        let residual = (&product - rhs).norm_l2() / rhs_norm;
+        progress.status.say(|| {
+            crate::solver::progress_line(
+                &progress.what,
+                &format!("iteration {iteration}"),
+                residual,
+                tolerance,
+                start.elapsed().as_secs_f64(),
+            )
+        });
+    };
     let left = IdentityPrecond { dim: op.nrows() };
     let mut x = Mat::<f64>::zeros(op.nrows(), rhs.ncols());
     // (MaybeNonZero with x = 0: faer 0.24's Zero branch leaves its first residual unset)
@@ -875,7 +961,7 @@ fn solve_bicgstab(
         &op,
         rhs,
         params,
-        |_| {},
+        report,
         Par::Seq,
         MemStack::new(&mut buf),
     ) {
@@ -893,6 +979,7 @@ impl<const D: usize> StokesProblem<D> {
     fn coupled(
         &self,
         momentum: &[Vec<f64>; D],
+        progress: &Progress,
     ) -> Result<([Vec<f64>; D], Vec<f64>, usize, f64), StokesError> {
         let nf = self.nf;
         let rhs = Mat::<f64>::from_fn((D + 1) * nf, 1, |i, _| {
@@ -908,6 +995,7 @@ impl<const D: usize> StokesProblem<D> {
             rhs.as_ref(),
             COUPLED_TOLERANCE,
             COUPLED_MAX_ITERATIONS,
+            progress,
         )
         .map_err(|residual| StokesError::CoupledNoConvergence {
             iterations: COUPLED_MAX_ITERATIONS,
@@ -1085,7 +1173,7 @@ mod tests {
         let min_re = ev.iter().map(|c| c.re).fold(f64::INFINITY, f64::min);
         assert!(min_re > 0.0, "an eigenvalue of S has real part {min_re:e}");
         let f = sim.scene.force_magnitude();
-        let sol = pr.solve(&[[f, 0.0]]).unwrap();
+        let sol = pr.solve(&[[f, 0.0]], &Status::default()).unwrap();
         assert!(sol.residual < PRESSURE_TOLERANCE, "{}", sol.residual);
         assert!(sol.fields[0].darcy_velocity[0] > 0.0);
     }

@@ -143,6 +143,33 @@ fn diffusion_results(
     Ok(v)
 }
 
+/// The sub-volume axis of a representative-volume study.
+pub const CROP_AXIS: &str = "geometry.crop";
+
+/// The edge of a crop's sub-volume (or sub-picture) in voxels: the geometric mean of its
+/// extents, so that growing cubes and growing boxes read on one axis; none for a value that is
+/// not a list of [lo, hi] pairs.
+pub fn crop_side(v: &Value) -> Option<f64> {
+    let extents = v
+        .as_array()?
+        .iter()
+        .map(|r| match r.as_array()?.as_slice() {
+            [lo, hi] => Some(hi.as_f64()? - lo.as_f64()?),
+            _ => None,
+        })
+        .collect::<Option<Vec<f64>>>()?;
+    let first = *extents.first()?;
+    // a cube's side as it is, not as the cube root of its cube
+    Some(if extents.iter().all(|&e| e == first) {
+        first
+    } else {
+        extents
+            .iter()
+            .product::<f64>()
+            .powf(1.0 / extents.len() as f64)
+    })
+}
+
 /// One row of the table before it is a frame.
 struct Row {
     cells: Vec<(String, Value)>,
@@ -172,10 +199,12 @@ fn row(dir: &Path, m: &Manifest, t: &Task) -> Row {
     cells.push(("status".into(), status.into()));
     cells.push(("message".into(), message.into()));
     for k in &m.axes {
-        cells.push((
-            k.clone(),
-            t.overrides.get(k).cloned().unwrap_or(Value::Null),
-        ));
+        let v = t.overrides.get(k).cloned().unwrap_or(Value::Null);
+        let side = (k == CROP_AXIS).then(|| crop_side(&v)).flatten();
+        cells.push((k.clone(), v));
+        if let Some(side) = side {
+            cells.push((format!("{CROP_AXIS}.side"), side.into()));
+        }
     }
     if let Some(v) = results {
         cells.extend(

@@ -83,6 +83,17 @@ pub struct SweepFile {
     /// Dotted scene keys (or `scene`), each with a list of values.
     #[serde(default)]
     pub axes: toml::Table,
+    /// What `sweep collect --plot` draws when it is not told.
+    pub plot: Option<PlotSpec>,
+}
+
+/// A sweep's own figure: the column along x and the results along y, one panel each.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlotSpec {
+    pub x: Option<String>,
+    #[serde(default)]
+    pub y: Vec<String>,
 }
 
 /// One task of a planned sweep. Paths are relative to the sweep folder.
@@ -111,6 +122,9 @@ pub struct Manifest {
     /// The axes' keys, in the sweep file's order.
     pub axes: Vec<String>,
     pub max_steps: Option<u64>,
+    /// The sweep file's `[plot]` (absent in manifests planned before it existed).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub plot: Option<PlotSpec>,
     pub tasks: Vec<Task>,
 }
 
@@ -190,6 +204,7 @@ const BUILTIN: &[(&str, &str)] = &[
         "diffusivity-arrays",
         include_str!("../../sweeps/diffusivity-arrays.toml"),
     ),
+    ("rev", include_str!("../../sweeps/rev.toml")),
     (
         "taylor-forces",
         include_str!("../../sweeps/taylor-forces.toml"),
@@ -248,13 +263,28 @@ fn scene_ref(scene: &str, base: Option<&Path>) -> String {
     }
 }
 
-/// The tasks of a sweep file, each resolved (so that every bad value is found before any task
-/// runs), with the resolved scene's TOML.
-pub fn expand(
-    name: &str,
+/// A sweep file's description and how many tasks it plans, without resolving their scenes
+/// (`poresph sweeps`).
+pub fn outline(text: &str) -> Result<(String, usize), SweepError> {
+    let (file, _, _, combos) = combinations(text)?;
+    Ok((file.description, combos.len()))
+}
+
+type Axes = Vec<(String, Vec<toml::Value>)>;
+
+/// A sweep file read and checked: the file, its fixed keys, its axes and each task's values.
+#[allow(clippy::type_complexity)]
+fn combinations(
     text: &str,
-    base: Option<&Path>,
-) -> Result<(Manifest, Vec<String>), SweepError> {
+) -> Result<
+    (
+        SweepFile,
+        Vec<(String, toml::Value)>,
+        Axes,
+        Vec<Vec<toml::Value>>,
+    ),
+    SweepError,
+> {
     let file: SweepFile = toml::from_str(text)
         .map_err(|e| SweepError::invalid("sweep file", e.message().to_string()))?;
     let mut fixed = vec![];
@@ -339,6 +369,17 @@ pub fn expand(
             format!("{} tasks, more than {MAX_TASKS}", combos.len()),
         ));
     }
+    Ok((file, fixed, lists, combos))
+}
+
+/// The tasks of a sweep file, each resolved (so that every bad value is found before any task
+/// runs), with the resolved scene's TOML.
+pub fn expand(
+    name: &str,
+    text: &str,
+    base: Option<&Path>,
+) -> Result<(Manifest, Vec<String>), SweepError> {
+    let (file, fixed, lists, combos) = combinations(text)?;
     let mut tasks = vec![];
     let mut scenes = vec![];
     let mut seen: BTreeMap<String, usize> = BTreeMap::new();
@@ -388,6 +429,7 @@ pub fn expand(
         mode: file.mode,
         axes: lists.into_iter().map(|(k, _)| k).collect(),
         max_steps: file.max_steps,
+        plot: file.plot,
         tasks,
     };
     Ok((manifest, scenes))

@@ -22,11 +22,31 @@ where
     fn event(&mut self, _sim: &Simulation<D>, kind: EventKind, message: &str) {
         eprintln!("[{}] {message}", kind.label());
     }
+    fn status(&self) -> crate::solver::Status {
+        log_status()
+    }
 }
 impl<const D: usize> Observer<DiffusionSim<D>> for LogLines {
     fn event(&mut self, _sim: &DiffusionSim<D>, kind: EventKind, message: &str) {
         eprintln!("[{}] {message}", kind.label());
     }
+    fn status(&self) -> crate::solver::Status {
+        log_status()
+    }
+}
+
+/// A long solve's progress in the task's log: every phase as it starts, an iteration's
+/// residual at most every 30 s.
+fn log_status() -> crate::solver::Status {
+    let last = std::sync::Mutex::new(None::<std::time::Instant>);
+    crate::solver::Status::new(move |line| {
+        let Ok(mut last) = last.lock() else { return };
+        let iterating = line.contains(", residual ");
+        if !iterating || last.is_none_or(|t| t.elapsed().as_secs_f64() >= 30.0) {
+            eprintln!("[progress] {line}");
+            *last = Some(std::time::Instant::now());
+        }
+    })
 }
 impl Progress for LogLines {
     fn line(&mut self, text: &str) {

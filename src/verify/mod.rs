@@ -247,6 +247,7 @@ pub fn plan(dir: &Path, name: &str, cases: &[Case]) -> Result<Manifest, SweepErr
         mode: sweep::Mode::Zip,
         axes: vec!["run".into()],
         max_steps: None,
+        plot: None,
         tasks,
     };
     let text = format!(

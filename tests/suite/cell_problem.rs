@@ -30,7 +30,7 @@ fn without_flow_the_cell_problem_is_the_diffusivity_problem() {
             let s = poresph::load_scene(scene, &sets).unwrap();
             let d0 = s.transport.as_ref().unwrap().d0;
             let mut direct = poresph::solver::DiffusionSim::new(s.clone());
-            direct.solve_steady(1e-12, 100_000);
+            direct.solve_steady(1e-12, 100_000, &Default::default());
             let d_star = direct.d_star_flux();
             let cell = CellProblem::with_velocity(&s, |_, _| [0.0, 0.0]);
             let sol = cell.solve(d0, AdvectionScheme::Central).unwrap();

@@ -265,6 +265,60 @@ fn vtk_reader_reads_our_export_back_equal() {
     let _ = std::fs::remove_file(&rec);
 }
 
+/// A voxel scene's `export vtk` writes the cell as ImageData: VTK's reader gives the volume the
+/// run was given, voxel for voxel, at its voxel size, and the particles' frame's origin.
+#[test]
+#[cfg_attr(
+    not(poresph_vtk),
+    ignore = "SKIPPED: needs a Python with mcap, msgpack, numpy and vtk; bash .ci/run installs them"
+)]
+fn vtk_reader_reads_the_exported_volume_equal_to_the_given_one() {
+    let tmp = std::env::temp_dir().join(format!("poresph-vti-{}", std::process::id()));
+    let rec = tmp.with_extension("mcap");
+    let r = rec.to_str().unwrap();
+    json(&[
+        "run",
+        "volume",
+        "--set",
+        "resolution.dx=7.5e-5",
+        "--set",
+        "drive.tensor=false",
+        "--out",
+        r,
+        "--json",
+    ]);
+    let out = Command::new(env!("CARGO_BIN_EXE_poresph"))
+        .args(["export", "vtk", r, "--out", tmp.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let script = format!("{}/tests/interop/read_vti.py", env!("CARGO_MANIFEST_DIR"));
+    let npy = format!("{}/media/sphere-sc-48.npy", env!("CARGO_MANIFEST_DIR"));
+    let vti = tmp.join("volume.vti");
+    let out = Command::new(python())
+        .args([script.as_str(), vti.to_str().unwrap(), npy.as_str()])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "python vtk reader failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let py: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(py["cells"], serde_json::json!([48, 48, 48]), "{py}");
+    assert_eq!(py["differing"], 0, "{py}");
+    assert_eq!(py["origin"], serde_json::json!([0.0, 0.0, 0.0]), "{py}");
+    for s in py["spacing"].as_array().unwrap() {
+        assert_eq!(s.as_f64().unwrap(), 2.5e-5, "{py}");
+    }
+    let _ = std::fs::remove_dir_all(&tmp);
+    let _ = std::fs::remove_file(&rec);
+}
+
 /// CI installs and starts what the environment tests need: there none of them may be
 /// ignored (build.rs probes for each; `.ci/run` provides them).
 #[test]

@@ -1,7 +1,8 @@
 //! Sweeps: plans refused before any task for bad sweep files; a local run collected into the
 //! same numbers `run --json` gives; a Slurm job array collected equal to a local run; sweeps
 //! killed at random moments finish on a re-run with the table of an uninterrupted one; the
-//! Table 4.2 sweep against Rayleigh and Perrins.
+//! Table 4.2 sweep against Rayleigh and Perrins; a representative-volume sweep over a medium
+//! whose every mirrored crop is the same medium.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -41,15 +42,24 @@ fn table(dir: &Path) -> Vec<std::collections::BTreeMap<String, String>> {
     assert_eq!(code, 0, "{text}");
     let text = std::fs::read_to_string(csv).unwrap();
     let mut lines = text.lines();
-    let head: Vec<String> = lines.next().unwrap().split(',').map(String::from).collect();
+    let head = fields(lines.next().unwrap());
     lines
-        .map(|l| {
-            head.iter()
-                .cloned()
-                .zip(l.split(',').map(String::from))
-                .collect()
-        })
+        .map(|l| head.iter().cloned().zip(fields(l)).collect())
         .collect()
+}
+
+/// The fields of one CSV line; a quoted field may hold commas (a crop's ranges).
+fn fields(line: &str) -> Vec<String> {
+    let (mut out, mut field, mut quoted) = (vec![], String::new(), false);
+    for c in line.chars() {
+        match c {
+            '"' => quoted = !quoted,
+            ',' if !quoted => out.push(std::mem::take(&mut field)),
+            c => field.push(c),
+        }
+    }
+    out.push(field);
+    out
 }
 
 /// Every column but the wall time and the message (which can quote a time).
@@ -187,6 +197,87 @@ fn a_local_sweep_collects_what_run_prints() {
     // a second run has nothing left to do
     let (code, msg) = poresph(&["sweep", "run", dir.to_str().unwrap()]);
     assert!(code == 0 && msg.contains("0 of 8 tasks to run"), "{msg}");
+}
+
+/// The representative-volume study (crops as the axis, each mirrored periodic) on the one medium
+/// whose answer is known for every crop: the simple cubic array's half cell mirrored is the
+/// array, and so is a whole cell mirrored (two cells along x). k and F of each crop are those of
+/// the uncropped cell (the direct solve for one cell, the iterative one for two: within 1e-6),
+/// and the table's side column reads each crop's geometric-mean edge.
+#[test]
+fn a_rev_sweep_of_a_sphere_array_is_flat_at_the_cell_s_values() {
+    let d = scratch("rev");
+    let media = Path::new(env!("CARGO_MANIFEST_DIR")).join("media/sphere-sc-48.npy");
+    let text = format!(
+        r#"
+description = "REV of the sc array: every mirrored crop is the array"
+[set]
+"geometry.image" = "{}"
+"geometry.periodic" = "mirror"
+"resolution.dx" = 7.5e-5
+"drive.tensor" = false
+[axes]
+scene = ["volume", "volume-diffusivity"]
+"geometry.crop" = [[[0, 24], [0, 24], [0, 24]], [[0, 48], [0, 24], [0, 24]]]
+[plot]
+x = "geometry.crop.side"
+y = ["permeability", "formation_factor.0"]
+"#,
+        media.display()
+    );
+    let f = write(&d, "rev.toml", &text);
+    let dir = d.join("plan");
+    let (code, msg) = poresph(&["sweep", "plan", &f, "--out", dir.to_str().unwrap()]);
+    assert_eq!(code, 0, "{msg}");
+    let (code, msg) = poresph(&["sweep", "run", dir.to_str().unwrap(), "--jobs", "2"]);
+    assert_eq!(code, 0, "{msg}");
+    let whole = |scene: &str| {
+        common_json(&[
+            "run",
+            scene,
+            "--set",
+            "resolution.dx=7.5e-5",
+            "--set",
+            "drive.tensor=false",
+            "--no-record",
+            "--json",
+        ])
+    };
+    let k = whole("volume")["permeability"].as_f64().unwrap();
+    let dstar = whole("volume-diffusivity");
+    let f_x = dstar["formation_factor"][0].as_f64().unwrap();
+    let rows = table(&dir);
+    assert_eq!(rows.len(), 4);
+    for r in &rows {
+        assert_eq!(r["status"], "ok", "{r:?}");
+        let side: f64 = r["geometry.crop.side"].parse().unwrap();
+        let expected_side = if r["geometry.crop"].contains("[0,48]") {
+            (48.0f64 * 24.0 * 24.0).cbrt()
+        } else {
+            24.0
+        };
+        assert!((side - expected_side).abs() < 1e-9, "{r:?}");
+        let (got, want) = if r["scene"] == "volume" {
+            (r["permeability"].parse::<f64>().unwrap(), k)
+        } else {
+            (r["formation_factor.0"].parse::<f64>().unwrap(), f_x)
+        };
+        eprintln!(
+            "{} side {side:.2}: {got:.8e} vs the cell's {want:.8e}",
+            r["scene"]
+        );
+        assert!((got / want - 1.0).abs() < 1e-6, "{r:?}: {got} vs {want}");
+    }
+    // the sweep's own figure: k and F against the side, one panel each
+    let png = dir.join("rev.png");
+    let (code, msg) = poresph(&[
+        "sweep",
+        "collect",
+        dir.to_str().unwrap(),
+        "--plot",
+        png.to_str().unwrap(),
+    ]);
+    assert!(code == 0 && png.exists(), "{msg}");
 }
 
 fn common_json(args: &[&str]) -> serde_json::Value {
