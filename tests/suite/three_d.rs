@@ -690,3 +690,52 @@ fn tracers_cross_a_sphere_array_at_its_seepage_velocity() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Tracers through a voxel volume (the scene `volume`: the 48-voxel simple cubic sample) ride
+/// the steady solve's field as on the analytic array: their seepage velocity within 3% of U / n
+/// (U the run's own Darcy velocity, n the voxels' porosity; measured -2.4% at 24 across the
+/// cell, -6.5% at 16, the analytic array's -0.8% and -2.8%: the voxels' walls cost the slowest
+/// streamlines more at coarse spacings) and the effective porosity (eq 5.17) within 2% of n
+/// (+1.5%).
+#[test]
+fn tracers_cross_a_voxel_volume_at_its_seepage_velocity() {
+    let run = crate::common::json(&[
+        "run",
+        "volume",
+        "--set",
+        "resolution.dx=5e-5",
+        "--set",
+        "drive.tensor=false",
+        "--set",
+        "numerics.transport_flow=\"frozen\"",
+        "--set",
+        "tracers.when=\"steady\"",
+        "--set",
+        "tracers.select=\"all\"",
+        "--set",
+        "tracers.duration=20",
+        "--set",
+        "time.end=21",
+        "--set",
+        "record.tracers_every=20",
+        "--json",
+        "--out",
+        std::env::temp_dir()
+            .join(format!("poresph-volume-tracers-{}.mcap", std::process::id()))
+            .to_str()
+            .unwrap(),
+    ]);
+    let u = run["darcy_velocity"][0].as_f64().unwrap();
+    let n = run["porosity"]["nominal"].as_f64().unwrap();
+    let v_s = run["seepage_velocity"]["L"].as_f64().unwrap();
+    let n_eff = run["effective_porosity"].as_f64().unwrap();
+    eprintln!(
+        "volume tracers at 24 across: v_s {v_s:.5e} ({:+.2}% from U / n), n_eff {n_eff:.4} ({:+.2}% from n = {n:.4}), tortuosity {}",
+        100.0 * (v_s * n / u - 1.0),
+        100.0 * (n_eff / n - 1.0),
+        run["tortuosity"]
+    );
+    assert!((v_s * n / u - 1.0).abs() < 0.03, "{run}");
+    assert!((n_eff / n - 1.0).abs() < 0.02, "{run}");
+    assert!(run["tortuosity"].as_f64().unwrap() > 1.0, "{run}");
+}
