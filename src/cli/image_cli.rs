@@ -458,13 +458,28 @@ fn check_volume(
     };
     let at_throat = estimate(throat / THROAT_ACROSS_3D);
     let at_voxel = estimate(voxel);
+    // the finest whole number across the throat (from the default down to the scene's floor
+    // of 3) whose steady solve fits the memory this machine has now
+    let available = poresph::run::session::available_memory();
+    let fits_here = available.map(|bytes| {
+        let gib = bytes / f64::powi(1024.0, 3);
+        let finest = (3..=THROAT_ACROSS_3D as u32).rev().find_map(|n| {
+            let e = estimate(throat / n as f64);
+            (e["memory_gib"].as_f64().unwrap_or(f64::INFINITY) <= gib).then_some((n, e))
+        });
+        serde_json::json!({
+            "available_gib": gib,
+            "across_throat": finest.as_ref().map(|f| f.0),
+            "at": finest.map(|f| f.1),
+        })
+    });
     let v = serde_json::json!({
         "image": name,
         "axes": "x, y, z as the array's indices im[x, y, z] (x fastest in a raw file)",
         "solid": solid,
         "medium": r,
         "throat_voxels": r.throat.map(|t| t.map(|t| t / voxel)),
-        "resolution": {"across_throat": THROAT_ACROSS_3D, "at_throat": at_throat, "one_per_voxel": at_voxel},
+        "resolution": {"across_throat": THROAT_ACROSS_3D, "at_throat": at_throat, "one_per_voxel": at_voxel, "fits_here": fits_here},
     });
     if json {
         println!("{}", serde_json::to_string_pretty(&v)?);
@@ -513,6 +528,21 @@ fn check_volume(
             e["boundary"].as_f64().unwrap_or(0.0),
             e["memory_gib"].as_f64().unwrap_or(0.0)
         );
+    }
+    if let Some(f) = &fits_here {
+        let gib = f["available_gib"].as_f64().unwrap_or(0.0);
+        match f["across_throat"].as_u64() {
+            Some(n) => println!(
+                "fits here    at most {n} across the throat in the {gib:.1} GiB available now: dx = {:.4e} m, about {:.0} fluid + {:.0} boundary, {:.1} GiB (--set resolution.across={n})",
+                f["at"]["dx"].as_f64().unwrap_or(0.0),
+                f["at"]["fluid"].as_f64().unwrap_or(0.0),
+                f["at"]["boundary"].as_f64().unwrap_or(0.0),
+                f["at"]["memory_gib"].as_f64().unwrap_or(0.0)
+            ),
+            None => println!(
+                "fits here    not even 3 across the throat fit the {gib:.1} GiB available now: cut a sub-volume (geometry.crop) or run it on a larger machine"
+            ),
+        }
     }
     Ok(())
 }

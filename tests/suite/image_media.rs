@@ -575,6 +575,17 @@ fn a_made_sphere_array_volume_checks_back_in_every_format() {
             args.extend(["--dims", &dims]);
         }
         let v = json(&args);
+        // the finest resolution that fits here: the default's when its estimate fits (a 40^3
+        // array's steady solve at 15 across is a few hundred MB), and never past the memory
+        let r = &v["resolution"];
+        let fits = &r["fits_here"];
+        let at = fits["at"]["memory_gib"].as_f64().unwrap();
+        assert!(at <= fits["available_gib"].as_f64().unwrap(), "{r}");
+        if r["at_throat"]["memory_gib"].as_f64().unwrap() <= fits["available_gib"].as_f64().unwrap()
+        {
+            assert_eq!(fits["across_throat"], 15, "{r}");
+            assert_eq!(fits["at"], r["at_throat"], "{r}");
+        }
         let m = &v["medium"];
         assert_eq!(m["spans"], serde_json::json!([true, true, true]), "{f}");
         let porosity = m["nominal_porosity"].as_f64().unwrap();

@@ -6,7 +6,7 @@
 
 use crate::common;
 use common::json;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::Command;
 
 /// The Python to use: $PORESPH_PYTHON, else the virtualenv .ci/run makes, else python3.
@@ -158,6 +158,35 @@ fn python_mcap_reader_reads_our_recordings() {
     let _ = std::fs::remove_file(&rec);
 }
 
+/// `poresph export vtk REC --out DIR`, which must succeed.
+fn export_vtk(rec: &str, out: &Path) {
+    let done = Command::new(env!("CARGO_BIN_EXE_poresph"))
+        .args(["export", "vtk", rec, "--out", out.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(
+        done.status.success(),
+        "{}",
+        String::from_utf8_lossy(&done.stderr)
+    );
+}
+
+/// The JSON a script of tests/interop/ prints, run by the interop Python.
+fn interop_script(script: &str, args: &[&str]) -> serde_json::Value {
+    let path = format!("{}/tests/interop/{script}", env!("CARGO_MANIFEST_DIR"));
+    let out = Command::new(python())
+        .arg(&path)
+        .args(args)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{script} failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
 /// `export vtk` read back by VTK's own XML reader (PyPI vtk): every array of every snapshot
 /// equal to the recording's, bit for bit, and the .pvd times equal to the snapshots' times.
 #[test]
@@ -186,26 +215,8 @@ fn vtk_reader_reads_our_export_back_equal() {
         r,
         "--json",
     ]);
-    let out = Command::new(env!("CARGO_BIN_EXE_poresph"))
-        .args(["export", "vtk", r, "--out", tmp.to_str().unwrap()])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let script = format!("{}/tests/interop/read_vtk.py", env!("CARGO_MANIFEST_DIR"));
-    let out = Command::new(python())
-        .args([script.as_str(), r, tmp.to_str().unwrap()])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "python vtk reader failed: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let py: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    export_vtk(r, &tmp);
+    let py = interop_script("read_vtk.py", &[r, tmp.to_str().unwrap()]);
     let info = json(&["info", r, "--json"]);
     let count = |topic: &str| {
         info["channels"]
@@ -287,28 +298,10 @@ fn vtk_reader_reads_the_exported_volume_equal_to_the_given_one() {
         r,
         "--json",
     ]);
-    let out = Command::new(env!("CARGO_BIN_EXE_poresph"))
-        .args(["export", "vtk", r, "--out", tmp.to_str().unwrap()])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let script = format!("{}/tests/interop/read_vti.py", env!("CARGO_MANIFEST_DIR"));
+    export_vtk(r, &tmp);
     let npy = format!("{}/media/sphere-sc-48.npy", env!("CARGO_MANIFEST_DIR"));
     let vti = tmp.join("volume.vti");
-    let out = Command::new(python())
-        .args([script.as_str(), vti.to_str().unwrap(), npy.as_str()])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "python vtk reader failed: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let py: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let py = interop_script("read_vti.py", &[vti.to_str().unwrap(), npy.as_str()]);
     assert_eq!(py["cells"], serde_json::json!([48, 48, 48]), "{py}");
     assert_eq!(py["differing"], 0, "{py}");
     assert_eq!(py["origin"], serde_json::json!([0.0, 0.0, 0.0]), "{py}");

@@ -721,7 +721,10 @@ fn tracers_cross_a_voxel_volume_at_its_seepage_velocity() {
         "--json",
         "--out",
         std::env::temp_dir()
-            .join(format!("poresph-volume-tracers-{}.mcap", std::process::id()))
+            .join(format!(
+                "poresph-volume-tracers-{}.mcap",
+                std::process::id()
+            ))
             .to_str()
             .unwrap(),
     ]);
