@@ -36,6 +36,17 @@ fn bad_values_name_the_field_and_the_range() {
         &["run", "volume", "--set", "geometry.pixel_size=1e-6"],
         &["geometry.pixel_size", "not used by a volume"],
     );
+    // a volume thinner along z than three kernel supports (8 voxels, 2e-4 m, under one support
+    // at the default spacing): it used to run, the minimum image wrong, k off by a factor 4
+    expect_input_error(
+        &[
+            "run",
+            "volume",
+            "--set",
+            "geometry.crop=[[0, 48], [0, 48], [0, 8]]",
+        ],
+        &["resolution", "2.000e-4", "every axis", "geometry.crop"],
+    );
     expect_input_error(
         &["bench", "--settle", "0.1", "--repeat", "3"],
         &["--repeat 3", "--settle", "--repeat 1"],

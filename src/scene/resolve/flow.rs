@@ -20,6 +20,7 @@ pub(super) fn resolve_spacing(
     feature: f64,
     lx: f64,
     ly: f64,
+    lz: Option<f64>,
 ) -> Result<Spacing, SceneError> {
     let g_lattice = lattice;
     // Resolution.
@@ -82,10 +83,16 @@ pub(super) fn resolve_spacing(
     } else {
         lx
     };
-    if !g_lattice.is_channel() && (lx < min_period || ly < min_period) {
+    if !g_lattice.is_channel()
+        && (lx < min_period || ly < min_period || lz.is_some_and(|z| z < min_period))
+    {
+        let sides = match lz {
+            Some(lz) => format!("{lx:.3e} x {ly:.3e} x {lz:.3e} m"),
+            None => format!("{lx:.3e} x {ly:.3e} m"),
+        };
         return Err(SceneError::invalid(
             "resolution",
-            format!("the cell ({lx:.3e} x {ly:.3e} m) must be at least 3 kernel supports ({min_period:.3e} m) wide: refine the resolution"),
+            format!("the cell ({sides}) must be at least 3 kernel supports ({min_period:.3e} m) wide along every axis: refine the resolution (raise resolution.across or lower resolution.dx), or give a larger cell (a volume: a larger geometry.crop)"),
         ));
     }
 

@@ -349,8 +349,15 @@ impl Resolved {
             Some(Shape::Ellipse { a, b, .. }) => throat.min(b * b / a),
             None => throat,
         };
+        // the third side of a cell in space (a channel's z follows its x, below)
+        let lz_cell = match g.lattice {
+            Lattice::Volume => volume.as_ref().map(|v| v.volume.lengths()[2]),
+            Lattice::Plates | Lattice::Duct => None,
+            l if l.dimension() == 3 => Some(cell),
+            _ => None,
+        };
         let Spacing { lx, dx, h } =
-            resolve_spacing(&file, g.lattice, cell, throat, feature, lx, ly)?;
+            resolve_spacing(&file, g.lattice, cell, throat, feature, lx, ly, lz_cell)?;
         // solid islands smaller than a particle are dropped now that the particle is known
         let (nominal_porosity, throat, medium) = match medium {
             Some(m) if m.report.smallest_solid < dx * dx => {
