@@ -216,6 +216,16 @@ pub fn zick_homsy_simple_cubic(c: f64) -> Option<f64> {
     .map(|&(_, k)| k)
 }
 
+/// The permeability of a simple cubic array of spheres of solid fraction `c` in a cubic cell
+/// of side `cell` (m), from Zick & Homsy's drag K ([`zick_homsy_simple_cubic`]): the body
+/// force on the cell's fluid balances the drag on its sphere, k = L^3 / (6 pi a K) with
+/// a = (3 c / 4 pi)^1/3 L, m^2. None off the table's rows.
+pub fn zick_homsy_simple_cubic_k(c: f64, cell: f64) -> Option<f64> {
+    let k = zick_homsy_simple_cubic(c)?;
+    let a = (3.0 * c / (4.0 * std::f64::consts::PI)).cbrt() * cell;
+    Some(cell.powi(3) / (6.0 * std::f64::consts::PI * a * k))
+}
+
 /// The dilute limit of the drag K of a cubic array of spheres (Hasimoto 1959, J. Fluid Mech. 5,
 /// 317-328; the constants as Sangani & Acrivos 1982 give them): 1 / K = 1 - alpha c^1/3 + c,
 /// alpha = 1.7601 (simple), 1.7942 (body-centred), 1.7918 (face-centred cubic), `lattice` one of

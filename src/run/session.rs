@@ -80,6 +80,11 @@ pub trait Progress:
     fn line(&mut self, text: &str);
 }
 
+/// A run that says nothing as it goes (the studies' runs).
+impl Progress for crate::run::Quiet {
+    fn line(&mut self, _: &str) {}
+}
+
 /// Where `run --resume REC` picks up: the last /particles snapshot of REC, the diagnostics up
 /// to it and whether steady state had been found by then.
 pub fn resume_point(rec: &Recording) -> Result<Start, SessionError> {

@@ -91,6 +91,19 @@ pub fn sphere_array_refusal(c: f64, n: usize) -> Option<String> {
     None
 }
 
+/// The cell side the generated sphere arrays of the verify cases and studies are given (that of
+/// the built-in `sphere-sc`), m.
+pub const SPHERE_ARRAY_CELL: f64 = 1.2e-3;
+
+/// The scene overrides for a generated simple cubic array of solid fraction `c` at `n` voxels
+/// a side of a [`SPHERE_ARRAY_CELL`]: `geometry.image` and `geometry.voxel_size`.
+pub fn sphere_array_overrides(c: f64, n: usize) -> [String; 2] {
+    [
+        format!("geometry.image=\"{SPHERE_ARRAY}?solid_fraction={c}&size={n}\""),
+        format!("geometry.voxel_size={:e}", SPHERE_ARRAY_CELL / n as f64),
+    ]
+}
+
 /// The solid fraction and side (voxels) a `make:sphere-array?solid_fraction=C&size=N` name
 /// asks for, checked; None for any other name.
 pub fn sphere_array_name(name: &str) -> Option<Result<(f64, usize), SceneError>> {

@@ -3,6 +3,7 @@
 //! stepping against the direct solve), each run timed and scored against a reference.
 
 use crate::error::SceneError;
+use crate::scene::voxels::sphere_array_overrides;
 use serde::Serialize;
 
 /// What a sweep measures.
@@ -22,6 +23,15 @@ pub enum Case {
     /// resolutions across its critical throat: the steady solve against the explicit run (and
     /// lattice Boltzmann on the same disks with `--also`).
     ImagePermeability,
+    /// k of the simple cubic array of spheres at c = 0.216 (`sphere-sc`, one load along x)
+    /// against Zick & Homsy's K = 7.442, resolutions across the cell: the kernel and h/dx of
+    /// the steady solve in 3D, and the explicit run.
+    SpherePermeability,
+    /// k_xx of the same array as a voxel volume (`volume`: 48 voxels a side, one load) against
+    /// Zick & Homsy's k of the analytic array, resolutions across the critical throat: the
+    /// steady solve, the explicit run, twice the voxels (and lattice Boltzmann on the same
+    /// spheres' voxels with `--also`, benches/lbmpy/sphere-array-0.216.csv).
+    VolumePermeability,
 }
 
 impl Case {
@@ -31,6 +41,8 @@ impl Case {
             Case::SquarePermeability => "square-permeability",
             Case::SquareDiffusivity => "square-diffusivity",
             Case::ImagePermeability => "image-permeability",
+            Case::SpherePermeability => "sphere-permeability",
+            Case::VolumePermeability => "volume-permeability",
         }
     }
     fn scene(self) -> &'static str {
@@ -39,6 +51,8 @@ impl Case {
             Case::SquarePermeability => "square-lattice",
             Case::SquareDiffusivity => "diffusivity-square",
             Case::ImagePermeability => "image",
+            Case::SpherePermeability => "sphere-sc",
+            Case::VolumePermeability => "volume",
         }
     }
     fn base(self) -> Vec<String> {
@@ -52,9 +66,19 @@ impl Case {
                 "geometry.pixel_size=1e-6".into(),
                 "drive.tensor=false".into(),
             ],
+            Case::SpherePermeability => vec!["drive.tensor=false".into()],
+            Case::VolumePermeability => {
+                let mut o = sphere_array_overrides(VOLUME_CASE_SOLID_FRACTION, 48).to_vec();
+                o.push("drive.tensor=false".into());
+                o
+            }
         }
     }
 }
+
+/// The solid fraction of the simple cubic array of [`Case::VolumePermeability`] (that of
+/// `sphere-sc`, a row of Zick & Homsy's table).
+const VOLUME_CASE_SOLID_FRACTION: f64 = 0.216;
 
 /// The picture of [`Case::ImagePermeability`] (compiled in; its FEM tensors in
 /// `tests/data/fem_random_media.csv`).
@@ -176,6 +200,44 @@ pub fn plan(case: Case, quick: bool) -> Vec<Series> {
                 &[8, 11, 15],
             ),
         ],
+        Case::SpherePermeability => vec![
+            series(
+                "steady solve cubic h = 1.95 dx (built-in)",
+                &[],
+                &[12, 16, 20, 24, 32],
+            ),
+            series(
+                "steady solve quintic h = 1.3 dx",
+                &["resolution.kernel=quintic", "resolution.h_over_dx=1.3"],
+                &[16, 20, 24],
+            ),
+            series(
+                "steady solve Wendland C2 h = 1.95 dx",
+                &["resolution.kernel=wendland"],
+                &[16, 20, 24],
+            ),
+            series(
+                "explicit run",
+                &["numerics.flow_solver=\"explicit\""],
+                &[12, 16],
+            ),
+        ],
+        Case::VolumePermeability => {
+            let finer = sphere_array_overrides(VOLUME_CASE_SOLID_FRACTION, 96);
+            vec![
+                series("steady solve (built-in)", &[], &[8, 11, 15, 22]),
+                series(
+                    "explicit run",
+                    &["numerics.flow_solver=\"explicit\""],
+                    &[8, 11],
+                ),
+                series(
+                    "steady solve 96 voxels a side",
+                    &[&finer[0], &finer[1]],
+                    &[11, 15],
+                ),
+            ]
+        }
     };
     if quick {
         s.truncate(3);
@@ -234,6 +296,26 @@ fn run_one(case: Case, s: &Series, across: u32) -> Result<(f64, usize, u64, f64)
                 .map_err(|e| e.to_string())?;
             let d = r.d_star.ok_or("no d* computed")?;
             Ok((d.xx, n, r.steps, r.wall_seconds))
+        }
+        // space: the session's run, whichever the dimension
+        Case::SpherePermeability | Case::VolumePermeability => {
+            let summary = match crate::run::session::execute(
+                crate::run::session::Start::Fresh(scene),
+                None,
+                None,
+                &mut crate::run::Quiet,
+            )
+            .map_err(|e| e.to_string())?
+            {
+                crate::run::session::Summary::Flow(f) => f,
+                crate::run::session::Summary::Diffusion(_) => return Err("not a flow run".into()),
+            };
+            if !summary.steady {
+                return Err(format!("not steady by t = {:.3} s", summary.time));
+            }
+            let k = summary.permeability.ok_or("no permeability")?;
+            let n = summary.particles.fluid + summary.particles.boundary;
+            Ok((k, n, summary.steps, summary.wall_seconds))
         }
         Case::Poiseuille | Case::SquarePermeability | Case::ImagePermeability => {
             let mut sim = crate::Simulation::new(scene);
@@ -363,6 +445,19 @@ pub fn run(case: Case, series: &[Series], jobs: usize, progress: &(dyn Fn(&str) 
             ),
             None => (f64::NAN, f64::NAN, "no FEM reference".into()),
         },
+        Case::SpherePermeability | Case::VolumePermeability => {
+            let c = VOLUME_CASE_SOLID_FRACTION;
+            let cell = match case {
+                Case::SpherePermeability => crate::scene::load_scene(case.scene(), &case.base())
+                    .map_or(f64::NAN, |s| s.lx),
+                _ => crate::scene::voxels::SPHERE_ARRAY_CELL,
+            };
+            (
+                crate::exact::zick_homsy_simple_cubic_k(c, cell).unwrap_or(f64::NAN),
+                0.0,
+                format!("L^3 / (6 pi a K), K: Zick & Homsy 1982, Table 2, the analytic array at c = {c}"),
+            )
+        }
         Case::SquarePermeability => {
             let base: Vec<f64> = work
                 .iter()

@@ -5,6 +5,7 @@
 
 use super::{Case, Check, RunSpec, Source, Tier};
 use crate::exact;
+use crate::scene::voxels::sphere_array_overrides as sphere_volume;
 use crate::scene::Resolved;
 
 /// Every case, quick tier first. `verify` runs the quick ones, `verify --full` all.
@@ -150,11 +151,8 @@ fn zick_homsy_k(s: &Resolved) -> Option<Ref> {
 /// of [`sphere_volume`] voxelises, from Zick & Homsy's drag K: k = L^3 / (6 pi a K), the force
 /// per sphere balancing the drag, m^2.
 fn zick_homsy_volume_k(c: f64) -> Ref {
-    let k = exact::zick_homsy_simple_cubic(c).unwrap_or(f64::NAN);
-    let l = VOLUME_CELL;
-    let a = (3.0 * c / (4.0 * std::f64::consts::PI)).cbrt() * l;
     Ref {
-        value: l.powi(3) / (6.0 * std::f64::consts::PI * a * k),
+        value: exact::zick_homsy_simple_cubic_k(c, VOLUME_CELL).unwrap_or(f64::NAN),
         source: Source::Published,
         note: format!(
             "L^3 / (6 pi a K), K: Zick & Homsy 1982, Table 2, c = {}",
@@ -189,16 +187,7 @@ fn rayleigh_volume_formation_factor(c: f64) -> Ref {
 }
 
 /// The cell of the generated volumes of the verify cases, m.
-const VOLUME_CELL: f64 = 1.2e-3;
-
-/// A scene's override for the generated simple cubic array of solid fraction `c` at `n` voxels
-/// a side of the [`VOLUME_CELL`].
-fn sphere_volume(c: f64, n: usize) -> [String; 2] {
-    [
-        format!("geometry.image=\"make:sphere-array?solid_fraction={c}&size={n}\""),
-        format!("geometry.voxel_size={:e}", VOLUME_CELL / n as f64),
-    ]
-}
+const VOLUME_CELL: f64 = crate::scene::voxels::SPHERE_ARRAY_CELL;
 
 /// Hasimoto's dilute limit of the drag K of a cubic array of spheres at the scene's lattice and
 /// solid fraction (c <= 0.03).

@@ -409,3 +409,35 @@ fn a_scene_too_big_for_the_machine_is_refused_at_once() {
         .unwrap();
     assert_eq!(out.status.code(), Some(2));
 }
+
+/// The cell problem's carriers count in the memory estimate, before anything is allocated:
+/// with the memory between what the explicit flow of a sphere array needs and what the same
+/// flow with its cell problem needs, the flow is let through and the cell problem refused,
+/// naming the key that set the spacing.
+#[test]
+fn a_cell_problem_too_big_for_the_memory_is_refused_before_the_flow() {
+    let scene = |name: &str| {
+        poresph::load_scene(
+            name,
+            &[
+                "resolution.across=40".into(),
+                "numerics.flow_solver=\"explicit\"".into(),
+            ],
+        )
+        .unwrap()
+    };
+    let (flow, cell) = (scene("sphere-sc"), scene("sphere-sc-dispersion"));
+    let (f, c) = (flow.footprint(), cell.footprint());
+    assert_eq!(f.particles, c.particles);
+    // the cell problem's pairs (both rows, within the support) outweigh the flow's half list
+    assert!(c.bytes > 1.5 * f.bytes, "{f:?} against {c:?}");
+    let between = Some(0.5 * (f.bytes + c.bytes));
+    let check = |s: &poresph::Resolved| {
+        poresph::run::session::check_footprint(s, between, &mut poresph::run::Quiet)
+    };
+    assert!(check(&flow).is_ok());
+    let refusal = check(&cell).unwrap_err().to_string();
+    for n in ["resolution.across", "GiB", "available"] {
+        assert!(refusal.contains(n), "lacks '{n}': {refusal}");
+    }
+}

@@ -162,6 +162,12 @@ impl Footprint {
     /// pairs' factor (measured 2026-12-24 on a 128^3 random packing: 155-190 bytes per pair
     /// in all from 97k to 262k particles, growing with the factor's fill).
     pub const COUPLED_PAIR_BYTES: f64 = 150.0;
+    /// Bytes per pair of the cell problem (`transport.problem = "cell"`), on its own fixed
+    /// carriers beside the flow's particles once the flow's solve has let go of its matrices,
+    /// every pair stored in both its rows: the operator's weights and separations, the
+    /// advection coefficients, the solve's matrix (measured 2026-12-24: `sphere-sc-dispersion`
+    /// at 32 across, 24,744 carriers, about 6.1 million pairs, 610 MB above the flow's 130 MB).
+    pub const CELL_PAIR_BYTES: f64 = 100.0;
 
     /// The steady solve's bytes per pair beyond [`Self::PAIR_BYTES`] for `fluid` particles
     /// in `dimension` solved as `solve` says.
@@ -679,7 +685,27 @@ impl Resolved {
         } else {
             Footprint::PAIR_BYTES
         };
-        let bytes = particles * (Footprint::PARTICLE_BYTES + 8.0 * cells) + pairs * per_pair;
+        // the cell problem's carriers: the pore at dx again, each pair within the support in
+        // both its rows; its phase follows the flow's solve, so the run needs the larger of the
+        // two
+        let cell_problem = self
+            .transport
+            .as_ref()
+            .is_some_and(|t| t.problem == crate::data::TransportProblem::Cell);
+        let cell_pairs = if cell_problem {
+            let s = self.support() / self.dx;
+            let ball = match self.lz {
+                Some(_) => 4.0 / 3.0 * std::f64::consts::PI * s.powi(3),
+                None => std::f64::consts::PI * s * s,
+            };
+            particles * ball
+        } else {
+            0.0
+        };
+        let flow_phase = pairs * per_pair;
+        let cell_phase = pairs * Footprint::PAIR_BYTES + cell_pairs * Footprint::CELL_PAIR_BYTES;
+        let bytes =
+            particles * (Footprint::PARTICLE_BYTES + 8.0 * cells) + flow_phase.max(cell_phase);
         Footprint {
             particles,
             pairs,
