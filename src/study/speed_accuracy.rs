@@ -396,39 +396,27 @@ pub fn mark_pareto(rows: &mut [Row]) {
 
 /// Runs the sweep, `jobs` runs at a time (each on one thread, so timings compare).
 pub fn run(case: Case, series: &[Series], jobs: usize, progress: &(dyn Fn(&str) + Sync)) -> Sweep {
-    use rayon::prelude::*;
     let work: Vec<(usize, u32)> = series
         .iter()
         .enumerate()
         .flat_map(|(k, s)| s.resolutions.iter().map(move |&r| (k, r)))
         .collect();
-    let outer = rayon::ThreadPoolBuilder::new()
-        .num_threads(jobs.max(1))
-        .build()
-        .expect("thread pool");
-    let results: Vec<Result<(f64, usize, u64, f64), String>> = outer.install(|| {
-        work.par_iter()
-            .map(|&(k, r)| {
-                let single = rayon::ThreadPoolBuilder::new()
-                    .num_threads(1)
-                    .build()
-                    .expect("thread pool");
-                let res = single.install(|| run_one(case, &series[k], r));
-                let what = match &res {
-                    Ok((v, n, steps, w)) => {
-                        format!("{v:.6e} ({n} particles, {steps} steps, {w:.1} s)")
-                    }
-                    Err(e) => format!("failed: {e}"),
-                };
-                progress(&format!(
-                    "{}: {} at {r} across: {what}",
-                    case.name(),
-                    series[k].name
-                ));
-                res
-            })
-            .collect()
-    });
+    let results: Vec<Result<(f64, usize, u64, f64), String>> =
+        super::one_thread_each(&work, jobs, &|&(k, r)| {
+            let res = run_one(case, &series[k], r);
+            let what = match &res {
+                Ok((v, n, steps, w)) => {
+                    format!("{v:.6e} ({n} particles, {steps} steps, {w:.1} s)")
+                }
+                Err(e) => format!("failed: {e}"),
+            };
+            progress(&format!(
+                "{}: {} at {r} across: {what}",
+                case.name(),
+                series[k].name
+            ));
+            res
+        });
     // the reference
     let (reference, uncertainty, kind) = match case {
         Case::Poiseuille => (

@@ -228,24 +228,10 @@ pub fn run(
     jobs: usize,
     progress: &(dyn Fn(&CaseResult) + Sync),
 ) -> Vec<CaseResult> {
-    use rayon::prelude::*;
-    let outer = rayon::ThreadPoolBuilder::new()
-        .num_threads(jobs.max(1))
-        .build()
-        .expect("thread pool");
-    outer.install(|| {
-        cases
-            .par_iter()
-            .map(|c| {
-                let single = rayon::ThreadPoolBuilder::new()
-                    .num_threads(1)
-                    .build()
-                    .expect("thread pool");
-                let r = single.install(|| run_case(c));
-                progress(&r);
-                r
-            })
-            .collect()
+    super::one_thread_each(cases, jobs, &|c| {
+        let r = run_case(c);
+        progress(&r);
+        r
     })
 }
 
