@@ -29,7 +29,7 @@ pub enum Case {
     SpherePermeability,
     /// k_xx of the same array as a voxel volume (`volume`: 48 voxels a side, one load) against
     /// Zick & Homsy's k of the analytic array, resolutions across the critical throat: the
-    /// steady solve, the explicit run, twice the voxels (and lattice Boltzmann on the same
+    /// steady solve, the explicit run, 96 and 128 voxels (and lattice Boltzmann on the same
     /// spheres' voxels with `--also`, benches/lbmpy/sphere-array-0.216.csv).
     VolumePermeability,
 }
@@ -226,6 +226,7 @@ pub fn plan(case: Case, quick: bool) -> Vec<Series> {
         ],
         Case::VolumePermeability => {
             let finer = sphere_array_overrides(VOLUME_CASE_SOLID_FRACTION, 96);
+            let finest = sphere_array_overrides(VOLUME_CASE_SOLID_FRACTION, 128);
             vec![
                 // 11 across the throat is the coarsest: at 8 the cell is narrower than three
                 // kernel supports
@@ -239,6 +240,11 @@ pub fn plan(case: Case, quick: bool) -> Vec<Series> {
                     "steady solve 96 voxels a side",
                     &[&finer[0], &finer[1]],
                     &[11, 15, 22],
+                ),
+                series(
+                    "steady solve 128 voxels a side",
+                    &[&finest[0], &finest[1]],
+                    &[15],
                 ),
             ]
         }
