@@ -13,8 +13,8 @@ pub enum Case {
     /// Poiseuille flow at t = 0.5 s against the series solution (eq 3.66): the largest error
     /// over the particles as a share of the peak velocity.
     Poiseuille,
-    /// Square-lattice permeability (n = 0.5, Table 3.1 simulation 2) against a converged
-    /// self-reference Richardson-extrapolated from the baseline's finest runs.
+    /// Square-lattice permeability (n = 0.5, Table 3.1 simulation 2) against the converged
+    /// FEM k of the exact array (`exact::fem_cylinder_array_permeability`).
     SquarePermeability,
     /// Square-array d* (n = 0.6, S0 = 4000 1/m) against Rayleigh's formula.
     SquareDiffusivity,
@@ -355,37 +355,6 @@ fn run_one(case: Case, s: &Series, across: u32) -> Result<(f64, usize, u64, f64)
     }
 }
 
-/// Richardson extrapolation of the finest runs (spacings halving): with three, the observed
-/// order when the differences shrink monotonically, else first order from the two finest.
-/// Returns (extrapolated value, |extrapolated - finest|, description).
-pub fn self_reference(values: &[f64]) -> Option<(f64, f64, String)> {
-    use crate::analysis::{richardson, richardson_at_order};
-    let n = values.len();
-    if n < 2 {
-        return None;
-    }
-    let (f2, f3) = (values[n - 2], values[n - 1]);
-    if n >= 3 {
-        let e = richardson([1.0, 2.0, 4.0], [values[n - 3], f2, f3], 1.0);
-        if e.observed {
-            return Some((
-                e.limit,
-                (e.limit - f3).abs(),
-                format!(
-                    "Richardson from the three finest baseline runs, observed order {:.2}",
-                    e.order
-                ),
-            ));
-        }
-    }
-    let ext = richardson_at_order(1.0, f2, 2.0, f3, 1.0);
-    Some((
-        ext,
-        (ext - f3).abs(),
-        "first-order Richardson from the two finest baseline runs".into(),
-    ))
-}
-
 /// Marks the runs no other run beats in both wall time and error.
 pub fn mark_pareto(rows: &mut [Row]) {
     let pts: Vec<(f64, f64)> = rows.iter().map(|r| (r.wall_seconds, r.error)).collect();
@@ -464,20 +433,19 @@ pub fn run(case: Case, series: &[Series], jobs: usize, progress: &(dyn Fn(&str) 
                 format!("L^3 / (6 pi a K), K: Zick & Homsy 1982, Table 2, the analytic array at c = {c}"),
             )
         }
+        // the converged FEM k of the exact array (tools/fem), as the verify cases have it
         Case::SquarePermeability => {
-            let base: Vec<f64> = work
-                .iter()
-                .zip(&results)
-                .filter(|((k, _), _)| *k == 0)
-                .filter_map(|(_, r)| r.as_ref().ok().map(|x| x.0))
-                .collect();
-            match self_reference(&base) {
-                Some((v, u, d)) => (v, u, d),
-                None => (
-                    f64::NAN,
-                    f64::NAN,
-                    "no self-reference: the baseline needs two finished runs".into(),
+            match crate::scene::load_scene(case.scene(), &case.base()).ok().and_then(|s| {
+                let n = s.nominal_porosity;
+                crate::exact::fem_cylinder_array_permeability("square", n)
+                    .map(|k| (k * s.lx * s.ly, n))
+            }) {
+                Some((k, n)) => (
+                    k,
+                    0.0,
+                    format!("converged FEM of the exact square array at n = {n} (tools/fem)"),
                 ),
+                None => (f64::NAN, f64::NAN, "no FEM reference".into()),
             }
         }
     };
@@ -610,21 +578,6 @@ mod tests {
         mark_pareto(&mut rows);
         let front: Vec<bool> = rows.iter().map(|r| r.pareto).collect();
         assert_eq!(front, vec![true, true, false, true, false, false]);
-    }
-
-    #[test]
-    fn richardson_recovers_a_second_order_limit() {
-        // f(h) = 1 + 0.3 h^2 at h = 1, 1/2, 1/4
-        let v = [1.3, 1.075, 1.01875];
-        let (ext, unc, kind) = self_reference(&v).unwrap();
-        assert!((ext - 1.0).abs() < 1e-12, "{ext}");
-        assert!(
-            (unc - 0.01875).abs() < 1e-12 && kind.contains("2.00"),
-            "{unc} {kind}"
-        );
-        // non-monotone differences fall back to first order
-        let (ext, _, kind) = self_reference(&[1.0, 1.2, 1.1]).unwrap();
-        assert!((ext - 1.0).abs() < 1e-12 && kind.contains("first-order"));
     }
 
     /// Every run a sweep plans is a scene that resolves: a typo in an override or a resolution
