@@ -435,7 +435,10 @@ pub fn run(case: Case, series: &[Series], jobs: usize, progress: &(dyn Fn(&str) 
         }
         // the converged FEM k of the exact array (tools/fem), as the verify cases have it
         Case::SquarePermeability => {
-            match crate::scene::load_scene(case.scene(), &case.base()).ok().and_then(|s| {
+            // (the scene at the sweep's coarsest resolution: the array does not depend on it)
+            let mut o = case.base();
+            o.push("resolution.across=42".into());
+            match crate::scene::load_scene(case.scene(), &o).ok().and_then(|s| {
                 let n = s.nominal_porosity;
                 crate::exact::fem_cylinder_array_permeability("square", n)
                     .map(|k| (k * s.lx * s.ly, n))
