@@ -330,6 +330,79 @@ pub fn cylinder_array_permeability(
     Some((l1_squared / drag, CylinderArraySource::SanganiAcrivos))
 }
 
+/// Permeability over L^2 of a square array of circular cylinders (cell side L) at porosity `n`
+/// for flow along the cylinders' axes: the straight channels of a picture extruded along z.
+/// The axial velocity w (in units of G L^2 / mu) solves laplace(w) = -1 in the pore, w = 0 on
+/// the cylinder, dw/dn = 0 on the cell's edges by symmetry, and k / L^2 is its integral over
+/// the cell. Sparrow and Loeffler's (1959) collocation: w = -r^2/4 + a0 ln r + b0 + sum_m c_m
+/// f_m(r) cos(4 m theta) with f_m(a) = 0, a0 = 1 / (2 pi) from the balance of the force on the
+/// pore against the wall's shear, the c_m by least squares on dw/dx = 0 along the edge x = L/2;
+/// the integral by Gauss-Legendre over the cell's eighth. Converged to 1e-9 with 28 terms (a
+/// unit test takes 40); Drummond and Tahir's (1984) dilute series
+/// k / a^2 = (-ln c - 1.476 + 2c - c^2/2) / (4c) agrees to O(c^4). None outside (0.2146, 1)
+/// (touching cylinders).
+pub fn square_array_axial_permeability(n: f64) -> Option<f64> {
+    axial_permeability_with_terms(n, 28)
+}
+
+fn axial_permeability_with_terms(n: f64, terms: usize) -> Option<f64> {
+    use nalgebra::{DMatrix, DVector};
+    let c = 1.0 - n;
+    if !(c > 0.0 && c < PI / 4.0) {
+        return None;
+    }
+    let a = (c / PI).sqrt();
+    let a0 = 1.0 / (2.0 * PI);
+    let b0 = a * a / 4.0 - a0 * a.ln();
+    // f_m and f_m' with p = 4m, scaled by the edge's half-width so that the columns stay O(1)
+    let big_r = 0.5;
+    let f = |p: f64, r: f64| (r / big_r).powf(p) - (a / big_r).powf(2.0 * p) * (big_r / r).powf(p);
+    let df = |p: f64, r: f64| {
+        p / r * ((r / big_r).powf(p) + (a / big_r).powf(2.0 * p) * (big_r / r).powf(p))
+    };
+    let points = 4 * terms;
+    let mut m = DMatrix::<f64>::zeros(points, terms);
+    let mut rhs = DVector::<f64>::zeros(points);
+    for j in 0..points {
+        // Chebyshev-spaced along the edge x = 1/2, 0 < y < 1/2
+        let y = 0.25 * (1.0 - (PI * (j as f64 + 0.5) / points as f64).cos());
+        let (r, theta) = ((0.25 + y * y).sqrt(), y.atan2(0.5));
+        rhs[j] = -(-r / 2.0 + a0 / r) * theta.cos();
+        for k in 0..terms {
+            let p = 4.0 * (k + 1) as f64;
+            m[(j, k)] = df(p, r) * (p * theta).cos() * theta.cos()
+                + f(p, r) * p / r * (p * theta).sin() * theta.sin();
+        }
+    }
+    let scale: Vec<f64> = (0..terms).map(|k| m.column(k).norm()).collect();
+    for (k, s) in scale.iter().enumerate() {
+        m.column_mut(k).unscale_mut(*s);
+    }
+    let coef = m.svd(true, true).solve(&rhs, 1e-14).ok()?;
+    let w = |r: f64, theta: f64| {
+        let mut v = -r * r / 4.0 + a0 * r.ln() + b0;
+        for k in 0..terms {
+            let p = 4.0 * (k + 1) as f64;
+            v += coef[k] / scale[k] * f(p, r) * (p * theta).cos();
+        }
+        v
+    };
+    // the cell's eighth: 0 < theta < pi/4, a < r < 1 / (2 cos theta)
+    let (xs, ws) = gauss_legendre_32();
+    let mut integral = 0.0;
+    for (xt, wt) in xs.iter().zip(&ws) {
+        let theta = PI / 8.0 * (1.0 + xt);
+        let outer = 0.5 / theta.cos();
+        let mut inner = 0.0;
+        for (xr, wr) in xs.iter().zip(&ws) {
+            let r = a + 0.5 * (outer - a) * (1.0 + xr);
+            inner += wr * w(r, theta) * r;
+        }
+        integral += wt * inner * 0.5 * (outer - a);
+    }
+    Some(8.0 * integral * PI / 8.0)
+}
+
 /// Permeability over L1^2 of a square or hexagonal array of circular cylinders at porosity `n`,
 /// from converged Taylor-Hood finite elements (`tools/fem/stokes_cells.py`, Richardson limit of
 /// its two finest meshes; the table is `tests/data/fem_permeability.csv`). L1 is the square
@@ -568,6 +641,26 @@ pub fn simple_cubic_d_star(c: f64, beta: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_axial_flow_of_a_square_array_converges_to_the_dilute_series() {
+        for n in [0.95, 0.9, 0.8, 0.5, 0.3, 0.25] {
+            let k = square_array_axial_permeability(n).unwrap();
+            let more = axial_permeability_with_terms(n, 40).unwrap();
+            assert!((k / more - 1.0).abs() < 1e-9, "n = {n}: {k} against {more}");
+        }
+        // Drummond & Tahir's series, whose first neglected term is O(c^4)
+        for c in [0.01f64, 0.05, 0.1, 0.2] {
+            let a2 = c / PI;
+            let series = a2 * (-c.ln() - 1.476 + 2.0 * c - c * c / 2.0) / (4.0 * c);
+            let k = square_array_axial_permeability(1.0 - c).unwrap();
+            assert!(
+                (k / series - 1.0).abs() < 2e-3 + c.powi(4),
+                "c = {c}: {k} against {series}"
+            );
+        }
+        assert!(square_array_axial_permeability(0.2).is_none());
+    }
 
     #[test]
     fn rayleigh_departs_from_maxwell_by_its_octupole_term_only() {

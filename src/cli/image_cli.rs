@@ -152,6 +152,28 @@ pub enum MakeKind {
         #[arg(long, default_value = "random-spheres.npy")]
         out: PathBuf,
     },
+    /// A picture (PNG or TIFF) extruded along z into a 3D volume (.npy, .raw or .tif, as
+    /// sphere-array writes them): straight channels along z of the picture's cross-section, x
+    /// along its columns and y up its rows as a picture scene reads it. The same volume a scene
+    /// names as geometry.image = "make:extrude?depth=N&image=PATH".
+    Extrude {
+        /// The picture.
+        #[arg(long)]
+        from: PathBuf,
+        /// Voxels along z, 1 to 4096.
+        #[arg(long)]
+        depth: usize,
+        /// Which values are solid: black (below the threshold), white, or grey values
+        /// separated by commas.
+        #[arg(long, default_value = "black")]
+        solid: String,
+        /// Grey value splitting black from white (default: half the picture's range).
+        #[arg(long)]
+        threshold: Option<f64>,
+        /// The volume to write (.npy, .raw or .tif).
+        #[arg(long, default_value = "extruded.npy")]
+        out: PathBuf,
+    },
     /// The staggered array (a circle at the corners and one in the middle) rasterised.
     StaggeredArray {
         /// Porosity of the continuous geometry, above 0.2146.
@@ -312,7 +334,7 @@ pub fn image(action: ImageAction) -> Result<()> {
                     }
                     let v =
                         poresph::geometry::volume::sphere_array_volume(size, solid_fraction, 1.0);
-                    return write_volume(&v, &out, 1.0 - solid_fraction);
+                    return write_volume(&v, &out, Some(1.0 - solid_fraction));
                 }
                 MakeKind::RandomSpheres {
                     porosity,
@@ -336,7 +358,32 @@ pub fn image(action: ImageAction) -> Result<()> {
                         return Err(BadInput(format!("--{why}")).into());
                     }
                     let v = spec.make().map_err(BadInput)?;
-                    return write_volume(&v, &out, porosity);
+                    return write_volume(&v, &out, Some(porosity));
+                }
+                MakeKind::Extrude {
+                    from,
+                    depth,
+                    solid,
+                    threshold,
+                    out,
+                } => {
+                    if !(1..=4096).contains(&depth) {
+                        return Err(BadInput(format!(
+                            "--depth must lie in 1..=4096 voxels; got {depth}"
+                        ))
+                        .into());
+                    }
+                    let values = poresph::scene::voxels::extruded_values(
+                        &from.display().to_string(),
+                        depth,
+                    )?;
+                    let v = poresph::scene::voxels::to_volume(
+                        &values,
+                        &parse_solid(&solid)?,
+                        threshold,
+                        1.0,
+                    )?;
+                    return write_volume(&v, &out, None);
                 }
             };
             std::fs::write(&out, media::encode_png(&r))?;
@@ -353,14 +400,23 @@ pub fn image(action: ImageAction) -> Result<()> {
 }
 
 /// Writes a made volume by the extension of `out` and says how to read it back.
-fn write_volume(v: &poresph::geometry::Volume, out: &std::path::Path, asked: f64) -> Result<()> {
+fn write_volume(
+    v: &poresph::geometry::Volume,
+    out: &std::path::Path,
+    asked: Option<f64>,
+) -> Result<()> {
     let name = out.display().to_string();
     std::fs::write(out, poresph::scene::voxels::volume_bytes(v, &name)?)?;
     let [nx, ny, nz] = v.dims;
     println!(
-        "wrote {name}: {nx} x {ny} x {nz} voxels, porosity {:.4} (asked {asked:.4}); read it with --voxel-size S{}",
+        "wrote {name}: {nx} x {ny} x {nz} voxels, porosity {:.4}{}; read it with --voxel-size S{}",
         v.porosity(),
-        if name.ends_with(".raw") { format!(" --dims {nx},{ny},{nz}") } else { String::new() }
+        asked.map_or(String::new(), |a| format!(" (asked {a:.4})")),
+        if name.ends_with(".raw") {
+            format!(" --dims {nx},{ny},{nz}")
+        } else {
+            String::new()
+        }
     );
     Ok(())
 }

@@ -82,6 +82,11 @@ const SAMPLES: &[(&str, &[u8])] = &[
         include_bytes!("../../media/random-disks-256.png"),
     ),
     // the random media of the verify cases against finite elements (tools/fem/periodic_disks.py)
+    // the picture the extrusion cases of verify take to a volume (`make:extrude`)
+    (
+        "media/square-array-n0.8-256.png",
+        include_bytes!("../../media/square-array-n0.8-256.png"),
+    ),
     (
         "media/spaced-disks-1024.png",
         include_bytes!("../../media/spaced-disks-1024.png"),

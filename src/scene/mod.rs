@@ -308,7 +308,8 @@ pub struct GeometrySpec {
     /// np.save writes im[x, y, z] (bool or uint8), .raw (uint8, x fastest, with geometry.dims),
     /// a multi-page TIFF (8-bit slices, page z, rows y, columns x), or
     /// "make:sphere-array?solid_fraction=C&size=N", a simple cubic array made on the spot (also
-    /// "make:random-spheres?porosity=P&radius=R..." and "make:planes?gap=G&period=P&side=S").
+    /// "make:random-spheres?porosity=P&radius=R...", "make:planes?gap=G&period=P&side=S" and
+    /// "make:extrude?depth=N&image=PATH", a picture repeated over N voxels along z).
     pub image: Option<String>,
     /// Side of one pixel, m, > 0 (lattice = "image").
     pub pixel_size: Option<f64>,

@@ -29,6 +29,7 @@ pub fn is_volume(name: &str) -> bool {
         || name.starts_with(SPHERE_ARRAY)
         || name.starts_with(RANDOM_SPHERES)
         || name.starts_with(PLANES)
+        || name.starts_with(EXTRUDE)
 }
 
 /// The prefix of a volume made on the spot rather than read: `make:sphere-array?solid_fraction=C&size=N`,
@@ -46,6 +47,64 @@ pub const RANDOM_SPHERES: &str = "make:random-spheres";
 /// ([`crate::geometry::volume::planes_volume`]): Poiseuille flow and Taylor dispersion in a
 /// volume.
 pub const PLANES: &str = "make:planes";
+
+/// The prefix of a picture extruded along z, made on the spot: `make:extrude?depth=N&image=PATH`
+/// (the path, which holds no `&`, of a PNG or TIFF, relative to the working directory, or a
+/// compiled-in sample): [`extruded_values`]. A 2D medium as a 3D volume of straight channels
+/// along z, whose tensor holds the picture's in its plane.
+pub const EXTRUDE: &str = "make:extrude";
+
+/// The picture and depth (voxels, 1..=4096) a `make:extrude?...` name asks for, checked; None for
+/// any other name.
+pub fn extrude_name(name: &str) -> Option<Result<(String, usize), SceneError>> {
+    let query = name.strip_prefix(EXTRUDE)?;
+    let usage = "give make:extrude?depth=N&image=PATH (N in 1..=4096 voxels along z; a PNG or TIFF picture, its path without '&')";
+    let parse = || -> Result<(String, usize), String> {
+        let query = query.strip_prefix('?').ok_or("no parameters")?;
+        let (mut image, mut depth) = (None, None);
+        for pair in query.split('&') {
+            match pair.split_once('=') {
+                Some(("image", v)) if !v.is_empty() => image = Some(v.to_string()),
+                Some(("depth", v)) => {
+                    depth = Some(
+                        v.parse::<usize>()
+                            .map_err(|_| format!("{pair:?} is not a whole number"))?,
+                    )
+                }
+                _ => return Err(format!("unknown parameter {pair:?}")),
+            }
+        }
+        let (Some(image), Some(depth)) = (image, depth) else {
+            return Err("image and depth are both needed".into());
+        };
+        if !(1..=4096).contains(&depth) {
+            return Err(format!("depth {depth} out of range"));
+        }
+        Ok((image, depth))
+    };
+    Some(parse().map_err(|m| bad(name, format!("{m}: {usage}"))))
+}
+
+/// A picture's grey values extruded over `depth` voxels along z: voxel (x, y, z) is the pixel
+/// of column x and row `height - 1 - y` (y up the rows, as a picture scene reads it), so a
+/// solid rule reads the volume as it reads the picture. A 16-bit picture's values are divided
+/// by 257 (the split at half the range stays where it was; its labels do not).
+pub fn extruded_values(picture: &str, depth: usize) -> Result<VolumeValues, SceneError> {
+    let bytes = super::media::picture_bytes(picture)?;
+    let pic = super::media::decode(picture, &bytes)?;
+    let (nx, ny) = (pic.width, pic.height);
+    let scale = if pic.max > 255 { 257 } else { 1 };
+    let mut slice = Vec::with_capacity(nx * ny);
+    for y in 0..ny {
+        let row = &pic.grey[(ny - 1 - y) * nx..(ny - y) * nx];
+        slice.extend(row.iter().map(|&g| (g / scale) as u8));
+    }
+    Ok(VolumeValues {
+        dims: [nx, ny, depth],
+        values: slice.repeat(depth),
+        max: 255,
+    })
+}
 
 /// The gap, period and side (voxels) a `make:planes?...` name asks for, checked; None for any
 /// other name.
@@ -180,9 +239,13 @@ pub fn random_spheres_name(
     Some(parse().map_err(|m| bad(name, format!("{m}: {usage}"))))
 }
 
-/// A volume's bytes: made when the name asks for a generated one ([`generated_volume`]), else
-/// the file's (registered under its name, or read from disk).
+/// A volume's bytes: registered under its name (by a recording: an extruded picture's file
+/// need not exist at replay), else made when the name asks for a generated one
+/// ([`generated_volume`]), else read from disk.
 pub fn volume_file_bytes(name: &str) -> Result<Arc<Vec<u8>>, SceneError> {
+    if super::media::is_registered(name) {
+        return super::media::picture_bytes(name);
+    }
     match generated_volume(name) {
         Some(made) => Ok(Arc::new(made?)),
         None => super::media::picture_bytes(name),
@@ -190,8 +253,14 @@ pub fn volume_file_bytes(name: &str) -> Result<Arc<Vec<u8>>, SceneError> {
 }
 
 /// The `.npy` bytes of a generated volume ([`sphere_array_name`], [`random_spheres_name`],
-/// [`planes_name`]); None for any other name.
+/// [`planes_name`], [`extrude_name`]); None for any other name.
 pub fn generated_volume(name: &str) -> Option<Result<Vec<u8>, SceneError>> {
+    if let Some(asked) = extrude_name(name) {
+        return Some(asked.and_then(|(picture, depth)| {
+            let v = extruded_values(&picture, depth)?;
+            npy_bytes(v.dims, name, |i| v.values[i])
+        }));
+    }
     if let Some(asked) = random_spheres_name(name) {
         return Some(asked.and_then(|spec| {
             let v = spec.make().map_err(|m| bad(name, m))?;
@@ -595,7 +664,7 @@ pub fn load_voxel_medium_cached(spec: &VolumeSpec) -> Result<Arc<VoxelMedium>, S
 /// True = pore, C order, `im[x, y, z]`), `.raw` as uint8 (solid 0, pore 255, x fastest),
 /// `.tif` as a stack of 8-bit slices (page z, solid 0, pore 255; [`decode_tiff_stack`]).
 pub fn volume_bytes(v: &Volume, name: &str) -> Result<Vec<u8>, SceneError> {
-    let [nx, ny, nz] = v.dims;
+    let [nx, ny, _] = v.dims;
     let grey: Vec<u8> = v.solid.iter().map(|&s| if s { 0 } else { 255 }).collect();
     if name.to_ascii_lowercase().ends_with(".raw") {
         return Ok(grey);
@@ -614,18 +683,28 @@ pub fn volume_bytes(v: &Volume, name: &str) -> Result<Vec<u8>, SceneError> {
     if !name.to_ascii_lowercase().ends_with(".npy") {
         return Err(bad(name, "a volume is written as .npy, .raw or .tif"));
     }
+    npy_bytes(v.dims, name, |i| !v.solid[i])
+}
+
+/// A volume's `.npy` bytes in C order (`im[x, y, z]`, z fastest), voxel `at(i)` for the voxel
+/// of index i stored x fastest.
+fn npy_bytes<T: npyz::AutoSerialize + npyz::Serialize>(
+    [nx, ny, nz]: [usize; 3],
+    name: &str,
+    at: impl Fn(usize) -> T,
+) -> Result<Vec<u8>, SceneError> {
     use npyz::WriterBuilder;
-    let mut c_order = Vec::with_capacity(v.solid.len());
+    let mut c_order = Vec::with_capacity(nx * ny * nz);
     for x in 0..nx {
         for y in 0..ny {
             for z in 0..nz {
-                c_order.push(!v.solid[(z * ny + y) * nx + x]);
+                c_order.push(at((z * ny + y) * nx + x));
             }
         }
     }
     let mut out = vec![];
     let io = |e: std::io::Error| bad(name, e);
-    let mut w = npyz::WriteOptions::<bool>::new()
+    let mut w = npyz::WriteOptions::<T>::new()
         .default_dtype()
         .shape(&[nx as u64, ny as u64, nz as u64])
         .writer(&mut out)
@@ -680,6 +759,59 @@ mod tests {
             crate::scene::media::tiff_pages(&volume_bytes(&v, "v.tif").unwrap()),
             Some(10)
         );
+    }
+
+    #[test]
+    fn an_extruded_picture_holds_its_pixels_with_y_up_and_bad_names_are_refused() {
+        // an L-shaped solid in the picture's lower left, so a flip of either axis shows
+        let raster = crate::geometry::Raster::from_top_rows(12, 8, 1.0, |i, row| {
+            row >= 5 && (i < 3 || row == 7 && i < 6)
+        });
+        super::super::media::register_picture(
+            "test-extrude-l.png",
+            super::super::media::encode_png(&raster),
+        );
+        let name = "make:extrude?depth=5&image=test-extrude-l.png";
+        let bytes = volume_file_bytes(name).unwrap();
+        let values = decode_volume(name, &bytes, None).unwrap();
+        assert_eq!(values.dims, [12, 8, 5]);
+        let v = to_volume(&values, &SolidRule::default(), None, 1.0).unwrap();
+        for z in 0..5 {
+            for y in 0..8 {
+                for x in 0..12 {
+                    assert_eq!(
+                        v.solid[(z * 8 + y) * 12 + x],
+                        raster.solid[y * 12 + x],
+                        "voxel ({x}, {y}, {z})"
+                    );
+                }
+            }
+        }
+        assert!(v.solid[0] && !v.solid[11] && !v.solid[7 * 12]);
+        for (bad, says) in [
+            (
+                "make:extrude?depth=0&image=test-extrude-l.png",
+                "depth 0 out of range",
+            ),
+            (
+                "make:extrude?image=test-extrude-l.png",
+                "image and depth are both needed",
+            ),
+            (
+                "make:extrude?depth=4&image=test-extrude-l.png&solid=white",
+                "unknown parameter",
+            ),
+            (
+                "make:extrude?depth=4&image=no-such-picture.png",
+                "cannot read the picture",
+            ),
+        ] {
+            let e = volume_file_bytes(bad).unwrap_err().to_string();
+            assert!(
+                e.contains("geometry.image") && e.contains(says),
+                "{bad}: {e}"
+            );
+        }
     }
 
     #[test]

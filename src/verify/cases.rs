@@ -187,6 +187,46 @@ fn rayleigh_volume_formation_factor(c: f64) -> Ref {
 /// The cell of the generated volumes of the verify cases, m.
 const VOLUME_CELL: f64 = crate::scene::voxels::SPHERE_ARRAY_CELL;
 
+/// The picture the extrusion cases take to a volume: a square array of cylinders at porosity
+/// 0.8, 256 pixels (`image make square-array --porosity 0.8 --size 256`), compiled in.
+const EXTRUDED_PICTURE: &str = "media/square-array-n0.8-256.png";
+
+/// The extrusion cases' runs: [`EXTRUDED_PICTURE`] 128 voxels deep at 5 um voxels (a cell of
+/// 1.28 x 1.28 x 0.64 mm), the volume scene's 3x3 tensor, at `across` particles across the
+/// critical throat.
+fn extruded_square(across: usize) -> RunSpec {
+    RunSpec::new(
+        "volume",
+        &[
+            &format!("geometry.image=\"make:extrude?depth=128&image={EXTRUDED_PICTURE}\""),
+            "geometry.voxel_size=5e-6",
+            "drive.tensor=true",
+            &format!("resolution.across={across}"),
+        ],
+    )
+}
+
+/// The extruded square array's k in its plane (Sangani and Acrivos, the continuous array) and
+/// along its straight channels (the axial series), m^2.
+fn extruded_square_k(axial: bool) -> Ref {
+    let side = 256.0 * 5e-6;
+    if axial {
+        Ref {
+            value: exact::square_array_axial_permeability(0.8).unwrap_or(f64::NAN) * side * side,
+            source: Source::Exact,
+            note: "axial flow along a square array, n = 0.8 (Sparrow & Loeffler 1959 collocation)"
+                .into(),
+        }
+    } else {
+        let k = exact::cylinder_array_permeability("square", 0.8, side, side);
+        Ref {
+            value: k.map_or(f64::NAN, |(k, _)| k),
+            source: Source::Published,
+            note: "Sangani-Acrivos 1982, square array c = 0.20".into(),
+        }
+    }
+}
+
 /// Hasimoto's dilute limit of the drag K of a cubic array of spheres at the scene's lattice and
 /// solid fraction (c <= 0.03).
 fn hasimoto_k(s: &Resolved) -> Option<Ref> {
@@ -534,6 +574,24 @@ fn quick(b: &mut Builder) {
         rayleigh_volume_formation_factor(0.216),
         Relative(0.01),
     );
+    // a picture extruded along z: its tensor in its plane and along its straight channels
+    let extruded = extruded_square(15);
+    for (entry, axial) in [("xx", false), ("zz", true)] {
+        b.add_known(
+            Quick,
+            &format!("extrusion/square-n0.8-15/k_{entry}"),
+            "tensor",
+            if axial {
+                "a square array picture (n = 0.8, 256 pixels) extruded 128 voxels along z, the volume scene's defaults (15 across the critical throat): k_zz within 2% of the axial flow's series"
+            } else {
+                "the same extrusion: k_xx (in the picture's plane) within 2% of the array's Sangani-Acrivos k"
+            },
+            &extruded,
+            &format!("permeability_tensor.{entry}"),
+            extruded_square_k(axial),
+            Relative(0.02),
+        );
+    }
     // tracers in 3D: the steady solve's field frozen, the tracers' v_s and n_eff
     let sphere_tracers = RunSpec::new(
         "sphere-sc-tracers",
@@ -928,6 +986,29 @@ fn full(b: &mut Builder) {
                 Check::Relative(tolerance),
             );
         }
+    }
+    // the extrusion at 24 across its throat: the picture's tensor in the plane, the axial
+    // series along z
+    let extruded = extruded_square(24);
+    for (entry, axial, tolerance) in [
+        ("xx", false, 0.005),
+        ("yy", false, 0.005),
+        ("zz", true, 0.01),
+    ] {
+        b.add_known(
+            Full,
+            &format!("extrusion/square-n0.8-24/k_{entry}"),
+            "tensor",
+            if axial {
+                "the square array picture extruded along z at 24 across the critical throat: k_zz within 1% of the axial flow's series"
+            } else {
+                "the square array picture extruded along z at 24 across the critical throat: k_xx and k_yy within 0.5% of the array's Sangani-Acrivos k"
+            },
+            &extruded,
+            &format!("permeability_tensor.{entry}"),
+            extruded_square_k(axial),
+            Check::Relative(tolerance),
+        );
     }
     // their diffusivities at 128 voxels a side, at the scene's 20 and at 40 across the throat
     for c in [0.125, 0.216] {
