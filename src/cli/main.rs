@@ -118,6 +118,41 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// A medium's transport properties from one command: the permeability tensor, the
+    /// diffusivity tensor with the formation factor and tortuosity, and the long-time
+    /// dispersion tensor at a Peclet number (three recorded runs of the medium's built-in
+    /// scenes: volume or image, volume-diffusivity or image-diffusivity, and the cell problem).
+    Characterize {
+        /// A volume (.npy as np.save writes im[x, y, z], .raw with --set geometry.dims=[..], a
+        /// TIFF stack, or a make: name) or a picture (PNG or TIFF) of one periodic cell.
+        image: String,
+        /// Side of one voxel (pixel), m.
+        #[arg(long, visible_alias = "pixel-size")]
+        voxel_size: f64,
+        /// Peclet number v_s l / d0 of the dispersion tensor (l the scene's Peclet length: for
+        /// a volume half its critical throat).
+        #[arg(long, default_value_t = 10.0)]
+        peclet: f64,
+        /// Skip the dispersion run.
+        #[arg(long)]
+        no_dispersion: bool,
+        /// Override a scene value in all three runs, e.g. --set resolution.across=20 or
+        /// --set 'geometry.crop=[[0, 100], [0, 100], [0, 100]]'
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// Directory for the three recordings (default: recordings/characterize-NAME-TIME).
+        #[arg(long)]
+        out_dir: Option<std::path::PathBuf>,
+        /// Do not record the runs.
+        #[arg(long, conflicts_with = "out_dir")]
+        no_record: bool,
+        /// Worker threads (default: all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Print one JSON object on stdout.
+        #[arg(long)]
+        json: bool,
+    },
     /// List the built-in scenes.
     Scenes,
     /// Scene files.
@@ -415,6 +450,53 @@ fn dispatch(cli: Cli) -> Result<()> {
                 println!("{}", serde_json::to_string_pretty(&ladder)?);
             } else {
                 report::ladder(&ladder).print();
+            }
+            Ok(())
+        }
+        Command::Characterize {
+            image,
+            voxel_size,
+            peclet,
+            no_dispersion,
+            set,
+            out_dir,
+            no_record,
+            threads,
+            json,
+        } => {
+            let out_dir = (!no_record).then(|| {
+                out_dir.unwrap_or_else(|| {
+                    let stem = std::path::Path::new(image.split('?').next().unwrap_or(&image))
+                        .file_stem()
+                        .map_or("medium".to_string(), |s| {
+                            s.to_string_lossy().replace(':', "-")
+                        });
+                    commands::default_recording_path(&format!("characterize-{stem}"))
+                        .with_extension("")
+                })
+            });
+            let request = poresph::study::characterize::Request {
+                image,
+                voxel_size,
+                sets: set,
+                peclet: (!no_dispersion).then_some(peclet),
+                out_dir,
+            };
+            let pool = pool(threads)?;
+            let bar = ProgressBar::new_spinner();
+            bar.set_style(
+                ProgressStyle::with_template("{spinner} [{elapsed_precise}] {msg}").unwrap(),
+            );
+            let mut progress = CliProgress { bar, quiet: json };
+            stop_on_signals()?;
+            let c = pool
+                .install(|| poresph::study::characterize::characterize(&request, &mut progress));
+            progress.bar.finish_and_clear();
+            let c = c?;
+            if json {
+                println!("{}", serde_json::to_string_pretty(&c)?);
+            } else {
+                report::characterization(&c);
             }
             Ok(())
         }

@@ -934,3 +934,99 @@ pub fn cell(summary: &poresph::analysis::CellSummary) -> Report {
     );
     r
 }
+
+/// `characterize`: each run's own report under a heading, then the headline results together.
+pub fn characterization(c: &poresph::study::characterize::Characterization) {
+    println!("== flow: the permeability tensor ==");
+    flow(&c.flow).print();
+    println!("\n== diffusion: the diffusivity tensor and the formation factor ==");
+    diffusion(&c.diffusion).print();
+    if let Some(d) = &c.dispersion {
+        println!("\n== dispersion: the cell problem ==");
+        flow(d).print();
+    }
+    println!("\n== {} ({}) ==", c.image, c.medium);
+    let mut r = Report::default();
+    r.row_with(
+        "porosity",
+        format!(
+            "{:.4} nominal, {:.4} represented",
+            c.flow.porosity.nominal, c.flow.porosity.represented
+        ),
+        "the pore over the cell; the fluid particles' volume over the cell",
+    );
+    if let Some(k) = &c.flow.permeability_tensor {
+        r.row_with(
+            "permeability, principal",
+            k.principal
+                .iter()
+                .map(|&v| sci(v))
+                .collect::<Vec<_>>()
+                .join(", "),
+            "m^2, the tensor's eigenvalues, largest first",
+        );
+        match &k.axes {
+            Some(axes) => r.row("  along", axes_list(axes)),
+            None => r.row_with(
+                "  along",
+                format!("{:.2} deg", k.theta_deg),
+                "the first's angle from +x",
+            ),
+        };
+        r.row_with(
+            "  asymmetry",
+            format!("{:.1e}", k.asymmetry),
+            "|k_ij - k_ji| over the largest entry",
+        );
+    }
+    if let Some(f) = &c.diffusion.formation_factor {
+        r.row_with(
+            "formation factor F",
+            f.iter().map(|&v| sci(v)).collect::<Vec<_>>().join(", "),
+            "1 / (n d*) along the principal axes of d*",
+        );
+    }
+    if let Some(t) = &c.diffusion.diffusive_tortuosity {
+        r.row_with(
+            "diffusive tortuosity",
+            t.iter().map(|&v| sci(v)).collect::<Vec<_>>().join(", "),
+            "n F = 1 / d* along the same axes",
+        );
+    }
+    if let Some(p) = &c.diffusion.principal {
+        r.row_with("d*, principal", principal_list(p), "eq 2.49");
+    }
+    if let Some(cell) = c
+        .dispersion
+        .as_ref()
+        .and_then(|d| d.transport.cell_problem.as_ref())
+    {
+        let mut ratios = format!("{:.4}, {:.4}", cell.d_l_over_d0, cell.d_t_over_d0);
+        let mut label = "D_L / d0, D_T / d0".to_string();
+        if let Some(t2) = cell.d_t2_over_d0 {
+            ratios += &format!(", {t2:.4}");
+            label += ", D_T2 / d0";
+        }
+        r.row_with(
+            &label,
+            ratios,
+            &format!(
+                "long-time, at Pe = {:.4} (asked {}), d0 = {} m^2/s",
+                cell.peclet,
+                c.peclet_asked.map_or("-".into(), sci),
+                sci(cell.d0)
+            ),
+        );
+    }
+    let recordings: Vec<&str> = [Some(&c.flow.recording), Some(&c.diffusion.recording)]
+        .into_iter()
+        .flatten()
+        .chain(c.dispersion.as_ref().map(|d| &d.recording))
+        .filter_map(|p| p.as_deref())
+        .collect();
+    if !recordings.is_empty() {
+        r.row("recordings", recordings.join(", "));
+    }
+    r.row("wall", format!("{:.1} s for the runs", c.wall_seconds));
+    r.print();
+}

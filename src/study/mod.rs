@@ -1,6 +1,8 @@
-//! Studies over many runs: speed against accuracy, stability where methods fail, and the
-//! dispersion coefficients of a cell against the Peclet number.
+//! Studies over many runs: speed against accuracy, stability where methods fail, the
+//! dispersion coefficients of a cell against the Peclet number, and a medium's properties
+//! from one command.
 
+pub mod characterize;
 pub mod converge;
 pub mod dispersion_pe;
 pub mod speed_accuracy;

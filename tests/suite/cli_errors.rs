@@ -99,6 +99,28 @@ fn bad_values_name_the_field_and_the_range() {
         &["unknown key", "geometry.colour"],
     );
     expect_input_error(&["run", "no-such-scene"], &["unknown scene"]);
+    // characterize refuses before any run
+    let sample = ["characterize", "media/sphere-sc-48.npy", "--no-record"];
+    expect_input_error(
+        &[&sample[..], &["--voxel-size", "0"]].concat(),
+        &["--voxel-size", "> 0"],
+    );
+    expect_input_error(
+        &[&sample[..], &["--voxel-size", "2.5e-5", "--peclet", "0"]].concat(),
+        &["--peclet", "(0, 1e5]"],
+    );
+    expect_input_error(
+        &[
+            &sample[..],
+            &["--voxel-size", "2.5e-5", "--set", "resolution.across=2"],
+        ]
+        .concat(),
+        &["resolution.across"],
+    );
+    expect_input_error(
+        &["characterize", "no-such-rock.npy", "--voxel-size", "1e-6"],
+        &["geometry.image", "no-such-rock.npy"],
+    );
     expect_input_error(
         &["run", "--set", "numerics.shifting=200"],
         &["numerics.shifting", "[0, 100]"],

@@ -934,3 +934,81 @@ fn random_sphere_packings_are_made_at_their_porosity() {
     let (code, _, err) = make(&path("c.npy"), "0.4", &["--overlap"]);
     assert_eq!(code, 0, "{err}");
 }
+
+/// `characterize` on the volume sample: one command, three recorded runs, each result the
+/// run's own (d* bit for bit that of `run volume-diffusivity`, the dispersion tensor that of
+/// `analyze cell` on its recording), k and F near the analytic array's, the Peclet number the
+/// one asked for.
+#[test]
+fn characterize_gives_a_volume_s_tensors_from_one_command() {
+    let dir = scratch("characterize");
+    let out = dir.display().to_string();
+    let c = json(&[
+        "characterize",
+        "media/sphere-sc-48.npy",
+        "--voxel-size",
+        "2.5e-5",
+        "--peclet",
+        "10",
+        "--json",
+        "--out-dir",
+        &out,
+    ]);
+    let alone = json(&[
+        "run",
+        "volume-diffusivity",
+        "--set",
+        "geometry.image=\"media/sphere-sc-48.npy\"",
+        "--set",
+        "geometry.voxel_size=2.5e-5",
+        "--json",
+        "--no-record",
+    ]);
+    assert_eq!(c["diffusion"]["d_star"], alone["d_star"]);
+    assert_eq!(
+        c["diffusion"]["formation_factor"],
+        alone["formation_factor"]
+    );
+    let k = &c["flow"]["permeability_tensor"];
+    let zick_homsy = poresph::exact::zick_homsy_simple_cubic_k(0.216, 1.2e-3).unwrap();
+    for entry in ["xx", "yy", "zz"] {
+        let v = k[entry].as_f64().unwrap();
+        assert!(
+            (v / zick_homsy - 1.0).abs() < 0.03,
+            "k_{entry} {v} against {zick_homsy}"
+        );
+    }
+    let f = c["diffusion"]["formation_factor"][0].as_f64().unwrap();
+    let rayleigh = 1.0 / ((1.0 - 0.216) * poresph::exact::simple_cubic_d_star(0.216, 0.0));
+    assert!(
+        (f / rayleigh - 1.0).abs() < 0.01,
+        "F {f} against {rayleigh}"
+    );
+    let cell = &c["dispersion"]["cell_problem"];
+    let pe = cell["peclet"].as_f64().unwrap();
+    assert!((pe / 10.0 - 1.0).abs() < 0.005, "Pe {pe}");
+    // the dispersion along the flow exceeds the still diffusivity, across it does not
+    let (d_l, d_t) = (
+        cell["D_L_over_d0"].as_f64().unwrap(),
+        cell["D_T_over_d0"].as_f64().unwrap(),
+    );
+    assert!(d_l > 2.0 && d_t < 1.0 && d_t > 0.5, "D_L {d_l}, D_T {d_t}");
+    let replay = json(&[
+        "analyze",
+        "cell",
+        &format!("{out}/dispersion.mcap"),
+        "--json",
+    ]);
+    assert_eq!(
+        replay["dispersion_tensor"], cell["dispersion_tensor"],
+        "{replay}"
+    );
+    for name in [
+        "flow.mcap",
+        "flow-load2.mcap",
+        "flow-load3.mcap",
+        "diffusivity.mcap",
+    ] {
+        assert!(dir.join(name).exists(), "{name} not recorded");
+    }
+}
