@@ -105,18 +105,8 @@ enum Command {
         /// Most rungs to run, in [3, 8].
         #[arg(long, default_value_t = 5)]
         max_rungs: usize,
-        /// Directory for the rungs' recordings (default: recordings/converge-SCENE-TIME).
-        #[arg(long)]
-        out_dir: Option<std::path::PathBuf>,
-        /// Do not record the rungs.
-        #[arg(long, conflicts_with = "out_dir")]
-        no_record: bool,
-        /// Worker threads (default: all cores).
-        #[arg(long)]
-        threads: Option<usize>,
-        /// Print one JSON object on stdout.
-        #[arg(long)]
-        json: bool,
+        #[command(flatten)]
+        runs: ManyRuns,
     },
     /// A medium's transport properties from one command: the permeability tensor, the
     /// diffusivity tensor with the formation factor and tortuosity, and the long-time
@@ -140,18 +130,8 @@ enum Command {
         /// --set 'geometry.crop=[[0, 100], [0, 100], [0, 100]]'
         #[arg(long = "set", value_name = "KEY=VALUE")]
         set: Vec<String>,
-        /// Directory for the three recordings (default: recordings/characterize-NAME-TIME).
-        #[arg(long)]
-        out_dir: Option<std::path::PathBuf>,
-        /// Do not record the runs.
-        #[arg(long, conflicts_with = "out_dir")]
-        no_record: bool,
-        /// Worker threads (default: all cores).
-        #[arg(long)]
-        threads: Option<usize>,
-        /// Print one JSON object on stdout.
-        #[arg(long)]
-        json: bool,
+        #[command(flatten)]
+        runs: ManyRuns,
     },
     /// List the built-in scenes.
     Scenes,
@@ -413,27 +393,17 @@ fn dispatch(cli: Cli) -> Result<()> {
             set,
             target_error,
             max_rungs,
-            out_dir,
-            no_record,
-            threads,
-            json,
+            runs,
         } => {
             let name = scene.as_deref().unwrap_or(DEFAULT_SCENE);
-            let out_dir = (!no_record).then(|| {
-                out_dir.unwrap_or_else(|| {
-                    commands::default_recording_path(&format!(
-                        "converge-{}",
-                        load_scene(name, &set).map(|s| s.name).unwrap_or_default()
-                    ))
-                    .with_extension("")
-                })
+            let out_dir = runs.folder(|| {
+                format!(
+                    "converge-{}",
+                    load_scene(name, &set).map(|s| s.name).unwrap_or_default()
+                )
             });
-            let pool = pool(threads)?;
-            let bar = ProgressBar::new_spinner();
-            bar.set_style(
-                ProgressStyle::with_template("{spinner} [{elapsed_precise}] {msg}").unwrap(),
-            );
-            let mut progress = CliProgress { bar, quiet: json };
+            let pool = pool(runs.threads)?;
+            let mut progress = runs.progress();
             let ladder = pool.install(|| {
                 poresph::study::converge::converge(
                     name,
@@ -446,7 +416,7 @@ fn dispatch(cli: Cli) -> Result<()> {
             });
             progress.bar.finish_and_clear();
             let ladder = ladder?;
-            if json {
+            if runs.json {
                 println!("{}", serde_json::to_string_pretty(&ladder)?);
             } else {
                 report::ladder(&ladder).print();
@@ -459,21 +429,15 @@ fn dispatch(cli: Cli) -> Result<()> {
             peclet,
             no_dispersion,
             set,
-            out_dir,
-            no_record,
-            threads,
-            json,
+            runs,
         } => {
-            let out_dir = (!no_record).then(|| {
-                out_dir.unwrap_or_else(|| {
-                    let stem = std::path::Path::new(image.split('?').next().unwrap_or(&image))
-                        .file_stem()
-                        .map_or("medium".to_string(), |s| {
-                            s.to_string_lossy().replace(':', "-")
-                        });
-                    commands::default_recording_path(&format!("characterize-{stem}"))
-                        .with_extension("")
-                })
+            let out_dir = runs.folder(|| {
+                let stem = std::path::Path::new(image.split('?').next().unwrap_or(&image))
+                    .file_stem()
+                    .map_or("medium".to_string(), |s| {
+                        s.to_string_lossy().replace(':', "-")
+                    });
+                format!("characterize-{stem}")
             });
             let request = poresph::study::characterize::Request {
                 image,
@@ -482,18 +446,14 @@ fn dispatch(cli: Cli) -> Result<()> {
                 peclet: (!no_dispersion).then_some(peclet),
                 out_dir,
             };
-            let pool = pool(threads)?;
-            let bar = ProgressBar::new_spinner();
-            bar.set_style(
-                ProgressStyle::with_template("{spinner} [{elapsed_precise}] {msg}").unwrap(),
-            );
-            let mut progress = CliProgress { bar, quiet: json };
+            let pool = pool(runs.threads)?;
+            let mut progress = runs.progress();
             stop_on_signals()?;
             let c = pool
                 .install(|| poresph::study::characterize::characterize(&request, &mut progress));
             progress.bar.finish_and_clear();
             let c = c?;
-            if json {
+            if runs.json {
                 println!("{}", serde_json::to_string_pretty(&c)?);
             } else {
                 report::characterization(&c);
@@ -610,6 +570,44 @@ fn dispatch(cli: Cli) -> Result<()> {
 }
 
 /// The progress line on stderr, and the lines a run reports (unless `--json`).
+/// The options of a command that runs several recorded runs (`converge`, `characterize`).
+#[derive(clap::Args, Debug)]
+struct ManyRuns {
+    /// Directory for the runs' recordings (default: recordings/COMMAND-NAME-TIME).
+    #[arg(long)]
+    out_dir: Option<std::path::PathBuf>,
+    /// Do not record the runs.
+    #[arg(long, conflicts_with = "out_dir")]
+    no_record: bool,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Print one JSON object on stdout.
+    #[arg(long)]
+    json: bool,
+}
+
+impl ManyRuns {
+    /// The recordings' folder: `--out-dir`, else recordings/`name`-TIME; None with `--no-record`.
+    fn folder(&self, name: impl FnOnce() -> String) -> Option<std::path::PathBuf> {
+        (!self.no_record).then(|| {
+            self.out_dir
+                .clone()
+                .unwrap_or_else(|| commands::default_recording_path(&name()).with_extension(""))
+        })
+    }
+
+    /// The progress line, quiet under `--json`.
+    fn progress(&self) -> CliProgress {
+        let bar = ProgressBar::new_spinner();
+        bar.set_style(ProgressStyle::with_template("{spinner} [{elapsed_precise}] {msg}").unwrap());
+        CliProgress {
+            bar,
+            quiet: self.json,
+        }
+    }
+}
+
 struct CliProgress {
     bar: ProgressBar,
     quiet: bool,

@@ -40,23 +40,21 @@ pub struct Characterization {
     /// The cell problem's dispersion tensor, D_L and D_T (None without a Peclet number).
     pub dispersion: Option<RunSummary>,
     /// The Peclet number asked for; the dispersion run reports its own (its carriers' mean
-    /// velocity), within about 1% of it.
+    /// velocity), within 0.5% of it (a suite test).
     pub peclet_asked: Option<f64>,
     /// Wall time of the three runs, s.
     pub wall_seconds: f64,
 }
 
 /// The flow and diffusion scenes of a medium: the volume's or the picture's.
-fn scenes_of(
-    image: &str,
-) -> Result<(&'static str, &'static str, &'static str, &'static str), SceneError> {
+fn scenes_of(image: &str) -> (&'static str, &'static str, &'static str, &'static str) {
     use crate::scene::{media, voxels};
     let stack = voxels::is_tiff(image)
         && media::picture_bytes(image)
             .ok()
             .and_then(|b| media::tiff_pages(&b))
             .is_some_and(|p| p > 1);
-    Ok(if voxels::is_volume(image) || stack {
+    if voxels::is_volume(image) || stack {
         (
             "volume",
             "volume",
@@ -70,7 +68,7 @@ fn scenes_of(
             "image-diffusivity",
             "geometry.pixel_size",
         )
-    })
+    }
 }
 
 /// Runs the three scenes of `r` in turn, each recorded into `r.out_dir` (flow.mcap,
@@ -99,7 +97,7 @@ pub fn characterize(
         }
     }
     let started = std::time::Instant::now();
-    let (medium, flow_scene, diffusion_scene, size_key) = scenes_of(&r.image)?;
+    let (medium, flow_scene, diffusion_scene, size_key) = scenes_of(&r.image);
     let base = |extra: &[&str]| -> Vec<String> {
         let mut sets = vec![
             format!("geometry.image={}", toml_string(&r.image)),
@@ -109,9 +107,21 @@ pub fn characterize(
         sets.extend(r.sets.iter().cloned());
         sets
     };
-    // every scene resolves before any runs: bad input is refused before minutes of work
+    // every scene resolves before any runs: bad input is refused before minutes of work (the
+    // cell problem's with a stand-in d0, which sets nothing of its Peclet length)
     let flow = crate::load_scene(flow_scene, &base(&["drive.tensor=true"]))?;
     let diffusion = crate::load_scene(diffusion_scene, &base(&[]))?;
+    let cell_sets = |d0: f64| {
+        base(&[
+            "transport.problem=\"cell\"",
+            &format!("transport.d0={d0:e}"),
+            "drive.tensor=false",
+        ])
+    };
+    let peclet_length = match r.peclet {
+        Some(_) => Some(crate::load_scene(flow_scene, &cell_sets(1e-9))?.cell_peclet_length()),
+        None => None,
+    };
     let recording = |name: &str| r.out_dir.as_ref().map(|d| d.join(name));
     if let Some(d) = &r.out_dir {
         std::fs::create_dir_all(d).map_err(|e| {
@@ -142,18 +152,11 @@ pub fn characterize(
     else {
         unreachable!("a diffusion scene runs as diffusion")
     };
-    let dispersion = match r.peclet {
+    let dispersion = match r.peclet.zip(peclet_length) {
         None => None,
-        Some(pe) => {
-            let d0 = d0_for_peclet(&flow, flow_scene, &base(&[]), pe)?;
-            let scene = crate::load_scene(
-                flow_scene,
-                &base(&[
-                    "transport.problem=\"cell\"",
-                    &format!("transport.d0={d0:e}"),
-                    "drive.tensor=false",
-                ]),
-            )?;
+        Some((pe, l)) => {
+            let d0 = d0_for_peclet(&flow, l, pe)?;
+            let scene = crate::load_scene(flow_scene, &cell_sets(d0))?;
             progress.line(&format!(
                 "{}: the dispersion tensor by the cell problem at Pe = {pe} (d0 = {d0:.4e} m^2/s)",
                 r.image
@@ -183,26 +186,14 @@ pub fn characterize(
 /// d0 = v_s l / Pe: v_s the flow run's mean pore velocity (its Darcy velocity over the
 /// nominal porosity: the cell problem's carriers tile the whole pore, and their mean velocity
 /// is that one), l the cell problem's Peclet length of the scene.
-fn d0_for_peclet(
-    flow: &RunSummary,
-    scene: &str,
-    sets: &[String],
-    pe: f64,
-) -> Result<f64, SceneError> {
+fn d0_for_peclet(flow: &RunSummary, l: f64, pe: f64) -> Result<f64, SceneError> {
     let q = flow
         .darcy_velocity
         .iter()
         .map(|v| v * v)
         .sum::<f64>()
         .sqrt();
-    let v_s = q / flow.porosity.nominal;
-    let mut with_cell = sets.to_vec();
-    with_cell.extend([
-        "transport.problem=\"cell\"".to_string(),
-        "transport.d0=1e-9".to_string(),
-    ]);
-    let l = crate::load_scene(scene, &with_cell)?.cell_peclet_length();
-    let d0 = v_s * l / pe;
+    let d0 = q / flow.porosity.nominal * l / pe;
     if !(d0.is_finite() && d0 > 0.0) {
         return Err(SceneError::invalid(
             "--peclet",

@@ -32,6 +32,11 @@ pub enum Case {
     /// steady solve, the explicit run, 96 and 128 voxels (and lattice Boltzmann on the same
     /// spheres' voxels with `--also`, benches/lbmpy/sphere-array-0.216.csv).
     VolumePermeability,
+    /// The formation factor along x of the same voxel volume (`volume-diffusivity`: 48 voxels
+    /// a side) against that of the analytic array by Rayleigh's formula, 1 / ((1 - c) d*),
+    /// resolutions across the critical throat, and 96, 128 and 192 voxels (and PoreSpy's
+    /// `tortuosity_fd` on the same voxels with `--also`, benches/porespy/sphere-array-0.216.csv).
+    VolumeFormationFactor,
 }
 
 impl Case {
@@ -43,6 +48,7 @@ impl Case {
             Case::ImagePermeability => "image-permeability",
             Case::SpherePermeability => "sphere-permeability",
             Case::VolumePermeability => "volume-permeability",
+            Case::VolumeFormationFactor => "volume-formation-factor",
         }
     }
     fn scene(self) -> &'static str {
@@ -53,6 +59,7 @@ impl Case {
             Case::ImagePermeability => "image",
             Case::SpherePermeability => "sphere-sc",
             Case::VolumePermeability => "volume",
+            Case::VolumeFormationFactor => "volume-diffusivity",
         }
     }
     fn base(self) -> Vec<String> {
@@ -71,6 +78,9 @@ impl Case {
                 let mut o = sphere_array_overrides(VOLUME_CASE_SOLID_FRACTION, 48).to_vec();
                 o.push("drive.tensor=false".into());
                 o
+            }
+            Case::VolumeFormationFactor => {
+                sphere_array_overrides(VOLUME_CASE_SOLID_FRACTION, 48).to_vec()
             }
         }
     }
@@ -260,6 +270,16 @@ pub fn plan(case: Case, quick: bool) -> Vec<Series> {
                 ),
             ]
         }
+        Case::VolumeFormationFactor => {
+            let voxels = |n: usize| sphere_array_overrides(VOLUME_CASE_SOLID_FRACTION, n);
+            let ([a, b], [c, d], [e, f]) = (voxels(96), voxels(128), voxels(192));
+            vec![
+                series("direct solve (built-in)", &[], &[10, 15, 20, 30]),
+                series("direct solve 96 voxels a side", &[&a, &b], &[15, 20]),
+                series("direct solve 128 voxels a side", &[&c, &d], &[20, 40]),
+                series("direct solve 192 voxels a side", &[&e, &f], &[20]),
+            ]
+        }
     };
     if quick {
         s.truncate(3);
@@ -323,6 +343,26 @@ fn run_one(case: Case, s: &Series, across: u32) -> Result<(f64, usize, u64, f64)
                 .map_err(|e| e.to_string())?;
             let d = r.d_star.ok_or("no d* computed")?;
             Ok((d.xx, n, r.steps, r.wall_seconds))
+        }
+        // the session's run, as `run volume-diffusivity` does it; F along the first axis
+        Case::VolumeFormationFactor => {
+            let summary = match crate::run::session::execute(
+                crate::run::session::Start::Fresh(scene),
+                None,
+                None,
+                &mut crate::run::Quiet,
+            )
+            .map_err(|e| e.to_string())?
+            {
+                crate::run::session::Summary::Diffusion(d) => d,
+                crate::run::session::Summary::Flow(_) => return Err("not a diffusion run".into()),
+            };
+            let f = summary
+                .formation_factor
+                .as_ref()
+                .and_then(|f| f.first().copied())
+                .ok_or("no formation factor")?;
+            Ok((f, summary.carriers, summary.steps, summary.wall_seconds))
         }
         // space: the session's run, whichever the dimension
         Case::SpherePermeability | Case::VolumePermeability => {
@@ -404,6 +444,13 @@ fn reference(case: Case, series: &[Series]) -> (f64, f64, String) {
                     format!("L^3 / (6 pi a K), K: Zick & Homsy 1982, Table 2, the analytic array at c = {c}"),
                 )
             })
+        }
+        Case::VolumeFormationFactor => {
+            let c = VOLUME_CASE_SOLID_FRACTION;
+            Some((
+                1.0 / ((1.0 - c) * crate::exact::simple_cubic_d_star(c, 0.0)),
+                format!("1 / ((1 - c) d*), d*: Rayleigh 1892 (McKenzie et al. 1978), the analytic array at c = {c}"),
+            ))
         }
         // the converged FEM k of the exact array (tools/fem), as the verify cases have it
         Case::SquarePermeability => {
