@@ -458,6 +458,25 @@ fn is_volume_file(path: &std::path::Path) -> bool {
                 .is_some_and(|p| p > 1))
 }
 
+/// Wall seconds of one load of a 3D steady solve of `particles` (fluid and boundary) on this
+/// machine's 2 cores, within about a factor 2: 8 s at 14,000 (the volume sample at 15 across
+/// its throat, the extruded square array at 15 across), growing as N^1.3 (54 s a load at
+/// 58,000; a 262,000-particle random packing took 524 s on a loaded machine; BENCHMARKS.md).
+fn steady_seconds_3d(particles: f64) -> f64 {
+    8.0 * (particles / 14_000.0).powf(1.3)
+}
+
+/// A duration as a person reads it: seconds, minutes or hours.
+fn duration_words(s: f64) -> String {
+    if s < 120.0 {
+        format!("about {s:.0} s")
+    } else if s < 7200.0 {
+        format!("about {:.0} min", s / 60.0)
+    } else {
+        format!("about {:.1} h", s / 3600.0)
+    }
+}
+
 /// `image check` of a 3D volume.
 fn check_volume(
     path: &std::path::Path,
@@ -510,7 +529,8 @@ fn check_volume(
         let solve = poresph::scene::VelocitySolve::Auto;
         let bytes = (fluid + boundary) * F::PARTICLE_BYTES
             + pairs * (F::PAIR_BYTES + F::steady_pair_bytes(solve, 3, fluid));
-        serde_json::json!({"dx": dx, "dx_voxels": dx / voxel, "fluid": fluid.round(), "boundary": boundary.round(), "memory_gib": bytes / f64::powi(1024.0, 3)})
+        let seconds = steady_seconds_3d(fluid + boundary);
+        serde_json::json!({"dx": dx, "dx_voxels": dx / voxel, "fluid": fluid.round(), "boundary": boundary.round(), "memory_gib": bytes / f64::powi(1024.0, 3), "seconds_per_load": seconds})
     };
     let at_throat = estimate(throat / THROAT_ACROSS_3D);
     let at_voxel = estimate(voxel);
@@ -577,12 +597,13 @@ fn check_volume(
         ("one per voxel".to_string(), &at_voxel),
     ] {
         println!(
-            "particles    {what}: dx = {:.4e} m ({:.2} voxels), about {:.0} fluid + {:.0} boundary, {:.1} GiB for a steady solve",
+            "particles    {what}: dx = {:.4e} m ({:.2} voxels), about {:.0} fluid + {:.0} boundary, {:.1} GiB and {} per load for a steady solve",
             e["dx"].as_f64().unwrap_or(0.0),
             e["dx_voxels"].as_f64().unwrap_or(0.0),
             e["fluid"].as_f64().unwrap_or(0.0),
             e["boundary"].as_f64().unwrap_or(0.0),
-            e["memory_gib"].as_f64().unwrap_or(0.0)
+            e["memory_gib"].as_f64().unwrap_or(0.0),
+            duration_words(e["seconds_per_load"].as_f64().unwrap_or(0.0))
         );
     }
     if let Some(f) = &fits_here {
