@@ -85,6 +85,9 @@ pub fn extrude_name(name: &str) -> Option<Result<(String, usize), SceneError>> {
     Some(parse().map_err(|m| bad(name, format!("{m}: {usage}"))))
 }
 
+/// The most voxels an extruded picture may make (those of a 512^3 generated array).
+pub const MAX_EXTRUDED_VOXELS: usize = 512 * 512 * 512;
+
 /// A picture's grey values extruded over `depth` voxels along z: voxel (x, y, z) is the pixel
 /// of column x and row `height - 1 - y` (y up the rows, as a picture scene reads it), so a
 /// solid rule reads the volume as it reads the picture. A 16-bit picture's values are divided
@@ -93,6 +96,17 @@ pub fn extruded_values(picture: &str, depth: usize) -> Result<VolumeValues, Scen
     let bytes = super::media::picture_bytes(picture)?;
     let pic = super::media::decode(picture, &bytes)?;
     let (nx, ny) = (pic.width, pic.height);
+    // refused before the volume is allocated: its distance field alone takes 8 bytes a voxel
+    if nx * ny * depth > MAX_EXTRUDED_VOXELS {
+        return Err(SceneError::invalid(
+            "geometry.image",
+            format!(
+                "{picture} ({nx} x {ny} pixels) extruded {depth} voxels deep makes {} voxels; at most {MAX_EXTRUDED_VOXELS} (512^3): give a depth of at most {}",
+                nx * ny * depth,
+                MAX_EXTRUDED_VOXELS / (nx * ny)
+            ),
+        ));
+    }
     let scale = if pic.max > 255 { 257 } else { 1 };
     let mut slice = Vec::with_capacity(nx * ny);
     for y in 0..ny {
@@ -804,6 +818,10 @@ mod tests {
             (
                 "make:extrude?depth=4&image=no-such-picture.png",
                 "cannot read the picture",
+            ),
+            (
+                "make:extrude?depth=4096&image=media/overlapping-disks-1024.png",
+                "a depth of at most 128",
             ),
         ] {
             let e = volume_file_bytes(bad).unwrap_err().to_string();
