@@ -333,6 +333,17 @@ pub fn scene_of(case: Case, s: &Series, across: u32) -> Result<crate::Resolved, 
     crate::scene::load_scene(case.scene(), &o)
 }
 
+/// One unrecorded run of `scene` as `run` does it, whichever its physics and dimension.
+fn session_run(scene: crate::Resolved) -> Result<crate::run::session::Summary, String> {
+    crate::run::session::execute(
+        crate::run::session::Start::Fresh(scene),
+        None,
+        None,
+        &mut crate::run::Quiet,
+    )
+    .map_err(|e| e.to_string())
+}
+
 fn run_one(case: Case, s: &Series, across: u32) -> Result<(f64, usize, u64, f64), String> {
     let scene = scene_of(case, s, across).map_err(|e| e.to_string())?;
     match case {
@@ -346,14 +357,7 @@ fn run_one(case: Case, s: &Series, across: u32) -> Result<(f64, usize, u64, f64)
         }
         // the session's run, as `run volume-diffusivity` does it; F along the first axis
         Case::VolumeFormationFactor => {
-            let summary = match crate::run::session::execute(
-                crate::run::session::Start::Fresh(scene),
-                None,
-                None,
-                &mut crate::run::Quiet,
-            )
-            .map_err(|e| e.to_string())?
-            {
+            let summary = match session_run(scene)? {
                 crate::run::session::Summary::Diffusion(d) => d,
                 crate::run::session::Summary::Flow(_) => return Err("not a diffusion run".into()),
             };
@@ -366,14 +370,7 @@ fn run_one(case: Case, s: &Series, across: u32) -> Result<(f64, usize, u64, f64)
         }
         // space: the session's run, whichever the dimension
         Case::SpherePermeability | Case::VolumePermeability => {
-            let summary = match crate::run::session::execute(
-                crate::run::session::Start::Fresh(scene),
-                None,
-                None,
-                &mut crate::run::Quiet,
-            )
-            .map_err(|e| e.to_string())?
-            {
+            let summary = match session_run(scene)? {
                 crate::run::session::Summary::Flow(f) => f,
                 crate::run::session::Summary::Diffusion(_) => return Err("not a flow run".into()),
             };
